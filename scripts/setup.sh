@@ -24,6 +24,10 @@ esac
 command -v cmake >/dev/null 2>&1 || die "cmake not found: install it (Debian: apt-get install cmake)"
 command -v c++ >/dev/null 2>&1 || die "no C++ compiler found (Debian: apt-get install g++)"
 
+# One set-up at a time per checkout (parallel test runs or developers share the venv).
+exec 9>"$root/.setup.lock"
+flock 9
+
 hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -c1-16; }
 
 # --- 1. the venv -------------------------------------------------------------------------

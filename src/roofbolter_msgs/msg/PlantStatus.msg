@@ -12,6 +12,10 @@ uint8 state
 # Simulation mode: 'lockstep' (advances on each command, publishes /clock) or 'realtime'.
 string mode
 
+# Plant session (dimensionless): wall-clock start time of this plant in ns since the Unix
+# epoch, as in RotationMeasurement.epoch.
+uint64 epoch
+
 # Last completed control step index k (dimensionless).
 uint64 step
 

@@ -3,6 +3,11 @@
 # Stamp of the measurement this command answers (copied from RotationMeasurement.header).
 std_msgs/Header header
 
+# Plant session of the measurement this command answers (copied from
+# RotationMeasurement.epoch, dimensionless). The plant ignores, and counts as stale, a command
+# for another session.
+uint64 epoch
+
 # Control step index k of the measurement this command answers (dimensionless).
 # In lockstep mode the plant integrates [t_k, t_k + h] with this command.
 uint64 step

@@ -1,15 +1,20 @@
 """The controller node over real ROS topics, alone (a probe plays the plant) and with the plant."""
 
 import math
+import os
 import signal
+import tempfile
 
 from graph import output
 from graph import start_node
 from graph import stop
 from graph import wait_for_text
+from rcl_interfaces.srv import DescribeParameters
+from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from roofbolter_control.controllers import make_controller
+from roofbolter_control.controllers import param_rule
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import PlantTruth
@@ -41,9 +46,11 @@ class FakePlant:
         assert self.probe.spin_until(lambda: self.pub.get_subscription_count() >= 1
                                      and self.sp.get_subscription_count() >= 1)
 
-    def measure(self, step, speed, t=None):
-        msg = RotationMeasurement(step=step, speed=speed)
-        ros_common.stamp_from_seconds(msg.header.stamp, step * H if t is None else t)
+    def measure(self, step, speed, t=None, epoch=0, sec=None, h=H):
+        msg = RotationMeasurement(step=step, speed=speed, epoch=epoch)
+        ros_common.stamp_from_seconds(msg.header.stamp, step * h if t is None else t)
+        if sec is not None:
+            msg.header.stamp.sec = sec
         self.pub.publish(msg)
 
     def answer(self, step, count=1, timeout=20.0):
@@ -67,7 +74,9 @@ def test_controller_node_matches_the_core_and_survives_bad_measurements(probe):
         for k, y in enumerate(speeds):
             fake.measure(k, y)
             got.append(fake.answer(k).current)
-        want = [ref.update(40.0, y, H) for y in speeds]
+        # dt is the time since the core's last update: 2 h after a rejected sample
+        dts = [H, H, H, H, 2 * H, H, 2 * H]
+        want = [ref.update(40.0, y, dt) for y, dt in zip(speeds, dts)]
         # same numbers as the core, and the rejected samples hold the last command
         assert got == want
         assert got[3] == got[2] and got[5] == got[4]
@@ -96,8 +105,8 @@ def test_controller_node_matches_the_core_and_survives_bad_measurements(probe):
         code = stop(proc, signal.SIGTERM)
     text = output(proc)
     assert code == 0, text
-    assert text.count('not finite') == 1          # logged once
-    assert "'rejected': 2" in text and "'stale': 2" in text
+    assert text.count('is not finite') == 2       # two episodes (steps 3 and 5), once each
+    assert "'rejected': 2" in text and "'stale': 1" in text and "'repeats': 1" in text
 
 
 def _set(probe, **values):
@@ -157,3 +166,173 @@ def test_controller_drives_the_plant_to_its_setpoint(probe):
     finally:
         assert stop(plant) == 0, output(plant)
         assert stop(ctrl) == 0, output(ctrl)
+
+
+def _get(probe, *names):
+    client = probe.create_client(GetParameters, '/controller/get_parameters')
+    assert client.wait_for_service(timeout_sec=20.0)
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    assert probe.spin_until(future.done)
+    return [v.double_value for v in future.result().values]
+
+
+def _drive(proc, fake, speeds):
+    fake.connect()
+    fake.sp.publish(SpeedSetpoint(step=0, speed=40.0, source='test'))
+    assert wait_for_text(proc, 'x_d = 40.000 rad/s'), output(proc)
+    got = []
+    for k, y in enumerate(speeds):
+        fake.measure(k, y)
+        got.append(fake.answer(k).current)
+    return got
+
+
+def test_gains_given_at_start_are_validated_and_are_what_runs(probe):
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        f.write('/controller:\n  ros__parameters:\n    tau1: 0.6\n')
+    proc = start_node(CONTROLLER, '--params-file', f.name, '-p', 'k4:=0.5')
+    try:
+        fake = FakePlant(probe)
+        assert wait_for_text(proc, 'ready'), output(proc)
+        assert 'set at start: k4 = 0.5, tau1 = 0.6' in output(proc)
+        speeds = [0.0, 1.0, 2.5, 4.0, 5.0]
+        got = _drive(proc, fake, speeds)
+        plant = load_params(None)
+        mine = make_controller('smc_ineso', {'k4': 0.5, 'tau1': 0.6}, plant=plant)
+        default = make_controller('smc_ineso', plant=plant)
+        assert got == [mine.update(40.0, y, H) for y in speeds]
+        assert got != [default.update(40.0, y, H) for y in speeds]
+        assert _get(probe, 'k4', 'tau1') == [0.5, 0.6]
+        # the declared ranges are the core's intervals (unbounded ends: the largest double)
+        client = probe.create_client(DescribeParameters, '/controller/describe_parameters')
+        assert client.wait_for_service(timeout_sec=20.0)
+        names = ['k4', 'tau1', 'alpha1', 'k1', 'observer_substeps', 'h']
+        future = client.call_async(DescribeParameters.Request(names=names))
+        assert probe.spin_until(future.done)
+        for name, d in zip(names, future.result().descriptors):
+            lo, hi = param_rule(name)[:2]
+            r = (d.integer_range or d.floating_point_range)[0]
+            assert (r.from_value, r.to_value) == (max(lo, -1.7976931348623157e308),
+                                                  min(hi, 1.7976931348623157e308)), name
+            assert d.read_only == (name == 'h')
+            assert '(' in d.description and param_rule(name)[4] in d.description
+    finally:
+        assert stop(proc) == 0, output(proc)
+        os.unlink(f.name)
+
+
+def test_invalid_start_values_end_the_node_with_one_line_naming_the_parameter(probe):
+    cases = [('k4:=1.0', 'k4 must be in (0, 1), got 1.0'), ('k1:=0.5', 'k1'),
+             ('k4:=1.5', 'k4'), ('tau1:=-3.0', 'tau1'), ('tau1:=3', 'tau1: must be of type'),
+             ('h:=0.0', 'h'), ('lambda_max:=0.5', 'lambda_max must be > 1'),
+             ('observer_substeps:=5000', 'observer_substeps')]
+    procs = [(start_node(CONTROLLER, '-p', arg), text) for arg, text in cases]
+    try:
+        for proc, text in procs:
+            assert proc.wait(60) == 2, output(proc)
+            lines = output(proc).strip().splitlines()
+            assert len(lines) == 1 and lines[0].startswith('controller_node: error: '), lines
+            assert text in lines[0]
+    finally:
+        for proc, _ in procs:
+            stop(proc, signal.SIGKILL, timeout=5.0)
+
+
+def test_run_time_values_that_cannot_be_built_are_rejected_and_the_node_keeps_running(probe):
+    proc = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    try:
+        fake = FakePlant(probe)
+        assert wait_for_text(proc, 'ready'), output(proc)
+        bad = _set(probe, k1=1e6)[0]          # inside no range: the core's rule says why
+        assert not bad.successful and 'k1' in bad.reason
+        bad = _set(probe, sigma=1e300)[0]     # valid alone, but sigma^3 overflows
+        assert not bad.successful and bad.reason.startswith('sigma rejected: OverflowError')
+        assert not _set(probe, h=0.001)[0].successful                  # read-only
+        got = _drive(proc, fake, [0.0, 1.0])
+        ref = make_controller('smc_ineso', plant=load_params(None))
+        assert got == [ref.update(40.0, y, H) for y in (0.0, 1.0)]
+    finally:
+        assert stop(proc) == 0, output(proc)
+
+
+def test_restarts_corrupted_and_huge_measurements_do_not_stop_the_loop(probe):
+    proc = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    try:
+        fake = FakePlant(probe)
+        assert wait_for_text(proc, 'ready'), output(proc)
+        fake.connect()
+        fake.sp.publish(SpeedSetpoint(step=0, speed=40.0, source='test'))
+        assert wait_for_text(proc, 'x_d = 40.000 rad/s'), output(proc)
+        ref = make_controller('smc_ineso', plant=load_params(None))
+        for k in range(3):
+            fake.measure(k, float(k), epoch=11)
+            assert fake.answer(k).current == ref.update(40.0, float(k), H)
+        fake.measure(2 ** 64 - 1, 3.0, t=3 * H, epoch=11)     # corrupted step
+        fake.measure(3, 3.0, epoch=11, sec=2 ** 31 - 1)        # corrupted stamp
+        fake.measure(3, 3.0, epoch=11)
+        assert fake.answer(3).current == ref.update(40.0, 3.0, H)
+        fake.measure(4, 1e308, epoch=11)                      # held
+        assert fake.answer(4).current == ref.current
+        fake.measure(5, 1e6, epoch=11)                        # implausible: held
+        assert fake.answer(5).current == ref.current
+        # a new plant session: the controller starts afresh at once
+        fake.measure(0, 7.0, epoch=12)
+        cmd = fake.answer(0, count=2)
+        assert cmd.epoch == 12
+        assert cmd.current == make_controller('smc_ineso', plant=load_params(None)).update(
+            40.0, 7.0, H)
+        assert not any(c.step == 2 ** 64 - 1 for c in fake.cmds)
+    finally:
+        code = stop(proc)
+    text = output(proc)
+    assert code == 0, text
+    assert "'jumps': 2" in text and "'rejected': 2" in text and "'restarts': 1" in text
+    assert 'epoch 11 -> 12' in text
+
+
+def test_a_plant_with_another_period_is_refused_until_the_period_matches(probe):
+    proc = start_node(CONTROLLER, '-p', 'h:=0.001')
+    try:
+        fake = FakePlant(probe)
+        status = probe.create_publisher(PlantStatus, ros_common.STATUS_TOPIC,
+                                        ros_common.latched_qos())
+        assert wait_for_text(proc, 'ready, h = 0.001 s'), output(proc)
+        fake.connect()
+        assert probe.spin_until(lambda: status.get_subscription_count() >= 1)
+        status.publish(PlantStatus(epoch=5, period=0.002))
+        assert wait_for_text(proc, 'period 0.002 s but this controller is designed for '
+                                   'h = 0.001 s'), output(proc)
+        fake.measure(0, 1.0, epoch=5, h=0.001)                 # refused: no answer
+        status.publish(PlantStatus(epoch=5, period=0.001))
+        assert wait_for_text(proc, 'matches h again'), output(proc)
+        fake.measure(1, 1.0, epoch=5, h=0.001)
+        fake.answer(1)
+        assert not any(c.step == 0 for c in fake.cmds)         # sent before step 1's, if any
+    finally:
+        code = stop(proc)
+    text = output(proc)
+    assert code == 0, text
+    assert "'refused': 1" in text
+
+
+def test_a_restarted_plant_is_answered_at_once_and_runs_to_its_end(probe):
+    ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    status = probe.collect(PlantStatus, ros_common.STATUS_TOPIC, ros_common.latched_qos())
+    plants = [start_node(PLANT, '-p', 'scenario:=step', '-p', 'min_subscribers:=1')]
+    try:
+        assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_FINISHED
+                                            for s in status), timeout=120.0), output(ctrl)
+        first = status[-1].epoch
+        stop(plants[0], signal.SIGKILL)            # a new plant under the running controller
+        plants.append(start_node(PLANT, '-p', 'scenario:=step', '-p', 'min_subscribers:=1'))
+        assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_FINISHED
+                                            and s.epoch != first for s in status),
+                                timeout=120.0), output(plants[1]) + output(ctrl)
+        done = [s for s in status if s.state == PlantStatus.STATE_FINISHED][-1]
+        assert done.step == done.total_steps == 1000
+    finally:
+        codes = [stop(p) for p in plants] + [stop(ctrl)]
+    text = output(ctrl)
+    assert codes[1:] == [0, 0], text
+    assert 'controller reset: the plant session changed' in text
+    assert "'restarts': 1" in text

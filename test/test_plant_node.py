@@ -2,12 +2,15 @@
 
 import math
 import signal
+import subprocess
+import time
 
 from graph import output
 from graph import start_node
 from graph import stop
 from graph import wait_for_text
 import pytest
+import rclpy
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import PlantTruth
 from roofbolter_msgs.msg import RotationMeasurement
@@ -19,6 +22,15 @@ from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 
 PLANT = 'roofbolter_plant.plant_node'
+
+
+def _exit_code(proc, timeout=60.0):
+    """Wait for a node that should exit by itself; stop it (and return None) if it does not."""
+    try:
+        return proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        stop(proc)
+        return None
 
 
 class Driver:
@@ -35,8 +47,12 @@ class Driver:
                                        ros_common.latched_qos())
         self.pub = probe.create_publisher(ValveCommand, ros_common.COMMAND_TOPIC, data)
 
-    def command(self, step, current):
-        self.pub.publish(ValveCommand(step=step, current=current))
+    def command(self, step, current, epoch=None):
+        """Answer ``step``; the epoch is the plant's (from its measurements) unless given."""
+        if epoch is None:
+            assert self.probe.spin_until(lambda: self.meas), 'no measurement yet'
+            epoch = self.meas[-1].epoch
+        self.pub.publish(ValveCommand(epoch=epoch, step=step, current=current))
 
     def wait_measurement(self, step, timeout=20.0):
         ok = self.probe.spin_until(lambda: any(m.step == step for m in self.meas), timeout)
@@ -132,7 +148,7 @@ def test_bad_scenario_is_refused_at_start_with_the_field_named(tmp_path, probe):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(open(Scenario.load('step').source).read().replace('period:', 'periodx:'))
     proc = start_node(PLANT, '-p', 'scenario:=%s' % bad)
-    assert proc.wait(30) == 2
+    assert _exit_code(proc) == 2, output(proc)
     text = output(proc)
     assert 'plant_node: error:' in text
     assert 'period' in text
@@ -165,6 +181,226 @@ def test_a_user_setpoint_overrides_the_schedule(probe):
 
 def test_an_invalid_mode_is_refused_with_the_parameter_named(probe):
     proc = start_node(PLANT, '-p', 'mode:=fast')
-    assert proc.wait(30) == 2
+    assert _exit_code(proc) == 2, output(proc)
     text = output(proc)
     assert "plant_node: error: mode: must be one of ('lockstep', 'realtime'), got 'fast'" in text
+
+
+@pytest.mark.parametrize('args, name', [
+    (['-p', 'seed:=-5'], 'seed'),
+    (['-p', 'seed:=abc'], 'seed'),
+    (['-p', 'seed:=1.5'], 'seed'),
+    (['-p', 'min_subscribers:=1000'], 'min_subscribers'),
+    (['-p', 'start_delay:=-1.0'], 'start_delay'),
+    (['-p', 'start_delay:=1'], 'start_delay'),
+    (['-p', 'command_timeout_periods:=0'], 'command_timeout_periods'),
+    (['-p', 'resend_after:=.inf'], 'resend_after'),
+    (['-p', 'exit_delay:=.nan'], 'exit_delay'),
+    (['-p', 'mode:=5'], 'mode'),
+    (['-p', 'mode:=fast'], 'mode'),
+    (['-p', 'scenario:=/nonexistent/x.yaml'], 'scenario'),
+    (['params-file', 'plant:\n  ros__parameters:\n    seed: -7\n'], 'seed'),
+    (['params-file', 'plant:\n  ros__parameters:\n    seed: [1\n'], 'params file'),
+])
+def test_a_refused_start_parameter_exits_2_with_one_line_naming_it(tmp_path, probe, args,
+                                                                   name):
+    if args[0] == 'params-file':
+        path = tmp_path / 'params.yaml'
+        path.write_text(args[1])
+        args = ['--params-file', str(path)]
+    proc = start_node(PLANT, *args)
+    assert _exit_code(proc) == 2, output(proc)
+    text = output(proc)
+    errors = [line for line in text.splitlines() if line.startswith('plant_node: error:')]
+    assert len(errors) == 1, text
+    assert errors[0].startswith('plant_node: error: %s' % name) or name in errors[0], text
+    assert 'Traceback' not in text
+
+
+def _scenario_text(**changes):
+    """Return the packaged step scenario as YAML text, top-level values replaced by text."""
+    lines = open(Scenario.load('step').source).read().splitlines()
+    out = []
+    for line in lines:
+        key = line.split(':', 1)[0]
+        out.append('%s: %s' % (key, changes.pop(key)) if key in changes else line)
+    return '\n'.join(out + ['%s: %s' % kv for kv in changes.items()]) + '\n'
+
+
+@pytest.mark.parametrize('kind, field', [
+    ('binary', 'UTF-8'),
+    ('nested', 'nested'),
+    ('huge', 'too large'),
+    ('duration', 'duration'),
+    ('period', 'period'),
+    ('infinite', 'duration'),
+    ('long_int', 'integer longer'),
+    ('overflow_override', 'hydraulics_overrides.beta'),
+])
+def test_a_bad_scenario_file_exits_2_naming_the_file_and_field(tmp_path, probe, kind, field):
+    path = tmp_path / ('%s.yaml' % kind)
+    if kind == 'binary':
+        path.write_bytes(bytes(range(128, 256)) * 64)
+    elif kind == 'nested':
+        path.write_text('strata: ' + '[' * 100000 + ']' * 100000 + '\n')
+    elif kind == 'huge':
+        with open(path, 'w') as f:     # 50 MB of valid YAML: a scenario and a long comment
+            f.write(_scenario_text())
+            chunk = '# ' + 'x' * 97 + '\n'
+            for _ in range(50 * 10**6 // len(chunk)):
+                f.write(chunk)
+    else:
+        changes = {'duration': {'duration': '1e300'}, 'period': {'period': '1e-300'},
+                   'infinite': {'duration': '1e400'}, 'long_int': {'seed': '7' * 5000},
+                   'overflow_override': {'hydraulics_overrides': '{beta: 1.0e300}'}}[kind]
+        path.write_text(_scenario_text(**changes))
+    proc = start_node(PLANT, '-p', 'scenario:=%s' % path)
+    assert _exit_code(proc) == 2, output(proc)[-2000:]
+    text = output(proc)
+    assert 'Traceback' not in text
+    errors = [line for line in text.splitlines() if line.startswith('plant_node: error:')]
+    assert len(errors) == 1, text
+    assert field in errors[0] and str(path) in errors[0], errors[0]
+
+
+def test_lockstep_plant_ignores_commands_of_another_epoch(probe):
+    proc = start_node(PLANT, '-p', 'scenario:=step', '-p', 'start_delay:=0.2')
+    try:
+        drv = Driver(probe)
+        m = drv.wait_measurement(0)
+        assert m.epoch > 0
+        drv.command(0, 0.5, epoch=m.epoch - 1)
+        drv.command(0, 0.5, epoch=0)
+        assert not probe.spin_until(lambda: any(x.step == 1 for x in drv.meas), timeout=0.5)
+        drv.command(0, 0.5)
+        assert drv.wait_measurement(1).epoch == m.epoch
+        assert drv.truth_of(1).current == 0.5
+        assert probe.spin_until(lambda: drv.status and drv.status[-1].epoch == m.epoch)
+    finally:
+        code = stop(proc)
+    assert code == 0, output(proc)
+    assert output(proc).count('stale valve command') == 1
+
+
+def test_realtime_plant_applies_no_stale_command_and_counts_messages(probe):
+    # a window of 100000 periods: the one good command is applied however late it arrives
+    # (the realistic scenario, 484 s, runs on while the test reads the periodic status)
+    proc = start_node(PLANT, '-p', 'scenario:=realistic', '-p', 'mode:=realtime',
+                      '-p', 'start_delay:=0.0', '-p', 'command_timeout_periods:=100000')
+    try:
+        drv = Driver(probe)
+        m = drv.wait_measurement(0)
+        drv.command(m.step, 0.7)
+        assert probe.spin_until(lambda: any(t.current == 0.7 for t in drv.truth))
+        bad = 0
+        k = drv.meas[-1].step
+        for i in range(20):                            # one burst: one episode, one warning
+            drv.command(k + i, 0.9, epoch=m.epoch + 1)    # another plant session
+            drv.command(2**64 - 1 - i, 0.9)               # a step the plant has not reached
+            drv.command(k + 100000 + i, math.nan)         # a future step: stale, not NaN
+            bad += 3
+        assert probe.spin_until(lambda: drv.status[-1].stale_commands >= bad, timeout=60)
+        last = drv.status[-1]
+        assert last.stale_commands == bad
+        assert last.rejected_commands == 0
+        assert not any(t.current == 0.9 for t in drv.truth)
+        # the good command is held to the end (zero-order hold) and fed the watchdog
+        assert drv.truth[-1].current == 0.7 and last.timeouts == 0
+    finally:
+        code = stop(proc, signal.SIGTERM)
+    text = output(proc)
+    assert code == 0, text
+    assert text.count('stale valve command') == 1
+
+
+CONTROLLER = 'roofbolter_control.controller_node'
+
+
+def _graph_plant(mode):
+    # the realistic scenario (484 s) does not end during the test
+    return start_node(PLANT, '-p', 'scenario:=realistic', '-p', 'mode:=%s' % mode,
+                      '-p', 'start_delay:=0.2')
+
+
+def _drain(probe, *boxes, quiet=0.5):
+    """Spin until no message has arrived in ``boxes`` for ``quiet`` s (a wait, no assert)."""
+    count, since = None, time.monotonic()
+    while time.monotonic() - since < quiet:
+        if sum(len(b) for b in boxes) != count:
+            count, since = sum(len(b) for b in boxes), time.monotonic()
+        rclpy.spin_once(probe, timeout_sec=0.05)
+
+
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_a_restarted_plant_is_answered_by_the_running_controller(probe, mode):
+    ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    plant = _graph_plant(mode)
+    try:
+        data = ros_common.data_qos()
+        meas = probe.collect(RotationMeasurement, ros_common.MEASUREMENT_TOPIC, data)
+        truth = probe.collect(PlantTruth, ros_common.TRUTH_TOPIC, data)
+        first_run = 3000
+        assert probe.spin_until(lambda: meas and meas[-1].step >= first_run, timeout=120), \
+            output(plant) + output(ctrl)
+        old_epoch = meas[-1].epoch
+        assert any(t.current != 0.0 for t in truth)     # the controller drove the valve
+        assert stop(plant) == 0, output(plant)
+        _drain(probe, meas, truth)
+        meas.clear()
+        truth.clear()
+        plant = _graph_plant(mode)
+        # the new session (new epoch, steps from 0 again) is answered: in lockstep it steps
+        # on, in real time the controller's currents reach the valve long before the new
+        # plant's step passes the old one (the old controller ignored steps <= 3000)
+        assert probe.spin_until(lambda: any(m.epoch != old_epoch and m.step >= 300
+                                            for m in meas), timeout=120), \
+            output(plant) + output(ctrl)
+        assert probe.spin_until(lambda: any(t.current != 0.0 for t in truth), timeout=60)
+        first_driven = min(t.step for t in truth if t.current != 0.0)
+        assert first_driven < first_run // 2, first_driven
+    finally:
+        code = stop(plant)
+        ctrl_code = stop(ctrl)
+    assert code == 0, output(plant)
+    assert ctrl_code == 0, output(ctrl)
+
+
+def test_realtime_plant_does_not_apply_the_commands_a_stopped_controller_queued(probe):
+    ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    plant = _graph_plant('realtime')
+    try:
+        data = ros_common.data_qos()
+        truth = probe.collect(PlantTruth, ros_common.TRUTH_TOPIC, data)
+        cmds = probe.collect(ValveCommand, ros_common.COMMAND_TOPIC, data)
+        status = probe.collect(PlantStatus, ros_common.STATUS_TOPIC, ros_common.latched_qos())
+        assert probe.spin_until(lambda: any(t.current != 0.0 for t in truth), timeout=120)
+        ctrl.send_signal(signal.SIGSTOP)
+        stopped_at = truth[-1].step
+        # 500 plant steps without the controller (1 s at h = 2 ms)
+        assert probe.spin_until(lambda: truth[-1].step >= stopped_at + 500, timeout=120)
+        ctrl.send_signal(signal.SIGCONT)
+        resumed_at = truth[-1].step
+        assert probe.spin_until(lambda: truth[-1].step >= resumed_at + 1000, timeout=120)
+        # every command the valve got answers one of the last 5 steps before it was applied
+        # (truth k + 1 carries the current integrated over step k)
+        # (only currents that one command carried: a limit value such as i_max is ambiguous)
+        by_current = {}
+        for c in cmds:
+            by_current.setdefault(c.current, []).append(c.step)
+        checked = 0
+        for t in truth:
+            k = t.step - 1
+            steps = by_current.get(t.current, [])
+            if t.current != 0.0 and len(steps) == 1:
+                checked += 1
+                assert k - 5 < steps[0] <= k, (t.step, t.current, steps, resumed_at)
+        assert checked >= 1         # not vacuous (under load few commands are in time)
+        assert probe.spin_until(lambda: status and status[-1].step > resumed_at + 500,
+                                timeout=60)
+        assert status[-1].stale_commands > 0 and status[-1].timeouts >= 1
+    finally:
+        ctrl.send_signal(signal.SIGCONT)
+        code = stop(plant)
+        ctrl_code = stop(ctrl)
+    assert code == 0, output(plant)
+    assert ctrl_code == 0, output(ctrl)

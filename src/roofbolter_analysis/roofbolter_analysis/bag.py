@@ -38,6 +38,7 @@ or types in metadata.yaml that disagree with the .mcap, a foreign file (not MCAP
 itself, so reading needs no sourced ROS workspace.
 """
 
+import contextlib
 from dataclasses import dataclass
 from dataclasses import field
 import os
@@ -49,6 +50,8 @@ from . import mcap_io
 from . import msgdefs
 
 METADATA_FILE = 'metadata.yaml'
+RESERVE_FILE = '.reserve'
+"""Space a recording keeps free for its summary (see `BagWriter`); not part of the bag."""
 METADATA_VERSION = 9
 ROS_DISTRO = 'jazzy'
 _INFINITE_NS = 9223372036854775807
@@ -57,6 +60,10 @@ _TOP = 'rosbag2_bagfile_information'
 
 class BagError(Exception):
     """A bag that cannot be written or read: the message names what is missing or wrong."""
+
+
+def _os_text(exc):
+    return f'{exc.filename}: {exc.strerror}' if exc.filename and exc.strerror else str(exc)
 
 
 # -- QoS ----------------------------------------------------------------------------------
@@ -215,9 +222,13 @@ class BagWriter:
     :param chunk_size: uncompressed chunk size limit (bytes), rosbag2's default 768 KiB.
     :param flush_interval: a chunk older than this is written to disk (s); this bounds what a
         hard kill can lose.  None: only full chunks are written.
+    :param reserve: bytes kept free for the summary and metadata.yaml (a file
+        `RESERVE_FILE` in the bag directory, removed at `close`): when the disk fills up,
+        `close` still writes the summary of what is on disk.  0: none.
     """
 
-    def __init__(self, path, compression=None, *, chunk_size=768 * 1024, flush_interval=0.5):
+    def __init__(self, path, compression=None, *, chunk_size=768 * 1024, flush_interval=0.5,
+                 reserve=0):
         self.path = Path(path)
         if self.path.exists():
             if not self.path.is_dir():
@@ -246,6 +257,15 @@ class BagWriter:
         self._topics = {}
         self._custom_data = {}
         self._closed = False
+        self._reserve = None
+        if reserve:
+            self._reserve = self.path / RESERVE_FILE
+            try:
+                with open(self._reserve, 'wb') as f:
+                    f.write(bytes(int(reserve)))
+            except OSError as exc:
+                self._mcap.abort()
+                raise BagError(f'cannot create bag {self.path}: {_os_text(exc)}') from None
 
     def add_topic(self, topic, msgtype, qos_profiles='', *, msgdef=None, type_hash=None,
                   serialization_format='cdr'):
@@ -302,19 +322,37 @@ class BagWriter:
         if timestamp_ns < 0:
             raise ValueError(f'negative timestamp {timestamp_ns} ns on {handle.name}')
         handle.count += 1
-        self._mcap.add_message(handle.channel_id, timestamp_ns,
-                               timestamp_ns if publish_time_ns is None else publish_time_ns,
-                               cdr_bytes, handle.count)
+        try:
+            self._mcap.add_message(handle.channel_id, timestamp_ns,
+                                   timestamp_ns if publish_time_ns is None else publish_time_ns,
+                                   cdr_bytes, handle.count)
+        except OSError:
+            self._sync_counts()
+            raise
+
+    def _sync_counts(self):
+        """After a failed chunk write (disk full): count only what the file holds."""
+        counts = self._mcap.channel_counts
+        for t in self._topics.values():
+            t.count = counts.get(t.channel_id, 0)
 
     def flush(self):
         """Write the open chunk to disk now."""
         if not self._closed:
-            self._mcap.flush()
+            try:
+                self._mcap.flush()
+            except OSError:
+                self._sync_counts()
+                raise
 
     def flush_if_due(self):
         """Write the open chunk if it is older than `flush_interval` (for an idle timer)."""
         if not self._closed:
-            self._mcap.flush_if_due()
+            try:
+                self._mcap.flush_if_due()
+            except OSError:
+                self._sync_counts()
+                raise
 
     def set_custom_data(self, key, value):
         """Store a string key/value in metadata.yaml's custom_data."""
@@ -343,7 +381,8 @@ class BagWriter:
         """
         if self._closed:
             return self.path / METADATA_FILE
-        self._mcap.flush()
+        self.release_reserve()
+        self.flush()
         inner = _metadata_dict(
             [(self.file_name, self._mcap.start_time, self._mcap.end_time,
               self._mcap.message_count)],
@@ -355,6 +394,19 @@ class BagWriter:
         self._mcap.close()
         self._closed = True
         return _write_metadata_file(self.path, inner)
+
+    def release_reserve(self):
+        """Free the reserved space (see `reserve`), e.g. after a write failed: disk full."""
+        if self._reserve is not None:
+            with contextlib.suppress(OSError):
+                self._reserve.unlink()
+            self._reserve = None
+
+    def abort(self):
+        """Close the .mcap without its summary (it stays recoverable with `recover_bag`)."""
+        if not self._closed:
+            self._mcap.abort()
+            self._closed = True
 
     def _check_open(self):
         if self._closed:
@@ -899,6 +951,8 @@ def recover_bag(path, keep_damaged=True):
     if not bagdir.is_dir():
         raise BagError(f'{bagdir} does not exist')
     report = RecoveryReport(path=bagdir)
+    with contextlib.suppress(OSError):
+        (bagdir / RESERVE_FILE).unlink()     # the reserve of a recording cut by a kill
     old_meta = None
     meta_problem = None
     if (bagdir / METADATA_FILE).exists():
@@ -934,6 +988,9 @@ def recover_bag(path, keep_damaged=True):
         meta_problem = str(exc)
     if info is None:
         info = _rebuild_metadata(bagdir, names, old_meta)
+        custom = _recount_loss(bagdir, info.custom_data)
+        if custom != info.custom_data:
+            info = _rebuild_metadata(bagdir, names, {'custom_data': custom})
         report.metadata_rebuilt = True
         if meta_problem:
             report.reasons.append(meta_problem)
@@ -942,6 +999,26 @@ def recover_bag(path, keep_damaged=True):
     report.recovered_messages = info.message_count
     report.topic_counts = {t.name: t.message_count for t in info.topics.values()}
     return report
+
+
+def _recount_loss(bagdir, custom):
+    """Return custom_data with the loss account recounted from the messages of the bag.
+
+    A recording cut by a kill never wrote its account; one it did write is kept where it
+    counts more (per topic, the larger of the two missing counts; its lost counts).
+    """
+    import json
+    from . import loss as lossmod
+    old = lossmod.bag_loss(custom)
+    fresh = lossmod.tally_bag(bagdir).custom_data(old['lost'], old['write_error'])
+    missing = json.loads(fresh[lossmod.MISSING_KEY])
+    for topic, count in old['missing'].items():
+        missing[topic] = max(count, missing.get(topic, 0))
+    fresh[lossmod.MISSING_KEY] = json.dumps(missing)
+    merged = dict(custom or {})
+    merged.update(fresh)
+    merged['recovered'] = 'true'
+    return merged
 
 
 def _rebuild_metadata(bagdir, names, old_meta):

@@ -3,7 +3,9 @@
     python -m roofbolter_analysis.bench_graph lockstep [--scenario default] [--pingpong 5000]
     python -m roofbolter_analysis.bench_graph realtime [--scenario default]
 
-``lockstep``: runs the scenario through plant, controller and recorder in lockstep mode and
+``lockstep``: runs the scenario through plant, controller and recorder in lockstep mode (with
+the plant's flow control: it waits for its subscribers' acknowledgements every
+``roofbolter_plant.flow.FLOW_EVERY`` steps; the waits and their total time are printed) and
 reports the stepping rate (steps/s while RUNNING, from the wall-clock receive times the
 recorder stores as MCAP publish times of the measurements), the real-time factor (simulated
 seconds per wall second), and, in the same ROS domain right after, the round-trip rate of a
@@ -17,6 +19,8 @@ of each tick) minus h, as median and 99th percentile of the absolute value (s).
 """
 
 import argparse
+import os
+import re
 import sys
 import tempfile
 
@@ -45,6 +49,11 @@ def bench_lockstep(scenario='default', controller='smc_ineso', count=5000):
         if not result['completed']:
             raise RuntimeError('the lockstep run did not complete')
         recv, stamps = _measurement_times(result['bag'])
+        with open(os.path.join(result['run_dir'], 'plant.log')) as f:
+            found = re.search(r'flow control: (\d+) waits for acknowledgements \(every (\d+) '
+                              r'steps\), ([0-9.]+) s', f.read())
+        waits, every, waited = ((int(found[1]), int(found[2]), float(found[3])) if found
+                                else (0, 0, 0.0))
         wall = recv[-1] - recv[0]
         steps = len(recv) - 1
         with launcher.reserve_domain() as domain:
@@ -52,7 +61,8 @@ def bench_lockstep(scenario='default', controller='smc_ineso', count=5000):
     rate = steps / wall
     return {'steps': steps, 'wall': wall, 'rate': rate,
             'rtf': (stamps[-1] - stamps[0]) / wall, 'pingpong': rate_pp,
-            'ratio': rate / rate_pp, 'total_elapsed': result['elapsed']}
+            'ratio': rate / rate_pp, 'total_elapsed': result['elapsed'],
+            'flow_waits': waits, 'flow_every': every, 'flow_waited': waited}
 
 
 def bench_realtime(scenario='default', controller='smc_ineso'):
@@ -83,8 +93,11 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.which in ('lockstep', 'all'):
         r = bench_lockstep(args.scenario, args.controller, args.pingpong)
-        print('lockstep %s/%s: %d steps in %.2f s wall = %.0f steps/s, real-time factor %.2f'
-              % (args.scenario, args.controller, r['steps'], r['wall'], r['rate'], r['rtf']))
+        print('lockstep %s/%s with flow control: %d steps in %.2f s wall = %.0f steps/s, '
+              'real-time factor %.2f' % (args.scenario, args.controller, r['steps'], r['wall'],
+                                         r['rate'], r['rtf']))
+        print('flow control: %d waits for acknowledgements (every %d steps), %.3f s in all'
+              % (r['flow_waits'], r['flow_every'], r['flow_waited']))
         print('bare rclpy ping-pong: %.0f round trips/s; lockstep / ping-pong = %.0f%%'
               % (r['pingpong'], 100 * r['ratio']))
         print('whole run incl. start-up, drain and shut-down: %.1f s' % r['total_elapsed'])

@@ -12,33 +12,53 @@ What it does, in order:
    never hear each other;
 2. starts the recorder, the controller and the plant as separate processes, each in its own
    process group (so a Ctrl-C reaches the launcher only and the stop order stays ours); the
-   plant waits for both subscribers of its measurement before step 0;
+   plant waits for both subscribers of its measurement before step 0; the controller gets
+   the scenario's period as ``-p h:=<period>`` and the ``--set`` values, typed by the YAML 1.2
+   rules of the scenario files (``k=1e-3`` is the float 0.001);
 3. follows the plant's status (a progress bar on a terminal) until the recorder, which stops
-   by itself once the plant reports FINISHED and the topics went quiet, has closed the bag;
+   by itself once the plant reported FINISHED and it holds every step (or the topics went
+   quiet), has closed the bag;
 4. stops the plant and the controller (SIGINT, then SIGKILL after a grace period: no
-   orphans), scores the bag, prints the table of the eight indices and where the bag and
-   the plots are.
+   orphans), decides from facts that cannot race whether the run is complete, scores the
+   bag, prints the table of the eight indices and where the bag and the plots are.
+
+Complete means: not interrupted, every node exited with status 0, the bag is readable, its
+last PlantStatus is ``PlantStatus.STATE_FINISHED`` at the scenario's last step, and the
+recorder's loss account (``loss`` module) shows every per-step topic with every step
+0..total_steps (``total_steps + 1`` messages each). A run that finished but lost messages is
+scored anyway: its table says INCOMPLETE with the count, and the exit status is 1.
 
 The run directory also holds ``parameters.yaml`` (scenario, plant and the controller's gains
-as the node builds them, with the ``--set`` overrides) and each node's log.
+as the node builds them, with ``h`` and the ``--set`` overrides) and each node's log.
 
-Ctrl-C (or SIGTERM) at any moment stops the plant and the controller first and the recorder
-last (the signal only sets a flag that the wait loop polls), so the bag is complete and
-readable for what ran. The exit status is 0 when the scenario ran to its end and the bag was
-scored, 1 when it did not (interrupted, a node failed, time out), 2 for bad arguments.
+Ctrl-C (or SIGTERM) at any moment, from the first line of ``main`` on, stops the plant and
+the controller first and the recorder last (the signal only sets a flag that every stage
+checks), so the bag is complete and readable for what ran. An OS error on the output
+directory (disk full) is one line naming the file and the error. The exit status is 0 when
+the scenario ran to its end with nothing lost and the bag was scored, 1 when it did not
+(interrupted, a node failed, loss, time out, disk full), 2 for bad arguments.
 """
 
-import argparse
-import contextlib
-import fcntl
-import os
 import signal
-import subprocess
-import sys
-import tempfile
-import time
 
-import yaml
+_EARLY = []
+"""Signals caught before :func:`main` installed its handlers (``python -m`` start-up)."""
+if __name__ == '__main__':
+    # python -m roofbolter_analysis.launcher: a Ctrl-C during the imports below stops the run
+    # too (also when the shell started us with SIGINT ignored, as for a background job)
+    for _sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(_sig, lambda signum, frame: _EARLY.append(signum))
+
+import argparse  # noqa: E402, I100 (the early handlers come first)
+import collections  # noqa: E402
+import contextlib  # noqa: E402
+import fcntl  # noqa: E402
+import os  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
 
 DOMAIN_RANGE = range(1, 102)
 """ROS domain ids the launcher picks from (the ids safe with default ports)."""
@@ -92,6 +112,8 @@ def ros_env(domain, base=None):
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_LOCALHOST_ONLY', None)
     env['PYTHONUNBUFFERED'] = '1'
+    from roofbolter_plant import flow
+    flow.use_profile(env)          # prompt acknowledgements for the lockstep flow control
     return env
 
 
@@ -100,41 +122,85 @@ def node_command(module, args=()):
     return [sys.executable, '-m', module] + list(args)
 
 
+def _stop_with_parent():
+    """In the child, before exec: get SIGTERM when the launcher dies (even by SIGKILL).
+
+    Linux ``prctl(PR_SET_PDEATHSIG)``; elsewhere nothing (the launcher's own stop still
+    applies). The node then stops as on any SIGTERM: bag closed, publishers flushed.
+    """
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)   # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 class Child:
-    """A node process in its own process group, with its output in a log file."""
+    """A node process in its own process group, with its output in a log file.
+
+    The last lines of its stderr are also kept in memory (``errors``), read by a thread: on a
+    full disk the log file cannot hold them, and the launcher still names the cause.
+    """
 
     def __init__(self, name, cmd, env, logdir):
         self.name = name
         self.log_path = os.path.join(logdir, name + '.log')
         self._log = open(self.log_path, 'wb')
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        self.errors = collections.deque(maxlen=40)
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.PIPE,
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=_stop_with_parent)
+        self._reader = threading.Thread(target=self._read_errors, daemon=True)
+        self._reader.start()
+
+    def _read_errors(self):
+        for line in self.proc.stderr:
+            self.errors.append(line.decode(errors='replace').rstrip('\n'))
+            with contextlib.suppress(OSError, ValueError):
+                self._log.write(line)
+                self._log.flush()
 
     def poll(self):
         return self.proc.poll()
 
+    def signal(self, signum):
+        """Send ``signum`` to the child's process group (if it still runs)."""
+        if self.proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.proc.pid, signum)
+
     def stop(self, grace=GRACE):
         """SIGINT, then SIGKILL after ``grace`` s; returns the exit code."""
         if self.proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(self.proc.pid, signal.SIGINT)
+            self.signal(signal.SIGINT)
             try:
                 self.proc.wait(grace)
             except subprocess.TimeoutExpired:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(self.proc.pid, signal.SIGKILL)
+                self.signal(signal.SIGKILL)
                 self.proc.wait()
-        self._log.close()
+        self._reader.join(grace)
+        with contextlib.suppress(OSError):
+            self._log.close()
         return self.proc.returncode
 
+    def error_line(self, prefix):
+        """Return the last stderr line starting with ``prefix`` (without it), or None."""
+        for line in reversed(self.errors):
+            if line.startswith(prefix):
+                return line[len(prefix):].strip()
+        return None
+
     def tail(self, lines=15):
-        with open(self.log_path, 'rb') as f:
-            return b''.join(f.readlines()[-lines:]).decode(errors='replace')
+        try:
+            with open(self.log_path, 'rb') as f:
+                return b''.join(f.readlines()[-lines:]).decode(errors='replace')
+        except OSError:
+            return '\n'.join(list(self.errors)[-lines:])
 
 
 class _StopFlag:
     """
-    Set by SIGINT/SIGTERM; the wait loop sees it within 0.1 s.
+    Set by SIGINT/SIGTERM; every stage of :func:`run` checks it (the wait loop every 0.1 s).
 
     A flag rather than an exception, so nothing is raised inside rclpy or subprocess code.
     """
@@ -144,6 +210,14 @@ class _StopFlag:
 
     def raise_flag(self, signum, frame=None):
         self.name = signal.Signals(signum).name
+
+    def install(self):
+        """Make SIGINT and SIGTERM set this flag; return the previous handlers."""
+        return {s: signal.signal(s, self.raise_flag) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
+class Interrupted(LaunchError):
+    """The run was stopped by a signal before it started its nodes."""
 
 
 class Progress:
@@ -185,6 +259,8 @@ def _status_reader(domain):
     latest = {}
 
     def on_status(msg):
+        if msg.state == PlantStatus.STATE_FINISHED:
+            latest['finished'] = True      # for the progress bar and the drain limit only
         latest['state'] = msg.state
         latest['step'] = msg.step
         latest['total'] = msg.total_steps
@@ -195,65 +271,128 @@ def _status_reader(domain):
     return rclpy, node, latest
 
 
+STEP_TOPICS = ('/roofbolter/measured_speed', '/roofbolter/valve_command',
+               '/roofbolter/plant_truth', '/roofbolter/controller_state', '/clock')
+"""The per-step topics a complete bag holds total_steps + 1 messages of."""
+
+
+def _ros_arg(name, value):
+    """Format a typed ``--set`` value for ``-p name:=value`` (a float stays a float)."""
+    from roofbolter_control.controllers import INTEGER_PARAMS
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if name in INTEGER_PARAMS and isinstance(value, int):
+        return str(value)
+    if isinstance(value, (int, float)):
+        return repr(float(value))
+    return str(value)
+
+
+def typed_params(params):
+    """Type ``--set`` values (str) by the YAML 1.2 rules of the scenario files."""
+    from roofbolter_plant._yamlio import parse_value
+    from roofbolter_plant.errors import ParameterError
+    out = {}
+    for name, value in (params or {}).items():
+        if isinstance(value, str):
+            try:
+                value = parse_value(value)
+            except ValueError as exc:
+                raise ParameterError('--set %s: %s' % (name, exc), field=name) from None
+        out[name] = value
+    return out
+
+
+def _check(stop):
+    if stop.name is not None:
+        raise Interrupted('interrupted (%s) before the run started' % stop.name)
+
+
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
         params=None, preset='hydraulic', seed=None, timeout=None, quiet=False, plots=True,
-        fmt='markdown'):
+        fmt='markdown', stop=None):
     """
     Run a scenario through the node graph and score its bag.
 
-    Return a dict with ``completed`` (bool), ``bag``,
-    ``run_dir``, ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s),
-    ``steps`` and ``domain``. Raises :class:`LaunchError` when a node fails to start.
+    Return a dict with ``completed`` (bool, see the module docstring), ``bag``, ``run_dir``,
+    ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s), ``steps``,
+    ``domain``, ``status`` (the bag's last PlantStatus), ``loss`` (the bag's loss account,
+    ``loss.bag_loss``), ``problems`` (why it is not complete; empty when it is) and
+    ``interrupted`` (the signal's name) when stopped. ``stop`` is the flag the caller's
+    signal handlers set (default: handlers are installed for the call). Raises
+    :class:`LaunchError` when a node fails or the run times out, :class:`Interrupted` when
+    stopped before any node started, OSError when the run directory cannot be written.
     """
+    own = stop is None
+    stop = stop or _StopFlag()
+    old = stop.install() if own else {}
+    try:
+        return _run(controller, scenario, realtime, domain, out, params, preset, seed,
+                    timeout, quiet, plots, fmt, stop)
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
+         plots, fmt, stop):
     from roofbolter_plant.scenario import Scenario
 
     scen = Scenario.load(scenario)          # validate before starting anything
+    typed = typed_params(params)
+    _check(stop)
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = os.path.abspath(out or os.path.join('runs', '%s-%s-%d' % (stamp, controller,
                                                                         os.getpid())))
-    os.makedirs(run_dir, exist_ok=True)
     bag_path = os.path.join(run_dir, 'bag')
     mode = 'realtime' if realtime else 'lockstep'
     plant_args = ['--ros-args', '-p', 'scenario:=%s' % (scen.source or scenario),
                   '-p', 'mode:=%s' % mode, '-p', 'min_subscribers:=2']
     if seed is not None:
         plant_args += ['-p', 'seed:=%d' % seed]
+    # the controller's step size is the scenario's: one source for h
+    gains = dict(typed, h=float(scen.period))
     ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
                  '-p', 'plant_config:=%s' % scen.hydraulics]
-    for name, value in (params or {}).items():
-        ctrl_args += ['-p', '%s:=%s' % (name, value)]
+    for name, value in gains.items():
+        ctrl_args += ['-p', '%s:=%s' % (name, _ros_arg(name, value))]
     from roofbolter_analysis.compare import write_parameters
-    typed = {k: yaml.safe_load(str(v)) for k, v in (params or {}).items()}
+    os.makedirs(run_dir, exist_ok=True)
     write_parameters(os.path.join(run_dir, 'parameters.yaml'), scen, scen.params,
-                     [controller], preset, overrides=typed)
+                     [controller], preset, overrides=gains)
+    _check(stop)
     if timeout is None:
         per_step = scen.period if realtime else 0.02
         timeout = 60.0 + scen.total_steps * per_step
     result = {'completed': False, 'bag': bag_path, 'run_dir': run_dir, 'scores': None,
               'table': '', 'elapsed': 0.0, 'steps': 0, 'domain': None, 'mode': mode,
-              'controller': controller, 'scenario': scen.name}
-    stop = _StopFlag()
-    old = {s: signal.signal(s, stop.raise_flag) for s in (signal.SIGINT, signal.SIGTERM)}
+              'controller': controller, 'scenario': scen.name, 'status': None, 'loss': None,
+              'problems': [], 'total_steps': scen.total_steps}
     children = []
+    codes = {}
     monitor = None
     progress = Progress(not quiet)
     try:
         with reserve_domain(domain) as dom:
             result['domain'] = dom
             env = ros_env(dom)
+            _check(stop)
             recorder = Child('recorder', node_command('roofbolter_analysis.recorder_node',
                                                       ['-o', bag_path]), env, run_dir)
             children.append(recorder)
-            children.append(Child('controller',
-                                  node_command('roofbolter_control.controller_node', ctrl_args),
-                                  env, run_dir))
-            plant = Child('plant', node_command('roofbolter_plant.plant_node', plant_args),
-                          env, run_dir)
-            children.append(plant)
-            monitor = _status_reader(dom)
-            rclpy, mon, latest = monitor
+            if stop.name is None:
+                children.append(Child(
+                    'controller', node_command('roofbolter_control.controller_node',
+                                               ctrl_args), env, run_dir))
+            if stop.name is None:
+                children.append(Child('plant', node_command('roofbolter_plant.plant_node',
+                                                            plant_args), env, run_dir))
+            if stop.name is None:
+                monitor = _status_reader(dom)
             t0 = time.monotonic()
+            finished_seen = None
             while stop.name is None:
+                rclpy, mon, latest = monitor
                 rclpy.spin_once(mon, timeout_sec=0.1)
                 progress.show(latest.get('step', 0), latest.get('total', 0), t0)
                 for child in children:
@@ -263,15 +402,15 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
                                           'ended:\n%s' % (child.name, code, child.tail()))
                 if recorder.poll() is not None:
                     break
-                if time.monotonic() - t0 > timeout:
+                now = time.monotonic()
+                if latest.get('finished') and finished_seen is None:
+                    finished_seen = now
+                if finished_seen is not None and now - finished_seen > DRAIN_LIMIT:
+                    recorder.signal(signal.SIGINT)   # it closes the bag with what it has
+                if now - t0 > timeout:
                     raise LaunchError('time out after %.0f s (step %s of %s)'
                                       % (timeout, latest.get('step'), latest.get('total')))
             result['elapsed'] = time.monotonic() - t0
-            status = latest.get('msg')
-            result['steps'] = latest.get('step', 0)
-            result['completed'] = (stop.name is None and recorder.poll() == 0
-                                   and status is not None and latest.get('state') == 2)
-            result['status'] = status
     finally:
         if stop.name is not None:
             result['interrupted'] = stop.name
@@ -282,20 +421,80 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
         # wait for its acknowledgements)
         order = {'plant': 0, 'controller': 1, 'recorder': 2}
         for child in sorted(children, key=lambda c: order[c.name]):
-            child.stop()
+            codes[child.name] = child.stop()
         if monitor is not None:
             monitor[1].destroy_node()
             monitor[0].try_shutdown()
-        for s, handler in old.items():
-            signal.signal(s, handler)
-    if os.path.isdir(bag_path) and result['completed']:
-        _score(result, plots, fmt)
+    recorder_error = children[0].error_line('recorder: error:') if children else None
+    if recorder_error:
+        raise LaunchError('recorder: ' + recorder_error)
+    _judge(result, scen, codes)
+    if os.path.isdir(bag_path) and result['status'] is not None and stop.name is None:
+        _score(result, plots and stop.name is None, fmt)
+    if stop.name is not None:
+        result['interrupted'] = stop.name
+        result['completed'] = False
     return result
 
 
+DRAIN_LIMIT = 30.0
+"""After the monitor saw FINISHED, the recorder gets this long to stop by itself (s)."""
+
+
+def _judge(result, scen, codes):
+    """Decide ``completed`` from the facts: exit codes, the bag's last status and counts."""
+    from roofbolter_analysis import bag as bagmod
+    from roofbolter_analysis import loss as lossmod
+    from roofbolter_msgs.msg import PlantStatus
+    problems = result['problems']
+    if 'interrupted' in result:
+        problems.append('interrupted (%s)' % result['interrupted'])
+    for name in ('plant', 'controller', 'recorder'):
+        code = codes.get(name)
+        if code is None:
+            problems.append('%s was not started' % name)
+        elif code != 0:
+            problems.append('%s exited with status %d' % (name, code))
+    try:
+        info = bagmod.bag_info(result['bag'])
+    except bagmod.BagError as exc:
+        problems.append('the bag is not readable: %s' % exc)
+        return
+    account = lossmod.bag_loss(info.custom_data)
+    result['loss'] = account
+    status = None
+    if '/roofbolter/plant_status' in info.topics:
+        for _, _, _, msg in bagmod.read_bag(result['bag'], topics=['/roofbolter/plant_status']):
+            status = msg
+    result['status'] = status
+    result['steps'] = int(status.step) if status is not None else 0
+    if status is None or status.state != PlantStatus.STATE_FINISHED:
+        problems.append('the plant did not report FINISHED (last status step %s of %d)'
+                        % (None if status is None else status.step, scen.total_steps))
+    elif status.step != scen.total_steps:
+        problems.append('FINISHED at step %d, the scenario has %d'
+                        % (status.step, scen.total_steps))
+    if account['total']:
+        problems.append('INCOMPLETE: ' + lossmod.describe(account))
+    for topic in STEP_TOPICS:
+        if topic == '/clock' and result['mode'] == 'realtime':
+            continue                       # real time runs on the wall clock: no /clock
+        count = info.topics[topic].message_count if topic in info.topics else 0
+        if count < scen.total_steps + 1:
+            problems.append('%s holds %d of %d messages' % (topic, count,
+                                                            scen.total_steps + 1))
+    result['completed'] = not problems
+
+
 def _score(result, plots, fmt):
+    from roofbolter_analysis import bag as bagmod
     from roofbolter_analysis import scoring
-    run = scoring.score_bag(result['bag'])
+    try:
+        run = scoring.score_bag(result['bag'], allow_gaps=True)
+    except bagmod.BagError as exc:
+        result['problems'].append('not scored: %s' % exc)
+        result['completed'] = False
+        return
     result['scores'] = run
     result['table'] = scoring.format_table([run], fmt=fmt)
     if plots:
@@ -338,7 +537,26 @@ def build_parser():
     return ap
 
 
+def _os_error(exc):
+    """One line for an OS error: the file and the error text."""
+    where = exc.filename or ''
+    text = exc.strerror or str(exc)
+    return '%s: %s' % (where, text) if where else text
+
+
 def main(argv=None):
+    stop = _StopFlag()
+    stop.install()             # first: a Ctrl-C at any moment stops the run
+    if _EARLY:
+        stop.raise_flag(_EARLY[0])
+    try:
+        return _main(argv, stop)
+    except KeyboardInterrupt:  # a signal before the handlers (interpreter start-up)
+        print('run_scenario: interrupted', file=sys.stderr)
+        return 1
+
+
+def _main(argv, stop):
     ap = build_parser()
     args = ap.parse_args(argv)
     try:
@@ -355,22 +573,30 @@ def main(argv=None):
         result = run(controller=args.controller, scenario=args.scenario,
                      realtime=args.realtime, domain=args.domain, out=args.out, params=params,
                      preset=args.preset, seed=args.seed, timeout=args.timeout,
-                     quiet=args.quiet, plots=not args.no_plots, fmt=args.format)
+                     quiet=args.quiet, plots=not args.no_plots, fmt=args.format, stop=stop)
     except (ScenarioError, ParameterError, ControllerError) as exc:
+        if stop.name is not None:
+            print('run_scenario: interrupted (%s)' % stop.name, file=sys.stderr)
+            return 1
         print('run_scenario: error: %s' % exc, file=sys.stderr)
         return 2
     except LaunchError as exc:
         print('run_scenario: error: %s' % exc, file=sys.stderr)
         return 1
-    print('run: %s on %s, %s mode, domain %s, %d steps in %.1f s'
-          % (result['controller'], result['scenario'], result['mode'], result['domain'],
-             result['steps'], result['elapsed']))
-    if not result['completed']:
-        why = result.get('interrupted', 'the scenario did not finish')
-        print('run_scenario: incomplete (%s); bag of what ran: %s' % (why, result['bag']),
-              file=sys.stderr)
+    except OSError as exc:
+        print('run_scenario: error: %s' % _os_error(exc), file=sys.stderr)
         return 1
-    print(result['table'])
+    print('run: %s on %s, %s mode, domain %s, %d of %d steps in %.1f s'
+          % (result['controller'], result['scenario'], result['mode'], result['domain'],
+             result['steps'], result['total_steps'], result['elapsed']))
+    if result['table']:
+        print(result['table'])
+    if not result['completed']:
+        why = '; '.join(result['problems']) or 'the scenario did not finish'
+        where = ('bag of what ran: %s' % result['bag'] if os.path.isdir(result['bag'])
+                 else 'no bag')
+        print('run_scenario: incomplete (%s); %s' % (why, where), file=sys.stderr)
+        return 1
     print('bag: %s' % result['bag'])
     if result.get('plots'):
         print('plots: %s' % os.path.dirname(result['plots'][0]))

@@ -33,6 +33,7 @@ indexes, metadata index and summary offsets.  Chunk CRCs are computed (rosbag2 l
 """
 
 from array import array
+import contextlib
 import mmap
 import os
 import struct
@@ -159,6 +160,7 @@ class McapWriter:
         self._compress = _compressor(self._compression)
         self._chunk_size = int(chunk_size)
         self._flush_interval = flush_interval
+        self._path = str(path)
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         self._offset = 0
         self._closed = False
@@ -177,11 +179,24 @@ class McapWriter:
 
     # -- writing ---------------------------------------------------------------------------
     def _write(self, data):
+        """Write whole records; on an OS error (disk full) cut the file back and re-raise.
+
+        The file then still ends after its last complete record, so it stays recoverable and
+        a summary written later (once there is room) describes exactly what is on disk.
+        """
+        start = self._offset
         view = memoryview(data)
-        while view:
-            n = os.write(self._fd, view)
-            view = view[n:]
-            self._offset += n
+        try:
+            while view:
+                n = os.write(self._fd, view)
+                view = view[n:]
+                self._offset += n
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, start)
+                os.lseek(self._fd, start, os.SEEK_SET)
+            self._offset = start
+            raise OSError(exc.errno, exc.strerror, self._path) from None
 
     def _reset_chunk(self):
         self._parts = []
@@ -275,7 +290,15 @@ class McapWriter:
             index_records.append(rec)
             position += len(rec)
         index_blob = b''.join(index_records)
-        self._write(b''.join((chunk, compressed, index_blob)))
+        try:
+            self._write(b''.join((chunk, compressed, index_blob)))
+        except OSError:
+            # the chunk is not on disk: its messages are not in the file, nor in its counts
+            for channel_id, entries in self._chunk_msgs.items():
+                self._channel_counts[channel_id] -= len(entries) // 2
+                self._message_count -= len(entries) // 2
+            self._reset_chunk()
+            raise
         offsets = b''.join(index_offsets)
         self._chunk_indexes.append(_record(
             OP_CHUNK_INDEX,

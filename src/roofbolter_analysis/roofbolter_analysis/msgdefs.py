@@ -194,18 +194,50 @@ def leading_stamp(definition):
     return False
 
 
-def read_header_step(cdr):
+_EIGHT_BYTE_TYPES = frozenset(('uint64', 'int64', 'float64'))
+
+
+def step_field_index(definition):
+    """Return how many 8-byte fields lie between the leading Header and `uint64 step`.
+
+    The per-step messages start with ``std_msgs/Header header``, then optionally fixed 8-byte
+    fields (RotationMeasurement and ValveCommand carry ``uint64 epoch``), then
+    ``uint64 step``.  Returns that count (0 for ``Header, step``), or None when the
+    definition (its first, main section) does not have this layout.
+    """
+    fields = []
+    for raw in definition.split('\n'):
+        line = raw.split('#', 1)[0].strip()
+        if not line:
+            continue
+        if line.startswith(SEPARATOR):
+            break
+        tokens = line.split()
+        if len(tokens) < 2 or '=' in line:
+            continue  # a constant, e.g. 'uint8 STATE_WAITING = 0'
+        fields.append((tokens[0], tokens[1]))
+    if not fields or fields[0][0] not in ('std_msgs/Header', 'std_msgs/msg/Header', 'Header'):
+        return None
+    for index, (typ, name) in enumerate(fields[1:]):
+        if name == 'step':
+            return index if typ == 'uint64' else None
+        if typ not in _EIGHT_BYTE_TYPES:
+            return None
+    return None
+
+
+def read_header_step(cdr, skip=0):
     """Return the uint64 `step` that follows a leading std_msgs/Header in a CDR message.
 
     Layout after the 4-byte encapsulation header: stamp (8 bytes), frame_id (uint32 length
-    including the NUL, then the bytes), padding to 8, step.  Returns None when the bytes are
-    too short.
+    including the NUL, then the bytes), padding to 8, then `skip` 8-byte fields (see
+    `step_field_index`), then step.  Returns None when the bytes are too short.
     """
     if len(cdr) < 16:
         return None
     order = 'little' if cdr[1] & 0x01 else 'big'
     length = int.from_bytes(cdr[12:16], order)
-    pos = (12 + length + 7) & ~7
+    pos = ((12 + length + 7) & ~7) + 8 * skip
     if len(cdr) < 4 + pos + 8:
         return None
     return int.from_bytes(cdr[4 + pos:12 + pos], order)

@@ -22,8 +22,11 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
 * `bag_path` (str): bag directory to create; default `bags/run_<YYYYmmdd_HHMMSS>`.
 * `topics` (str[]): topics to record, `name` for the run's topics (topics.RUN_TOPICS) or
   `name:pkg/msg/Type` for others; default all eight run topics.
-* `stop_on_finished` (bool, true): when PlantStatus.state is FINISHED, drain and exit.
-* `drain_quiet` (s, 0.5): after FINISHED, stop once no stream message came for this long.
+* `stop_on_finished` (bool, true): when PlantStatus.state is FINISHED, drain and exit: at
+  once when every per-step topic holds every step up to FINISHED's, else once no stream
+  message came for `drain_quiet`, or `drain_timeout` after FINISHED.
+* `drain_quiet` (s, 2.0): after FINISHED with steps still missing, stop once no stream
+  message came for this long.
 * `drain_timeout` (s, 10.0): after FINISHED, stop after this long in any case.
 * `timestamp` ('header'): the bag (log) time of each message.  'header': the message's
   stamp (std_msgs/Header or leading builtin_interfaces/Time, read from the CDR bytes without
@@ -37,23 +40,34 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
   wall-clock receive time (ns).
 * `compression` ('none'), `flush_period` (s, 0.5: a chunk older than this is written, which
   bounds what a hard kill loses), `executor` ('events' or 'single'), `queue_depth` (1000,
-  the subscriptions' keep_last depth), `keep_all` (false; true: keep_all subscriptions, no
-  reader-side eviction if the recorder falls behind).
+  the subscriptions' keep_last depth when `keep_all` is false), `keep_all` (true: keep_all
+  subscriptions: a sample the recorder has not taken yet is never evicted on its side; when
+  its reader cache is full it does not acknowledge, so a publisher that waits for
+  acknowledgements, as the lockstep plant does, waits for the recorder).
 
-Subscriptions are raw (serialized CDR bytes, no deserialisation), reliable, keep_last depth
-1000; setpoint and plant status are transient_local.  A topic's channel is added to the bag
+Subscriptions are raw (serialized CDR bytes, no deserialisation), reliable, keep_all;
+setpoint and plant status are transient_local.  A topic's channel is added to the bag
 when its first message arrives, with the publishers' offered QoS and type hash from the graph.
 SIGINT and SIGTERM close the bag completely (summary and metadata.yaml); the per-topic counts
-are printed at exit.  Loss check: on the per-step topics (measurement, command, truth,
-controller state) the recorder reads `step` after the Header and counts gaps; the counts are
-printed as warnings and stored in metadata.yaml custom_data `recorder_missing_steps` (JSON,
-topic -> steps missing before the last one received, from step 0 on), next to
-`recorder_lost_messages` (the middleware's message_lost counts).  After SIGKILL,
-`recover BAG` rebuilds the bag.
+are printed at exit.
+
+Loss check (`loss` module): on the per-step topics (measurement, command, truth, controller
+state: `step` read from the CDR bytes; /clock: its stamp over the plant's period) the
+recorder counts every step of 0..final it did not receive, the tail after the last received
+step included (final: the step of FINISHED, else the highest step of the plant's topics);
+the counts are printed as warnings and stored in metadata.yaml custom_data
+`recorder_missing_steps` (JSON, topic -> steps missing), next to `recorder_lost_messages`
+(the middleware's message_lost counts), `recorder_final_step`, `recorder_finished`,
+`recorder_unexpected_steps` and `recorder_repeated_steps`.  After SIGKILL, `recover BAG`
+rebuilds the bag and recounts them from what it holds.
+
+Disk full (any OS error writing the bag): the recorder stops recording, cuts the file back
+to its last complete chunk, writes the summary and metadata.yaml if there is room (else the
+bag is left for `recover`), prints one line naming the file and the error and exits 1.
 """
 
 import argparse
-import json
+import contextlib
 import sys
 import time
 
@@ -64,9 +78,11 @@ from rclpy.qos import HistoryPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
+from roofbolter_plant import flow
 from roofbolter_plant import ros_common
 
 from . import bag as bagmod
+from . import loss as lossmod
 from . import msgdefs
 from . import rosutil
 from . import topics as topics_mod
@@ -76,7 +92,7 @@ class _Recorded:
     """One recorded topic: subscription, bag handle, stamp rule."""
 
     __slots__ = ('name', 'msgtype', 'kind', 'cls', 'handle', 'stamped', 'stream', 'status',
-                 'subscription', 'per_step', 'last_step', 'missing')
+                 'subscription', 'per_step', 'clock', 'skip')
 
     def __init__(self, name, msgtype, kind, cls):
         self.name = name
@@ -89,8 +105,18 @@ class _Recorded:
         self.status = msgtype == topics_mod.PLANT_STATUS_TYPE
         self.subscription = None
         self.per_step = msgtype in topics_mod.PER_STEP_TYPES
-        self.last_step = None
-        self.missing = 0
+        self.clock = msgtype == topics_mod.CLOCK_TYPE
+        self.skip = 0
+
+
+RESERVE = 256 * 1024
+"""Bytes the bag keeps free for its summary and metadata.yaml (disk full: still readable)."""
+
+
+def _say(text, error=False):
+    """Print a line (stdout, or stderr); a full disk under the log file is no crash."""
+    with contextlib.suppress(OSError):
+        print(text, file=sys.stderr if error else sys.stdout, flush=True)
 
 
 def default_bag_path():
@@ -107,14 +133,14 @@ class RecorderNode(Node):
         self.declare_parameter('bag_path', bag_path or '')
         self.declare_parameter('topics', specs)
         self.declare_parameter('stop_on_finished', bool(stop_on_finished))
-        self.declare_parameter('drain_quiet', 0.5)
+        self.declare_parameter('drain_quiet', 2.0)
         self.declare_parameter('drain_timeout', 10.0)
         self.declare_parameter('timestamp', timestamp)
         self.declare_parameter('compression', compression or 'none')
         self.declare_parameter('flush_period', 0.5)
         self.declare_parameter('executor', 'events')
         self.declare_parameter('queue_depth', topics_mod.STREAM_DEPTH)
-        self.declare_parameter('keep_all', False)
+        self.declare_parameter('keep_all', True)
         p = self.get_parameter
         self.stop_on_finished = p('stop_on_finished').value
         self.drain_quiet = float(p('drain_quiet').value)
@@ -128,7 +154,8 @@ class RecorderNode(Node):
         path = p('bag_path').value or default_bag_path()
         compression = p('compression').value
         self.writer = bagmod.BagWriter(path, None if compression == 'none' else compression,
-                                       flush_interval=float(p('flush_period').value))
+                                       flush_interval=float(p('flush_period').value),
+                                       reserve=RESERVE)
         self.bag_path = self.writer.path
         self.finished_at = None
         self.last_stream_rx = time.monotonic()
@@ -136,6 +163,8 @@ class RecorderNode(Node):
         self._early = []
         self._closed = False
         self.lost = {}
+        self.tally = lossmod.Tally()
+        self.write_error = None
         self._pending = []
         self.recorded = {}
         for spec in p('topics').value:
@@ -158,6 +187,7 @@ class RecorderNode(Node):
             return
         kind = topics_mod.KNOWN_CLASSES.get(name, topics_mod.STREAM)
         entry = _Recorded(name, msgdefs.full_name(msgtype), kind, cls)
+        self.tally.track(name, entry.msgtype)
         qos = rosutil.qos_for(kind, self.queue_depth)
         if self.keep_all:
             qos.history = HistoryPolicy.KEEP_ALL
@@ -190,6 +220,8 @@ class RecorderNode(Node):
         entry.handle = self.writer.add_topic(entry.name, entry.msgtype, offers)
         entry.stamped = (msgdefs.leading_stamp(entry.handle.definition)
                          and entry.msgtype != topics_mod.PARAMETER_EVENT_TYPE)
+        if entry.per_step:
+            entry.skip = msgdefs.step_field_index(entry.handle.definition)
         if digest and str(digest) != entry.handle.type_hash:
             self.get_logger().warn(
                 f'{entry.name}: publisher type hash {digest} differs from the installed '
@@ -203,11 +235,13 @@ class RecorderNode(Node):
         wall = time.time_ns
         monotonic = time.monotonic
 
+        tally = self.tally
+
         def callback(data):
             received = wall()
+            if self._closed:
+                return
             if entry.handle is None:
-                if self._closed:
-                    return
                 self._open_channel(entry)
             if header_mode:
                 if entry.stamped:
@@ -223,14 +257,16 @@ class RecorderNode(Node):
                     return
             else:
                 stamp = received
-            writer.write(entry.handle, stamp, data, received)
+            try:
+                writer.write(entry.handle, stamp, data, received)
+            except OSError as exc:
+                self._write_failed(exc)
+                return
             if entry.per_step:
-                step = read_step(data)
-                if step is not None:
-                    last = -1 if entry.last_step is None else entry.last_step
-                    if step > last + 1:
-                        entry.missing += step - last - 1
-                    entry.last_step = step
+                tally.add_step(entry.name, None if entry.skip is None
+                               else read_step(data, entry.skip))
+            elif entry.clock:
+                tally.add_clock(entry.name, read_stamp(data))
             if entry.stream:
                 self.last_stream_rx = monotonic()
             if entry.status:
@@ -246,7 +282,9 @@ class RecorderNode(Node):
 
     def _on_status(self, data, cls):
         try:
-            state = deserialize_message(data, cls).state
+            msg = deserialize_message(data, cls)
+            state = msg.state
+            self.tally.add_status(state, msg.step, msg.period, msg.mode)
         except Exception as exc:  # a foreign PlantStatus definition
             self.get_logger().warn(f'cannot read PlantStatus: {exc}')
             return
@@ -256,17 +294,34 @@ class RecorderNode(Node):
                 '; draining' if self.stop_on_finished else ''))
 
     # -- loop ------------------------------------------------------------------------------
+    def _write_failed(self, exc):
+        """Stop recording after an OS error writing the bag (disk full); `close` reports it."""
+        if self.write_error is None:
+            where = exc.filename or self.bag_path
+            self.write_error = f'cannot write {where}: {exc.strerror or exc}'
+            self.get_logger().error(self.write_error + '; recording stopped')
+        self._closed = True
+        self.writer.release_reserve()     # room for the summary of what is on disk
+
     def housekeeping(self):
         """Write an idle chunk to disk and look for topics whose type was pending."""
         if not self._closed:
-            self.writer.flush_if_due()
+            try:
+                self.writer.flush_if_due()
+            except OSError as exc:
+                self._write_failed(exc)
+                return
             if self._pending:
                 self._discover()
 
     def finished(self):
-        """Tell whether FINISHED was seen and the streams are drained (stop_on_finished)."""
+        """Tell whether the recording should end (write error; FINISHED and drained)."""
+        if self.write_error is not None:
+            return True
         if not self.stop_on_finished or self.finished_at is None:
             return False
+        if self.tally.complete():
+            return True
         now = time.monotonic()
         return (now - self.last_stream_rx >= self.drain_quiet
                 or now - self.finished_at >= self.drain_timeout)
@@ -280,26 +335,46 @@ class RecorderNode(Node):
                 break
 
     def close(self):
-        """Close the bag (idempotent) and print the per-topic counts."""
-        if self._closed:
-            return
+        """Close the bag (idempotent) and print the per-topic counts and the loss.
+
+        After a write error the bag gets its summary when there is room for it; else it is
+        left without one (recoverable).  Returns True when the bag is complete and readable.
+        """
+        if self.writer.closed:
+            return self.write_error is None
         self._closed = True
-        self._write_early(None)
-        missing = {e.name: e.missing for e in self.recorded.values() if e.per_step}
-        self.writer.set_custom_data('recorder_missing_steps', json.dumps(missing))
-        self.writer.set_custom_data('recorder_lost_messages', json.dumps(self.lost))
-        self.writer.close()
+        try:
+            if self.write_error is None:
+                self._write_early(None)
+        except OSError as exc:
+            self._write_failed(exc)
+        missing = self.tally.missing()
+        for key, value in self.tally.custom_data(self.lost, self.write_error).items():
+            self.writer.set_custom_data(key, value)
+        summary = True
+        try:
+            self.writer.close()
+        except OSError as exc:
+            self._write_failed(exc)
+            self.writer.abort()
+            summary = False
         counts = self.writer.message_counts
-        print(f'recorder: closed {self.bag_path}: {sum(counts.values())} messages', flush=True)
+        _say(f'recorder: closed {self.bag_path}: {sum(counts.values())} messages')
         for name in self.recorded:
-            print(f'  {name}: {counts.get(name, 0)}', flush=True)
+            _say(f'  {name}: {counts.get(name, 0)}')
         for name, count in missing.items():
             if count:
-                print(f'recorder: warning: {count} steps missing on {name} (messages lost)',
-                      file=sys.stderr, flush=True)
+                _say(f'recorder: warning: {count} steps missing on {name} (messages lost)',
+                     error=True)
         for name, total in self.lost.items():
-            print(f'recorder: warning: the middleware reports {total} messages lost on {name}',
-                  file=sys.stderr, flush=True)
+            _say(f'recorder: warning: the middleware reports {total} messages lost on {name}',
+                 error=True)
+        if self.write_error is not None:
+            state = ('the bag holds what was written before, with its summary' if summary
+                     else f'the bag has no summary: free space, then run `recover '
+                          f'{self.bag_path}`')
+            _say(f'recorder: error: {self.write_error}; {state}', error=True)
+        return summary and self.write_error is None
 
     def destroy_node(self):
         self.close()
@@ -322,8 +397,9 @@ def parse_args(argv):
 def main(args=None):
     argv = remove_ros_args(args=sys.argv if args is None else args)[1:]
     options = parse_args(argv)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = ros_common.install_stop_handlers()
+    flow.use_profile()     # acknowledge promptly: the lockstep plant waits for it
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
@@ -344,6 +420,9 @@ def main(args=None):
         code = 2
     finally:
         if node is not None:
+            node.close()
+            if node.write_error is not None:
+                code = 1
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -28,14 +28,18 @@ from the channels).  The damaged original is kept next to it as `<file>.mcap.dam
 (`--no-backup` deletes it).  A complete bag is left unchanged; a complete .mcap whose
 metadata.yaml is missing or wrong only gets a new metadata.yaml.
 
-Exit status 0 with a report of the recovered per-topic message counts; 2 with a one-line
-error when BAG is not a bag at all (no .mcap, not MCAP).
+A rebuilt metadata.yaml keeps the recorder's loss account and recounts it from the
+messages the bag holds (`loss` module): a recording cut by a hard kill never wrote one.
+
+Exit status 0 with a report of the recovered per-topic message counts and the loss; 2 with a
+one-line error when BAG is not a bag at all (no .mcap, not MCAP).
 """
 
 import argparse
 import sys
 
 from . import bag as bagmod
+from . import loss
 
 
 def main(args=None):
@@ -54,6 +58,13 @@ def main(args=None):
         print(f'recover: error: {exc}', file=sys.stderr)
         return 2
     print(report.to_text())
+    try:
+        account = loss.bag_loss(bagmod.bag_info(options.bag).custom_data)
+    except bagmod.BagError:
+        return 0
+    if account['accounted']:
+        print('  loss: ' + (loss.describe(account) if account['total'] else
+                            'no step missing up to step %s' % account['final']))
     return 0
 
 

@@ -15,9 +15,13 @@
 """The eight performance indices of the paper (Section 4, Tables 2-5) computed from bags.
 
     score BAG [BAG ...] [--format markdown|csv|json] [--plots DIR] [--output FILE] [--current]
+          [--allow-gaps]
 
 Exit status 0, or 2 with a one-line `score: error: ...` (no traceback) when a bag is
-malformed, truncated, foreign or lacks the topics scoring needs.
+malformed, truncated, foreign or lacks the topics scoring needs, or when it misses steps
+(the recorder's loss account in metadata.yaml, see the `loss` module, or gaps in the
+step indices of the scored topics): such a bag is scored only with ``--allow-gaps``, and its
+row then says INCOMPLETE with the number of steps missing.
 """
 
 import argparse
@@ -33,6 +37,7 @@ import sys
 import numpy as np
 
 from . import bag as bagmod
+from . import loss as lossmod
 from . import topics as topics_mod
 
 ERROR_INDICES = ('MAAE', 'MEAE', 'SDAE', 'ITAE')
@@ -109,6 +114,27 @@ class Run:
     duration: float
     series: dict = field(default_factory=dict, repr=False)
     notes: list = field(default_factory=list)
+    missing: int = 0
+    """Steps the bag misses (count): the recorder's loss account, or the step gaps of the
+    scored topics when larger; > 0 only when scored with ``allow_gaps``."""
+
+    @property
+    def display_label(self):
+        """The label, with ``(INCOMPLETE: N steps missing)`` when steps are missing."""
+        if self.missing:
+            return f'{self.label} (INCOMPLETE: {self.missing} steps missing)'
+        return self.label
+
+
+class GapError(bagmod.BagError):
+    """A bag that misses steps, scored without ``allow_gaps``."""
+
+
+def _span_gaps(steps):
+    """Return the steps missing inside [min, max] of sorted distinct steps (count)."""
+    if steps.size == 0:
+        return 0
+    return int(steps[-1] - steps[0] + 1 - steps.size)
 
 
 _STATE_FIELDS = ('x_d', 'x_d1', 'y', 'u', 'current', 'x4_hat', 'f_hat', 'saturated',
@@ -135,7 +161,7 @@ def _first_unique(steps):
     return values, first
 
 
-def score_bag(path):
+def score_bag(path, allow_gaps=False):
     """Score one bag: e = x_d1 - x2 and u, joined on the control step index.
 
     x_d1, u and the valve current come from ControllerState (topic
@@ -143,10 +169,16 @@ def score_bag(path):
     t_k (s) from PlantTruth of the same step.  Steps present in only one of the two are left
     out (and counted in `notes`); a repeated step keeps its first message.
 
+    A bag that misses steps (its loss account in custom_data, `loss.bag_loss`, or gaps in the
+    steps of the two scored topics) raises `GapError` unless ``allow_gaps``; then the run's
+    `missing` says how many.
+
     :returns: `Run`.
     :raises bagmod.BagError: the bag cannot be read or lacks ControllerState or PlantTruth.
+    :raises GapError: the bag misses steps (subclass of BagError).
     """
     info = bagmod.bag_info(path)
+    account = lossmod.bag_loss(info.custom_data)
     cs_topic = _pick_topic(info, topics_mod.CONTROLLER_STATE, topics_mod.CONTROLLER_STATE_TYPE,
                            'x_d1 and u come from it')
     pt_topic = _pick_topic(info, topics_mod.PLANT_TRUTH, topics_mod.PLANT_TRUTH_TYPE,
@@ -171,6 +203,14 @@ def score_bag(path):
     pt_steps = np.asarray(pt_steps, dtype=np.int64)
     cs_unique, cs_first = _first_unique(cs_steps)
     pt_unique, pt_first = _first_unique(pt_steps)
+    gaps = max(_span_gaps(cs_unique), _span_gaps(pt_unique))
+    missing = max(account['total'], gaps)
+    if missing and not allow_gaps:
+        what = (lossmod.describe(account) if account['total'] >= gaps else
+                f'{gaps} steps missing between the first and the last step of {cs_topic} '
+                f'or {pt_topic}')
+        raise GapError(f'{info.path} is INCOMPLETE: {what}; score it anyway with '
+                       '--allow-gaps')
     if cs_unique.size != cs_steps.size:
         notes.append(f'{cs_steps.size - cs_unique.size} repeated steps in {cs_topic} ignored')
     if pt_unique.size != pt_steps.size:
@@ -208,7 +248,8 @@ def score_bag(path):
     current_indices = {k: cur[k] for k in INPUT_INDICES}
     return Run(name=name, label=topics_mod.PAPER_LABELS.get(name, name or '?'),
                path=str(path), indices=indices, current_indices=current_indices,
-               n=int(steps.size), duration=float(t[-1] - t[0]), series=series, notes=notes)
+               n=int(steps.size), duration=float(t[-1] - t[0]), series=series, notes=notes,
+               missing=missing)
 
 
 # -- tables -------------------------------------------------------------------------------
@@ -251,7 +292,7 @@ def format_table(runs, fmt='markdown', current=False):
         lines = ['| ' + ' | '.join(head) + ' |',
                  '|' + '|'.join([' --- '] + [' ---: '] * (len(cols) + 2) + [' --- ']) + '|']
         for i, r in enumerate(runs):
-            cells = [r.label]
+            cells = [r.display_label]
             for key, values_of in cols:
                 text = f'{values_of(r).get(key, math.nan):.4f}'
                 cells.append(f'**{text}**' if i in best[key] else text)
@@ -265,7 +306,7 @@ def format_table(runs, fmt='markdown', current=False):
         writer.writerow(['method', 'algorithm', 'bag'] + [k for k, _ in cols]
                         + ['n', 'duration_s', 'best'])
         for i, r in enumerate(runs):
-            writer.writerow([r.label, r.name, r.path]
+            writer.writerow([r.display_label, r.name, r.path]
                             + [repr(values_of(r).get(key, math.nan)) for key, values_of in cols]
                             + [r.n, repr(r.duration), ';'.join(best_of_run[i])])
         return out.getvalue()
@@ -275,7 +316,8 @@ def format_table(runs, fmt='markdown', current=False):
         data = {
             'indices': [k for k, _ in cols],
             'runs': [{
-                'method': r.label, 'algorithm': r.name, 'bag': r.path, 'n': r.n,
+                'method': r.display_label, 'algorithm': r.name, 'bag': r.path, 'n': r.n,
+                'missing_steps': r.missing,
                 'duration_s': r.duration,
                 'indices': {k: clean(v) for k, v in r.indices.items()},
                 **({'current_indices': {k: clean(v) for k, v in r.current_indices.items()}}
@@ -300,9 +342,11 @@ def main(args=None):
     parser.add_argument('--current', action='store_true',
                         help='add the indices of the valve current (after dead-zone '
                              'compensation)')
+    parser.add_argument('--allow-gaps', action='store_true',
+                        help='score bags that miss steps too (their rows say INCOMPLETE)')
     options = parser.parse_args(args)
     try:
-        runs = [score_bag(p) for p in options.bags]
+        runs = [score_bag(p, allow_gaps=options.allow_gaps) for p in options.bags]
         text = format_table(runs, options.format, current=options.current)
         if options.output:
             Path(options.output).write_text(text, encoding='utf-8')

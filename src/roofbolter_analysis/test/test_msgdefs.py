@@ -90,3 +90,12 @@ def test_read_stamp():
     big = b'\x00\x00\x00\x00' + (7).to_bytes(4, 'big') + (250).to_bytes(4, 'big')
     assert msgdefs.read_stamp_ns(big) == 7_000_000_250
     assert msgdefs.read_stamp_ns(b'\x00\x01') == 0
+
+
+def test_the_step_field_follows_the_header_and_the_epoch():
+    def index(name):
+        return msgdefs.step_field_index(msgdefs.message_definition(f'roofbolter_msgs/msg/{name}'))
+    assert index('RotationMeasurement') == 1 and index('ValveCommand') == 1   # uint64 epoch
+    assert index('PlantTruth') == 0 and index('ControllerState') == 0
+    assert index('PlantStatus') is None      # no step right after the header and 8-byte fields
+    assert msgdefs.step_field_index('std_msgs/Header header\nstring s\nuint64 step\n') is None

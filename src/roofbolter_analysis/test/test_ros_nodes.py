@@ -104,7 +104,9 @@ def test_records_everything_of_a_fast_run(tmp_path, env):
     steps = [msg.step for _, _, _, msg in bagmod.read_bag(bag, [tp.CONTROLLER_STATE])]
     assert steps == list(range(10000))
     assert json.loads(info.custom_data['recorder_missing_steps']) == dict.fromkeys(
-        (tp.MEASURED_SPEED, tp.VALVE_COMMAND, tp.PLANT_TRUTH, tp.CONTROLLER_STATE), 0)
+        (tp.MEASURED_SPEED, tp.VALVE_COMMAND, tp.PLANT_TRUTH, tp.CONTROLLER_STATE, tp.CLOCK), 0)
+    assert info.custom_data['recorder_final_step'] == '9999'
+    assert info.custom_data['recorder_finished'] == 'true'
     # the publisher's wall-clock ParameterEvent did not pull the bag off simulated time
     assert info.duration_ns == 9_999_000_000 and info.start_ns == 0
     # offered QoS and type hashes as the graph reported them
@@ -169,6 +171,9 @@ def test_sigkill_then_recover(tmp_path, env):
     assert (bag / 'run_0.mcap.damaged').exists()
     steps = [msg.step for _, _, _, msg in bagmod.read_bag(bag, [tp.PLANT_TRUTH])]
     assert steps == list(range(2000))
+    # the loss account, recounted from what the bag holds: nothing missing
+    assert json.loads(info.custom_data['recorder_missing_steps']) == dict.fromkeys(STREAMS, 0)
+    assert info.custom_data['recorder_final_step'] == '1999'
     proc = subprocess.run(conftest.command('recover') + [str(bag)], env=env,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and 'nothing to recover' in proc.stdout
@@ -260,9 +265,41 @@ def test_recorder_counts_missing_steps(tmp_path, ros_context, capfd):
     finally:
         node.destroy_node()
     info = bagmod.bag_info(tmp_path / 'b')
+    # no FINISHED: truth (the plant's) should hold 0..5, the controller state 0..4
     assert json.loads(info.custom_data['recorder_missing_steps']) == {
-        tp.PLANT_TRUTH: 2, tp.CONTROLLER_STATE: 2}
+        tp.PLANT_TRUTH: 2, tp.CONTROLLER_STATE: 4}
+    assert info.custom_data['recorder_final_step'] == '5'
     assert '2 steps missing on /roofbolter/plant_truth' in capfd.readouterr().err
+
+
+def test_recorder_counts_the_tail_and_ignores_impossible_steps(tmp_path, ros_context):
+    from roofbolter_msgs.msg import PlantStatus
+    from roofbolter_msgs.msg import PlantTruth
+    from roofbolter_msgs.msg import RotationMeasurement
+    from roofbolter_analysis.recorder_node import RecorderNode
+    node = RecorderNode(bag_path=str(tmp_path / 'b'), context=ros_context,
+                        topics=[tp.PLANT_TRUTH, tp.MEASURED_SPEED, tp.PLANT_STATUS])
+    try:
+        cb = {name: e.subscription.callback for name, e in node.recorded.items()}
+        for k in range(4):
+            cb[tp.PLANT_TRUTH](_stamped(PlantTruth, k, step=k, stratum='coal'))
+            cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, k, step=k, epoch=7))
+        cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, 4, step=2**64 - 1, epoch=7))
+        cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, 4, step=3, epoch=7))
+        for k in range(4, 10):
+            cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, k, step=k, epoch=7))
+        assert not node.tally.complete()
+        cb[tp.PLANT_STATUS](_stamped(PlantStatus, 9, state=PlantStatus.STATE_FINISHED,
+                                     step=9, total_steps=9, period=1e-3))
+        assert not node.tally.complete()   # truth 4..9 never came: the tail
+    finally:
+        node.destroy_node()
+    custom = bagmod.bag_info(tmp_path / 'b').custom_data
+    assert json.loads(custom['recorder_missing_steps']) == {tp.PLANT_TRUTH: 6,
+                                                            tp.MEASURED_SPEED: 0}
+    assert json.loads(custom['recorder_unexpected_steps']) == {tp.MEASURED_SPEED: 1}
+    assert json.loads(custom['recorder_repeated_steps']) == {tp.MEASURED_SPEED: 1}
+    assert custom['recorder_final_step'] == '9'
 
 
 def test_recorder_refuses_existing_bag(tmp_path, env):
@@ -387,3 +424,9 @@ def test_replay_bad_bag_exit_2(tmp_path, env):
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.startswith('replay: error:') and 'Traceback' not in proc.stderr
+
+
+def test_the_state_constants_are_the_messages():
+    from roofbolter_msgs.msg import PlantStatus
+    assert (tp.STATE_WAITING, tp.STATE_RUNNING, tp.STATE_FINISHED) == (
+        PlantStatus.STATE_WAITING, PlantStatus.STATE_RUNNING, PlantStatus.STATE_FINISHED)

@@ -93,8 +93,11 @@ def test_score_bag_matches_compute_indices(tmp_path):
 
 def test_score_bag_joins_on_step(tmp_path):
     t, e, u = _run_bag(tmp_path / 'a', truth_steps=set(range(0, 200, 2)))
-    run = scoring.score_bag(tmp_path / 'a')
-    assert run.n == 100
+    with pytest.raises(scoring.GapError, match='99 steps missing'):
+        scoring.score_bag(tmp_path / 'a')
+    run = scoring.score_bag(tmp_path / 'a', allow_gaps=True)
+    assert run.n == 100 and run.missing == 99
+    assert run.display_label == 'SMC-INESO (INCOMPLETE: 99 steps missing)'
     assert np.array_equal(run.series['step'], np.arange(0, 200, 2))
     assert any('have no PlantTruth' in n for n in run.notes)
     expected = scoring.compute_indices(t[::2], e[::2], u[::2])
@@ -165,6 +168,53 @@ def _bad_bags(tmp_path):
         cut: 'lacks its summary',
         tmp_path / 'missing': 'does not exist',
     }
+
+
+def _account(path, missing, lost=None):
+    """Give a synthetic bag the recorder's loss account (metadata.yaml custom_data)."""
+    import yaml
+    meta = path / 'metadata.yaml'
+    data = yaml.safe_load(meta.read_text())
+    data['rosbag2_bagfile_information']['custom_data'] = {
+        'recorder_missing_steps': json.dumps(missing),
+        'recorder_lost_messages': json.dumps(lost or {})}
+    meta.write_text(yaml.safe_dump(data, sort_keys=False))
+
+
+def test_a_bag_whose_account_shows_loss_is_refused_unless_gaps_are_allowed(tmp_path):
+    # the scored topics are gap-free, but the recorder counted 48 truth steps missing (the
+    # tail, say) and one lost command
+    _run_bag(tmp_path / 'a')
+    _account(tmp_path / 'a', {tp.PLANT_TRUTH: 48, tp.CONTROLLER_STATE: 0},
+             {tp.VALVE_COMMAND: 1})
+    with pytest.raises(scoring.GapError) as info:
+        scoring.score_bag(tmp_path / 'a')
+    text = str(info.value)
+    assert 'INCOMPLETE: 49 steps missing' in text and f'{tp.PLANT_TRUTH}: 48' in text
+    assert '--allow-gaps' in text and '\n' not in text
+    run = scoring.score_bag(tmp_path / 'a', allow_gaps=True)
+    assert run.missing == 49
+    md = scoring.format_table([run], 'markdown')
+    assert '| SMC-INESO (INCOMPLETE: 49 steps missing) |' in md
+    data = json.loads(scoring.format_table([run], 'json'))
+    assert data['runs'][0]['missing_steps'] == 49
+    _run_bag(tmp_path / 'b')
+    _account(tmp_path / 'b', {tp.PLANT_TRUTH: 0})
+    assert scoring.score_bag(tmp_path / 'b').missing == 0
+
+
+def test_score_cli_refuses_a_gapped_bag_in_one_line(tmp_path, env):
+    _run_bag(tmp_path / 'a', truth_steps=set(range(0, 150)))
+    _account(tmp_path / 'a', {tp.PLANT_TRUTH: 50})
+    proc = subprocess.run(conftest.command('score') + [str(tmp_path / 'a')], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stdout == ''
+    assert proc.stderr.startswith('score: error: ') and proc.stderr.count('\n') == 1
+    assert 'INCOMPLETE: 50 steps missing' in proc.stderr
+    proc = subprocess.run(conftest.command('score') + [str(tmp_path / 'a'), '--allow-gaps'],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert 'SMC-INESO (INCOMPLETE: 50 steps missing)' in proc.stdout
 
 
 def test_score_cli_bad_bags_exit_2(tmp_path, env):

@@ -1,26 +1,29 @@
 """ROS 2 node ``controller``: a rotary speed controller of the roofbolter (glue only).
 
-Event driven: every ``/roofbolter/measured_speed`` message (step k) runs one
-``Controller.update(x_d, y, dt)`` of :mod:`roofbolter_control.controllers` and publishes
-``/roofbolter/valve_command`` answering step k and ``/roofbolter/controller_state``. ``dt`` (s)
-is the difference of the measurements' header stamps, so the node works unchanged with the
-plant's lockstep (simulated stamps) and real-time (wall stamps) modes.
+Event driven: every ``/roofbolter/measured_speed`` message (step k) goes through the step
+logic of :class:`roofbolter_control.stepper.Stepper` (setpoint schedule, restart, stale and
+plausibility rules, dt from the integer stamps) around the core of
+:mod:`roofbolter_control.controllers`, and the node publishes ``/roofbolter/valve_command``
+answering step k (with the measurement's stamp and plant session ``epoch``) and
+``/roofbolter/controller_state``. ``dt`` (s) is the difference of the measurements' header
+stamps, so the node works unchanged with the plant's lockstep (simulated stamps) and
+real-time (wall stamps) modes. ``/roofbolter/plant_status`` tells the plant's period: if it
+differs from ``h`` the node refuses to answer (see the Stepper).
 
 Setpoints (``/roofbolter/setpoint``, rad/s) apply from their ``step`` on (0 = at once); a value
 outside ``[0, speed_max]`` of the plant configuration is clamped and warned. Before any
-setpoint arrives x_d = 0 rad/s.
+setpoint x_d = 0 rad/s. Bad input never poisons the state nor stops the loop: the rules and
+counters are the Stepper's; the counters are printed when the node stops.
 
-Bad input never poisons the state: a NaN/inf measurement is rejected by the core (the last
-command is held and counted), a measurement whose step is not newer than the last one is stale
-(a repeat of the last step gets the last command again; an older one is dropped), a stamp that
-does not advance is stale too; each kind is logged once and counted in ``counters``.
-
-Parameters: ``algorithm``, ``preset`` and ``plant_config`` are read-only; every gain of the
-algorithm is a parameter of its own name (see the core's rules), validated when set and
-applied bumplessly; an invalid value is rejected with the core's reason.
+Parameters: ``algorithm``, ``preset``, ``plant_config`` and ``h`` are read-only (set them at
+start); every gain of the algorithm is a parameter of its own name. Every value given at start
+(``-p``, ``--params-file``) is validated by the core's rules and built into the core before
+the first update: an invalid one ends the node with exit status 2 and one line naming it.
+Declared ranges are the core's intervals (an open end, e.g. ``k4`` in (0, 1), is declared
+closed and enforced by the core, which rejects the end value with its reason). A value set at
+run time is validated and applied atomically and bumplessly, or rejected with the reason.
 """
 
-import math
 import sys
 import time
 
@@ -29,13 +32,20 @@ from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from roofbolter_control import controllers
 from roofbolter_control.controllers import ControllerError
+from roofbolter_control.controllers import ControllerParameterError
 from roofbolter_control.controllers import make_controller
+from roofbolter_control.controllers import param_rule
+from roofbolter_control.presets import PresetError
+from roofbolter_control.stepper import Stepper
 from roofbolter_msgs.msg import ControllerState
+from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
@@ -47,39 +57,64 @@ _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
 _AUTO = 0.0
 """ROS value of ``lambda_max`` that means the automatic bound (the core's None)."""
+_DBL_MAX = sys.float_info.max
+_INT64_MAX = 2 ** 63 - 1
+_READ_ONLY = ('algorithm', 'preset', 'plant_config', 'h')
 
 
 def _param_description(name):
-    rules = getattr(controllers, '_RULES', {})
-    rule = rules.get(name, (None, ''))[1]
-    text = getattr(controllers, 'PARAM_DOCS', {}).get(name, 'gain %s of the controller' % name)
+    rule = param_rule(name)
+    text = controllers.PARAM_DOCS[name]
+    if name == 'h':
+        text = ('Control period h (s) the controller is designed for: the dt of the first '
+                'step, the base of the automatic INESO bound and of the plausibility rules '
+                "of the step logic; must equal the plant's period (the node refuses to answer "
+                'a plant with another); the update itself uses the measurement stamps')
+    rule_text = rule[4] if rule else ''
     if name == 'lambda_max':
-        rule += '; 0 = automatic bound from the discrete stability limit'
-    return '%s; %s' % (text, rule) if rule else text
-
-
-_UNIT_INTERVAL = ('a', 'b', 'phi', 'k4', 'a21', 'b21', 'neso_delta', 'neso_alpha1',
-                  'neso_alpha2', 'neso_alpha3')
+        rule_text += '; 0 = automatic bound from the discrete stability limit'
+    if rule and (rule[2] or rule[3]):
+        rule_text += ' (the declared range is closed; its open end is enforced by the core)'
+    return '%s; %s' % (text, rule_text) if rule_text else text
 
 
 def _param_descriptor(name, value):
     """
-    Return the descriptor of gain ``name``.
+    Return the descriptor of parameter ``name`` (declared with ``value``).
 
-    The description carries the core's rule; a range is declared where the rule has natural
-    bounds (open ends are enforced by the core, which rejects them with its reason).
+    The range is the core's interval (:func:`~roofbolter_control.controllers.param_rule`),
+    an unbounded end declared as the largest double (inf and NaN are outside the range, as
+    the core requires finite values); ``lambda_max`` also admits 0 (automatic).
     """
-    d = ParameterDescriptor(description=_param_description(name))
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    d = ParameterDescriptor(description=_param_description(name), read_only=name == 'h')
+    rule = param_rule(name)
+    if rule is None or isinstance(value, bool):
         return d
-    if name in _UNIT_INTERVAL:
-        d.floating_point_range = [FloatingPointRange(from_value=0.0, to_value=1.0, step=0.0)]
-    elif name == 'observer_substeps':
-        d.integer_range = [IntegerRange(from_value=1, to_value=1000, step=1)]
-    elif isinstance(value, float) and value >= 0.0 and name not in ('u_max', 'delta_r_hat'):
-        d.floating_point_range = [FloatingPointRange(from_value=0.0, to_value=1.0e12,
-                                                     step=0.0)]
+    lo, hi = rule[0], rule[1]
+    if name == 'lambda_max':
+        lo = _AUTO
+    if isinstance(value, int):
+        d.integer_range = [IntegerRange(from_value=int(max(lo, -_INT64_MAX)),
+                                        to_value=int(min(hi, _INT64_MAX)), step=1)]
+    else:
+        d.floating_point_range = [FloatingPointRange(
+            from_value=max(float(lo), -_DBL_MAX), to_value=min(float(hi), _DBL_MAX),
+            step=0.0)]
     return d
+
+
+def _ros_value(name, value):
+    if name == 'lambda_max' and value is None:
+        return _AUTO
+    if name in controllers.INTEGER_PARAMS:
+        return int(value)
+    return value
+
+
+def _core_value(name, value):
+    if name == 'lambda_max' and value == _AUTO:
+        return None
+    return value
 
 
 class ControllerNode(Node):
@@ -88,26 +123,33 @@ class ControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('controller', **kwargs)
         ro = ParameterDescriptor
-        algorithm = self.declare_parameter(
+        algorithm = self._declare(
             'algorithm', 'smc_ineso',
             ro(description='Controller: one of %s.' % ', '.join(controllers.CONTROLLERS),
-               read_only=True)).value
-        preset = self.declare_parameter(
+               read_only=True))
+        preset = self._declare(
             'preset', 'hydraulic',
             ro(description="Gain preset: 'hydraulic' (scaled to the plant configuration) or "
                            "'paper' (the paper's values, literal units).",
-               read_only=True)).value
-        plant_config = self.declare_parameter(
+               read_only=True))
+        plant_config = self._declare(
             'plant_config', '',
             ro(description='Hydraulic parameter YAML the gains are scaled from (nominal gain '
                            'f, ranges, dead zone); empty = the packaged default.',
-               read_only=True)).value
+               read_only=True))
         self.plant = load_params(plant_config or None)
-        self.controller = make_controller(algorithm, preset=preset, plant=self.plant)
-        self.algorithm = algorithm
-        self.h = float(self.controller.params['h'])
-        self._declare_gains()
+        defaults = make_controller(algorithm, preset=preset, plant=self.plant).params
+        # every value given at start, validated together by the core and built into it
+        values = {name: _core_value(name, self._declare(name, _ros_value(name, value),
+                                                        _param_descriptor(name, value)))
+                  for name, value in defaults.items()}
+        self.controller = make_controller(algorithm, params=values, preset=preset,
+                                          plant=self.plant)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.algorithm = algorithm
+        self.stepper = Stepper(self.controller, self.plant.speed_max, log=self._log)
+        self.h = self.stepper.h
+        self.counters = self.stepper.counters
 
         rc = ros_common
         data = rc.data_qos()
@@ -118,48 +160,43 @@ class ControllerNode(Node):
                                self._on_measurement, data)
         rc.create_subscription(self, SpeedSetpoint, rc.SETPOINT_TOPIC, self._on_setpoint,
                                rc.latched_qos())
-        self.x_d = 0.0
-        self._pending = []            # [(step, rad/s)] setpoints not yet in force
-        self._last = None             # (step, stamp ns, ValveCommand)
-        self.counters = {'measurements': 0, 'stale': 0, 'rejected': 0, 'late_setpoints': 0,
-                         'clamped_setpoints': 0}
-        self._warned = set()
+        rc.create_subscription(self, PlantStatus, rc.STATUS_TOPIC, self._on_status,
+                               rc.latched_qos())
+        self._last_cmd = None
         self._state = ControllerState(algorithm=algorithm)
-        self.get_logger().info('controller %r (preset %r) ready, h = %g s'
-                               % (algorithm, preset, self.h))
+        changed = sorted(k for k in defaults if values[k] != defaults[k])
+        self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
+            algorithm, preset, self.h, '; set at start: ' + ', '.join(
+                '%s = %r' % (k, values[k]) for k in changed) if changed else ''))
 
     # -- parameters ----------------------------------------------------------------------------
 
-    def _declare_gains(self):
-        self._gain_names = []
-        for name, value in self.controller.params.items():
-            if name == 'h':
-                self.declare_parameter('h', value, ParameterDescriptor(
-                    description='Nominal control period h (s): the dt of the first step and '
-                                'the step of the transition process (Eq. 12); the update '
-                                'itself uses the measurement stamps.', read_only=True))
-                continue
-            if name == 'lambda_max' and value is None:
-                value = _AUTO
-            if isinstance(value, float) and name == 'observer_substeps':
-                value = int(value)
-            self.declare_parameter(name, value, _param_descriptor(name, value))
-            self._gain_names.append(name)
+    def _declare(self, name, value, descriptor):
+        """Declare ``name``; return its value (the start override, if any, else ``value``)."""
+        try:
+            return self.declare_parameter(name, value, descriptor).value
+        except InvalidParameterTypeException:
+            got = getattr(self, '_parameter_overrides', {}).get(name)   # what -p gave
+            given = '' if got is None else ', got %s %r' % (type(got.value).__name__, got.value)
+            raise ControllerParameterError('parameter %s: must be of type %s like its default '
+                                           '%r%s' % (name, type(value).__name__, value,
+                                                     given)) from None
+        except ParameterException as exc:
+            text = str(exc)
+            if text.endswith(': ' + name):
+                text = text[:-len(name) - 2]
+            raise ControllerParameterError('parameter %s: %s' % (name, text)) from None
 
     def _on_set_parameters(self, params):
         changes = {}
         for param in params:
-            if param.name not in self._gain_names:
-                continue
-            value = param.value
-            if param.name == 'lambda_max' and value == _AUTO:
-                value = None
-            changes[param.name] = value
+            if param.name in self.controller.params and param.name not in _READ_ONLY:
+                changes[param.name] = _core_value(param.name, param.value)
         if not changes:
             return SetParametersResult(successful=True)
         try:
             self.controller.set_params(**changes)
-        except (ControllerError, ValueError, TypeError) as exc:
+        except ControllerParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.get_logger().info('gains changed: %s' % ', '.join(
             '%s = %r' % kv for kv in sorted(changes.items())))
@@ -167,71 +204,40 @@ class ControllerNode(Node):
 
     # -- callbacks -----------------------------------------------------------------------------
 
-    def _warn_once(self, key, text):
-        if key not in self._warned:
-            self._warned.add(key)
-            self.get_logger().warn(text + ' (logged once; see counters)')
+    def _log(self, level, text):
+        # one call site per severity: rclpy refuses to change a call site's severity
+        logger = self.get_logger()
+        if level == 'error':
+            logger.error(text)
+        elif level == 'warn':
+            logger.warning(text)
+        else:
+            logger.info(text)
+
+    def _on_status(self, msg):
+        self.stepper.plant_status(msg.epoch, msg.period)
 
     def _on_setpoint(self, msg):
-        speed = msg.speed
-        top = self.plant.speed_max
-        if not math.isfinite(speed):
-            self._warn_once('nan_setpoint', 'setpoint %r is not finite: ignored' % speed)
-            return
-        if speed < 0.0 or speed > top:
-            clamped = min(max(speed, 0.0), top)
-            self.counters['clamped_setpoints'] += 1
-            self.get_logger().warn('setpoint %.3f rad/s outside the plant range [0, %.3f] '
-                                   'rad/s: clamped to %.3f' % (speed, top, clamped))
-            speed = clamped
-        last_step = self._last[0] if self._last else -1
-        if msg.step != 0 and msg.step <= last_step:
-            self.counters['late_setpoints'] += 1
-            self._warn_once('late_setpoint', 'setpoint for step %d arrived at step %d: '
-                                             'applied at once' % (msg.step, last_step))
-        if msg.step == 0 or msg.step <= last_step + 1:
-            self._pending = [(s, v) for s, v in self._pending if s > last_step + 1]
-            self.x_d = speed
-            self.get_logger().info('setpoint x_d = %.3f rad/s from %r (at once)'
-                                   % (speed, msg.source))
-        else:
-            self._pending.append((msg.step, speed))
-            self._pending.sort()
+        self.stepper.setpoint(msg.step, msg.speed, msg.source)
 
     def _on_measurement(self, msg):
-        k = msg.step
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec   # ns
-        last = self._last
-        if last is not None and (k <= last[0] or stamp <= last[1]):
-            self.counters['stale'] += 1
-            if k == last[0]:
-                self.pub_cmd.publish(last[2])     # a repeated step: answer it again
-            else:
-                self._warn_once('stale', 'stale measurement (step %d after %d): dropped'
-                                % (k, last[0]))
-            return
-        # dt from the integer stamps: lockstep stamps k h give exactly h (s)
-        dt = self.h if last is None else (stamp - last[1]) * 1e-9
-        while self._pending and self._pending[0][0] <= k:
-            self.x_d = self._pending.pop(0)[1]
-        ctrl = self.controller
-        rejected = ctrl.rejected_inputs
         t0 = time.perf_counter()
-        current = ctrl.update(self.x_d, msg.speed, dt)
+        answer = self.stepper.measurement(msg.epoch, msg.step, stamp, msg.speed)
         elapsed = time.perf_counter() - t0
-        if ctrl.rejected_inputs != rejected:
-            self.counters['rejected'] += 1
-            self._warn_once('rejected', 'measurement %r at step %d is not finite: last command '
-                                        'held' % (msg.speed, k))
-        self.counters['measurements'] += 1
-        cmd = ValveCommand(step=k, current=float(current))
+        if answer is None:
+            return
+        if answer.kind == 'repeat' and self._last_cmd is not None:
+            self.pub_cmd.publish(self._last_cmd)     # a repeated step: answer it again
+            return
+        cmd = ValveCommand(epoch=msg.epoch, step=msg.step, current=float(answer.current))
         cmd.header.stamp = msg.header.stamp
         self.pub_cmd.publish(cmd)
-        self._last = (k, stamp, cmd)
+        self._last_cmd = cmd
         state = self._state
         state.header.stamp = msg.header.stamp
-        state.step = k
-        comps = ctrl.components
+        state.step = msg.step
+        comps = self.controller.components
         for name in _STATE_FLOATS:
             setattr(state, name, float(comps[name]))
         state.saturated = bool(comps['saturated'])
@@ -244,11 +250,12 @@ def main(args=None):
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
-        node = ControllerNode()
+        try:
+            node = ControllerNode()
+        except (ControllerError, ParameterError, PresetError, ValueError) as exc:
+            print('controller_node: error: %s' % str(exc).replace('\n', ' '), file=sys.stderr)
+            return 2
         ros_common.spin(node, stop)
-    except (ControllerError, ParameterError, ValueError) as exc:
-        print('controller_node: error: %s' % exc, file=sys.stderr)
-        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -35,6 +35,15 @@ COMPONENT_KEYS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int'
                   'current', 'saturated')
 
 
+#: A measurement beyond ``MEASUREMENT_BOUND * setpoint_max`` (rad/s) is implausible and rejected
+#: like NaN (with the hydraulic preset setpoint_max is the plant's speed_max).
+MEASUREMENT_BOUND = 10.0
+
+
+def _names_text(names):
+    return ', '.join(sorted(names)) or 'the parameters'
+
+
 class ControllerError(Exception):
     """Base class of the controller errors."""
 
@@ -54,70 +63,161 @@ def _finite(x):
     return x - x == 0.0
 
 
-def _pos(x):
-    return x > 0.0
+_INF = math.inf
+_GT0 = (0.0, _INF, True, False)
+_GE0 = (0.0, _INF, False, False)
+_OPEN01 = (0.0, 1.0, True, True)
+_HALF01 = (0.0, 1.0, True, False)
+_ANY = (-_INF, _INF, False, False)
+_EXP_MAX = 700.0
+"""Bound of an exponent of ``exp``: the result stays a finite float (< exp(709.78))."""
+_K_MAX = 100.0
+"""Bound of the INESO exponent gains k_j (Eq. 17; the paper's are 1-4): with the gain cap,
+``beta0j exp(k_j)`` stays finite for any observer bandwidth the other rules admit."""
 
-
-def _open01(x):
-    return 0.0 < x < 1.0
-
-
-def _nonneg(x):
-    return x >= 0.0
-
-
-# name -> (check, rule text). Cross-parameter rules are in Controller._check_relations.
+# name -> (low, high, low_open, high_open, rule text): every value must be finite and inside
+# the interval; an infinite end means unbounded. The node declares the same intervals as ROS
+# ranges (open ends enforced here). Cross-parameter rules are in Controller._check_relations.
 _RULES = {
-    'h': (_pos, 'must be > 0 (s)'),
-    'h0': (_pos, 'must be > h'),
-    'r': (_pos, 'must be > 0'),
-    'sigma': (_pos, 'must be > 0 (1/s)'),
-    'speed_scale': (_pos, 'must be > 0 (rad/s)'),
-    'f_nominal': (_pos, 'must be > 0 ((rad/s^3)/A)'),
-    'f_min': (_pos, 'must be > 0 and <= f_nominal'),
-    'f_max': (_pos, 'must be >= f_nominal'),
-    'u_min': (_finite, 'must be finite and < u_max (A)'),
-    'u_max': (_finite, 'must be finite and > u_min (A)'),
-    'i_max': (_pos, 'must be > 0 (A)'),
-    'delta_l_hat': (lambda x: x <= 0.0, 'must be <= 0 (A)'),
-    'delta_r_hat': (_nonneg, 'must be >= 0 (A)'),
-    'deadzone_smoothing': (_nonneg, 'must be >= 0 (A)'),
-    'setpoint_max': (_pos, 'must be > 0 (rad/s)'),
-    'tau1': (_pos, 'must be > 0'),
-    'tau2': (_pos, 'must be > 0'),
-    'a': (_open01, 'must be in (0, 1)'),
-    'b': (_open01, 'must be in (0, 1)'),
-    'phi': (_open01, 'must be in (0, 1)'),
-    'k': (_pos, 'must be > 0'),
-    'k4': (_open01, 'must be in (0, 1)'),
-    'k5': (_pos, 'must be > 0'),
-    'reach_exponent_max': (_pos, 'must be > 0'),
-    'w01': (lambda x: x > 1.0, 'must be > 1'),
-    'k1': (lambda x: x >= 1.0, 'must be >= 1'),
-    'k2': (_pos, 'must be > 0'),
-    'k3': (_pos, 'must be > 0'),
-    'alpha1': (lambda x: x < 0.0, 'must be < 0 (Eq. 17: alpha1 < alpha_j - 1 <= 0)'),
-    'alpha2': (_pos, 'must be > 0 (Eq. 17: alpha2 > alpha_j - 1)'),
-    'lambda_max': (lambda x: x > 1.0, 'must be > 1 (or None for the automatic bound)'),
-    'beta01': (_pos, 'must be > 0'),
-    'beta02': (_pos, 'must be > 0'),
-    'beta03': (_pos, 'must be > 0'),
-    'neso_alpha1': (lambda x: 0.0 < x <= 1.0, 'must be in (0, 1]'),
-    'neso_alpha2': (lambda x: 0.0 < x <= 1.0, 'must be in (0, 1]'),
-    'neso_alpha3': (lambda x: 0.0 < x <= 1.0, 'must be in (0, 1]'),
-    'neso_delta': (_open01, 'must be in (0, 1)'),
-    'w0_ileso': (_pos, 'must be > 0'),
-    'observer_substeps': (lambda x: x >= 1 and x == int(x), 'must be an integer >= 1'),
-    'tau21': (_pos, 'must be > 0'),
-    'tau22': (_pos, 'must be > 0'),
-    'a21': (_open01, 'must be in (0, 1)'),
-    'b21': (_open01, 'must be in (0, 1)'),
-    'k21': (_pos, 'must be > 0'),
-    'k31': (_pos, 'must be > 0'),
-    'k32': (_pos, 'must be > 0'),
-    'kp': (_pos, 'must be > 0'),
-    'kd': (_pos, 'must be > 0'),
+    'h': _GT0 + ('must be > 0 (s)',),
+    'h0': _GT0 + ('must be > h',),
+    'r': _GT0 + ('must be > 0',),
+    'sigma': _GT0 + ('must be > 0 (1/s)',),
+    'speed_scale': _GT0 + ('must be > 0 (rad/s)',),
+    'f_nominal': _GT0 + ('must be > 0 ((rad/s^3)/A)',),
+    'f_min': _GT0 + ('must be > 0 and <= f_nominal',),
+    'f_max': _GT0 + ('must be >= f_nominal',),
+    'u_min': (-_INF, 0.0, False, True, 'must be finite and < 0 (A)'),
+    'u_max': (0.0, _INF, True, False, 'must be finite and > 0 (A)'),
+    'i_max': _GT0 + ('must be > 0 (A)',),
+    'delta_l_hat': (-_INF, 0.0, False, False, 'must be <= 0 (A)'),
+    'delta_r_hat': _GE0 + ('must be >= 0 (A)',),
+    'deadzone_smoothing': _GE0 + ('must be >= 0 (A)',),
+    'setpoint_max': _GT0 + ('must be > 0 (rad/s)',),
+    'tau1': _GT0 + ('must be > 0',),
+    'tau2': _GT0 + ('must be > 0',),
+    'a': _OPEN01 + ('must be in (0, 1)',),
+    'b': _OPEN01 + ('must be in (0, 1)',),
+    'phi': _OPEN01 + ('must be in (0, 1)',),
+    'k': _GT0 + ('must be > 0',),
+    'k4': _OPEN01 + ('must be in (0, 1)',),
+    'k5': _GT0 + ('must be > 0',),
+    'reach_exponent_max': (0.0, _EXP_MAX, True, False, 'must be in (0, 700]'),
+    'w01': (1.0, _INF, True, False, 'must be > 1'),
+    'k1': (1.0, _K_MAX, False, False, 'must be in [1, 100]'),
+    'k2': (0.0, _K_MAX, True, False, 'must be in (0, 100]'),
+    'k3': (0.0, _K_MAX, True, False, 'must be in (0, 100]'),
+    'alpha1': (-_INF, 0.0, False, True, 'must be < 0 (Eq. 17: alpha1 < alpha_j - 1 <= 0)'),
+    'alpha2': _GT0 + ('must be > 0 (Eq. 17: alpha2 > alpha_j - 1)',),
+    'lambda_max': (1.0, _INF, True, False, 'must be > 1 (or None for the automatic bound)'),
+    'beta01': _GT0 + ('must be > 0',),
+    'beta02': _GT0 + ('must be > 0',),
+    'beta03': _GT0 + ('must be > 0',),
+    'neso_alpha1': _HALF01 + ('must be in (0, 1]',),
+    'neso_alpha2': _HALF01 + ('must be in (0, 1]',),
+    'neso_alpha3': _HALF01 + ('must be in (0, 1]',),
+    'neso_delta': _OPEN01 + ('must be in (0, 1)',),
+    'w0_ileso': _GT0 + ('must be > 0',),
+    'observer_substeps': (1.0, 1000.0, False, False, 'must be an integer in [1, 1000]'),
+    'tau21': _GT0 + ('must be > 0',),
+    'tau22': _GT0 + ('must be > 0',),
+    'a21': _OPEN01 + ('must be in (0, 1)',),
+    'b21': _OPEN01 + ('must be in (0, 1)',),
+    'k21': _GT0 + ('must be > 0',),
+    'k31': _GT0 + ('must be > 0',),
+    'k32': _GT0 + ('must be > 0',),
+    'kp': _GT0 + ('must be > 0',),
+    'kd': _GT0 + ('must be > 0',),
 }
+
+#: Parameters whose value is an integer.
+INTEGER_PARAMS = ('observer_substeps',)
+
+_DL = 'dimensionless, paper units'
+
+#: One line per parameter: what it is and its unit (the node's parameter descriptions).
+PARAM_DOCS = {
+    'h': 'Control period h the design is for (s)',
+    'h0': 'Filter factor h0 of the transition process, Eq. 13 (s)',
+    'r': 'Speed factor r of the transition process, Eq. 13 (%s; SI r S sigma^2 rad/s^3)' % _DL,
+    'sigma': 'Time scale sigma of the scaling rule (1/s)',
+    'speed_scale': 'Speed scale S of the scaling rule (rad/s)',
+    'f_nominal': 'Nominal input gain f0 ((rad/s^3)/A)',
+    'f_min': 'Lower projection bound of f_hat ((rad/s^3)/A)',
+    'f_max': 'Upper projection bound of f_hat ((rad/s^3)/A)',
+    'u_min': 'Lower limit of the control u before dead-zone compensation (A)',
+    'u_max': 'Upper limit of the control u before dead-zone compensation (A)',
+    'i_max': 'Limit of the valve current after dead-zone compensation, +-i_max (A)',
+    'delta_l_hat': 'Estimate of the left dead-zone boundary delta_l, Eq. 7-9 (A)',
+    'delta_r_hat': 'Estimate of the right dead-zone boundary delta_r, Eq. 7-9 (A)',
+    'deadzone_smoothing': 'Width of the linear blend of the dead-zone inverse at u = 0 (A)',
+    'setpoint_max': 'Setpoint clamp +-setpoint_max; 10 x it bounds a plausible measurement '
+                    '(rad/s)',
+    'tau1': 'Reaching-law gain tau1, Eq. 32 (%s)' % _DL,
+    'tau2': 'Reaching-law gain tau2, Eq. 32 (%s)' % _DL,
+    'a': 'Reaching-law exponent a, Eq. 32 (dimensionless)',
+    'b': 'Reaching-law exponent b, Eq. 32 (dimensionless)',
+    'phi': 'Boundary layer phi of sat(s), Eq. 33 (%s)' % _DL,
+    'k': 'Adaptation gain k of Eq. 43-44 (%s)' % _DL,
+    'k4': 'Gain split k4 of Eq. 44-45 (dimensionless)',
+    'k5': 'Linear-surface gain k5, Eq. 49 (%s)' % _DL,
+    'reach_exponent_max': 'Cap of |s|^a inside exp() of Eq. 32 (dimensionless)',
+    'w01': 'INESO base bandwidth w01, Eq. 16 (%s; SI w01 sigma 1/s)' % _DL,
+    'k1': 'INESO exponent gain k1, Eq. 17 (dimensionless)',
+    'k2': 'INESO exponent gain k2, Eq. 17 (dimensionless)',
+    'k3': 'INESO exponent gain k3, Eq. 17 (dimensionless)',
+    'alpha1': 'INESO exponent alpha1 for |e2| < 1, Eq. 17 (dimensionless)',
+    'alpha2': 'INESO exponent alpha2 for |e2| >= 1, Eq. 17 (dimensionless)',
+    'lambda_max': 'Bound of the INESO gain lambda01 (dimensionless)',
+    'beta01': 'ESO gain beta01, Eq. 14 (%s; SI beta01 sigma 1/s)' % _DL,
+    'beta02': 'ESO gain beta02, Eq. 14 (%s; SI beta02 sigma^2 1/s^2)' % _DL,
+    'beta03': 'ESO gain beta03, Eq. 14 (%s; SI beta03 sigma^3 1/s^3)' % _DL,
+    'neso_alpha1': 'NESO fal exponent alpha1, Eq. 15 (dimensionless)',
+    'neso_alpha2': 'NESO fal exponent alpha2, Eq. 15 (dimensionless)',
+    'neso_alpha3': 'NESO fal exponent alpha3, Eq. 15 (dimensionless)',
+    'neso_delta': 'NESO fal linear zone delta, Eq. 15 (normalised speed, dimensionless)',
+    'w0_ileso': 'ILESO bandwidth w0 (%s; SI w0 sigma 1/s)' % _DL,
+    'observer_substeps': 'Explicit observer sub-steps per control period (count)',
+    'tau21': 'ASMC reaching gain tau21, Eq. 53 (%s)' % _DL,
+    'tau22': 'ASMC reaching gain tau22, Eq. 53 (%s)' % _DL,
+    'a21': 'ASMC exponent a21, Eq. 53 (dimensionless)',
+    'b21': 'ASMC exponent b21, Eq. 53 (dimensionless)',
+    'k21': 'ASMC adaptation gain k21, Eq. 54-55 (%s)' % _DL,
+    'k31': 'ADRC proportional gain k31, Eq. 57 (%s; SI k31 sigma^2 1/s^2)' % _DL,
+    'k32': 'ADRC derivative gain k32, Eq. 57 (%s; SI k32 sigma 1/s)' % _DL,
+    'kp': 'PD-ILESO proportional gain kp, Eq. 59 (%s; SI kp sigma^2 1/s^2)' % _DL,
+    'kd': 'PD-ILESO derivative gain kd, Eq. 59 (%s; SI kd sigma 1/s)' % _DL,
+    'anti_windup': 'Conditional integration while u is clipped (true/false)',
+    'literal_td': "Eq. 13 as printed, without Han's sgn(y') (true/false)",
+    'literal_ineso': 'Eq. 17 unbounded, as printed (true/false)',
+    'literal_reaching': 'exp(|s|^a) of Eq. 32 unbounded, as printed (true/false)',
+    'observer_method': "Observer integration: 'implicit' (semi-implicit step) or 'euler'",
+    'adaptation_form': "f_hat law of Eq. 44: 'normalized', 'lyapunov' or 'literal'",
+}
+
+
+def param_rule(name):
+    """
+    Return the rule of numeric parameter ``name``, or None for a bool or choice parameter.
+
+    Returns
+    -------
+    tuple
+        ``(low, high, low_open, high_open, text)``: the value must be finite and inside the
+        interval (an infinite end is unbounded; ``*_open`` excludes the end itself); ``text``
+        is the rule as the error messages state it.
+    """
+    return _RULES.get(name)
+
+
+def _in_rule(v, rule):
+    lo, hi, lo_open, hi_open = rule[:4]
+    if not v - v == 0.0:
+        return False
+    if v < lo or (lo_open and v == lo):
+        return False
+    return not (v > hi or (hi_open and v == hi))
+
 
 _BOOL_PARAMS = ('literal_td', 'literal_ineso', 'literal_reaching', 'anti_windup')
 _CHOICE_PARAMS = {'observer_method': ('implicit', 'euler'),
@@ -165,8 +265,14 @@ class Controller:
     ``update(setpoint, measurement, dt)``:
 
     * ``dt < 0`` (or not finite) raises ValueError; ``dt == 0`` returns the last current.
-    * A NaN/inf setpoint or measurement leaves every state untouched, returns the last
-      current and increments :attr:`rejected_inputs`.
+    * A NaN/inf setpoint or measurement, or a measurement beyond the plausibility bound
+      :attr:`measurement_max` = ``MEASUREMENT_BOUND * setpoint_max`` (rad/s), leaves every
+      state untouched, returns the last current and increments :attr:`rejected_inputs`.
+    * A step that raises an arithmetic error (e.g. the literal INESO's
+      ObserverDivergenceError, an overflow) or leaves a non-finite state resets the
+      controller (it restarts bumplessly from the next measurement), returns the last current
+      and increments :attr:`divergences` (:attr:`divergence`: the first reason). So no input
+      and no valid parameter set makes ``update`` raise or puts inf/NaN in the state.
     * The setpoint is clamped to ``[-setpoint_max, setpoint_max]`` (rad/s);
       :attr:`setpoint_clamped` tells whether this step's was.
     * The transition process (Eq. 12-13) runs with step ``dt`` and gives x_d1, x_d2, x''_d1.
@@ -190,8 +296,10 @@ class Controller:
         self._params = {}
         p = self._validate(dict(params), complete=True)
         self._params = p
-        self._build()
+        self._build_checked(sorted(params))
         self.rejected_inputs = 0
+        self.divergences = 0
+        self.divergence = None
         self.reset()
 
     # ------------------------------------------------------------------ parameters
@@ -231,11 +339,14 @@ class Controller:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ControllerParameterError('%s must be a number, got %r' % (n, v))
-            v = float(v)
-            check, rule = _RULES[n]
-            if not (_finite(v) and check(v)):
-                raise ControllerParameterError('%s %s, got %r' % (n, rule, v))
-            p[n] = int(v) if n == 'observer_substeps' else v
+            try:
+                v = float(v)
+            except OverflowError:
+                raise ControllerParameterError('%s must be finite, got %r' % (n, v)) from None
+            rule = _RULES[n]
+            if not _in_rule(v, rule) or (n in INTEGER_PARAMS and v != int(v)):
+                raise ControllerParameterError('%s %s, got %r' % (n, rule[4], v))
+            p[n] = int(v) if n in INTEGER_PARAMS else v
         self._check_relations(p)
         return p
 
@@ -252,8 +363,8 @@ class Controller:
              % (p['u_min'], p['u_max']))
         if self.observer_kind == 'neso':
             need(p['neso_alpha3'] < p['neso_alpha2'] < p['neso_alpha1'],
-                 'neso alphas must satisfy 0 < alpha3 < alpha2 < alpha1 <= 1, got %r, %r, %r'
-                 % (p['neso_alpha1'], p['neso_alpha2'], p['neso_alpha3']))
+                 'neso_alpha3 < neso_alpha2 < neso_alpha1 required (Eq. 15), got %r, %r, %r'
+                 % (p['neso_alpha3'], p['neso_alpha2'], p['neso_alpha1']))
 
     @property
     def params(self):
@@ -261,21 +372,86 @@ class Controller:
         return dict(self._params)
 
     def set_params(self, **kw):
-        """Change parameters at run time: validated, applied bumplessly (see class doc)."""
+        """
+        Change parameters at run time: validated, applied bumplessly (see class doc).
+
+        Atomic: the change is first made on a twin (same parameters, same state): the new
+        parameters, the rebuilt laws and the bumpless transfer. Only when all of it succeeds
+        with every gain and state finite is it made on this controller (the same
+        deterministic steps). On any failure nothing changes and
+        :class:`ControllerParameterError`, naming the parameters and the reason, is the only
+        exception raised.
+        """
         if not kw:
             return
         p = self._validate(kw)
-        u_before = self.u_unclipped
-        self._params = p
-        keep = self._save_state()
-        self._build()
-        self._restore_state(keep)
-        if self._has_output:
-            u_after, _ = self._output()
-            delta_u0 = (u_before - u_after) * self._denominator()
-            self._absorb(delta_u0)
-            u_check, _ = self._output()
-            self.u_unclipped = u_check
+        twin = type(self)(self._params)
+        twin._restore_state(self._save_state())
+        twin._apply_params(p, kw)
+        self._apply_params(p, kw)
+
+    def _apply_params(self, p, kw):
+        try:
+            u_before = self.u_unclipped
+            keep = self._save_state()
+            self._params = p
+            self._build_checked(kw)
+            self._restore_state(keep)
+            if self._has_output:
+                u_after, _ = self._output()
+                delta_u0 = (u_before - u_after) * self._denominator()
+                self._absorb(delta_u0)
+                u_check, _ = self._output()
+                self.u_unclipped = u_check
+        except ControllerParameterError:
+            raise
+        except (ArithmeticError, ValueError, TypeError) as err:
+            raise ControllerParameterError('%s rejected: %s: %s' % (
+                _names_text(kw), type(err).__name__, err)) from None
+        if not self._state_finite():
+            raise ControllerParameterError(
+                '%s rejected: the bumpless transfer would make the state non-finite'
+                % _names_text(kw))
+
+    def _build_checked(self, names):
+        """:meth:`_build`, turning an arithmetic failure or a non-finite gain into a rejection."""
+        try:
+            self._build()
+            t = sum(self._gain_values())
+        except (ArithmeticError, ValueError, TypeError) as err:
+            raise ControllerParameterError('%s rejected: %s: %s' % (
+                _names_text(names), type(err).__name__, err)) from None
+        if not t - t == 0.0:
+            raise ControllerParameterError(
+                '%s rejected: they give a non-finite or too large internal gain (%s)'
+                % (_names_text(names), ', '.join('%.3g' % g for g in self._gain_values())))
+
+    def _gain_values(self):
+        """Return the SI gains the parameters imply (their sum must be a finite float)."""
+        g = [self.td.r, self.scale_u0, self.sigma, self.S]
+        if self.observer is not None:
+            g += self.observer.gain_values()
+        return g + self._law_gains()
+
+    def _law_gains(self):
+        return []
+
+    def _state_finite(self):
+        """
+        Return True when the state carried over to the next step is finite (one cheap sum).
+
+        The transition process, the observer states, the integrators and the unclipped u
+        (which every derived term of the step, e, e', s, u0, feeds) cover all of it.
+        """
+        o = self.observer
+        td = self.td
+        t = td.x_d1 + td.x_d2 + self.e_int + self.u_unclipped + self.bias + self._law_sum()
+        if o is not None:
+            t += o.x2_hat + o.x3_hat + o.x4_hat + o.x5_hat
+        return t - t == 0.0
+
+    def _law_sum(self):
+        return 0.0
 
     # ------------------------------------------------------------------ structure
     def _build(self):
@@ -292,6 +468,7 @@ class Controller:
         self.u_min = p['u_min']
         self.u_max = p['u_max']
         self.setpoint_max = p['setpoint_max']
+        self.measurement_max = MEASUREMENT_BOUND * p['setpoint_max']
         self.anti_windup = p['anti_windup']
         self._build_law()
 
@@ -379,10 +556,10 @@ class Controller:
         try:
             x_d = float(setpoint)
             y = float(measurement)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             self.rejected_inputs += 1
             return self.current
-        if not (x_d - x_d == 0.0 and y - y == 0.0):
+        if not (x_d - x_d == 0.0 and -self.measurement_max <= y <= self.measurement_max):
             self.rejected_inputs += 1
             return self.current
         if self._start_pending:
@@ -397,6 +574,25 @@ class Controller:
             self.setpoint_clamped = True
         else:
             self.setpoint_clamped = False
+        held = self.current
+        try:
+            current = self._step(x_d, y, dt)
+        except ArithmeticError as err:      # ObserverDivergenceError, OverflowError, ...
+            return self._diverged(held, '%s: %s' % (type(err).__name__, err))
+        if not self._state_finite():
+            return self._diverged(held, 'the state is not finite after the step')
+        return current
+
+    def _diverged(self, held, reason):
+        """Reset after a failed step, hold the last current, count it; return the current."""
+        self.divergences += 1
+        if self.divergence is None:
+            self.divergence = reason
+        self.reset()
+        self.current = held
+        return held
+
+    def _step(self, x_d, y, dt):
         self.x_d = x_d
         self.y = y
         self.x_d1, self.x_d2, self.x_d1_ddot = self.td.update(x_d, dt)
@@ -537,6 +733,13 @@ class SlidingModeINESO(Controller):
     def _after_restore(self):
         self.e4_adapt.e4_hat = self._e4
         self.f_adapt.f_hat = self._f
+
+    def _law_sum(self):
+        return self._e4 + self._f
+
+    def _law_gains(self):
+        fa = self.f_adapt
+        return [self.e4_adapt.gain, fa.gain, fa.normalization, fa.f0]
 
     def _reset_law(self):
         self.e4_adapt.reset()
@@ -692,6 +895,13 @@ class AdaptiveSMC(Controller):
         self.g_adapt.e4_hat = self._g
         self.f_adapt.f_hat = self._f
 
+    def _law_sum(self):
+        return self._g + self._f
+
+    def _law_gains(self):
+        fa = self.f_adapt
+        return [self.g_adapt.gain, fa.gain, fa.normalization, fa.f0]
+
     def _reset_law(self):
         self.g_adapt.reset()
         self.f_adapt.reset()
@@ -758,6 +968,9 @@ class ActiveDisturbanceRejection(Controller):
         self.kp_si = p['k31'] * sig * sig
         self.kd_si = p['k32'] * sig
         self.f0 = p['f_nominal']
+
+    def _law_gains(self):
+        return [self.kp_si, self.kd_si, self.f0]
 
     def _step_states(self, y, dt):
         self.observer.update(y, self.f0 * self.u, dt)

@@ -45,6 +45,8 @@ def run_reduced(name, params=None, t_end=12.0, f=1.2):
         r = run_closed_loop(c, plant, reduced_setpoint, steps, 0.002)
     except (ObserverDivergenceError, OverflowError, ValueError) as err:
         return None, '%s: %s' % (type(err).__name__, err)
+    if c.divergences:           # the core reset itself after a failed step: the run failed
+        return None, c.divergence
     return r, performance_indices(r)
 
 
@@ -64,13 +66,15 @@ def run_hydraulic(name, params=None, scenario='default', steps=None):
     from roofbolter_plant.hydraulics import HydraulicPlant
 
     scn = default_scenario(scenario)
-    c = make_controller(name, params, plant=scn.params)
+    c = make_controller(name, dict(params or {}, h=scn.period), plant=scn.params)
     plant = HydraulicPlant(scn.params, x0=scn.initial_state())
     try:
         r = run_closed_loop(c, plant, scn, steps or scn.total_steps, scn.period,
                             scn.noise_std, scn.seed)
     except (ObserverDivergenceError, OverflowError, ValueError) as err:
         return None, '%s: %s' % (type(err).__name__, err)
+    if c.divergences:
+        return None, c.divergence
     return r, performance_indices(r)
 
 

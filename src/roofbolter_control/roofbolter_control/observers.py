@@ -123,6 +123,13 @@ class ExtendedStateObserver:
     def gains(self, e2):
         raise NotImplementedError
 
+    #: Attributes holding the SI gains (see :meth:`gain_values`).
+    gain_names = ('l1', 'l2', 'l3')
+
+    def gain_values(self):
+        """Return the SI injection gains and bounds of this observer (list of floats)."""
+        return [getattr(self, n) for n in self.gain_names]
+
     def update(self, y, bu, h):
         """Advance the observer by ``h`` seconds.
 
@@ -207,6 +214,8 @@ class NonlinearESO(ExtendedStateObserver):
         self.delta = float(delta)
         self.inv_s = 1.0 / speed_scale
         super().__init__(method, substeps)
+
+    gain_names = ('b1', 'b2', 'b3', 'inv_s', 'delta')
 
     def gains(self, e2):
         en = abs(e2) * self.inv_s
@@ -332,7 +341,12 @@ class ImprovedNESO(ExtendedStateObserver):
                                             method=method)
         self.lambda_max = float(lambda_max)
         self.exponent_max = math.log(self.lambda_max) / k1 if self.lambda_max > 1.0 else 0.0
+        # largest injection gain of the bounded form, beta03 lambda_max^(k3/k1) (1/s^3): an
+        # OverflowError here rejects the parameters instead of every later step
+        self.gain_max = 0.0 if self.literal else self.b3 * math.exp(self.k[2] * self.exponent_max)
         super().__init__(method, substeps)
+
+    gain_names = ('b1', 'b2', 'b3', 'inv_s', 'lambda_max', 'gain_max')
 
     def gains(self, e2):
         en = abs(e2) * self.inv_s
@@ -379,6 +393,8 @@ class ImprovedLinearESO(ExtendedStateObserver):
         self.l3 = 4.0 * w ** 3
         self.l4 = w ** 4
         super().__init__(method, substeps)
+
+    gain_names = ('l1', 'l2', 'l3', 'l4')
 
     def gains(self, e2):
         return self.l1, self.l2, self.l3, 1.0

@@ -35,15 +35,18 @@ spool stay inside their ranges.
 import math
 import os
 
-import yaml
-
 _CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
                        'presets.yaml')
 _cache = {}
 
 
 class PresetError(ValueError):
-    """The preset name is unknown or the plant lacks what the scaling rule needs."""
+    """The preset name is unknown, the presets file is bad, or the plant lacks a scale."""
+
+    def __init__(self, message, field='', source=''):
+        super().__init__(message if not source else '%s [%s]' % (message, source))
+        self.field = field
+        self.source = source
 
 
 def presets_path():
@@ -62,8 +65,15 @@ def load_presets(path=None):
     """Return the parsed presets file (cached)."""
     path = path or presets_path()
     if path not in _cache:
-        with open(path, 'r', encoding='utf-8') as f:
-            _cache[path] = yaml.safe_load(f)
+        from roofbolter_plant._yamlio import load_yaml   # the project's one YAML 1.2 reader
+
+        data = load_yaml(path, PresetError)
+        if not isinstance(data, dict) or not isinstance(data.get('paper'), dict) \
+                or not all(isinstance(v, dict) for v in data['paper'].values()) \
+                or not isinstance(data.get('hydraulic_rule'), dict):
+            raise PresetError("presets file needs mappings 'paper' (of sections) and "
+                              "'hydraulic_rule'", source=path)
+        _cache[path] = data
     return _cache[path]
 
 

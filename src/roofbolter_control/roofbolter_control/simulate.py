@@ -63,9 +63,14 @@ def run_closed_loop(controller, plant, scenario_or_setpoint_fn, steps, dt, noise
     Keys: t (s), x_d, x_d1 (rad/s), x_d2, y (measured), speed (true, rad/s), e (= x_d1 -
     speed), current (A), u (A), u0, s, x2_hat, x3_hat, x4_hat, observer_gain, e4_hat, f_hat,
     x_d1_ddot, e_int, saturated (bool), total_disturbance (rad/s^3), gain_f, load_torque.
-    Quantities a plant or controller lacks are NaN.
+    Quantities a plant or controller lacks are NaN. A controller whose ``h`` differs from
+    ``dt`` (relative 1e-9) raises ValueError: pass the loop's period when building it.
     """
     steps = int(steps)
+    h = getattr(controller, 'params', {}).get('h')
+    if h is not None and not abs(h - dt) <= 1e-9 * dt:
+        raise ValueError('the controller is designed for h = %r s but the loop runs with dt = '
+                         '%r s: build it with h=dt' % (h, dt))
     if hasattr(scenario_or_setpoint_fn, 'setpoint_at'):
         scenario = scenario_or_setpoint_fn
         setpoint = scenario.setpoint_at

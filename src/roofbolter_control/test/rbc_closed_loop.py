@@ -7,7 +7,7 @@ def run_hydraulic(name, scenario, params=None, steps=None):
     from roofbolter_control.simulate import run_closed_loop
     from roofbolter_plant.hydraulics import HydraulicPlant
 
-    c = make_controller(name, params, plant=scenario.params)
+    c = make_controller(name, dict(params or {}, h=scenario.period), plant=scenario.params)
     plant = HydraulicPlant(scenario.params, x0=scenario.initial_state())
     return run_closed_loop(c, plant, scenario, steps or scenario.total_steps, scenario.period,
                            scenario.noise_std, scenario.seed)

@@ -7,12 +7,16 @@ import math
 import os
 import re
 
+from hypothesis import given
+from hypothesis import settings
+from hypothesis import strategies as hst
 import pytest
 
 from roofbolter_control.controllers import COMPONENT_KEYS
 from roofbolter_control.controllers import ControllerParameterError
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
+from roofbolter_control.controllers import param_rule
 from roofbolter_control.controllers import UnknownControllerError
 
 MSG = os.path.join(os.path.dirname(__file__), '..', '..', 'roofbolter_msgs', 'msg',
@@ -235,3 +239,169 @@ def test_first_measurement_starts_the_reference_and_observer_bumplessly(name):
     assert c.components['x_d1'] == pytest.approx(0.0, abs=1e-3)
     with pytest.raises(ValueError):
         c.reset(math.nan)
+
+
+# -- no input stops the loop; parameters are atomic and follow the one rule table ----------
+
+_EXTREMES = [1e308, -1e308, 1e6, -1e6, 5e-324, -5e-324, 0.0, -0.0, math.nan, math.inf,
+             -math.inf, 2 ** 1030]
+
+
+def _lacks(name):
+    c = make_controller(name)
+    c.update(1.0, 0.0, 0.002)
+    return {k for k, v in c.components.items() if k != 'saturated' and math.isnan(v)}
+
+
+def _assert_finite(c, lacks):
+    for k, v in c.components.items():
+        pending = k == 'observer_gain' and c._start_pending     # no gain before the start
+        if k != 'saturated' and k not in lacks and not pending:
+            assert math.isfinite(v), (k, v)
+    assert -c.params['i_max'] <= c.current <= c.params['i_max']
+
+
+@pytest.mark.parametrize('name', NAMES)
+def test_huge_tiny_and_non_finite_inputs_and_dts_never_raise_nor_leave_a_non_finite_state(name):
+    c = make_controller(name)
+    lacks = _lacks(name)
+    for k in range(50):
+        c.update(60.0, 0.5 * k, 0.002)
+    for y in _EXTREMES:
+        for sp in (60.0, y):
+            for dt in (0.002, 5e-324, 1e-300, 1.0, 1e300, 0.0):
+                c.update(sp, y, dt)
+                _assert_finite(c, lacks)
+            for dt in (-0.002, -5e-324, math.nan, math.inf, -math.inf):
+                with pytest.raises(ValueError):      # the documented rejection of a bad dt
+                    c.update(sp, y, dt)
+    # and it still controls afterwards
+    for k in range(50):
+        c.update(60.0, 55.0, 0.002)
+    _assert_finite(c, lacks)
+
+
+@pytest.mark.parametrize('name', NAMES)
+def test_a_measurement_of_1e308_is_rejected_and_leaves_the_state_untouched(name):
+    c = make_controller(name)
+    for k in range(20):
+        c.update(60.0, 0.5 * k, 0.002)
+    before = c.components
+    last = c.current
+    assert c.update(60.0, 1e308, 0.002) == last
+    assert c.update(60.0, 10.0001 * c.params['setpoint_max'], 0.002) == last
+    assert c.rejected_inputs == 2 and c.divergences == 0
+    assert str(c.components) == str(before)
+
+
+def test_the_literal_ineso_failure_resets_the_core_and_holds_the_current_instead_of_raising():
+    c = make_controller('smc_ineso', {'literal_ineso': True}, preset='paper')
+    assert c.update(1.0, 0.0, 0.002) == 0.0
+    assert c.divergences == 1
+    assert c.divergence.startswith('ObserverDivergenceError: literal INESO gain')
+
+
+@pytest.mark.parametrize('name, change, reason', [
+    ('smc_ineso', {'k1': 1e6}, 'k1 must be in [1, 100], got 1000000.0'),
+    ('smc_ineso', {'sigma': 1e300}, 'sigma rejected: OverflowError'),
+    ('smc_ineso', {'lambda_max': 1e300, 'k3': 100.0}, 'rejected: OverflowError'),
+    ('smc_ineso', {'k4': 0.5, 'w01': 0.5}, 'w01 must be > 1'),
+    ('adrc', {'k31': 1e300, 'sigma': 1e10}, 'rejected'),
+    ('smc_ineso', {'observer_substeps': 10 ** 9}, 'observer_substeps must be an integer in'),
+    ('smc_ineso', {'tau1': 2 ** 1030}, 'tau1 must be finite'),
+])
+def test_set_params_rejects_with_a_reason_and_changes_nothing(name, change, reason):
+    c = make_controller(name)
+    for k in range(20):
+        c.update(60.0, 0.5 * k, 0.002)
+    params = c.params
+    state = str(c.components)
+    twin = make_controller(name)
+    for k in range(20):
+        twin.update(60.0, 0.5 * k, 0.002)
+    with pytest.raises(ControllerParameterError) as info:
+        c.set_params(**change)
+    assert reason in str(info.value)
+    assert c.params == params and str(c.components) == state
+    assert c.update(60.0, 10.0, 0.002) == twin.update(60.0, 10.0, 0.002)
+
+
+_RELATED = ('h', 'h0', 'f_min', 'f_max', 'neso_alpha1', 'neso_alpha2', 'neso_alpha3')
+"""Parameters also bound by a relation to another (Controller._check_relations)."""
+
+
+def test_every_parameter_is_documented_with_its_unit():
+    from roofbolter_control.controllers import PARAM_DOCS
+
+    for name in NAMES:
+        for pname, value in make_controller(name).params.items():
+            assert pname in PARAM_DOCS, pname
+            if not isinstance(value, str):
+                assert PARAM_DOCS[pname].endswith(')'), pname     # '(unit)' or '(true/false)'
+
+
+def test_every_numeric_parameter_has_one_interval_rule_that_validation_applies():
+    for name in NAMES:
+        c = make_controller(name)
+        for pname, value in c.params.items():
+            if isinstance(value, (bool, str)) or value is None:
+                continue
+            lo, hi, lo_open, hi_open, text = param_rule(pname)
+            for edge, is_open in ((lo, lo_open), (hi, hi_open)):
+                if not math.isfinite(edge) or pname in _RELATED:
+                    continue
+                try:
+                    make_controller(name, {pname: edge})
+                    accepted = True
+                except ControllerParameterError as err:
+                    accepted = False
+                    assert pname in str(err)
+                if pname != 'lambda_max':
+                    assert accepted != is_open, (name, pname, edge)
+
+
+_values = hst.one_of(hst.floats(allow_nan=True, allow_infinity=True), hst.integers(-10, 10 ** 4),
+                     hst.sampled_from([True, False, None, 'x', 'euler', 'implicit', 'literal',
+                                       '1e-3', 2 ** 1030, 1e-300, 700.0, 1.0]))
+
+
+@pytest.mark.parametrize('name', NAMES)
+@settings(derandomize=True, max_examples=60, deadline=None)
+@given(data=hst.data())
+def test_arbitrary_parameter_sets_are_applied_atomically_or_rejected(name, data):
+    c = make_controller(name)
+    names = sorted(c.params)
+    change = data.draw(hst.dictionaries(hst.sampled_from(names), _values, max_size=4))
+    for k in range(5):
+        c.update(60.0, 10.0 * k, 0.002)
+    before, state = c.params, str(c.components)
+    try:
+        c.set_params(**change)
+    except ControllerParameterError:
+        assert c.params == before and str(c.components) == state
+    try:
+        fresh = make_controller(name, change)
+    except ControllerParameterError:
+        fresh = None
+    lacks = _lacks(name)
+    for ctrl in (c, fresh):
+        if ctrl is None:
+            continue
+        for k in range(20):
+            ctrl.update(60.0, 3.0 * k, ctrl.params['h'])
+            _assert_finite(ctrl, lacks)
+
+
+def test_presets_are_read_as_yaml_1_2(tmp_path):
+    from roofbolter_control.presets import load_presets
+    from roofbolter_control.presets import PresetError
+
+    f = tmp_path / 'presets.yaml'
+    f.write_text('paper:\n  common:\n    h: 1e-3\n    h0: 1e-2\nhydraulic_rule: {a: 1}\n')
+    data = load_presets(str(f))
+    assert data['paper']['common'] == {'h': 0.001, 'h0': 0.01}
+    bad = tmp_path / 'bad.yaml'
+    bad.write_bytes(b'\xff\xfe garbage')
+    with pytest.raises(PresetError) as info:
+        load_presets(str(bad))
+    assert str(bad) in str(info.value)

@@ -25,17 +25,25 @@ uint64 total_steps
 # Control period h (s).
 float64 period
 
-# Commands that arrived after their step had already been integrated (real-time mode), count.
+# Commands admitted although they answer a step before the current one (real-time mode; they
+# are applied, zero-order hold), count of messages.
 uint64 late_commands
 
-# Steps integrated without a fresh command (real-time mode: zero-order hold used), count.
+# Steps integrated without a command answering them (real-time mode: zero-order hold used, or
+# the valve safe), count of steps.
 uint64 missing_commands
 
-# Commands rejected because the current was NaN or inf, count.
+# Commands whose current was NaN or inf (the valve goes to its safe position), count of
+# messages.
 uint64 rejected_commands
 
-# Commands whose current was outside [-i_max, i_max] and was saturated, count.
+# Commands whose current was outside [i_min, i_max] and was saturated, count of messages.
 uint64 saturated_commands
+
+# Commands not applied because they answer no current step: another epoch (plant session),
+# in lockstep another step than the current one, in real time a step outside the last
+# command_timeout_periods steps or older than the command held, count of messages.
+uint64 stale_commands
 
 # Times the command timeout closed the valve (real-time mode), count.
 uint64 timeouts

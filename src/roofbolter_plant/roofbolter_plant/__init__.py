@@ -17,6 +17,8 @@ Simulated rotation system of a hydraulic roofbolter.
 
 Pure modules (no ROS): :mod:`roofbolter_plant.hydraulics` (Eq. 1-6, the plant),
 :mod:`roofbolter_plant.reduced` (Eq. 11), :mod:`roofbolter_plant.scenario` (strata, loads,
-events, setpoints) and :mod:`roofbolter_plant.errors`.  The ROS node is
-:mod:`roofbolter_plant.plant_node`.
+events, setpoints), :mod:`roofbolter_plant.session` (one run, step by step),
+:mod:`roofbolter_plant.admission` (which valve commands are applied, watchdog, counters),
+:mod:`roofbolter_plant._yamlio` (the one YAML 1.2 loader) and :mod:`roofbolter_plant.errors`.
+The ROS node is :mod:`roofbolter_plant.plant_node`.
 """

@@ -14,10 +14,19 @@ Subscribes
 Modes (read-only parameter ``mode``)
   ``lockstep``: step k + 1 is integrated only when the command answering step k arrives; time
   is simulated (stamps and /clock = k h). Runs are deterministic and as fast as the transport.
-  ``realtime``: a wall timer steps every h with the last command (zero-order hold); commands
-  that arrive after their step are counted late, steps without a fresh command missing; no
-  command for ``command_timeout_periods`` periods puts the valve in its safe position (0 A,
-  no flow) and logs once.
+  ``realtime``: a wall timer steps every h with the last admitted command (zero-order hold).
+  Only a command answering one of the last N = ``command_timeout_periods`` steps is admitted
+  (one for an earlier step than k is counted late); when the last finite one answers a step N
+  or more steps back, the valve goes to its safe position (0 A, no flow).
+
+Which commands are applied, the watchdog and the counters are the pure
+:class:`roofbolter_plant.admission.CommandGate`: a command of another plant session (``epoch``:
+this node's start time in ns, in every measurement and status) or for a step that is not
+current is stale (counted, not applied, does not feed the watchdog); counters count messages;
+each warning is logged once per episode (until 1 s of steps without that trouble).
+
+Start parameters outside their declared range or of the wrong type, an unreadable parameter
+file, and a bad scenario or hydraulics file exit 2 with one line ``plant_node: error: ...``.
 
 Start and end: the plant waits in WAITING until ``min_subscribers`` subscribe to the
 measurement and a publisher of commands exists, then ``start_delay`` s more, then RUNNING. After
@@ -34,7 +43,11 @@ from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from roofbolter_msgs.msg import PlantStatus
@@ -42,7 +55,9 @@ from roofbolter_msgs.msg import PlantTruth
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
+from roofbolter_plant import flow
 from roofbolter_plant import ros_common
+from roofbolter_plant.admission import CommandGate
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import Scenario
@@ -70,44 +85,67 @@ def _describe(text, read_only=False, low=None, high=None, integer=False):
     return d
 
 
+_TYPE_NAMES = {bool: 'a boolean', int: 'an integer', float: 'a floating-point number',
+               str: 'a string'}
+
+
+def _refusal(name, default, descriptor, exc, given=None):
+    """One line: why rclpy refused the start value of parameter ``name``."""
+    value = getattr(given, 'value', None)
+    shown = '' if given is None else ', got %r' % (value,)
+    if isinstance(exc, InvalidParameterTypeException):
+        hint = ' (write 1.0, not 1)' if isinstance(default, float) else ''
+        return '%s: must be %s%s%s (%s)' % (name, _TYPE_NAMES[type(default)], hint, shown,
+                                            descriptor.description)
+    if isinstance(exc, InvalidParameterValueException):
+        ranges = list(descriptor.integer_range) or list(descriptor.floating_point_range)
+        if ranges:
+            return '%s: must be in [%s, %s]%s (%s)' % (
+                name, ranges[0].from_value, ranges[0].to_value, shown, descriptor.description)
+    return '%s: %s' % (name, exc)
+
+
 class PlantNode(Node):
     """The plant node; see the module docstring for topics, modes and parameters."""
 
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
-        p = self.declare_parameter(
+        # Plant session id (ns since the Unix epoch), in every measurement and status.
+        self.epoch = time.time_ns()
+        p = self._declare(
             'scenario', 'default',
             _describe('Scenario: a packaged name (default, realistic, step) or a YAML path.',
-                      read_only=True)).value
-        self.mode = self.declare_parameter(
+                      read_only=True))
+        self.mode = self._declare(
             'mode', 'lockstep',
             _describe("Simulation mode: 'lockstep' (simulated time, steps on each command) "
-                      "or 'realtime' (wall timer every h).", read_only=True)).value
-        seed = self.declare_parameter(
+                      "or 'realtime' (wall timer every h).", read_only=True))
+        seed = self._declare(
             'seed', -1,
             _describe('Seed of the measurement noise; -1 keeps the scenario seed (count).',
-                      read_only=True, low=-1, high=2**31 - 1, integer=True)).value
-        self.min_subscribers = self.declare_parameter(
+                      read_only=True, low=-1, high=2**31 - 1, integer=True))
+        self.min_subscribers = self._declare(
             'min_subscribers', 1,
             _describe('Subscribers of the measurement to wait for before stepping (count); '
                       'the launcher sets 2 (controller and recorder).',
-                      low=0, high=100, integer=True)).value
-        self.start_delay = self.declare_parameter(
+                      low=0, high=100, integer=True))
+        self.start_delay = self._declare(
             'start_delay', 0.5,
             _describe('Wall time to wait after the subscribers matched, before step 0 (s).',
-                      low=0.0, high=60.0)).value
-        self.timeout_periods = self.declare_parameter(
+                      low=0.0, high=60.0))
+        self.timeout_periods = self._declare(
             'command_timeout_periods', 5,
-            _describe('Real-time mode: periods without a command before the valve closes '
-                      '(count).', low=1, high=100000, integer=True)).value
-        self.resend_after = self.declare_parameter(
+            _describe('Real-time mode: a command is applied only if it answers one of the '
+                      'last N steps, and the valve closes when the last finite one answers a '
+                      'step N or more steps back (count).', low=1, high=100000, integer=True))
+        self.resend_after = self._declare(
             'resend_after', 1.0,
             _describe('Lockstep mode: wall time without an answer before measurement k is '
-                      'published again (s).', low=0.05, high=60.0)).value
-        self.exit_delay = self.declare_parameter(
+                      'published again (s).', low=0.05, high=60.0))
+        self.exit_delay = self._declare(
             'exit_delay', -1.0,
             _describe('Wall time after FINISHED before the node exits by itself (s); '
-                      '-1 = stay until stopped.', low=-1.0, high=3600.0)).value
+                      '-1 = stay until stopped.', low=-1.0, high=3600.0))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         if self.mode not in MODES:
@@ -117,6 +155,9 @@ class PlantNode(Node):
         self.session = PlantSession(self.scenario, seed=None if seed < 0 else seed)
         self.h = self.scenario.period
         self.lockstep = self.mode == 'lockstep'
+        # an episode of warnings ends after 1 s of steps without the trouble (count)
+        self.gate = CommandGate(self.session, self.epoch, self.lockstep, self.timeout_periods,
+                                quiet_steps=max(1, int(round(1.0 / self.h))))
 
         rc = ros_common
         data, latched = rc.data_qos(), rc.latched_qos()
@@ -127,21 +168,25 @@ class PlantNode(Node):
         self.pub_status = rc.create_publisher(self, PlantStatus, rc.STATUS_TOPIC, latched)
         self.pub_clock = (rc.create_publisher(self, Clock, '/clock', data) if self.lockstep
                           else None)
+        # lockstep flow control (flow.AckGate): never more than FLOW_EVERY steps ahead of a
+        # reliable subscriber of what the plant publishes
+        self._flow = (flow.AckGate([self.pub_meas, self.pub_clock, self.pub_truth,
+                                    self.pub_setpoint, self.pub_status])
+                      if self.lockstep else None)
+        self._held_since = None
+        self._stall_logged = False
         rc.create_subscription(self, ValveCommand, rc.COMMAND_TOPIC, self._on_command, data)
         rc.create_subscription(self, SpeedSetpoint, rc.SETPOINT_TOPIC, self._on_setpoint, latched)
 
         self.done = False
         self.state = PlantStatus.STATE_WAITING
-        self.late = self.missing = self.stale = self.timeouts = 0
         self._matched_at = None
         self._sent_at = 0.0
         self._finished_at = None
         self._schedule = self.session.setpoint_changes()
         self._next_sp = 0
         self._lookahead = max(1, int(round(0.05 / self.h)))
-        self._last_cmd = None          # (step, current A, wall time s)
-        self._valve_closed = False
-        self._meas = RotationMeasurement()
+        self._meas = RotationMeasurement(epoch=self.epoch)
         self._truth = PlantTruth()
         self._clock_msg = Clock()
         self._publish_status()
@@ -154,10 +199,20 @@ class PlantNode(Node):
 
     # -- parameters ----------------------------------------------------------------------------
 
+    def _declare(self, name, default, descriptor):
+        """Declare a parameter; a start value rclpy refuses raises ParameterError naming it."""
+        try:
+            return self.declare_parameter(name, default, descriptor).value
+        except ParameterException as exc:
+            raise ParameterError(_refusal(name, default, descriptor, exc,
+                                          getattr(self, '_parameter_overrides', {}).get(name)),
+                                 field=name) from None
+
     def _on_set_parameters(self, params):
         for param in params:
             if param.name == 'command_timeout_periods':
                 self.timeout_periods = param.value
+                self.gate.set_timeout_periods(param.value)
             elif param.name == 'start_delay':
                 self.start_delay = param.value
             elif param.name == 'resend_after':
@@ -183,7 +238,9 @@ class PlantNode(Node):
             if now - self._matched_at >= self.start_delay:
                 self._start()
         elif self.state == PlantStatus.STATE_RUNNING:
-            if self.lockstep and now - self._sent_at > self.resend_after:
+            if self._held_since is not None:
+                self._release(now)
+            elif self.lockstep and now - self._sent_at > self.resend_after:
                 self.get_logger().warn('no command for step %d after %.1f s: publishing the '
                                        'measurement again' % (self.session.k,
                                                               self.resend_after),
@@ -199,8 +256,6 @@ class PlantNode(Node):
         if self.lockstep:
             self._publish_step()
         else:
-            self._last_cmd = None
-            self._run_started = time.monotonic()
             self._publish_step()
             self._step_timer = self.create_timer(self.h, self._on_tick)
 
@@ -210,67 +265,89 @@ class PlantNode(Node):
         if self._step_timer is not None:
             self._step_timer.cancel()
         self._publish_status()
-        s = self.session
+        s, c = self.session, self.gate.counters
         self.get_logger().info(
             'scenario finished: %d steps, t = %.3f s, speed %.3f rad/s; commands rejected %d, '
-            'saturated %d, late %d, missing %d, stale %d, timeouts %d'
-            % (s.k, s.time, s.plant.speed, s.rejected, s.saturated, self.late, self.missing,
-               self.stale, self.timeouts))
+            'saturated %d, late %d, stale %d; steps missing a command %d; timeouts %d'
+            % (s.k, s.time, s.plant.speed, c.rejected, c.saturated, c.late, c.stale,
+               c.missing, c.timeouts))
 
     # -- stepping ------------------------------------------------------------------------------
 
     def _on_command(self, msg):
         if self.state != PlantStatus.STATE_RUNNING:
             return
-        k = self.session.k
-        if self.lockstep:
-            if msg.step != k:
-                self.stale += 1
-                return
-            self._advance(msg.current)
-        else:
-            if msg.step < k:
-                self.late += 1
-            self._last_cmd = (msg.step, msg.current, time.monotonic())
+        verdict = self.gate.receive(msg.epoch, msg.step, msg.current)
+        self._log_notices()
+        if self.lockstep and verdict.admitted:
+            self._advance(verdict.current)
+            self.gate.stepped()
+            self._log_notices()
 
     def _on_tick(self):
         if self.state != PlantStatus.STATE_RUNNING:
             return
-        now = time.monotonic()
-        k = self.session.k
-        cmd = self._last_cmd
-        if cmd is None or cmd[0] != k:
-            self.missing += 1
-        last_heard = self._run_started if cmd is None else cmd[2]
-        if now - last_heard > self.timeout_periods * self.h:
-            if not self._valve_closed:
-                self.timeouts += 1
-                self._valve_closed = True
-                self.get_logger().warn('no valve command for %d periods: valve closed (%g A)'
-                                       % (self.timeout_periods, SAFE_CURRENT))
-            current = SAFE_CURRENT
-        elif cmd is None:
-            current = SAFE_CURRENT         # no command yet: the valve stays closed
-        else:
-            if self._valve_closed:
-                self._valve_closed = False
-                self.get_logger().info('valve commands resumed at step %d' % k)
-            current = cmd[1]
+        current = self.gate.tick()
+        self._log_notices()
         self._advance(current)
+
+    def _log_notices(self):
+        log = self.get_logger()
+        for n in self.gate.notices():
+            if n.kind == 'stale':
+                log.warn('stale valve command (step %d, epoch or step not current) at step %d: '
+                         'not applied; counted in PlantStatus.stale_commands, not logged again '
+                         'in this episode' % (n.value, n.step))
+            elif n.kind == 'rejected':
+                log.warn('valve command %r rejected (not finite) at step %d: valve to its safe '
+                         'position; counted in PlantStatus.rejected_commands, not logged again '
+                         'in this episode' % (n.value, n.step))
+            elif n.kind == 'timeout':
+                log.warn('no valve command answering the last %d steps at step %d: valve closed '
+                         '(%g A); counted in PlantStatus.timeouts, not logged again in this '
+                         'episode' % (self.gate.timeout_periods, n.step, SAFE_CURRENT))
+            elif n.kind == 'resumed':
+                log.info('valve commands resumed: no time-out in the last %d steps (step %d); '
+                         '%d time-out(s) in that episode'
+                         % (self.gate.quiet_steps, n.step, n.count))
 
     def _advance(self, current):
         s = self.session
-        before = s.rejected
         s.apply(current)
-        if s.rejected != before:
-            self.get_logger().warn('valve command %r rejected (not finite): valve to its safe '
-                                   'position for step %d' % (current, s.k - 1),
-                                   throttle_duration_sec=5.0)
+        if (self._flow is not None and self._flow.due(s.k)
+                and not self._flow.acked(flow.FIRST_WAIT)):
+            self._held_since = time.monotonic()     # _supervise steps on once acknowledged
+            return
+        self._step_on()
+
+    def _step_on(self):
+        s = self.session
         self._publish_step()
         if s.k % STATUS_EVERY == 0:
             self._publish_status()
         if s.finished:
             self._finish()
+            if self._flow is not None:
+                self.get_logger().info(
+                    'flow control: %d waits for acknowledgements (every %d steps), %.3f s '
+                    'in total' % (self._flow.waits, self._flow.every, self._flow.waited))
+
+    def _release(self, now):
+        """Flow control: publish the held step once every reader acknowledged; log a stall."""
+        if not self._flow.acked(flow.RETRY_WAIT):
+            if not self._stall_logged and now - self._held_since >= flow.STALL_LOG:
+                self._stall_logged = True
+                self.get_logger().warn(
+                    'a subscriber of %s has not acknowledged for %.1f s: step %d waits for '
+                    'it (lockstep flow control; logged once per stall)'
+                    % (self._flow.pending, now - self._held_since, self.session.k))
+            return
+        if self._stall_logged:
+            self.get_logger().info('subscribers caught up after %.1f s: stepping on at step %d'
+                                   % (now - self._held_since, self.session.k))
+        self._held_since = None
+        self._stall_logged = False
+        self._step_on()
 
     def _stamp(self):
         if self.lockstep:
@@ -333,18 +410,24 @@ class PlantNode(Node):
                                'is no longer published' % (msg.source or '?', value))
 
     def _publish_status(self):
-        s = self.session
-        msg = PlantStatus(state=self.state, mode=self.mode, step=s.k, total_steps=s.total_steps,
-                          period=float(self.h), late_commands=self.late,
-                          missing_commands=self.missing, rejected_commands=s.rejected,
-                          saturated_commands=s.saturated, timeouts=self.timeouts)
+        s, c = self.session, self.gate.counters
+        msg = PlantStatus(state=self.state, mode=self.mode, epoch=self.epoch, step=s.k,
+                          total_steps=s.total_steps, period=float(self.h),
+                          late_commands=c.late, missing_commands=c.missing,
+                          rejected_commands=c.rejected, saturated_commands=c.saturated,
+                          stale_commands=c.stale, timeouts=c.timeouts)
         msg.header.stamp = self._stamp()
         self.pub_status.publish(msg)
 
 
 def main(args=None):
     stop = ros_common.install_stop_handlers()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    flow.use_profile()     # prompt acknowledgements for the flow control: before rclpy.init
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:   # e.g. an unreadable --params-file
+        print('plant_node: error: %s' % str(exc).split(', at ')[0], file=sys.stderr)
+        return 2
     node = None
     try:
         node = PlantNode()

@@ -18,7 +18,11 @@ Drilling scenario: rock strata (Table 1 of the paper), load torque, events, setp
 A scenario is a YAML file (``scenarios/*.yaml``; the keys are described in
 ``scenarios/default.yaml``) loaded with :meth:`Scenario.from_yaml` or :meth:`Scenario.load`.
 Every validation error is a :class:`ScenarioError` whose message starts with the field,
-e.g. ``strata[2].thickness: must be > 0 m, got -1.0``.
+e.g. ``strata[2].thickness: must be > 0 m, got -1.0``.  Beyond each field's own range:
+``period`` in [``MIN_PERIOD``, ``MAX_PERIOD``] = [1e-6, 1] s, at most ``MAX_STEPS`` = 1e9
+steps, every number finite and within +-1e12 of its SI unit (``_yamlio.MAX_MAGNITUDE``, so no
+sum or product of them overflows), and the file limits of :func:`_yamlio.load_yaml` (1 MiB,
+UTF-8, nesting, node count).
 
 Model
 -----
@@ -159,6 +163,15 @@ StepInputs = collections.namedtuple('StepInputs', [
     'torque_disturbance_rate',  # N m/s over the step
     'beta_scale',               # dimensionless, held
 ])
+
+MIN_PERIOD = 1e-6
+"""Shortest control period h a scenario may set (s)."""
+
+MAX_PERIOD = 1.0
+"""Longest control period h a scenario may set (s)."""
+
+MAX_STEPS = 10**9
+"""Most control steps of a scenario, duration / h (count)."""
 
 _TOP_REQUIRED = ('period', 'duration', 'seed', 'noise_std', 'feed_rate', 'load_model', 'strata')
 _TOP_OPTIONAL = ('name', 'description', 'hydraulics', 'hydraulics_overrides', 'initial',
@@ -453,15 +466,18 @@ class _Parser:
                                            ScenarioError, self.source)
         out['description'] = _yamlio.check_string(data.get('description', ''), 'description',
                                                   ScenarioError, self.source, allow_empty=True)
-        period = self.number(data['period'], 'period', 's', low=0.0, low_open=True)
+        period = self.number(data['period'], 'period', 's', low=MIN_PERIOD, high=MAX_PERIOD)
         duration = self.number(data['duration'], 'duration', 's', low=0.0, low_open=True)
+        if duration > MAX_STEPS * period:
+            raise self.error('duration: must be at most %d periods (%g s), got %r s'
+                             % (MAX_STEPS, MAX_STEPS * period, duration), 'duration')
         steps = int(round(duration / period))
         if steps < 1 or abs(steps * period - duration) > 1e-9 * max(1.0, duration):
             raise self.error('duration: must be a whole number of periods (%g s), got %r s'
                              % (period, duration), 'duration')
         out.update(period=period, duration=duration, total_steps=steps)
         out['seed'] = _yamlio.check_int(data['seed'], 'seed', ScenarioError, self.source,
-                                        low=0)
+                                        low=0, high=2**63 - 1)
         out['noise_std'] = self.number(data['noise_std'], 'noise_std', 'rad/s', low=0.0)
         out['feed_rate'] = self.number(data['feed_rate'], 'feed_rate', 'm/s', low=0.0,
                                        low_open=True)
@@ -532,7 +548,7 @@ class _Parser:
                                              'load_model.pressure_coefficient', 'N m/Pa',
                                              low=0.0),
             time_constant=self.number(value['time_constant'], 'load_model.time_constant', 's',
-                                      low=0.0, low_open=True))
+                                      low=MIN_PERIOD))
 
     def strata(self, value, params):
         if not isinstance(value, list) or not value:

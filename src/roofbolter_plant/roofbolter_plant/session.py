@@ -1,12 +1,14 @@
 """One run of a drilling scenario on the hydraulic plant, one control step at a time (no ROS).
 
-The plant node is glue around :class:`PlantSession`; the session is what decides what a valve
-command does, so its rules are tested without ROS:
+The plant node is glue around :class:`PlantSession` and
+:class:`roofbolter_plant.admission.CommandGate` (which commands are applied, watchdog, counters);
+the session is what decides what an applied valve current does, so its rules are tested
+without ROS:
 
-* a NaN or inf current is rejected and counted, and the valve goes to its safe position for
-  that step: ``SAFE_CURRENT`` = 0 A, inside the dead zone, so the spool is centred and no oil
-  flows (Eq. 5-6);
-* a current outside ``[i_min, i_max]`` is saturated to the range and counted;
+* a NaN or inf current is rejected, and the valve goes to its safe position for that step:
+  ``SAFE_CURRENT`` = 0 A, inside the dead zone, so the spool is centred and no oil flows
+  (Eq. 5-6);
+* a current outside ``[i_min, i_max]`` is saturated to the range;
 * the measurement of step k is drawn once (seeded Gaussian noise, ``scenario.noise_std``
   rad/s), so re-publishing it gives the same number;
 * the setpoint in force is the scenario's schedule unless a user override has been set.
@@ -30,7 +32,8 @@ class PlantSession:
     ``measured`` is y_k; :meth:`apply` integrates ``[t_k, t_k + h]`` with a current held
     constant (zero-order hold) and moves to k + 1.
 
-    Counters (counts): ``rejected`` (NaN/inf currents), ``saturated`` (out of range).
+    ``last_status`` is the validation status of the last applied current ('ok', 'rejected',
+    'saturated'); the gate counts the commands.
     """
 
     def __init__(self, scenario, seed=None):
@@ -44,8 +47,6 @@ class PlantSession:
         self.plant = make_plant(self.scenario)
         self._rng = np.random.default_rng(self._seed)
         self.k = 0
-        self.rejected = 0
-        self.saturated = 0
         self.override = None
         self.last_status = 'ok'
         self._schedule = self.setpoint_changes()
@@ -107,10 +108,6 @@ class PlantSession:
             raise RuntimeError('PlantSession.apply: the scenario has ended (step %d of %d)'
                                % (self.k, self.total_steps))
         value, status = self.validate(current)
-        if status == 'rejected':
-            self.rejected += 1
-        elif status == 'saturated':
-            self.saturated += 1
         self.last_status = status
         simulate_step(self.plant, self.scenario, self.k, value)
         self.k += 1

@@ -414,6 +414,34 @@ def test_malformed_parameter_file_raises_parameter_error(tmp_path):
         load_params(path)
 
 
+@pytest.mark.parametrize('content, text', [
+    (b'beta: \xff\n', 'not UTF-8 text'),
+    (b'beta: ' + b'[' * 100000 + b']' * 100000 + b'\n', 'nest'),
+    (b'beta: 1.0e300\n', r'beta: must be within \+-1e\+12 Pa'),
+    (b'beta: 1e400\n', 'beta: must be finite'),
+    (b'substeps: ' + b'9' * 5000 + b'\n', 'integer longer than 100 digits'),
+])
+def test_bad_parameter_files_raise_parameter_error_naming_file_and_field(
+        tmp_path, content, text):
+    path = tmp_path / 'hyd.yaml'
+    others = ''.join('%s: %r\n' % (k, v) for k, v in SIMPLE.items()
+                     if k not in ('beta', 'substeps'))
+    path.write_bytes(others.encode() + b'substeps: 1\n' * (b'substeps' not in content)
+                     + content)
+    with pytest.raises(ParameterError, match=text) as info:
+        load_params(path)
+    assert info.value.source == str(path)
+
+
+def test_a_huge_parameter_file_is_refused_from_its_size(tmp_path):
+    path = tmp_path / 'hyd.yaml'
+    with open(path, 'w') as f:
+        f.write('beta: 1.0e9\n')
+        f.truncate(50 * 2**20)
+    with pytest.raises(ParameterError, match='file too large: 52428800 bytes'):
+        load_params(path)
+
+
 def test_exponent_without_dot_is_read_as_a_number(tmp_path):
     path = tmp_path / 'hyd.yaml'
     lines = ['%s: %r' % (k, v) for k, v in SIMPLE.items() if k != 'beta'] + ['beta: 1e9']

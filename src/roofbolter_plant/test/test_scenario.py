@@ -17,6 +17,10 @@
 import copy
 import math
 
+from hypothesis import given
+from hypothesis import HealthCheck
+from hypothesis import settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 from roofbolter_plant.errors import ScenarioError
@@ -27,6 +31,7 @@ from roofbolter_plant.scenario import make_plant
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.scenario import simulate
 from roofbolter_plant.scenario import simulate_step
+from roofbolter_plant.session import PlantSession
 import yaml
 
 
@@ -198,6 +203,20 @@ def test_missing_file_is_a_scenario_error(tmp_path):
     ({'hydraulics': 'no_such_file'}, 'hydraulics'),
     ({'hydraulics_overrides': {'beta': -1.0}}, 'hydraulics_overrides.beta'),
     ({'hydraulics_overrides': {'bta': 1.0}}, 'hydraulics_overrides.bta'),
+    ({'duration': 1e300}, 'duration'),
+    ({'duration': math.inf}, 'duration'),
+    ({'duration': 2.002e6}, 'duration'),
+    ({'period': 1e-300}, 'period'),
+    ({'period': 2.0}, 'period'),
+    ({'seed': 2**64}, 'seed'),
+    ({'feed_rate': 10**400}, 'feed_rate'),
+    ({'hydraulics_overrides': {'beta': 1e300}}, 'hydraulics_overrides.beta'),
+    ({'events': [{'name': 'jam', 'start': 1.0, 'duration': 1e300}]}, 'events[0].duration'),
+    ({'disturbances': {'flow': {'type': 'ramp', 'start': 0.0, 'slope': 1e300}}},
+     'disturbances.flow.slope'),
+    ({'load_model': {'base_torque': 1.0, 'strength_coefficient': 1.0,
+                     'pressure_coefficient': 0.0, 'time_constant': 1e-300}},
+     'load_model.time_constant'),
 ])
 def test_bad_values_name_the_field(change, field):
     with pytest.raises(ScenarioError) as info:
@@ -395,3 +414,81 @@ def test_make_plant_starts_at_the_initial_state(two):
     plant = make_plant(two)
     assert isinstance(plant, HydraulicPlant)
     assert plant.state == two.initial_state()
+
+
+# --- fuzzing: any file loads or is a ScenarioError --------------------------------------------
+
+_scalars = st.one_of(
+    st.none(), st.booleans(), st.integers(), st.integers(-10**500, 10**500),
+    st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, -0.0, 1e-300, 1e300,
+                                                                    0.002, 1.0, 5e-324]),
+    st.text(max_size=8))
+_values = st.recursive(_scalars, lambda inner: st.one_of(
+    st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=4)),
+    max_leaves=12)
+
+
+def _paths(data, prefix=()):
+    """All key paths of a nested dict/list structure."""
+    yield prefix
+    if isinstance(data, dict):
+        for key, value in data.items():
+            yield from _paths(value, prefix + (key,))
+    elif isinstance(data, list):
+        for index, value in enumerate(data):
+            yield from _paths(value, prefix + (index,))
+
+
+_GOOD_PATHS = list(_paths(GOOD))[1:]
+_GOOD_KEYS = sorted({k for p in _GOOD_PATHS for k in p if isinstance(k, str)})
+
+
+@st.composite
+def _mutated_documents(draw):
+    """GOOD with a few values replaced, deleted or added; dumped, or mangled as text."""
+    data = copy.deepcopy(GOOD)
+    for _ in range(draw(st.integers(1, 3))):
+        path = draw(st.sampled_from(_GOOD_PATHS))
+        parent = data
+        try:
+            for key in path[:-1]:
+                parent = parent[key]
+            action = draw(st.sampled_from(['replace', 'delete', 'add']))
+            if action == 'replace':
+                parent[path[-1]] = draw(_values)
+            elif action == 'delete':
+                del parent[path[-1]]
+            elif isinstance(parent, dict):
+                parent[draw(st.sampled_from(_GOOD_KEYS + ['x']))] = draw(_values)
+        except (KeyError, IndexError, TypeError):
+            pass                        # an earlier mutation changed the shape: keep it
+    text = yaml.safe_dump(data, allow_unicode=True)
+    mangle = draw(st.sampled_from(['none', 'insert', 'truncate', 'bytes']))
+    raw = text.encode('utf-8')
+    at = draw(st.integers(0, len(raw)))
+    if mangle == 'insert':
+        raw = raw[:at] + draw(st.sampled_from(['[', '{', ']', ':', '- ', '&a ', '*a', '!!str ',
+                                               '"', '\t', '#', '\n  '])).encode() + raw[at:]
+    elif mangle == 'truncate':
+        raw = raw[:at]
+    elif mangle == 'bytes':
+        raw = raw[:at] + draw(st.binary(min_size=1, max_size=4)) + raw[at:]
+    return raw
+
+
+@settings(max_examples=300, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(_mutated_documents())
+def test_any_scenario_file_loads_or_raises_a_scenario_error(tmp_path_factory, raw):
+    path = tmp_path_factory.mktemp('fuzz') / 'scenario.yaml'
+    path.write_bytes(raw)
+    try:
+        scenario = Scenario.from_yaml(path)
+    except ScenarioError as err:
+        assert err.source == str(path) and '\n' not in str(err)
+        return
+    # what loaded is usable by the plant: its first step and the truth are finite
+    session = PlantSession(scenario)
+    session.apply(0.5)
+    assert all(math.isfinite(v) for k, v in session.truth().items()
+               if isinstance(v, float)), session.truth()

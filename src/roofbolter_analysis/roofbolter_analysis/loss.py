@@ -1,0 +1,300 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Which steps of a run a recording holds and how many it misses (pure Python, no rclpy).
+
+One definition of "loss", used by the recorder while it records, by `recover` when it
+rebuilds a cut bag, and by `score` and `run_scenario` when they read a bag:
+
+* every per-step topic (measurement, truth, /clock from the plant; command and controller
+  state from the controller) should hold each step 0..final exactly once;
+* final is the step of the plant's FINISHED status when one was recorded; otherwise (an
+  interrupted run) the highest step seen on the plant's topics, and one less on the
+  controller's (the plant publishes step k + 1 only after command k, so command k exists
+  whenever measurement k + 1 does; the last measurement may be unanswered);
+* missing = steps in 0..final never received: gaps and the tail after the last received
+  step alike, bounded by final + 1 whatever step numbers arrive;
+* a step above final, or one that cannot be a step (>= `STEP_LIMIT`, e.g. 2^64 - 1), is
+  counted as unexpected, a repeated step as repeated; neither is loss.
+
+The counts go into the bag's metadata.yaml ``custom_data`` (`Tally.custom_data`); `bag_loss`
+reads them back.
+"""
+
+from array import array
+import json
+
+from . import topics as topics_mod
+
+STEP_LIMIT = 1 << 26
+"""Steps tracked per topic (count): 67 million, 37 h at h = 2 ms; a bitmap of 8 MiB at most."""
+
+PLANT = 'plant'
+ANSWER = 'answer'
+
+#: The per-step message types and who publishes them: the plant, or the controller answering.
+STEP_KINDS = {
+    topics_mod.ROTATION_MEASUREMENT_TYPE: PLANT,
+    topics_mod.PLANT_TRUTH_TYPE: PLANT,
+    topics_mod.CLOCK_TYPE: PLANT,
+    topics_mod.VALVE_COMMAND_TYPE: ANSWER,
+    topics_mod.CONTROLLER_STATE_TYPE: ANSWER,
+}
+
+MISSING_KEY = 'recorder_missing_steps'
+LOST_KEY = 'recorder_lost_messages'
+FINAL_KEY = 'recorder_final_step'
+FINISHED_KEY = 'recorder_finished'
+UNEXPECTED_KEY = 'recorder_unexpected_steps'
+REPEATED_KEY = 'recorder_repeated_steps'
+WRITE_ERROR_KEY = 'recorder_write_error'
+
+
+class StepLedger:
+    """The distinct steps received on one topic: a bitmap over 0 .. `STEP_LIMIT` - 1."""
+
+    __slots__ = ('_bits', 'received', 'repeated', 'out_of_range', 'last')
+
+    def __init__(self):
+        self._bits = bytearray()
+        self.received = 0
+        self.repeated = 0
+        self.out_of_range = 0
+        self.last = None
+
+    def add(self, step):
+        """Record one message of step ``step`` (int, or None when it could not be read)."""
+        if step is None or step < 0 or step >= STEP_LIMIT:
+            self.out_of_range += 1
+            return
+        byte = step >> 3
+        mask = 1 << (step & 7)
+        bits = self._bits
+        if byte >= len(bits):
+            bits.extend(bytes(max(byte + 1, 2 * len(bits), 64) - len(bits)))
+        if bits[byte] & mask:
+            self.repeated += 1
+            return
+        bits[byte] |= mask
+        self.received += 1
+        if self.last is None or step > self.last:
+            self.last = step
+
+    def count_upto(self, final):
+        """Return how many distinct steps in 0..final were received."""
+        if final is None or final < 0:
+            return 0
+        n = final + 1
+        full = min(n >> 3, len(self._bits))
+        count = int.from_bytes(self._bits[:full], 'little').bit_count()
+        rest = n & 7
+        if rest and (n >> 3) < len(self._bits):
+            count += (self._bits[n >> 3] & ((1 << rest) - 1)).bit_count()
+        return count
+
+    def missing(self, final):
+        """Return the steps of 0..final never received (0 when final is None or < 0)."""
+        if final is None or final < 0:
+            return 0
+        return final + 1 - self.count_upto(final)
+
+    def unexpected(self, final):
+        """Return the messages whose step is above final or is no step at all."""
+        beyond = self.received - self.count_upto(final) if final is not None else 0
+        return self.out_of_range + beyond
+
+
+class Tally:
+    """The loss account of one recording: a `StepLedger` per per-step topic, the final step.
+
+    Feed it with `track` (once per topic), `add_step` / `add_clock` (per message) and
+    `add_status` (per PlantStatus); read `missing`, `complete` and `custom_data`.
+    """
+
+    def __init__(self):
+        self.ledgers = {}
+        self.kinds = {}
+        self.finished_step = None
+        self.period = None
+        self._clock_pending = {}
+
+    def track(self, topic, msgtype):
+        """Start accounting ``topic`` if ``msgtype`` is a per-step type; return whether."""
+        kind = STEP_KINDS.get(msgtype)
+        if kind is None:
+            return False
+        if topic not in self.ledgers:
+            self.ledgers[topic] = StepLedger()
+            self.kinds[topic] = kind
+            if msgtype == topics_mod.CLOCK_TYPE:
+                self._clock_pending[topic] = array('q')
+        return True
+
+    def add_step(self, topic, step):
+        """One message of a per-step topic with its `step` field."""
+        self.ledgers[topic].add(step)
+
+    def add_clock(self, topic, stamp_ns):
+        """One /clock message (its stamp, ns): step = stamp / period once the period is known."""
+        if topic not in self.ledgers:
+            return
+        if self.period is None:
+            self._clock_pending[topic].append(stamp_ns)
+            return
+        self.ledgers[topic].add(self._clock_step(stamp_ns))
+
+    def _clock_step(self, stamp_ns):
+        return int(round(stamp_ns / (self.period * 1e9)))
+
+    def add_status(self, state, step, period, mode=''):
+        """One PlantStatus: its state, step, period (s) and mode ('realtime': no /clock)."""
+        if mode == 'realtime':
+            for topic in self._clock_pending:
+                self.ledgers.pop(topic, None)
+                self.kinds.pop(topic, None)
+            self._clock_pending.clear()
+        if self.period is None and period > 0 and period == period:
+            self.period = float(period)
+            for topic, pending in self._clock_pending.items():
+                for stamp in pending:
+                    self.ledgers[topic].add(self._clock_step(stamp))
+                del pending[:]
+        if state == topics_mod.STATE_FINISHED:
+            self.finished_step = int(step)
+
+    def finals(self):
+        """Return topic -> the last step it should hold (None: nothing expected yet)."""
+        if self.finished_step is not None:
+            return dict.fromkeys(self.ledgers, self.finished_step)
+        seen = [led.last for topic, led in self.ledgers.items()
+                if self.kinds[topic] == PLANT and led.last is not None]
+        top = max(seen) if seen else None
+        out = {}
+        for topic in self.ledgers:
+            if top is None:
+                out[topic] = None
+            else:
+                out[topic] = top if self.kinds[topic] == PLANT else top - 1
+        return out
+
+    def missing(self):
+        """Return the steps missing per topic (gaps and tail; no clock check without period)."""
+        finals = self.finals()
+        out = {}
+        for topic, led in self.ledgers.items():
+            if topic in self._clock_pending and self.period is None:
+                continue
+            out[topic] = led.missing(finals[topic])
+        return out
+
+    def total_missing(self):
+        return sum(self.missing().values())
+
+    def complete(self):
+        """Tell whether FINISHED was seen and every tracked topic holds every step."""
+        if self.finished_step is None or not self.ledgers:
+            return False
+        return self.total_missing() == 0 and len(self.missing()) == len(self.ledgers)
+
+    def custom_data(self, lost=None, write_error=None):
+        """Return the metadata.yaml custom_data entries (str -> str) of this account."""
+        finals = self.finals()
+        top = max((f for f in finals.values() if f is not None), default=None)
+        data = {
+            MISSING_KEY: json.dumps(self.missing()),
+            LOST_KEY: json.dumps(dict(lost or {})),
+            FINAL_KEY: '' if top is None else str(top),
+            FINISHED_KEY: 'true' if self.finished_step is not None else 'false',
+            UNEXPECTED_KEY: json.dumps({t: n for t, led in self.ledgers.items()
+                                        if (n := led.unexpected(finals[t]))}),
+            REPEATED_KEY: json.dumps({t: led.repeated for t, led in self.ledgers.items()
+                                      if led.repeated}),
+        }
+        if write_error:
+            data[WRITE_ERROR_KEY] = str(write_error)
+        return data
+
+
+def _json_counts(text):
+    try:
+        value = json.loads(text) if text else {}
+    except (TypeError, ValueError):
+        return {}
+    if not isinstance(value, dict):
+        return {}
+    out = {}
+    for key, count in value.items():
+        if isinstance(count, int) and not isinstance(count, bool) and count >= 0:
+            out[str(key)] = count
+    return out
+
+
+def bag_loss(custom_data):
+    """Read a bag's loss account from its custom_data (dict str -> str).
+
+    Returns a dict: ``missing`` (topic -> steps), ``lost`` (topic -> messages the middleware
+    reported lost), ``total`` (the steps missing, plus the messages lost on topics that are
+    not per-step ones: a lost truth message is one missing truth step, not two),
+    ``final`` (int or None), ``finished`` (bool),
+    ``accounted`` (whether the bag has a loss account at all; a foreign bag has none), and
+    ``write_error`` (str or '').
+    """
+    custom = custom_data or {}
+    missing = _json_counts(custom.get(MISSING_KEY))
+    lost = _json_counts(custom.get(LOST_KEY))
+    try:
+        final = int(custom.get(FINAL_KEY, ''))
+    except ValueError:
+        final = None
+    other = sum(n for t, n in lost.items() if t not in missing)
+    return {'missing': missing, 'lost': lost,
+            'total': sum(missing.values()) + other,
+            'final': final, 'finished': custom.get(FINISHED_KEY) == 'true',
+            'accounted': MISSING_KEY in custom,
+            'write_error': custom.get(WRITE_ERROR_KEY, '')}
+
+
+def describe(loss):
+    """Return one phrase for a lossy account: '48 steps missing (/roofbolter/...: 48)'."""
+    parts = [f'{t}: {n}' for t, n in sorted(loss['missing'].items()) if n]
+    parts += [f'{t}: {n} messages lost' for t, n in sorted(loss['lost'].items())
+              if n and t not in loss['missing']]
+    text = f'{loss["total"]} steps missing ({", ".join(parts)})'
+    reported = sum(n for t, n in loss['lost'].items() if t in loss['missing'])
+    if reported:
+        text += f'; the middleware reported {reported} of them lost'
+    return text
+
+
+def tally_bag(path):
+    """Recount a bag's loss from its messages (what `recover` stores); return a `Tally`."""
+    from . import bag as bagmod
+    info = bagmod.bag_info(path)
+    tally = Tally()
+    wanted = []
+    for name, t in info.topics.items():
+        if tally.track(name, t.msgtype) or t.msgtype == topics_mod.PLANT_STATUS_TYPE:
+            wanted.append(name)
+    if not wanted:
+        return tally
+    status = [n for n in wanted if info.topics[n].msgtype == topics_mod.PLANT_STATUS_TYPE]
+    for _, _, _, msg in bagmod.read_bag(path, topics=status):
+        tally.add_status(msg.state, msg.step, msg.period, msg.mode)
+    steps = [n for n in wanted if n not in status]
+    for topic, msgtype, _, msg in bagmod.read_bag(path, topics=steps):
+        if msgtype == topics_mod.CLOCK_TYPE:
+            tally.add_clock(topic, msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
+        else:
+            tally.add_step(topic, msg.step)
+    return tally

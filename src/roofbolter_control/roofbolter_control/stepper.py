@@ -1,0 +1,315 @@
+"""
+The controller node's step logic without ROS: one measurement in, at most one answer out.
+
+:class:`Stepper` sits between the messages and a :class:`~roofbolter_control.controllers.
+Controller` core. The node (``controller_node``) only converts messages and calls it; the
+in-process loop (``batch``) calls it with the stamps a lockstep plant would send, so both run
+this code. Times are integer nanoseconds (the header stamps), dt = stamp difference x 1e-9 s.
+
+Rules, in the order they are applied to a measurement ``(epoch, step, stamp, speed)``:
+
+1. **Period.** Once a plant status announced a period that differs from the controller's
+   ``h`` (relative 1e-9), no measurement is answered (``refused``) until a status with the
+   right period arrives: a design for 2 ms never runs silently on 1 ms.
+2. **Restart.** A new ``epoch`` (plant session id), or step 0 after a later step of the same
+   epoch (a plant starts at 0), resets the core, the stamps and the setpoint schedule of the
+   old session; the measurement is the first of the new session (dt = h).
+3. **Repeat.** The step just answered is answered again with the same current (lockstep
+   resends an unanswered step), without updating twice (``repeats``).
+4. **Sequence.** A later step must follow plausibly: its stamp advances (else ``stale``), the
+   step does not run ahead of the stamp (``step_gap * h <= 2 dt + 10 h``) and the stamp not
+   ahead of the step (``dt <= step_gap * h + MAX_GAP``), else ``jumps``. An earlier step is
+   ``stale``. Neither is answered nor touches the state, so one corrupted measurement (step
+   2^64-1, stamp sec 2^31-1) is dropped and the correct ones that follow are answered.
+   **Resync:** ``RESYNC`` consecutive dropped measurements that follow each other plausibly
+   (a plant restarted without a new epoch, or a jump in its clock) restart the controller at
+   the last of them, so nothing locks the loop out for good.
+5. **Value.** A NaN/inf speed or one beyond the core's plausibility bound
+   (``Controller.measurement_max``, 10 x the design's speed range) is ``rejected``: answered
+   with the last current (held), state untouched. A step the core could not complete
+   (``diverged``: it reset itself) is answered with the last current too.
+6. **Update.** Pending setpoints whose step has come apply, the core runs with dt since its
+   last update (``updates``).
+
+Setpoints: ``step`` 0 applies at once; a later one applies from the measurement of that step
+(a setpoint for a step already answered is ``late_setpoints`` and applies at the next one).
+A NaN/inf setpoint is ignored (``rejected_setpoints``), one outside ``[0, speed_max]`` is
+clamped (``clamped_setpoints``). Before any setpoint x_d = 0 rad/s.
+
+Counters count messages: every measurement adds one to exactly one of ``updates``,
+``rejected``, ``diverged``, ``repeats``, ``stale``, ``jumps``, ``refused`` (their sum is
+``measurements``); ``restarts`` counts resets. Each kind of warning is logged once per episode;
+an episode ends when normal input resumes (the next update, or an in-range setpoint).
+"""
+
+import math
+from typing import Callable
+from typing import NamedTuple
+from typing import Optional
+
+RESYNC = 3
+"""Consecutive plausibly ordered dropped measurements that restart the controller (count)."""
+
+MAX_GAP = 1_000_000_000
+"""Largest stamp advance beyond ``step_gap * h`` accepted as a stall, not a jump (ns)."""
+
+PERIOD_RTOL = 1e-9
+"""Relative tolerance between the plant's period and the controller's h (dimensionless)."""
+
+_MEASUREMENT_OUTCOMES = ('updates', 'rejected', 'diverged', 'repeats', 'stale', 'jumps',
+                         'refused')
+
+
+class Answer(NamedTuple):
+    """What to send for a measurement: the valve current (A) and how it was obtained.
+
+    ``kind``: 'update' (the core ran), 'held' (input rejected or step failed: the last
+    current), 'repeat' (the step answered before: send the same command again).
+    """
+
+    current: float
+    kind: str
+
+
+class _Seen(NamedTuple):
+    epoch: int
+    step: int
+    stamp: int            # ns
+
+
+def _silent(level: str, text: str) -> None:
+    pass
+
+
+def _as_float(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError, OverflowError):
+        return math.nan
+
+
+class Stepper:
+    """
+    Step logic of the controller node around a controller core (no ROS).
+
+    Parameters
+    ----------
+    controller : Controller
+        The core (``make_controller``); its ``h`` parameter is the design period (s).
+    speed_max : float
+        Upper end of the setpoint range (rad/s), the plant's speed_max.
+    log : callable, optional
+        ``log(level, text)`` with level 'info', 'warn' or 'error'.
+
+    """
+
+    def __init__(self, controller, speed_max: float,
+                 log: Optional[Callable[[str, str], None]] = None):
+        self.controller = controller
+        self.h = float(controller.params['h'])
+        self._h_ns = self.h * 1e9
+        self.speed_max = float(speed_max)
+        self.log = log or _silent
+        self.x_d = 0.0
+        self.counters = dict.fromkeys(
+            ('measurements',) + _MEASUREMENT_OUTCOMES
+            + ('restarts', 'setpoints', 'late_setpoints', 'clamped_setpoints',
+               'rejected_setpoints'), 0)
+        self._pending = []        # [(step, speed rad/s, accepted count at arrival)]
+        self._last = None         # _Seen of the last measurement answered in sequence
+        self._t_update = None     # stamp of the core's last update (ns)
+        self._candidate = None    # (_Seen, count) of consecutive dropped measurements
+        self._accepted = 0        # measurements accepted in sequence, all sessions
+        self._status_epoch = None
+        self._refusing = None     # (epoch, period) of a status with the wrong period
+        self._episode = {}        # warning key -> count in this episode (measurements)
+        self._sp_episode = set()  # the same for setpoints
+
+    # -- logging ---------------------------------------------------------------------------
+
+    def _warn(self, key, text, setpoint=False):
+        episode = self._sp_episode if setpoint else self._episode
+        if key not in episode:
+            self.log('warn', text + ' (logged once until normal input resumes; see counters)')
+        if setpoint:
+            episode.add(key)
+        else:
+            episode[key] = episode.get(key, 0) + 1
+
+    def _end_episode(self):
+        if self._episode:
+            self.log('info', 'normal measurements resumed after %s' % ', '.join(
+                '%d %s' % (n, k) for k, n in sorted(self._episode.items())))
+            self._episode = {}
+
+    # -- plant status ------------------------------------------------------------------------
+
+    def plant_status(self, epoch: int, period: float) -> None:
+        """Take a plant status: its session ``epoch`` and control ``period`` (s)."""
+        self._status_epoch = epoch
+        period = _as_float(period)
+        ok = abs(period - self.h) <= PERIOD_RTOL * self.h
+        if not ok:
+            if self._refusing is None or self._refusing != (epoch, period):
+                self.log('error', 'the plant runs with period %r s but this controller is '
+                                  'designed for h = %r s: measurements are not answered '
+                                  '(restart the controller with -p h:=%r)'
+                                  % (period, self.h, period))
+            self._refusing = (epoch, period)
+        elif self._refusing is not None:
+            self.log('info', 'the plant period %r s matches h again: answering' % period)
+            self._refusing = None
+
+    @property
+    def refusing(self) -> bool:
+        """True while the plant's period differs from h (no measurement is answered)."""
+        return self._refusing is not None
+
+    # -- setpoints ---------------------------------------------------------------------------
+
+    def setpoint(self, step: int, speed: float, source: str = '') -> None:
+        """Take a speed set point ``speed`` (rad/s) that applies from ``step`` on (0 = at once)."""
+        c = self.counters
+        c['setpoints'] += 1
+        speed = _as_float(speed)
+        if not math.isfinite(speed):
+            c['rejected_setpoints'] += 1
+            self._warn('setpoint_nan', 'setpoint %r is not finite: ignored' % (speed,), True)
+            return
+        top = self.speed_max
+        if speed < 0.0 or speed > top:
+            clamped = min(max(speed, 0.0), top)
+            c['clamped_setpoints'] += 1
+            self._warn('setpoint_range', 'setpoint %.3f rad/s outside the plant range [0, %.3f] '
+                       'rad/s: clamped to %.3f' % (speed, top, clamped), True)
+            speed = clamped
+        else:
+            self._sp_episode.clear()
+        last_step = self._session_last_step()
+        if step == 0:
+            self._pending = [p for p in self._pending if p[0] > last_step + 1]
+            self.x_d = speed
+            self.log('info', 'setpoint x_d = %.3f rad/s from %r (at once)' % (speed, source))
+            return
+        if step <= last_step:
+            c['late_setpoints'] += 1
+            self._warn('late_setpoint', 'setpoint for step %d arrived after step %d: applied '
+                                        'at the next step' % (step, last_step), True)
+        self._pending.append((step, speed, self._accepted))
+        self._pending.sort(key=lambda p: p[0])
+
+    def _session_last_step(self):
+        last = self._last
+        if last is None or (self._status_epoch is not None
+                            and self._status_epoch != last.epoch):
+            return -1         # no session yet, or a new plant announced itself
+        return last.step
+
+    # -- measurements ------------------------------------------------------------------------
+
+    def measurement(self, epoch: int, step: int, stamp: int, speed: float) -> Optional[Answer]:
+        """
+        Take a measurement; return the :class:`Answer` to send, or None (send nothing).
+
+        ``epoch`` and ``step`` are the message's integers, ``stamp`` its header stamp in ns,
+        ``speed`` the measured speed (rad/s).
+        """
+        c = self.counters
+        c['measurements'] += 1
+        if self._refusing is not None:
+            c['refused'] += 1
+            self._warn('refused', 'measurement of step %d not answered: plant period %r s '
+                                  '!= h = %r s' % (step, self._refusing[1], self.h))
+            return None
+        last = self._last
+        if last is None:
+            return self._accept(epoch, step, stamp, speed)
+        if epoch != last.epoch:
+            self._restart('the plant session changed (epoch %d -> %d)' % (last.epoch, epoch))
+            return self._accept(epoch, step, stamp, speed)
+        if step == last.step:
+            c['repeats'] += 1
+            return Answer(self.controller.current, 'repeat')
+        if step == 0:
+            self._restart('the step went back to 0 after %d (a new plant)' % last.step)
+            return self._accept(epoch, step, stamp, speed)
+        if step < last.step:
+            why = 'stale', 'measurement of step %d after step %d' % (step, last.step)
+        else:
+            why = self._out_of_sequence(last, step, stamp)
+            if why is None:
+                return self._accept(epoch, step, stamp, speed)
+        return self._drop(why, _Seen(epoch, step, stamp), speed)
+
+    def _out_of_sequence(self, prev, step, stamp):
+        """Return None if (step, stamp) plausibly follows ``prev``, else (counter, text)."""
+        gap = step - prev.step
+        dt = stamp - prev.stamp
+        if dt <= 0:
+            return 'stale', 'stamp of step %d does not advance (%d ns after step %d)' % (
+                step, dt, prev.step)
+        if gap * self._h_ns > 2 * dt + 10 * self._h_ns:
+            return 'jumps', 'step %d is implausibly far ahead of step %d (%d steps in %.6g s)' % (
+                step, prev.step, gap, dt * 1e-9)
+        if dt > gap * self._h_ns + MAX_GAP:
+            return 'jumps', 'stamp of step %d is %.6g s after step %d (%d steps): implausible' % (
+                step, dt * 1e-9, prev.step, gap)
+        return None
+
+    def _drop(self, why, seen, speed):
+        """Drop an out-of-sequence measurement, or resync on RESYNC consecutive ones."""
+        cand = self._candidate
+        if (cand is not None and cand[0].epoch == seen.epoch and seen.step > cand[0].step
+                and self._out_of_sequence(cand[0], seen.step, seen.stamp) is None):
+            count = cand[1] + 1
+        else:
+            count = 1
+        if count >= RESYNC:
+            self._restart('%d consecutive measurements out of sequence, the last: %s'
+                          % (count, why[1]))
+            return self._accept(seen.epoch, seen.step, seen.stamp, speed)
+        self._candidate = (seen, count)
+        self.counters[why[0]] += 1
+        self._warn(why[0], why[1] + ': dropped')
+        return None
+
+    def _restart(self, reason):
+        self.counters['restarts'] += 1
+        self._warn('restart', 'controller reset: ' + reason)
+        self.controller.reset()
+        keep = self._accepted
+        self._pending = [p for p in self._pending if p[2] >= keep]
+        self._last = None
+        self._t_update = None
+        self._candidate = None
+
+    def _accept(self, epoch, step, stamp, speed):
+        c = self.counters
+        self._last = _Seen(epoch, step, stamp)
+        self._candidate = None
+        self._accepted += 1
+        pending = self._pending
+        while pending and pending[0][0] <= step:
+            self.x_d = pending.pop(0)[1]
+        ctrl = self.controller
+        dt = self.h if self._t_update is None else (stamp - self._t_update) * 1e-9
+        rejected = ctrl.rejected_inputs
+        diverged = ctrl.divergences
+        current = ctrl.update(self.x_d, speed, dt)
+        if ctrl.divergences != diverged:
+            c['diverged'] += 1
+            self._t_update = None
+            self._warn('diverged', 'the controller could not complete step %d (%s): reset, '
+                                   'last command held' % (step, ctrl.divergence))
+            return Answer(ctrl.current, 'held')
+        if ctrl.rejected_inputs != rejected:
+            c['rejected'] += 1
+            what = ('not finite' if not math.isfinite(speed) else
+                    'beyond the plausibility bound +-%.6g rad/s' % ctrl.measurement_max)
+            self._warn('rejected', 'measurement %r rad/s at step %d is %s: last command held'
+                       % (speed, step, what))
+            return Answer(ctrl.current, 'held')
+        c['updates'] += 1
+        self._t_update = stamp
+        self._end_episode()
+        return Answer(current, 'update')

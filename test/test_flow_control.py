@@ -1,0 +1,114 @@
+"""Lockstep flow control: the plant never runs ahead of a reliable subscriber; zero loss."""
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from roofbolter_analysis import bag as bagmod
+from roofbolter_analysis import launcher
+from roofbolter_plant import flow
+from roofbolter_plant.scenario import Scenario
+
+STEP_TOPICS = launcher.STEP_TOPICS
+
+
+@contextlib.contextmanager
+def busy_loops(n=2):
+    """Two processes that hog both cores while the block runs (killed after)."""
+    procs = [subprocess.Popen([sys.executable, '-c', 'while 1: pass']) for _ in range(n)]
+    try:
+        yield
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+
+
+def _counts(path):
+    return {name: t.message_count for name, t in bagmod.bag_info(path).topics.items()}
+
+
+def _recorder_pid(out):
+    """Return the pid of the run's recorder (the one process given ``-o OUT/bag``)."""
+    target = os.path.join(str(out), 'bag')
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            with open('/proc/%s/cmdline' % entry, 'rb') as f:
+                args = f.read().decode(errors='replace').split('\0')
+        except OSError:
+            continue
+        if any('recorder_node' in a for a in args) and target in args:
+            return int(entry)
+    return None
+
+
+def test_the_plant_waits_for_a_stopped_recorder_and_nothing_is_lost(tmp_path):
+    # the recorder frozen for 2.5 s (SIGSTOP: no processing, no acknowledgement) in the middle
+    # of a 10000-step run: without flow control the plant ran on 2000+ steps and its
+    # keep_last(1000) writers overwrote what the recorder had not acknowledged
+    out = tmp_path / 'run'
+    n = Scenario.load('default').total_steps
+    proc = subprocess.Popen([sys.executable, '-m', 'roofbolter_analysis.launcher', '--quiet',
+                             '--no-plots', '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        plant_log = out / 'plant.log'
+        while time.monotonic() < deadline and proc.poll() is None:
+            if plant_log.exists() and b'running' in plant_log.read_bytes():
+                break
+            time.sleep(0.05)
+        time.sleep(0.5)
+        pid = _recorder_pid(out)
+        assert pid is not None
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(2.5)
+        os.kill(pid, signal.SIGCONT)
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:             # stop the launcher the way a user does: it stops
+            proc.send_signal(signal.SIGINT)  # its nodes (SIGKILL would orphan them)
+            proc.wait(60)
+    assert proc.returncode == 0, stderr
+    counts = _counts(str(out / 'bag'))
+    for topic in STEP_TOPICS:
+        assert counts[topic] == n + 1, (topic, counts)
+    log = plant_log.read_text()
+    assert 'flow control: %d waits' % (n // flow.FLOW_EVERY) in log
+
+
+def test_default_scenario_under_two_busy_loops_loses_nothing_three_times(tmp_path):
+    n = Scenario.load('default').total_steps
+    with busy_loops():
+        for i in range(3):
+            result = launcher.run(scenario='default', out=str(tmp_path / ('r%d' % i)),
+                                  quiet=True, plots=False)
+            assert result['completed'], (i, result['problems'])
+            counts = _counts(result['bag'])
+            for topic in STEP_TOPICS:
+                assert counts[topic] == n + 1, (i, topic, counts)
+            assert result['loss']['total'] == 0 and result['loss']['final'] == n
+
+
+def test_the_gate_waits_every_flow_every_steps_only():
+    gate = flow.AckGate([], every=250)
+    assert [k for k in range(1, 1001) if gate.due(k)] == [250, 500, 750, 1000]
+    assert not gate.due(0)
+    assert gate.acked(0.0) and gate.waits == 1          # no publisher: nothing to wait for
+    assert flow.FLOW_EVERY * 4 <= 1000                  # well inside the keep_last depth
+
+
+def test_use_profile_keeps_a_profile_the_user_set(tmp_path):
+    env = {}
+    flow.use_profile(env)
+    path = env[flow.PROFILE_ENV]
+    assert open(path).read() == flow.PROFILE and '<heartbeatPeriod>' in flow.PROFILE
+    mine = {flow.PROFILE_ENV: '/my/profile.xml'}
+    assert flow.use_profile(mine) == {flow.PROFILE_ENV: '/my/profile.xml'}
+    other = {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}
+    assert flow.PROFILE_ENV not in flow.use_profile(other)

@@ -316,8 +316,8 @@ def test_a_killed_launcher_leaves_no_orphans_and_a_closed_bag(tmp_path):
     assert _counts(str(out / 'bag'))['/roofbolter/measured_speed'] > 0
 
 
-def test_a_run_with_loss_prints_an_incomplete_table_and_exits_1(two_runs, tmp_path,
-                                                               monkeypatch, capsys):
+def test_a_run_with_loss_prints_an_incomplete_table_and_exits_1(
+        two_runs, tmp_path, monkeypatch, capsys):
     import json
     import shutil
     bag = tmp_path / 'bag'

@@ -546,7 +546,7 @@ def _os_error(exc):
 
 def main(argv=None):
     stop = _StopFlag()
-    stop.install()             # first: a Ctrl-C at any moment stops the run
+    old = stop.install()       # first: a Ctrl-C at any moment stops the run
     if _EARLY:
         stop.raise_flag(_EARLY[0])
     try:
@@ -554,6 +554,9 @@ def main(argv=None):
     except KeyboardInterrupt:  # a signal before the handlers (interpreter start-up)
         print('run_scenario: interrupted', file=sys.stderr)
         return 1
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
 
 
 def _main(argv, stop):

@@ -60,7 +60,9 @@ def write_parameters(path, scenario, plant, controllers, preset, overrides=None)
              'by sigma and speed_scale)', 'scenario:',
              '  name: %s' % _yaml_value(scenario.name),
              '  source: %s' % _yaml_value(scenario.source),
+             '  model: %s' % _yaml_value(scenario.model),
              '  period: %r' % scenario.period, '  total_steps: %d' % scenario.total_steps,
+             '  duration: %r' % scenario.duration, '  noise_std: %r' % scenario.noise_std,
              '  seed: %d' % scenario.seed, 'plant:']
     for k, v in sorted(plant.as_dict().items()):
         lines.append('  %s: %s' % (k, _yaml_value(v)))

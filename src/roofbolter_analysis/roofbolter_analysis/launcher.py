@@ -3,6 +3,13 @@
     run_scenario [--controller smc_ineso] [--scenario default] [--realtime] [--domain N]
                  [--out DIR] [--plots | --no-plots] [--format markdown|csv|json]
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
+                 [--noise-std S] [--duration T]
+
+The controller preset defaults to the scenario's (``preset`` in its file: ``paper`` for the
+reduced-model scenario ``paper``, ``hydraulic`` for the others); the paper preset is the only
+one a reduced (Eq. 11, paper units) scenario runs with.  ``--noise-std`` (rad/s) and
+``--duration`` (s) replace the scenario's values (the plant node's parameters of the same
+names).
 
 What it does, in order:
 
@@ -49,6 +56,26 @@ GRACE = 5.0
 
 class LaunchError(RuntimeError):
     """A run could not be started or did not complete."""
+
+
+class PresetMismatchError(ValueError):
+    """The controller preset cannot drive the scenario's plant model."""
+
+
+def resolve_preset(scenario, preset=None):
+    """
+    Return the controller preset for ``scenario``: ``preset``, or the scenario's when None.
+
+    :raises PresetMismatchError: preset 'hydraulic' on a reduced-model scenario (its scaling
+        rule needs the hydraulic plant's w_h, f range and dead zone, which Eq. 11 in paper
+        units does not have).
+    """
+    chosen = scenario.preset if preset is None else preset
+    if scenario.model == 'reduced' and chosen != 'paper':
+        raise PresetMismatchError(
+            "preset %r cannot drive scenario %r: it is the reduced model Eq. 11 in the paper's "
+            "units, which runs with preset 'paper' only" % (chosen, scenario.name))
+    return chosen
 
 
 @contextlib.contextmanager
@@ -196,10 +223,13 @@ def _status_reader(domain):
 
 
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
-        params=None, preset='hydraulic', seed=None, timeout=None, quiet=False, plots=True,
-        fmt='markdown'):
+        params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
+        fmt='markdown', noise_std=None, duration=None):
     """
     Run a scenario through the node graph and score its bag.
+
+    ``preset`` None takes the scenario's (:func:`resolve_preset`); ``noise_std`` (rad/s) and
+    ``duration`` (s) replace the scenario's when given.
 
     Return a dict with ``completed`` (bool), ``bag``,
     ``run_dir``, ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s),
@@ -208,6 +238,9 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
     from roofbolter_plant.scenario import Scenario
 
     scen = Scenario.load(scenario)          # validate before starting anything
+    if noise_std is not None or duration is not None:
+        scen = scen.replace(noise_std=noise_std, duration=duration)
+    preset = resolve_preset(scen, preset)
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = os.path.abspath(out or os.path.join('runs', '%s-%s-%d' % (stamp, controller,
                                                                         os.getpid())))
@@ -218,8 +251,13 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
                   '-p', 'mode:=%s' % mode, '-p', 'min_subscribers:=2']
     if seed is not None:
         plant_args += ['-p', 'seed:=%d' % seed]
-    ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
-                 '-p', 'plant_config:=%s' % scen.hydraulics]
+    if noise_std is not None:
+        plant_args += ['-p', 'noise_std:=%r' % float(noise_std)]
+    if duration is not None:
+        plant_args += ['-p', 'duration:=%r' % float(duration)]
+    ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset]
+    if scen.hydraulics:
+        ctrl_args += ['-p', 'plant_config:=%s' % scen.hydraulics]
     for name, value in (params or {}).items():
         ctrl_args += ['-p', '%s:=%s' % (name, value)]
     from roofbolter_analysis.compare import write_parameters
@@ -327,7 +365,14 @@ def build_parser():
                     help='step on the wall clock at h instead of lockstep simulated time')
     ap.add_argument('--domain', type=int, help='ROS domain id (default: a free one)')
     ap.add_argument('--out', help='run directory (default runs/<time>-<controller>-<pid>)')
-    ap.add_argument('--preset', default='hydraulic', choices=('hydraulic', 'paper'))
+    ap.add_argument('--preset', choices=('hydraulic', 'paper'),
+                    help="controller gain preset (default: the scenario's, e.g. paper for "
+                         "--scenario paper, hydraulic for the others)")
+    ap.add_argument('--noise-std', type=float, metavar='S',
+                    help="measurement noise std (rad/s, the scenario's units; default the "
+                         "scenario's)")
+    ap.add_argument('--duration', type=float, metavar='T',
+                    help="run length (s, a whole number of periods; default the scenario's)")
     ap.add_argument('--set', action='append', metavar='NAME=VALUE',
                     help='controller parameter override (repeatable)')
     ap.add_argument('--seed', type=int, help='measurement noise seed (default: scenario seed)')
@@ -355,8 +400,9 @@ def main(argv=None):
         result = run(controller=args.controller, scenario=args.scenario,
                      realtime=args.realtime, domain=args.domain, out=args.out, params=params,
                      preset=args.preset, seed=args.seed, timeout=args.timeout,
-                     quiet=args.quiet, plots=not args.no_plots, fmt=args.format)
-    except (ScenarioError, ParameterError, ControllerError) as exc:
+                     quiet=args.quiet, plots=not args.no_plots, fmt=args.format,
+                     noise_std=args.noise_std, duration=args.duration)
+    except (ScenarioError, ParameterError, ControllerError, PresetMismatchError) as exc:
         print('run_scenario: error: %s' % exc, file=sys.stderr)
         return 2
     except LaunchError as exc:

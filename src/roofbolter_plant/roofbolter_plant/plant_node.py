@@ -77,8 +77,8 @@ class PlantNode(Node):
         super().__init__('plant', **kwargs)
         p = self.declare_parameter(
             'scenario', 'default',
-            _describe('Scenario: a packaged name (default, realistic, step) or a YAML path.',
-                      read_only=True)).value
+            _describe('Scenario: a packaged name (default, realistic, step, paper) or a YAML '
+                      'path.', read_only=True)).value
         self.mode = self.declare_parameter(
             'mode', 'lockstep',
             _describe("Simulation mode: 'lockstep' (simulated time, steps on each command) "
@@ -87,6 +87,14 @@ class PlantNode(Node):
             'seed', -1,
             _describe('Seed of the measurement noise; -1 keeps the scenario seed (count).',
                       read_only=True, low=-1, high=2**31 - 1, integer=True)).value
+        noise_std = self.declare_parameter(
+            'noise_std', -1.0,
+            _describe("Std of the measurement noise (rad/s, the scenario's units); -1 keeps "
+                      "the scenario's.", read_only=True, low=-1.0, high=1.0e6)).value
+        duration = self.declare_parameter(
+            'duration', -1.0,
+            _describe("Length of the run (s), a whole number of periods; -1 keeps the "
+                      "scenario's.", read_only=True, low=-1.0, high=1.0e6)).value
         self.min_subscribers = self.declare_parameter(
             'min_subscribers', 1,
             _describe('Subscribers of the measurement to wait for before stepping (count); '
@@ -114,6 +122,10 @@ class PlantNode(Node):
             raise ParameterError('mode: must be one of %s, got %r' % (MODES, self.mode),
                                  field='mode')
         self.scenario = Scenario.load(p)
+        if noise_std != -1.0 or duration != -1.0:   # -1: keep the scenario's value
+            self.scenario = self.scenario.replace(
+                noise_std=None if noise_std == -1.0 else noise_std,
+                duration=None if duration == -1.0 else duration)
         self.session = PlantSession(self.scenario, seed=None if seed < 0 else seed)
         self.h = self.scenario.period
         self.lockstep = self.mode == 'lockstep'

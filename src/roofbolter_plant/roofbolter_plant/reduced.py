@@ -21,9 +21,13 @@ Reduced model of the rotation system, Eq. 11 of the paper (no ROS).
 
 ``f`` and ``gamma`` are numbers or callables of time (s); :func:`make_profile` builds such
 callables from YAML-able dicts.  This is the plant the controllers are designed for; it is
-useful for unit tests of the controllers with a known ``f`` and ``gamma``.
+useful for unit tests of the controllers with a known ``f`` and ``gamma``, and it is the plant
+of the ``paper`` scenario (``scenarios/paper.yaml``, the paper's setting in its own units):
+there :class:`ReducedParams` says how the scenario's rock load sets ``f(t)`` and ``gamma(t)``
+(see :meth:`roofbolter_plant.scenario.Scenario.reduced_gain_at`).
 """
 
+import dataclasses
 import math
 
 from roofbolter_plant import _yamlio
@@ -42,11 +46,16 @@ class ReducedPlant:
 
     (old x2, x3 on the right); otherwise RK4 with ``substeps`` sub-steps per step, ``f`` and
     ``gamma`` evaluated at the stage times.
+
+    ``load_torque`` (optional callable of t, N m) is only reported (:attr:`load_torque`,
+    the rock load a scenario derived ``gamma`` from); Eq. 11 has no load pressure and no
+    spool, so :attr:`load_pressure` and :attr:`spool_position` are NaN (not modelled).
     """
 
-    def __init__(self, f=1.0, gamma=0.0, x0=(0.0, 0.0, 0.0), substeps=1):
+    def __init__(self, f=1.0, gamma=0.0, x0=(0.0, 0.0, 0.0), substeps=1, load_torque=None):
         self._f = _as_profile(f, 'f')
         self._gamma = _as_profile(gamma, 'gamma')
+        self._load = load_torque
         self._constant = isinstance(self._f, Constant) and isinstance(self._gamma, Constant)
         self._substeps = _yamlio.check_int(substeps, 'substeps', ParameterError, low=1)
         self._x0 = _check_x0(x0)
@@ -58,12 +67,21 @@ class ReducedPlant:
         self._time = 0.0
         self._u = 0.0
 
-    def step(self, u, dt):
-        """Advance by ``dt`` (s, >= 0) with the input ``u`` (A) held; NaN/inf raise ValueError."""
+    def step(self, u, dt, start=None):
+        """
+        Advance by ``dt`` (s, >= 0) with the input ``u`` (A) held; NaN/inf raise ValueError.
+
+        ``start`` (s): the time the step starts at (a scenario passes ``k h``, so the profiles
+        are evaluated at exact step times, not at a sum of periods); default the plant's clock.
+        """
         if not (math.isfinite(u) and math.isfinite(dt)):
             raise ValueError('ReducedPlant.step: u and dt must be finite, got %r, %r' % (u, dt))
         if dt < 0.0:
             raise ValueError('ReducedPlant.step: dt must be >= 0 s, got %r' % dt)
+        if start is not None:
+            if not math.isfinite(start):
+                raise ValueError('ReducedPlant.step: start must be finite, got %r' % start)
+            self._time = float(start)
         u = float(u)
         dt = float(dt)
         self._u = u
@@ -138,6 +156,90 @@ class ReducedPlant:
     def total_disturbance(self):
         """Total disturbance gamma at the current time (rad/s^3)."""
         return self._gamma(self._time)
+
+    @property
+    def load_torque(self):
+        """Rock load torque the disturbance was derived from (N m); NaN if none was given."""
+        return math.nan if self._load is None else self._load(self._time)
+
+    @property
+    def load_pressure(self):
+        """Not modelled by Eq. 11: NaN (Pa)."""
+        return math.nan
+
+    @property
+    def spool_position(self):
+        """Not modelled by Eq. 11: NaN (m)."""
+        return math.nan
+
+
+@dataclasses.dataclass(frozen=True)
+class ReducedParams:
+    """
+    The reduced plant of a scenario (``reduced:`` in a scenario file), in the paper's units.
+
+    How the rock load of the scenario sets Eq. 11 (T the scenario's smoothed load torque plus
+    its torque disturbance Delta_r, N m; b(t) its ``drift.beta`` multiplier)::
+
+        f(t)     = gain * b(t) * sqrt(1 - T(t) / stall_torque)     (gain * b(t) if no stall)
+        gamma(t) = disturbance_offset - disturbance_per_torque * T(t)
+
+    the load terms of the paper's f (which goes with beta sqrt(P_s - P_L), P_L = T / D_m) and
+    gamma (-(4 beta C_tm / (V_r J_t)) (T_t + Delta_r)); the state terms of gamma (x1, x2, x3)
+    are left out, gamma is a signal of time as in the paper's Fig. 6.
+
+    Fields: ``gain`` ((rad/s^3)/A, > 0), ``stall_torque`` (N m, > 0, or None),
+    ``disturbance_per_torque`` ((rad/s^3)/(N m)), ``disturbance_offset`` (rad/s^3),
+    ``f_nominal`` ((rad/s^3)/A, the gain a controller designed for this plant assumes),
+    ``i_min`` < 0 < ``i_max`` (A, the input range; outside it a command saturates),
+    ``speed_max`` (rad/s, > 0, the largest setpoint), ``substeps`` (RK4 sub-steps per step).
+    """
+
+    gain: float
+    stall_torque: float
+    disturbance_per_torque: float
+    disturbance_offset: float
+    f_nominal: float
+    i_min: float
+    i_max: float
+    speed_max: float
+    substeps: int = 1
+
+    _REQUIRED = ('gain', 'stall_torque', 'disturbance_per_torque', 'disturbance_offset',
+                 'f_nominal', 'i_max', 'speed_max')
+    _OPTIONAL = ('i_min', 'substeps')
+
+    @classmethod
+    def from_dict(cls, data, field='reduced', error_class=ParameterError, source=''):
+        """Validate a YAML mapping; errors raise ``error_class`` naming ``field.key``."""
+        _yamlio.check_mapping(data, field, error_class, source, required=cls._REQUIRED,
+                              optional=cls._OPTIONAL)
+
+        def number(key, unit, **bounds):
+            return _yamlio.check_number(data[key], '%s.%s' % (field, key), error_class, unit,
+                                        source, **bounds)
+
+        stall = data['stall_torque']
+        i_max = number('i_max', 'A', low=0.0, low_open=True)
+        i_min = -i_max
+        if data.get('i_min') is not None:
+            i_min = _yamlio.check_number(data['i_min'], field + '.i_min', error_class, 'A',
+                                         source, high=0.0, high_open=True)
+        return cls(
+            gain=number('gain', '(rad/s^3)/A', low=0.0, low_open=True),
+            stall_torque=None if stall is None else number('stall_torque', 'N m', low=0.0,
+                                                           low_open=True),
+            disturbance_per_torque=number('disturbance_per_torque', '(rad/s^3)/(N m)'),
+            disturbance_offset=number('disturbance_offset', 'rad/s^3'),
+            f_nominal=number('f_nominal', '(rad/s^3)/A', low=0.0, low_open=True),
+            i_min=i_min, i_max=i_max,
+            speed_max=number('speed_max', 'rad/s', low=0.0, low_open=True),
+            substeps=_yamlio.check_int(data.get('substeps', 1), field + '.substeps',
+                                       error_class, source, low=1, high=1000))
+
+    def as_dict(self):
+        """All fields as a plain dict (YAML-able)."""
+        return dataclasses.asdict(self)
 
 
 def _check_x0(x0):

@@ -43,6 +43,13 @@ Model
   a profile of the bulk-modulus multiplier (dimensionless, default 1).
 * Noise: Gaussian on the measured speed, ``noise_std`` (rad/s), from
   ``numpy.random.default_rng(seed)`` (:meth:`Scenario.noise_rng`, :meth:`Scenario.measure`).
+* Plant model (``model``): ``hydraulic`` (default, Eq. 1-6) or ``reduced`` (Eq. 11 in the
+  paper's units, ``scenarios/paper.yaml``): the same strata, load model, events and setpoints,
+  the load setting f(t) and gamma(t) through the ``reduced:`` mapping
+  (:class:`~roofbolter_plant.reduced.ReducedParams`, :meth:`Scenario.reduced_gain_at`,
+  :meth:`Scenario.reduced_disturbance_at`); no hydraulics file, no flow disturbance.
+  ``preset`` names the controller preset the scenario is meant for (``hydraulic`` by default,
+  ``paper`` for a reduced scenario).
 
 Stepping helper
 ---------------
@@ -57,6 +64,7 @@ plain loop (lockstep: measurement k, command k, integrate step k).
 
 import bisect
 import collections
+import copy
 import dataclasses
 import math
 import os
@@ -70,6 +78,8 @@ from roofbolter_plant.hydraulics import load_params
 from roofbolter_plant.hydraulics import load_pressure_for
 from roofbolter_plant.reduced import Constant
 from roofbolter_plant.reduced import make_profile
+from roofbolter_plant.reduced import ReducedParams
+from roofbolter_plant.reduced import ReducedPlant
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,13 +148,14 @@ class InitialState:
 
     ``angle`` (rad), ``speed`` (rad/s), ``load_pressure`` (Pa, or None for the pressure that
     balances the initial load) and ``load_torque`` (N m, or None for the first segment's
-    target, i.e. no initial transient).
+    target, i.e. no initial transient); ``acceleration`` (rad/s^2, the reduced model's x3).
     """
 
     angle: float = 0.0
     speed: float = 0.0
     load_pressure: float = 0.0
     load_torque: float = None
+    acceleration: float = 0.0
 
 
 StepInputs = collections.namedtuple('StepInputs', [
@@ -162,7 +173,14 @@ StepInputs = collections.namedtuple('StepInputs', [
 
 _TOP_REQUIRED = ('period', 'duration', 'seed', 'noise_std', 'feed_rate', 'load_model', 'strata')
 _TOP_OPTIONAL = ('name', 'description', 'hydraulics', 'hydraulics_overrides', 'initial',
-                 'events', 'setpoint_schedule', 'disturbances', 'drift')
+                 'events', 'setpoint_schedule', 'disturbances', 'drift', 'model', 'preset',
+                 'reduced')
+MODELS = ('hydraulic', 'reduced')
+"""Plant models a scenario can drive: Eq. 1-6 or Eq. 11."""
+PRESETS = ('hydraulic', 'paper')
+"""Controller presets a scenario can name (roofbolter_control.presets)."""
+REPLACEABLE = ('noise_std', 'duration', 'seed')
+"""Fields :meth:`Scenario.replace` can change."""
 
 
 def scenarios_dir():
@@ -180,7 +198,10 @@ class Scenario:
     :class:`Stratum`), ``events`` (tuple of :class:`Event`), ``load_model``
     (:class:`LoadModel`), ``initial`` (:class:`InitialState`), ``setpoint_schedule`` (tuple
     of (s, rad/s) or None), ``hydraulics`` (path of the hydraulic parameter file),
-    ``params`` (its :class:`~roofbolter_plant.hydraulics.HydraulicParams`, overrides applied).
+    ``params`` (its :class:`~roofbolter_plant.hydraulics.HydraulicParams`, overrides applied;
+    :class:`~roofbolter_plant.reduced.ReducedParams` for ``model`` 'reduced', and
+    ``hydraulics`` is then ''), ``model`` ('hydraulic' or 'reduced'), ``preset`` (the
+    controller preset it is meant for).
     """
 
     # -- construction ------------------------------------------------------------------------
@@ -215,12 +236,45 @@ class Scenario:
         """
         if base_dir is None and source:
             base_dir = os.path.dirname(os.path.abspath(source))
-        return cls(_Parser(source, base_dir).parse(data))
+        scenario = cls(_Parser(source, base_dir).parse(data))
+        scenario._data = copy.deepcopy(data)
+        scenario._base_dir = base_dir
+        return scenario
 
     def __init__(self, parsed):
         for key, value in parsed.items():
             setattr(self, key, value)
+        self._data = None
+        self._base_dir = None
         self._prepare()
+
+    def replace(self, **changes):
+        """
+        Return a new scenario with some of :data:`REPLACEABLE` changed, validated like a file.
+
+        ``noise_std`` (rad/s, >= 0), ``duration`` (s, a whole number of periods; events that
+        would start at or after the new end are dropped), ``seed`` (int >= 0); a value of
+        None keeps the field.  Errors raise :class:`ScenarioError` naming the field.
+        """
+        unknown = sorted(set(changes) - set(REPLACEABLE))
+        if unknown:
+            raise ScenarioError('%s: cannot be replaced (replaceable: %s)'
+                                % (', '.join(unknown), ', '.join(REPLACEABLE)),
+                                field=unknown[0], source=self.source)
+        if self._data is None:
+            raise ScenarioError('replace: this scenario was not built from a mapping',
+                                field='replace', source=self.source)
+        data = copy.deepcopy(self._data)
+        for key, value in changes.items():
+            if value is not None:
+                data[key] = value
+        duration = data['duration']
+        if changes.get('duration') is not None and isinstance(data.get('events'), list) \
+                and _yamlio.is_number(duration):
+            data['events'] = [e for e in data['events']
+                              if not (isinstance(e, dict) and _yamlio.is_number(e.get('start'))
+                                      and e['start'] >= duration)]
+        return Scenario.from_dict(data, source=self.source, base_dir=self._base_dir)
 
     def _prepare(self):
         # stratum start times and top depths
@@ -368,6 +422,32 @@ class Scenario:
                 flow += event.flow
         return flow, self.torque_profile(t)
 
+    def reduced_disturbance_at(self, t):
+        """
+        Total disturbance gamma(t) of the reduced plant (rad/s^3), ``model`` 'reduced' only.
+
+        ``disturbance_offset - disturbance_per_torque * (T_t(t) + Delta_r(t))`` with the
+        smoothed load torque T_t and the torque disturbance Delta_r (N m).
+        """
+        p = self.params
+        return p.disturbance_offset - p.disturbance_per_torque * (
+            self.load_torque_at(t) + self.torque_profile(t))
+
+    def reduced_gain_at(self, t):
+        """
+        Gain f(t) of the reduced plant ((rad/s^3)/A), ``model`` 'reduced' only.
+
+        ``gain * beta(t) * sqrt(max(0, 1 - (T_t + Delta_r) / stall_torque))`` (without the
+        square root when ``stall_torque`` is None): f goes with beta sqrt(P_s - P_L) in the
+        paper's Eq. 11, and the load pressure P_L with the load torque.
+        """
+        p = self.params
+        value = p.gain * self.beta_scale_at(t)
+        if p.stall_torque is not None:
+            load = self.load_torque_at(t) + self.torque_profile(t)
+            value *= math.sqrt(max(0.0, 1.0 - load / p.stall_torque))
+        return value
+
     def beta_scale_at(self, t):
         """Bulk-modulus multiplier (dimensionless) at ``t`` (s)."""
         value = self.beta_profile(t)
@@ -377,8 +457,15 @@ class Scenario:
         return value
 
     def initial_state(self):
-        """Return the initial ``(theta rad, omega rad/s, p_L Pa)`` for the plant."""
+        """
+        Return the initial state for the plant.
+
+        ``(theta rad, omega rad/s, p_L Pa)`` for the hydraulic plant, ``(x1 rad, x2 rad/s,
+        x3 rad/s^2)`` for the reduced one.
+        """
         init = self.initial
+        if self.model == 'reduced':
+            return (init.angle, init.speed, init.acceleration)
         p_l = init.load_pressure
         if p_l is None:
             p_l = load_pressure_for(init.speed, self.load_torque_at(0.0), self.params,
@@ -399,10 +486,20 @@ class Scenario:
         lines = ['scenario %r: h = %g s, %d steps, %g s, feed %g m/s, noise %g rad/s, seed %d'
                  % (self.name, self.period, self.total_steps, self.duration, self.feed_rate,
                     self.noise_std, self.seed)]
+        reduced = self.model == 'reduced'
+        if reduced:
+            lines.append('  reduced plant (Eq. 11), controller preset %r' % self.preset)
         for j, ((t0, t1), s) in enumerate(zip(self.stratum_times(), self.strata)):
-            lines.append('  [%d] %-17s %6.2f m  %7.3f-%7.3f s  T %6.1f N m  x_d %5.1f rad/s'
-                         % (j, s.name, s.thickness, t0, t1, self.stratum_torque(j),
-                            s.setpoint))
+            line = ('  [%d] %-17s %6.2f m  %7.3f-%7.3f s  T %6.1f N m  x_d %5.4g rad/s'
+                    % (j, s.name, s.thickness, t0, t1, self.stratum_torque(j), s.setpoint))
+            if reduced:
+                p = self.params
+                torque = self.stratum_torque(j)
+                gain = p.gain if p.stall_torque is None else \
+                    p.gain * math.sqrt(max(0.0, 1.0 - torque / p.stall_torque))
+                line += '  f %.4g  gamma %.4g (steady, beta 1)' % (
+                    gain, p.disturbance_offset - p.disturbance_per_torque * torque)
+            lines.append(line)
         for e in self.events:
             lines.append('  event %-6s %7.3f-%7.3f s  torque %+7.1f N m  flow %+.2e m^3/s'
                          % (e.name, e.start, e.end, e.torque, e.flow))
@@ -465,15 +562,47 @@ class _Parser:
         out['noise_std'] = self.number(data['noise_std'], 'noise_std', 'rad/s', low=0.0)
         out['feed_rate'] = self.number(data['feed_rate'], 'feed_rate', 'm/s', low=0.0,
                                        low_open=True)
-        out['hydraulics'], out['params'] = self.hydraulics(data)
+        model = data.get('model', 'hydraulic')
+        if model not in MODELS:
+            raise self.error('model: must be one of %s, got %r' % (', '.join(MODELS), model),
+                             'model')
+        out['model'] = model
+        preset = data.get('preset', 'paper' if model == 'reduced' else 'hydraulic')
+        if preset not in PRESETS:
+            raise self.error('preset: must be one of %s, got %r'
+                             % (', '.join(PRESETS), preset), 'preset')
+        out['preset'] = preset
+        if model == 'reduced':
+            for key in ('hydraulics', 'hydraulics_overrides'):
+                if key in data:
+                    raise self.error("%s: not used by model 'reduced' (Eq. 11 has no "
+                                     'hydraulics file)' % key, key)
+            if 'reduced' not in data:
+                raise self.error("reduced: required by model 'reduced'", 'reduced')
+            out['hydraulics'] = ''
+            out['params'] = ReducedParams.from_dict(data['reduced'], 'reduced', ScenarioError,
+                                                    self.source)
+        else:
+            if 'reduced' in data:
+                raise self.error("reduced: only for model 'reduced' (this scenario drives the "
+                                 'hydraulic plant)', 'reduced')
+            out['hydraulics'], out['params'] = self.hydraulics(data)
         out['load_model'] = self.load_model(data['load_model'])
         out['strata'] = self.strata(data['strata'], out['params'])
         out['events'] = self.events(data.get('events', []), duration)
-        out['initial'] = self.initial(data.get('initial', {}))
+        out['initial'] = self.initial(data.get('initial', {}), model)
         out['setpoint_schedule'] = self.schedule(data.get('setpoint_schedule'), out['params'])
         out['flow_profile'], out['torque_profile'] = self.disturbances(
             data.get('disturbances', {}))
         out['beta_profile'] = self.drift(data.get('drift', {}))
+        if model == 'reduced':
+            if (data.get('disturbances') or {}).get('flow') is not None:
+                raise self.error("disturbances.flow: the reduced model (Eq. 11) has no flow "
+                                 'input', 'disturbances.flow')
+            for k, event in enumerate(out['events']):
+                if event.flow:
+                    raise self.error("events[%d].flow: the reduced model (Eq. 11) has no flow "
+                                     'input' % k, 'events[%d].flow' % k)
         return out
 
     def hydraulics(self, data):
@@ -578,9 +707,16 @@ class _Parser:
                 flow=self.number(item.get('flow', 0.0), where + '.flow', 'm^3/s')))
         return tuple(result)
 
-    def initial(self, value):
+    def initial(self, value, model='hydraulic'):
         if value is None:
             value = {}
+        if model == 'reduced':
+            self.mapping(value, 'initial', (), ('angle', 'speed', 'acceleration'))
+            return InitialState(
+                angle=self.number(value.get('angle', 0.0), 'initial.angle', 'rad'),
+                speed=self.number(value.get('speed', 0.0), 'initial.speed', 'rad/s'),
+                acceleration=self.number(value.get('acceleration', 0.0),
+                                         'initial.acceleration', 'rad/s^2'))
         self.mapping(value, 'initial', (), ('angle', 'speed', 'load_pressure', 'load_torque'))
         p_l = value.get('load_pressure', 0.0)
         if p_l == 'equilibrium':
@@ -648,7 +784,17 @@ class _Parser:
 
 
 def make_plant(scenario):
-    """Return a :class:`HydraulicPlant` with the scenario's parameters at its initial state."""
+    """
+    Return the scenario's plant at its initial state.
+
+    A :class:`HydraulicPlant` with the scenario's parameters, or for ``model`` 'reduced' a
+    :class:`~roofbolter_plant.reduced.ReducedPlant` whose f(t) and gamma(t) are
+    :meth:`Scenario.reduced_gain_at` and :meth:`Scenario.reduced_disturbance_at`.
+    """
+    if scenario.model == 'reduced':
+        return ReducedPlant(f=scenario.reduced_gain_at, gamma=scenario.reduced_disturbance_at,
+                            x0=scenario.initial_state(), substeps=scenario.params.substeps,
+                            load_torque=scenario.load_torque_at)
     return HydraulicPlant(scenario.params, scenario.initial_state())
 
 
@@ -673,6 +819,14 @@ def simulate_step(plant, scenario, k, current):
     raise ValueError; out-of-range values saturate).
     """
     inputs = step_inputs(scenario, k)
+    if scenario.model == 'reduced':
+        # the load enters through f(t) and gamma(t), evaluated inside the step; the input
+        # saturates to [i_min, i_max] like the hydraulic plant's current
+        p = scenario.params
+        if math.isfinite(current):
+            current = min(max(current, p.i_min), p.i_max)
+        plant.step(current, scenario.period, start=k * scenario.period)
+        return inputs
     plant.step(current, scenario.period, load_torque=inputs.load_torque,
                flow_disturbance=inputs.flow_disturbance,
                torque_disturbance=inputs.torque_disturbance,

@@ -36,6 +36,7 @@ paper:
     phi: 0.5                 # gap: 0 < phi < 1 only
     k: 1.0
     k4: 0.8
+    k4_form: consistent      # observer fed k4 f_hat u (consistent with Eq. 45); 'paper': f_hat u
     k5: 1.0                  # SMC-INESO-LSS
     reach_exponent_max: 20.0 # bound of |s|^a in exp(|s|^a) (deviation)
     literal_reaching: false  # true: unbounded exp(|s|^a)
@@ -47,7 +48,9 @@ paper:
     k3: 3.0                  # Remark 1 / Theorem 1: 3 k1 (Section 4 prints 4; deviation)
     alpha1: -0.75
     alpha2: 0.5
-    lambda_max: null         # null: automatic bound (observers.ineso_lambda_limit)
+    lambda_max: null         # null: automatic bound (observers.ineso_bounds): 83 here
+    ineso_bandwidth_max: null  # rad/s, null: automatic (observers.ineso_bounds): 1/h = 500
+    ineso_error_scale: 1.0   # breakpoint |e2| = 1 of Eq. 17, in units of S (paper: 1)
     literal_ineso: false     # true: unbounded Eq. 17 (raises instead of NaN)
   leso:                      # SMC-INESO-LESO, ADRC, ASMC differentiator
     beta01: 100.0
@@ -81,5 +84,10 @@ hydraulic_rule:
   # S = speed_scale_fraction * speed_max (rad/s): normalised setpoints of order 10
   # (measured sweep S = 1, 3, 7.33, 20, 73 rad/s in DEVIATIONS.md)
   speed_scale_fraction: 0.1
+  # INESO breakpoint |e2| of Eq. 17 (rad/s; the controller parameter ineso_error_scale is this
+  # divided by S): about twice the speed sensor's noise std (0.05 rad/s), the size of the
+  # observer's a-priori errors (median 0.12 rad/s); with S = 7.33 rad/s the normalised error
+  # is 1e-3..0.05 and lambda_01 sits at its cap at every step (sweep in DEVIATIONS.md)
+  ineso_error_scale: 0.1
   # f_nominal, f_min, f_max, i_max, delta_l, delta_r, speed_max come from the plant;
   # u_max = min(i_max - delta_r, x_vmax / k_v), u_min = max(i_min - delta_l, -x_vmax / k_v)

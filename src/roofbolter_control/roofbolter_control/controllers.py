@@ -99,6 +99,8 @@ _RULES = {
     'alpha1': (lambda x: x < 0.0, 'must be < 0 (Eq. 17: alpha1 < alpha_j - 1 <= 0)'),
     'alpha2': (_pos, 'must be > 0 (Eq. 17: alpha2 > alpha_j - 1)'),
     'lambda_max': (lambda x: x > 1.0, 'must be > 1 (or None for the automatic bound)'),
+    'ineso_error_scale': (_pos, 'must be > 0 (units of the speed scale S)'),
+    'ineso_bandwidth_max': (_pos, 'must be > 0 rad/s (or None for the automatic bound)'),
     'beta01': (_pos, 'must be > 0'),
     'beta02': (_pos, 'must be > 0'),
     'beta03': (_pos, 'must be > 0'),
@@ -121,6 +123,7 @@ _RULES = {
 
 _BOOL_PARAMS = ('literal_td', 'literal_ineso', 'literal_reaching', 'anti_windup')
 _CHOICE_PARAMS = {'observer_method': ('implicit', 'euler'),
+                  'k4_form': ('consistent', 'paper'),
                   'adaptation_form': ('normalized', 'lyapunov', 'literal')}
 
 #: Parameters every controller takes.
@@ -130,7 +133,8 @@ COMMON_PARAMS = ('h', 'h0', 'r', 'sigma', 'speed_scale', 'f_nominal', 'f_min', '
                  'observer_method', 'observer_substeps')
 
 _OBSERVER_PARAMS = {
-    'ineso': ('w01', 'k1', 'k2', 'k3', 'alpha1', 'alpha2', 'lambda_max', 'literal_ineso'),
+    'ineso': ('w01', 'k1', 'k2', 'k3', 'alpha1', 'alpha2', 'lambda_max', 'literal_ineso',
+              'ineso_error_scale', 'ineso_bandwidth_max'),
     'leso': ('beta01', 'beta02', 'beta03'),
     'neso': ('beta01', 'beta02', 'beta03', 'neso_alpha1', 'neso_alpha2', 'neso_alpha3',
              'neso_delta'),
@@ -145,7 +149,8 @@ def _make_observer(kind, p):
         return ImprovedNESO(p['w01'], p['k1'], p['k2'], p['k3'], p['alpha1'], p['alpha2'],
                             lambda_max=p['lambda_max'], literal=p['literal_ineso'],
                             sigma=p['sigma'], speed_scale=p['speed_scale'], h=p['h'],
-                            method=method, substeps=n)
+                            method=method, substeps=n, error_scale=p['ineso_error_scale'],
+                            bandwidth_max=p['ineso_bandwidth_max'])
     if kind == 'leso':
         return LinearESO(p['beta01'], p['beta02'], p['beta03'], sigma=p['sigma'],
                          method=method, substeps=n)
@@ -227,7 +232,7 @@ class Controller:
                     raise ControllerParameterError(
                         '%s must be one of %s, got %r' % (n, ', '.join(_CHOICE_PARAMS[n]), v))
                 continue
-            if n == 'lambda_max' and v is None:
+            if n in ('lambda_max', 'ineso_bandwidth_max') and v is None:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ControllerParameterError('%s must be a number, got %r' % (n, v))
@@ -266,10 +271,12 @@ class Controller:
             return
         p = self._validate(kw)
         u_before = self.u_unclipped
+        old_params = self._params
         self._params = p
         keep = self._save_state()
         self._build()
         self._restore_state(keep)
+        self._transfer_model(old_params)
         if self._has_output:
             u_after, _ = self._output()
             delta_u0 = (u_before - u_after) * self._denominator()
@@ -318,6 +325,9 @@ class Controller:
 
     def _after_restore(self):
         pass
+
+    def _transfer_model(self, old_params):
+        """Adjust observer states after a change of the model the observer assumes."""
 
     def _state_names(self):
         return ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'u0',
@@ -507,7 +517,7 @@ class SlidingModeINESO(Controller):
     surface = 'integral'
     reaching = 'exponential_power'
     adaptation = True
-    own_params = ('tau1', 'tau2', 'a', 'b', 'phi', 'k', 'k4', 'reach_exponent_max',
+    own_params = ('tau1', 'tau2', 'a', 'b', 'phi', 'k', 'k4', 'k4_form', 'reach_exponent_max',
                   'literal_reaching', 'adaptation_form')
 
     def _build_law(self):
@@ -518,6 +528,8 @@ class SlidingModeINESO(Controller):
         self.b_pow = p['b']
         self.phi = p['phi']
         self.k4 = p['k4']
+        # input gain the observer assumes: k4 f_hat (consistent with Eq. 45) or f_hat (Eq. 16)
+        self.obs_gain = p['k4'] if p['k4_form'] == 'consistent' else 1.0
         self.k5 = p.get('k5', 1.0)
         self.exp_max = None if p['literal_reaching'] else p['reach_exponent_max']
         sig = self.sigma
@@ -538,6 +550,13 @@ class SlidingModeINESO(Controller):
         self.e4_adapt.e4_hat = self._e4
         self.f_adapt.f_hat = self._f
 
+    def _transfer_model(self, old_params):
+        # the observer's input gain k4 f_hat (consistent form) changed: keep its predicted
+        # acceleration rate obs_gain f_hat u + x4_hat, so the next step sees no jump
+        old_gain = old_params['k4'] if old_params['k4_form'] == 'consistent' else 1.0
+        if old_gain != self.obs_gain:
+            self.observer.x4_hat += (old_gain - self.obs_gain) * self._f * self.u
+
     def _reset_law(self):
         self.e4_adapt.reset()
         self.f_adapt.reset()
@@ -545,7 +564,7 @@ class SlidingModeINESO(Controller):
         self._f = self.f_adapt.f_hat
 
     def _step_states(self, y, dt):
-        self.observer.update(y, self._f * self.u, dt)
+        self.observer.update(y, self.obs_gain * self._f * self.u, dt)
         o = self.observer
         e = self.x_d1 - o.x2_hat
         self.e = e

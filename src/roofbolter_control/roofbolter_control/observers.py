@@ -223,60 +223,57 @@ class NonlinearESO(ExtendedStateObserver):
         return self.b1 * lam1, self.b2 * lam2, self.b3 * lam3, lam3
 
 
-def ineso_lambda_limit(w01, k1, k2, k3, sigma, h, substeps=1, method='implicit',
-                       margin=0.8):
-    """Return the default bound ``lambda_max`` of the INESO gain lambda_01 (dimensionless).
+#: Smallest dynamic range of the automatic INESO bound: lambda_max >= exp(3 k1), i.e. the
+#: exponent |e2|^alpha of Eq. 17 may range over [1, 3] at least.
+INESO_MIN_EXPONENT_RANGE = 3.0
 
-    With the exponents capped together, ``lambda_0j = L^(k_j / k1)`` and the frozen observer
-    has gains ``[3 w L, 3 w^2 L^(k2/k1), w^3 L^(k3/k1)]`` (``w = w01 sigma``, 1/s).
 
-    * k3 = 3 k1, k2 = 2 k1 (Theorem 1, Remark 1): a triple pole at ``-w L``; the explicit-Euler
-      observer at step ``hs = h / substeps`` has the triple discrete pole ``1 - w L hs``, stable
-      for ``w L hs < 2`` and non-oscillating for ``w L hs <= 1``; the bound is half the
-      stability limit, ``L_max = 1 / (w hs)`` (83 in paper units). The semi-implicit step has
-      no such limit; the same bound is kept so that the observer bandwidth never exceeds what
-      the explicit scheme at this step resolves without ringing.
-    * other k: ``margin`` times the smaller of the continuous Hurwitz limit
-      ``9 > L^((k3 - k1 - k2) / k1)`` and the explicit-Euler spectral-radius limit
-      (numerically, bisection; numpy, never in the per-step path).
+def ineso_bounds(w01, k1, k2, k3, sigma, h, substeps=1, method='implicit', lambda_max=None,
+                 bandwidth_max=None, margin=0.8):
+    """Return ``(w_base, lambda_max, bandwidth_max)`` of the INESO (1/s, -, rad/s).
 
-    The result is never below ``exp(k1)``, the INESO's own minimum gain (at |e2| = 1): when
-    the limit is lower, the INESO runs at constant gain lambda_01 = exp(k1).
+    The observer runs at ``w = w_base lambda01`` with ``exp(k1) <= lambda01 <= lambda_max``
+    (lambda01 is smallest, ``exp(k1)``, at ``|e2| = E``); ``beta_0j = [3 w_base, 3 w_base^2,
+    w_base^3]`` of Eq. 16 with ``w_base`` in place of ``w01 sigma``.
+
+    * ``bandwidth_max`` (rad/s): the largest observer bandwidth ``w_base lambda_max``.
+      Automatic (None): ``max(1 / hs, exp(k1) w01 sigma)``, ``hs = h / substeps``: the
+      explicit-Euler non-ringing limit ``w hs <= 1`` at the observer's own step (500 rad/s at
+      h = 2 ms; paper units: lambda_max w01 = 83 x 6), or the bandwidth the INESO has at its
+      minimum gain with the paper's base ``w01 sigma`` when that is higher (2200 rad/s on the
+      hydraulic plant: the semi-implicit step has no stability limit, its triple discrete pole
+      is ``1 / (1 + w h)``, and this is the bandwidth the earlier constant-gain default ran at).
+    * ``lambda_max``: automatic (None): ``max(bandwidth_max / (w01 sigma),
+      exp(3 k1))`` (83 in paper units; e^3 = 20.1 when the paper's base would leave no room
+      for the gain to vary), for k2 = 2 k1, k3 = 3 k1; for other k also at most ``margin``
+      times the continuous Hurwitz limit ``9^(k1 / (k3 - k1 - k2))`` of the frozen observer.
+    * ``w_base = min(w01 sigma, bandwidth_max / lambda_max)``: the paper's base ``w01
+      sigma`` unless that would put the largest gain past ``bandwidth_max``; then the base is
+      lowered so the INESO keeps the dynamic range ``[exp(k1), lambda_max]`` (deviation,
+      DEVIATIONS.md item 2-4).
+
+    ``method`` is accepted for the callers' convenience (both schemes use the same bound).
     """
-    floor = math.exp(k1)
     w = w01 * sigma
     hs = h / substeps
-    if k2 == 2.0 * k1 and k3 == 3.0 * k1:
-        return max(floor, 1.0 / (w * hs))
-    import numpy as np
+    floor = math.exp(k1)
+    if bandwidth_max is None:
+        bandwidth_max = max(1.0 / hs, floor * w)
+    if lambda_max is None:
+        lam = max(bandwidth_max / w, math.exp(INESO_MIN_EXPONENT_RANGE * k1))
+        if not (k2 == 2.0 * k1 and k3 == 3.0 * k1):
+            p = (k3 - k1 - k2) / k1
+            if p > 0.0:
+                lam = min(lam, margin * 9.0 ** (1.0 / p))
+        lambda_max = max(lam, floor)
+    w_base = min(w, bandwidth_max / lambda_max)
+    return w_base, float(lambda_max), float(bandwidth_max)
 
-    p = (k3 - k1 - k2) / k1
-    hurwitz = 9.0 ** (1.0 / p) if p > 0.0 else math.inf
 
-    def radius(lam):
-        l1 = 3.0 * w * lam
-        l2 = 3.0 * w * w * lam ** (k2 / k1)
-        l3 = w ** 3 * lam ** (k3 / k1)
-        a = np.array([[1.0 - hs * l1, hs, 0.0],
-                      [-hs * l2, 1.0, hs],
-                      [-hs * l3, 0.0, 1.0]])
-        return float(max(abs(np.linalg.eigvals(a))))
-
-    lo = 1.0
-    if radius(lo) >= 1.0:
-        discrete = 1.0
-    else:
-        hi = 2.0
-        while radius(hi) < 1.0 and hi < 1e6:
-            lo, hi = hi, 2.0 * hi
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if radius(mid) < 1.0:
-                lo = mid
-            else:
-                hi = mid
-        discrete = lo
-    return max(floor, margin * min(hurwitz, discrete))
+def ineso_lambda_limit(w01, k1, k2, k3, sigma, h, substeps=1, method='implicit',
+                       margin=0.8):
+    """Return the automatic bound ``lambda_max`` of lambda_01 (see :func:`ineso_bounds`)."""
+    return ineso_bounds(w01, k1, k2, k3, sigma, h, substeps, method, margin=margin)[1]
 
 
 class ImprovedNESO(ExtendedStateObserver):
@@ -305,33 +302,43 @@ class ImprovedNESO(ExtendedStateObserver):
     inf) and the discrete observer at h = 2 ms diverges. The exponent ``|e2|^alpha`` is
     capped at ``ln(lambda_max) / k1``, so ``lambda01 <= lambda_max`` and ``lambda0j <=
     lambda_max^(k_j / k1)`` (the channels keep the paper's ratios, Eq. 17 is unchanged below
-    the cap and stays continuous at |e2| = 1). ``lambda_max`` defaults to
-    :func:`ineso_lambda_limit`: half the explicit-Euler stability limit of the
-    bandwidth-parametrised observer at the step used, ``1 / (w01 sigma h)`` (83 in paper
-    units), never below the INESO's own minimum ``exp(k1)`` (on the hydraulic plant, sigma =
-    135 1/s, the limit is 0.62 < e, so the INESO runs at lambda01 = e: its base bandwidth
-    6 sigma = 810 rad/s is already at the sampling limit). ``literal=True`` keeps the
-    unbounded form; it raises :class:`ObserverDivergenceError` instead of producing NaN.
+    the cap and stays continuous at |e2| = E). Bounds (:func:`ineso_bounds`): the observer
+    bandwidth ``w_base lambda01`` never exceeds ``bandwidth_max`` (automatic: the explicit
+    non-ringing limit 1/h at the observer's step, or the paper base's minimum-gain bandwidth
+    ``e w01 sigma`` if higher), lambda_max is at least ``exp(3 k1)``, and the base
+    ``w_base = min(w01 sigma, bandwidth_max / lambda_max)``. In paper units this is the
+    paper's base 6 and lambda_max = 83; on the hydraulic plant (sigma = 135 1/s) base
+    109 rad/s, lambda_max = e^3, bandwidth 298-2200 rad/s (previously the gain sat at its
+    floor e at every step). ``error_scale`` E (in units of S) is the error of Eq. 17's
+    breakpoint ``|e2| = 1``: 1 in the paper; the hydraulic rule sets 0.1 rad/s (DEVIATIONS.md).
+    ``literal=True`` keeps the unbounded form with base ``w01 sigma``; it raises
+    :class:`ObserverDivergenceError` instead of producing NaN.
     Reported gain: lambda01.
     """
 
     def __init__(self, w01, k1=1.0, k2=2.0, k3=3.0, alpha1=-0.75, alpha2=0.5,
                  lambda_max=None, literal=False, sigma=1.0, speed_scale=1.0, h=0.002,
-                 method='implicit', substeps=1):
-        w = w01 * sigma
-        self.b1 = 3.0 * w
-        self.b2 = 3.0 * w * w
-        self.b3 = w ** 3
+                 method='implicit', substeps=1, error_scale=1.0, bandwidth_max=None):
         self.k = (float(k1), float(k2), float(k3))
         self.alpha1 = float(alpha1)
         self.alpha2 = float(alpha2)
-        self.inv_s = 1.0 / speed_scale
+        self.inv_s = 1.0 / (speed_scale * error_scale)
         self.literal = bool(literal)
-        if lambda_max is None:
-            lambda_max = ineso_lambda_limit(w01, k1, k2, k3, sigma, h, substeps=substeps,
-                                            method=method)
-        self.lambda_max = float(lambda_max)
-        self.exponent_max = math.log(self.lambda_max) / k1 if self.lambda_max > 1.0 else 0.0
+        if self.literal:
+            w = w01 * sigma
+            self.lambda_max = math.inf
+            self.bandwidth_max = math.inf
+        else:
+            w, lam, wmax = ineso_bounds(w01, k1, k2, k3, sigma, h, substeps, method,
+                                        lambda_max=lambda_max, bandwidth_max=bandwidth_max)
+            self.lambda_max = lam
+            self.bandwidth_max = wmax
+        self.w_base = w
+        self.b1 = 3.0 * w
+        self.b2 = 3.0 * w * w
+        self.b3 = w ** 3
+        self.exponent_max = (math.log(self.lambda_max) / k1 if self.lambda_max > 1.0
+                             else 0.0)
         super().__init__(method, substeps)
 
     def gains(self, e2):

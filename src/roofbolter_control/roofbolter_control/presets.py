@@ -153,6 +153,8 @@ def hydraulic_params(name=None, plant=None, rule=None):
     sc = scales_from_plant(plant, rule)
     sc.pop('w_h')
     p.update(sc)
+    rule = dict(load_presets()['hydraulic_rule'], **(rule or {}))
+    p['ineso_error_scale'] = float(rule['ineso_error_scale']) / p['speed_scale']
     if name is None:
         return p
     from roofbolter_control.controllers import controller_class
@@ -181,16 +183,16 @@ def scaled_gains(params):
          'td_r': params['r'] * S * sig ** 2,
          'u0_scale': S * sig ** 2}
     if 'w01' in params:
-        from roofbolter_control.observers import ineso_lambda_limit
-        w = params['w01'] * sig
-        lam = params.get('lambda_max')
-        if lam is None:
-            lam = ineso_lambda_limit(params['w01'], params['k1'], params['k2'], params['k3'],
-                                     sig, params['h'], substeps=int(params['observer_substeps']),
-                                     method=params['observer_method'])
+        from roofbolter_control.observers import ineso_bounds
+        w, lam, wmax = ineso_bounds(params['w01'], params['k1'], params['k2'], params['k3'],
+                                    sig, params['h'], int(params['observer_substeps']),
+                                    params['observer_method'],
+                                    lambda_max=params.get('lambda_max'),
+                                    bandwidth_max=params.get('ineso_bandwidth_max'))
         g.update({'ineso_w': w, 'ineso_lambda_max': lam,
                   'ineso_beta': (3 * w, 3 * w * w, w ** 3),
-                  'ineso_bandwidth_max': w * lam})
+                  'ineso_bandwidth_max': wmax,
+                  'ineso_error_scale': params.get('ineso_error_scale', 1.0) * S})
     if 'beta01' in params:
         g['leso_beta'] = (params['beta01'] * sig, params['beta02'] * sig ** 2,
                           params['beta03'] * sig ** 3)

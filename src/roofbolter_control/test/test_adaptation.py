@@ -47,7 +47,10 @@ def test_literal_eq_44_drifts_away_from_the_true_gain_on_the_reduced_model():
     reduced = pytest.importorskip('roofbolter_plant.reduced')
     ends = {}
     for form in ('normalized', 'literal'):
-        c = make_controller('smc_ineso', {'adaptation_form': form}, preset='paper')
+        # k4_form 'paper' (observer fed f_hat u): the set-up the printed Eq. 44 belongs to; with
+        # the consistent default s stays near 0 and f_hat hardly moves (1.0002 after 100 s)
+        c = make_controller('smc_ineso', {'adaptation_form': form, 'k4_form': 'paper'},
+                            preset='paper')
         plant = reduced.ReducedPlant(f=1.2, gamma=-2.0)
         r = run_closed_loop(c, plant, lambda t: 3.0 + 2.0 * math.sin(0.5 * t), 50000, 0.002)
         ends[form] = r['f_hat']

@@ -12,6 +12,7 @@ import pytest
 from roofbolter_control.controllers import COMPONENT_KEYS
 from roofbolter_control.controllers import ControllerParameterError
 from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.controllers import controller_class
 from roofbolter_control.controllers import make_controller
 from roofbolter_control.controllers import UnknownControllerError
 
@@ -193,8 +194,12 @@ def test_set_params_is_bumpless(name, change):
     """
     reduced = pytest.importorskip('roofbolter_plant.reduced')
     runs = []
+    # k4_form 'paper': with the consistent default the SMC variants dither at period 2 in
+    # paper units (|du| = 0.023 per step, DEVIATIONS.md 15), which this step-difference
+    # criterion cannot tell from a bump; the consistent form's own transfer is tested below
+    form = {'k4_form': 'paper'} if 'k4' in controller_class(name).param_names() else {}
     for apply in (False, True):
-        c = paper(name)
+        c = paper(name, **form)
         plant = reduced.ReducedPlant(f=1.2, gamma=-2.0)
         us = []
         for k in range(3000):
@@ -209,6 +214,39 @@ def test_set_params_is_bumpless(name, change):
     assert jump <= abs(twin[2500] - twin[2499]) + 0.01 * abs(twin[2499])
     for key, value in change.items():
         assert c.params[key] == value
+
+
+def test_k4_change_keeps_the_consistent_observer_prediction():
+    # consistent form: the observer is fed k4 f_hat u; a new k4 shifts x4_hat so that the
+    # predicted rate k4 f_hat u + x4_hat (rad/s^3) is the same before and after
+    reduced = pytest.importorskip('roofbolter_plant.reduced')
+    c = paper('smc_ineso')
+    assert c.params['k4_form'] == 'consistent'
+    plant = reduced.ReducedPlant(f=1.2, gamma=-2.0)
+    for k in range(400):
+        plant.step(c.update(2.0, plant.speed, 0.002), 0.002)
+    assert not c.saturated and c.u != 0.0
+    before = 0.8 * c.components['f_hat'] * c.u + c.observer.x4_hat
+    c.set_params(k4=0.6)
+    after = 0.6 * c.components['f_hat'] * c.u + c.observer.x4_hat
+    assert after == pytest.approx(before, rel=1e-12)
+    assert c.observer.x4_hat != pytest.approx(before - 0.8 * c.components['f_hat'] * c.u)
+    assert c.obs_gain == 0.6
+
+
+def test_k4_form_selects_the_input_the_observer_is_fed():
+    # one step from rest with the same inputs: the observers differ exactly by the input
+    # gain k4 (consistent) or 1 (paper) times f_hat u of the previous step
+    runs = {}
+    for form in ('consistent', 'paper'):
+        c = paper('smc_ineso', k4_form=form)
+        c.update(2.0, 0.0, 0.002)
+        u = c.u
+        c.update(2.0, 0.0, 0.002)
+        runs[form] = (u, c.obs_gain, c.observer.x3_hat)
+    assert runs['consistent'][1] == 0.8 and runs['paper'][1] == 1.0
+    assert runs['consistent'][0] == runs['paper'][0] != 0.0
+    assert runs['consistent'][2] != runs['paper'][2]
 
 
 def test_set_params_without_bumpless_transfer_would_jump():

@@ -10,6 +10,7 @@ from roofbolter_control.observers import fal_gain
 from roofbolter_control.observers import ImprovedLinearESO
 from roofbolter_control.observers import ImprovedNESO
 from roofbolter_control.observers import ineso_gain
+from roofbolter_control.observers import ineso_bounds
 from roofbolter_control.observers import ineso_lambda_limit
 from roofbolter_control.observers import LinearESO
 from roofbolter_control.observers import NonlinearESO
@@ -55,15 +56,34 @@ def test_literal_ineso_gain_raises_instead_of_returning_inf():
         ineso_gain(1e-4, 3.0, -0.75, 0.5)  # exp(3 * 1000) overflows float64
 
 
-def test_default_lambda_bound_is_the_explicit_euler_limit_or_the_floor():
-    # k = 1, 2, 3: triple pole at -w L, explicit Euler stable iff w L h < 2; bound w L h = 1
+def test_default_lambda_bound_is_the_explicit_euler_limit_or_the_dynamic_range():
+    # k = 1, 2, 3, paper units: bandwidth bound 1/h = 500 rad/s -> lambda_max = 500 / 6
     assert ineso_lambda_limit(6.0, 1.0, 2.0, 3.0, 1.0, 0.002) == pytest.approx(1 / 0.012)
     assert ineso_lambda_limit(6.0, 1.0, 2.0, 3.0, 1.0, 0.002, substeps=4) == \
         pytest.approx(4 / 0.012)
-    # hydraulic sigma = 135 1/s: 1 / (810 * 0.002) = 0.62 < e -> floor e^k1
-    assert ineso_lambda_limit(6.0, 1.0, 2.0, 3.0, 135.0, 0.002) == pytest.approx(math.e)
+    assert ineso_bounds(6.0, 1.0, 2.0, 3.0, 1.0, 0.002) == pytest.approx((6.0, 1 / 0.012, 500.0))
+    # hydraulic sigma = 135 1/s: bandwidth bound e * 810 rad/s (above 1/h), lambda_max = e^3,
+    # base lowered to e * 810 / e^3 so the gain keeps its range [e, e^3]
+    w, lam, wmax = ineso_bounds(6.0, 1.0, 2.0, 3.0, 135.0, 0.002)
+    assert wmax == pytest.approx(math.e * 810.0)
+    assert lam == pytest.approx(math.exp(3.0))
+    assert w == pytest.approx(810.0 / math.e ** 2)
+    # explicit bounds are kept; the base obeys the bandwidth bound
+    assert ineso_bounds(6.0, 1.0, 2.0, 3.0, 135.0, 0.002, lambda_max=5.0,
+                        bandwidth_max=1000.0) == pytest.approx((200.0, 5.0, 1000.0))
     # k3 = 4: the frozen observer is Hurwitz only for lambda < 9
     assert ineso_lambda_limit(6.0, 1.0, 2.0, 4.0, 1.0, 0.002) < 9.0
+
+
+def test_error_scale_moves_the_minimum_gain_breakpoint():
+    # Eq. 17: lambda01 = exp(k1 |e2 / (E S)|^alpha) is smallest (e) at |e2| = E S
+    obs = ImprovedNESO(6.0, speed_scale=7.33, error_scale=0.1 / 7.33, sigma=135.0)
+    assert obs.gains(0.1)[3] == pytest.approx(math.e)
+    assert obs.gains(0.05)[3] == pytest.approx(math.exp(0.5 ** -0.75))
+    assert obs.gains(0.4)[3] == pytest.approx(math.exp(2.0))
+    assert obs.gains(1e-6)[3] == pytest.approx(math.exp(3.0))      # capped at lambda_max
+    assert obs.gains(100.0)[3] == pytest.approx(math.exp(3.0))
+    assert obs.gains(0.1)[0] == pytest.approx(3.0 * obs.w_base * math.e)
 
 
 def test_literal_ineso_observer_flags_divergence_at_zero_error():

@@ -45,7 +45,10 @@ def test_hydraulic_rule_takes_its_scales_from_the_plant(plant_params):
     changed = {k for k in paper if paper[k] != hyd[k]}
     # one rule: only the scales and the plant-given limits differ from the paper preset
     assert changed <= {'sigma', 'speed_scale', 'f_nominal', 'f_min', 'f_max', 'u_min',
-                       'u_max', 'i_max', 'delta_l_hat', 'delta_r_hat', 'setpoint_max'}
+                       'u_max', 'i_max', 'delta_l_hat', 'delta_r_hat', 'setpoint_max',
+                       'ineso_error_scale'}
+    # the INESO breakpoint is 0.1 rad/s (hydraulic_rule), in units of S
+    assert hyd['ineso_error_scale'] * sc['speed_scale'] == pytest.approx(0.1)
     g = scaled_gains(hyd)
     assert g['td_r'] == pytest.approx(sc['speed_scale'] * sc['sigma'] ** 2)
     assert g['e4_rate'] == pytest.approx(sc['sigma'] ** 3)
@@ -76,13 +79,29 @@ class Loop:
         return i
 
 
-@pytest.mark.parametrize('name', list(CONTROLLERS))
-def test_rule_is_an_exact_change_of_units_and_reduces_to_the_paper_at_one(name):
+_FORMS = [(n, 'paper') for n in CONTROLLERS] + [
+    (n, 'consistent') for n in CONTROLLERS if n != 'smc_ineso_neso']
+
+
+@pytest.mark.parametrize('name, form', _FORMS)
+def test_rule_is_an_exact_change_of_units_and_reduces_to_the_paper_at_one(name, form):
+    """Check the scaling rule for both k4 forms.
+
+    The consistent form (default) is checked at rel 1e-5: it tracks closer, so u0 is a
+    difference of nearly equal terms and round-off shows at 2e-6. NESO in the consistent form
+    is left out: its error hovers at fal's kink |e2| = delta, where round-off switches the
+    branch (measured: 1e-2 relative at one step, 2e-7 after).
+    """
     sigma, S, fn = 40.0, 3.0, 2.5e5
+    has_k4 = 'k4' in CONTROLLERS[name].param_names()
+    over = {'k4_form': form} if has_k4 else {}
+    rel = 1e-6 if form == 'paper' else 1e-5
     p, U = scaled_params(name, sigma, S, fn)
+    p.update(over)
     h = 0.002
-    paper = Loop(make_controller(name, preset='paper'), 1.2, -2.0, h)
-    same = Loop(make_controller(name, paper_params(name), preset='paper'), 1.2, -2.0, h)
+    paper = Loop(make_controller(name, over or None, preset='paper'), 1.2, -2.0, h)
+    same = Loop(make_controller(name, dict(paper_params(name), **over), preset='paper'), 1.2,
+                -2.0, h)
     scaled = Loop(make_controller(name, p, preset='paper'), 1.2 * fn, -2.0 * S * sigma ** 2,
                   h / sigma)
     for k in range(1500):
@@ -92,12 +111,12 @@ def test_rule_is_an_exact_change_of_units_and_reduces_to_the_paper_at_one(name):
         assert same.step(sp) == i
         # other scales: current x U = S sigma^2 / f_nom, speed x S, time / sigma
         i_s = scaled.step(S * sp)
-        assert i_s == pytest.approx(U * i, rel=1e-6, abs=1e-9 * U)
+        assert i_s == pytest.approx(U * i, rel=rel, abs=1e-9 * U)
         c, comp = scaled.c.components, paper.c.components
-        assert c['x_d1'] == pytest.approx(S * comp['x_d1'], rel=1e-6, abs=1e-9)
-        assert c['u0'] == pytest.approx(S * sigma ** 2 * comp['u0'], rel=1e-6, abs=1e-6)
+        assert c['x_d1'] == pytest.approx(S * comp['x_d1'], rel=rel, abs=1e-9)
+        assert c['u0'] == pytest.approx(S * sigma ** 2 * comp['u0'], rel=rel, abs=1e-6)
         if not math.isnan(comp['f_hat']):
-            assert c['f_hat'] == pytest.approx(fn * comp['f_hat'], rel=1e-6)
+            assert c['f_hat'] == pytest.approx(fn * comp['f_hat'], rel=rel)
     assert scaled.x2 == pytest.approx(S * paper.x2, rel=1e-6)
     assert paper.x2 == pytest.approx(2.0, abs=0.5)  # and it is on its way (3 s)
 

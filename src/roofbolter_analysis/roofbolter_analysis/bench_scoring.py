@@ -72,8 +72,8 @@ def write_synthetic_bag(path, steps, period=1e-3):
                          current=u, load_torque=10.0, gain_f=1.0, total_disturbance=1.0,
                          setpoint=20.0, stratum_index=0, stratum='coal', depth=0.0,
                          event='' if k % 1000 else 'jam')
-        ms = t[types[2]](header=header, step=k, speed=x2)
-        vc = t[types[3]](header=header, step=k, current=u + 0.1)
+        ms = t[types[2]](header=header, epoch=1, step=k, speed=x2)
+        vc = t[types[3]](header=header, epoch=1, step=k, current=u + 0.1)
         ck = t[types[4]](clock=stamp)
         for handle, msg, typ in ((h_ms, ms, types[2]), (h_cs, cs, types[0]),
                                  (h_vc, vc, types[3]), (h_pt, pt, types[1]),

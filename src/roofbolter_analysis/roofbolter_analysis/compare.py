@@ -16,10 +16,17 @@ directory holds
 * ``parameters.yaml``: the scenario, the plant parameters and every controller's gains as the
   nodes used them (the same function builds them);
 * ``summary.md``: the ranking as measured: for every index which method is best, where
-  SMC-INESO ranks, and whether the paper's ranking (SMC-INESO best everywhere) holds here.
+  SMC-INESO ranks, and whether the paper's ranking (SMC-INESO best everywhere) holds here;
+  what the indices are made of; the observers' estimates against the plant's truth (Fig. 10:
+  RMS error of x2_hat, x3_hat, x4_hat per controller);
+* ``paper_tables.md``: Tables 2-5 measured beside the paper's printed numbers
+  (:mod:`roofbolter_analysis.paper_tables`), with the rank agreement per index (Kendall
+  tau-b, same best method, SMC-INESO's rank) and the paper's own inconsistencies.  On the
+  ``paper`` scenario (Eq. 11 in the paper's units) the magnitudes are comparable; on the
+  hydraulic scenarios only the ranks are.
 
 No gain is tuned here: every controller gets its preset (``--preset``, default the
-``hydraulic`` rule).
+scenario's: ``paper`` for ``--scenario paper``, the ``hydraulic`` rule for the others).
 """
 
 import argparse
@@ -113,6 +120,50 @@ def diagnose(run, f_nominal):
             'observer_gain': float(np.median(s['observer_gain'][after]))}
 
 
+def estimation_errors(run, f_nominal, startup=STARTUP):
+    """
+    RMS errors of the observer's estimates against the plant's truth (Fig. 10), from a run.
+
+    Returns a dict of RMS values over the whole run and after ``startup`` s (suffix
+    ``_after``): ``x2`` = x2_hat - x2 (rad/s), ``x3`` = x3_hat - x3 (rad/s^2), ``gamma`` =
+    x4_hat - gamma (rad/s^3, the plant's total disturbance), ``x4`` = x4_hat - x4 (rad/s^3)
+    with x4 = dx3/dt - f_hat u the extended state Eq. 16 estimates (the truth's jerk at t_k,
+    minus f_hat u of step k - 1, the input held over [t_(k-1), t_k]; f_hat = f_nominal for
+    controllers without one).  NaN where a controller has no such estimate (ASMC: no x4_hat).
+    """
+    import numpy as np
+    s = run.series
+    t = np.asarray(s['t'], dtype=float)
+    f_hat = np.where(np.isnan(s['f_hat']), f_nominal, s['f_hat'])
+    held = np.concatenate(([0.0], (f_hat * s['u'])[:-1]))
+    pairs = {'x2': (s['x2_hat'], s['x2']), 'x3': (s['x3_hat'], s['acceleration']),
+             'gamma': (s['x4_hat'], s['disturbance']), 'x4': (s['x4_hat'], s['jerk'] - held)}
+    after = t >= t[0] + startup
+    out = {}
+    for key, (hat, true) in pairs.items():
+        err = np.asarray(hat, dtype=float) - np.asarray(true, dtype=float)
+        for suffix, mask in (('', slice(None)), ('_after', after)):
+            part = err[mask]
+            out[key + suffix] = (float(np.sqrt(np.mean(part * part)))
+                                 if part.size and np.all(np.isfinite(part)) else float('nan'))
+    return out
+
+
+def estimation_table(runs, f_nominal):
+    """Return the Markdown table of :func:`estimation_errors` for ``runs``."""
+    def cell(v):
+        return '-' if v != v else '%.4g' % v
+    out = ['| method | RMS x2_hat - x2 (rad/s) | after %.1f s | RMS x3_hat - x3 (rad/s^2) | '
+           'after %.1f s | RMS x4_hat - gamma (rad/s^3) | after %.1f s | RMS x4_hat - x4 '
+           '(rad/s^3) | after %.1f s |' % ((STARTUP,) * 4),
+           '| --- |' + ' ---: |' * 8]
+    for r in runs:
+        d = estimation_errors(r, f_nominal)
+        out.append('| %s | %s |' % (r.label, ' | '.join(
+            cell(d[k + sfx]) for k in ('x2', 'x3', 'gamma', 'x4') for sfx in ('', '_after'))))
+    return '\n'.join(out) + '\n'
+
+
 def diagnostics_table(runs, f_nominal):
     """Return the Markdown table of :func:`diagnose` for ``runs``."""
     out = ['| method | max abs(e) after %.1f s | mean abs(e) after %.1f s | u clipped | '
@@ -165,37 +216,67 @@ def summarize(groups, f_nominal=None):
         out.append('## What the indices are made of')
         out.append('')
         out.append(diagnostics_table(every, f_nominal))
-        out.append('MAAE is the largest |e| of the whole run; where it is well above the '
-                   'column "max abs(e) after %.1f s", it comes from the first setpoint step '
-                   '(0 to 67 rad/s from rest). The input indices are dominated by the '
-                   'steady current that holds the speed against the rock torque (0.75-0.80 '
-                   'A), the same for every controller that tracks, so they differ in the '
-                   'third decimal only. The observer gain column shows where INESO runs: '
-                   'with alpha_1 < 0, lambda_01 = exp(k_1 |e_2|^alpha_1) is largest when '
-                   'the observer error is smallest, so at the noise level it sits at its '
-                   'bound lambda_max and INESO works as a linear observer with all three '
-                   'poles at lambda_max w_01 sigma (see DEVIATIONS.md of roofbolter_control '
-                   'for lambda_max and the MEAE it gives).' % STARTUP)
+        out.append(_explain(every))
+        out.append('')
+        out.append('## Observer estimates against the truth (Fig. 10)')
+        out.append('')
+        out.append(estimation_table(every, f_nominal))
+        out.append("x2, x3 and gamma are the plant's true speed, acceleration and total "
+                   'disturbance (PlantTruth); x4 = dx3/dt - f_hat u is what the extended '
+                   'state of Eq. 16 stands for (it differs from gamma by (f - f_hat) u). '
+                   '"-": the controller has no such estimate.')
         out.append('')
     return '\n'.join(out)
 
 
-def build_report(out, scenario='default', controllers=ALL, preset='hydraulic', seed=None,
-                 quiet=False):
-    """Run the controllers, write the report into ``out``; return ``{name: scoring.Run}``."""
+def _explain(runs):
+    """Return the paragraph under the diagnostics table, its numbers taken from ``runs``."""
+    import numpy as np
+    first = runs[0].series
+    x_d = np.asarray(first['x_d'], dtype=float)
+    x2 = np.asarray(first['x2'], dtype=float)
+    after = np.asarray(first['t']) >= first['t'][0] + STARTUP
+    held = [float(np.median(np.abs(r.series['u'][after]))) for r in runs if after.any()]
+    parts = ['MAAE is the largest |e| of the whole run; where it is well above the column '
+             '"max abs(e) after %.1f s", it comes from the start (the first setpoint %.4g '
+             'rad/s from a speed of %.4g rad/s).' % (STARTUP, x_d[0], x2[0])]
+    if held:
+        parts.append('The input indices are dominated by the input that holds the speed '
+                     'against the load (median |u| after %.1f s: %.4g-%.4g), the same for '
+                     'every controller that tracks.' % (STARTUP, min(held), max(held)))
+    parts.append('The observer gain column shows where INESO runs: with alpha_1 < 0, '
+                 'lambda_01 = exp(k_1 |e_2|^alpha_1) is largest when the observer error is '
+                 'smallest, and it is capped at lambda_max (see DEVIATIONS.md of '
+                 'roofbolter_control for lambda_max and the MEAE it gives).')
+    return ' '.join(parts)
+
+
+def build_report(out, scenario='default', controllers=ALL, preset=None, seed=None,
+                 quiet=False, duration=None, noise_std=None):
+    """
+    Run the controllers, write the report into ``out``; return ``{name: scoring.Run}``.
+
+    ``preset`` None takes the scenario's; ``duration`` (s) and ``noise_std`` (rad/s) replace
+    the scenario's when given.
+    """
     from roofbolter_analysis import launcher
+    from roofbolter_analysis import paper_tables
     from roofbolter_analysis import plots
     from roofbolter_analysis import scoring
     from roofbolter_plant.scenario import Scenario
 
     scen = Scenario.load(scenario)
+    if duration is not None or noise_std is not None:
+        scen = scen.replace(duration=duration, noise_std=noise_std)
+    preset = launcher.resolve_preset(scen, preset)
     os.makedirs(out, exist_ok=True)
     runs = {}
     for i, name in enumerate(controllers):
         if not quiet:
             print('[%d/%d] %s ...' % (i + 1, len(controllers), name), flush=True)
         result = launcher.run(controller=name, scenario=scenario, preset=preset, seed=seed,
-                              out=os.path.join(out, 'runs', name), quiet=True, plots=False)
+                              out=os.path.join(out, 'runs', name), quiet=True, plots=False,
+                              duration=duration, noise_std=noise_std)
         if not result['completed']:
             raise launcher.LaunchError('%s did not complete: see %s'
                                        % (name, result['run_dir']))
@@ -216,6 +297,9 @@ def build_report(out, scenario='default', controllers=ALL, preset='hydraulic', s
             tables[fmt].append((title, scoring.format_table(group, fmt=fmt)))
     with open(os.path.join(out, 'tables.md'), 'w') as f:
         f.write('# Performance indices (scenario %r, preset %r)\n\n' % (scen.name, preset))
+        if scen.model == 'reduced':
+            f.write("Reduced model Eq. 11 in the paper's units (speed unit 'rad/s', input "
+                    "unit 'A' as the paper's preset reads them). ")
         f.write('e = x_d1 - x2 (rad/s, x2 the true speed), u the control input before '
                 'dead-zone compensation (A); best value of each column in bold.\n\n')
         for title, text in tables['markdown']:
@@ -233,6 +317,9 @@ def build_report(out, scenario='default', controllers=ALL, preset='hydraulic', s
                      preset)
     with open(os.path.join(out, 'summary.md'), 'w') as f:
         f.write(summarize(groups, scen.params.f_nominal))
+    with open(os.path.join(out, 'paper_tables.md'), 'w') as f:
+        f.write(paper_tables.report_markdown({n: r.indices for n, r in runs.items()},
+                                             scen.name))
     return runs
 
 
@@ -242,10 +329,16 @@ def main(argv=None):
     ap.add_argument('--out', help='report directory (default reports/<time>)')
     ap.add_argument('--controllers', default=','.join(ALL),
                     help='comma-separated controller names (default: all nine)')
-    ap.add_argument('--preset', default='hydraulic', choices=('hydraulic', 'paper'))
+    ap.add_argument('--preset', choices=('hydraulic', 'paper'),
+                    help="controller gain preset (default: the scenario's)")
     ap.add_argument('--seed', type=int)
+    ap.add_argument('--duration', type=float, metavar='T',
+                    help="run length (s; default the scenario's)")
+    ap.add_argument('--noise-std', type=float, metavar='S',
+                    help="measurement noise std (rad/s; default the scenario's)")
     args = ap.parse_args(argv)
     from roofbolter_analysis.launcher import LaunchError
+    from roofbolter_analysis.launcher import PresetMismatchError
     from roofbolter_control.controllers import CONTROLLERS
     from roofbolter_plant.errors import ScenarioError
     names = [n.strip() for n in args.controllers.split(',') if n.strip()]
@@ -255,8 +348,9 @@ def main(argv=None):
                  % (', '.join(unknown), ', '.join(CONTROLLERS)))
     out = args.out or os.path.join('reports', time.strftime('%Y%m%d-%H%M%S'))
     try:
-        build_report(out, args.scenario, names, args.preset, args.seed)
-    except ScenarioError as exc:
+        build_report(out, args.scenario, names, args.preset, args.seed,
+                     duration=args.duration, noise_std=args.noise_std)
+    except (ScenarioError, PresetMismatchError) as exc:
         print('compare: error: %s' % exc, file=sys.stderr)
         return 2
     except LaunchError as exc:
@@ -265,6 +359,8 @@ def main(argv=None):
     with open(os.path.join(out, 'summary.md')) as f:
         print(f.read())
     with open(os.path.join(out, 'tables.md')) as f:
+        print(f.read())
+    with open(os.path.join(out, 'paper_tables.md')) as f:
         print(f.read())
     print('report: %s' % os.path.abspath(out))
     return 0

@@ -367,7 +367,7 @@ def build_parser():
     ap.add_argument('--out', help='run directory (default runs/<time>-<controller>-<pid>)')
     ap.add_argument('--preset', choices=('hydraulic', 'paper'),
                     help="controller gain preset (default: the scenario's, e.g. paper for "
-                         "--scenario paper, hydraulic for the others)")
+                         '--scenario paper, hydraulic for the others)')
     ap.add_argument('--noise-std', type=float, metavar='S',
                     help="measurement noise std (rad/s, the scenario's units; default the "
                          "scenario's)")

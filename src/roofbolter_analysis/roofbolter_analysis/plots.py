@@ -22,6 +22,12 @@
 | fig08_errors.png                  | Figs. 8/12 | tracking error e = x_d1 - x2 (rad/s)         |
 | fig09_inputs.png                  | Figs. 9/13 | control input u (A) of every run             |
 | fig10_disturbance_estimates.png   | Fig. 10    | observers' x4_hat vs the true disturbance    |
+| fig10_speed_estimates.png         | Fig. 10    | observers' x2_hat vs the true speed x2       |
+| fig10_acceleration_estimates.png  | Fig. 10    | observers' x3_hat vs the true acceleration   |
+
+The last two are written when the series have ``x2_hat``, ``x3_hat`` and ``acceleration``
+(every scored bag has them); the RMS errors of the three estimates are
+:func:`roofbolter_analysis.compare.estimation_errors`.
 
 Figs. 11-13 are Figs. 7-9 for the second group of controllers: call `write_figures` with
 that group and another `prefix` (or directory).
@@ -97,4 +103,21 @@ def write_figures(runs_data, outdir, prefix=''):
         ] + [
             {'x': d['t'], 'y': d['x4_hat'], 'label': f'x4_hat {lab}'} for d, lab in observed
         ], 'Estimation of disturbances', 'gamma, x4_hat (rad/s^3)')
+    for hat, true, title, ylabel in (
+            ('x2_hat', 'x2', 'Estimation of the speed', 'x2, x2_hat (rad/s)'),
+            ('x3_hat', 'acceleration', 'Estimation of the acceleration',
+             'x3, x3_hat (rad/s^2)')):
+        with_hat = [(d, lab) for d, lab in zip(data, labels)
+                    if hat in d and true in d
+                    and np.any(np.isfinite(np.asarray(d[hat], dtype=float)))]
+        if not with_hat:
+            continue
+        truth = with_hat[0][0]
+        name = 'speed' if hat == 'x2_hat' else 'acceleration'
+        chart('fig10_%s_estimates.png' % name, [
+            {'x': truth['t'], 'y': truth[true], 'label': '%s (true)' % true.replace(
+                'acceleration', 'x3'), 'color': png.BLACK, 'width': 3},
+        ] + [
+            {'x': d['t'], 'y': d[hat], 'label': f'{hat} {lab}'} for d, lab in with_hat
+        ], title, ylabel)
     return paths

@@ -96,8 +96,9 @@ class Run:
     compensation), `current_indices` the four input indices of the valve current commanded
     after dead-zone compensation (ControllerState.current, keys MAACI..ITACI), `n` the number
     of scored samples, `duration` t_{N-1} - t_0 (s), `series` the time series (numpy arrays:
-    t, step, x_d, x_d1, x2, y, e, u, current, x4_hat, f_hat, saturated, observer_gain, disturbance,
-    setpoint, jerk).
+    t, step, x_d, x_d1, x2, y, e, u, current, x2_hat, x3_hat, x4_hat, f_hat, saturated,
+    observer_gain, disturbance, setpoint, jerk, acceleration: x2, acceleration, disturbance,
+    setpoint and jerk from PlantTruth, the others from ControllerState of the same step).
     """
 
     name: str
@@ -111,9 +112,9 @@ class Run:
     notes: list = field(default_factory=list)
 
 
-_STATE_FIELDS = ('x_d', 'x_d1', 'y', 'u', 'current', 'x4_hat', 'f_hat', 'saturated',
-                 'observer_gain')
-_TRUTH_FIELDS = ('time', 'speed', 'total_disturbance', 'setpoint', 'jerk')
+_STATE_FIELDS = ('x_d', 'x_d1', 'y', 'u', 'current', 'x2_hat', 'x3_hat', 'x4_hat', 'f_hat',
+                 'saturated', 'observer_gain')
+_TRUTH_FIELDS = ('time', 'speed', 'acceleration', 'total_disturbance', 'setpoint', 'jerk')
 
 
 def _pick_topic(info, preferred, msgtype, what):
@@ -196,6 +197,7 @@ def score_bag(path):
     series['disturbance'] = np.asarray(pt_cols['total_disturbance'], dtype=float)[pt_idx]
     series['setpoint'] = np.asarray(pt_cols['setpoint'], dtype=float)[pt_idx]
     series['jerk'] = np.asarray(pt_cols['jerk'], dtype=float)[pt_idx]
+    series['acceleration'] = np.asarray(pt_cols['acceleration'], dtype=float)[pt_idx]
     series['e'] = series['x_d1'] - series['x2']
     if t.size > 1 and np.any(np.diff(t) < 0):
         raise bagmod.BagError(f'{info.path}: PlantTruth.time decreases while the step index '

@@ -76,7 +76,7 @@ def plant_truth(s, step, ns, **values):
 
 def write_run_bag(path, t, x_d1, x2, u, current=None, algorithm='smc_ineso', x4_hat=None,
                   disturbance=None, x_d=None, with_state=True, with_truth=True,
-                  truth_steps=None):
+                  truth_steps=None, x2_hat=None, x3_hat=None, acceleration=None):
     """Write a bag with ControllerState and PlantTruth per sample (t in s); return path."""
     s = store(tp.CONTROLLER_STATE_TYPE, tp.PLANT_TRUTH_TYPE)
     n = len(t)
@@ -84,6 +84,9 @@ def write_run_bag(path, t, x_d1, x2, u, current=None, algorithm='smc_ineso', x4_
     x4_hat = np.zeros(n) if x4_hat is None else x4_hat
     disturbance = np.zeros(n) if disturbance is None else disturbance
     x_d = x_d1 if x_d is None else x_d
+    x2_hat = np.zeros(n) if x2_hat is None else x2_hat
+    x3_hat = np.zeros(n) if x3_hat is None else x3_hat
+    acceleration = np.zeros(n) if acceleration is None else acceleration
     with bagmod.BagWriter(path) as w:
         hs = w.add_topic(tp.CONTROLLER_STATE, tp.CONTROLLER_STATE_TYPE) if with_state else None
         ht = w.add_topic(tp.PLANT_TRUTH, tp.PLANT_TRUTH_TYPE) if with_truth else None
@@ -92,8 +95,10 @@ def write_run_bag(path, t, x_d1, x2, u, current=None, algorithm='smc_ineso', x4_
             if hs is not None:
                 w.write(hs, ns, controller_state(
                     s, k, ns, algorithm, x_d=float(x_d[k]), x_d1=float(x_d1[k]),
-                    u=float(u[k]), current=float(current[k]), x4_hat=float(x4_hat[k])))
+                    u=float(u[k]), current=float(current[k]), x4_hat=float(x4_hat[k]),
+                    x2_hat=float(x2_hat[k]), x3_hat=float(x3_hat[k])))
             if ht is not None and (truth_steps is None or k in truth_steps):
                 w.write(ht, ns, plant_truth(s, k, ns, time=float(t[k]), speed=float(x2[k]),
-                                            total_disturbance=float(disturbance[k])))
+                                            total_disturbance=float(disturbance[k]),
+                                            acceleration=float(acceleration[k])))
     return path

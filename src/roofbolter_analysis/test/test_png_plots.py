@@ -105,3 +105,23 @@ def test_line_chart_and_figures(tmp_path):
     for color in png.PALETTE[:2]:
         assert np.all(errors == color, axis=2).sum() > 100  # both runs drawn in their colour
     assert plots.write_figures([], tmp_path / 'none') == []
+
+
+def test_fig10_draws_the_speed_and_acceleration_estimates_against_the_truth(tmp_path):
+    t = np.linspace(0, 2, 2001)
+    series = {'t': t, 'x_d': 5 + 0 * t, 'x_d1': 5 + 0 * t, 'x2': np.sin(t), 'e': 0 * t,
+              'u': 0 * t, 'x4_hat': np.cos(t), 'disturbance': np.cos(t),
+              'x2_hat': np.sin(t) + 0.01, 'x3_hat': np.cos(t) - 0.01,
+              'acceleration': np.cos(t)}
+    no_observer = dict(series, x2_hat=np.full_like(t, np.nan), x3_hat=np.full_like(t, np.nan),
+                       x4_hat=np.full_like(t, np.nan))
+    paths = plots.write_figures([{'label': 'SMC-INESO', 'series': series},
+                                 {'label': 'none', 'series': no_observer}], tmp_path / 'f')
+    names = [p.name for p in paths]
+    assert names[-3:] == ['fig10_disturbance_estimates.png', 'fig10_speed_estimates.png',
+                          'fig10_acceleration_estimates.png']
+    speed = _decode_png(tmp_path / 'f' / 'fig10_speed_estimates.png')
+    assert np.all(speed == png.BLACK, axis=2).sum() > 1000     # the truth, 3 px wide
+    # series colours by position (the truth is the first): the estimate, and no second line
+    assert np.all(speed == png.PALETTE[1], axis=2).sum() > 100
+    assert np.all(speed == png.PALETTE[2], axis=2).sum() == 0

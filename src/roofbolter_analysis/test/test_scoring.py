@@ -91,6 +91,16 @@ def test_score_bag_matches_compute_indices(tmp_path):
     assert not run.notes
 
 
+def test_score_bag_carries_the_observer_states_and_the_true_acceleration(tmp_path):
+    t = np.arange(0, 50) * 1e-3
+    synth.write_run_bag(tmp_path / 'a', t, 10 + t, 10 + t, 0 * t, x2_hat=10 + t + 0.01,
+                        x3_hat=1.0 + 0 * t, acceleration=1.5 + t)
+    s = scoring.score_bag(tmp_path / 'a').series
+    assert np.array_equal(s['x2_hat'], 10 + t + 0.01)
+    assert np.array_equal(s['x3_hat'], np.ones(50))
+    assert np.array_equal(s['acceleration'], 1.5 + t)
+
+
 def test_score_bag_joins_on_step(tmp_path):
     t, e, u = _run_bag(tmp_path / 'a', truth_steps=set(range(0, 200, 2)))
     run = scoring.score_bag(tmp_path / 'a')
@@ -141,7 +151,10 @@ def test_score_cli(tmp_path, env):
         str(tmp_path / 'plots')], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(out.read_text())['runs'][0]['method'] == 'SMC-INESO'
-    assert len(list((tmp_path / 'plots').glob('*.png'))) == 6
+    assert sorted(p.name for p in (tmp_path / 'plots').glob('*.png')) == [
+        'fig05_reference.png', 'fig06_disturbance.png', 'fig07_outputs.png',
+        'fig08_errors.png', 'fig09_inputs.png', 'fig10_acceleration_estimates.png',
+        'fig10_disturbance_estimates.png', 'fig10_speed_estimates.png']
 
 
 def _bad_bags(tmp_path):

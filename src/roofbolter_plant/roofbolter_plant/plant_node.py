@@ -93,7 +93,7 @@ class PlantNode(Node):
                       "the scenario's.", read_only=True, low=-1.0, high=1.0e6)).value
         duration = self.declare_parameter(
             'duration', -1.0,
-            _describe("Length of the run (s), a whole number of periods; -1 keeps the "
+            _describe('Length of the run (s), a whole number of periods; -1 keeps the '
                       "scenario's.", read_only=True, low=-1.0, high=1.0e6)).value
         self.min_subscribers = self.declare_parameter(
             'min_subscribers', 1,

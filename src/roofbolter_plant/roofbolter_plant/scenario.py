@@ -597,11 +597,11 @@ class _Parser:
         out['beta_profile'] = self.drift(data.get('drift', {}))
         if model == 'reduced':
             if (data.get('disturbances') or {}).get('flow') is not None:
-                raise self.error("disturbances.flow: the reduced model (Eq. 11) has no flow "
+                raise self.error('disturbances.flow: the reduced model (Eq. 11) has no flow '
                                  'input', 'disturbances.flow')
             for k, event in enumerate(out['events']):
                 if event.flow:
-                    raise self.error("events[%d].flow: the reduced model (Eq. 11) has no flow "
+                    raise self.error('events[%d].flow: the reduced model (Eq. 11) has no flow '
                                      'input' % k, 'events[%d].flow' % k)
         return out
 

@@ -20,6 +20,7 @@ import pytest
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.reduced import make_profile
+from roofbolter_plant.reduced import ReducedParams
 from roofbolter_plant.reduced import ReducedPlant
 
 
@@ -123,3 +124,51 @@ def test_profile_errors_can_be_scenario_errors():
 def test_profile_sine_uses_hertz():
     sine = make_profile({'type': 'sine', 'amplitude': 1.0, 'frequency': 2.0})
     assert sine(0.125) == pytest.approx(math.sin(math.pi / 2.0), rel=1e-15)
+
+
+def test_step_from_a_given_start_time_evaluates_the_profiles_there():
+    # gamma steps from 0 to 1 at t = 1 s: a step started at 1 s sees 1 from its start
+    plant = ReducedPlant(f=1.0, gamma=lambda t: 1.0 if t >= 1.0 else 0.0)
+    plant.step(0.0, 0.5, start=1.0)
+    assert plant.time == 1.5
+    assert plant.acceleration == pytest.approx(0.5, rel=1e-15)
+    with pytest.raises(ValueError):
+        plant.step(0.0, 0.1, start=float('nan'))
+
+
+def test_reduced_plant_reports_what_eq_11_does_not_model_as_nan():
+    plant = ReducedPlant(f=2.0, gamma=-1.0, load_torque=lambda t: 60.0 + t)
+    plant.step(0.5, 0.25)
+    assert math.isnan(plant.load_pressure) and math.isnan(plant.spool_position)
+    assert plant.load_torque == 60.25
+    assert math.isnan(ReducedPlant().load_torque)
+
+
+GOOD_REDUCED = {'gain': 1.2, 'stall_torque': 386.7, 'disturbance_per_torque': 0.0332,
+                'disturbance_offset': 0.0, 'f_nominal': 1.0, 'i_max': 20.0,
+                'speed_max': 100.0}
+
+
+def test_reduced_params_validate_and_default_a_symmetric_input_range():
+    p = ReducedParams.from_dict(dict(GOOD_REDUCED))
+    assert (p.i_min, p.i_max, p.substeps) == (-20.0, 20.0, 1)
+    assert p.as_dict()['stall_torque'] == 386.7
+    assert ReducedParams.from_dict(dict(GOOD_REDUCED, stall_torque=None)).stall_torque is None
+    assert ReducedParams.from_dict(dict(GOOD_REDUCED, i_min=-5.0)).i_min == -5.0
+
+
+@pytest.mark.parametrize('change, field', [
+    ({'gain': 0.0}, 'reduced.gain'),
+    ({'gain': 'high'}, 'reduced.gain'),
+    ({'stall_torque': -1.0}, 'reduced.stall_torque'),
+    ({'i_max': float('nan')}, 'reduced.i_max'),
+    ({'i_min': 1.0}, 'reduced.i_min'),
+    ({'speed_max': 0.0}, 'reduced.speed_max'),
+    ({'substeps': 0}, 'reduced.substeps'),
+    ({'extra': 1.0}, 'reduced.extra'),
+])
+def test_bad_reduced_params_name_the_field(change, field):
+    with pytest.raises(ParameterError) as info:
+        ReducedParams.from_dict(dict(GOOD_REDUCED, **change))
+    assert info.value.field == field
+    assert str(info.value).startswith(field)

@@ -64,7 +64,7 @@ def two():
 
 # --- packaged files --------------------------------------------------------------------------
 
-@pytest.mark.parametrize('name', ['default', 'realistic', 'step'])
+@pytest.mark.parametrize('name', ['default', 'realistic', 'step', 'paper'])
 def test_packaged_scenarios_load(name):
     scenario = Scenario.load(name)
     assert scenario.name == name
@@ -75,7 +75,7 @@ def test_packaged_scenarios_load(name):
 
 
 def test_available_scenarios_lists_the_packaged_files():
-    assert {'default', 'realistic', 'step'} <= set(available_scenarios())
+    assert {'default', 'realistic', 'step', 'paper'} <= set(available_scenarios())
 
 
 def test_default_scenario_follows_table_1_from_the_coal_upward():
@@ -395,3 +395,122 @@ def test_make_plant_starts_at_the_initial_state(two):
     plant = make_plant(two)
     assert isinstance(plant, HydraulicPlant)
     assert plant.state == two.initial_state()
+
+
+# --- the reduced model (Eq. 11): scenarios/paper.yaml ---------------------------------------
+
+# One stratum, T = 10 + 10 * 2 + 1e-6 * 10e6 = 40 N m, no lag at the start, no drift:
+# f = 1.5 and gamma = 0.5 - 0.05 * 40 = -1.5 constant.
+REDUCED = {
+    'name': 'small', 'model': 'reduced', 'period': 0.01, 'duration': 1.0, 'seed': 3,
+    'noise_std': 0.0, 'feed_rate': 0.001,
+    'reduced': {'gain': 1.5, 'stall_torque': None, 'disturbance_per_torque': 0.05,
+                'disturbance_offset': 0.5, 'f_nominal': 1.0, 'i_max': 4.0, 'speed_max': 10.0},
+    'load_model': {'base_torque': 10.0, 'strength_coefficient': 10.0,
+                   'pressure_coefficient': 1e-6, 'time_constant': 0.1},
+    'initial': {'speed': 1.0},
+    'strata': [{'name': 'a', 'thickness': 1.0, 'pressure': 10e6, 'strength': 2.0,
+                'setpoint': 5.0}],
+}
+
+
+def reduced(**changes):
+    data = copy.deepcopy(REDUCED)
+    data.update(changes)
+    return data
+
+
+def test_paper_scenario_is_the_reduced_plant_with_the_paper_preset():
+    scn = Scenario.load('paper')
+    assert (scn.model, scn.preset, scn.hydraulics) == ('reduced', 'paper', '')
+    assert (scn.period, scn.duration, scn.noise_std) == (0.002, 20.0, 0.0)
+    assert [s.name for s in scn.strata] == ['coal', 'sandy mudstone', 'medium sandstone',
+                                            'fine sandstone', 'sandy mudstone']
+    assert [s.setpoint for s in scn.strata] == [5.0, 4.867, 4.337, 3.806, 4.735]
+    assert [e.name for e in scn.events] == ['jam', 'void']
+    assert scn.initial_state() == (0.0, 0.0, 0.0)
+    assert scn.params.f_nominal == 1.0 and scn.params.i_max == 20.0
+
+
+def test_paper_scenario_derives_f_and_gamma_from_the_rock_load():
+    scn = Scenario.load('paper')
+    # t = 2 s in coal, the 20 ms lag long settled: T = 15 + 30 + 0.7 * 21.9 = 60.33 N m,
+    # Delta_r = 5 sin(2 pi 2.5 * 2) + 2 sin(2 pi 7 * 2 + 1) = 2 sin(1) N m, beta = 0.99
+    load = 60.33 + 5.0 * math.sin(10.0 * math.pi) + 2.0 * math.sin(28.0 * math.pi + 1.0)
+    assert scn.reduced_disturbance_at(2.0) == pytest.approx(-0.0332 * load, rel=1e-12)
+    assert scn.reduced_gain_at(2.0) == pytest.approx(
+        1.2 * 0.99 * math.sqrt(1.0 - load / 386.7), rel=1e-12)
+    # the jam (+90 N m in the medium sandstone) makes the disturbance larger and f smaller
+    assert scn.reduced_disturbance_at(9.65) < scn.reduced_disturbance_at(9.35) - 2.5
+    assert scn.reduced_gain_at(9.65) < scn.reduced_gain_at(9.35) - 0.15
+
+
+def test_reduced_plant_of_a_scenario_integrates_eq_11_exactly_for_constant_f_and_gamma():
+    scn = Scenario.from_dict(reduced())
+    plant = make_plant(scn)
+    for k in range(50):
+        simulate_step(plant, scn, k, 2.0)
+    # x3' = 1.5 * 2 - 1.5 = 1.5 from x2 = 1: x2 = 1 + 1.5 t^2 / 2 at t = 0.5 s
+    assert plant.time == 0.5
+    assert plant.acceleration == pytest.approx(0.75, rel=1e-13)
+    assert plant.speed == pytest.approx(1.0 + 0.75 * 0.25, rel=1e-13)
+    assert plant.gain_f == 1.5 and plant.total_disturbance == pytest.approx(-1.5, rel=1e-15)
+    assert plant.load_torque == pytest.approx(40.0, rel=1e-15)
+
+
+def test_reduced_plant_saturates_the_input_to_its_range():
+    scn = Scenario.from_dict(reduced())
+    plant = make_plant(scn)
+    simulate_step(plant, scn, 0, 100.0)
+    assert plant.current == 4.0
+
+
+def test_hydraulic_scenarios_keep_the_hydraulic_model_and_preset(two):
+    assert (two.model, two.preset) == ('hydraulic', 'hydraulic')
+    assert Scenario.load('default').preset == 'hydraulic'
+
+
+@pytest.mark.parametrize('change, field', [
+    ({'model': 'linear'}, 'model'),
+    ({'preset': 'fast'}, 'preset'),
+    ({'hydraulics': 'hydraulics.yaml'}, 'hydraulics'),
+    ({'hydraulics_overrides': {'beta': 1e9}}, 'hydraulics_overrides'),
+    ({'reduced': None}, 'reduced'),
+    ({'disturbances': {'flow': 1e-5}}, 'disturbances.flow'),
+    ({'events': [{'name': 'gush', 'start': 0.5, 'duration': 0.1, 'flow': 1e-5}]},
+     'events[0].flow'),
+    ({'initial': {'load_pressure': 0.0}}, 'initial.load_pressure'),
+    ({'strata': [{'name': 'a', 'thickness': 1.0, 'pressure': 1e6, 'strength': 1.0,
+                  'setpoint': 11.0}]}, 'strata[0].setpoint'),
+])
+def test_bad_reduced_scenarios_name_the_field(change, field):
+    data = reduced(**change)
+    if change.get('reduced', 0) is None:
+        del data['reduced']
+    with pytest.raises(ScenarioError) as info:
+        Scenario.from_dict(data)
+    assert info.value.field == field
+    assert str(info.value).startswith(field)
+
+
+def test_a_reduced_block_in_a_hydraulic_scenario_is_refused():
+    with pytest.raises(ScenarioError, match=r"^reduced: only for model 'reduced'"):
+        Scenario.from_dict(good(reduced=REDUCED['reduced']))
+
+
+def test_replace_changes_noise_duration_and_seed_and_revalidates():
+    scn = Scenario.load('paper')
+    short = scn.replace(noise_std=0.005, duration=9.5, seed=7)
+    assert (short.noise_std, short.duration, short.total_steps, short.seed) == \
+        (0.005, 9.5, 4750, 7)
+    assert [e.name for e in short.events] == ['jam']      # the void at 16 s is dropped
+    assert [e.name for e in scn.events] == ['jam', 'void']  # the original is unchanged
+    assert scn.replace(noise_std=None).noise_std == 0.0
+    with pytest.raises(ScenarioError, match=r'^noise_std: must be >= 0'):
+        scn.replace(noise_std=-1.0)
+    with pytest.raises(ScenarioError, match=r'^duration: must be a whole number'):
+        scn.replace(duration=1.0001)
+    with pytest.raises(ScenarioError, match=r'^period: cannot be replaced'):
+        scn.replace(period=0.001)
+    assert Scenario.load('default').replace(duration=1.0).params == \
+        Scenario.load('default').params

@@ -1,12 +1,16 @@
 # Controller parameter presets of roofbolter_control.
 #
-# 'paper': the values of the paper (Section 4), in the paper's units: time scale sigma = 1,
-# speed scale S = 1, nominal gain f_nominal = 1. Entries marked "gap" are not given in the
-# paper; the value and its reason are in DEVIATIONS.md.
+# 'paper': the values printed in the paper (Section 4), in the paper's units: time scale
+# sigma = 1, speed scale S = 1, nominal gain f_nominal = 1, wherever they are stable. Every
+# value that is not the printed one is listed by name under 'paper_departures' below (printed
+# at start by the controller node and by batch); entries marked "gap" are not given in the
+# paper. Reasons and measurements: DEVIATIONS.md.
 #
 # 'hydraulic' is not written out here: roofbolter_control/presets.py derives it from 'paper'
-# with the single rule under 'hydraulic_rule' and the plant configuration (one rule for all
-# nine controllers, no per-controller tuning).
+# with the single rule under 'hydraulic_rule' and the design plant configuration (one rule
+# for all nine controllers, no per-controller tuning), then applies 'hydraulic_rule.overrides';
+# its departures are 'paper_departures' (less the overridden names) plus
+# 'hydraulic_departures'.
 paper:
   common:
     h: 0.002                 # s, integration step (Section 4)
@@ -36,7 +40,7 @@ paper:
     phi: 0.5                 # gap: 0 < phi < 1 only
     k: 1.0
     k4: 0.8
-    k4_form: consistent      # observer fed k4 f_hat u (consistent with Eq. 45); 'paper': f_hat u
+    k4_form: paper           # Eq. 16 as printed: observer fed f_hat u; 'consistent': k4 f_hat u
     k5: 1.0                  # SMC-INESO-LSS
     reach_exponent_max: 20.0 # bound of |s|^a in exp(|s|^a) (deviation)
     literal_reaching: false  # true: unbounded exp(|s|^a)
@@ -48,8 +52,8 @@ paper:
     k3: 3.0                  # Remark 1 / Theorem 1: 3 k1 (Section 4 prints 4; deviation)
     alpha1: -0.75
     alpha2: 0.5
-    lambda_max: null         # null: automatic bound (observers.ineso_bounds): 83 here
-    ineso_bandwidth_max: null  # rad/s, null: automatic (observers.ineso_bounds): 1/h = 500
+    lambda_max: null         # null: automatic (observers.ineso_bounds): 60 / w01 = 10 here
+    ineso_bandwidth_max: 60.0  # 1/s, bound of w01 lambda01 (deviation; null: automatic 1/h)
     ineso_error_scale: 1.0   # breakpoint |e2| = 1 of Eq. 17, in units of S (paper: 1)
     literal_ineso: false     # true: unbounded Eq. 17 (raises instead of NaN)
   leso:                      # SMC-INESO-LESO, ADRC, ASMC differentiator
@@ -74,7 +78,7 @@ paper:
     k32: 8.0
   pd_ileso:                  # Eq. 58-59
     kp: 10.0
-    kd: 6.324555320336759    # printed "k_i = 112" for a PD law; settled 2 sqrt(kp)
+    kd: 112.0                # printed "k_i = 112" for a PD law, read as k_d (stable here)
 
 hydraulic_rule:
   # sigma = sigma_fraction * w_h, w_h = sqrt(4 beta D_m^2 / (V_r J_t)) of the plant:
@@ -91,3 +95,29 @@ hydraulic_rule:
   ineso_error_scale: 0.1
   # f_nominal, f_min, f_max, i_max, delta_l, delta_r, speed_max come from the plant;
   # u_max = min(i_max - delta_r, x_vmax / k_v), u_min = max(i_min - delta_l, -x_vmax / k_v)
+  # values of the paper preset replaced on the hydraulic plant (reasons: hydraulic_departures)
+  overrides:
+    kd: 6.324555320336759    # 2 sqrt(kp): kd = 112 puts a pole at -112 sigma, past 2/h
+    k4_form: consistent      # observer fed k4 f_hat u, consistent with Eq. 45
+    ineso_bandwidth_max: null  # automatic: e w01 sigma = 2200 rad/s (observers.ineso_bounds)
+
+# One line per parameter of preset 'paper' that is not the printed value (or not printed).
+paper_departures:
+  k3: "3, Section 4 prints 4: Remark 1 and Theorem 1 need k3 = 3 k1"
+  lambda_max: "Eq. 17 capped: lambda01 <= ineso_bandwidth_max / w01 (printed: unbounded, infinite at e2 = 0)"
+  ineso_bandwidth_max: "60 1/s: the automatic 1/h = 500 1/s collapses at 0.1 % speed noise (MEAE 12.7, 92 % clipped)"
+  literal_td: "Han's sgn(y') in Eq. 13 (the printed form runs away on a step up)"
+  adaptation_form: "Eq. 44 with the Lyapunov sign, normalised (the printed sign drifts away from the true f)"
+  literal_reaching: "|s|^a capped at 20 inside exp (identical below; the printed form overflows)"
+  observer_method: "semi-implicit observer step (explicit Euler at h: MEAE 0.72, 79 % clipped on scenario paper)"
+  anti_windup: "conditional integration while u is clipped (the paper has no saturation)"
+  gaps: "not printed: phi 0.5, neso_delta 0.1, w0_ileso 6, f_hat in [0.2, 5], u and current limits +-20, dead-zone estimates 0"
+
+# One line per departure that preset 'hydraulic' adds to paper_departures.
+hydraulic_departures:
+  scaling: "time scaled by sigma = 0.5 w_h, speed by S = 0.1 speed_max, input by f_nominal of the design plant (h, h0 unscaled)"
+  ineso_error_scale: "Eq. 17's breakpoint |e2| = 1 moved to 0.1 rad/s (S = 7.33 rad/s would keep lambda01 at its cap)"
+  ineso_bandwidth_max: "automatic e w01 sigma = 2200 rad/s; base lowered to 109 rad/s so lambda01 ranges over [e, e^3]"
+  kd: "2 sqrt(kp) = 6.32 (kd = 112 saturates the valve 100 % of the time)"
+  k4_form: "observer fed k4 f_hat u, consistent with Eq. 45 (Eq. 16 feeds f_hat u and leaves (1 - k4) x4_hat uncompensated)"
+  limits: "f_min, f_max, u, current and setpoint limits and dead-zone estimates from the design plant file"

@@ -1,66 +1,219 @@
 """Batch runs without ROS: a controller against the plant session, as the node graph runs it.
 
-    python -m roofbolter_control.batch [--scenario default] [--controllers a,b] [--preset P]
+    python -m roofbolter_control.batch [--scenario default] [--controllers a,b]
+        [--preset hydraulic|paper] [--force] [--seed N] [--design-config YAML]
+        [--plant-config YAML] [--format markdown|csv|json]
 
 :func:`run_in_process` is the lockstep loop of the node graph in a plain loop: the same
 :class:`roofbolter_plant.session.PlantSession` (seeded noise, step-indexed setpoints, command
 validation) and the same controller core with dt = h, so its currents equal the ones a
-lockstep run records, bit for bit (``test/test_launcher.py`` checks it). The command prints,
-per controller, MAAE and MEAE of e = x_d1 - x2 (x2 the true speed, rad/s), the largest |e|
-in the last second and the share of steps with u clipped.
+lockstep run records, bit for bit (``test/test_launcher.py`` checks it).
+
+The command prints, per controller, the paper's eight indices as the bag scorer computes
+them (:func:`roofbolter_analysis.scoring.compute_indices`, the project's one definition) of
+e = x_d1 - x2 (x2 the true speed, rad/s) and u (A, before dead-zone compensation), and the
+share of steps with u clipped. The controller's e and e_dot are x_d1 - x2_hat and x_d2 -
+x3_hat (observer estimates), not differences of the measured y; the scored e uses the true
+speed.
+
+Design plant and true plant: the controller is designed (hydraulic preset: sigma, S, f_nominal,
+f_min, f_max, dead zone, limits) from ``--design-config`` and the plant simulates
+``--plant-config``; both default to the scenario's hydraulic file. The preset in force and
+every departure of it from the paper's printed values is printed to stderr at start.
+``--preset paper`` on a hydraulic-model scenario is refused (exit 2) unless ``--force``.
+Exit status 0, or 2 with one line ``batch: error: ...`` for bad input.
 """
 
 import argparse
+import json
+import math
+import os
 import sys
 
 import numpy as np
 
+#: Keys of the index table, in order: the paper's eight and the clipped share.
+INDEX_KEYS = ('MAAE', 'MEAE', 'SDAE', 'ITAE', 'MAACI', 'MEACI', 'SDACI', 'ITACI')
 
-def run_in_process(name, scenario, preset='hydraulic', params=None):
+
+def run_in_process(name, scenario, preset='hydraulic', params=None, design=None, seed=None):
     """
     Run controller ``name`` on ``scenario`` (a Scenario); return a dict of numpy arrays.
 
-    Keys: ``t`` (s), ``current`` (A, commanded), ``e`` (x_d1 - true speed, rad/s),
-    ``saturated`` (bool), all per step k = 0 .. total_steps - 1 (e at t_k, before step k is
-    integrated), and ``final_speed`` (rad/s, after the last step).
+    ``design``: plant parameters (dict, HydraulicParams or a YAML path) the controller is
+    designed from; None = the scenario's own (``scenario.params``), i.e. design plant = true
+    plant. ``seed``: noise seed (None = the scenario's).
+
+    Keys: ``t`` (s), ``current`` (A, commanded), ``u`` (A, before dead-zone compensation),
+    ``e`` (x_d1 - true speed, rad/s), ``saturated`` (bool), ``observer_gain`` (-), all per
+    step k = 0 .. total_steps - 1 (e at t_k, before step k is integrated), and
+    ``final_speed`` (rad/s, after the last step).
     """
     from roofbolter_control.controllers import make_controller
     from roofbolter_plant.session import PlantSession
 
-    session = PlantSession(scenario)
-    ctrl = make_controller(name, params=params, preset=preset, plant=scenario.params)
+    if isinstance(design, (str, os.PathLike)):
+        from roofbolter_plant.hydraulics import load_params
+        design = load_params(design)
+    session = PlantSession(scenario, seed=seed)
+    ctrl = make_controller(name, params=params, preset=preset,
+                           plant=scenario.params if design is None else design)
     n = scenario.total_steps
-    out = {'t': np.arange(n) * scenario.period, 'current': np.zeros(n), 'e': np.zeros(n),
-           'saturated': np.zeros(n, dtype=bool)}
+    out = {'t': np.arange(n) * scenario.period, 'current': np.zeros(n), 'u': np.zeros(n),
+           'e': np.zeros(n), 'saturated': np.zeros(n, dtype=bool),
+           'observer_gain': np.zeros(n)}
     for k in range(n):
         current = ctrl.update(session.setpoint, session.measured, scenario.period)
         comps = ctrl.components
         out['current'][k] = current
+        out['u'][k] = comps['u']
         out['e'][k] = comps['x_d1'] - session.plant.speed
         out['saturated'][k] = comps['saturated']
+        out['observer_gain'][k] = comps['observer_gain']
         session.apply(current)
     out['final_speed'] = session.plant.speed
     return out
 
 
-def main(argv=None):
-    from roofbolter_control.controllers import CONTROLLERS
+def indices(result):
+    """Return the eight indices of a :func:`run_in_process` result and ``clipped``.
+
+    The indices are :func:`roofbolter_analysis.scoring.compute_indices` of (t, e, u), the
+    same function that scores bags; ``clipped`` is the fraction of steps with u clipped.
+    """
+    from roofbolter_analysis.scoring import compute_indices
+
+    m = compute_indices(result['t'], result['e'], result['u'])
+    m['clipped'] = float(np.mean(result['saturated']))
+    return m
+
+
+def format_rows(rows, fmt='markdown'):
+    """Format ``{controller: {index: value}}`` as 'markdown', 'csv' or 'json' text.
+
+    Markdown and CSV: one row per controller, the eight indices (4 decimals in Markdown,
+    full precision in CSV) and ``clipped`` (percent in Markdown, fraction in CSV); JSON: an
+    object keyed by controller name, then index name (``clipped`` a fraction); NaN -> null.
+    """
+    keys = INDEX_KEYS + ('clipped',)
+    if fmt == 'json':
+        def clean(v):
+            return None if not math.isfinite(v) else v
+        return json.dumps({name: {k: clean(m[k]) for k in keys} for name, m in rows.items()},
+                          indent=2) + '\n'
+    if fmt == 'csv':
+        lines = ['controller,' + ','.join(keys)]
+        for name, m in rows.items():
+            lines.append(name + ',' + ','.join(repr(float(m[k])) for k in keys))
+        return '\n'.join(lines) + '\n'
+    if fmt == 'markdown':
+        lines = ['| controller | ' + ' | '.join(INDEX_KEYS) + ' | u clipped |',
+                 '| --- |' + ' ---: |' * (len(INDEX_KEYS) + 1)]
+        for name, m in rows.items():
+            lines.append('| %s | %s | %.1f %% |' % (
+                name, ' | '.join('%.4f' % m[k] for k in INDEX_KEYS), 100.0 * m['clipped']))
+        return '\n'.join(lines) + '\n'
+    raise ValueError('unknown format %r: use markdown, csv or json' % (fmt,))
+
+
+def with_plant_config(scenario, path):
+    """Return ``scenario`` with its true plant read from the hydraulic file ``path``."""
+    from roofbolter_plant.scenario import REPLACEABLE
+
+    path = os.path.abspath(os.fspath(path))
+    if 'hydraulics' in REPLACEABLE:
+        return scenario.replace(hydraulics=path)
+    # until Scenario.replace takes 'hydraulics': rebuild from the scenario's own mapping
     from roofbolter_plant.scenario import Scenario
+    data = dict(scenario._data, hydraulics=path)
+    return Scenario.from_dict(data, source=scenario.source, base_dir=scenario._base_dir)
+
+
+class BatchError(Exception):
+    """Bad input of the batch command (one line, exit status 2)."""
+
+
+def _parser():
+    from roofbolter_control.controllers import CONTROLLERS
 
     ap = argparse.ArgumentParser(prog='batch', description=__doc__.splitlines()[0])
-    ap.add_argument('--scenario', default='default')
-    ap.add_argument('--controllers', default=','.join(CONTROLLERS))
-    ap.add_argument('--preset', default='hydraulic', choices=('hydraulic', 'paper'))
-    args = ap.parse_args(argv)
-    scenario = Scenario.load(args.scenario)
-    print('| controller | MAAE (rad/s) | MEAE (rad/s) | max abs(e) last 1 s | u clipped |')
-    print('| --- | ---: | ---: | ---: | ---: |')
-    last = int(round(1.0 / scenario.period))
-    for name in args.controllers.split(','):
-        r = run_in_process(name.strip(), scenario, args.preset)
-        e = np.abs(r['e'])
-        print('| %s | %.3f | %.3f | %.3f | %.1f %% |'
-              % (name, e.max(), e.mean(), e[-last:].max(), 100 * r['saturated'].mean()))
+    ap.add_argument('--scenario', default='default', help='packaged scenario name or YAML path')
+    ap.add_argument('--controllers', default=','.join(CONTROLLERS),
+                    help='comma-separated controller names (default: all nine)')
+    ap.add_argument('--preset', choices=('hydraulic', 'paper'), default=None,
+                    help="gain preset (default: the scenario's, 'hydraulic' for the drilling "
+                         "scenarios, 'paper' for scenario paper)")
+    ap.add_argument('--force', action='store_true',
+                    help="run preset 'paper' on a hydraulic-model scenario anyway")
+    ap.add_argument('--seed', type=int, default=None,
+                    help="measurement noise seed (default: the scenario's)")
+    ap.add_argument('--design-config', default=None, metavar='YAML',
+                    help='nominal hydraulic parameter file the controllers are designed from '
+                         "(default: the scenario's plant file)")
+    ap.add_argument('--plant-config', default=None, metavar='YAML',
+                    help='hydraulic parameter file the plant simulates (default: the '
+                         "scenario's)")
+    ap.add_argument('--format', choices=('markdown', 'csv', 'json'), default='markdown')
+    return ap
+
+
+def prepare(args):
+    """Resolve the command's arguments: (scenario, preset, design params or None, names).
+
+    :raises BatchError: with a one-line reason.
+    """
+    from roofbolter_control.controllers import CONTROLLERS
+    from roofbolter_control.presets import check_preset_for_model
+    from roofbolter_control.presets import PresetError
+    from roofbolter_plant.errors import ParameterError
+    from roofbolter_plant.hydraulics import load_params
+    from roofbolter_plant.scenario import Scenario
+    from roofbolter_plant.scenario import ScenarioError
+
+    names = [n.strip() for n in args.controllers.split(',') if n.strip()]
+    unknown = [n for n in names if n not in CONTROLLERS]
+    if unknown or not names:
+        raise BatchError('unknown controller %s; valid: %s'
+                         % (', '.join(map(repr, unknown)) or "''", ', '.join(CONTROLLERS)))
+    if args.seed is not None and args.seed < 0:
+        raise BatchError('--seed must be >= 0, got %d' % args.seed)
+    try:
+        scenario = Scenario.load(args.scenario)
+        model = getattr(scenario, 'model', 'hydraulic')
+        if (args.plant_config or args.design_config) and model != 'hydraulic':
+            raise BatchError('--plant-config/--design-config need a hydraulic-model scenario; '
+                             '%r is the %s model' % (args.scenario, model))
+        if args.plant_config:
+            scenario = with_plant_config(scenario, args.plant_config)
+        design = load_params(args.design_config) if args.design_config else None
+    except (ScenarioError, ParameterError, OSError) as err:
+        raise BatchError(str(err).splitlines()[0] if str(err) else type(err).__name__)
+    preset = args.preset or getattr(scenario, 'preset', 'hydraulic')
+    try:
+        check_preset_for_model(preset, model, force=args.force)
+    except PresetError as err:
+        raise BatchError('%s (--force runs it anyway)' % err)
+    return scenario, preset, design, names
+
+
+def main(argv=None):
+    from roofbolter_control.controllers import ControllerError
+    from roofbolter_control.presets import preset_banner
+    from roofbolter_control.presets import PresetError
+
+    args = _parser().parse_args(argv)
+    try:
+        scenario, preset, design, names = prepare(args)
+        for line in preset_banner(preset, force=args.force):
+            print('batch: ' + line, file=sys.stderr)
+        rows = {}
+        for name in names:
+            rows[name] = indices(run_in_process(name, scenario, preset, design=design,
+                                                seed=args.seed))
+    except (BatchError, ControllerError, PresetError) as err:
+        print('batch: error: %s' % err, file=sys.stderr)
+        return 2
+    sys.stdout.write(format_rows(rows, args.format))
     return 0
 
 

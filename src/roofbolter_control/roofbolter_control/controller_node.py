@@ -15,9 +15,14 @@ command is held and counted), a measurement whose step is not newer than the las
 (a repeat of the last step gets the last command again; an older one is dropped), a stamp that
 does not advance is stale too; each kind is logged once and counted in ``counters``.
 
-Parameters: ``algorithm``, ``preset`` and ``plant_config`` are read-only; every gain of the
-algorithm is a parameter of its own name (see the core's rules), validated when set and
-applied bumplessly; an invalid value is rejected with the core's reason.
+Parameters: ``algorithm``, ``preset``, ``design_config`` (the nominal plant file the gains are
+designed from; ``plant_config`` is its deprecated alias), ``plant_model`` and
+``force_preset`` are read-only; preset 'paper' with ``plant_model`` 'hydraulic' is refused at
+start (exit 2, one line) unless ``force_preset``; the preset's departures from the paper are
+logged at start. Every gain of the algorithm is a parameter of its own name (see the core's
+rules), validated when set and applied bumplessly; an invalid value is rejected with the
+core's reason. The controller's e and e_dot are x_d1 - x2_hat and x_d2 - x3_hat (observer
+estimates), not differences of the measured speed.
 """
 
 import math
@@ -35,6 +40,9 @@ from rclpy.signals import SignalHandlerOptions
 from roofbolter_control import controllers
 from roofbolter_control.controllers import ControllerError
 from roofbolter_control.controllers import make_controller
+from roofbolter_control.presets import check_preset_for_model
+from roofbolter_control.presets import preset_banner
+from roofbolter_control.presets import PresetError
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
@@ -46,15 +54,16 @@ from roofbolter_plant.hydraulics import load_params
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
 _AUTO = 0.0
-"""ROS value of ``lambda_max`` that means the automatic bound (the core's None)."""
+"""ROS value of ``lambda_max`` / ``ineso_bandwidth_max`` that means the automatic bound."""
+_AUTO_NAMES = ('lambda_max', 'ineso_bandwidth_max')
 
 
 def _param_description(name):
     rules = getattr(controllers, '_RULES', {})
     rule = rules.get(name, (None, ''))[1]
     text = getattr(controllers, 'PARAM_DOCS', {}).get(name, 'gain %s of the controller' % name)
-    if name == 'lambda_max':
-        rule += '; 0 = automatic bound from the discrete stability limit'
+    if name in _AUTO_NAMES:
+        rule += '; 0 = automatic bound (observers.ineso_bounds)'
     return '%s; %s' % (text, rule) if rule else text
 
 
@@ -97,13 +106,37 @@ class ControllerNode(Node):
             ro(description="Gain preset: 'hydraulic' (scaled to the plant configuration) or "
                            "'paper' (the paper's values, literal units).",
                read_only=True)).value
+        design_config = self.declare_parameter(
+            'design_config', '',
+            ro(description='Nominal hydraulic parameter YAML the controller is designed from '
+                           '(preset hydraulic: sigma from w_h, nominal gain f, f range, dead '
+                           'zone, limits; setpoint clamp speed_max); empty = plant_config, '
+                           'else the packaged default.', read_only=True)).value
         plant_config = self.declare_parameter(
             'plant_config', '',
-            ro(description='Hydraulic parameter YAML the gains are scaled from (nominal gain '
-                           'f, ranges, dead zone); empty = the packaged default.',
+            ro(description='Deprecated alias of design_config (kept for old launch files); '
+                           "the simulated plant file is the plant node's.",
                read_only=True)).value
-        self.plant = load_params(plant_config or None)
+        plant_model = self.declare_parameter(
+            'plant_model', 'hydraulic',
+            ro(description="Plant model the controller drives: 'hydraulic' (Eq. 1-6) or "
+                           "'reduced' (Eq. 11 in paper units); preset 'paper' is refused on "
+                           "'hydraulic' unless force_preset.", read_only=True)).value
+        force_preset = self.declare_parameter(
+            'force_preset', False,
+            ro(description="Run preset 'paper' on the hydraulic plant anyway.",
+               read_only=True)).value
+        if design_config and plant_config and design_config != plant_config:
+            raise ParameterError('design_config %r and its alias plant_config %r differ: '
+                                 'give one' % (design_config, plant_config))
+        try:
+            check_preset_for_model(preset, plant_model, force=force_preset)
+        except PresetError as err:
+            raise PresetError('%s (force_preset:=true runs it anyway)' % err)
+        self.plant = load_params(design_config or plant_config or None)
         self.controller = make_controller(algorithm, preset=preset, plant=self.plant)
+        for line in preset_banner(preset, force=force_preset):
+            self.get_logger().info(line)
         self.algorithm = algorithm
         self.h = float(self.controller.params['h'])
         self._declare_gains()
@@ -139,7 +172,7 @@ class ControllerNode(Node):
                                 'the step of the transition process (Eq. 12); the update '
                                 'itself uses the measurement stamps.', read_only=True))
                 continue
-            if name == 'lambda_max' and value is None:
+            if name in _AUTO_NAMES and value is None:
                 value = _AUTO
             if isinstance(value, float) and name == 'observer_substeps':
                 value = int(value)
@@ -152,7 +185,7 @@ class ControllerNode(Node):
             if param.name not in self._gain_names:
                 continue
             value = param.value
-            if param.name == 'lambda_max' and value == _AUTO:
+            if param.name in _AUTO_NAMES and value == _AUTO:
                 value = None
             changes[param.name] = value
         if not changes:
@@ -246,7 +279,7 @@ def main(args=None):
     try:
         node = ControllerNode()
         ros_common.spin(node, stop)
-    except (ControllerError, ParameterError, ValueError) as exc:
+    except (ControllerError, ParameterError, PresetError, ValueError) as exc:
         print('controller_node: error: %s' % exc, file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -154,6 +154,7 @@ def hydraulic_params(name=None, plant=None, rule=None):
     sc.pop('w_h')
     p.update(sc)
     rule = dict(load_presets()['hydraulic_rule'], **(rule or {}))
+    p.update(rule.get('overrides') or {})
     p['ineso_error_scale'] = float(rule['ineso_error_scale']) / p['speed_scale']
     if name is None:
         return p
@@ -168,6 +169,61 @@ def preset_params(name, preset='hydraulic', plant=None):
     if preset == 'hydraulic':
         return hydraulic_params(name, plant)
     raise PresetError("unknown preset %r; valid: 'paper', 'hydraulic'" % (preset,))
+
+
+PRESETS = ('hydraulic', 'paper')
+"""The preset names."""
+
+
+PAPER_ON_HYDRAULIC = (
+    "preset 'paper' is the paper's gains in its units (sigma = S = f_nominal = 1 (rad/s^3)/A); "
+    'on the hydraulic plant (f ~ 7e6) it clips u 93-100 % of the steps (MEAE 25-42 rad/s): '
+    "use preset 'hydraulic'")
+
+
+def preset_departures(preset):
+    """Return ``[(name, reason)]``: every value of ``preset`` that is not the paper's printed one.
+
+    Read from ``presets.yaml`` (``paper_departures``; for 'hydraulic' those not overridden by
+    the rule, then ``hydraulic_departures``).
+    """
+    data = load_presets()
+    paper = list((data.get('paper_departures') or {}).items())
+    if preset == 'paper':
+        return paper
+    if preset == 'hydraulic':
+        hyd = data.get('hydraulic_departures') or {}
+        return [(k, v) for k, v in paper if k not in hyd] + list(hyd.items())
+    raise PresetError("unknown preset %r; valid: 'paper', 'hydraulic'" % (preset,))
+
+
+def preset_banner(preset, force=False):
+    """Return the lines to print at start: the preset and each of its departures, by name."""
+    deps = preset_departures(preset)
+    lines = ["preset %r: the paper's printed values except %d departures:" % (preset, len(deps))]
+    lines += ['  %s: %s' % (name, reason) for name, reason in deps]
+    if force and preset == 'paper':
+        lines.append('  forced onto the hydraulic plant: %s'
+                     % PAPER_ON_HYDRAULIC.split(': use')[0])
+    return lines
+
+
+def check_preset_for_model(preset, model, force=False):
+    """Refuse a preset on a plant model it cannot drive.
+
+    ``preset`` 'paper' on ``model`` 'hydraulic' raises :class:`PresetError` (one line) unless
+    ``force``; 'hydraulic' on 'reduced' always raises (its scaling needs the hydraulic plant's
+    w_h and gain).
+    """
+    if preset not in PRESETS:
+        raise PresetError("unknown preset %r; valid: 'paper', 'hydraulic'" % (preset,))
+    if model not in ('hydraulic', 'reduced'):
+        raise PresetError("unknown plant model %r; valid: 'hydraulic', 'reduced'" % (model,))
+    if preset == 'paper' and model == 'hydraulic' and not force:
+        raise PresetError(PAPER_ON_HYDRAULIC)
+    if preset == 'hydraulic' and model == 'reduced':
+        raise PresetError("preset 'hydraulic' cannot drive the reduced model Eq. 11 in paper "
+                          "units: use preset 'paper'")
 
 
 def scaled_gains(params):

@@ -10,9 +10,9 @@ import re
 import pytest
 
 from roofbolter_control.controllers import COMPONENT_KEYS
+from roofbolter_control.controllers import controller_class
 from roofbolter_control.controllers import ControllerParameterError
 from roofbolter_control.controllers import CONTROLLERS
-from roofbolter_control.controllers import controller_class
 from roofbolter_control.controllers import make_controller
 from roofbolter_control.controllers import UnknownControllerError
 
@@ -220,8 +220,7 @@ def test_k4_change_keeps_the_consistent_observer_prediction():
     # consistent form: the observer is fed k4 f_hat u; a new k4 shifts x4_hat so that the
     # predicted rate k4 f_hat u + x4_hat (rad/s^3) is the same before and after
     reduced = pytest.importorskip('roofbolter_plant.reduced')
-    c = paper('smc_ineso')
-    assert c.params['k4_form'] == 'consistent'
+    c = paper('smc_ineso', k4_form='consistent')
     plant = reduced.ReducedPlant(f=1.2, gamma=-2.0)
     for k in range(400):
         plant.step(c.update(2.0, plant.speed, 0.002), 0.002)

@@ -9,8 +9,8 @@ from roofbolter_control.observers import fal
 from roofbolter_control.observers import fal_gain
 from roofbolter_control.observers import ImprovedLinearESO
 from roofbolter_control.observers import ImprovedNESO
-from roofbolter_control.observers import ineso_gain
 from roofbolter_control.observers import ineso_bounds
+from roofbolter_control.observers import ineso_gain
 from roofbolter_control.observers import ineso_lambda_limit
 from roofbolter_control.observers import LinearESO
 from roofbolter_control.observers import NonlinearESO

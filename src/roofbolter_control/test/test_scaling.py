@@ -8,6 +8,7 @@ from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
 from roofbolter_control.presets import hydraulic_params
 from roofbolter_control.presets import paper_params
+from roofbolter_control.presets import preset_departures
 from roofbolter_control.presets import scaled_gains
 from roofbolter_control.presets import scales_from_plant
 from roofbolter_control.sliding import exponential_power_reaching
@@ -25,9 +26,21 @@ def test_paper_preset_holds_the_papers_numbers():
                 'f_nominal': 1.0}
     for key, value in expected.items():
         assert p[key] == pytest.approx(value), key
-    # settled (DEVIATIONS.md): k3 = 3 k1 (Theorem 1), kd = 2 sqrt(kp)
+    # printed wherever stable: "k_i = 112" read as kd, Eq. 16's observer input f_hat u
+    assert p['kd'] == 112.0
+    assert p['k4_form'] == 'paper'
+    assert p['ineso_error_scale'] == 1.0
+    # departures, each listed by name in presets.yaml: k3 = 3 k1 (Theorem 1), the INESO
+    # bandwidth bound 60 1/s (noise), Eq. 44's Lyapunov sign, ...
     assert p['k3'] == 3.0
-    assert p['kd'] == pytest.approx(2.0 * math.sqrt(10.0))
+    assert p['ineso_bandwidth_max'] == 60.0
+    assert p['adaptation_form'] == 'normalized'
+    names = [n for n, _ in preset_departures('paper')]
+    for key in ('k3', 'lambda_max', 'ineso_bandwidth_max', 'literal_td', 'adaptation_form',
+                'literal_reaching', 'observer_method', 'anti_windup', 'gaps'):
+        assert key in names, key
+    for key, value in expected.items():
+        assert key not in names, key
 
 
 def test_hydraulic_rule_takes_its_scales_from_the_plant(plant_params):
@@ -46,7 +59,13 @@ def test_hydraulic_rule_takes_its_scales_from_the_plant(plant_params):
     # one rule: only the scales and the plant-given limits differ from the paper preset
     assert changed <= {'sigma', 'speed_scale', 'f_nominal', 'f_min', 'f_max', 'u_min',
                        'u_max', 'i_max', 'delta_l_hat', 'delta_r_hat', 'setpoint_max',
-                       'ineso_error_scale'}
+                       'ineso_error_scale', 'kd', 'k4_form', 'ineso_bandwidth_max'}
+    # the rule's overrides, each listed among the hydraulic preset's departures
+    assert (hyd['kd'], hyd['k4_form'], hyd['ineso_bandwidth_max']) == \
+        (pytest.approx(2.0 * math.sqrt(10.0)), 'consistent', None)
+    names = [n for n, _ in preset_departures('hydraulic')]
+    for key in ('kd', 'k4_form', 'ineso_bandwidth_max', 'ineso_error_scale', 'scaling', 'k3'):
+        assert key in names, key
     # the INESO breakpoint is 0.1 rad/s (hydraulic_rule), in units of S
     assert hyd['ineso_error_scale'] * sc['speed_scale'] == pytest.approx(0.1)
     g = scaled_gains(hyd)
@@ -61,6 +80,8 @@ def scaled_params(name, sigma, S, fn):
              f_max=p['f_max'] * fn, u_min=p['u_min'] * U, u_max=p['u_max'] * U,
              i_max=p['i_max'] * U, setpoint_max=p['setpoint_max'] * S,
              h=p['h'] / sigma, h0=p['h0'] / sigma)
+    if p.get('ineso_bandwidth_max') is not None:
+        p['ineso_bandwidth_max'] *= sigma   # 1/s
     return p, U
 
 
@@ -87,15 +108,18 @@ _FORMS = [(n, 'paper') for n in CONTROLLERS] + [
 def test_rule_is_an_exact_change_of_units_and_reduces_to_the_paper_at_one(name, form):
     """Check the scaling rule for both k4 forms.
 
-    The consistent form (default) is checked at rel 1e-5: it tracks closer, so u0 is a
-    difference of nearly equal terms and round-off shows at 2e-6. NESO in the consistent form
+    The consistent form (the hydraulic default) is checked at rel 1e-3: it tracks closer, so
+    u0 is a difference of nearly equal terms, and in paper units it dithers at period 2 across
+    branch points (sat at |s| = phi, the INESO exponent cap) that round-off can switch
+    (measured: up to 3.9e-4 relative for some 20 steps, smc_ineso_no_al, 1e-8 elsewhere; a
+    unit error would be of order 1). NESO in the consistent form
     is left out: its error hovers at fal's kink |e2| = delta, where round-off switches the
     branch (measured: 1e-2 relative at one step, 2e-7 after).
     """
     sigma, S, fn = 40.0, 3.0, 2.5e5
     has_k4 = 'k4' in CONTROLLERS[name].param_names()
     over = {'k4_form': form} if has_k4 else {}
-    rel = 1e-6 if form == 'paper' else 1e-5
+    rel = 1e-6 if form == 'paper' else 1e-3
     p, U = scaled_params(name, sigma, S, fn)
     p.update(over)
     h = 0.002

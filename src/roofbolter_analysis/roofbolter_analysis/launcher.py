@@ -53,6 +53,10 @@ DOMAIN_RANGE = range(1, 102)
 GRACE = 5.0
 """Seconds a child gets after SIGINT before SIGKILL (s)."""
 
+STATUS_WAIT = 10.0
+"""Seconds the launcher waits, after the recorder closed the bag, for the plant's latched
+FINISHED status when its monitor has not received it yet (s)."""
+
 
 class LaunchError(RuntimeError):
     """A run could not be started or did not complete."""
@@ -305,6 +309,12 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
                     raise LaunchError('time out after %.0f s (step %s of %s)'
                                       % (timeout, latest.get('step'), latest.get('total')))
             result['elapsed'] = time.monotonic() - t0
+            # a short run can end before the monitor has discovered the plant: the plant is
+            # still up and its status latched, so wait (bounded) for the FINISHED it holds
+            late = time.monotonic() + STATUS_WAIT
+            while (stop.name is None and latest.get('state') != 2
+                   and time.monotonic() < late):
+                rclpy.spin_once(mon, timeout_sec=0.1)
             status = latest.get('msg')
             result['steps'] = latest.get('step', 0)
             result['completed'] = (stop.name is None and recorder.poll() == 0

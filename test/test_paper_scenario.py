@@ -63,9 +63,20 @@ def test_the_hydraulic_preset_on_the_paper_scenario_is_refused_before_anything_s
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr == (
-        "run_scenario: error: preset 'hydraulic' cannot drive scenario 'paper': it is the "
-        "reduced model Eq. 11 in the paper's units, which runs with preset 'paper' only\n")
+        "run_scenario: error: scenario 'paper': preset 'hydraulic' cannot drive the reduced "
+        "model Eq. 11 in paper units: use preset 'paper'\n")
     assert not (tmp_path / 'r').exists()
+
+
+def test_the_paper_preset_on_the_hydraulic_plant_needs_force(tmp_path):
+    proc = subprocess.run([sys.executable, '-m', 'roofbolter_analysis.launcher', '--scenario',
+                           'step', '--preset', 'paper', '--out', str(tmp_path / 'r')],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("run_scenario: error: scenario 'step': preset 'paper' is ")
+    assert len(proc.stderr.splitlines()) == 1
+    assert launcher.resolve_preset(Scenario.load('step'), 'paper', force=True) == 'paper'
+    assert launcher.resolve_preset(Scenario.load('step')) == 'hydraulic'
 
 
 def test_compare_on_the_paper_scenario_writes_the_tables_beside_the_paper(tmp_path):

@@ -55,12 +55,13 @@ def _yaml_value(v):
     return json.dumps(str(v))
 
 
-def write_parameters(path, scenario, plant, controllers, preset, overrides=None):
+def write_parameters(path, scenario, plant, controllers, preset, overrides=None, design=None):
     """
     Write the scenario, plant and controller parameters of a run or a report as YAML.
 
     ``overrides`` (dict name -> value) are the gains set on the command line, applied to
-    every controller listed.
+    every controller listed; ``design`` (HydraulicParams) the nominal plant the controllers
+    are designed from when it is not the simulated ``plant`` (then written as ``design:``).
     """
     from roofbolter_control.controllers import make_controller
     lines = ["# Parameters of this comparison (SI units; gains in the paper's units, scaled "
@@ -73,11 +74,16 @@ def write_parameters(path, scenario, plant, controllers, preset, overrides=None)
              '  seed: %d' % scenario.seed, 'plant:']
     for k, v in sorted(plant.as_dict().items()):
         lines.append('  %s: %s' % (k, _yaml_value(v)))
+    if design is not None:
+        lines.append('design:')
+        for k, v in sorted(design.as_dict().items()):
+            lines.append('  %s: %s' % (k, _yaml_value(v)))
     lines.append('preset: %s' % _yaml_value(preset))
     lines.append('controllers:')
     for name in controllers:
         lines.append('  %s:' % name)
-        params = make_controller(name, params=overrides, preset=preset, plant=plant).params
+        params = make_controller(name, params=overrides, preset=preset,
+                                 plant=plant if design is None else design).params
         for k, v in sorted(params.items()):
             lines.append('    %s: %s' % (k, _yaml_value(v)))
     with open(path, 'w') as f:
@@ -252,7 +258,7 @@ def _explain(runs):
 
 
 def build_report(out, scenario='default', controllers=ALL, preset=None, seed=None,
-                 quiet=False, duration=None, noise_std=None):
+                 quiet=False, duration=None, noise_std=None, force=False):
     """
     Run the controllers, write the report into ``out``; return ``{name: scoring.Run}``.
 
@@ -268,7 +274,7 @@ def build_report(out, scenario='default', controllers=ALL, preset=None, seed=Non
     scen = Scenario.load(scenario)
     if duration is not None or noise_std is not None:
         scen = scen.replace(duration=duration, noise_std=noise_std)
-    preset = launcher.resolve_preset(scen, preset)
+    preset = launcher.resolve_preset(scen, preset, force)
     os.makedirs(out, exist_ok=True)
     runs = {}
     for i, name in enumerate(controllers):
@@ -276,7 +282,7 @@ def build_report(out, scenario='default', controllers=ALL, preset=None, seed=Non
             print('[%d/%d] %s ...' % (i + 1, len(controllers), name), flush=True)
         result = launcher.run(controller=name, scenario=scenario, preset=preset, seed=seed,
                               out=os.path.join(out, 'runs', name), quiet=True, plots=False,
-                              duration=duration, noise_std=noise_std)
+                              duration=duration, noise_std=noise_std, force=force)
         if not result['completed']:
             raise launcher.LaunchError('%s did not complete: see %s'
                                        % (name, result['run_dir']))
@@ -336,6 +342,8 @@ def main(argv=None):
                     help="run length (s; default the scenario's)")
     ap.add_argument('--noise-std', type=float, metavar='S',
                     help="measurement noise std (rad/s; default the scenario's)")
+    ap.add_argument('--force', action='store_true',
+                    help='run preset paper on the hydraulic plant anyway')
     args = ap.parse_args(argv)
     from roofbolter_analysis.launcher import LaunchError
     from roofbolter_analysis.launcher import PresetMismatchError
@@ -349,7 +357,7 @@ def main(argv=None):
     out = args.out or os.path.join('reports', time.strftime('%Y%m%d-%H%M%S'))
     try:
         build_report(out, args.scenario, names, args.preset, args.seed,
-                     duration=args.duration, noise_std=args.noise_std)
+                     duration=args.duration, noise_std=args.noise_std, force=args.force)
     except (ScenarioError, PresetMismatchError) as exc:
         print('compare: error: %s' % exc, file=sys.stderr)
         return 2

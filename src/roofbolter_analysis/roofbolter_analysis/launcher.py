@@ -3,13 +3,15 @@
     run_scenario [--controller smc_ineso] [--scenario default] [--realtime] [--domain N]
                  [--out DIR] [--plots | --no-plots] [--format markdown|csv|json]
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
-                 [--noise-std S] [--duration T]
+                 [--noise-std S] [--duration T] [--design-config FILE] [--force]
 
 The controller preset defaults to the scenario's (``preset`` in its file: ``paper`` for the
 reduced-model scenario ``paper``, ``hydraulic`` for the others); the paper preset is the only
-one a reduced (Eq. 11, paper units) scenario runs with.  ``--noise-std`` (rad/s) and
-``--duration`` (s) replace the scenario's values (the plant node's parameters of the same
-names).
+one a reduced (Eq. 11, paper units) scenario runs with, and it is refused on the hydraulic
+plant unless ``--force`` (roofbolter_control.presets.check_preset_for_model).
+``--noise-std`` (rad/s) and ``--duration`` (s) replace the scenario's values (the plant
+node's parameters of the same names); ``--design-config`` is the nominal hydraulic parameter
+file the controller's gains are designed from (default: the scenario's, the true plant).
 
 What it does, in order:
 
@@ -66,19 +68,22 @@ class PresetMismatchError(ValueError):
     """The controller preset cannot drive the scenario's plant model."""
 
 
-def resolve_preset(scenario, preset=None):
+def resolve_preset(scenario, preset=None, force=False):
     """
     Return the controller preset for ``scenario``: ``preset``, or the scenario's when None.
 
-    :raises PresetMismatchError: preset 'hydraulic' on a reduced-model scenario (its scaling
-        rule needs the hydraulic plant's w_h, f range and dead zone, which Eq. 11 in paper
-        units does not have).
+    :raises PresetMismatchError: the preset cannot drive the scenario's plant model, with the
+        one-line reason of ``roofbolter_control.presets.check_preset_for_model`` (preset
+        'hydraulic' on a reduced scenario always; 'paper' on a hydraulic one unless
+        ``force``).
     """
+    from roofbolter_control.presets import check_preset_for_model
+    from roofbolter_control.presets import PresetError
     chosen = scenario.preset if preset is None else preset
-    if scenario.model == 'reduced' and chosen != 'paper':
-        raise PresetMismatchError(
-            "preset %r cannot drive scenario %r: it is the reduced model Eq. 11 in the paper's "
-            "units, which runs with preset 'paper' only" % (chosen, scenario.name))
+    try:
+        check_preset_for_model(chosen, scenario.model, force=force)
+    except PresetError as err:
+        raise PresetMismatchError('scenario %r: %s' % (scenario.name, err)) from err
     return chosen
 
 
@@ -228,12 +233,14 @@ def _status_reader(domain):
 
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
         params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
-        fmt='markdown', noise_std=None, duration=None):
+        fmt='markdown', noise_std=None, duration=None, design_config=None, force=False):
     """
     Run a scenario through the node graph and score its bag.
 
-    ``preset`` None takes the scenario's (:func:`resolve_preset`); ``noise_std`` (rad/s) and
-    ``duration`` (s) replace the scenario's when given.
+    ``preset`` None takes the scenario's (:func:`resolve_preset`, ``force`` as there);
+    ``noise_std`` (rad/s) and ``duration`` (s) replace the scenario's when given;
+    ``design_config`` is the hydraulic parameter file the controller is designed from
+    (default the scenario's).
 
     Return a dict with ``completed`` (bool), ``bag``,
     ``run_dir``, ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s),
@@ -244,7 +251,7 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
     scen = Scenario.load(scenario)          # validate before starting anything
     if noise_std is not None or duration is not None:
         scen = scen.replace(noise_std=noise_std, duration=duration)
-    preset = resolve_preset(scen, preset)
+    preset = resolve_preset(scen, preset, force)
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = os.path.abspath(out or os.path.join('runs', '%s-%s-%d' % (stamp, controller,
                                                                         os.getpid())))
@@ -259,15 +266,23 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
         plant_args += ['-p', 'noise_std:=%r' % float(noise_std)]
     if duration is not None:
         plant_args += ['-p', 'duration:=%r' % float(duration)]
-    ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset]
-    if scen.hydraulics:
-        ctrl_args += ['-p', 'plant_config:=%s' % scen.hydraulics]
+    ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
+                 '-p', 'plant_model:=%s' % scen.model]
+    if force:
+        ctrl_args += ['-p', 'force_preset:=true']
+    design = design_config or scen.hydraulics
+    if design:
+        ctrl_args += ['-p', 'design_config:=%s' % os.path.abspath(design)]
     for name, value in (params or {}).items():
         ctrl_args += ['-p', '%s:=%s' % (name, value)]
     from roofbolter_analysis.compare import write_parameters
     typed = {k: yaml.safe_load(str(v)) for k, v in (params or {}).items()}
+    design_params = None
+    if design_config:
+        from roofbolter_plant.hydraulics import load_params
+        design_params = load_params(design_config)
     write_parameters(os.path.join(run_dir, 'parameters.yaml'), scen, scen.params,
-                     [controller], preset, overrides=typed)
+                     [controller], preset, overrides=typed, design=design_params)
     if timeout is None:
         per_step = scen.period if realtime else 0.02
         timeout = 60.0 + scen.total_steps * per_step
@@ -383,6 +398,11 @@ def build_parser():
                          "scenario's)")
     ap.add_argument('--duration', type=float, metavar='T',
                     help="run length (s, a whole number of periods; default the scenario's)")
+    ap.add_argument('--design-config', metavar='FILE',
+                    help="hydraulic parameter file the controller is designed from (default "
+                         "the scenario's)")
+    ap.add_argument('--force', action='store_true',
+                    help='run preset paper on the hydraulic plant anyway')
     ap.add_argument('--set', action='append', metavar='NAME=VALUE',
                     help='controller parameter override (repeatable)')
     ap.add_argument('--seed', type=int, help='measurement noise seed (default: scenario seed)')
@@ -411,7 +431,8 @@ def main(argv=None):
                      realtime=args.realtime, domain=args.domain, out=args.out, params=params,
                      preset=args.preset, seed=args.seed, timeout=args.timeout,
                      quiet=args.quiet, plots=not args.no_plots, fmt=args.format,
-                     noise_std=args.noise_std, duration=args.duration)
+                     noise_std=args.noise_std, duration=args.duration,
+                     design_config=args.design_config, force=args.force)
     except (ScenarioError, ParameterError, ControllerError, PresetMismatchError) as exc:
         print('run_scenario: error: %s' % exc, file=sys.stderr)
         return 2

@@ -179,7 +179,7 @@ MODELS = ('hydraulic', 'reduced')
 """Plant models a scenario can drive: Eq. 1-6 or Eq. 11."""
 PRESETS = ('hydraulic', 'paper')
 """Controller presets a scenario can name (roofbolter_control.presets)."""
-REPLACEABLE = ('noise_std', 'duration', 'seed')
+REPLACEABLE = ('noise_std', 'duration', 'seed', 'hydraulics')
 """Fields :meth:`Scenario.replace` can change."""
 
 
@@ -253,8 +253,10 @@ class Scenario:
         Return a new scenario with some of :data:`REPLACEABLE` changed, validated like a file.
 
         ``noise_std`` (rad/s, >= 0), ``duration`` (s, a whole number of periods; events that
-        would start at or after the new end are dropped), ``seed`` (int >= 0); a value of
-        None keeps the field.  Errors raise :class:`ScenarioError` naming the field.
+        would start at or after the new end are dropped), ``seed`` (int >= 0), ``hydraulics``
+        (a hydraulic parameter file, path or name, for the true plant; hydraulic scenarios
+        only); a value of None keeps the field.  Errors raise :class:`ScenarioError` naming
+        the field.
         """
         unknown = sorted(set(changes) - set(REPLACEABLE))
         if unknown:
@@ -267,7 +269,7 @@ class Scenario:
         data = copy.deepcopy(self._data)
         for key, value in changes.items():
             if value is not None:
-                data[key] = value
+                data[key] = os.fspath(value) if key == 'hydraulics' else value
         duration = data['duration']
         if changes.get('duration') is not None and isinstance(data.get('events'), list) \
                 and _yamlio.is_number(duration):

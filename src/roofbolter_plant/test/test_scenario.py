@@ -514,3 +514,15 @@ def test_replace_changes_noise_duration_and_seed_and_revalidates():
         scn.replace(period=0.001)
     assert Scenario.load('default').replace(duration=1.0).params == \
         Scenario.load('default').params
+
+
+def test_replace_swaps_the_hydraulics_file_of_a_hydraulic_scenario(tmp_path):
+    params = yaml.safe_load(open(Scenario.load('default').hydraulics))
+    params['J_t'] = 0.06
+    path = tmp_path / 'heavy.yaml'
+    path.write_text(yaml.safe_dump(params))
+    heavy = Scenario.load('default').replace(hydraulics=path)
+    assert heavy.hydraulics == str(path) and heavy.params.J_t == 0.06
+    assert Scenario.load('default').params.J_t == 0.03
+    with pytest.raises(ScenarioError, match=r"^hydraulics: not used by model 'reduced'"):
+        Scenario.load('paper').replace(hydraulics=path)

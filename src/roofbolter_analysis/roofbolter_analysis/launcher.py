@@ -399,7 +399,7 @@ def build_parser():
     ap.add_argument('--duration', type=float, metavar='T',
                     help="run length (s, a whole number of periods; default the scenario's)")
     ap.add_argument('--design-config', metavar='FILE',
-                    help="hydraulic parameter file the controller is designed from (default "
+                    help='hydraulic parameter file the controller is designed from (default '
                          "the scenario's)")
     ap.add_argument('--force', action='store_true',
                     help='run preset paper on the hydraulic plant anyway')

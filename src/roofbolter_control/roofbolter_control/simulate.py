@@ -1,4 +1,4 @@
-"""In-process closed-loop runner (no ROS) and the paper's performance indices.
+"""In-process closed-loop runner (no ROS); the paper's indices via roofbolter_analysis.scoring.
 
 ``run_closed_loop(controller, plant, scenario_or_setpoint_fn, steps, dt)`` runs the lockstep
 loop of DESIGN.md in a plain loop: at step k (t = k dt) the controller gets the setpoint and
@@ -117,17 +117,11 @@ def run_closed_loop(controller, plant, scenario_or_setpoint_fn, steps, dt, noise
 def performance_indices(result, start=0):
     """Return the paper's eight indices (Tables 2-5) of a :func:`run_closed_loop` result.
 
-    On the error ``e = x_d1 - x2`` (true speed, rad/s): MAAE (max |e|), MEAE (mean |e|), SDAE
-    (std of |e|), ITAE (integral of t |e|, rad); on the commanded current (A): MAACI, MEACI,
-    SDACI, ITACI. ``start`` skips the first samples.
+    Computed by :func:`roofbolter_analysis.scoring.compute_indices`, the project's one
+    definition (the same that scores bags): of the error ``e = x_d1 - x2`` (true speed,
+    rad/s) and of the control input ``u`` (A, before dead-zone compensation), ITAE by the
+    trapezoid rule with t0 the first sample. ``start`` skips the first samples.
     """
-    t = result['t'][start:]
-    dt = t[1] - t[0] if len(t) > 1 else 0.0
-    ae = np.abs(result['e'][start:])
-    ac = np.abs(result['current'][start:])
-    return {
-        'MAAE': float(ae.max()), 'MEAE': float(ae.mean()), 'SDAE': float(ae.std()),
-        'ITAE': float(np.sum(t * ae) * dt),
-        'MAACI': float(ac.max()), 'MEACI': float(ac.mean()), 'SDACI': float(ac.std()),
-        'ITACI': float(np.sum(t * ac) * dt),
-    }
+    from roofbolter_analysis.scoring import compute_indices
+
+    return compute_indices(result['t'][start:], result['e'][start:], result['u'][start:])

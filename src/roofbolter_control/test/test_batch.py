@@ -1,0 +1,136 @@
+"""The batch command: design plant vs true plant, seed, formats, preset refusal, indices."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from roofbolter_control import batch
+
+pytest.importorskip('roofbolter_plant.scenario')
+scoring = pytest.importorskip('roofbolter_analysis.scoring')
+
+
+@pytest.fixture(scope='module')
+def short():
+    from roofbolter_plant.scenario import Scenario
+    return Scenario.load('default').replace(duration=1.0)
+
+
+def _write_plant(tmp_path, **changes):
+    import yaml
+    from roofbolter_plant.hydraulics import default_params_path
+    with open(default_params_path(), encoding='utf-8') as f:
+        data = yaml.safe_load(f)
+    data.update(changes)
+    path = tmp_path / 'plant.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    return str(path)
+
+
+def test_indices_are_the_scorers_on_e_and_u(short):
+    r = batch.run_in_process('smc_ineso', short)
+    m = batch.indices(r)
+    expected = scoring.compute_indices(r['t'], r['e'], r['u'])
+    for key in batch.INDEX_KEYS:
+        assert m[key] == expected[key]
+    assert m['clipped'] == float(np.mean(r['saturated']))
+    # u is the input before dead-zone compensation, not the current
+    assert not np.array_equal(r['u'], r['current'])
+
+
+def test_seed_changes_the_noise_and_only_the_noise(short):
+    a = batch.run_in_process('adrc', short)
+    b = batch.run_in_process('adrc', short, seed=short.seed)
+    c = batch.run_in_process('adrc', short, seed=short.seed + 1)
+    assert np.array_equal(a['current'], b['current'])
+    assert not np.array_equal(a['current'], c['current'])
+
+
+def test_design_config_changes_the_controller_not_the_plant(short, tmp_path):
+    from roofbolter_plant.hydraulics import load_params
+    same = batch.run_in_process('smc_ineso', short, design=short.params)
+    default = batch.run_in_process('smc_ineso', short)
+    assert np.array_equal(same['current'], default['current'])
+    # a nominal plant with a 30 % larger inertia: w_h and sigma change, the true plant not
+    path = _write_plant(tmp_path, J_t=0.039)
+    other = batch.run_in_process('smc_ineso', short, design=path)
+    assert not np.array_equal(other['current'], default['current'])
+    assert load_params(path).J_t == 0.039 and short.params.J_t == 0.03
+
+
+def test_plant_config_changes_the_true_plant(short, tmp_path):
+    path = _write_plant(tmp_path, J_t=0.039)
+    scn = batch.with_plant_config(short, path)
+    assert scn.params.J_t == 0.039
+    assert (scn.total_steps, scn.noise_std, scn.seed) == (short.total_steps, short.noise_std,
+                                                          short.seed)
+
+
+def test_command_prints_all_eight_indices_as_json_keyed_by_controller(capsys):
+    assert batch.main(['--scenario', 'step', '--controllers', 'adrc,pd_ileso',
+                       '--format', 'json']) == 0
+    out = capsys.readouterr()
+    data = json.loads(out.out)
+    assert list(data) == ['adrc', 'pd_ileso']
+    assert list(data['adrc']) == list(batch.INDEX_KEYS) + ['clipped']
+    assert all(isinstance(v, float) for v in data['adrc'].values())
+    # the preset and its departures are printed at start, on stderr
+    assert "batch: preset 'hydraulic'" in out.err
+    assert 'k4_form:' in out.err and 'kd:' in out.err
+
+
+def test_markdown_and_csv_carry_the_same_numbers(capsys):
+    assert batch.main(['--scenario', 'step', '--controllers', 'adrc', '--format', 'csv']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == 'controller,' + ','.join(batch.INDEX_KEYS) + ',clipped'
+    values = [float(x) for x in lines[1].split(',')[1:]]
+    assert batch.main(['--scenario', 'step', '--controllers', 'adrc']) == 0
+    row = capsys.readouterr().out.splitlines()[2]
+    cells = [c.strip() for c in row.strip('|').split('|')]
+    assert cells[0] == 'adrc'
+    assert [float(c) for c in cells[1:9]] == [float('%.4f' % v) for v in values[:8]]
+
+
+def test_paper_preset_on_the_hydraulic_plant_is_refused_unless_forced(capsys):
+    assert batch.main(['--scenario', 'step', '--preset', 'paper', '--controllers', 'adrc']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("batch: error: preset 'paper'")
+    assert '--force' in err[0]
+    assert batch.main(['--scenario', 'step', '--preset', 'paper', '--force',
+                       '--controllers', 'adrc', '--format', 'json']) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out)['adrc']['clipped'] > 0.5
+    assert 'forced onto the hydraulic plant' in out.err
+
+
+def test_scenario_paper_takes_preset_paper_by_itself(capsys):
+    assert batch.main(['--scenario', 'paper', '--controllers', 'pd_ileso',
+                       '--format', 'json']) == 0
+    out = capsys.readouterr()
+    assert "preset 'paper'" in out.err
+    assert json.loads(out.out)['pd_ileso']['MEAE'] < 0.05
+
+
+@pytest.mark.parametrize('argv, text', [
+    (['--controllers', 'pid'], "unknown controller 'pid'"),
+    (['--scenario', 'nowhere'], 'no such file or packaged scenario'),
+    (['--seed', '-1'], '--seed must be >= 0'),
+    (['--design-config', '/nonexistent/plant.yaml'], 'plant.yaml'),
+    (['--scenario', 'paper', '--plant-config', '/x.yaml'], 'hydraulic-model scenario'),
+    (['--scenario', 'paper', '--preset', 'hydraulic'], "preset 'hydraulic' cannot drive"),
+])
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, text):
+    assert batch.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('batch: error: ') and text in err[0], err
+
+
+def test_format_rows_rejects_an_unknown_format_and_writes_nan_as_null():
+    rows = {'adrc': dict(dict.fromkeys(batch.INDEX_KEYS, 1.0), clipped=math.nan)}
+    assert json.loads(batch.format_rows(rows, 'json'))['adrc']['clipped'] is None
+    with pytest.raises(ValueError):
+        batch.format_rows(rows, 'xml')
+    assert batch.format_rows(rows, 'csv').splitlines()[1] == 'adrc,' + ','.join(
+        ['1.0'] * 8 + ['nan'])

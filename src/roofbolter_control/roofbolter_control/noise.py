@@ -16,7 +16,7 @@ u clipped; CSV and JSON carry all eight indices.
 
 In-process API for reports: :func:`noise_rows` (the numbers) and :func:`noise_table` (the
 formatted text). Exit status 0, 1 when a run diverged (its cells say so), 2 with one line
-``noise: error: ...`` for bad input.
+``noise_sweep: error: ...`` for bad input.
 """
 
 import argparse
@@ -160,7 +160,7 @@ def main(argv=None):
         for scn in args.scenario or ['default', 'paper']:
             rows += noise_rows(scn, levels, names, seed=args.seed)
     except (NoiseSweepError, ScenarioError) as err:
-        print('noise: error: %s' % str(err).splitlines()[0], file=sys.stderr)
+        print('noise_sweep: error: %s' % str(err).splitlines()[0], file=sys.stderr)
         return 2
     sys.stdout.write(format_noise_rows(rows, args.format))
     return 1 if any(r['error'] for r in rows) else 0

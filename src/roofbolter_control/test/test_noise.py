@@ -76,4 +76,4 @@ def test_rows_scale_the_noise_by_the_mean_setpoint_and_table_lists_every_cell():
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, text):
     assert noise.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith('noise: error: ') and text in err[0], err
+    assert len(err) == 1 and err[0].startswith('noise_sweep: error: ') and text in err[0], err

@@ -77,3 +77,24 @@ def test_estimation_errors_are_the_rms_against_the_truth():
     assert np.isnan(d['gamma']) and np.isnan(d['x4']) and d['x2'] == pytest.approx(0.1)
     table = compare.estimation_table([run, asmc], 2.0)
     assert '| ASMC | 0.1 | 0.1 | 0.2 | 0.2 | - | - | - | - |' in table
+
+
+def test_a_run_that_lost_steps_is_run_again_and_a_second_loss_fails(tmp_path, monkeypatch):
+    from roofbolter_analysis import launcher
+    calls = []
+
+    def fake_run(controller, out, **kw):
+        calls.append(out)
+        lost = 3 if len(calls) == 1 or controller == 'adrc' else 0
+        return {'completed': True, 'lost_steps': lost, 'run_dir': out, 'elapsed': 0.0,
+                'scores': _series_run(controller, controller.upper())}
+
+    monkeypatch.setattr(launcher, 'run', fake_run)
+    monkeypatch.setattr(compare, '_write_outputs', lambda *a, **k: None)
+    runs = compare.build_report(str(tmp_path / 'r'), scenario='step',
+                                controllers=('smc_ineso',), quiet=True)
+    assert [os.path.basename(c) for c in calls] == ['smc_ineso', 'smc_ineso-retry1']
+    assert list(runs) == ['smc_ineso']
+    with pytest.raises(launcher.LaunchError, match=r'^adrc: the bag lacks 3 steps in 2 runs'):
+        compare.build_report(str(tmp_path / 'r2'), scenario='step', controllers=('adrc',),
+                             quiet=True)

@@ -126,3 +126,18 @@ def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path):
     assert proc.returncode == 2
     assert 'run_scenario: error:' in proc.stderr
     assert 'Traceback' not in proc.stderr
+
+
+def test_a_bag_that_lacks_steps_is_reported_as_lost(tmp_path):
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src',
+                                    'roofbolter_analysis', 'test'))
+    import numpy as np
+    import synth
+    t = np.arange(10) * 0.002
+    synth.write_run_bag(tmp_path / 'bag', t, 1 + t, 1 + t, 0 * t,
+                        truth_steps=set(range(10)) - {3, 4})
+    result = {'bag': str(tmp_path / 'bag'), 'run_dir': str(tmp_path)}
+    launcher._score(result, False, 'markdown', expected=10)
+    assert result['lost_steps'] == 2 and result['scores'].n == 8
+    launcher._score(result, False, 'markdown', expected=8)
+    assert result['lost_steps'] == 0

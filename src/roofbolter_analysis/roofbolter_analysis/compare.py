@@ -99,6 +99,10 @@ def _rank(runs, key, name):
 STARTUP = 0.5
 """Seconds after the start that the diagnostics leave out (the first setpoint step) (s)."""
 
+RETRIES = 1
+"""Times a run whose bag lacks steps (recorder losses) is run again before the report fails;
+lockstep runs are deterministic, so a rerun computes the same control loop (count)."""
+
 
 def diagnose(run, f_nominal):
     """
@@ -241,8 +245,11 @@ def _explain(runs):
     first = runs[0].series
     x_d = np.asarray(first['x_d'], dtype=float)
     x2 = np.asarray(first['x2'], dtype=float)
-    after = np.asarray(first['t']) >= first['t'][0] + STARTUP
-    held = [float(np.median(np.abs(r.series['u'][after]))) for r in runs if after.any()]
+    held = []
+    for r in runs:
+        after = np.asarray(r.series['t']) >= r.series['t'][0] + STARTUP
+        if after.any():
+            held.append(float(np.median(np.abs(r.series['u'][after]))))
     parts = ['MAAE is the largest |e| of the whole run; where it is well above the column '
              '"max abs(e) after %.1f s", it comes from the start (the first setpoint %.4g '
              'rad/s from a speed of %.4g rad/s).' % (STARTUP, x_d[0], x2[0])]
@@ -266,9 +273,6 @@ def build_report(out, scenario='default', controllers=ALL, preset=None, seed=Non
     the scenario's when given.
     """
     from roofbolter_analysis import launcher
-    from roofbolter_analysis import paper_tables
-    from roofbolter_analysis import plots
-    from roofbolter_analysis import scoring
     from roofbolter_plant.scenario import Scenario
 
     scen = Scenario.load(scenario)
@@ -280,17 +284,38 @@ def build_report(out, scenario='default', controllers=ALL, preset=None, seed=Non
     for i, name in enumerate(controllers):
         if not quiet:
             print('[%d/%d] %s ...' % (i + 1, len(controllers), name), flush=True)
-        result = launcher.run(controller=name, scenario=scenario, preset=preset, seed=seed,
-                              out=os.path.join(out, 'runs', name), quiet=True, plots=False,
-                              duration=duration, noise_std=noise_std, force=force)
-        if not result['completed']:
-            raise launcher.LaunchError('%s did not complete: see %s'
-                                       % (name, result['run_dir']))
+        for attempt in range(1 + RETRIES):
+            run_dir = os.path.join(out, 'runs', name if attempt == 0
+                                   else '%s-retry%d' % (name, attempt))
+            result = launcher.run(controller=name, scenario=scenario, preset=preset,
+                                  seed=seed, out=run_dir, quiet=True, plots=False,
+                                  duration=duration, noise_std=noise_std, force=force)
+            if not result['completed']:
+                raise launcher.LaunchError('%s did not complete: see %s'
+                                           % (name, result['run_dir']))
+            if not result['lost_steps']:
+                break
+            print('        %s: the bag lacks %d steps (recorder lost messages, %s)%s'
+                  % (name, result['lost_steps'], os.path.join(run_dir, 'recorder.log'),
+                     ': running it again' if attempt < RETRIES else ''), flush=True)
+        else:
+            raise launcher.LaunchError('%s: the bag lacks %d steps in %d runs: see %s'
+                                       % (name, result['lost_steps'], 1 + RETRIES,
+                                          result['run_dir']))
         runs[name] = result['scores']
         if not quiet:
             r = result['scores'].indices
             print('        MAAE %.4f  MEAE %.4f  MEACI %.4f  (%.1f s)'
                   % (r['MAAE'], r['MEAE'], r['MEACI'], result['elapsed']), flush=True)
+    _write_outputs(out, scen, preset, controllers, runs)
+    return runs
+
+
+def _write_outputs(out, scen, preset, controllers, runs):
+    """Write the report's files (see the module docstring) from the scored ``runs``."""
+    from roofbolter_analysis import paper_tables
+    from roofbolter_analysis import plots
+    from roofbolter_analysis import scoring
     groups = [('Section 4.1: effectiveness of the proposed strategies (Tables 2-3)',
                [runs[n] for n in SECTION_41 if n in runs]),
               ('Section 4.2: effectiveness of SMC-INESO (Tables 4-5)',
@@ -326,7 +351,6 @@ def build_report(out, scenario='default', controllers=ALL, preset=None, seed=Non
     with open(os.path.join(out, 'paper_tables.md'), 'w') as f:
         f.write(paper_tables.report_markdown({n: r.indices for n, r in runs.items()},
                                              scen.name))
-    return runs
 
 
 def main(argv=None):

@@ -31,6 +31,9 @@ What it does, in order:
 The run directory also holds ``parameters.yaml`` (scenario, plant and the controller's gains
 as the node builds them, with the ``--set`` overrides) and each node's log.
 
+A bag that lacks steps (the recorder lost messages, e.g. on a loaded machine) is reported as
+``lost_steps`` and run_scenario exits 1 after printing its scores.
+
 Ctrl-C (or SIGTERM) at any moment stops the plant and the controller first and the recorder
 last (the signal only sets a flag that the wait loop polls), so the bag is complete and
 readable for what ran. The exit status is 0 when the scenario ran to its end and the bag was
@@ -352,14 +355,17 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
         for s, handler in old.items():
             signal.signal(s, handler)
     if os.path.isdir(bag_path) and result['completed']:
-        _score(result, plots, fmt)
+        _score(result, plots, fmt, scen.total_steps + 1)
     return result
 
 
-def _score(result, plots, fmt):
+def _score(result, plots, fmt, expected):
     from roofbolter_analysis import scoring
     run = scoring.score_bag(result['bag'])
     result['scores'] = run
+    # steps k = 0 .. total_steps each with a ControllerState and a PlantTruth in the bag:
+    # fewer means the recorder lost messages (the scores then leave those steps out)
+    result['lost_steps'] = expected - run.n
     result['table'] = scoring.format_table([run], fmt=fmt)
     if plots:
         from roofbolter_analysis import plots as plots_mod
@@ -448,6 +454,12 @@ def main(argv=None):
               file=sys.stderr)
         return 1
     print(result['table'])
+    if result.get('lost_steps'):
+        print('run_scenario: the bag lacks %d of %d steps (recorder lost messages: see %s); '
+              'the scores above leave them out'
+              % (result['lost_steps'], result['scores'].n + result['lost_steps'],
+                 os.path.join(result['run_dir'], 'recorder.log')), file=sys.stderr)
+        return 1
     print('bag: %s' % result['bag'])
     if result.get('plots'):
         print('plots: %s' % os.path.dirname(result['plots'][0]))

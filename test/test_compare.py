@@ -76,7 +76,8 @@ def test_estimation_errors_are_the_rms_against_the_truth():
     d = compare.estimation_errors(asmc, f_nominal=2.0)
     assert np.isnan(d['gamma']) and np.isnan(d['x4']) and d['x2'] == pytest.approx(0.1)
     table = compare.estimation_table([run, asmc], 2.0)
-    assert '| ASMC | 0.1 | 0.1 | 0.2 | 0.2 | - | - | - | - |' in table
+    assert '| ASMC | 0.1 | 0.1 | 0.2 | 0.2 | - | - |' in table
+    assert '| ADRC | 0.1 | 0.1 | 0.2 | 0.2 | 1 | 1 |' in table
 
 
 def test_a_run_that_lost_steps_is_run_again_and_a_second_loss_fails(tmp_path, monkeypatch):

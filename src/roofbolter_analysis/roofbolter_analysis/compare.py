@@ -110,23 +110,18 @@ def diagnose(run, f_nominal):
 
     ``max_e_after``/``mean_e_after``: max and mean |e| (rad/s) after :data:`STARTUP` s;
     ``saturated``: share of steps with u clipped at its limits; ``x4_rms``: RMS of the
-    observer's error x4_hat - x4 (rad/s^3) after start-up, where x4 = dx3/dt - f_hat u is
-    what the observer of Eq. 16 estimates (f_hat = f_nominal for ADRC and PD-ILESO, which
-    use f0); NaN for controllers without an extended state (ASMC); ``observer_gain``: the
-    median after start-up of the observer's gain factor (lambda_01 of Eq. 17 for INESO, the
-    fal slope for NESO, 1 for a linear observer).
+    observer's error x4_hat - gamma (rad/s^3) after start-up against the plant's true total
+    disturbance (:func:`estimation_errors`); NaN for controllers without an extended state
+    (ASMC); ``observer_gain``: the median after start-up of the observer's gain factor
+    (lambda_01 of Eq. 17 for INESO, the fal slope for NESO, 1 for a linear observer).
     """
     import numpy as np
     s = run.series
     after = s['t'] >= s['t'][0] + STARTUP
     e = np.abs(s['e'][after])
-    f_hat = np.where(np.isnan(s['f_hat']), f_nominal, s['f_hat'])
-    x4 = s['jerk'] - f_hat * s['u']
-    err = (s['x4_hat'] - x4)[after]
     return {'max_e_after': float(e.max()), 'mean_e_after': float(e.mean()),
             'saturated': float(np.mean(s['saturated'] > 0.5)),
-            'x4_rms': float(np.sqrt(np.mean(err * err))) if np.all(np.isfinite(err))
-            else float('nan'),
+            'x4_rms': estimation_errors(run, f_nominal)['gamma_after'],
             'observer_gain': float(np.median(s['observer_gain'][after]))}
 
 
@@ -137,9 +132,11 @@ def estimation_errors(run, f_nominal, startup=STARTUP):
     Returns a dict of RMS values over the whole run and after ``startup`` s (suffix
     ``_after``): ``x2`` = x2_hat - x2 (rad/s), ``x3`` = x3_hat - x3 (rad/s^2), ``gamma`` =
     x4_hat - gamma (rad/s^3, the plant's total disturbance), ``x4`` = x4_hat - x4 (rad/s^3)
-    with x4 = dx3/dt - f_hat u the extended state Eq. 16 estimates (the truth's jerk at t_k,
-    minus f_hat u of step k - 1, the input held over [t_(k-1), t_k]; f_hat = f_nominal for
-    controllers without one).  NaN where a controller has no such estimate (ASMC: no x4_hat).
+    with x4 = dx3/dt - f_hat u, the extended state of Eq. 16 when the observer is fed f_hat u
+    (the truth's jerk at t_k minus f_hat u of step k - 1, the input held over
+    [t_(k-1), t_k]; f_hat = f_nominal for controllers without one; an observer fed another
+    input, e.g. k4 f_hat u, estimates another x4, so the report shows ``gamma``).  NaN where
+    a controller has no such estimate (ASMC: no x4_hat).
     """
     import numpy as np
     s = run.series
@@ -164,20 +161,19 @@ def estimation_table(runs, f_nominal):
     def cell(v):
         return '-' if v != v else '%.4g' % v
     out = ['| method | RMS x2_hat - x2 (rad/s) | after %.1f s | RMS x3_hat - x3 (rad/s^2) | '
-           'after %.1f s | RMS x4_hat - gamma (rad/s^3) | after %.1f s | RMS x4_hat - x4 '
-           '(rad/s^3) | after %.1f s |' % ((STARTUP,) * 4),
-           '| --- |' + ' ---: |' * 8]
+           'after %.1f s | RMS x4_hat - gamma (rad/s^3) | after %.1f s |' % ((STARTUP,) * 3),
+           '| --- |' + ' ---: |' * 6]
     for r in runs:
         d = estimation_errors(r, f_nominal)
         out.append('| %s | %s |' % (r.label, ' | '.join(
-            cell(d[k + sfx]) for k in ('x2', 'x3', 'gamma', 'x4') for sfx in ('', '_after'))))
+            cell(d[k + sfx]) for k in ('x2', 'x3', 'gamma') for sfx in ('', '_after'))))
     return '\n'.join(out) + '\n'
 
 
 def diagnostics_table(runs, f_nominal):
     """Return the Markdown table of :func:`diagnose` for ``runs``."""
     out = ['| method | max abs(e) after %.1f s | mean abs(e) after %.1f s | u clipped | '
-           'RMS x4_hat - x4 | observer gain (median) |' % (STARTUP, STARTUP),
+           'RMS x4_hat - gamma | observer gain (median) |' % (STARTUP, STARTUP),
            '| --- | ---: | ---: | ---: | ---: | ---: |']
     for r in runs:
         d = diagnose(r, f_nominal)
@@ -232,9 +228,10 @@ def summarize(groups, f_nominal=None):
         out.append('')
         out.append(estimation_table(every, f_nominal))
         out.append("x2, x3 and gamma are the plant's true speed, acceleration and total "
-                   'disturbance (PlantTruth); x4 = dx3/dt - f_hat u is what the extended '
-                   'state of Eq. 16 stands for (it differs from gamma by (f - f_hat) u). '
-                   '"-": the controller has no such estimate.')
+                   'disturbance (PlantTruth), at the step the estimate belongs to; x4_hat '
+                   'estimates gamma plus the gain error of the input the observer is fed '
+                   '(x4 = gamma + (f - f_hat) u for f_hat u), so part of its RMS error is '
+                   'that term. "-": the controller has no such estimate.')
         out.append('')
     return '\n'.join(out)
 

@@ -95,7 +95,7 @@ INCONSISTENCIES = (
     'roofbolter_control).',
     'The duration of the simulation is not given; if |e| and |u| were uniform, ITAE = MEAE '
     'T^2/2 would give T = 6.1-8.0 s from the rows of Tables 2 and 4, and ITACI = MEACI T^2/2 '
-    'T = 5.2-6.4 s from Tables 3 and 5.',
+    'would give T = 5.2-6.4 s from Tables 3 and 5.',
 )
 """What the printed tables get wrong or leave open, one sentence each."""
 

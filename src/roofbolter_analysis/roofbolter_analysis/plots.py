@@ -22,8 +22,8 @@
 | fig08_errors.png                  | Figs. 8/12 | tracking error e = x_d1 - x2 (rad/s)         |
 | fig09_inputs.png                  | Figs. 9/13 | control input u (A) of every run             |
 | fig10_disturbance_estimates.png   | Fig. 10    | observers' x4_hat vs the true disturbance    |
-| fig10_speed_estimates.png         | Fig. 10    | observers' x2_hat vs the true speed x2       |
-| fig10_acceleration_estimates.png  | Fig. 10    | observers' x3_hat vs the true acceleration   |
+| fig10_speed_estimates.png         | Fig. 10    | each x2_hat vs its run's true speed (dashed) |
+| fig10_acceleration_estimates.png  | Fig. 10    | each x3_hat vs its run's true x3 (dashed)    |
 
 The last two are written when the series have ``x2_hat``, ``x3_hat`` and ``acceleration``
 (every scored bag has them); the RMS errors of the three estimates are
@@ -112,12 +112,16 @@ def write_figures(runs_data, outdir, prefix=''):
                     and np.any(np.isfinite(np.asarray(d[hat], dtype=float)))]
         if not with_hat:
             continue
-        truth = with_hat[0][0]
+        # each run against its own truth (the trajectories differ between controllers):
+        # the truth dashed, the estimate solid, in the run's colour
         name = 'speed' if hat == 'x2_hat' else 'acceleration'
-        chart('fig10_%s_estimates.png' % name, [
-            {'x': truth['t'], 'y': truth[true], 'label': '%s (true)' % true.replace(
-                'acceleration', 'x3'), 'color': png.BLACK, 'width': 3},
-        ] + [
-            {'x': d['t'], 'y': d[hat], 'label': f'{hat} {lab}'} for d, lab in with_hat
-        ], title, ylabel)
+        symbol = 'x2' if hat == 'x2_hat' else 'x3'
+        lines = []
+        for i, (d, lab) in enumerate(with_hat):
+            color = png.PALETTE[(i + 1) % len(png.PALETTE)]
+            lines.append({'x': d['t'], 'y': d[true], 'label': f'{symbol} {lab} (true)',
+                          'color': color, 'width': 1, 'dash': (8, 5)})
+            lines.append({'x': d['t'], 'y': d[hat], 'label': f'{hat} {lab}',
+                          'color': color, 'width': 2})
+        chart('fig10_%s_estimates.png' % name, lines, title, ylabel)
     return paths

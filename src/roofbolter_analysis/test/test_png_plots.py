@@ -121,7 +121,7 @@ def test_fig10_draws_the_speed_and_acceleration_estimates_against_the_truth(tmp_
     assert names[-3:] == ['fig10_disturbance_estimates.png', 'fig10_speed_estimates.png',
                           'fig10_acceleration_estimates.png']
     speed = _decode_png(tmp_path / 'f' / 'fig10_speed_estimates.png')
-    assert np.all(speed == png.BLACK, axis=2).sum() > 1000     # the truth, 3 px wide
-    # series colours by position (the truth is the first): the estimate, and no second line
+    # the run with estimates in its colour (truth dashed, estimate solid); the run without
+    # estimates draws nothing
     assert np.all(speed == png.PALETTE[1], axis=2).sum() > 100
     assert np.all(speed == png.PALETTE[2], axis=2).sum() == 0

@@ -29,14 +29,15 @@
 # import Scenario; print(Scenario.load('paper').describe())"`):
 #   stratum            from - to (s)   T (N m)   f      gamma    -gamma/f (u that holds it)
 #   coal                0.000 -  2.893   60.3    1.102  -2.003   1.82
-#   sandy mudstone      2.893 -  9.008   77.1    1.074  -2.560   2.38
-#   medium sandstone    9.008 - 10.145  146.0    0.948  -4.847   5.11
-#   fine sandstone     10.145 - 12.417  215.4    0.800  -7.150   8.94
-#   sandy mudstone     12.417 - 20.000   96.6    1.042  -3.208   3.08
-#   jam (9.4-9.7 s, +90 N m): f 0.75, gamma -7.8; void (16.0-16.4 s, -70 N m): gamma -0.88.
-# The true f is 0.75-1.10 against the controllers' f_nominal = 1 (an uncertain gain of -25 %
-# to +10 %, and 10 % less by the end from the drift); the largest input that holds the speed
-# (10.4 at the jam) is of the order of the paper's MAACI (7.6-10.3).
+#   sandy mudstone      2.893 -  9.008   77.0    1.074  -2.558   2.38
+#   medium sandstone    9.008 - 10.145  146.0    0.947  -4.846   5.12
+#   fine sandstone     10.145 - 12.417  215.4    0.799  -7.152   8.96
+#   sandy mudstone     12.417 - 20.000   96.6    1.039  -3.208   3.09
+#   jam (9.4-9.7 s, +90 N m): f 0.749 (0.713 with the drift), gamma -7.84;
+#   void (16.0-16.4 s, -70 N m): gamma -0.88.
+# With the drift and the torque fluctuation the true f is 0.70-1.11 against the controllers'
+# f_nominal = 1 (an uncertain gain of -30 % to +11 %); the largest input that holds the speed
+# (11.1 at the jam) is of the order of the paper's MAACI (7.3-10.3).
 
 name: paper
 description: >-

@@ -34,11 +34,12 @@ def test_forced_paper_preset_starts_and_logs_every_departure(probe):
     try:
         assert wait_for_text(proc, 'ready'), output(proc)
         text = output(proc)
-        for name in ('k3:', 'ineso_bandwidth_max:', 'adaptation_form:', 'observer_method:',
+        for name in ('k3:', 'lambda_max:', 'adaptation_form:', 'observer_method:',
                      'forced onto the hydraulic plant'):
             assert name in text, name
-        k3, k4_form, bw = _get(probe, 'k3', 'k4_form', 'ineso_bandwidth_max')
-        assert (k3.double_value, k4_form.string_value, bw.double_value) == (3.0, 'paper', 60.0)
+        k3, k4_form, lam, bw = _get(probe, 'k3', 'k4_form', 'lambda_max', 'ineso_bandwidth_max')
+        assert (k3.double_value, k4_form.string_value) == (3.0, 'paper')
+        assert (lam.double_value, bw.double_value) == (10.0, 0.0)     # 0 = automatic
     finally:
         assert stop(proc, signal.SIGINT) == 0
 

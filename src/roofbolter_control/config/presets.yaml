@@ -52,8 +52,8 @@ paper:
     k3: 3.0                  # Remark 1 / Theorem 1: 3 k1 (Section 4 prints 4; deviation)
     alpha1: -0.75
     alpha2: 0.5
-    lambda_max: null         # null: automatic (observers.ineso_bounds): 60 / w01 = 10 here
-    ineso_bandwidth_max: 60.0  # 1/s, bound of w01 lambda01 (deviation; null: automatic 1/h)
+    lambda_max: 10.0         # bound of lambda01 (deviation; null: automatic, 500 / w01 = 83)
+    ineso_bandwidth_max: null  # 1/s, bound of w_base lambda01; null: automatic (1/h = 500)
     ineso_error_scale: 1.0   # breakpoint |e2| = 1 of Eq. 17, in units of S (paper: 1)
     literal_ineso: false     # true: unbounded Eq. 17 (raises instead of NaN)
   leso:                      # SMC-INESO-LESO, ADRC, ASMC differentiator
@@ -99,13 +99,12 @@ hydraulic_rule:
   overrides:
     kd: 6.324555320336759    # 2 sqrt(kp): kd = 112 puts a pole at -112 sigma, past 2/h
     k4_form: consistent      # observer fed k4 f_hat u, consistent with Eq. 45
-    ineso_bandwidth_max: null  # automatic: e w01 sigma = 2200 rad/s (observers.ineso_bounds)
+    lambda_max: null         # automatic: e^3, bandwidth <= e w01 sigma (observers.ineso_bounds)
 
 # One line per parameter of preset 'paper' that is not the printed value (or not printed).
 paper_departures:
   k3: "3, Section 4 prints 4: Remark 1 and Theorem 1 need k3 = 3 k1"
-  lambda_max: "Eq. 17 capped: lambda01 <= ineso_bandwidth_max / w01 (printed: unbounded, infinite at e2 = 0)"
-  ineso_bandwidth_max: "60 1/s: the automatic 1/h = 500 1/s collapses at 0.1 % speed noise (MEAE 12.7, 92 % clipped)"
+  lambda_max: "Eq. 17 capped at lambda01 <= 10 (printed: unbounded, infinite at e2 = 0; the automatic 500 / w01 = 83 collapses at 0.1 % speed noise: MEAE 12.8, 92 % clipped)"
   literal_td: "Han's sgn(y') in Eq. 13 (the printed form runs away on a step up)"
   adaptation_form: "Eq. 44 with the Lyapunov sign, normalised (the printed sign drifts away from the true f)"
   literal_reaching: "|s|^a capped at 20 inside exp (identical below; the printed form overflows)"
@@ -117,7 +116,7 @@ paper_departures:
 hydraulic_departures:
   scaling: "time scaled by sigma = 0.5 w_h, speed by S = 0.1 speed_max, input by f_nominal of the design plant (h, h0 unscaled)"
   ineso_error_scale: "Eq. 17's breakpoint |e2| = 1 moved to 0.1 rad/s (S = 7.33 rad/s would keep lambda01 at its cap)"
-  ineso_bandwidth_max: "automatic e w01 sigma = 2200 rad/s; base lowered to 109 rad/s so lambda01 ranges over [e, e^3]"
+  lambda_max: "automatic e^3, observer bandwidth <= e w01 sigma = 2200 rad/s, base lowered to 109.6 rad/s so lambda01 ranges over [e, e^3]"
   kd: "2 sqrt(kp) = 6.32 (kd = 112 saturates the valve 100 % of the time)"
   k4_form: "observer fed k4 f_hat u, consistent with Eq. 45 (Eq. 16 feeds f_hat u and leaves (1 - k4) x4_hat uncompensated)"
   limits: "f_min, f_max, u, current and setpoint limits and dead-zone estimates from the design plant file"

@@ -10,8 +10,15 @@ Set-ups:
   gamma = -2 (t < 5) then -4, setpoint 0 -> 5 at 0.5 s -> 3 at 8 s, h = 2 ms, 12 s.
 * ``hydraulic``: preset ``hydraulic`` on HydraulicPlant with scenarios/default.yaml (20 s,
   noise 0.05 rad/s, seed 42), error e = x_d1 - x2 (true speed).
+* ``paper``: scenarios/paper.yaml (the reduced model Eq. 11 with f(t), gamma(t) from the rock
+  load, Table 1 setpoints, 20 s, no noise) through :func:`roofbolter_control.batch.
+  run_in_process`, preset ``paper``.
+
+Indices: :func:`roofbolter_analysis.scoring.compute_indices` (via ``simulate.
+performance_indices`` and ``batch.indices``), the one definition that scores bags.
 """
 
+import math
 import sys
 
 import numpy as np
@@ -124,7 +131,7 @@ def study_k3():
 
 
 def study_lambda_max():
-    """INESO bound lambda_max on the hydraulic plant (default: exp(k1) = e there)."""
+    """INESO bound lambda_max on the hydraulic plant (default e^3; base 2200 rad/s / lambda_max)."""
     rows = []
     for lam in (None, 7.389, 20.0, 100.0):
         r, m = run_hydraulic('smc_ineso', {'lambda_max': lam})
@@ -162,9 +169,9 @@ def study_pd_gains():
     for p in ({}, {'kd': 112.0}, {'w0_ileso': 25.0}):
         r, m = run_hydraulic('pd_ileso', p)
         rows.append(_row('hydraulic, %s' % (p or 'default (kd 6.32, w0 6)'), r, m))
-    for p in ({}, {'kd': 112.0}):
+    for p in ({}, {'kd': 2.0 * math.sqrt(10.0)}):
         r, m = run_reduced('pd_ileso', p)
-        rows.append(_row('reduced, %s' % (p or 'default'), r, m))
+        rows.append(_row('reduced, %s' % (p or 'default (kd 112, printed)'), r, m))
     return _HEAD, rows
 
 
@@ -249,6 +256,118 @@ def study_all_controllers():
     return _HEAD, rows
 
 
+#: Parameters that reproduce the defaults before issue 8 (INESO at its floor gain e with base
+#: w01 sigma and error scale S; observer fed f_hat u) with today's code.
+PREVIOUS_DEFAULTS = {'k4_form': 'paper', 'ineso_error_scale': 1.0, 'lambda_max': math.e,
+                     'ineso_bandwidth_max': 1e12}
+
+
+def _previous(name):
+    from roofbolter_control.controllers import controller_class
+    names = controller_class(name).param_names()
+    return {k: v for k, v in PREVIOUS_DEFAULTS.items() if k in names}
+
+
+def _gain_pct(r):
+    g = r['observer_gain']
+    p5, p50, p95 = np.percentile(g, [5, 50, 95])
+    return '%.2f / %.2f / %.2f' % (p5, p50, p95), '%.2f' % (p95 / p5)
+
+
+def _ineso_row(label, params):
+    r, m = run_hydraulic('smc_ineso', params)
+    if r is None:
+        return (label, 'failed', m, '', '', '')
+    pct, ratio = _gain_pct(r)
+    return (label, '%.3f' % m['MAAE'], '%.4f' % m['MEAE'], '%.3f' % float(np.mean(r['saturated'])),
+            pct, ratio)
+
+
+def study_ineso_adaptive():
+    """INESO gain lambda01 on the hydraulic plant: previous bound, new bound, sweeps."""
+    rows = [_ineso_row('previous default (floor e, base 810 rad/s, E = S)',
+                       PREVIOUS_DEFAULTS),
+            _ineso_row('previous bound, k4_form consistent',
+                       dict(PREVIOUS_DEFAULTS, k4_form='consistent')),
+            _ineso_row('new default (E = 0.1 rad/s, [e, e^3], <= 2200 rad/s)', None),
+            _ineso_row('new bound, k4_form paper', {'k4_form': 'paper'})]
+    S = 7.33
+    for E in (7.33, 1.0, 0.3, 0.03):
+        rows.append(_ineso_row('E = %g rad/s' % E, {'ineso_error_scale': E / S}))
+    for lam in (2 * math.e, 8 * math.e, 16 * math.e):
+        rows.append(_ineso_row('lambda_max = %.1f' % lam, {'lambda_max': lam}))
+    for wmax in (1000.0, 1500.0, 3000.0):
+        rows.append(_ineso_row('bandwidth_max = %g rad/s' % wmax,
+                               {'ineso_bandwidth_max': wmax}))
+    return ('case', 'MAAE', 'MEAE', 'saturated', 'lambda01 p5 / p50 / p95', 'p95 / p5'), rows
+
+
+def run_paper(name, params=None, noise=None):
+    """Run scenario ``paper`` (preset paper); returns (result, indices) or (None, error)."""
+    from roofbolter_control import batch
+
+    scn = default_scenario('paper')
+    if noise is not None:
+        scn = scn.replace(noise_std=noise)
+    try:
+        r = batch.run_in_process(name, scn, 'paper', params=params)
+    except (ObserverDivergenceError, OverflowError) as err:
+        return None, '%s: %s' % (type(err).__name__, err)
+    return r, batch.indices(r)
+
+
+def study_k4_form():
+    """Observer input f_hat u (Eq. 16) or k4 f_hat u (consistent with Eq. 45), k4 swept."""
+    rows = []
+    for form in ('paper', 'consistent'):
+        for k4 in (0.8, 0.9, 0.99):
+            p = {'k4_form': form, 'k4': k4}
+            r, m = run_hydraulic('smc_ineso', p)
+            late = slice(len(r['t']) // 8, None)
+            ratio = np.median(r['e4_hat'][late] / r['x4_hat'][late])
+            du = np.mean(np.abs(np.diff(r['u'][late])))
+            rp, mp = run_paper('smc_ineso', p)
+            dup = np.mean(np.abs(np.diff(rp['u'][late])))
+            rows.append(('%s, k4 = %g' % (form, k4), '%.4f' % m['MEAE'], '%.3f' % m['MAAE'],
+                         '%.3f' % ratio, '%.4f' % du, '%.4f' % mp['MEAE'], '%.4f' % dup))
+    return ('case', 'hydraulic MEAE', 'hydraulic MAAE', 'median e4_hat / x4_hat (t > 2.5 s)',
+            'hydraulic mean abs(du) (A)', 'paper MEAE', 'paper mean abs(du)'), rows
+
+
+def study_paper_lambda():
+    """Scenario paper: the INESO bound lambda_max (base w01 = 6) against speed noise."""
+    from roofbolter_control.noise import mean_setpoint
+
+    mean = mean_setpoint(default_scenario('paper'))
+    rows = []
+    for lam in (None, 500.0 / 18, 100.0 / 6, 10.0, 40.0 / 6):
+        cells = ['automatic 500 / w01 = 83.3' if lam is None else '%.3g' % lam]
+        for form in ('paper', 'consistent'):
+            for level in (0.0, 0.001, 0.01):
+                r, m = run_paper('smc_ineso', {'lambda_max': lam, 'k4_form': form},
+                                 level * mean)
+                cells.append('failed' if r is None else '%.4f / %.0f %%'
+                             % (m['MEAE'], 100 * float(np.mean(r['saturated']))))
+        rows.append(tuple(cells))
+    return ('lambda_max', 'paper form, noise 0', '0.1 %', '1 %', 'consistent, noise 0',
+            '0.1 %', '1 %'), rows
+
+
+def study_defaults():
+    """All nine on the default scenario: the eight indices, previous and new defaults."""
+    from roofbolter_control import batch
+
+    scn = default_scenario()
+    rows = []
+    for label, prev in (('previous', True), ('new', False)):
+        for name in CONTROLLERS:
+            m = batch.indices(batch.run_in_process(name, scn,
+                                                   params=_previous(name) if prev else None))
+            rows.append(('%s, %s' % (label, name),) + tuple(
+                '%.4f' % m[k] for k in batch.INDEX_KEYS) + ('%.1f %%' % (100 * m['clipped']),))
+    return ('case',) + batch.INDEX_KEYS + ('u clipped',), rows
+
+
 STUDIES = {
     'td_sign': study_td_sign,
     'ineso_bound': study_ineso_bound,
@@ -261,6 +380,10 @@ STUDIES = {
     'anti_windup': study_anti_windup,
     'reaching_bound': study_reaching_bound,
     'all_controllers': study_all_controllers,
+    'ineso_adaptive': study_ineso_adaptive,
+    'k4_form': study_k4_form,
+    'paper_lambda': study_paper_lambda,
+    'defaults': study_defaults,
 }
 
 

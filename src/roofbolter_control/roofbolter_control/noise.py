@@ -6,7 +6,7 @@
     noise_sweep ...   (the same, as a console script)
 
 A level is a fraction of the scenario's mean setpoint (time average over the run, rad/s;
-62.8 rad/s for ``default``, 4.64 for ``paper``): the speed noise std is ``level x mean
+62.8 rad/s for ``default``, 4.69 for ``paper``): the speed noise std is ``level x mean
 setpoint``, Gaussian, seeded (``--seed``, default the scenario's). Each run is
 :func:`roofbolter_control.batch.run_in_process` with the scenario's preset (``hydraulic`` for
 the drilling scenarios, ``paper`` for ``paper``) and the indices of

@@ -68,8 +68,8 @@ def test_literal_eq_44_wrecks_the_hydraulic_loop_while_the_default_does_not(defa
                for form in ('normalized', 'literal')}
     lit, dft = results['literal'], results['normalized']
     p = default_scenario.params
-    # measured over 10 s: literal f_hat hits both projection bounds, MEAE 6.1 rad/s;
-    # default f_hat stays within 7.2e6..7.9e6, MEAE 0.19 rad/s
+    # measured over 10 s: literal f_hat hits both projection bounds, MEAE 8.9 rad/s;
+    # default f_hat stays within 7.02e6..7.26e6, MEAE 0.085 rad/s
     assert np.nanmin(lit['f_hat']) == pytest.approx(p.f_min)
     assert np.nanmax(lit['f_hat']) == pytest.approx(p.f_max)
     assert 0.9 * p.f_nominal < np.min(dft['f_hat']) <= np.max(dft['f_hat']) < 1.2 * p.f_nominal

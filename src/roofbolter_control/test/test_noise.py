@@ -40,9 +40,9 @@ def test_paper_preset_does_not_collapse_at_a_tenth_of_a_percent_noise():
     noisy = scn.replace(noise_std=level)
     m = batch.indices(batch.run_in_process('smc_ineso', noisy, 'paper'))
     assert m['clipped'] <= 0.001 and m['MEAE'] < 0.1   # measured: 1 step of 10000, 0.0757
-    # the automatic bound 1/h = 500 1/s (lambda_max 83): the collapse the departure avoids
+    # the automatic bound 500 / w01 = 83: the collapse the departure lambda_max = 10 avoids
     bad = batch.indices(batch.run_in_process('smc_ineso', noisy, 'paper',
-                                             params={'ineso_bandwidth_max': None}))
+                                             params={'lambda_max': None}))
     assert bad['clipped'] > 0.5 and bad['MEAE'] > 100 * m['MEAE']
 
 

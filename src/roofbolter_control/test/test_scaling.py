@@ -31,12 +31,12 @@ def test_paper_preset_holds_the_papers_numbers():
     assert p['k4_form'] == 'paper'
     assert p['ineso_error_scale'] == 1.0
     # departures, each listed by name in presets.yaml: k3 = 3 k1 (Theorem 1), the INESO
-    # bandwidth bound 60 1/s (noise), Eq. 44's Lyapunov sign, ...
+    # bound lambda_max = 10 (noise), Eq. 44's Lyapunov sign, ...
     assert p['k3'] == 3.0
-    assert p['ineso_bandwidth_max'] == 60.0
+    assert (p['lambda_max'], p['ineso_bandwidth_max']) == (10.0, None)
     assert p['adaptation_form'] == 'normalized'
     names = [n for n, _ in preset_departures('paper')]
-    for key in ('k3', 'lambda_max', 'ineso_bandwidth_max', 'literal_td', 'adaptation_form',
+    for key in ('k3', 'lambda_max', 'literal_td', 'adaptation_form',
                 'literal_reaching', 'observer_method', 'anti_windup', 'gaps'):
         assert key in names, key
     for key, value in expected.items():
@@ -59,12 +59,12 @@ def test_hydraulic_rule_takes_its_scales_from_the_plant(plant_params):
     # one rule: only the scales and the plant-given limits differ from the paper preset
     assert changed <= {'sigma', 'speed_scale', 'f_nominal', 'f_min', 'f_max', 'u_min',
                        'u_max', 'i_max', 'delta_l_hat', 'delta_r_hat', 'setpoint_max',
-                       'ineso_error_scale', 'kd', 'k4_form', 'ineso_bandwidth_max'}
+                       'ineso_error_scale', 'kd', 'k4_form', 'lambda_max'}
     # the rule's overrides, each listed among the hydraulic preset's departures
-    assert (hyd['kd'], hyd['k4_form'], hyd['ineso_bandwidth_max']) == \
-        (pytest.approx(2.0 * math.sqrt(10.0)), 'consistent', None)
+    assert (hyd['kd'], hyd['k4_form'], hyd['lambda_max'], hyd['ineso_bandwidth_max']) == \
+        (pytest.approx(2.0 * math.sqrt(10.0)), 'consistent', None, None)
     names = [n for n, _ in preset_departures('hydraulic')]
-    for key in ('kd', 'k4_form', 'ineso_bandwidth_max', 'ineso_error_scale', 'scaling', 'k3'):
+    for key in ('kd', 'k4_form', 'lambda_max', 'ineso_error_scale', 'scaling', 'k3'):
         assert key in names, key
     # the INESO breakpoint is 0.1 rad/s (hydraulic_rule), in units of S
     assert hyd['ineso_error_scale'] * sc['speed_scale'] == pytest.approx(0.1)

@@ -131,7 +131,7 @@ def study_k3():
 
 
 def study_lambda_max():
-    """INESO bound lambda_max on the hydraulic plant (default e^3; base 2200 rad/s / lambda_max)."""
+    """INESO bound lambda_max on the hydraulic plant (default e^3; base 2200/lambda_max rad/s)."""
     rows = []
     for lam in (None, 7.389, 20.0, 100.0):
         r, m = run_hydraulic('smc_ineso', {'lambda_max': lam})

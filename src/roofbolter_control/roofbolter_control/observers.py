@@ -244,9 +244,11 @@ def ineso_bounds(w01, k1, k2, k3, sigma, h, substeps=1, method='implicit', lambd
       hydraulic plant: the semi-implicit step has no stability limit, its triple discrete pole
       is ``1 / (1 + w h)``, and this is the bandwidth the earlier constant-gain default ran at).
     * ``lambda_max``: automatic (None): ``max(bandwidth_max / (w01 sigma),
-      exp(3 k1))`` (83 in paper units; e^3 = 20.1 when the paper's base would leave no room
-      for the gain to vary), for k2 = 2 k1, k3 = 3 k1; for other k also at most ``margin``
-      times the continuous Hurwitz limit ``9^(k1 / (k3 - k1 - k2))`` of the frozen observer.
+      exp(3 k1))`` (83 in paper units, where preset paper sets 10; e^3 = 20.1 when the
+      paper's base would leave no room for the gain to vary). For k other than k2 = 2 k1,
+      k3 = 3 k1 the bound, automatic or given, is at most ``margin`` times the continuous
+      Hurwitz limit ``9^(k1 / (k3 - k1 - k2))`` of the frozen observer (7.2 for k3 = 4), and
+      never below ``exp(k1)``.
     * ``w_base = min(w01 sigma, bandwidth_max / lambda_max)``: the paper's base ``w01
       sigma`` unless that would put the largest gain past ``bandwidth_max``; then the base is
       lowered so the INESO keeps the dynamic range ``[exp(k1), lambda_max]`` (deviation,
@@ -260,12 +262,12 @@ def ineso_bounds(w01, k1, k2, k3, sigma, h, substeps=1, method='implicit', lambd
     if bandwidth_max is None:
         bandwidth_max = max(1.0 / hs, floor * w)
     if lambda_max is None:
-        lam = max(bandwidth_max / w, math.exp(INESO_MIN_EXPONENT_RANGE * k1))
-        if not (k2 == 2.0 * k1 and k3 == 3.0 * k1):
-            p = (k3 - k1 - k2) / k1
-            if p > 0.0:
-                lam = min(lam, margin * 9.0 ** (1.0 / p))
-        lambda_max = max(lam, floor)
+        lambda_max = max(bandwidth_max / w, math.exp(INESO_MIN_EXPONENT_RANGE * k1))
+    if not (k2 == 2.0 * k1 and k3 == 3.0 * k1):
+        p = (k3 - k1 - k2) / k1
+        if p > 0.0:
+            lambda_max = min(lambda_max, margin * 9.0 ** (1.0 / p))
+    lambda_max = max(lambda_max, floor)
     w_base = min(w, bandwidth_max / lambda_max)
     return w_base, float(lambda_max), float(bandwidth_max)
 
@@ -305,12 +307,13 @@ class ImprovedNESO(ExtendedStateObserver):
     the cap and stays continuous at |e2| = E). Bounds (:func:`ineso_bounds`): the observer
     bandwidth ``w_base lambda01`` never exceeds ``bandwidth_max`` (automatic: the explicit
     non-ringing limit 1/h at the observer's step, or the paper base's minimum-gain bandwidth
-    ``e w01 sigma`` if higher), lambda_max is at least ``exp(3 k1)``, and the base
-    ``w_base = min(w01 sigma, bandwidth_max / lambda_max)``. In paper units this is the
-    paper's base 6 and lambda_max = 83; on the hydraulic plant (sigma = 135 1/s) base
-    109 rad/s, lambda_max = e^3, bandwidth 298-2200 rad/s (previously the gain sat at its
-    floor e at every step). ``error_scale`` E (in units of S) is the error of Eq. 17's
-    breakpoint ``|e2| = 1``: 1 in the paper; the hydraulic rule sets 0.1 rad/s (DEVIATIONS.md).
+    ``e w01 sigma`` if higher), the automatic lambda_max is at least ``exp(3 k1)``, and the
+    base ``w_base = min(w01 sigma, bandwidth_max / lambda_max)``. In paper units this is the
+    paper's base 6 and lambda_max = 83 (preset paper sets 10: noise, DEVIATIONS.md 18); on the
+    hydraulic plant (sigma = 135 1/s) base 109.6 rad/s, lambda_max = e^3, bandwidth
+    298-2200 rad/s (previously the gain sat at its floor e at every step). ``error_scale`` E
+    (in units of S) is the error of Eq. 17's breakpoint ``|e2| = 1``: 1 in the paper; the
+    hydraulic rule sets 0.1 rad/s (DEVIATIONS.md).
     ``literal=True`` keeps the unbounded form with base ``w01 sigma``; it raises
     :class:`ObserverDivergenceError` instead of producing NaN.
     Reported gain: lambda01.

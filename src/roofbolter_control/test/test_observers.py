@@ -71,8 +71,10 @@ def test_default_lambda_bound_is_the_explicit_euler_limit_or_the_dynamic_range()
     # explicit bounds are kept; the base obeys the bandwidth bound
     assert ineso_bounds(6.0, 1.0, 2.0, 3.0, 135.0, 0.002, lambda_max=5.0,
                         bandwidth_max=1000.0) == pytest.approx((200.0, 5.0, 1000.0))
-    # k3 = 4: the frozen observer is Hurwitz only for lambda < 9
-    assert ineso_lambda_limit(6.0, 1.0, 2.0, 4.0, 1.0, 0.002) < 9.0
+    # k3 = 4: the frozen observer is Hurwitz only for lambda < 9: 0.8 of it, given or not
+    assert ineso_lambda_limit(6.0, 1.0, 2.0, 4.0, 1.0, 0.002) == pytest.approx(7.2)
+    assert ineso_bounds(6.0, 1.0, 2.0, 4.0, 1.0, 0.002, lambda_max=10.0)[1] == pytest.approx(7.2)
+    assert ineso_bounds(6.0, 1.0, 2.0, 4.0, 1.0, 0.002, lambda_max=5.0)[1] == 5.0
 
 
 def test_error_scale_moves_the_minimum_gain_breakpoint():

@@ -118,15 +118,7 @@ def format_rows(rows, fmt='markdown'):
 
 def with_plant_config(scenario, path):
     """Return ``scenario`` with its true plant read from the hydraulic file ``path``."""
-    from roofbolter_plant.scenario import REPLACEABLE
-
-    path = os.path.abspath(os.fspath(path))
-    if 'hydraulics' in REPLACEABLE:
-        return scenario.replace(hydraulics=path)
-    # until Scenario.replace takes 'hydraulics': rebuild from the scenario's own mapping
-    from roofbolter_plant.scenario import Scenario
-    data = dict(scenario._data, hydraulics=path)
-    return Scenario.from_dict(data, source=scenario.source, base_dir=scenario._base_dir)
+    return scenario.replace(hydraulics=os.path.abspath(os.fspath(path)))
 
 
 class BatchError(Exception):

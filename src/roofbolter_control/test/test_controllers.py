@@ -194,9 +194,10 @@ def test_set_params_is_bumpless(name, change):
     """
     reduced = pytest.importorskip('roofbolter_plant.reduced')
     runs = []
-    # k4_form 'paper': with the consistent default the SMC variants dither at period 2 in
-    # paper units (|du| = 0.023 per step, DEVIATIONS.md 15), which this step-difference
-    # criterion cannot tell from a bump; the consistent form's own transfer is tested below
+    # k4_form 'paper' (preset paper's own): in the consistent form smc_ineso_no_al dithers at
+    # period 2 on this loop (mean |du| = 0.028 per step, DEVIATIONS.md 15), which this
+    # step-difference criterion cannot tell from a bump; the consistent form's own transfer is
+    # tested below
     form = {'k4_form': 'paper'} if 'k4' in controller_class(name).param_names() else {}
     for apply in (False, True):
         c = paper(name, **form)

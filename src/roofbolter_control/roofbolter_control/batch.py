@@ -21,7 +21,8 @@ f_min, f_max, dead zone, limits) from ``--design-config`` and the plant simulate
 ``--plant-config``; both default to the scenario's hydraulic file. The preset in force and
 every departure of it from the paper's printed values is printed to stderr at start.
 ``--preset paper`` on a hydraulic-model scenario is refused (exit 2) unless ``--force``.
-Exit status 0, or 2 with one line ``batch: error: ...`` for bad input.
+Exit status 0; 1 when a run diverged (one line on stderr, its row NaN / null); 2 with one
+line ``batch: error: ...`` for bad input.
 """
 
 import argparse
@@ -190,6 +191,7 @@ def prepare(args):
 
 def main(argv=None):
     from roofbolter_control.controllers import ControllerError
+    from roofbolter_control.observers import ObserverDivergenceError
     from roofbolter_control.presets import preset_banner
     from roofbolter_control.presets import PresetError
 
@@ -199,14 +201,21 @@ def main(argv=None):
         for line in preset_banner(preset, force=args.force):
             print('batch: ' + line, file=sys.stderr)
         rows = {}
+        failed = 0
         for name in names:
-            rows[name] = indices(run_in_process(name, scenario, preset, design=design,
-                                                seed=args.seed))
+            try:
+                rows[name] = indices(run_in_process(name, scenario, preset, design=design,
+                                                    seed=args.seed))
+            except (ObserverDivergenceError, OverflowError) as err:
+                failed += 1
+                print('batch: error: %s diverged (%s: %s); its row is NaN'
+                      % (name, type(err).__name__, err), file=sys.stderr)
+                rows[name] = dict.fromkeys(INDEX_KEYS + ('clipped',), math.nan)
     except (BatchError, ControllerError, PresetError) as err:
         print('batch: error: %s' % err, file=sys.stderr)
         return 2
     sys.stdout.write(format_rows(rows, args.format))
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == '__main__':

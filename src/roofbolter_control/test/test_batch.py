@@ -134,3 +134,22 @@ def test_format_rows_rejects_an_unknown_format_and_writes_nan_as_null():
         batch.format_rows(rows, 'xml')
     assert batch.format_rows(rows, 'csv').splitlines()[1] == 'adrc,' + ','.join(
         ['1.0'] * 8 + ['nan'])
+
+
+def test_a_diverged_run_is_reported_and_exits_1(capsys, monkeypatch):
+    from roofbolter_control.observers import ObserverDivergenceError
+    real = batch.run_in_process
+
+    def run(name, *args, **kw):
+        if name == 'adrc':
+            raise ObserverDivergenceError('LinearESO state is not finite')
+        return real(name, *args, **kw)
+
+    monkeypatch.setattr(batch, 'run_in_process', run)
+    assert batch.main(['--scenario', 'step', '--controllers', 'adrc,pd_ileso',
+                       '--format', 'json']) == 1
+    out = capsys.readouterr()
+    data = json.loads(out.out)
+    assert set(data['adrc'].values()) == {None}
+    assert data['pd_ileso']['MEAE'] is not None
+    assert 'batch: error: adrc diverged (ObserverDivergenceError' in out.err

@@ -47,8 +47,11 @@ def run_in_process(name, scenario, preset='hydraulic', params=None, design=None,
 
     Keys: ``t`` (s), ``current`` (A, commanded), ``u`` (A, before dead-zone compensation),
     ``e`` (x_d1 - true speed, rad/s), ``saturated`` (bool), ``observer_gain`` (-), all per
-    step k = 0 .. total_steps - 1 (e at t_k, before step k is integrated), and
-    ``final_speed`` (rad/s, after the last step).
+    step k = 0 .. total_steps - 1 (e at t_k, before step k is integrated), ``final_speed``
+    (rad/s, after the last step), and ``last``: the same quantities (scalars) at step
+    N = total_steps, which the graph also runs (the plant publishes measurement N, the
+    controller answers it, nothing integrates it) and its bag holds, so :func:`indices`
+    scores steps 0..N as ``score`` does.
     """
     from roofbolter_control.controllers import make_controller
     from roofbolter_plant.session import PlantSession
@@ -73,19 +76,30 @@ def run_in_process(name, scenario, preset='hydraulic', params=None, design=None,
         out['observer_gain'][k] = comps['observer_gain']
         session.apply(current)
     out['final_speed'] = session.plant.speed
+    current = ctrl.update(session.setpoint, session.measured, scenario.period)
+    comps = ctrl.components
+    out['last'] = {'t': n * scenario.period, 'current': current, 'u': comps['u'],
+                   'e': comps['x_d1'] - session.plant.speed,
+                   'saturated': bool(comps['saturated']),
+                   'observer_gain': comps['observer_gain']}
     return out
 
 
 def indices(result):
     """Return the eight indices of a :func:`run_in_process` result and ``clipped``.
 
-    The indices are :func:`roofbolter_analysis.scoring.compute_indices` of (t, e, u), the
-    same function that scores bags; ``clipped`` is the fraction of steps with u clipped.
+    The indices are :func:`roofbolter_analysis.scoring.compute_indices` of (t, e, u) over
+    steps 0..N (with ``result['last']`` when present: the samples a lockstep bag holds), the
+    same function that scores bags; ``clipped`` is the fraction of those steps with u clipped.
     """
     from roofbolter_analysis.scoring import compute_indices
 
-    m = compute_indices(result['t'], result['e'], result['u'])
-    m['clipped'] = float(np.mean(result['saturated']))
+    cols = {k: np.asarray(result[k]) for k in ('t', 'e', 'u', 'saturated')}
+    last = result.get('last')
+    if last is not None:
+        cols = {k: np.append(v, last[k]) for k, v in cols.items()}
+    m = compute_indices(cols['t'], cols['e'], cols['u'])
+    m['clipped'] = float(np.mean(cols['saturated']))
     return m
 
 

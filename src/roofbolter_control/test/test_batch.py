@@ -32,10 +32,15 @@ def _write_plant(tmp_path, **changes):
 def test_indices_are_the_scorers_on_e_and_u(short):
     r = batch.run_in_process('smc_ineso', short)
     m = batch.indices(r)
-    expected = scoring.compute_indices(r['t'], r['e'], r['u'])
+    # steps 0..N: the N steps integrated and the answered last measurement, as a bag has them
+    last = r['last']
+    assert last['t'] == short.total_steps * short.period
+    expected = scoring.compute_indices(np.append(r['t'], last['t']),
+                                       np.append(r['e'], last['e']),
+                                       np.append(r['u'], last['u']))
     for key in batch.INDEX_KEYS:
         assert m[key] == expected[key]
-    assert m['clipped'] == float(np.mean(r['saturated']))
+    assert m['clipped'] == float(np.mean(np.append(r['saturated'], last['saturated'])))
     # u is the input before dead-zone compensation, not the current
     assert not np.array_equal(r['u'], r['current'])
 

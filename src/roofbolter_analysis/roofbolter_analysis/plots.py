@@ -22,6 +22,12 @@
 | fig08_errors.png                  | Figs. 8/12 | tracking error e = x_d1 - x2 (rad/s)         |
 | fig09_inputs.png                  | Figs. 9/13 | control input u (A) of every run             |
 | fig10_disturbance_estimates.png   | Fig. 10    | observers' x4_hat vs the true disturbance    |
+| fig10_speed_estimates.png         | Fig. 10    | each x2_hat vs its run's true speed (dashed) |
+| fig10_acceleration_estimates.png  | Fig. 10    | each x3_hat vs its run's true x3 (dashed)    |
+
+The last two are written when the series have ``x2_hat``, ``x3_hat`` and ``acceleration``
+(every scored bag has them); the RMS errors of the three estimates are
+:func:`roofbolter_analysis.compare.estimation_errors`.
 
 Figs. 11-13 are Figs. 7-9 for the second group of controllers: call `write_figures` with
 that group and another `prefix` (or directory).
@@ -97,4 +103,25 @@ def write_figures(runs_data, outdir, prefix=''):
         ] + [
             {'x': d['t'], 'y': d['x4_hat'], 'label': f'x4_hat {lab}'} for d, lab in observed
         ], 'Estimation of disturbances', 'gamma, x4_hat (rad/s^3)')
+    for hat, true, title, ylabel in (
+            ('x2_hat', 'x2', 'Estimation of the speed', 'x2, x2_hat (rad/s)'),
+            ('x3_hat', 'acceleration', 'Estimation of the acceleration',
+             'x3, x3_hat (rad/s^2)')):
+        with_hat = [(d, lab) for d, lab in zip(data, labels)
+                    if hat in d and true in d
+                    and np.any(np.isfinite(np.asarray(d[hat], dtype=float)))]
+        if not with_hat:
+            continue
+        # each run against its own truth (the trajectories differ between controllers):
+        # the truth dashed, the estimate solid, in the run's colour
+        name = 'speed' if hat == 'x2_hat' else 'acceleration'
+        symbol = 'x2' if hat == 'x2_hat' else 'x3'
+        lines = []
+        for i, (d, lab) in enumerate(with_hat):
+            color = png.PALETTE[(i + 1) % len(png.PALETTE)]
+            lines.append({'x': d['t'], 'y': d[true], 'label': f'{symbol} {lab} (true)',
+                          'color': color, 'width': 1, 'dash': (8, 5)})
+            lines.append({'x': d['t'], 'y': d[hat], 'label': f'{hat} {lab}',
+                          'color': color, 'width': 2})
+        chart('fig10_%s_estimates.png' % name, lines, title, ylabel)
     return paths

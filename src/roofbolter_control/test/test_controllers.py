@@ -13,6 +13,7 @@ from hypothesis import strategies as hst
 import pytest
 
 from roofbolter_control.controllers import COMPONENT_KEYS
+from roofbolter_control.controllers import controller_class
 from roofbolter_control.controllers import ControllerParameterError
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
@@ -197,8 +198,13 @@ def test_set_params_is_bumpless(name, change):
     """
     reduced = pytest.importorskip('roofbolter_plant.reduced')
     runs = []
+    # k4_form 'paper' (preset paper's own): in the consistent form smc_ineso_no_al dithers at
+    # period 2 on this loop (mean |du| = 0.028 per step, DEVIATIONS.md 15), which this
+    # step-difference criterion cannot tell from a bump; the consistent form's own transfer is
+    # tested below
+    form = {'k4_form': 'paper'} if 'k4' in controller_class(name).param_names() else {}
     for apply in (False, True):
-        c = paper(name)
+        c = paper(name, **form)
         plant = reduced.ReducedPlant(f=1.2, gamma=-2.0)
         us = []
         for k in range(3000):
@@ -213,6 +219,38 @@ def test_set_params_is_bumpless(name, change):
     assert jump <= abs(twin[2500] - twin[2499]) + 0.01 * abs(twin[2499])
     for key, value in change.items():
         assert c.params[key] == value
+
+
+def test_k4_change_keeps_the_consistent_observer_prediction():
+    # consistent form: the observer is fed k4 f_hat u; a new k4 shifts x4_hat so that the
+    # predicted rate k4 f_hat u + x4_hat (rad/s^3) is the same before and after
+    reduced = pytest.importorskip('roofbolter_plant.reduced')
+    c = paper('smc_ineso', k4_form='consistent')
+    plant = reduced.ReducedPlant(f=1.2, gamma=-2.0)
+    for k in range(400):
+        plant.step(c.update(2.0, plant.speed, 0.002), 0.002)
+    assert not c.saturated and c.u != 0.0
+    before = 0.8 * c.components['f_hat'] * c.u + c.observer.x4_hat
+    c.set_params(k4=0.6)
+    after = 0.6 * c.components['f_hat'] * c.u + c.observer.x4_hat
+    assert after == pytest.approx(before, rel=1e-12)
+    assert c.observer.x4_hat != pytest.approx(before - 0.8 * c.components['f_hat'] * c.u)
+    assert c.obs_gain == 0.6
+
+
+def test_k4_form_selects_the_input_the_observer_is_fed():
+    # one step from rest with the same inputs: the observers differ exactly by the input
+    # gain k4 (consistent) or 1 (paper) times f_hat u of the previous step
+    runs = {}
+    for form in ('consistent', 'paper'):
+        c = paper('smc_ineso', k4_form=form)
+        c.update(2.0, 0.0, 0.002)
+        u = c.u
+        c.update(2.0, 0.0, 0.002)
+        runs[form] = (u, c.obs_gain, c.observer.x3_hat)
+    assert runs['consistent'][1] == 0.8 and runs['paper'][1] == 1.0
+    assert runs['consistent'][0] == runs['paper'][0] != 0.0
+    assert runs['consistent'][2] != runs['paper'][2]
 
 
 def test_set_params_without_bumpless_transfer_would_jump():
@@ -304,7 +342,11 @@ def test_the_literal_ineso_failure_resets_the_core_and_holds_the_current_instead
 @pytest.mark.parametrize('name, change, reason', [
     ('smc_ineso', {'k1': 1e6}, 'k1 must be in [1, 100], got 1000000.0'),
     ('smc_ineso', {'sigma': 1e300}, 'sigma rejected: OverflowError'),
-    ('smc_ineso', {'lambda_max': 1e300, 'k3': 100.0}, 'rejected: OverflowError'),
+    # (with k3 = 100 the Hurwitz cap of observers.ineso_bounds takes lambda_max down to e)
+    ('smc_ineso', {'lambda_max': 1e300}, 'lambda_max rejected: OverflowError'),
+    ('smc_ineso', {'ineso_bandwidth_max': 1e300}, 'ineso_bandwidth_max rejected: OverflowError'),
+    ('smc_ineso', {'ineso_error_scale': 1e-320}, 'ineso_error_scale rejected: they give a '
+                                                 'non-finite'),
     ('smc_ineso', {'k4': 0.5, 'w01': 0.5}, 'w01 must be > 1'),
     ('adrc', {'k31': 1e300, 'sigma': 1e10}, 'rejected'),
     ('smc_ineso', {'observer_substeps': 10 ** 9}, 'observer_substeps must be an integer in'),

@@ -114,8 +114,8 @@ class PlantNode(Node):
         self.epoch = time.time_ns()
         p = self._declare(
             'scenario', 'default',
-            _describe('Scenario: a packaged name (default, realistic, step) or a YAML path.',
-                      read_only=True))
+            _describe('Scenario: a packaged name (default, realistic, step, paper) or a YAML '
+                      'path.', read_only=True))
         self.mode = self._declare(
             'mode', 'lockstep',
             _describe("Simulation mode: 'lockstep' (simulated time, steps on each command) "
@@ -124,6 +124,14 @@ class PlantNode(Node):
             'seed', -1,
             _describe('Seed of the measurement noise; -1 keeps the scenario seed (count).',
                       read_only=True, low=-1, high=2**31 - 1, integer=True))
+        noise_std = self._declare(
+            'noise_std', -1.0,
+            _describe("Std of the measurement noise (rad/s, the scenario's units); -1 keeps "
+                      "the scenario's.", read_only=True, low=-1.0, high=1.0e6))
+        duration = self._declare(
+            'duration', -1.0,
+            _describe('Length of the run (s), a whole number of periods; -1 keeps the '
+                      "scenario's.", read_only=True, low=-1.0, high=1.0e6))
         self.min_subscribers = self._declare(
             'min_subscribers', 1,
             _describe('Subscribers of the measurement to wait for before stepping (count); '
@@ -152,6 +160,10 @@ class PlantNode(Node):
             raise ParameterError('mode: must be one of %s, got %r' % (MODES, self.mode),
                                  field='mode')
         self.scenario = Scenario.load(p)
+        if noise_std != -1.0 or duration != -1.0:   # -1: keep the scenario's value
+            self.scenario = self.scenario.replace(
+                noise_std=None if noise_std == -1.0 else noise_std,
+                duration=None if duration == -1.0 else duration)
         self.session = PlantSession(self.scenario, seed=None if seed < 0 else seed)
         self.h = self.scenario.period
         self.lockstep = self.mode == 'lockstep'

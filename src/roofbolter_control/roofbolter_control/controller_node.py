@@ -49,6 +49,7 @@ from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
+from roofbolter_plant import flow
 from roofbolter_plant import ros_common
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.hydraulics import load_params
@@ -120,8 +121,9 @@ def _core_value(name, value):
 class ControllerNode(Node):
     """The controller node; see the module docstring."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, stop=None, **kwargs):
         super().__init__('controller', **kwargs)
+        self._stop = stop if stop is not None else ros_common.StopFlag()
         ro = ParameterDescriptor
         algorithm = self._declare(
             'algorithm', 'smc_ineso',
@@ -164,6 +166,10 @@ class ControllerNode(Node):
                                rc.latched_qos())
         self._last_cmd = None
         self._state = ControllerState(algorithm=algorithm)
+        # lockstep flow control of the controller's own per-step writers (see _hold)
+        self._lockstep = False
+        self._flow = flow.AckGate([self.pub_cmd, self.pub_state])
+        self._stall_logged = False
         changed = sorted(k for k in defaults if values[k] != defaults[k])
         self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
             algorithm, preset, self.h, '; set at start: ' + ', '.join(
@@ -216,6 +222,29 @@ class ControllerNode(Node):
 
     def _on_status(self, msg):
         self.stepper.plant_status(msg.epoch, msg.period)
+        self._lockstep = msg.mode == 'lockstep'
+
+    def _hold(self, step):
+        """
+        Lockstep flow control: every ``flow.FLOW_EVERY`` steps, wait for the acknowledgements.
+
+        The plant gates its own writers (``roofbolter_plant.flow``); this covers the two the
+        controller publishes per step (command and state, reliable keep_last(1000)), so a
+        recorder that falls behind holds the loop instead of losing samples. The wait blocks
+        this callback (the plant waits for the command meanwhile) and ends on acknowledgement
+        or on SIGINT/SIGTERM; a stall of ``flow.STALL_LOG`` s is logged once.
+        """
+        if not (self._lockstep and self._flow.due(step)):
+            return
+        start = time.monotonic()
+        while not self._flow.acked(flow.FIRST_WAIT):
+            if self._stop or not rclpy.ok():
+                return
+            if not self._stall_logged and time.monotonic() - start >= flow.STALL_LOG:
+                self._stall_logged = True
+                self.get_logger().warning(
+                    'a subscriber of %s has not acknowledged for %.1f s: holding step %d '
+                    '(logged once)' % (self._flow.pending, time.monotonic() - start, step))
 
     def _on_setpoint(self, msg):
         self.stepper.setpoint(msg.step, msg.speed, msg.source)
@@ -243,15 +272,17 @@ class ControllerNode(Node):
         state.saturated = bool(comps['saturated'])
         state.compute_time = elapsed
         self.pub_state.publish(state)
+        self._hold(msg.step)
 
 
 def main(args=None):
     stop = ros_common.install_stop_handlers()
+    flow.use_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         try:
-            node = ControllerNode()
+            node = ControllerNode(stop=stop)
         except (ControllerError, ParameterError, PresetError, ValueError) as exc:
             print('controller_node: error: %s' % str(exc).replace('\n', ' '), file=sys.stderr)
             return 2
@@ -261,6 +292,10 @@ def main(args=None):
     finally:
         if node is not None:
             print('controller_node: counters: %s' % node.counters, file=sys.stderr)
+            if node._flow.waits:
+                print('controller_node: flow control: %d waits (every %d steps), %.2f s in '
+                      'total' % (node._flow.waits, node._flow.every, node._flow.waited),
+                      file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -81,7 +81,8 @@ def test_the_plant_waits_for_a_stopped_recorder_and_nothing_is_lost(tmp_path):
     log = plant_log.read_text()
     assert 'flow control: %d waits' % (n // flow.FLOW_EVERY) in log
     # the controller gates its own writers (command, state) the same way
-    assert 'flow control: %d waits' % (n // flow.FLOW_EVERY) in (out / 'controller.log').read_text()
+    controller_log = (out / 'controller.log').read_text()
+    assert 'flow control: %d waits' % (n // flow.FLOW_EVERY) in controller_log
 
 
 def test_default_scenario_under_two_busy_loops_loses_nothing_three_times(tmp_path):

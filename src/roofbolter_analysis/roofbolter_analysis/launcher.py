@@ -347,13 +347,15 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     bag_path = os.path.join(run_dir, 'bag')
     mode = 'realtime' if realtime else 'lockstep'
     plant_args = ['--ros-args', '-p', 'scenario:=%s' % (scen.source or scenario),
-                  '-p', 'mode:=%s' % mode, '-p', 'min_subscribers:=2']
+                  '-p', 'mode:=%s' % mode, '-p', 'min_subscribers:=2',
+                  '-p', 'min_recorders:=1']
     if seed is not None:
         plant_args += ['-p', 'seed:=%d' % seed]
     # the controller's step size is the scenario's: one source for h
     gains = dict(typed, h=float(scen.period))
+    # min_subscribers: the plant and controller writers wait until the recorder matched them
     ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
-                 '-p', 'plant_config:=%s' % scen.hydraulics]
+                 '-p', 'plant_config:=%s' % scen.hydraulics, '-p', 'min_subscribers:=1']
     for name, value in gains.items():
         ctrl_args += ['-p', '%s:=%s' % (name, _ros_arg(name, value))]
     from roofbolter_analysis.compare import write_parameters

@@ -139,6 +139,14 @@ class ControllerNode(Node):
             ro(description='Hydraulic parameter YAML the gains are scaled from (nominal gain '
                            'f, ranges, dead zone); empty = the packaged default.',
                read_only=True))
+        self.min_subscribers = self._declare(
+            'min_subscribers', 0,
+            ro(description='Subscribers besides the plant (e.g. a recorder) that the command '
+                           'and state writers must have matched before the first measurement '
+                           'of a plant session is answered (count); the launcher sets 1, so '
+                           'its bag holds every command and state from step 0.',
+               read_only=True,
+               integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
         self.plant = load_params(plant_config or None)
         defaults = make_controller(algorithm, preset=preset, plant=self.plant).params
         # every value given at start, validated together by the core and built into it
@@ -170,6 +178,10 @@ class ControllerNode(Node):
         self._lockstep = False
         self._flow = flow.AckGate([self.pub_cmd, self.pub_state])
         self._stall_logged = False
+        # a measurement held until the writers matched their subscribers (min_subscribers)
+        self._matched = self.min_subscribers == 0
+        self._deferred = None
+        self._match_timer = None if self._matched else self.create_timer(0.01, self._on_match)
         changed = sorted(k for k in defaults if values[k] != defaults[k])
         self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
             algorithm, preset, self.h, '; set at start: ' + ', '.join(
@@ -249,7 +261,27 @@ class ControllerNode(Node):
     def _on_setpoint(self, msg):
         self.stepper.setpoint(msg.step, msg.speed, msg.source)
 
+    def _writers_matched(self):
+        n = self.min_subscribers
+        return (self.pub_state.get_subscription_count() >= n
+                and self.pub_cmd.get_subscription_count() >= n + 1)     # + the plant
+
+    def _on_match(self):
+        if self._deferred is None or not self._writers_matched():
+            return
+        self._matched = True
+        self._match_timer.cancel()
+        msg, self._deferred = self._deferred, None
+        self._on_measurement(msg)
+
     def _on_measurement(self, msg):
+        if not self._matched:
+            if self._writers_matched():
+                self._matched = True
+                self._match_timer.cancel()
+            else:
+                self._deferred = msg                   # answered once the writers matched
+                return
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec   # ns
         t0 = time.perf_counter()
         answer = self.stepper.measurement(msg.epoch, msg.step, stamp, msg.speed)

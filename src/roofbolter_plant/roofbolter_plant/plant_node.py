@@ -129,6 +129,12 @@ class PlantNode(Node):
             _describe('Subscribers of the measurement to wait for before stepping (count); '
                       'the launcher sets 2 (controller and recorder).',
                       low=0, high=100, integer=True))
+        self.min_recorders = self._declare(
+            'min_recorders', 0,
+            _describe('Subscribers that the truth writer (and, in lockstep, the /clock '
+                      'writer) must have matched before stepping (count); the launcher sets '
+                      '1 (its recorder), so the bag holds every step from 0.',
+                      low=0, high=100, integer=True))
         self.start_delay = self._declare(
             'start_delay', 0.5,
             _describe('Wall time to wait after the subscribers matched, before step 0 (s).',
@@ -219,6 +225,8 @@ class PlantNode(Node):
                 self.resend_after = param.value
             elif param.name == 'min_subscribers':
                 self.min_subscribers = param.value
+            elif param.name == 'min_recorders':
+                self.min_recorders = param.value
             elif param.name == 'exit_delay':
                 self.exit_delay = param.value
         return SetParametersResult(successful=True)
@@ -228,7 +236,12 @@ class PlantNode(Node):
     def _supervise(self):
         now = time.monotonic()
         if self.state == PlantStatus.STATE_WAITING:
+            # matched on the writers' side: what a writer has not matched it does not send
+            others = self.min_recorders
             ready = (self.pub_meas.get_subscription_count() >= self.min_subscribers
+                     and self.pub_truth.get_subscription_count() >= others
+                     and (self.pub_clock is None
+                          or self.pub_clock.get_subscription_count() >= others)
                      and self.count_publishers(ros_common.COMMAND_TOPIC) >= 1)
             if not ready:
                 self._matched_at = None

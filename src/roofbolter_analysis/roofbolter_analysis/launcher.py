@@ -407,16 +407,12 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     gains = dict(typed, h=float(scen.period))
     # min_subscribers: the plant and controller writers wait until the recorder matched them
     ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
-<<<<<<< HEAD
-                 '-p', 'plant_model:=%s' % scen.model]
+                 '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1']
     if force:
         ctrl_args += ['-p', 'force_preset:=true']
     design = design_config or scen.hydraulics
     if design:
         ctrl_args += ['-p', 'design_config:=%s' % os.path.abspath(design)]
-=======
-                 '-p', 'plant_config:=%s' % scen.hydraulics, '-p', 'min_subscribers:=1']
->>>>>>> main
     for name, value in gains.items():
         ctrl_args += ['-p', '%s:=%s' % (name, _ros_arg(name, value))]
     from roofbolter_analysis.compare import write_parameters

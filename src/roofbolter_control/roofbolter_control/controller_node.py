@@ -246,7 +246,9 @@ class ControllerNode(Node):
         this callback (the plant waits for the command meanwhile) and ends on acknowledgement
         or on SIGINT/SIGTERM; a stall of ``flow.STALL_LOG`` s is logged once.
         """
-        if not (self._lockstep and self._flow.due(step)):
+        # the step before the plant's own wait (flow.AckGate.due(step + 1)): both hold at
+        # once, so the plant, holding its step, does not resend a measurement meanwhile
+        if not (self._lockstep and self._flow.due(step + 1)):
             return
         start = time.monotonic()
         while not self._flow.acked(flow.FIRST_WAIT):

@@ -340,7 +340,10 @@ def test_a_restarted_plant_is_answered_by_the_running_controller(probe, mode):
         meas = probe.collect(RotationMeasurement, ros_common.MEASUREMENT_TOPIC, data)
         truth = probe.collect(PlantTruth, ros_common.TRUTH_TOPIC, data)
         first_run = 3000
-        assert probe.spin_until(lambda: meas and meas[-1].step >= first_run, timeout=120), \
+        # both subscriptions past first_run: on a loaded machine the truth one may match
+        # seconds after the measurement one (which alone lets the plant start)
+        assert probe.spin_until(lambda: meas and meas[-1].step >= first_run and truth
+                                and truth[-1].step >= first_run, timeout=120), \
             output(plant) + output(ctrl)
         old_epoch = meas[-1].epoch
         assert any(t.current != 0.0 for t in truth)     # the controller drove the valve

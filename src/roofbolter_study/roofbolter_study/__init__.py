@@ -1,0 +1,21 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""roofbolter_study: Monte Carlo studies of the nine controllers (no ROS).
+
+Modules: `run` (one run: the sampled plant, the controller designed on the nominal plant, the
+scalar reference loop), `spec` (study specs and sampling), `study` (the `study` command, the
+Dask runner, CSV/JSON output), `cache` (finished runs by key), `engine` (the fast engine),
+`tune`, `margins` and `report`.
+"""

@@ -1,0 +1,449 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+One closed-loop run of a study: a sampled plant, a controller designed on the nominal one.
+
+A :class:`Run` describes the run completely (controller, scenario, plant multipliers, input
+delay, noise, seed, gains); :func:`prepare` builds what it needs and :func:`run_one` is the
+scalar reference loop (the code every faster engine is pinned to).
+
+The true/design split
+---------------------
+The controller is built by ``make_controller(name, gains, preset, plant=<nominal params>)``:
+its scales, gain bounds and dead-zone estimates come from the scenario's *nominal* hydraulic
+parameters.  The plant simulates the *sampled* one: the scenario rebuilt with the plant
+factors applied (:func:`true_scenario`).  Factor -> what it multiplies (1.0 = nominal):
+
+* ``inertia``          ``J_t`` (kg m^2)
+* ``bulk_modulus``     ``beta`` (Pa)
+* ``rock_torque``      the rock load torque T_t (N m): ``load_model`` T_0, c_f and c_p, every
+  event's torque and a given ``initial.load_torque``, so T_t(t) scales exactly
+* ``supply_pressure``  ``P_s`` (Pa), the relief setting
+* ``pump_flow``        ``x_vmax`` (m), the full-open spool displacement, which is sized to the
+  pump flow (115 L/min at 8 MPa, ``config/hydraulics.yaml``); the plant has no separate pump
+  model, so this is the largest flow the circuit delivers.  Above 1 the current limit i_max
+  binds first on the positive side (k_v (i_max - delta_r) = x_vmax nominally).
+* ``dead_zone``        both boundaries ``delta_l`` and ``delta_r`` (A)
+* ``valve_gain``       ``k_v`` (m/A)
+
+Loop (lockstep, as ``roofbolter_control.batch.run_in_process``)
+---------------------------------------------------------------
+At step k (t_k = k h): ``i_k = controller.update(setpoint_k, y_k, h)``; the valve receives
+the command of step ``k - delay_steps`` (a FIFO; the first ``delay_steps`` steps get
+``SAFE_CURRENT`` = 0 A, spool centred: no command has arrived yet); the session validates it
+and integrates ``[t_k, t_(k+1)]``.  ``e_k = x_d1,k - x2(t_k)`` (true speed) and ``u_k``
+(A, before dead-zone compensation) are scored by
+:func:`roofbolter_analysis.scoring.compute_indices`, exactly as a recorded bag is.
+
+A run *diverges* when ``e_k`` is not finite or ``|e_k| > 10 speed_max`` at some step, or the
+plant's arithmetic fails (overflow, non-finite state): the loop stops there, the eight
+indices are ``inf`` and ``clipped`` is the fraction of the steps run.
+"""
+
+import collections
+import dataclasses
+import functools
+import hashlib
+import json
+import math
+import os
+import time
+from typing import Optional
+
+import numpy as np
+from roofbolter_analysis.scoring import compute_indices
+from roofbolter_analysis.scoring import INDICES
+from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.controllers import make_controller
+from roofbolter_plant import _yamlio
+from roofbolter_plant.errors import ScenarioError
+from roofbolter_plant.scenario import Scenario
+from roofbolter_plant.session import PlantSession
+from roofbolter_plant.session import SAFE_CURRENT
+
+PLANT_FACTORS = ('inertia', 'bulk_modulus', 'rock_torque', 'supply_pressure', 'pump_flow',
+                 'dead_zone', 'valve_gain')
+"""Multipliers on the nominal plant (dimensionless, 1.0 = nominal); see the module doc."""
+
+_PARAMS_OF_FACTOR = {
+    'inertia': ('J_t',),
+    'bulk_modulus': ('beta',),
+    'supply_pressure': ('P_s',),
+    'pump_flow': ('x_vmax',),
+    'dead_zone': ('delta_l', 'delta_r'),
+    'valve_gain': ('k_v',),
+}
+
+ROW_KEYS = (('controller', 'scenario', 'index', 'seed') + PLANT_FACTORS
+            + ('delay_steps', 'noise_std') + INDICES + ('clipped', 'diverged', 'wall_time'))
+"""Keys of a result row, in order (see :func:`make_row`)."""
+
+DIVERGENCE_FACTOR = 10.0
+"""A run diverges when |e| exceeds this many times the plant's speed_max (dimensionless)."""
+
+
+class RunError(ValueError):
+    """A run description is invalid; the message starts with the field."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """
+    Full description of one closed-loop run (hashable, picklable, JSON-able).
+
+    Parameters
+    ----------
+    controller : str
+        A name of ``roofbolter_control.controllers.CONTROLLERS``.
+    scenario : str
+        A packaged scenario name ('default', 'step', ...) or a scenario YAML path.
+    index : int
+        Run index within the study (>= 0).
+    seed : int
+        Measurement-noise seed of this run (>= 0), from the study's SeedSequence.
+    factors : tuple of (str, float)
+        ``(name, multiplier)`` of :data:`PLANT_FACTORS` (dimensionless, > 0); missing ones
+        are 1.0.  Stored sorted by name, duplicates rejected.
+    delay_steps : int
+        Extra input delay of the valve command (control steps of h, >= 0).
+    noise_std : float or None
+        Measurement noise std (rad/s, >= 0); None keeps the scenario's.
+    gains : tuple of (str, value)
+        Controller parameter overrides (a tuned preset), stored sorted by name.
+    preset : str
+        Controller preset, 'hydraulic' or 'paper'.
+    """
+
+    controller: str
+    scenario: str
+    index: int
+    seed: int
+    factors: tuple = ()
+    delay_steps: int = 0
+    noise_std: Optional[float] = None
+    gains: tuple = ()
+    preset: str = 'hydraulic'
+
+    def __post_init__(self):
+        if self.controller not in CONTROLLERS:
+            raise RunError('controller: unknown %r; valid: %s'
+                           % (self.controller, ', '.join(CONTROLLERS)))
+        if not isinstance(self.scenario, str) or not self.scenario:
+            raise RunError('scenario: must be a non-empty string, got %r' % (self.scenario,))
+        for name in ('index', 'seed', 'delay_steps'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+                    or value < 0:
+                raise RunError('%s: must be an integer >= 0, got %r' % (name, value))
+            object.__setattr__(self, name, int(value))
+        factors = {}
+        for item in self.factors:
+            try:
+                name, value = item
+            except (TypeError, ValueError):
+                raise RunError('factors: items must be (name, multiplier), got %r' % (item,))
+            if name not in PLANT_FACTORS:
+                raise RunError('factors.%s: unknown plant factor; valid: %s'
+                               % (name, ', '.join(PLANT_FACTORS)))
+            if name in factors:
+                raise RunError('factors.%s: given twice' % name)
+            factors[name] = _positive(value, 'factors.' + name)
+        object.__setattr__(self, 'factors', tuple(sorted(factors.items())))
+        if self.noise_std is not None:
+            value = _number(self.noise_std, 'noise_std')
+            if value < 0.0:
+                raise RunError('noise_std: must be >= 0 rad/s, got %r' % value)
+            object.__setattr__(self, 'noise_std', value)
+        gains = {}
+        for item in self.gains:
+            try:
+                name, value = item
+            except (TypeError, ValueError):
+                raise RunError('gains: items must be (name, value), got %r' % (item,))
+            if not isinstance(name, str) or name in gains:
+                raise RunError('gains.%s: not a name or given twice' % (name,))
+            if not isinstance(value, (bool, str)):
+                value = _number(value, 'gains.' + name)
+            gains[name] = value
+        object.__setattr__(self, 'gains', tuple(sorted(gains.items())))
+        if self.preset not in ('hydraulic', 'paper'):
+            raise RunError("preset: must be 'hydraulic' or 'paper', got %r" % (self.preset,))
+
+    def factor(self, name: str) -> float:
+        """Multiplier of plant factor ``name`` (dimensionless; 1.0 when not given)."""
+        if name not in PLANT_FACTORS:
+            raise KeyError(name)
+        return dict(self.factors).get(name, 1.0)
+
+    def describe(self) -> dict:
+        """The run as a JSON-able dict (factors and gains as [name, value] lists)."""
+        d = dataclasses.asdict(self)
+        d['factors'] = [list(f) for f in self.factors]
+        d['gains'] = [list(g) for g in self.gains]
+        return d
+
+    def key(self) -> str:
+        """
+        Cache key: sha256 (hex) of the full description and of what decides its result.
+
+        That is the run's fields, the scenario and hydraulics files' contents and
+        :func:`code_version` (the plant, controller, scoring and run/engine sources).
+        """
+        nominal = _nominal(self.scenario)
+        text = json.dumps({'run': self.describe(), 'code': code_version(),
+                           'scenario_file': _file_hash(nominal.source),
+                           'hydraulics_file': _file_hash(nominal.hydraulics)},
+                          sort_keys=True, allow_nan=False)
+        return hashlib.sha256(text.encode('utf-8')).hexdigest()
+
+
+def _number(value, field):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise RunError('%s: must be a number, got %r' % (field, value))
+    value = float(value)
+    if not math.isfinite(value):
+        raise RunError('%s: must be finite, got %r' % (field, value))
+    return value
+
+
+def _positive(value, field):
+    value = _number(value, field)
+    if not value > 0.0:
+        raise RunError('%s: must be > 0, got %r' % (field, value))
+    return value
+
+
+# ---------------------------------------------------------------------------------------------
+# what the result depends on
+
+def _file_hash(path):
+    with open(path, 'rb') as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """
+    Hash (hex, 16 digits) of the sources a run's result depends on.
+
+    Every ``.py`` file of roofbolter_plant and roofbolter_control, the presets file,
+    roofbolter_analysis/scoring.py and this package's ``run.py`` and ``engine.py``: a change
+    to any of them invalidates cached runs.
+    """
+    import roofbolter_analysis.scoring
+    import roofbolter_control
+    import roofbolter_plant
+    from roofbolter_control.presets import presets_path
+
+    files = []
+    for package in (roofbolter_plant, roofbolter_control):
+        folder = os.path.dirname(os.path.abspath(package.__file__))
+        for name in sorted(os.listdir(folder)):
+            if name.endswith('.py'):
+                files.append((package.__name__ + '/' + name, os.path.join(folder, name)))
+    files.append(('roofbolter_control/presets.yaml', presets_path()))
+    files.append(('roofbolter_analysis/scoring.py',
+                  os.path.abspath(roofbolter_analysis.scoring.__file__)))
+    here = os.path.dirname(os.path.abspath(__file__))
+    for name in ('run.py', 'engine.py'):
+        path = os.path.join(here, name)
+        if os.path.exists(path):
+            files.append(('roofbolter_study/' + name, path))
+    digest = hashlib.sha256()
+    for label, path in files:
+        digest.update(label.encode('utf-8') + b'\0' + _file_hash(path).encode('ascii') + b'\0')
+    return digest.hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------------------------
+# the true (sampled) scenario
+
+@functools.lru_cache(maxsize=32)
+def _nominal(name):
+    try:
+        return Scenario.load(name)
+    except ScenarioError as err:
+        raise RunError('scenario: %s' % err) from None
+
+
+@functools.lru_cache(maxsize=32)
+def _raw(source):
+    return _yamlio.load_yaml(source, ScenarioError)
+
+
+def nominal_scenario(name: str) -> Scenario:
+    """The scenario ``name`` as packaged or written (cached): the design plant's scenario."""
+    return _nominal(name)
+
+
+def true_scenario(name: str, factors=(), noise_std: Optional[float] = None) -> Scenario:
+    """
+    Scenario ``name`` with the plant factors applied and optionally another noise std.
+
+    Parameters
+    ----------
+    name : str
+        Packaged scenario name or YAML path.
+    factors : iterable of (str, float)
+        ``(plant factor, multiplier)``; see the module doc for what each multiplies.
+    noise_std : float or None
+        Measurement noise std (rad/s); None keeps the scenario's.
+
+    Returns
+    -------
+    Scenario
+        Built through ``Scenario.from_dict``, so every value is validated again.
+
+    Raises
+    ------
+    RunError
+        The modified scenario is invalid (e.g. P_s scaled below p_nominal), naming the field.
+    """
+    nominal = _nominal(name)
+    factors = dict(factors)
+    if not factors and noise_std is None:
+        return nominal
+    data = json.loads(json.dumps(_raw(nominal.source)))   # deep copy of plain YAML data
+    params = nominal.params
+    overrides = dict(data.get('hydraulics_overrides') or {})
+    for factor, fields in _PARAMS_OF_FACTOR.items():
+        if factor in factors:
+            for field in fields:
+                overrides[field] = getattr(params, field) * factors[factor]
+    if overrides:
+        data['hydraulics_overrides'] = overrides
+    rock = factors.get('rock_torque', 1.0)
+    if rock != 1.0:
+        model = data['load_model']
+        for key in ('base_torque', 'strength_coefficient', 'pressure_coefficient'):
+            model[key] = model[key] * rock
+        for event in data.get('events') or []:
+            if 'torque' in event:
+                event['torque'] = event['torque'] * rock
+        initial = data.get('initial') or {}
+        if initial.get('load_torque') is not None:
+            initial['load_torque'] = initial['load_torque'] * rock
+    if noise_std is not None:
+        data['noise_std'] = float(noise_std)
+    try:
+        return Scenario.from_dict(data, source=nominal.source)
+    except ScenarioError as err:
+        raise RunError('factors: the sampled plant is invalid: %s' % err) from None
+
+
+# ---------------------------------------------------------------------------------------------
+# prepare and run
+
+@dataclasses.dataclass
+class Prepared:
+    """
+    What a run needs, shared by :func:`run_one` and the fast engine.
+
+    ``run``; ``scenario`` the true (sampled) Scenario the plant simulates; ``design`` the
+    nominal HydraulicParams the controller was designed on; ``controller`` the controller
+    (fresh state); ``delay`` the FIFO of valve commands (A), ``delay_steps`` entries of
+    ``SAFE_CURRENT``; ``limit`` the divergence bound on |e| (rad/s).
+    """
+
+    run: Run
+    scenario: Scenario
+    design: object
+    controller: object
+    delay: collections.deque
+    limit: float
+
+
+def prepare(run: Run) -> Prepared:
+    """Build the true scenario, the controller designed on the nominal plant and the delay."""
+    if not isinstance(run, Run):
+        raise TypeError('prepare: expected a Run, got %s' % type(run).__name__)
+    nominal = _nominal(run.scenario)
+    scenario = true_scenario(run.scenario, run.factors, run.noise_std)
+    try:
+        controller = make_controller(run.controller, params=dict(run.gains) or None,
+                                     preset=run.preset, plant=nominal.params)
+    except ValueError as err:
+        raise RunError('gains: %s' % err) from None
+    delay = collections.deque([SAFE_CURRENT] * run.delay_steps)
+    return Prepared(run=run, scenario=scenario, design=nominal.params, controller=controller,
+                    delay=delay, limit=DIVERGENCE_FACTOR * scenario.params.speed_max)
+
+
+def make_row(run: Run, scenario: Scenario, indices: dict, clipped: float, diverged: bool,
+             wall_time: float) -> dict:
+    """
+    One result row, keys :data:`ROW_KEYS` in order.
+
+    ``noise_std`` is the std the run used (rad/s); ``clipped`` the fraction of steps with u
+    clipped (dimensionless); ``diverged`` makes every index ``inf``; ``wall_time`` in s.
+    """
+    row = {'controller': run.controller, 'scenario': run.scenario, 'index': run.index,
+           'seed': run.seed}
+    for name in PLANT_FACTORS:
+        row[name] = run.factor(name)
+    row['delay_steps'] = run.delay_steps
+    row['noise_std'] = float(scenario.noise_std)
+    for name in INDICES:
+        row[name] = math.inf if diverged else float(indices[name])
+    row['clipped'] = float(clipped)
+    row['diverged'] = bool(diverged)
+    row['wall_time'] = float(wall_time)
+    return row
+
+
+def run_one(run: Run) -> dict:
+    """
+    Run ``run`` with the scalar reference loop; return its row (:func:`make_row`).
+
+    PlantSession (seed ``run.seed``) + ``make_controller`` stepped with dt = h, the valve
+    command delayed by ``run.delay_steps`` steps, indices from ``compute_indices``.
+    """
+    start = time.perf_counter()
+    prep = prepare(run)
+    scenario = prep.scenario
+    ctrl = prep.controller
+    delay = prep.delay
+    limit = prep.limit
+    session = PlantSession(scenario, seed=run.seed)
+    h = scenario.period
+    n = scenario.total_steps
+    e = np.empty(n)
+    u = np.empty(n)
+    clipped = 0
+    steps = 0
+    diverged = False
+    for k in range(n):
+        current = ctrl.update(session.setpoint, session.measured, h)
+        error = ctrl.x_d1 - session.plant.speed
+        if not abs(error) <= limit:        # also catches NaN
+            diverged = True
+            break
+        e[k] = error
+        u[k] = ctrl.u
+        clipped += bool(ctrl.saturated)
+        steps = k + 1
+        if delay:
+            delay.append(current)
+            current = delay.popleft()
+        try:
+            session.apply(current)
+        except (ArithmeticError, ValueError):   # overflow or a non-finite plant state
+            diverged = True
+            break
+    indices = None
+    if not diverged:
+        indices = compute_indices(np.arange(n) * h, e, u)
+    fraction = clipped / steps if steps else 0.0
+    return make_row(run, scenario, indices, fraction, diverged, time.perf_counter() - start)

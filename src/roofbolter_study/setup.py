@@ -1,0 +1,34 @@
+from setuptools import find_packages
+from setuptools import setup
+
+package_name = 'roofbolter_study'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Roofbolter control maintainers',
+    maintainer_email='maintainers@roofbolter-control.org',
+    description='Monte Carlo studies of the nine controllers: sampled plants, Dask runner, '
+                'equal-budget tuning, robustness margins and the study report.',
+    license='Apache-2.0',
+    extras_require={
+        'test': [
+            'pytest',
+        ],
+    },
+    entry_points={
+        'console_scripts': [
+            'study = roofbolter_study.study:main',
+            'tune = roofbolter_study.tune:main',
+            'margins = roofbolter_study.margins:main',
+            'study-report = roofbolter_study.report:main',
+        ],
+    },
+)

@@ -188,7 +188,7 @@ class Run:
         return dict(self.factors).get(name, 1.0)
 
     def describe(self) -> dict:
-        """The run as a JSON-able dict (factors and gains as [name, value] lists)."""
+        """Return the run as a JSON-able dict (factors and gains as [name, value] lists)."""
         d = dataclasses.asdict(self)
         d['factors'] = [list(f) for f in self.factors]
         d['gains'] = [list(g) for g in self.gains]
@@ -284,7 +284,7 @@ def _raw(source):
 
 
 def nominal_scenario(name: str) -> Scenario:
-    """The scenario ``name`` as packaged or written (cached): the design plant's scenario."""
+    """Return the scenario ``name`` as packaged or written (cached): the design plant's scenario."""
     return _nominal(name)
 
 

@@ -1,0 +1,418 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Run a Monte Carlo study of the controllers through Dask and write one row per run.
+
+    study SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT]
+                    [--engine auto|scalar|fast] [--batch N] [--progress | --no-progress]
+
+The spec (``spec.py``; examples in ``studies/``) names controllers, scenarios, the number
+of runs and the distributions of the plant factors, input delay and noise.  Runs go to a Dask
+``LocalCluster`` on this machine's cores (worker processes, one thread each) or, with
+``--scheduler``, to an existing Dask cluster; each task runs a batch of runs with the fast
+engine (``engine.run_many``) or the scalar reference loop (``run.run_one``).
+
+Output in DIR:
+
+* ``runs.csv``   header row, then one row a run (columns :data:`run.ROW_KEYS`), in the order
+  controller, scenario, run index; floats written with 17 significant digits (``repr``), a
+  diverged run's indices as ``inf``;
+* ``runs.json``  the same rows as a JSON array of objects (strict JSON: the non-finite
+  indices of a diverged run are ``null``; ``diverged`` says why);
+* ``study.json`` what was run: the spec as understood, code version, engine, counts, time;
+* ``cache.jsonl`` finished runs by key (``cache.py``): running the spec again reuses them,
+  and a changed spec runs only the runs whose description changed.
+
+Every run's result depends only on its description (``Run``; seeds from the study seed and
+the run index), so the rows are bit-identical whatever the number of workers (the batches
+are cut from the list of runs to execute, never from the worker count).
+
+Exit status: 0; 1 when some run failed (the others are cached, the outputs are not written);
+2 with one line ``study: error: ...`` for a bad spec or option; 130 when interrupted.
+"""
+
+import argparse
+import csv
+import json
+import logging
+import math
+import os
+import signal
+import sys
+import time
+
+from roofbolter_study.cache import RunCache
+from roofbolter_study.run import code_version
+from roofbolter_study.run import ROW_KEYS
+from roofbolter_study.run import run_one
+from roofbolter_study.spec import load_spec
+from roofbolter_study.spec import make_runs
+from roofbolter_study.spec import SpecError
+
+ENGINES = ('auto', 'scalar', 'fast')
+DEFAULT_BATCH = {'scalar': 1, 'fast': 16}
+"""Runs per Dask task by engine (count)."""
+
+
+class StudyError(Exception):
+    """A study could not run (bad option, unreachable scheduler); one-line message."""
+
+
+class StudyFailed(Exception):
+    """Some runs raised; ``failures`` is a list of (run, message)."""
+
+    def __init__(self, failures):
+        run, message = failures[0]
+        super().__init__('%d run(s) failed; first: run %d (%s on %s): %s'
+                         % (len(failures), run.index, run.controller, run.scenario, message))
+        self.failures = failures
+
+
+def fast_engine_available() -> bool:
+    """True when ``roofbolter_study.engine.run_many`` can be imported."""
+    try:
+        from roofbolter_study.engine import run_many  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def resolve_engine(engine: str) -> str:
+    """'auto' -> 'fast' if the fast engine is there, else 'scalar'; checks the others."""
+    if engine not in ENGINES:
+        raise StudyError('--engine: must be one of %s, got %r' % (', '.join(ENGINES), engine))
+    if engine == 'auto':
+        return 'fast' if fast_engine_available() else 'scalar'
+    if engine == 'fast' and not fast_engine_available():
+        raise StudyError('--engine fast: roofbolter_study.engine.run_many is not available')
+    return engine
+
+
+def run_batch(runs, engine):
+    """
+    Run a batch on a worker: ``engine.run_many(runs)`` or ``[run_one(r) for r in runs]``.
+
+    Returns the rows in the order of ``runs``.
+    """
+    if engine == 'fast':
+        from roofbolter_study.engine import run_many
+        rows = list(run_many(runs))
+    else:
+        rows = [run_one(run) for run in runs]
+    if len(rows) != len(runs):
+        raise RuntimeError('engine %s returned %d rows for %d runs'
+                           % (engine, len(rows), len(runs)))
+    return rows
+
+
+def _check_row(run, row):
+    if list(row) != list(ROW_KEYS):
+        raise RuntimeError('row keys differ from ROW_KEYS: %s' % ', '.join(row))
+    if (row['controller'], row['scenario'], row['index']) != \
+            (run.controller, run.scenario, run.index):
+        raise RuntimeError('row of %s/%s/%d returned for run %s/%s/%d'
+                           % (row['controller'], row['scenario'], row['index'],
+                              run.controller, run.scenario, run.index))
+
+
+def default_workers() -> int:
+    """Return the number of cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+class _Dask:
+    """A Dask client on a new LocalCluster or on an existing scheduler; closed on exit."""
+
+    def __init__(self, workers, scheduler):
+        from distributed import Client
+
+        self.cluster = None
+        self.client = None
+        if scheduler:
+            try:
+                self.client = Client(scheduler, timeout='15s')
+            except (OSError, TimeoutError, ValueError) as err:
+                raise StudyError('--scheduler %s: cannot connect: %s' % (scheduler, err))
+            self.where = 'the cluster at %s (%d workers)' % (
+                scheduler, len(self.client.scheduler_info().get('workers', {})))
+        else:
+            from distributed import LocalCluster
+
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                        processes=True, dashboard_address=None,
+                                        memory_limit=0, silence_logs=logging.ERROR)
+            self.client = Client(self.cluster)
+            self.where = '%d local worker process%s' % (workers, '' if workers == 1 else 'es')
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def execute(runs, engine, batch, workers=None, scheduler=None, on_row=None, progress=False):
+    """
+    Execute ``runs`` through Dask, ``batch`` runs a task; call ``on_row(run, row)`` as they end.
+
+    Returns ``(rows in the order of runs, where they ran)``.  Raises :class:`StudyFailed`
+    after the others finished when some task raised.
+    """
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    rows = [None] * len(runs)
+    if not runs:
+        return rows, 'nowhere (nothing to run)'
+    chunks = [list(range(i, min(i + batch, len(runs)))) for i in range(0, len(runs), batch)]
+    failures = []
+    with _Dask(workers or default_workers(), scheduler) as dask:
+        futures = {}
+        for chunk in chunks:
+            future = dask.client.submit(run_batch, [runs[i] for i in chunk], engine,
+                                        pure=False)
+            futures[future] = chunk
+        bar = tqdm(total=len(runs), unit='run', desc='study', disable=not progress,
+                   file=sys.stderr, dynamic_ncols=True)
+        try:
+            for future in as_completed(list(futures)):
+                chunk = futures.pop(future)
+                try:
+                    result = future.result()
+                    for i, row in zip(chunk, result):
+                        _check_row(runs[i], row)
+                except Exception as err:  # noqa: B902 - a task's failure, reported per run
+                    failures.extend((runs[i], '%s: %s' % (type(err).__name__, err))
+                                    for i in chunk)
+                    bar.update(len(chunk))
+                    continue
+                for i, row in zip(chunk, result):
+                    rows[i] = row
+                    if on_row is not None:
+                        on_row(runs[i], row)
+                bar.update(len(chunk))
+        finally:
+            bar.close()
+            for future in futures:
+                future.cancel()
+        where = dask.where
+    if failures:
+        raise StudyFailed(failures)
+    return rows, where
+
+
+def run_study(spec, out, workers=None, scheduler=None, engine='auto', batch=None,
+              progress=False):
+    """
+    Run ``spec`` (a Spec or a path) and write DIR = ``out``; return a summary dict.
+
+    Summary keys: ``rows`` (list of row dicts), ``total``, ``executed``, ``reused``,
+    ``engine``, ``where``, ``elapsed`` (s).
+    """
+    start = time.perf_counter()
+    if not hasattr(spec, 'seed'):
+        spec = load_spec(spec)
+    engine = resolve_engine(engine)
+    if batch is None:
+        batch = DEFAULT_BATCH[engine]
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        raise StudyError('--batch: must be an integer >= 1, got %r' % (batch,))
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise StudyError('--workers: must be an integer >= 1, got %r' % (workers,))
+    if workers is not None and scheduler:
+        raise StudyError('--workers: the cluster at --scheduler has its own workers; '
+                         'give one of the two')
+    runs = make_runs(spec)
+    os.makedirs(out, exist_ok=True)
+    cache = RunCache(os.path.join(out, 'cache.jsonl'))
+    keys = [run.key() for run in runs]
+    rows = [cache.get(key, engine) for key in keys]
+    todo = [i for i, row in enumerate(rows) if row is None]
+    key_of = {id(runs[i]): keys[i] for i in todo}
+
+    def store(run, row):
+        cache.put(key_of[id(run)], engine, row)
+
+    done, where = execute([runs[i] for i in todo], engine, batch, workers, scheduler,
+                          on_row=store, progress=progress)
+    for i, row in zip(todo, done):
+        rows[i] = row
+    elapsed = time.perf_counter() - start
+    summary = {'rows': rows, 'total': len(runs), 'executed': len(todo),
+               'reused': len(runs) - len(todo), 'engine': engine, 'where': where,
+               'elapsed': elapsed, 'skipped_cache_lines': cache.skipped}
+    write_rows(rows, out)
+    meta = {'spec': spec.describe(), 'source': spec.source, 'code_version': code_version(),
+            'engine': engine, 'batch': batch, 'where': where, 'total': len(runs),
+            'executed': len(todo), 'reused': len(runs) - len(todo),
+            'diverged': sum(bool(r['diverged']) for r in rows), 'elapsed_s': elapsed}
+    _atomic_write(os.path.join(out, 'study.json'),
+                  json.dumps(meta, indent=1, allow_nan=False) + '\n')
+    return summary
+
+
+# ---------------------------------------------------------------------------------------------
+# output
+
+def _atomic_write(path, text):
+    tmp = path + '.tmp'
+    with open(tmp, 'w', encoding='utf-8', newline='') as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _csv_value(value):
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def write_rows(rows, out):
+    """Write ``out/runs.csv`` and ``out/runs.json`` (atomically, each replaced whole)."""
+    import io
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator='\n')
+    writer.writerow(ROW_KEYS)
+    for row in rows:
+        writer.writerow([_csv_value(row[k]) for k in ROW_KEYS])
+    _atomic_write(os.path.join(out, 'runs.csv'), buf.getvalue())
+    strict = [{k: (None if isinstance(row[k], float) and not math.isfinite(row[k])
+                   else row[k]) for k in ROW_KEYS} for row in rows]
+    _atomic_write(os.path.join(out, 'runs.json'),
+                  json.dumps(strict, indent=None, allow_nan=False) + '\n')
+
+
+_INT_KEYS = ('index', 'seed', 'delay_steps')
+_STR_KEYS = ('controller', 'scenario')
+
+
+def read_rows(path):
+    """
+    Read a ``runs.csv`` (or the DIR holding it) back into row dicts with their types.
+
+    Floats parse back bit for bit (written with repr); ``diverged`` is a bool.
+    Raises ValueError naming the line when the file is not a study's runs.csv.
+    """
+    if os.path.isdir(path):
+        path = os.path.join(path, 'runs.csv')
+    with open(path, 'r', encoding='utf-8', newline='') as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header != list(ROW_KEYS):
+            raise ValueError('%s: line 1: not a study runs.csv header' % path)
+        rows = []
+        for number, values in enumerate(reader, start=2):
+            if len(values) != len(ROW_KEYS):
+                raise ValueError('%s: line %d: %d fields, expected %d'
+                                 % (path, number, len(values), len(ROW_KEYS)))
+            row = {}
+            for key, text in zip(ROW_KEYS, values):
+                try:
+                    if key in _STR_KEYS:
+                        row[key] = text
+                    elif key in _INT_KEYS:
+                        row[key] = int(text)
+                    elif key == 'diverged':
+                        if text not in ('true', 'false'):
+                            raise ValueError(text)
+                        row[key] = text == 'true'
+                    else:
+                        row[key] = float(text)
+                except ValueError:
+                    raise ValueError('%s: line %d: %s: bad value %r'
+                                     % (path, number, key, text)) from None
+            rows.append(row)
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------
+# command line
+
+class _Terminated(Exception):
+    pass
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
+def main(argv=None):
+    """Entry point of ``study``; returns the exit status."""
+    parser = argparse.ArgumentParser(prog='study', description=__doc__.strip().splitlines()[0])
+    parser.add_argument('spec', help='study spec (YAML), e.g. studies/smoke.yaml')
+    parser.add_argument('--out', required=True, help='output folder (created)')
+    parser.add_argument('--workers', type=int, default=None,
+                        help='local worker processes (default: the cores, %d)'
+                        % default_workers())
+    parser.add_argument('--scheduler', default=None,
+                        help='address of an existing Dask scheduler, e.g. tcp://10.0.0.5:8786')
+    parser.add_argument('--engine', default='auto', choices=ENGINES,
+                        help='fast (engine.run_many), scalar (run.run_one) or auto (fast '
+                        'when available)')
+    parser.add_argument('--batch', type=int, default=None,
+                        help='runs per Dask task (default: %s)'
+                        % ', '.join('%s %d' % kv for kv in DEFAULT_BATCH.items()))
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument('--progress', dest='progress', action='store_true', default=None,
+                       help='show a progress bar with ETA (default: when stderr is a terminal)')
+    group.add_argument('--no-progress', dest='progress', action='store_false')
+    args = parser.parse_args(argv)
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        summary = run_study(args.spec, args.out, workers=args.workers,
+                            scheduler=args.scheduler, engine=args.engine, batch=args.batch,
+                            progress=progress)
+    except (SpecError, StudyError) as err:
+        print('study: error: %s' % err, file=sys.stderr)
+        return 2
+    except StudyFailed as err:
+        print('study: error: %s; the finished runs are cached in %s, no runs.csv written'
+              % (err, os.path.join(args.out, 'cache.jsonl')), file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, _Terminated):
+        print('study: interrupted; finished runs are cached in %s'
+              % os.path.join(args.out, 'cache.jsonl'), file=sys.stderr)
+        return 130
+    except OSError as err:
+        print('study: error: %s' % err, file=sys.stderr)
+        return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    rows = summary['rows']
+    diverged = sum(bool(r['diverged']) for r in rows)
+    print('study: %d runs (%d executed, %d from the cache) on %s, engine %s, in %.1f s; '
+          '%d diverged; wrote %s and %s'
+          % (summary['total'], summary['executed'], summary['reused'], summary['where'],
+             summary['engine'], summary['elapsed'], diverged,
+             os.path.join(args.out, 'runs.csv'), os.path.join(args.out, 'runs.json')))
+    if summary['skipped_cache_lines']:
+        print('study: %d malformed cache line(s) skipped (their runs were run again)'
+              % summary['skipped_cache_lines'])
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

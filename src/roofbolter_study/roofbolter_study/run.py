@@ -284,7 +284,7 @@ def _raw(source):
 
 
 def nominal_scenario(name: str) -> Scenario:
-    """Return the scenario ``name`` as packaged or written (cached): the design plant's scenario."""
+    """Return scenario ``name`` as written (cached): the scenario of the design plant."""
     return _nominal(name)
 
 

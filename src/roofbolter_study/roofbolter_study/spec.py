@@ -473,7 +473,7 @@ def noise_seed(study_seed: int, index: int) -> int:
 
 def sample(spec: Spec, index: int) -> dict:
     """
-    Return the sampled quantities of run ``index``: {quantity: value} of the spec.s distributions.
+    Return the sampled quantities of run ``index`` as {quantity: value}.
 
     Each quantity ``j`` draws from ``default_rng(SeedSequence(seed, (index, 1, j)))``.
     """

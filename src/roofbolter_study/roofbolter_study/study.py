@@ -81,7 +81,7 @@ class StudyFailed(Exception):
 
 
 def fast_engine_available() -> bool:
-    """True when ``roofbolter_study.engine.run_many`` can be imported."""
+    """Return True when ``roofbolter_study.engine.run_many`` can be imported."""
     try:
         from roofbolter_study.engine import run_many  # noqa: F401
     except ImportError:

@@ -17,7 +17,7 @@ _rb_ld="$VIRTUAL_ENV/lib"
 for _rb_d in "$_rb_py"/ros_*.libs; do _rb_ld="$_rb_ld:$_rb_d"; done
 export LD_LIBRARY_PATH="$_rb_ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
-for _rb_d in roofbolter_plant roofbolter_control roofbolter_analysis; do
+for _rb_d in roofbolter_plant roofbolter_control roofbolter_analysis roofbolter_study; do
   export PATH="$_rb_root/install/$_rb_d/lib/$_rb_d:$PATH"
 done
 unset _rb_root _rb_py _rb_ld _rb_d _rb_nounset

@@ -340,7 +340,9 @@ def true_scenario(name: str, factors=(), noise_std: Optional[float] = None) -> S
     try:
         return Scenario.from_dict(data, source=nominal.source)
     except ScenarioError as err:
-        raise RunError('factors: the sampled plant is invalid: %s' % err) from None
+        applied = ', '.join('%s=%r' % kv for kv in sorted(factors.items()))
+        raise RunError('factors (%s): the sampled plant is invalid: %s'
+                       % (applied or 'none', err.reason)) from None
 
 
 # ---------------------------------------------------------------------------------------------

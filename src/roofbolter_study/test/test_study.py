@@ -1,0 +1,144 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""study.py: rows through Dask equal the scalar loop, any worker count, cache, CLI errors."""
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+from roofbolter_study.run import ROW_KEYS
+from roofbolter_study.run import run_one
+from roofbolter_study.spec import load_spec
+from roofbolter_study.spec import make_runs
+from roofbolter_study.study import main
+from roofbolter_study.study import read_rows
+from roofbolter_study.study import run_study
+from roofbolter_study.study import write_rows
+
+SMOKE = Path(__file__).resolve().parents[3] / 'studies' / 'smoke.yaml'
+
+
+def without_wall_time(rows):
+    return [{k: v for k, v in row.items() if k != 'wall_time'} for row in rows]
+
+
+def csv_without_wall_time(path):
+    lines = Path(path).read_text().splitlines()
+    assert lines[0].split(',')[-1] == 'wall_time'
+    return [line.rsplit(',', 1)[0] for line in lines]
+
+
+@pytest.fixture(scope='module')
+def reference():
+    """The smoke study's rows from the scalar loop in this process."""
+    return without_wall_time(run_one(run) for run in make_runs(load_spec(SMOKE)))
+
+
+@pytest.fixture(scope='module')
+def one_worker(tmp_path_factory):
+    out = tmp_path_factory.mktemp('one')
+    return out, run_study(SMOKE, out, workers=1, engine='scalar')
+
+
+def test_rows_through_dask_equal_the_scalar_loop(one_worker, reference):
+    out, summary = one_worker
+    assert summary['total'] == summary['executed'] == 8 and summary['reused'] == 0
+    assert without_wall_time(summary['rows']) == reference
+
+
+def test_one_and_two_workers_give_bit_identical_rows(one_worker, tmp_path):
+    out1, first = one_worker
+    second = run_study(SMOKE, tmp_path, workers=2, engine='scalar')
+    assert second['executed'] == 8
+    assert without_wall_time(second['rows']) == without_wall_time(first['rows'])
+    assert csv_without_wall_time(tmp_path / 'runs.csv') == \
+        csv_without_wall_time(out1 / 'runs.csv')
+
+
+def test_runs_csv_and_json_hold_every_row_exactly(one_worker):
+    out, summary = one_worker
+    assert read_rows(out) == summary['rows']
+    header = (out / 'runs.csv').read_text().splitlines()[0]
+    assert header == ','.join(ROW_KEYS)
+    assert json.loads((out / 'runs.json').read_text()) == summary['rows']
+    meta = json.loads((out / 'study.json').read_text())
+    assert meta['total'] == 8 and meta['engine'] == 'scalar'
+
+
+def test_a_second_run_executes_nothing(one_worker, tmp_path):
+    out = tmp_path / 'again'
+    first = run_study(SMOKE, out, workers=1, engine='scalar')
+    before = (out / 'runs.csv').read_bytes()
+    again = run_study(SMOKE, out, workers=1, engine='scalar')
+    assert again['executed'] == 0 and again['reused'] == 8
+    assert again['rows'] == first['rows']
+    assert (out / 'runs.csv').read_bytes() == before
+
+
+def test_a_changed_spec_runs_only_what_changed(tmp_path):
+    out = tmp_path / 'out'
+    run_study(SMOKE, out, workers=1, engine='scalar')
+    data = yaml.safe_load(SMOKE.read_text())
+    data['runs'] = 5                                  # one more index
+    data['controllers'] = ['smc_ineso', 'adrc']       # pd_ileso -> adrc
+    changed = tmp_path / 'changed.yaml'
+    changed.write_text(yaml.safe_dump(data))
+    summary = run_study(changed, out, workers=1, engine='scalar')
+    # smc_ineso 0-3 reused; smc_ineso 4 and adrc 0-4 new
+    assert (summary['executed'], summary['reused']) == (6, 4)
+    reference = without_wall_time(run_one(r) for r in make_runs(load_spec(changed)))
+    assert without_wall_time(summary['rows']) == reference
+
+
+def test_a_diverged_row_is_written_as_inf_in_csv_and_null_in_json(tmp_path):
+    row = {k: 0 for k in ROW_KEYS}
+    row.update(controller='adrc', scenario='step', MAAE=math.inf, diverged=True,
+               wall_time=0.5, noise_std=0.1)
+    write_rows([row], tmp_path)
+    assert ',inf,' in (tmp_path / 'runs.csv').read_text()
+    assert json.loads((tmp_path / 'runs.json').read_text())[0]['MAAE'] is None
+    back = read_rows(tmp_path)[0]
+    assert back['MAAE'] == math.inf and back['diverged'] is True
+
+
+def test_a_bad_spec_exits_2_with_one_line_naming_the_field(tmp_path, capsys):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('seed: 1\nruns: many\ncontrollers: [adrc]\nscenarios: [step]\n')
+    assert main([str(bad), '--out', str(tmp_path / 'out')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('study: error: runs: must be an integer')
+    assert err.count('\n') == 1
+    assert not (tmp_path / 'out').exists()
+
+
+@pytest.mark.parametrize('args, start', [
+    (['--workers', '0'], 'study: error: --workers: must be an integer >= 1'),
+    (['--batch', '0'], 'study: error: --batch: must be an integer >= 1'),
+    (['--workers', '2', '--scheduler', 'tcp://127.0.0.1:1'], 'study: error: --workers:'),
+])
+def test_bad_options_exit_2_with_one_line(tmp_path, capsys, args, start):
+    assert main([str(SMOKE), '--out', str(tmp_path), '--engine', 'scalar'] + args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(start) and err.count('\n') == 1
+
+
+def test_the_command_prints_a_summary_and_writes_the_files(tmp_path, capsys):
+    assert main([str(SMOKE), '--out', str(tmp_path), '--workers', '1', '--engine', 'scalar',
+                 '--no-progress']) == 0
+    out = capsys.readouterr().out
+    assert out.startswith('study: 8 runs (8 executed, 0 from the cache) on 1 local worker ')
+    assert len(read_rows(tmp_path)) == 8

@@ -107,6 +107,7 @@ def test_delay_line_hands_the_plant_the_command_of_k_minus_d(monkeypatch):
     commands, applied = [], []
 
     class Session(PlantSession):
+
         def apply(self, current):
             applied.append(current)
             return super().apply(current)

@@ -19,7 +19,6 @@ import math
 from pathlib import Path
 
 import pytest
-import yaml
 from roofbolter_study.run import ROW_KEYS
 from roofbolter_study.run import run_one
 from roofbolter_study.spec import load_spec
@@ -28,6 +27,7 @@ from roofbolter_study.study import main
 from roofbolter_study.study import read_rows
 from roofbolter_study.study import run_study
 from roofbolter_study.study import write_rows
+import yaml
 
 SMOKE = Path(__file__).resolve().parents[3] / 'studies' / 'smoke.yaml'
 
@@ -44,7 +44,7 @@ def csv_without_wall_time(path):
 
 @pytest.fixture(scope='module')
 def reference():
-    """The smoke study's rows from the scalar loop in this process."""
+    """Return the smoke study's rows from the scalar loop in this process."""
     return without_wall_time(run_one(run) for run in make_runs(load_spec(SMOKE)))
 
 
@@ -105,7 +105,7 @@ def test_a_changed_spec_runs_only_what_changed(tmp_path):
 
 
 def test_a_diverged_row_is_written_as_inf_in_csv_and_null_in_json(tmp_path):
-    row = {k: 0 for k in ROW_KEYS}
+    row = dict.fromkeys(ROW_KEYS, 0)
     row.update(controller='adrc', scenario='step', MAAE=math.inf, diverged=True,
                wall_time=0.5, noise_std=0.1)
     write_rows([row], tmp_path)

@@ -1,0 +1,392 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Robustness margins per controller, by bisection over closed-loop runs.
+
+    margins [--controllers a,b|all] [--scenario default] [--seed 1] [--gains TUNED.yaml]
+            [--out margins.json] [--max-meae 1.0] [--max-clipped 0.2] [--max-delay 50]
+            [--range 10] [--tol 0.02] [--noise-range 0.001,10] [--engine auto|scalar|fast]
+
+Criteria
+--------
+A run is *acceptable* when it did not diverge, its MEAE (mean |e| over the whole run, rad/s)
+is at most ``--max-meae`` (default 1.0 rad/s: 1.6 % of the default scenario's mean setpoint
+of 62.8 rad/s, seven times SMC-INESO's nominal 0.146) and u was clipped in at most
+``--max-clipped`` of the steps (default 0.2; the limit cycle the issue reports after one
+extra step of delay clips 57 %).  Bounded error and no sustained clipping: a limit cycle
+fails one or both.
+
+Margins (each on the controller designed on the nominal plant; the plant is changed alone)
+------------------------------------------------------------------------------------------
+* ``delay_steps``: the largest extra input delay (integer steps of h) with an acceptable
+  run, searched in [0, --max-delay];
+* ``valve_gain_low`` / ``valve_gain_high``: the smallest / largest multiplier of the valve
+  gain k_v with an acceptable run, searched in [1 / --range, 1] and [1, --range] on a log
+  scale to the relative tolerance ``--tol``;
+* ``inertia_low`` / ``inertia_high``: the same for the inertia J_t;
+* ``noise_doubling``: the largest measurement noise std (rad/s) at which MEAE stays below
+  twice the noise-free MEAE (same noise seed: the noise is std times one fixed sequence),
+  searched in ``--noise-range`` on a log scale to ``--tol``.
+
+Bisection: each search first runs its nominal end (must be acceptable, else the status is
+``fails nominal``) and its far end (acceptable there: ``censored``, the margin is at least
+the range); then it halves the bracket [last acceptable, first unacceptable] until it is
+below the tolerance (one step for the delay) and reports the last acceptable value and the
+bracket.  This assumes acceptability changes once inside the range; where it does not, the
+bisection finds one boundary.  All searches of all controllers advance together, one batch of
+runs per round (identical runs are run once).
+
+Output: a Markdown table on stdout and ``--out`` (JSON, for ``study-report --margins``).
+Exit status 0; 2 with one line ``margins: error: ...`` for a bad option or gains file.
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+from typing import Callable, Optional, Sequence
+
+from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_study.run import Run
+from roofbolter_study.run import RunError
+
+MARGINS = ('delay_steps', 'valve_gain_low', 'valve_gain_high', 'inertia_low', 'inertia_high',
+           'noise_doubling')
+"""Margins computed for every controller, in output order."""
+
+DEFAULTS = {'max_meae': 1.0, 'max_clipped': 0.2, 'max_delay': 50, 'range': 10.0,
+            'tol': 0.02, 'noise_low': 1e-3, 'noise_high': 10.0}
+
+
+class MarginError(ValueError):
+    """A margins request is invalid; one-line message."""
+
+
+def acceptable(row: dict, max_meae: float, max_clipped: float) -> bool:
+    """Return True if the run did not diverge, MEAE <= max_meae (rad/s), clipped <= max_clipped."""
+    return (not row['diverged'] and math.isfinite(row['MEAE']) and row['MEAE'] <= max_meae
+            and row['clipped'] <= max_clipped)
+
+
+def _converged(good, bad, scale, tol):
+    if scale == 'integer':
+        return abs(bad - good) <= 1
+    return abs(math.log(bad / good)) <= math.log1p(tol)
+
+
+def _midpoint(good, bad, scale):
+    if scale == 'integer':
+        return (good + bad) // 2
+    return math.sqrt(good * bad)
+
+
+def bisect(nominal, far, scale: str, tol: float):
+    """
+    Bisect between ``nominal`` and ``far`` (a generator).
+
+    Yields the value to probe next and receives, with ``send``, whether the run there was
+    acceptable (bool); returns (``StopIteration.value``) a dict: ``margin`` (last acceptable
+    value or None), ``bracket`` ([acceptable, unacceptable] or None), ``status`` ('ok',
+    'censored': acceptable at ``far``, or 'fails nominal'), ``range`` ([nominal, far]) and
+    ``probes`` (values probed, in order).  ``scale``: 'integer' (to a step of 1) or 'log' (to
+    the relative tolerance ``tol``).
+    """
+    probes = [nominal]
+    span = [nominal, far]
+    if not (yield nominal):
+        return {'margin': None, 'bracket': None, 'status': 'fails nominal', 'range': span,
+                'probes': probes}
+    probes.append(far)
+    if (yield far):
+        return {'margin': far, 'bracket': None, 'status': 'censored', 'range': span,
+                'probes': probes}
+    good, bad = nominal, far
+    while not _converged(good, bad, scale, tol):
+        mid = _midpoint(good, bad, scale)
+        probes.append(mid)
+        if (yield mid):
+            good = mid
+        else:
+            bad = mid
+    return {'margin': good, 'bracket': [good, bad], 'status': 'ok', 'range': span,
+            'probes': probes}
+
+
+def _probe_run(base: Run, margin: str, value) -> Run:
+    import dataclasses
+
+    if margin == 'delay_steps':
+        return dataclasses.replace(base, delay_steps=int(value))
+    if margin == 'noise_doubling':
+        return dataclasses.replace(base, noise_std=float(value))
+    factor = margin.rsplit('_', 1)[0]
+    factors = dict(base.factors)
+    factors[factor] = float(value)
+    return dataclasses.replace(base, factors=tuple(sorted(factors.items())))
+
+
+def _search_ends(margin, opts):
+    if margin == 'delay_steps':
+        return 0, int(opts['max_delay']), 'integer'
+    if margin == 'noise_doubling':
+        return opts['noise_low'], opts['noise_high'], 'log'
+    if margin.endswith('_low'):
+        return 1.0, 1.0 / opts['range'], 'log'
+    return 1.0, float(opts['range']), 'log'
+
+
+def _check_opts(opts):
+    for key in ('max_meae', 'range', 'tol', 'noise_low', 'noise_high'):
+        v = opts[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or v <= 0:
+            raise MarginError('%s: must be a finite number > 0, got %r' % (key, v))
+    if not 0.0 <= opts['max_clipped'] <= 1.0:
+        raise MarginError('max_clipped: must be in [0, 1], got %r' % opts['max_clipped'])
+    if opts['range'] <= 1.0:
+        raise MarginError('range: must be > 1, got %r' % opts['range'])
+    if not opts['noise_low'] < opts['noise_high']:
+        raise MarginError('noise range: low must be < high, got %r, %r'
+                          % (opts['noise_low'], opts['noise_high']))
+    d = opts['max_delay']
+    if isinstance(d, bool) or not isinstance(d, int) or d < 1:
+        raise MarginError('max_delay: must be an integer >= 1, got %r' % (d,))
+
+
+def compute_margins(bases: Sequence[Run], evaluate: Callable, **options) -> dict:
+    """
+    Margins of every run in ``bases`` (one per controller: the nominal run, its gains).
+
+    Parameters
+    ----------
+    bases : sequence of Run
+        The nominal run of each controller (no factors, no delay; its noise seed and gains).
+    evaluate : callable
+        ``evaluate(runs) -> rows`` as ``study.run_batch``.
+    **options
+        ``max_meae`` (rad/s), ``max_clipped``, ``max_delay`` (steps), ``range``, ``tol``,
+        ``noise_low``, ``noise_high`` (rad/s); defaults :data:`DEFAULTS`.
+
+    Returns
+    -------
+    dict
+        ``{controller: {margin: result of bisect, 'nominal_meae': rad/s,
+        'noise_free_meae': rad/s}}``, plus ``rounds`` and ``runs`` (counts) under the key
+        ``'_counts'``.
+    """
+    opts = dict(DEFAULTS)
+    unknown = sorted(set(options) - set(opts))
+    if unknown:
+        raise MarginError('unknown option %s' % ', '.join(unknown))
+    opts.update(options)
+    _check_opts(opts)
+    names = [b.controller for b in bases]
+    if len(set(names)) != len(names):
+        raise MarginError('one base run per controller, got %s' % ', '.join(names))
+    searches = {}
+    pending = {}
+    results = {c: {} for c in names}
+    baseline = {}
+    for base in bases:
+        # the noise-free MEAE the noise margin doubles, from one run first
+        baseline[base.controller] = _probe_run(base, 'noise_doubling', 0.0)
+    counts = {'rounds': 0, 'runs': 0}
+    rows0 = _evaluate_unique(list(baseline.values()), evaluate, counts)
+    for base, row in zip(bases, rows0):
+        results[base.controller]['noise_free_meae'] = (math.inf if row['diverged']
+                                                       else row['MEAE'])
+    for base in bases:
+        for margin in MARGINS:
+            nominal, far, scale = _search_ends(margin, opts)
+            gen = bisect(nominal, far, scale, opts['tol'])
+            key = (base.controller, margin)
+            searches[key] = (gen, base)
+            pending[key] = next(gen)
+
+    def ok(controller, margin, row):
+        if margin == 'noise_doubling':
+            m0 = results[controller]['noise_free_meae']
+            return (not row['diverged'] and math.isfinite(m0)
+                    and row['MEAE'] < 2.0 * m0)
+        return acceptable(row, opts['max_meae'], opts['max_clipped'])
+
+    while pending:
+        keys = list(pending)
+        runs = [_probe_run(searches[k][1], k[1], pending[k]) for k in keys]
+        rows = _evaluate_unique(runs, evaluate, counts)
+        for key, run, row in zip(keys, runs, rows):
+            controller, margin = key
+            if margin == 'delay_steps' and run.delay_steps == 0:
+                results[controller]['nominal_meae'] = (math.inf if row['diverged']
+                                                       else row['MEAE'])
+            gen = searches[key][0]
+            try:
+                pending[key] = gen.send(ok(controller, margin, row))
+            except StopIteration as stop:
+                del pending[key]
+                results[controller][margin] = stop.value
+    results['_counts'] = counts
+    return results
+
+
+def _evaluate_unique(runs, evaluate, counts):
+    unique = list(dict.fromkeys(runs))
+    rows = list(evaluate(unique))
+    if len(rows) != len(unique):
+        raise RuntimeError('evaluate returned %d rows for %d runs' % (len(rows), len(unique)))
+    by_run = dict(zip(unique, rows))
+    counts['rounds'] += 1
+    counts['runs'] += len(unique)
+    return [by_run[r] for r in runs]
+
+
+# ---------------------------------------------------------------------------------------------
+# output
+
+def _fmt(result, margin):
+    if result is None:
+        return '-'
+    status = result['status']
+    if status == 'fails nominal':
+        if margin == 'noise_doubling':
+            return '< %g' % result['range'][0]
+        return 'fails nominal'
+    m = result['margin']
+    text = ('%d' % m) if margin == 'delay_steps' else ('%.4g' % m)
+    if status == 'censored':
+        return ('<= ' if margin.endswith('_low') else '>= ') + text
+    return text
+
+
+def format_table(results: dict) -> str:
+    """Markdown table of :func:`compute_margins` results."""
+    lines = ['| controller | nominal MEAE (rad/s) | delay margin (steps) | valve gain range | '
+             'inertia range | noise at 2x MEAE (rad/s) |',
+             '| --- | ---: | ---: | ---: | ---: | ---: |']
+    for c, r in results.items():
+        if c.startswith('_'):
+            continue
+        lines.append('| %s | %.4g | %s | %s - %s | %s - %s | %s |' % (
+            c, r.get('nominal_meae', math.nan), _fmt(r.get('delay_steps'), 'delay_steps'),
+            _fmt(r.get('valve_gain_low'), 'valve_gain_low'),
+            _fmt(r.get('valve_gain_high'), 'valve_gain_high'),
+            _fmt(r.get('inertia_low'), 'inertia_low'),
+            _fmt(r.get('inertia_high'), 'inertia_high'),
+            _fmt(r.get('noise_doubling'), 'noise_doubling')))
+    return '\n'.join(lines)
+
+
+def _json_safe(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def load_gains(path: Optional[str]) -> dict:
+    """Read ``{controller: {gain: value}}`` from a tune ``tuned.yaml`` (None: {})."""
+    if not path:
+        return {}
+    from roofbolter_study.tune import load_start
+    from roofbolter_study.tune import TuneError
+
+    try:
+        return load_start(path)
+    except TuneError as err:
+        raise MarginError(str(err).replace('--start', '--gains')) from None
+
+
+def main(argv=None) -> int:
+    """Entry point of ``margins``; returns the exit status."""
+    from roofbolter_study.study import resolve_engine
+    from roofbolter_study.study import run_batch
+    from roofbolter_study.study import StudyError
+
+    ap = argparse.ArgumentParser(prog='margins', description=__doc__.strip().splitlines()[0])
+    ap.add_argument('--controllers', default='all', help="comma-separated names or 'all'")
+    ap.add_argument('--scenario', default='default', help='packaged name or YAML path')
+    ap.add_argument('--seed', type=int, default=1, help='noise seed of the runs (default 1)')
+    ap.add_argument('--preset', default='hydraulic', choices=('hydraulic', 'paper'))
+    ap.add_argument('--gains', default=None, help='tuned.yaml of tune: margins of tuned gains')
+    ap.add_argument('--out', default=None, help='write the margins as JSON here')
+    ap.add_argument('--max-meae', type=float, default=DEFAULTS['max_meae'],
+                    help='acceptable MEAE (rad/s, default %(default)s)')
+    ap.add_argument('--max-clipped', type=float, default=DEFAULTS['max_clipped'],
+                    help='acceptable clipped fraction (default %(default)s)')
+    ap.add_argument('--max-delay', type=int, default=DEFAULTS['max_delay'],
+                    help='delay search range (steps, default %(default)s)')
+    ap.add_argument('--range', type=float, default=DEFAULTS['range'],
+                    help='factor search range [1/R, R] (default %(default)s)')
+    ap.add_argument('--tol', type=float, default=DEFAULTS['tol'],
+                    help='relative tolerance of the log-scale searches (default %(default)s)')
+    ap.add_argument('--noise-range', default='%g,%g' % (DEFAULTS['noise_low'],
+                                                        DEFAULTS['noise_high']),
+                    help='noise search range LOW,HIGH (rad/s, default %(default)s)')
+    ap.add_argument('--engine', default='auto', choices=('auto', 'scalar', 'fast'))
+    args = ap.parse_args(argv)
+    try:
+        names = (list(CONTROLLERS) if args.controllers == 'all'
+                 else [c.strip() for c in args.controllers.split(',')])
+        for c in names:
+            if c not in CONTROLLERS:
+                raise MarginError('--controllers: unknown %r; valid: %s'
+                                  % (c, ', '.join(CONTROLLERS)))
+        try:
+            low, high = (float(x) for x in args.noise_range.split(','))
+        except ValueError:
+            raise MarginError('--noise-range: expected LOW,HIGH, got %r' % args.noise_range)
+        gains = load_gains(args.gains)
+        bases = [Run(c, args.scenario, 0, args.seed,
+                     gains=tuple(sorted(gains.get(c, {}).items())), preset=args.preset)
+                 for c in names]
+        engine = resolve_engine(args.engine)
+        results = compute_margins(
+            bases, lambda runs: run_batch(runs, engine), max_meae=args.max_meae,
+            max_clipped=args.max_clipped, max_delay=args.max_delay, range=args.range,
+            tol=args.tol, noise_low=low, noise_high=high)
+    except (MarginError, RunError, StudyError) as err:
+        print('margins: error: %s' % err, file=sys.stderr)
+        return 2
+    counts = results.pop('_counts')
+    print(format_table(results))
+    print('margins: %d runs in %d rounds (scenario %s, seed %d, MEAE <= %g rad/s, clipped '
+          '<= %g)' % (counts['runs'], counts['rounds'], args.scenario, args.seed,
+                      args.max_meae, args.max_clipped))
+    if args.out:
+        doc = {'scenario': args.scenario, 'seed': args.seed, 'preset': args.preset,
+               'gains': args.gains, 'criteria': {
+                   'max_meae': args.max_meae, 'max_clipped': args.max_clipped,
+                   'max_delay': args.max_delay, 'range': args.range, 'tol': args.tol,
+                   'noise_range': [low, high]},
+               'counts': counts, 'controllers': _json_safe(results)}
+        try:
+            folder = os.path.dirname(os.path.abspath(args.out))
+            os.makedirs(folder, exist_ok=True)
+            with open(args.out, 'w', encoding='utf-8') as f:
+                json.dump(doc, f, indent=1, allow_nan=False)
+                f.write('\n')
+        except OSError as err:
+            print('margins: error: %s' % err, file=sys.stderr)
+            return 2
+        print('margins: wrote %s' % args.out)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

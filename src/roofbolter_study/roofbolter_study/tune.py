@@ -1,0 +1,542 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Equal-budget tuning: every controller tuned by the same optimizer, budget and objective.
+
+    tune SPEC.yaml --out DIR [--controllers a,b] [--evaluations 120] [--train 4] [--test 8]
+                   [--seed N] [--box 4] [--engine auto|scalar|fast] [--start TUNED.yaml]
+
+Training and held-out runs
+--------------------------
+The study spec (``spec.py``) gives the scenarios and the distributions of the plant factors,
+input delay and noise.  Runs ``0 .. train - 1`` of the spec (their plants and noise seeds from
+the spec seed and the run index, as in a study) are the training set; runs ``train .. train
++ test - 1`` are the held-out set: other plants, other noise seeds, never seen by the
+optimizer.  The controllers are designed on the nominal plant, as in every study run.
+
+Search space
+------------
+:data:`TUNED_GAINS` lists, per controller, the gains of its own law and observer plus the time
+scale ``sigma`` (1/s) of the scaling rule (the one rule nobody was tuned for).  Each gain
+``g`` moves in a box around its start value ``g0`` (the preset, with the spec's and
+``--start`` overrides): ``g = g0 F^z`` for gains > 0, and ``logit(g) = logit(g0) + z ln F``
+for gains in (0, 1), with ``z`` in [-1, 1] and ``F = --box`` (default 4).  Every candidate is
+checked by the controller core's own rules before it runs; one it refuses costs
+:func:`cost_bound` (counted as ``rejected``).
+
+Objective (the same for every controller)
+-----------------------------------------
+``J = mean over the runs of c``, with, for one run,
+
+* ``c = ITAE (1 + W_CLIP clipped)``: ITAE (rad s) of e = x_d1 - x2, times a penalty on the
+  fraction of steps with u clipped (``W_CLIP`` = 10: 10 % clipped steps double the cost);
+* ``c = cost_bound`` for a diverged run: twice the largest cost a finished run can have
+  (``|e| <= 10 speed_max`` until the end, so ITAE <= 10 speed_max T^2 / 2).
+
+A limit cycle is an error that does not decay: ITAE weighs it with t (late error costs most),
+and a limit cycle at the valve limits (the issue's 57 % clipped) also pays the clipping
+penalty.
+
+Optimizer and budget
+--------------------
+scipy's differential evolution (``best1bin``, mutation 0.5-1, recombination 0.7, deferred
+updating, no polishing), the start point as the first member of a Latin-hypercube initial
+population of ``max(5, min(3 d, evaluations // 4))`` members, seeded from
+``SeedSequence(seed, (controller's position in CONTROLLERS,))``.  Chosen because it is a
+well-kept library optimizer that needs no gradients (the cost jumps when a run diverges or
+starts to clip), searches the whole box instead of one basin, handles the box bounds itself,
+is reproducible with a seed, and evaluates a whole generation at once (one batch for the fast
+engine).  The budget is exact: every controller gets ``--evaluations`` candidate evaluations,
+each one closed-loop run per training run; the optimizer is stopped at the budget and the best
+candidate seen is kept.  The start point is the first evaluation, so the tuned training cost is
+never above the start's.
+
+Output in DIR
+-------------
+* ``tuned.yaml``: ``{controller: {gain: value}}``, the ``gains:`` of a study spec;
+* ``tuned-spec.yaml``: the spec with those gains (``study DIR/tuned-spec.yaml --out ...``);
+* ``params/<controller>.yaml``: a ROS 2 parameters file for the controller node
+  (``controller_node --ros-args --params-file DIR/params/adrc.yaml``; algorithm, preset and
+  the tuned gains);
+* ``tune.json``: per controller the space, budget, the best cost after each evaluation, the
+  training and held-out costs of the start and the tuned gains;
+* ``heldout/start/runs.csv`` and ``heldout/tuned/runs.csv`` (+ ``.json``): the held-out rows,
+  for ``study-report DIR/heldout/start --tuned DIR/heldout/tuned``.
+
+Exit status 0; 2 with one line ``tune: error: ...`` for a bad spec, option or start file.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+from roofbolter_control.controllers import ControllerError
+from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.controllers import make_controller
+from roofbolter_control.presets import preset_params
+from roofbolter_study.run import DIVERGENCE_FACTOR
+from roofbolter_study.run import nominal_scenario
+from roofbolter_study.run import Run
+from roofbolter_study.run import RunError
+from roofbolter_study.spec import load_spec
+from roofbolter_study.spec import make_runs
+from roofbolter_study.spec import SpecError
+import yaml
+
+_SMC = ('sigma', 'tau1', 'tau2', 'k', 'k4')
+_LESO = ('beta01', 'beta02', 'beta03')
+
+TUNED_GAINS = {
+    'smc_ineso': _SMC + ('w01',),
+    'smc_ineso_lss': _SMC + ('k5', 'w01'),
+    'smc_ineso_prl': ('sigma', 'tau1', 'k', 'k4', 'w01'),       # power law: no tau2
+    'smc_ineso_leso': _SMC + _LESO,
+    'smc_ineso_neso': _SMC + _LESO,
+    'smc_ineso_no_al': ('sigma', 'tau1', 'tau2', 'k4', 'w01'),  # no adaptation: no k
+    'asmc': ('sigma', 'tau21', 'tau22', 'k21') + _LESO,
+    'adrc': ('sigma', 'k31', 'k32') + _LESO,
+    'pd_ileso': ('sigma', 'kp', 'kd', 'w0_ileso'),
+}
+"""Gains each controller is tuned over (names of its parameters; see the module doc)."""
+
+_UNIT_INTERVAL = ('a', 'b', 'phi', 'k4', 'a21', 'b21', 'neso_delta')
+"""Gains in (0, 1): searched on the logit scale."""
+
+W_CLIP = 10.0
+"""Weight of the clipped fraction in the cost of a run (dimensionless)."""
+
+DEFAULT_EVALUATIONS = 120
+DEFAULT_BOX = 4.0
+
+
+class TuneError(ValueError):
+    """A tuning request is invalid; one-line message."""
+
+
+class _BudgetSpent(Exception):
+    """Raised inside the objective when the evaluation budget is used up."""
+
+
+# ---------------------------------------------------------------------------------------------
+# objective
+
+def cost_bound(scenario: str) -> float:
+    """
+    Cost of a diverged run or a refused candidate on ``scenario`` (rad s).
+
+    Twice the largest cost a finished run can have: ``2 (1 + W_CLIP) L T^2 / 2`` with ``L =
+    DIVERGENCE_FACTOR speed_max`` (rad/s) the bound on |e| and T the duration (s).
+    """
+    scen = nominal_scenario(scenario)
+    limit = DIVERGENCE_FACTOR * scen.params.speed_max
+    duration = scen.total_steps * scen.period
+    return (1.0 + W_CLIP) * limit * duration * duration
+
+
+def run_cost(row: dict) -> float:
+    """Cost of one result row (rad s): ITAE (1 + W_CLIP clipped), or the bound if diverged."""
+    if row['diverged'] or not math.isfinite(row['ITAE']):
+        return cost_bound(row['scenario'])
+    return float(row['ITAE']) * (1.0 + W_CLIP * float(row['clipped']))
+
+
+def objective(rows: Sequence[dict]) -> float:
+    """Return the tuning objective J: the mean :func:`run_cost` of ``rows`` (rad s)."""
+    if not rows:
+        raise TuneError('objective: no rows')
+    return float(np.mean([run_cost(r) for r in rows]))
+
+
+# ---------------------------------------------------------------------------------------------
+# search space
+
+@dataclasses.dataclass(frozen=True)
+class Gain:
+    """One searched gain: ``name``, start value ``center``, ``scale`` 'log' or 'logit'."""
+
+    name: str
+    center: float
+    scale: str
+
+    def value(self, z: float, box: float) -> float:
+        """Return the gain at normalised coordinate ``z`` in [-1, 1] for box factor ``box``."""
+        step = float(z) * math.log(box)
+        if self.scale == 'log':
+            return self.center * math.exp(step)
+        x = math.log(self.center / (1.0 - self.center)) + step
+        return 1.0 / (1.0 + math.exp(-x))
+
+
+def gain_space(controller: str, start: dict) -> tuple:
+    """Return the :class:`Gain` tuple of ``controller`` around ``start`` (its parameters)."""
+    space = []
+    for name in TUNED_GAINS[controller]:
+        center = float(start[name])
+        space.append(Gain(name, center, 'logit' if name in _UNIT_INTERVAL else 'log'))
+    return tuple(space)
+
+
+def gains_at(space: Sequence[Gain], z, box: float) -> dict:
+    """``{gain: value}`` at normalised point ``z`` (one coordinate per gain)."""
+    return {g.name: g.value(zi, box) for g, zi in zip(space, z)}
+
+
+def start_params(controller: str, runs: Sequence[Run], start: Optional[dict] = None) -> dict:
+    """
+    Return the full parameter dict the search is centred on.
+
+    The preset on the nominal plant of the first run's scenario, the runs' gains (the spec's)
+    and ``start`` (overrides) applied; checked by the controller core.
+    """
+    first = runs[0]
+    plant = nominal_scenario(first.scenario).params
+    params = preset_params(controller, first.preset, plant)
+    params.update(dict(first.gains))
+    params.update(start or {})
+    try:
+        make_controller(controller, params=params, preset=first.preset, plant=plant)
+    except (ControllerError, ValueError, ArithmeticError) as err:
+        raise TuneError('start gains of %s: %s' % (controller, err)) from None
+    return params
+
+
+def _with_gains(run: Run, gains: dict) -> Run:
+    merged = dict(run.gains)
+    merged.update(gains)
+    return dataclasses.replace(run, gains=tuple(sorted(merged.items())))
+
+
+def _accepted(controller, run, gains):
+    plant = nominal_scenario(run.scenario).params
+    params = dict(run.gains)
+    params.update(gains)
+    try:
+        make_controller(controller, params=params, preset=run.preset, plant=plant)
+    except (ControllerError, ValueError, ArithmeticError):
+        return False
+    return True
+
+
+# ---------------------------------------------------------------------------------------------
+# the tuner
+
+def _rng_seed(seed: int, controller: str) -> np.random.SeedSequence:
+    return np.random.SeedSequence(seed, spawn_key=(list(CONTROLLERS).index(controller),))
+
+
+def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
+                    evaluations: int = DEFAULT_EVALUATIONS, seed: int = 0,
+                    box: float = DEFAULT_BOX, start: Optional[dict] = None) -> dict:
+    """
+    Tune ``controller`` on the training runs ``train`` with exactly ``evaluations`` candidates.
+
+    Parameters
+    ----------
+    controller : str
+        A name of CONTROLLERS.
+    train : sequence of Run
+        Training runs (of this controller; their gains are the base the candidates override).
+    evaluate : callable
+        ``evaluate(runs) -> rows`` (rows as ``run.run_one`` returns, in the order of runs).
+    evaluations : int
+        Candidate evaluations (>= 2); each costs ``len(train)`` closed-loop runs.
+    seed : int
+        Optimizer seed (>= 0).
+    box : float
+        Box factor F (> 1): each gain searched in [g0 / F, g0 F] (logit scale for (0, 1)).
+    start : dict or None
+        Start gains overriding the preset (e.g. a detuned or an earlier tuned set).
+
+    Returns
+    -------
+    dict
+        ``controller``, ``gains`` (tuned, {name: value}), ``start`` ({name: value} of the
+        searched gains at the start), ``space`` ([name, start, scale]), ``box``,
+        ``evaluations`` (used), ``runs`` (closed-loop runs used), ``rejected`` (candidates the
+        core refused), ``history`` (best J after each evaluation, rad s), ``train_start`` and
+        ``train_tuned`` (J of the start and the tuned gains on the training runs, rad s).
+    """
+    from scipy.optimize import differential_evolution
+    from scipy.stats import qmc
+
+    if controller not in TUNED_GAINS:
+        raise TuneError('unknown controller %r; valid: %s' % (controller, ', '.join(CONTROLLERS)))
+    if isinstance(evaluations, bool) or not isinstance(evaluations, int) or evaluations < 2:
+        raise TuneError('evaluations: must be an integer >= 2, got %r' % (evaluations,))
+    if not (isinstance(box, (int, float)) and math.isfinite(box) and box > 1.0):
+        raise TuneError('box: must be a number > 1, got %r' % (box,))
+    train = list(train)
+    if not train or any(r.controller != controller for r in train):
+        raise TuneError('train: needs runs of %s' % controller)
+    params = start_params(controller, train, start)
+    space = gain_space(controller, params)
+    dim = len(space)
+    state = {'history': [], 'best': math.inf, 'best_z': None, 'rejected': 0, 'runs': 0}
+
+    def costs(columns):
+        candidates = [gains_at(space, z, box) for z in columns]
+        ok = [_accepted(controller, train[0], g) for g in candidates]
+        runs = [_with_gains(r, g) for g, good in zip(candidates, ok) if good for r in train]
+        rows = evaluate(runs) if runs else []
+        state['runs'] += len(runs)
+        out = []
+        position = 0
+        for good in ok:
+            if good:
+                out.append(objective(rows[position:position + len(train)]))
+                position += len(train)
+            else:
+                state['rejected'] += 1
+                out.append(max(cost_bound(r.scenario) for r in train))
+        return out
+
+    def func(x):
+        columns = np.atleast_2d(np.asarray(x).T)      # (S, d)
+        left = evaluations - len(state['history'])
+        take = columns[:left]
+        values = costs(take)
+        for z, value in zip(take, values):
+            if value < state['best']:
+                state['best'] = value
+                state['best_z'] = np.array(z, dtype=float)
+            state['history'].append(state['best'])
+        if len(take) < len(columns) or len(state['history']) >= evaluations:
+            raise _BudgetSpent()
+        return np.array(values)
+
+    init_seed, de_seed = _rng_seed(seed, controller).spawn(2)
+    members = max(5, min(3 * dim, evaluations // 4))
+    init = qmc.LatinHypercube(d=dim, rng=np.random.default_rng(init_seed)).random(members)
+    init = 2.0 * init - 1.0
+    init[0] = 0.0                                        # the start point, evaluated first
+    try:
+        differential_evolution(func, [(-1.0, 1.0)] * dim, strategy='best1bin',
+                               maxiter=10 * evaluations, init=init, tol=0.0, atol=0.0,
+                               mutation=(0.5, 1.0), recombination=0.7, polish=False,
+                               updating='deferred', vectorized=True,
+                               rng=np.random.default_rng(de_seed))
+    except _BudgetSpent:
+        pass
+    history = state['history']
+    tuned = gains_at(space, state['best_z'], box)
+    return {
+        'controller': controller,
+        'gains': tuned,
+        'start': {g.name: g.center for g in space},
+        'space': [[g.name, g.center, g.scale] for g in space],
+        'box': float(box),
+        'evaluations': len(history),
+        'runs': state['runs'],
+        'rejected': state['rejected'],
+        'history': history,
+        'train_start': history[0],
+        'train_tuned': history[-1],
+    }
+
+
+def evaluate_gains(runs: Sequence[Run], gains: dict, evaluate: Callable) -> list:
+    """Rows of ``runs`` with ``gains`` applied (the runs' own gains overridden)."""
+    return list(evaluate([_with_gains(r, gains) for r in runs]))
+
+
+# ---------------------------------------------------------------------------------------------
+# files
+
+def params_file_text(controller: str, preset: str, gains: dict) -> str:
+    """
+    Return a ROS 2 parameters file (text) for the controller node with ``gains``.
+
+    ``controller_node --ros-args --params-file FILE`` reads it (node name ``controller``).
+    """
+    body = {'controller': {'ros__parameters': dict(
+        [('algorithm', controller), ('preset', preset)]
+        + [(k, float(v)) for k, v in sorted(gains.items())])}}
+    head = ('# Tuned gains of %s (tune: equal-budget differential evolution; see tune.json).\n'
+            '#   controller_node --ros-args --params-file THIS_FILE\n' % controller)
+    return head + yaml.safe_dump(body, sort_keys=False, default_flow_style=False)
+
+
+def load_start(path: str) -> dict:
+    """Read a ``tuned.yaml`` ({controller: {gain: value}}) for ``--start``."""
+    try:
+        with open(path, 'r', encoding='utf-8') as f:
+            data = yaml.safe_load(f)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        raise TuneError('--start %s: %s' % (path, str(err).splitlines()[0])) from None
+    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+        raise TuneError('--start %s: must map controller -> {gain: value}' % path)
+    for name, gains in data.items():
+        if name not in CONTROLLERS:
+            raise TuneError('--start %s: unknown controller %r' % (path, name))
+        for key, value in gains.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise TuneError('--start %s: %s.%s must be a finite number, got %r'
+                                % (path, name, key, value))
+    return data
+
+
+def _write(path, text):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = path + '.tmp'
+    with open(tmp, 'w', encoding='utf-8') as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _tuned_spec_text(spec, tuned):
+    from roofbolter_plant import _yamlio
+
+    data = _yamlio.load_yaml(spec.source, SpecError) if spec.source else {}
+    data['scenarios'] = list(spec.scenarios)          # absolute paths or packaged names
+    gains = {c: dict(g) for c, g in spec.gains}
+    for controller, values in tuned.items():
+        gains.setdefault(controller, {}).update(values)
+    data['gains'] = gains
+    data['name'] = '%s-tuned' % spec.name
+    return ('# %s with the gains of tune (tuned.yaml beside this file)\n' % spec.name
+            + yaml.safe_dump(data, sort_keys=False))
+
+
+# ---------------------------------------------------------------------------------------------
+# command line
+
+def split_runs(spec, controller: str, train: int, test: int):
+    """Training runs 0 .. train - 1 and held-out runs train .. train + test - 1 of the spec."""
+    sub = dataclasses.replace(spec, controllers=(controller,), runs=train + test)
+    runs = make_runs(sub)
+    return ([r for r in runs if r.index < train], [r for r in runs if r.index >= train])
+
+
+def tune_spec(spec, out: str, controllers: Sequence[str], evaluations: int, train: int,
+              test: int, seed: int, box: float, evaluate: Callable,
+              start: Optional[dict] = None) -> dict:
+    """Tune every controller of ``controllers`` on ``spec``; write DIR = ``out``; summary."""
+    from roofbolter_study.study import write_rows
+
+    if train < 1 or test < 1:
+        raise TuneError('--train and --test: must be >= 1, got %d and %d' % (train, test))
+    results = {}
+    rows_start = []
+    rows_tuned = []
+    for controller in controllers:
+        train_runs, test_runs = split_runs(spec, controller, train, test)
+        res = tune_controller(controller, train_runs, evaluate, evaluations, seed, box,
+                              (start or {}).get(controller))
+        before = evaluate_gains(test_runs, res['start'], evaluate)
+        after = evaluate_gains(test_runs, res['gains'], evaluate)
+        res['heldout_start'] = objective(before)
+        res['heldout_tuned'] = objective(after)
+        res['heldout_meae_start'] = float(np.mean([r['MEAE'] for r in before]))
+        res['heldout_meae_tuned'] = float(np.mean([r['MEAE'] for r in after]))
+        res['train_runs'] = len(train_runs)
+        res['heldout_runs'] = len(test_runs)
+        results[controller] = res
+        rows_start += before
+        rows_tuned += after
+    os.makedirs(out, exist_ok=True)
+    tuned = {c: dict(sorted(r['gains'].items())) for c, r in results.items()}
+    _write(os.path.join(out, 'tuned.yaml'),
+           '# Tuned gains ({controller: {gain: value}}): the gains: of a study spec\n'
+           + yaml.safe_dump(tuned, sort_keys=False))
+    for controller, gains in tuned.items():
+        _write(os.path.join(out, 'params', controller + '.yaml'),
+               params_file_text(controller, spec.preset, gains))
+    _write(os.path.join(out, 'tuned-spec.yaml'), _tuned_spec_text(spec, tuned))
+    for name, rows in (('start', rows_start), ('tuned', rows_tuned)):
+        folder = os.path.join(out, 'heldout', name)
+        os.makedirs(folder, exist_ok=True)
+        write_rows(rows, folder)
+    meta = {'spec': spec.source, 'seed': seed, 'train': train, 'test': test,
+            'evaluations': evaluations, 'box': box, 'w_clip': W_CLIP,
+            'objective': 'mean over runs of ITAE (1 + w_clip clipped); diverged: cost_bound',
+            'optimizer': 'scipy.optimize.differential_evolution best1bin, deferred, '
+                         'vectorized, no polish; exact budget', 'controllers': results}
+    _write(os.path.join(out, 'tune.json'), json.dumps(meta, indent=1, allow_nan=False) + '\n')
+    return results
+
+
+def format_table(results: dict) -> str:
+    """Markdown table of a :func:`tune_spec` result."""
+    lines = ['| controller | gains | evaluations (runs) | J train start -> tuned (rad s) | '
+             'J held-out start -> tuned (rad s) | MEAE held-out start -> tuned (rad/s) |',
+             '| --- | ---: | ---: | ---: | ---: | ---: |']
+    for c, r in results.items():
+        lines.append('| %s | %d | %d (%d) | %.5g -> %.5g | %.5g -> %.5g | %.4g -> %.4g |'
+                     % (c, len(r['space']), r['evaluations'], r['runs'], r['train_start'],
+                        r['train_tuned'], r['heldout_start'], r['heldout_tuned'],
+                        r['heldout_meae_start'], r['heldout_meae_tuned']))
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    """Entry point of ``tune``; returns the exit status."""
+    from roofbolter_study.study import resolve_engine
+    from roofbolter_study.study import run_batch
+    from roofbolter_study.study import StudyError
+
+    ap = argparse.ArgumentParser(prog='tune', description=__doc__.strip().splitlines()[0])
+    ap.add_argument('spec', help='study spec (YAML): scenarios and plant distributions')
+    ap.add_argument('--out', required=True, help='output folder (created)')
+    ap.add_argument('--controllers', default=None,
+                    help="comma-separated names (default: the spec's controllers)")
+    ap.add_argument('--evaluations', type=int, default=DEFAULT_EVALUATIONS,
+                    help='candidate evaluations per controller (default %(default)s)')
+    ap.add_argument('--train', type=int, default=4, help='training runs (default 4)')
+    ap.add_argument('--test', type=int, default=8, help='held-out runs (default 8)')
+    ap.add_argument('--seed', type=int, default=None, help='optimizer seed (default: spec seed)')
+    ap.add_argument('--box', type=float, default=DEFAULT_BOX,
+                    help='box factor F > 1 around the start gains (default %(default)s)')
+    ap.add_argument('--engine', default='auto', choices=('auto', 'scalar', 'fast'))
+    ap.add_argument('--start', default=None, help='tuned.yaml with start gains')
+    args = ap.parse_args(argv)
+    try:
+        spec = load_spec(args.spec)
+        controllers = (spec.controllers if args.controllers is None
+                       else tuple(c.strip() for c in args.controllers.split(',')))
+        for c in controllers:
+            if c not in CONTROLLERS:
+                raise TuneError('--controllers: unknown %r; valid: %s'
+                                % (c, ', '.join(CONTROLLERS)))
+        seed = spec.seed if args.seed is None else args.seed
+        if seed < 0:
+            raise TuneError('--seed: must be >= 0, got %d' % seed)
+        engine = resolve_engine(args.engine)
+        start = load_start(args.start) if args.start else None
+
+        def evaluate(runs):
+            return run_batch(runs, engine)
+
+        results = tune_spec(spec, args.out, controllers, args.evaluations, args.train,
+                            args.test, seed, args.box, evaluate, start)
+    except (SpecError, TuneError, RunError, StudyError) as err:
+        print('tune: error: %s' % err, file=sys.stderr)
+        return 2
+    except OSError as err:
+        print('tune: error: %s' % err, file=sys.stderr)
+        return 2
+    print(format_table(results))
+    print('tune: wrote %s' % ', '.join(os.path.join(args.out, n) for n in (
+        'tuned.yaml', 'tuned-spec.yaml', 'params/', 'tune.json', 'heldout/')))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

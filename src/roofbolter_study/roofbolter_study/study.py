@@ -153,8 +153,13 @@ class _Dask:
         else:
             from distributed import LocalCluster
 
+            # every socket on 127.0.0.1; the scheduler's HTTP server (health, no dashboard)
+            # on a free port rather than 8787, which another cluster may hold
             self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None,
+                                        processes=True, host='127.0.0.1',
+                                        dashboard_address=None,
+                                        worker_dashboard_address=None,
+                                        scheduler_kwargs={'dashboard_address': '127.0.0.1:0'},
                                         memory_limit=0, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
             self.where = '%d local worker process%s' % (workers, '' if workers == 1 else 'es')

@@ -142,3 +142,17 @@ def test_the_command_prints_a_summary_and_writes_the_files(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.startswith('study: 8 runs (8 executed, 0 from the cache) on 1 local worker ')
     assert len(read_rows(tmp_path)) == 8
+
+
+def test_the_local_cluster_listens_on_loopback_only():
+    import os
+
+    import psutil
+    from roofbolter_study.study import _Dask
+
+    with _Dask(1, None) as dask:
+        assert dask.client.submit(sum, [1, 2]).result() == 3
+        me = psutil.Process(os.getpid())
+        listening = [c.laddr for p in [me] + me.children(recursive=True)
+                     for c in p.net_connections(kind='inet') if c.status == psutil.CONN_LISTEN]
+    assert listening and all(addr.ip == '127.0.0.1' for addr in listening), listening

@@ -48,7 +48,8 @@ and integrates ``[t_k, t_(k+1)]``.  ``e_k = x_d1,k - x2(t_k)`` (true speed) and 
 :func:`roofbolter_analysis.scoring.compute_indices`, exactly as a recorded bag is.
 
 A run *diverges* when ``e_k`` is not finite or ``|e_k| > 10 speed_max`` at some step, or the
-plant's arithmetic fails (overflow, non-finite state): the loop stops there, the eight
+controller's or the plant's arithmetic fails (an ArithmeticError: observer divergence,
+overflow; a ValueError from a non-finite plant state): the loop stops there, the eight
 indices are ``inf`` and ``clipped`` is the fraction of the steps run.
 """
 
@@ -427,7 +428,11 @@ def run_one(run: Run) -> dict:
     steps = 0
     diverged = False
     for k in range(n):
-        current = ctrl.update(session.setpoint, session.measured, h)
+        try:
+            current = ctrl.update(session.setpoint, session.measured, h)
+        except ArithmeticError:     # an observer state went non-finite, or an overflow
+            diverged = True
+            break
         error = ctrl.x_d1 - session.plant.speed
         if not abs(error) <= limit:        # also catches NaN
             diverged = True

@@ -210,3 +210,27 @@ def test_an_impossible_sampled_plant_is_a_run_error():
 def test_unknown_gain_is_a_run_error():
     with pytest.raises(RunError, match='^gains: '):
         prepare(Run('adrc', 'step', 0, 1, gains=(('no_such_gain', 1.0),)))
+
+
+def test_an_observer_that_blows_up_is_a_diverged_run_not_a_crash(monkeypatch):
+    from roofbolter_control.observers import ObserverDivergenceError
+
+    real = runmod.make_controller
+
+    def failing(*args, **kw):
+        ctrl = real(*args, **kw)
+        update = ctrl.update
+        calls = []
+
+        def wrapped(*a):
+            calls.append(1)
+            if len(calls) == 50:
+                raise ObserverDivergenceError('observer gain is not finite')
+            return update(*a)
+        ctrl.update = wrapped
+        return ctrl
+
+    monkeypatch.setattr(runmod, 'make_controller', failing)
+    row = run_one(Run('smc_ineso', 'step', 0, 1))
+    assert row['diverged'] is True
+    assert all(row[k] == math.inf for k in INDICES)

@@ -364,13 +364,13 @@ def verdict(stats: dict, alpha: float = 0.05) -> list:
                      % (index, REFERENCE, '; '.join(parts)))
     n = stats['samples']
     if len(held) == len(INDICES):
-        head = ("On these %d paired samples the paper's claim holds on all eight indices '
+        head = ("On these %d paired samples the paper's claim holds on all eight indices "
                 "(Holm-adjusted alpha %g)." % (n, alpha))
     elif not held:
-        head = ("On these %d paired samples the paper's claim holds on none of the eight '
+        head = ("On these %d paired samples the paper's claim holds on none of the eight "
                 "indices (Holm-adjusted alpha %g)." % (n, alpha))
     else:
-        head = ("On these %d paired samples the paper's claim holds on %d of the eight '
+        head = ("On these %d paired samples the paper's claim holds on %d of the eight "
                 "indices (%s) and not on the others (Holm-adjusted alpha %g)."
                 % (n, len(held), ', '.join(held), alpha))
     return [head] + lines

@@ -15,14 +15,16 @@
 """
 Run a Monte Carlo study of the controllers through Dask and write one row per run.
 
-    study SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT]
+    study SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT] [--runs N]
                     [--engine auto|scalar|fast] [--batch N] [--progress | --no-progress]
 
 The spec (``spec.py``; examples in ``studies/``) names controllers, scenarios, the number
 of runs and the distributions of the plant factors, input delay and noise.  Runs go to a Dask
 ``LocalCluster`` on this machine's cores (worker processes, one thread each) or, with
 ``--scheduler``, to an existing Dask cluster; each task runs a batch of runs with the fast
-engine (``engine.run_many``) or the scalar reference loop (``run.run_one``).
+engine (``engine.run_many``) or the scalar reference loop (``run.run_one``).  ``--runs N``
+replaces the spec's number of runs: since run i does not depend on the number of runs, a
+``--runs 20`` sample is exactly the first 20 runs of the full study (and is reused by it).
 
 Output in DIR:
 
@@ -45,6 +47,7 @@ Exit status: 0; 1 when some run failed (the others are cached, the outputs are n
 
 import argparse
 import csv
+import dataclasses
 import json
 import logging
 import math
@@ -225,9 +228,11 @@ def execute(runs, engine, batch, workers=None, scheduler=None, on_row=None, prog
 
 
 def run_study(spec, out, workers=None, scheduler=None, engine='auto', batch=None,
-              progress=False):
+              progress=False, runs=None):
     """
     Run ``spec`` (a Spec or a path) and write DIR = ``out``; return a summary dict.
+
+    ``runs`` (int >= 1) replaces the spec's number of runs per controller and scenario.
 
     Summary keys: ``rows`` (list of row dicts), ``total``, ``executed``, ``reused``,
     ``engine``, ``where``, ``elapsed`` (s).
@@ -235,6 +240,10 @@ def run_study(spec, out, workers=None, scheduler=None, engine='auto', batch=None
     start = time.perf_counter()
     if not hasattr(spec, 'seed'):
         spec = load_spec(spec)
+    if runs is not None:
+        if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+            raise StudyError('--runs: must be an integer >= 1, got %r' % (runs,))
+        spec = dataclasses.replace(spec, runs=runs)
     engine = resolve_engine(engine)
     if batch is None:
         batch = DEFAULT_BATCH[engine]
@@ -373,6 +382,8 @@ def main(argv=None):
                         % default_workers())
     parser.add_argument('--scheduler', default=None,
                         help='address of an existing Dask scheduler, e.g. tcp://10.0.0.5:8786')
+    parser.add_argument('--runs', type=int, default=None,
+                        help="runs per controller and scenario instead of the spec's")
     parser.add_argument('--engine', default='auto', choices=ENGINES,
                         help='fast (engine.run_many), scalar (run.run_one) or auto (fast '
                         'when available)')
@@ -389,7 +400,7 @@ def main(argv=None):
     try:
         summary = run_study(args.spec, args.out, workers=args.workers,
                             scheduler=args.scheduler, engine=args.engine, batch=args.batch,
-                            progress=progress)
+                            progress=progress, runs=args.runs)
     except (SpecError, StudyError) as err:
         print('study: error: %s' % err, file=sys.stderr)
         return 2

@@ -104,6 +104,14 @@ def test_a_changed_spec_runs_only_what_changed(tmp_path):
     assert without_wall_time(summary['rows']) == reference
 
 
+def test_a_runs_override_is_exactly_the_first_runs_of_the_full_study(one_worker, tmp_path):
+    _, full = one_worker
+    sample = run_study(SMOKE, tmp_path, workers=1, engine='scalar', runs=2)
+    assert sample['total'] == 4
+    assert without_wall_time(sample['rows']) == \
+        without_wall_time(r for r in full['rows'] if r['index'] < 2)
+
+
 def test_a_diverged_row_is_written_as_inf_in_csv_and_null_in_json(tmp_path):
     row = dict.fromkeys(ROW_KEYS, 0)
     row.update(controller='adrc', scenario='step', MAAE=math.inf, diverged=True,
@@ -128,6 +136,7 @@ def test_a_bad_spec_exits_2_with_one_line_naming_the_field(tmp_path, capsys):
 @pytest.mark.parametrize('args, start', [
     (['--workers', '0'], 'study: error: --workers: must be an integer >= 1'),
     (['--batch', '0'], 'study: error: --batch: must be an integer >= 1'),
+    (['--runs', '0'], 'study: error: --runs: must be an integer >= 1'),
     (['--workers', '2', '--scheduler', 'tcp://127.0.0.1:1'], 'study: error: --workers:'),
 ])
 def test_bad_options_exit_2_with_one_line(tmp_path, capsys, args, start):
@@ -138,10 +147,17 @@ def test_bad_options_exit_2_with_one_line(tmp_path, capsys, args, start):
 
 def test_the_command_prints_a_summary_and_writes_the_files(tmp_path, capsys):
     assert main([str(SMOKE), '--out', str(tmp_path), '--workers', '1', '--engine', 'scalar',
-                 '--no-progress']) == 0
-    out = capsys.readouterr().out
-    assert out.startswith('study: 8 runs (8 executed, 0 from the cache) on 1 local worker ')
+                 '--progress']) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith('study: 8 runs (8 executed, 0 from the cache) on 1 local '
+                                   'worker ')
+    assert '8/8' in captured.err and 'run' in captured.err     # the progress bar
     assert len(read_rows(tmp_path)) == 8
+    assert main([str(SMOKE), '--out', str(tmp_path), '--engine', 'scalar',
+                 '--no-progress']) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith('study: 8 runs (0 executed, 8 from the cache)')
+    assert captured.err == ''
 
 
 def test_the_local_cluster_listens_on_loopback_only():

@@ -365,13 +365,13 @@ def verdict(stats: dict, alpha: float = 0.05) -> list:
     n = stats['samples']
     if len(held) == len(INDICES):
         head = ("On these %d paired samples the paper's claim holds on all eight indices "
-                "(Holm-adjusted alpha %g)." % (n, alpha))
+                '(Holm-adjusted alpha %g).' % (n, alpha))
     elif not held:
         head = ("On these %d paired samples the paper's claim holds on none of the eight "
-                "indices (Holm-adjusted alpha %g)." % (n, alpha))
+                'indices (Holm-adjusted alpha %g).' % (n, alpha))
     else:
         head = ("On these %d paired samples the paper's claim holds on %d of the eight "
-                "indices (%s) and not on the others (Holm-adjusted alpha %g)."
+                'indices (%s) and not on the others (Holm-adjusted alpha %g).'
                 % (n, len(held), ', '.join(held), alpha))
     return [head] + lines
 
@@ -593,8 +593,8 @@ def build_report(rows: Sequence[dict], out: str, tuned: Optional[Sequence[dict]]
     for scenario, st in stats.items():
         slug = ''.join(ch if ch.isalnum() else '_' for ch in os.path.basename(scenario))
         md += ['## Scenario %s' % scenario, '',
-               '%d paired samples (%d rows outside the pairing).' % (st['samples'],
-                                                                      st['dropped']), '',
+               '%d paired samples (%d rows outside the pairing).'
+               % (st['samples'], st['dropped']), '',
                '### Mean and 95 % bootstrap CI per index (finished runs)', '']
         md += _ci_table(st) + ['']
         box = 'boxplots-%s.png' % slug

@@ -60,8 +60,10 @@ starts to clip), searches the whole box instead of one basin, handles the box bo
 is reproducible with a seed, and evaluates a whole generation at once (one batch for the fast
 engine).  The budget is exact: every controller gets ``--evaluations`` candidate evaluations,
 each one closed-loop run per training run; the optimizer is stopped at the budget and the best
-candidate seen is kept.  The start point is the first evaluation, so the tuned training cost is
-never above the start's.
+candidate seen is kept; a round whose population converged early (every cost equal, e.g.
+every candidate diverged) is restarted from the best point and a new Latin hypercube until the
+budget is spent.  The start point is the first evaluation, so the tuned training cost is never
+above the start's.
 
 Output in DIR
 -------------
@@ -270,7 +272,8 @@ def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
         ``controller``, ``gains`` (tuned, {name: value}), ``start`` ({name: value} of the
         searched gains at the start), ``space`` ([name, start, scale]), ``box``,
         ``evaluations`` (used), ``runs`` (closed-loop runs used), ``rejected`` (candidates the
-        core refused), ``history`` (best J after each evaluation, rad s), ``train_start`` and
+        core refused), ``restarts`` (optimizer rounds that converged early), ``history``
+        (best J after each evaluation, rad s), ``train_start`` and
         ``train_tuned`` (J of the start and the tuned gains on the training runs, rad s).
     """
     from scipy.optimize import differential_evolution
@@ -321,19 +324,25 @@ def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
             raise _BudgetSpent()
         return np.array(values)
 
-    init_seed, de_seed = _rng_seed(seed, controller).spawn(2)
     members = max(5, min(3 * dim, evaluations // 4))
-    init = qmc.LatinHypercube(d=dim, rng=np.random.default_rng(init_seed)).random(members)
-    init = 2.0 * init - 1.0
-    init[0] = 0.0                                        # the start point, evaluated first
-    try:
-        differential_evolution(func, [(-1.0, 1.0)] * dim, strategy='best1bin',
-                               maxiter=10 * evaluations, init=init, tol=0.0, atol=0.0,
-                               mutation=(0.5, 1.0), recombination=0.7, polish=False,
-                               updating='deferred', vectorized=True,
-                               rng=np.random.default_rng(de_seed))
-    except _BudgetSpent:
-        pass
+    root = _rng_seed(seed, controller)
+    restarts = 0
+    while len(state['history']) < evaluations:
+        # a converged population (all costs equal, e.g. every candidate diverged) ends a
+        # round early: restart from the best point and a new Latin hypercube until spent
+        init_seed, de_seed = root.spawn(2)
+        init = qmc.LatinHypercube(d=dim, rng=np.random.default_rng(init_seed)).random(members)
+        init = 2.0 * init - 1.0
+        init[0] = 0.0 if state['best_z'] is None else state['best_z']
+        try:
+            differential_evolution(func, [(-1.0, 1.0)] * dim, strategy='best1bin',
+                                   maxiter=10 * evaluations, init=init, tol=0.0, atol=0.0,
+                                   mutation=(0.5, 1.0), recombination=0.7, polish=False,
+                                   updating='deferred', vectorized=True,
+                                   rng=np.random.default_rng(de_seed))
+        except _BudgetSpent:
+            break
+        restarts += 1
     history = state['history']
     tuned = gains_at(space, state['best_z'], box)
     return {
@@ -345,6 +354,7 @@ def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
         'evaluations': len(history),
         'runs': state['runs'],
         'rejected': state['rejected'],
+        'restarts': restarts,
         'history': history,
         'train_start': history[0],
         'train_tuned': history[-1],

@@ -5,8 +5,10 @@
 # the nominal plant (1.0 = nominal).  Ranges: the +-20 % on beta and k_v that f_min/f_max of
 # config/hydraulics.yaml are sized for, inertia from half to double (drill steel length,
 # chuck), rock torque +-30 % (strata vary), supply pressure and pump flow -15 % .. +5 % (a
-# worn pump, a relief set low), dead zone +-25 % (spool wear).  Delay: one extra 2 ms step in
-# a quarter of the runs.  Noise: 0 .. 0.1 rad/s (the scenario's 0.05 in the middle).
+# worn pump, a relief set low), dead zone +-25 % (spool wear).  Noise: 0 .. 0.1 rad/s (the
+# scenario's 0.05 in the middle).  No extra input delay: one 2 ms step moves most controllers
+# into a limit cycle (issue 9), which would dominate every distribution; `margins` measures
+# it per controller.  A study with delay: delay_steps: {dist: choice, values: [0, 1]}.
 name: default
 description: Nine controllers, default scenario, 200 sampled plants each.
 seed: 9
@@ -21,5 +23,5 @@ plant:
   pump_flow: {dist: uniform, low: 0.85, high: 1.05}
   dead_zone: {dist: uniform, low: 0.75, high: 1.25}
   valve_gain: {dist: uniform, low: 0.8, high: 1.2}
-delay_steps: {dist: choice, values: [0, 1], weights: [0.75, 0.25]}
+delay_steps: 0
 noise_std: {dist: uniform, low: 0.0, high: 0.1}    # rad/s

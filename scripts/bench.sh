@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up if needed, then run the benchmarks (they print figures and assert nothing):
 # controller update cost, scoring throughput, lockstep rate against a bare rclpy ping-pong,
-# and real-time mode at h = 2 ms (late/missing commands, period jitter).
+# real-time mode at h = 2 ms (late/missing commands, period jitter), and the study engine's
+# runs/s against the scalar loop (issue 9).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bash "$root/scripts/setup.sh"
@@ -11,3 +12,4 @@ cd "$root"
 python -m roofbolter_control.bench
 python -m roofbolter_analysis.bench_scoring
 python -m roofbolter_analysis.bench_graph all
+python -m roofbolter_study.bench_engine

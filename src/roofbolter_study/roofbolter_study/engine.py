@@ -39,17 +39,19 @@ The compiled loop calls the scalar modules' own functions wherever they are pure
 by numba from the same source (``numba.extending.register_jitable``): Han's ``fhan``
 (transition), ``implicit_step3`` and ``NonlinearESO.gains`` (observers), ``sat`` and the
 three reaching laws (sliding), ``DeadZoneCompensator.current`` (deadzone) and
-``spool_position`` (hydraulics); the objects that ``run.prepare`` built (controller,
-observer, adaptation laws, plant, session) supply every constant, nothing is derived again.
-What is written here a second time, because the scalar code keeps it in stateful methods or
-closures, is pinned to ``run_one`` by ``test/test_engine.py`` (per-step applied current and
-error bit for bit, every row value within 1e-9 relative, all nine controllers on all
-packaged scenarios): the RK4 loop of ``HydraulicPlant._integrate``, the session's command
-validation and delay line, the step updates of the tracking differentiator, the observers,
-the INESO gain (Eq. 17), the adaptation laws and ``Controller.update``, and the lagged load
-torque of ``Scenario.load_torque_at``.  The flow and torque disturbances, the bulk-modulus
-drift and the setpoint schedule are evaluated by the scenario's own code (cached per
-scenario), the measurement noise is drawn by the session's own generator.
+``spool_position`` (hydraulics).  Every constant comes from the objects ``run.prepare``
+built (controller, observer, adaptation laws, plant, session); only ``h ** 3`` of the ILESO
+step is computed here.  What is written a second time, because the scalar code keeps it in
+stateful methods or closures, is pinned to ``run_one`` by ``test/test_engine.py``: the RK4
+loop of ``HydraulicPlant._integrate``, the session's command validation and the delay line,
+the step updates of the tracking differentiator, the observers, the INESO gain (Eq. 17), the
+adaptation laws and ``Controller.update``, and the lagged load torque of
+``Scenario.load_torque_at``.  The tests ask for more than the contract's 1e-9 relative:
+the per-step applied current and true speed and every row value (wall_time aside) equal to
+run_one's, for all nine controllers on all packaged scenarios, sampled plants, delay, noise
+and the gain variants that take the other branches.  The flow and torque disturbances, the
+bulk-modulus drift and the setpoint schedule are evaluated by the scenario's and the
+session's own code (cached per scenario); the noise is drawn by the session's generator.
 
 Fallback
 --------
@@ -57,10 +59,17 @@ Wherever the scalar loop would raise (an observer state that is not finite, ``ex
 ``**`` overflowing, a division by zero, a drift profile <= 0, a non-finite scenario input),
 or for a controller or observer class this module does not know, the run is handed to
 ``run_one``: its row (or its exception) is the engine's.  :data:`FALLBACKS` counts them.
+
+Compilation
+-----------
+The first call in a process compiles the loop (about 3 s on a quiet core, 10 s on a loaded
+one) or loads it from the on-disk cache of this code version (:func:`cache_dir`, under
+0.5 s); numba is single-threaded here, the parallelism is the study's (Dask workers).
 """
 
 import collections
 import math
+import os
 import time
 from typing import Sequence
 
@@ -80,6 +89,7 @@ from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.hydraulics import spool_position
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
+from roofbolter_study.run import code_version
 from roofbolter_study.run import make_row
 from roofbolter_study.run import prepare
 from roofbolter_study.run import Run
@@ -126,6 +136,36 @@ _Law = collections.namedtuple('_Law', (
     'f_max', 'f_literal', 'f_norm', 'kp', 'kd', 'f0', 'bias'))
 
 
+def cache_dir() -> str:
+    """
+    Directory of the compiled loop's on-disk cache, one per :func:`run.code_version`.
+
+    numba checks a cached function against its own source file only, not against the
+    functions it calls in other files (fhan, the reaching laws, ...); keying the directory by
+    the hash of every plant, controller and run source makes a change anywhere compile
+    afresh.  ``$ROOFBOLTER_NUMBA_CACHE`` or ``$XDG_CACHE_HOME/roofbolter_study/numba``
+    (default ``~/.cache/...``) holds one subdirectory per code version.
+    """
+    base = os.environ.get('ROOFBOLTER_NUMBA_CACHE')
+    if not base:
+        home = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'),
+                                                                '.cache')
+        base = os.path.join(home, 'roofbolter_study', 'numba')
+    return os.path.join(base, code_version())
+
+
+def _jit(**options):
+    """numba.njit with the on-disk cache in :func:`cache_dir` (no fast-math: IEEE as Python)."""
+    def wrap(fn):
+        saved = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = cache_dir()   # read once, when the cache locator is made
+        try:
+            return numba.njit(cache=True, **options)(fn)
+        finally:
+            numba.config.CACHE_DIR = saved
+    return wrap
+
+
 class _Fallback(Exception):
     """Raised by the compiled loop where the scalar loop would raise: run it with run_one."""
 
@@ -134,7 +174,7 @@ class _Fallback(Exception):
 # compiled parts
 
 
-@numba.njit(cache=False)
+@_jit()
 def load_torque_grid(n, h, points, values, targets, inv_tau):
     """
     ``Scenario.load_torque_at(k h)`` (N m) for k = 0 .. n, from the scenario's segments.
@@ -157,7 +197,7 @@ def load_torque_grid(n, h, points, values, targets, inv_tau):
     return out
 
 
-@numba.njit(cache=False, inline='always')
+@_jit(inline='always')
 def _rates(th, w, pl, s, load0, load_rate, resist, inv_eps, d_m, b_t, g_t, d_r0, d_r_rate,
            inv_j, sg, k_q, k_c, k_d, p_s, a_v, k_p):
     load = load0 + load_rate * s
@@ -178,7 +218,7 @@ def _rates(th, w, pl, s, load0, load_rate, resist, inv_eps, d_m, b_t, g_t, d_r0,
     return dw, dp
 
 
-@numba.njit(cache=False)
+@_jit()
 def _plant_step(pp, current, dt, th, w, pl, load0, load_rate, q, d_r0, d_r_rate, beta):
     # HydraulicPlant.step + _integrate; returns the new (theta, omega, p_L).
     applied = min(max(current, pp.i_min), pp.i_max)
@@ -234,7 +274,7 @@ def _plant_step(pp, current, dt, th, w, pl, load0, load_rate, q, d_r0, d_r_rate,
     return th, w, pl
 
 
-@numba.njit(cache=False)
+@_jit()
 def _ineso_gains(o, e2):
     # ImprovedNESO.gains (Eq. 17); raises _Fallback where the scalar raises or overflows.
     en = abs(e2) * o.inv_s
@@ -256,7 +296,7 @@ def _ineso_gains(o, e2):
     return o.b1 * lam1, o.b2 * math.exp(k2 * g), o.b3 * math.exp(k3 * g), lam1
 
 
-@numba.njit(cache=False)
+@_jit()
 def _observer_gains(o, e2):
     if o.kind == _NESO:
         return _neso_gains(o, e2)
@@ -265,7 +305,7 @@ def _observer_gains(o, e2):
     return o.l1, o.l2, o.l3, 1.0
 
 
-@numba.njit(cache=False)
+@_jit()
 def _observer_update(o, z2, z3, z4, z5, y, bu, h, h3):
     # ExtendedStateObserver.update and the LESO / ILESO overrides; returns (z2, z3, z4, z5).
     if o.kind == _ILESO:
@@ -314,11 +354,11 @@ def _observer_update(o, z2, z3, z4, z5, y, bu, h, h3):
     return z2n, z3n, z4n, z5n
 
 
-@numba.njit(cache=False)
+@_jit()
 def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, z,
-          measured0, state0, f_init, g_init, delay_steps, safe_current, limit,
-          e_out, u_out, current_out):
-    """Run the loop; fill e, u and the applied current; return (steps, clipped, diverged)."""
+          measured0, state0, f_init, g_init, delay0, safe_current, limit,
+          e_out, u_out, current_out, speed_out):
+    """Run the loop; fill e, u, applied current, speed; return (steps, clipped, diverged)."""
     n = setpoint.shape[0]
     th, w, pl = state0
     measured = measured0
@@ -338,7 +378,8 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
     bias = law.bias
     sig = law.sigma
     S = law.speed_scale
-    buf = np.full(max(delay_steps, 1), safe_current)
+    delay_steps = delay0.shape[0]
+    buf = delay0.copy()                       # the FIFO run.prepare filled, as a ring
     steps = 0
     clipped = 0
     diverged = False
@@ -448,6 +489,7 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
             break
         e_out[k] = error
         u_out[k] = u
+        speed_out[k] = w
         if saturated:
             clipped += 1
         steps = k + 1
@@ -512,7 +554,7 @@ def _disturbances(scenario):
 
 
 def _setpoints(session, n):
-    """The session's step-indexed setpoint schedule as an array of n values (rad/s)."""
+    """Return the session's step-indexed setpoint schedule as n values (rad/s)."""
     out = np.empty(n)
     changes = session.setpoint_changes()
     for j, (k, value) in enumerate(changes):
@@ -546,10 +588,8 @@ def _law(c):
     if not c._start_pending or c._has_output:
         raise _Unsupported('controller not fresh')
     f = float
-    v = dict(integral_surface=False, exp_reaching=False, adaptation=False, tau1=0.0,
-             tau2=0.0, a=0.0, b=0.0, phi=0.0, k4=0.0, k5=0.0, exp_max=0.0, e_gain=0.0,
-             f_gain=0.0, f_min=0.0, f_max=0.0, f_literal=False, f_norm=0.0, kp=0.0, kd=0.0,
-             f0=0.0)
+    v = dict.fromkeys(_Law._fields, 0.0)
+    v.update(integral_surface=False, exp_reaching=False, adaptation=False, f_literal=False)
     if kind == _SMC:
         v.update(integral_surface=c.surface == 'integral',
                  exp_reaching=c.reaching == 'exponential_power', adaptation=bool(c.adaptation),
@@ -568,10 +608,11 @@ def _law(c):
         v.update(f_gain=f(fa.gain), f_min=f(fa.f_min), f_max=f(fa.f_max),
                  f_literal=bool(fa.literal), f_norm=f(fa.normalization))
     td = c.td
-    return _Law(kind=kind, anti_windup=bool(c.anti_windup), setpoint_max=f(c.setpoint_max),
-                td_r=f(td.r), td_h0=f(td.h0), td_literal=bool(td.literal), u_min=f(c.u_min),
-                u_max=f(c.u_max), sigma=f(c.sigma), speed_scale=f(c.S),
-                scale_u0=f(c.scale_u0), bias=f(c.bias), **v)
+    v.update(kind=kind, anti_windup=bool(c.anti_windup), setpoint_max=f(c.setpoint_max),
+             td_r=f(td.r), td_h0=f(td.h0), td_literal=bool(td.literal), u_min=f(c.u_min),
+             u_max=f(c.u_max), sigma=f(c.sigma), speed_scale=f(c.S), scale_u0=f(c.scale_u0),
+             bias=f(c.bias))
+    return _Law(**v)
 
 
 def _plant(plant):
@@ -585,7 +626,7 @@ def _plant(plant):
 
 
 def _simulate(run):
-    """Prepare ``run`` and run the compiled loop; return (Prepared, arrays, steps, clipped, div)."""
+    """Prepare ``run``, run the compiled loop; return (prep, arrays, steps, clipped, diverged)."""
     prep = prepare(run)
     scenario = prep.scenario
     c = prep.controller
@@ -614,14 +655,17 @@ def _simulate(run):
     e = np.zeros(n)
     u = np.zeros(n)
     current = np.zeros(n)
+    speed = np.zeros(n)
     f_init = float(getattr(c, '_f', 0.0))
     g_init = float(getattr(c, '_g', 0.0))
     steps, clipped, diverged = _loop(
         law, o, dz, pp, h, h ** 3, setpoint, load, flow, torque, beta,
         float(scenario.noise_std), z, float(session.measured),
-        tuple(float(x) for x in plant.state), f_init, g_init, len(prep.delay),
-        float(SAFE_CURRENT), float(prep.limit), e, u, current)
-    return prep, {'e': e, 'u': u, 'current': current}, steps, clipped, diverged
+        tuple(float(x) for x in plant.state), f_init, g_init,
+        np.array(prep.delay, dtype=float).reshape(-1), float(SAFE_CURRENT), float(prep.limit),
+        e, u, current, speed)
+    arrays = {'e': e, 'u': u, 'current': current, 'speed': speed}
+    return prep, arrays, steps, clipped, diverged
 
 
 def trace(run: Run) -> dict:
@@ -633,7 +677,8 @@ def trace(run: Run) -> dict:
     dict
         ``e`` (x_d1 - true speed, rad/s), ``u`` (A, before dead-zone compensation),
         ``current`` (A, the command the valve received after the delay line and the
-        session's validation), each of the ``steps`` steps run, plus ``steps`` (count),
+        session's validation), ``speed`` (true speed x2 at t_k, rad/s), each of the ``steps``
+        steps run, plus ``steps`` (count),
         ``clipped`` (count of steps with u clipped) and ``diverged`` (bool).
 
     Raises

@@ -1,0 +1,224 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The fast engine is run_one: the same rows and, step for step, the same valve commands.
+
+The contract (issue 9) is every row value within 1e-9 relative of ``run_one``'s; the compiled
+loop does the same floating-point operations in the same order, so these tests ask for more:
+equality, of the rows (all but wall_time) and of the per-step applied current and true speed
+recorded from ``run_one``'s own PlantSession.
+"""
+
+import os
+
+import numpy as np
+import pytest
+from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.observers import ObserverDivergenceError
+from roofbolter_plant import _yamlio
+from roofbolter_plant.errors import ScenarioError
+from roofbolter_plant.scenario import available_scenarios
+from roofbolter_plant.scenario import Scenario
+from roofbolter_plant.session import PlantSession
+from roofbolter_study import engine
+from roofbolter_study import run as runmod
+from roofbolter_study.run import PLANT_FACTORS
+from roofbolter_study.run import ROW_KEYS
+from roofbolter_study.run import Run
+from roofbolter_study.run import run_one
+from roofbolter_study.run import true_scenario
+import yaml
+
+MAX_SECONDS = 20.0
+"""Packaged scenarios longer than this (s) are cut to CUT_SECONDS for the comparison."""
+CUT_SECONDS = 4.0
+
+SCENARIOS = available_scenarios()
+NAMES = list(CONTROLLERS)
+
+
+@pytest.fixture(scope='module')
+def scenario_source(tmp_path_factory):
+    """Map a packaged scenario name to what a Run names: itself, or a cut copy (YAML path)."""
+    folder = tmp_path_factory.mktemp('scenarios')
+    out = {}
+    for name in SCENARIOS:
+        scenario = Scenario.load(name)
+        if scenario.duration <= MAX_SECONDS:
+            out[name] = name
+            continue
+        data = _yamlio.load_yaml(scenario.source, ScenarioError)
+        data['duration'] = CUT_SECONDS
+        data['events'] = [e for e in data.get('events') or [] if e['start'] < CUT_SECONDS]
+        path = os.path.join(str(folder), name + '.yaml')
+        with open(path, 'w', encoding='utf-8') as f:
+            yaml.safe_dump(data, f)
+        out[name] = path
+    return out
+
+
+class _Recorder(PlantSession):
+    """PlantSession that logs (true speed at t_k, validated current) of every applied step."""
+
+    made = []
+
+    def __init__(self, *args, **kwargs):
+        self.log = []
+        super().__init__(*args, **kwargs)
+        _Recorder.made.append(self)
+
+    def apply(self, current):
+        value, _ = self.validate(current)
+        self.log.append((self.plant.speed, value))
+        return super().apply(current)
+
+
+def reference(run, monkeypatch):
+    """Return run_one's row and its per-step (speed, current) arrays."""
+    _Recorder.made = []
+    monkeypatch.setattr(runmod, 'PlantSession', _Recorder)
+    row = run_one(run)
+    monkeypatch.setattr(runmod, 'PlantSession', PlantSession)
+    (session,) = _Recorder.made
+    log = np.array(session.log, dtype=float).reshape(-1, 2)
+    return row, log[:, 0], log[:, 1]
+
+
+def same_row(fast, ref):
+    assert list(fast) == list(ROW_KEYS)
+    for key in ROW_KEYS:
+        if key != 'wall_time':
+            assert fast[key] == ref[key], key
+            assert type(fast[key]) is type(ref[key]), key
+
+
+def check(run, monkeypatch):
+    """Assert the engine reproduces run_one on ``run``; return the reference row."""
+    ref, speed, current = reference(run, monkeypatch)
+    before = sum(engine.FALLBACKS.values())
+    (fast,) = engine.run_many([run])
+    assert sum(engine.FALLBACKS.values()) == before, 'the compiled loop was not used'
+    same_row(fast, ref)
+    tr = engine.trace(run)
+    assert tr['steps'] == len(current)
+    np.testing.assert_array_equal(tr['current'], current)
+    np.testing.assert_array_equal(tr['speed'], speed)
+    assert tr['diverged'] == ref['diverged']
+    return ref
+
+
+@pytest.mark.parametrize('scenario', SCENARIOS)
+@pytest.mark.parametrize('name', NAMES)
+def test_every_controller_on_every_packaged_scenario_equals_run_one(name, scenario,
+                                                                    scenario_source,
+                                                                    monkeypatch):
+    ref = check(Run(name, scenario_source[scenario], 0, 7), monkeypatch)
+    assert not ref['diverged']
+
+
+@pytest.mark.parametrize('name', NAMES)
+def test_sampled_plant_delay_and_noise_equal_run_one(name, monkeypatch):
+    factors = tuple(zip(PLANT_FACTORS, (0.8, 1.2, 1.3, 0.9, 1.1, 1.25, 0.85)))
+    ref = check(Run(name, 'step', 3, 11, factors=factors, delay_steps=2, noise_std=0.2),
+                monkeypatch)
+    assert ref['noise_std'] == 0.2
+    assert ref['rock_torque'] == 1.3
+
+
+# Gains and presets that take the other branches: explicit-Euler observers with sub-steps,
+# literal forms, dead-zone smoothing, no anti-windup, the INESO bound, the paper preset.
+VARIANTS = [
+    ('smc_ineso', (('observer_method', 'euler'), ('observer_substeps', 2)), 'hydraulic'),
+    ('smc_ineso_leso', (('observer_method', 'euler'),), 'paper'),
+    ('smc_ineso_neso', (('observer_method', 'euler'), ('observer_substeps', 3)), 'paper'),
+    ('adrc', (('observer_method', 'euler'), ('observer_substeps', 3)), 'paper'),
+    ('pd_ileso', (('observer_method', 'euler'), ('observer_substeps', 2)), 'hydraulic'),
+    ('smc_ineso', (('adaptation_form', 'literal'),), 'hydraulic'),
+    ('smc_ineso', (('adaptation_form', 'lyapunov'), ('anti_windup', False)), 'hydraulic'),
+    ('asmc', (('adaptation_form', 'lyapunov'),), 'hydraulic'),
+    ('smc_ineso', (('literal_reaching', True),), 'hydraulic'),
+    ('smc_ineso', (('k3', 4.0),), 'hydraulic'),
+    ('smc_ineso', (('lambda_max', 50.0),), 'hydraulic'),
+    ('smc_ineso_prl', (('deadzone_smoothing', 0.05),), 'hydraulic'),
+    ('pd_ileso', (('kd', 112.0),), 'hydraulic'),
+    ('smc_ineso', (), 'paper'),
+    ('asmc', (), 'paper'),
+    ('adrc', (), 'paper'),
+]
+
+
+@pytest.mark.parametrize('name,gains,preset', VARIANTS)
+def test_gain_variants_equal_run_one(name, gains, preset, monkeypatch):
+    check(Run(name, 'step', 1, 5, gains=gains, preset=preset), monkeypatch)
+
+
+@pytest.mark.parametrize('name', ['smc_ineso', 'adrc'])
+def test_a_diverging_run_stops_where_run_one_stops(name, monkeypatch):
+    # The printed Eq. 13 (literal_td) drives x_d1 away: |e| passes 10 speed_max.
+    ref = check(Run(name, 'step', 0, 1, gains=(('literal_td', True),)), monkeypatch)
+    assert ref['diverged'] is True
+    assert ref['MEAE'] == float('inf')
+    assert 0.0 < ref['clipped'] < 1.0
+
+
+def outcome(fn, run):
+    """Return ('row', row without wall_time) or ('raises', exception type, message)."""
+    try:
+        row = fn(run)
+    except Exception as err:  # noqa: B902 (what the reference raises is part of its outcome)
+        return ('raises', type(err), str(err))
+    return ('row', {k: v for k, v in row.items() if k != 'wall_time'})
+
+
+@pytest.mark.parametrize('name,gains', [
+    ('smc_ineso', (('literal_ineso', True),)),        # the unbounded INESO gain overflows
+    ('adrc', (('observer_method', 'euler'),)),        # explicit Euler at h l1 = 27: unstable
+])
+def test_where_the_scalar_raises_the_engine_hands_the_run_to_run_one(name, gains):
+    # The controller raises ObserverDivergenceError inside run_one's loop; whatever run_one
+    # makes of it (today a diverged row) is the engine's outcome too, through run_one itself.
+    run = Run(name, 'step', 0, 1, gains=gains)
+    with pytest.raises(ObserverDivergenceError):
+        prepared = runmod.prepare(run)
+        session = PlantSession(prepared.scenario, seed=run.seed)
+        for _ in range(prepared.scenario.total_steps):
+            session.apply(prepared.controller.update(session.setpoint, session.measured,
+                                                     session.period))
+    before = engine.FALLBACKS['_Fallback']
+    fast = outcome(lambda r: engine.run_many([r])[0], run)
+    assert engine.FALLBACKS['_Fallback'] == before + 1
+    assert fast == outcome(run_one, run)
+    with pytest.raises(ValueError, match='not compiled for this run'):
+        engine.trace(run)
+
+
+def test_a_batch_keeps_its_order():
+    runs = [Run(name, 'step', i, 100 + i) for i, name in enumerate(NAMES)]
+    rows = engine.run_many(runs)
+    assert [r['controller'] for r in rows] == NAMES
+    assert [r['index'] for r in rows] == list(range(len(NAMES)))
+    for run, row in zip(runs, rows):
+        same_row(row, engine.run_many([run])[0])
+
+
+@pytest.mark.parametrize('scenario', SCENARIOS)
+def test_load_torque_grid_is_the_scenarios_load_torque(scenario):
+    sc = true_scenario(scenario, (('rock_torque', 1.37),))
+    h, n = sc.period, sc.total_steps
+    grid = engine.load_torque_grid(n, h, np.asarray(sc._load_points, dtype=float),
+                                   np.asarray(sc._load_values, dtype=float),
+                                   np.asarray(sc._load_targets, dtype=float),
+                                   float(sc._inv_tau))
+    expected = np.array([sc.load_torque_at(k * h) for k in range(n + 1)])
+    np.testing.assert_array_equal(grid, expected)

@@ -23,6 +23,7 @@ from roofbolter_study.run import ROW_KEYS
 from roofbolter_study.run import run_one
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
+from roofbolter_study.study import fast_engine_available
 from roofbolter_study.study import main
 from roofbolter_study.study import read_rows
 from roofbolter_study.study import run_study
@@ -172,3 +173,13 @@ def test_the_local_cluster_listens_on_loopback_only():
         listening = [c.laddr for p in [me] + me.children(recursive=True)
                      for c in p.net_connections(kind='inet') if c.status == psutil.CONN_LISTEN]
     assert listening and all(addr.ip == '127.0.0.1' for addr in listening), listening
+
+
+@pytest.mark.skipif(not fast_engine_available(), reason='roofbolter_study.engine not built')
+def test_the_fast_engine_is_bit_identical_with_one_and_two_workers(tmp_path):
+    one = run_study(SMOKE, tmp_path / 'one', workers=1, engine='fast')
+    two = run_study(SMOKE, tmp_path / 'two', workers=2, engine='fast', batch=3)
+    assert one['engine'] == two['engine'] == 'fast'
+    assert without_wall_time(one['rows']) == without_wall_time(two['rows'])
+    assert csv_without_wall_time(tmp_path / 'one' / 'runs.csv') == \
+        csv_without_wall_time(tmp_path / 'two' / 'runs.csv')

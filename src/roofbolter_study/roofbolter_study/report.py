@@ -40,10 +40,13 @@ Statistics (per scenario)
   worse than any finished one by more than any finite difference (its value is replaced by
   ``2 max|x| + 1`` over the finished runs of the pair of controllers).  The p-values of all
   tests of a scenario are adjusted together by Holm's step-down method (:func:`holm`).
+* Direction of a significant difference: the sign of the Hodges-Lehmann estimate (the median
+  of the Walsh averages of the differences, the effect the signed-rank test measures; with
+  the same substitution for diverged runs): negative, SMC-INESO is *better* (lower).
 * Verdict: the paper claims SMC-INESO obtains the best value of every index (Tables 2-5).
   On an index the claim holds when SMC-INESO is significantly better (Holm-adjusted p <
-  ``--alpha`` and win rate > 1/2) than every other controller of the study; the sentences are
-  built from those numbers.
+  ``--alpha``, Hodges-Lehmann estimate < 0) than every other controller of the study; the
+  sentences are built from those numbers.
 
 Exit status 0; 2 with one line ``study-report: error: ...`` when the input is missing or
 malformed.
@@ -243,6 +246,20 @@ def wilcoxon_p(x: np.ndarray, y: np.ndarray) -> float:
     return float(wilcoxon(d, zero_method='wilcox', alternative='two-sided').pvalue)
 
 
+def hodges_lehmann(x: np.ndarray, y: np.ndarray) -> float:
+    """
+    Hodges-Lehmann estimate of the paired differences x - y: median of the Walsh averages.
+
+    Diverged (inf) values are replaced as for :func:`wilcoxon_p`; NaN without samples.
+    """
+    if len(x) == 0:
+        return math.nan
+    a, b = _finite_substitute(np.asarray(x, float), np.asarray(y, float))
+    d = a - b
+    i, j = np.triu_indices(len(d))
+    return float(np.median(0.5 * (d[i] + d[j])))
+
+
 def bootstrap_ci(values: np.ndarray, seed, resamples: int = 2000, level: float = 0.95):
     """
     Mean and BCa bootstrap confidence interval of ``values`` (finite ones only).
@@ -275,7 +292,8 @@ def analyse(rows: Sequence[dict], seed: int = 0, resamples: int = 2000,
 
     Returns ``{scenario: {'controllers', 'samples', 'dropped', 'ci' {controller: {index:
     (mean, low, high, n)}}, 'diverged' {controller: count}, 'win' {index: matrix},
-    'tests' [{'controller', 'index', 'n', 'win', 'p', 'p_holm', 'result'}], 'values'}}``.
+    'tests' [{'controller', 'index', 'n', 'win', 'hl', 'p', 'p_holm', 'result'}],
+    'values'}}``.
     """
     out = {}
     for scenario in sorted({r['scenario'] for r in rows}):
@@ -303,14 +321,15 @@ def analyse(rows: Sequence[dict], seed: int = 0, resamples: int = 2000,
                     v = values[index]
                     tests.append({'controller': c, 'index': index, 'n': len(keys),
                                   'win': float(win[index][ref, j]) if len(keys) else math.nan,
+                                  'hl': hodges_lehmann(v[:, ref], v[:, j]),
                                   'p': wilcoxon_p(v[:, ref], v[:, j])})
             for t, p in zip(tests, holm([t['p'] for t in tests])):
                 t['p_holm'] = p
                 if not p < alpha:
                     t['result'] = 'no significant difference'
-                elif t['win'] > 0.5:
+                elif t['hl'] < 0.0:
                     t['result'] = 'better'
-                elif t['win'] < 0.5:
+                elif t['hl'] > 0.0:
                     t['result'] = 'worse'
                 else:
                     t['result'] = 'no significant difference'
@@ -547,9 +566,9 @@ def _test_table(stats):
         cells = []
         for index in INDICES:
             t = next(t for t in tests if t['controller'] == c and t['index'] == index)
-            cells.append('%s (w %s, p %s)' % (t['result'].replace('no significant difference',
-                                                                  'n.s.'),
-                                              _g(t['win'], 3), _g(t['p_holm'], 3)))
+            cells.append('%s (HL %s, w %s, p %s)'
+                         % (t['result'].replace('no significant difference', 'n.s.'),
+                            _g(t['hl'], 3), _g(t['win'], 3), _g(t['p_holm'], 3)))
         lines.append('| %s | %s |' % (c, ' | '.join(cells)))
     return lines
 
@@ -611,8 +630,9 @@ def build_report(rows: Sequence[dict], out: str, tuned: Optional[Sequence[dict]]
             md += ['![win rates](%s)' % win, '']
         if st['tests']:
             md += ['### %s against each controller' % REFERENCE, '',
-                   'Result (win rate of %s, Holm-adjusted p); n = %d pairs.'
-                   % (REFERENCE, st['samples']), '']
+                   'Result (Hodges-Lehmann estimate of %s minus the other, win rate of %s, '
+                   'Holm-adjusted p); n = %d pairs.' % (REFERENCE, REFERENCE, st['samples']),
+                   '']
             md += _test_table(st) + ['']
         md += ["### Verdict on the paper's claim (default rule)", '']
         md += ['- ' + s for s in verdict(st, alpha)] + ['']

@@ -29,7 +29,7 @@ NOISE0 = 0.1           # rad/s: noise-free MEAE; MEAE = NOISE0 + noise_std doubl
 
 
 def _known(run):
-    """A synthetic closed loop whose margins are the constants above."""
+    """Return the row of a synthetic closed loop whose margins are the constants above."""
     kv = run.factor('valve_gain')
     jt = run.factor('inertia')
     noise = 0.05 if run.noise_std is None else run.noise_std

@@ -76,9 +76,9 @@ def test_a_controller_better_on_every_run_wins_always_and_is_significant():
         if t['controller'] == 'adrc':
             assert t['p'] == exact
             assert t['p_holm'] == m * exact
-            assert t['result'] == 'better' and t['win'] == 1.0
+            assert t['result'] == 'better' and t['win'] == 1.0 and t['hl'] < 0.0
         else:                                  # symmetric differences: W at its mean
-            assert t['p'] == 1.0 and t['p_holm'] == 1.0
+            assert t['p'] == 1.0 and t['p_holm'] == 1.0 and t['hl'] == 0.0
             assert t['result'] == 'no significant difference'
     lines = report.verdict(stats)
     assert lines[0].startswith('On these 20 paired samples the paper')
@@ -104,6 +104,13 @@ def test_a_diverged_run_loses_and_is_counted_but_not_averaged():
     assert stats['win']['MEAE'][0, 1] == 1.0
     t = next(t for t in stats['tests'] if t['index'] == 'MEAE')
     assert t['p'] == 2.0 * 0.5 ** N
+
+
+def test_hodges_lehmann_is_the_median_of_the_walsh_averages():
+    # d = -1, 0, 5: Walsh averages -1, -0.5, 2, 0, 2.5, 5 -> median 1.0
+    assert report.hodges_lehmann(np.array([0.0, 2.0, 9.0]), np.array([1.0, 2.0, 4.0])) == 1.0
+    # a diverged run counts as worse than any finished one
+    assert report.hodges_lehmann(np.array([math.inf]), np.array([3.0])) == 4.0
 
 
 def test_bootstrap_ci_is_seeded_and_exact_for_constant_data():

@@ -56,15 +56,15 @@ def _same(a, b):
 
 def _timed(fn, *args):
     start = time.perf_counter()
+    cpu = time.process_time()
     out = fn(*args)
-    return out, time.perf_counter() - start
+    return out, time.perf_counter() - start, time.process_time() - cpu
 
 
 def _chunk(runs):
     from roofbolter_study import engine
-    start = time.perf_counter()
-    engine.run_many(runs)
-    return time.perf_counter() - start
+    _, wall, cpu = _timed(engine.run_many, runs)
+    return wall, cpu
 
 
 def main(argv=None):
@@ -86,7 +86,7 @@ def main(argv=None):
         parser.error('need --runs >= 1, 0 <= --scalar-runs <= --runs, --workers >= 0')
     batches = {name: sample_runs(name, args.scenario, args.runs) for name in names}
 
-    _, compile_s = _timed(engine.run_many, [Run(names[0], 'step', 0, 0)])
+    _, compile_s, _ = _timed(engine.run_many, [Run(names[0], 'step', 0, 0)])
     print('engine: numba compile + first step-scenario run: %.1f s (once per process)'
           % compile_s)
     print('scenario %r, one core, %d engine and %d scalar runs per controller '
@@ -95,16 +95,19 @@ def main(argv=None):
     print('| controller | scalar s/run | engine ms/run | engine runs/s | speed-up '
           '| rows equal |')
     print('| --- | ---: | ---: | ---: | ---: | --- |')
-    total_scalar = total_engine = 0.0
+    total_scalar = total_engine = cpu_scalar = cpu_engine = 0.0
     count_scalar = count_engine = 0
     fallbacks = sum(engine.FALLBACKS.values())
     for name in names:
         runs = batches[name]
-        fast, t_fast = _timed(engine.run_many, runs)
-        slow, t_slow = _timed(lambda rs: [run_one(r) for r in rs], runs[:args.scalar_runs])
+        fast, t_fast, c_fast = _timed(engine.run_many, runs)
+        slow, t_slow, c_slow = _timed(lambda rs: [run_one(r) for r in rs],
+                                      runs[:args.scalar_runs])
         total_engine += t_fast
+        cpu_engine += c_fast
         count_engine += len(runs)
         total_scalar += t_slow
+        cpu_scalar += c_slow
         count_scalar += len(slow)
         per_fast = t_fast / len(runs)
         if slow:
@@ -116,13 +119,22 @@ def main(argv=None):
         else:
             print('| %s | - | %.1f | %.1f | - | - |' % (name, 1e3 * per_fast, 1.0 / per_fast))
     per_fast = total_engine / count_engine
-    print('all: engine %.1f runs/s per core' % (1.0 / per_fast), end='')
+    cpu_fast = cpu_engine / count_engine
+    print('all, wall time: engine %.1f runs/s per core' % (1.0 / per_fast), end='')
     if count_scalar:
         per_slow = total_scalar / count_scalar
         print(', scalar %.2f runs/s per core: speed-up %.1f x' % (1.0 / per_slow,
                                                                   per_slow / per_fast))
     else:
         print()
+    print('all, CPU time (what a shared machine does not inflate): engine %.1f ms/run'
+          % (1e3 * cpu_fast), end='')
+    if count_scalar:
+        cpu_slow = cpu_scalar / count_scalar
+        print(', scalar %.0f ms/run: speed-up %.1f x' % (1e3 * cpu_slow, cpu_slow / cpu_fast))
+    else:
+        print()
+    print('9 x 1000 runs on 2 idle cores at that CPU cost: %.0f s' % (9000 * cpu_fast / 2))
     print('runs handed back to run_one: %d' % (sum(engine.FALLBACKS.values()) - fallbacks))
 
     if args.workers:
@@ -131,16 +143,19 @@ def main(argv=None):
         context = multiprocessing.get_context('spawn')
         start = time.perf_counter()
         with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=context) as pool:
-            busy = list(pool.map(_chunk, chunks))
+            timings = list(pool.map(_chunk, chunks))
         wall = time.perf_counter() - start
+        busy = [t for t, _ in timings]
         startup = wall - max(busy)
         steady = len(every) / max(busy)
         print('%d processes: %d runs in %.1f s wall = %.1f s start-up (processes, imports, '
               'compile) + %.1f s running (busiest process): %.1f runs/s running'
               % (args.workers, len(every), wall, startup, max(busy), steady))
-        print('9 x 1000 runs of %r at that rate: %.1f s + 9000 / %.1f s = %.0f s (%.1f min)'
+        print('9 x 1000 runs of %r at that rate: %.1f s + 9000 / %.1f s = %.0f s (%.1f min); '
+              'CPU %.1f ms/run in the processes'
               % (args.scenario, startup, steady, startup + 9000 / steady,
-                 (startup + 9000 / steady) / 60.0))
+                 (startup + 9000 / steady) / 60.0,
+                 1e3 * sum(c for _, c in timings) / len(every)))
     return 0
 
 

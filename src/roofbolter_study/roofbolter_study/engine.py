@@ -64,12 +64,14 @@ Compilation
 -----------
 The first call in a process compiles the loop (about 3 s on a quiet core, 10 s on a loaded
 one) or loads it from the on-disk cache of this code version (:func:`cache_dir`, under
-0.5 s); numba is single-threaded here, the parallelism is the study's (Dask workers).
+0.5 s).  The loop is single-threaded and releases the GIL while it runs (``nogil``); the
+parallelism is the study's (Dask worker processes).
 """
 
 import collections
 import math
 import os
+import threading
 import time
 from typing import Sequence
 
@@ -155,10 +157,18 @@ def cache_dir() -> str:
 
 
 def _jit(**options):
-    """numba.njit with the on-disk cache in :func:`cache_dir` (no fast-math: IEEE as Python)."""
+    """numba.njit, cached in :func:`cache_dir` when it is writable (no fast-math: IEEE)."""
     def wrap(fn):
+        folder = cache_dir()
+        try:
+            os.makedirs(folder, exist_ok=True)
+            writable = os.access(folder, os.W_OK | os.X_OK)
+        except OSError:
+            writable = False
+        if not writable:    # never numba's other cache places (beside this file, unversioned)
+            return numba.njit(cache=False, **options)(fn)
         saved = numba.config.CACHE_DIR
-        numba.config.CACHE_DIR = cache_dir()   # read once, when the cache locator is made
+        numba.config.CACHE_DIR = folder       # read once, when the cache locator is made
         try:
             return numba.njit(cache=True, **options)(fn)
         finally:
@@ -174,7 +184,7 @@ class _Fallback(Exception):
 # compiled parts
 
 
-@_jit()
+@_jit(nogil=True)
 def load_torque_grid(n, h, points, values, targets, inv_tau):
     """
     ``Scenario.load_torque_at(k h)`` (N m) for k = 0 .. n, from the scenario's segments.
@@ -354,7 +364,7 @@ def _observer_update(o, z2, z3, z4, z5, y, bu, h, h3):
     return z2n, z3n, z4n, z5n
 
 
-@_jit()
+@_jit(nogil=True)
 def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, z,
           measured0, state0, f_init, g_init, delay0, safe_current, limit,
           e_out, u_out, current_out, speed_out):
@@ -520,6 +530,7 @@ class _Unsupported(Exception):
 
 
 _DISTURBANCES = collections.OrderedDict()
+_DISTURBANCES_LOCK = threading.Lock()
 
 
 def _disturbances(scenario):
@@ -533,10 +544,11 @@ def _disturbances(scenario):
     key = (h, n, repr(scenario.flow_profile), repr(scenario.torque_profile),
            repr(scenario.beta_profile), tuple((e.start, e.duration, e.flow)
                                               for e in scenario.events))
-    hit = _DISTURBANCES.get(key)
-    if hit is not None:
-        _DISTURBANCES.move_to_end(key)
-        return hit
+    with _DISTURBANCES_LOCK:
+        hit = _DISTURBANCES.get(key)
+        if hit is not None:
+            _DISTURBANCES.move_to_end(key)
+            return hit
     flow = np.empty(n)
     torque = np.empty(n + 1)
     beta = np.empty(n)
@@ -547,9 +559,10 @@ def _disturbances(scenario):
     torque[n] = scenario.torque_profile(n * h)
     for a in (flow, torque, beta):
         a.flags.writeable = False
-    _DISTURBANCES[key] = (flow, torque, beta)
-    while len(_DISTURBANCES) > 8:
-        _DISTURBANCES.popitem(last=False)
+    with _DISTURBANCES_LOCK:
+        _DISTURBANCES[key] = (flow, torque, beta)
+        while len(_DISTURBANCES) > 8:
+            _DISTURBANCES.popitem(last=False)
     return flow, torque, beta
 
 

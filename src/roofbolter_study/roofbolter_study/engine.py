@@ -18,20 +18,23 @@ The fast engine: the closed loop of :func:`roofbolter_study.run.run_one`, compil
 :func:`run_many` returns exactly the rows ``run_one`` returns (same keys and values; only
 ``wall_time`` differs) and :func:`trace` the per-step signals of one run.
 
-Why numba, one run at a time (measured on this 2-core machine, loaded by other jobs)
----------------------------------------------------------------------------------------
-* The scalar loop costs 0.47-0.93 s a 20 s default run; 55 % of it is the plant's RK4
-  (400 000 calls of its rate function), 20 % the scenario's per-step inputs, 10 % the
-  controller.
-* numpy vectorised across N runs of one controller and scenario: the plant's RK4 alone at
-  N = 1000 costs 16.5 ms a run, before any controller (whose branches would all become
-  ``np.where`` over every element), only pays off for large batches of identical
-  controllers and scenarios, and numpy's SIMD ``exp``/``tanh`` are not libm's, so it could
-  not be bit-identical to the scalar loop.
+Why numba, one run at a time (measured on this 2-core machine)
+--------------------------------------------------------------
+* The scalar loop costs 0.47 s a 20 s default run on a quiet core (0.9 s with the machine
+  shared); under cProfile the plant step is 61 % of it (RK4: 400 000 calls of its rate
+  function), the scenario's per-step inputs 17 %, ``Controller.update`` 8 %.
+* numpy vectorised across N runs of one controller and scenario: the plant's RK4 alone, at
+  N = 1000, cost 16.5 ms a run before any controller (whose branches would all become
+  ``np.where`` over every element); it pays off only for large batches of one controller
+  and scenario, and numpy's SIMD functions are not libm's: on 200 000 random arguments
+  ``np.exp`` differs from ``math.exp`` in 4.6 %, ``np.tanh`` in 27 %, ``np.power`` from
+  ``**`` in 5 % of the results, so it could not reproduce the scalar loop bit for bit.
 * numba, the same RK4 compiled: 16 ms a run for any batch size, bit-identical to
-  ``HydraulicPlant`` (same operations in the same order, the same libm ``exp``/``tanh``/
-  ``pow``, no fast-math, no FMA contraction).  The whole loop (plant, session, controller)
-  compiled this way is what this module is; see ``scripts/bench.sh`` for its runs/s.
+  ``HydraulicPlant`` (the same operations in the same order, the same libm ``exp``,
+  ``tanh`` and ``pow``, no fast-math, no FMA contraction).  The whole loop (plant, session,
+  controller) compiled this way is this module: about 9 ms of loop and 5 ms of preparation
+  (``run.prepare``) a default run, 25-30 times faster than the scalar loop in the same
+  process (``python -m roofbolter_study.bench_engine``, run by ``scripts/bench.sh``).
 
 One source for each equation
 ----------------------------

@@ -222,3 +222,12 @@ def test_load_torque_grid_is_the_scenarios_load_torque(scenario):
                                    float(sc._inv_tau))
     expected = np.array([sc.load_torque_at(k * h) for k in range(n + 1)])
     np.testing.assert_array_equal(grid, expected)
+
+
+def test_the_compiled_cache_lives_in_a_directory_of_this_code_version(tmp_path, monkeypatch):
+    monkeypatch.setenv('ROOFBOLTER_NUMBA_CACHE', str(tmp_path))
+    assert engine.cache_dir() == os.path.join(str(tmp_path), runmod.code_version())
+    monkeypatch.delenv('ROOFBOLTER_NUMBA_CACHE')
+    monkeypatch.setenv('XDG_CACHE_HOME', str(tmp_path / 'xdg'))
+    assert engine.cache_dir() == os.path.join(str(tmp_path), 'xdg', 'roofbolter_study',
+                                              'numba', runmod.code_version())

@@ -17,6 +17,7 @@ Equal-budget tuning: every controller tuned by the same optimizer, budget and ob
 
     tune SPEC.yaml --out DIR [--controllers a,b] [--evaluations 120] [--train 4] [--test 8]
                    [--seed N] [--box 4] [--engine auto|scalar|fast] [--start TUNED.yaml]
+                   [--workers N | --scheduler tcp://HOST:PORT]
 
 Training and held-out runs
 --------------------------
@@ -82,6 +83,7 @@ Exit status 0; 2 with one line ``tune: error: ...`` for a bad spec, option or st
 
 import argparse
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -435,29 +437,84 @@ def split_runs(spec, controller: str, train: int, test: int):
     return ([r for r in runs if r.index < train], [r for r in runs if r.index >= train])
 
 
+def tune_and_hold_out(controller: str, train_runs: Sequence[Run], test_runs: Sequence[Run],
+                      evaluate: Callable, evaluations: int, seed: int, box: float,
+                      start: Optional[dict] = None):
+    """
+    Tune ``controller`` on ``train_runs``, then run the start and the tuned gains held out.
+
+    Returns ``(result, rows of the start gains, rows of the tuned gains)``; ``result`` is
+    :func:`tune_controller`'s with the held-out costs and mean MEAE added.
+    """
+    res = tune_controller(controller, train_runs, evaluate, evaluations, seed, box, start)
+    before = evaluate_gains(test_runs, res['start'], evaluate)
+    after = evaluate_gains(test_runs, res['gains'], evaluate)
+    res['heldout_start'] = objective(before)
+    res['heldout_tuned'] = objective(after)
+    res['heldout_meae_start'] = float(np.mean([r['MEAE'] for r in before]))
+    res['heldout_meae_tuned'] = float(np.mean([r['MEAE'] for r in after]))
+    res['train_runs'] = len(train_runs)
+    res['heldout_runs'] = len(test_runs)
+    return res, before, after
+
+
+def _dask_map(tasks, workers, scheduler):
+    """Run ``tune_and_hold_out(*task)`` for every task on Dask; results in task order."""
+    import logging
+
+    from distributed import Client
+    from distributed import LocalCluster
+
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout='15s')
+        except (OSError, TimeoutError, ValueError) as err:
+            raise TuneError('--scheduler %s: cannot connect: %s' % (scheduler, err))
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, memory_limit=0,
+                               silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        futures = [client.submit(tune_and_hold_out, *task, pure=False) for task in tasks]
+        return client.gather(futures)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def tune_spec(spec, out: str, controllers: Sequence[str], evaluations: int, train: int,
               test: int, seed: int, box: float, evaluate: Callable,
-              start: Optional[dict] = None) -> dict:
-    """Tune every controller of ``controllers`` on ``spec``; write DIR = ``out``; summary."""
+              start: Optional[dict] = None, workers: int = 1,
+              scheduler: Optional[str] = None) -> dict:
+    """
+    Tune every controller of ``controllers`` on ``spec``; write DIR = ``out``; return results.
+
+    ``workers`` > 1 or a ``scheduler`` address tunes the controllers as parallel Dask tasks
+    (a LocalCluster of ``workers`` processes, or the cluster at ``scheduler``); the results
+    are the same as in process (each tune depends only on its seed and runs).
+    """
     from roofbolter_study.study import write_rows
 
     if train < 1 or test < 1:
         raise TuneError('--train and --test: must be >= 1, got %d and %d' % (train, test))
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise TuneError('--workers: must be an integer >= 1, got %r' % (workers,))
+    tasks = []
+    for controller in controllers:
+        train_runs, test_runs = split_runs(spec, controller, train, test)
+        tasks.append((controller, train_runs, test_runs, evaluate, evaluations, seed, box,
+                      (start or {}).get(controller)))
+    if workers > 1 or scheduler:
+        outcomes = _dask_map(tasks, workers, scheduler)
+    else:
+        outcomes = [tune_and_hold_out(*task) for task in tasks]
     results = {}
     rows_start = []
     rows_tuned = []
-    for controller in controllers:
-        train_runs, test_runs = split_runs(spec, controller, train, test)
-        res = tune_controller(controller, train_runs, evaluate, evaluations, seed, box,
-                              (start or {}).get(controller))
-        before = evaluate_gains(test_runs, res['start'], evaluate)
-        after = evaluate_gains(test_runs, res['gains'], evaluate)
-        res['heldout_start'] = objective(before)
-        res['heldout_tuned'] = objective(after)
-        res['heldout_meae_start'] = float(np.mean([r['MEAE'] for r in before]))
-        res['heldout_meae_tuned'] = float(np.mean([r['MEAE'] for r in after]))
-        res['train_runs'] = len(train_runs)
-        res['heldout_runs'] = len(test_runs)
+    for controller, (res, before, after) in zip(controllers, outcomes):
         results[controller] = res
         rows_start += before
         rows_tuned += after
@@ -516,6 +573,11 @@ def main(argv=None) -> int:
                     help='box factor F > 1 around the start gains (default %(default)s)')
     ap.add_argument('--engine', default='auto', choices=('auto', 'scalar', 'fast'))
     ap.add_argument('--start', default=None, help='tuned.yaml with start gains')
+    ap.add_argument('--workers', type=int, default=1,
+                    help='tune the controllers in parallel on a Dask LocalCluster of N '
+                    'processes (default 1: in this process)')
+    ap.add_argument('--scheduler', default=None,
+                    help='address of an existing Dask scheduler, e.g. tcp://10.0.0.5:8786')
     args = ap.parse_args(argv)
     try:
         spec = load_spec(args.spec)
@@ -531,11 +593,10 @@ def main(argv=None) -> int:
         engine = resolve_engine(args.engine)
         start = load_start(args.start) if args.start else None
 
-        def evaluate(runs):
-            return run_batch(runs, engine)
-
+        evaluate = functools.partial(run_batch, engine=engine)      # picklable for Dask
         results = tune_spec(spec, args.out, controllers, args.evaluations, args.train,
-                            args.test, seed, args.box, evaluate, start)
+                            args.test, seed, args.box, evaluate, start, args.workers,
+                            args.scheduler)
     except (SpecError, TuneError, RunError, StudyError) as err:
         print('tune: error: %s' % err, file=sys.stderr)
         return 2

@@ -15,6 +15,7 @@
 """Equal-budget tuning: a detuned controller improves; tuned gains load where they must."""
 
 import dataclasses
+import json
 
 import pytest
 from roofbolter_control.controllers import CONTROLLERS
@@ -191,3 +192,18 @@ def test_split_runs_holds_out_other_plants_and_seeds(tmp_path):
     assert not {r.factors for r in train} & {r.factors for r in test}
     again = make_runs(dataclasses.replace(spec, runs=5))
     assert train + test == again
+
+
+def test_tuning_on_dask_workers_gives_the_same_gains_as_in_process(tmp_path):
+    spec = _spec(tmp_path, ['adrc', 'pd_ileso'])
+    results = []
+    for workers in ('1', '2'):
+        out = tmp_path / ('w' + workers)
+        assert tune.main([spec, '--out', str(out), '--evaluations', '4', '--train', '1',
+                          '--test', '1', '--engine', 'scalar', '--workers', workers]) == 0
+        doc = json.loads((out / 'tune.json').read_text())
+        results.append(((out / 'tuned.yaml').read_text(),
+                        {c: r['history'] for c, r in doc['controllers'].items()},
+                        [{k: v for k, v in r.items() if k != 'wall_time'}
+                         for r in read_rows(str(out / 'heldout' / 'tuned'))]))
+    assert results[0] == results[1]

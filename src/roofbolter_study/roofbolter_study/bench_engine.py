@@ -34,8 +34,10 @@ import multiprocessing
 import time
 
 import numpy as np
+from roofbolter_study.run import nominal_scenario
 from roofbolter_study.run import PLANT_FACTORS
 from roofbolter_study.run import Run
+from roofbolter_study.run import RunError
 
 
 def sample_runs(controller, scenario, count, seed=2026):
@@ -84,6 +86,14 @@ def main(argv=None):
     names = [n.strip() for n in args.controllers.split(',') if n.strip()]
     if args.runs < 1 or not 0 <= args.scalar_runs <= args.runs or args.workers < 0:
         parser.error('need --runs >= 1, 0 <= --scalar-runs <= --runs, --workers >= 0')
+    unknown = [n for n in names if n not in CONTROLLERS]
+    if unknown or not names:
+        parser.error('--controllers: unknown %s; valid: %s'
+                     % (', '.join(unknown) or 'none given', ', '.join(CONTROLLERS)))
+    try:
+        nominal_scenario(args.scenario)
+    except RunError as err:
+        parser.error(str(err))
     batches = {name: sample_runs(name, args.scenario, args.runs) for name in names}
 
     _, compile_s, _ = _timed(engine.run_many, [Run(names[0], 'step', 0, 0)])

@@ -49,7 +49,8 @@ bisection finds one boundary.  All searches of all controllers advance together,
 runs per round (identical runs are run once).
 
 Output: a Markdown table on stdout and ``--out`` (JSON, for ``study-report --margins``).
-Exit status 0; 2 with one line ``margins: error: ...`` for a bad option or gains file.
+Exit status 0; 2 with one line ``margins: error: ...`` for a bad option or gains file; 130
+when interrupted.
 """
 
 import argparse
@@ -363,6 +364,9 @@ def main(argv=None) -> int:
     except (MarginError, RunError, StudyError) as err:
         print('margins: error: %s' % err, file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print('margins: interrupted', file=sys.stderr)
+        return 130
     counts = results.pop('_counts')
     print(format_table(results))
     print('margins: %d runs in %d rounds (scenario %s, seed %d, MEAE <= %g rad/s, clipped '

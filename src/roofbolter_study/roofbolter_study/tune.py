@@ -78,7 +78,8 @@ Output in DIR
 * ``heldout/start/runs.csv`` and ``heldout/tuned/runs.csv`` (+ ``.json``): the held-out rows,
   for ``study-report DIR/heldout/start --tuned DIR/heldout/tuned``.
 
-Exit status 0; 2 with one line ``tune: error: ...`` for a bad spec, option or start file.
+Exit status 0; 2 with one line ``tune: error: ...`` for a bad spec, option or start file;
+130 when interrupted (nothing written: the files are written when every controller is done).
 """
 
 import argparse
@@ -603,6 +604,9 @@ def main(argv=None) -> int:
     except OSError as err:
         print('tune: error: %s' % err, file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print('tune: interrupted; nothing written', file=sys.stderr)
+        return 130
     print(format_table(results))
     print('tune: wrote %s' % ', '.join(os.path.join(args.out, n) for n in (
         'tuned.yaml', 'tuned-spec.yaml', 'params/', 'tune.json', 'heldout/')))

@@ -183,3 +183,22 @@ def test_the_fast_engine_is_bit_identical_with_one_and_two_workers(tmp_path):
     assert without_wall_time(one['rows']) == without_wall_time(two['rows'])
     assert csv_without_wall_time(tmp_path / 'one' / 'runs.csv') == \
         csv_without_wall_time(tmp_path / 'two' / 'runs.csv')
+
+
+def test_a_run_that_raises_on_a_worker_is_reported_and_the_others_are_kept(tmp_path):
+    from roofbolter_study.run import Run
+    from roofbolter_study.study import execute
+    from roofbolter_study.study import StudyFailed
+
+    scenario = Path(__file__).resolve().parents[3] / 'src' / 'roofbolter_plant' / \
+        'scenarios' / 'step.yaml'
+    gone = tmp_path / 'gone.yaml'
+    gone.write_text(scenario.read_text())
+    runs = [Run('adrc', 'step', 0, 1), Run('adrc', str(gone), 0, 1), Run('asmc', 'step', 0, 1)]
+    gone.unlink()                      # the workers cannot load it
+    kept = []
+    with pytest.raises(StudyFailed) as info:
+        execute(runs, 'scalar', 1, workers=1, on_row=lambda run, row: kept.append(run))
+    assert str(info.value).startswith('1 run(s) failed; first: run 0 (adrc on %s): RunError: '
+                                      'scenario: ' % gone)
+    assert sorted(kept, key=runs.index) == [runs[0], runs[2]]

@@ -191,3 +191,21 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     (tmp_path / 'runs.json').write_text('[{"controller": "adrc"}]')
     assert report.main([str(tmp_path)]) == 2
     assert 'keys differ from a study row' in capsys.readouterr().err
+
+
+def test_without_smc_ineso_the_claim_is_not_assessed():
+    rows = [r for r in _study() if r['controller'] != 'smc_ineso']
+    stats = report.analyse(rows, seed=0, resamples=500)['step']
+    assert stats['tests'] == []
+    assert report.verdict(stats) == ['The claim is not assessed: smc_ineso is not in this '
+                                     'study.']
+
+
+def test_a_controller_whose_every_run_diverged_is_reported(tmp_path):
+    rows = [_row('adrc', r['index'], 0.0, diverged=True) if r['controller'] == 'adrc' else r
+            for r in _study(pd_ileso=False)]
+    write_rows(rows, str(tmp_path))
+    assert report.main([str(tmp_path), '--resamples', '200']) == 0
+    text = (tmp_path / 'report' / 'report.md').read_text()
+    assert '| adrc | 20 | 20 | - | - | - | - | - | - | - | - |' in text
+    assert 'holds on all eight indices' in text        # a diverged run loses every pair

@@ -121,8 +121,13 @@ TUNED_GAINS = {
 }
 """Gains each controller is tuned over (names of its parameters; see the module doc)."""
 
-_UNIT_INTERVAL = ('a', 'b', 'phi', 'k4', 'a21', 'b21', 'neso_delta')
-"""Gains in (0, 1): searched on the logit scale."""
+
+def _in_unit_interval(name: str) -> bool:
+    """Return True for a gain whose core rule is 0 < g < 1 (searched on the logit scale)."""
+    from roofbolter_control import controllers
+
+    return controllers._RULES[name][0] is controllers._open01
+
 
 W_CLIP = 10.0
 """Weight of the clipped fraction in the cost of a run (dimensionless)."""
@@ -194,7 +199,7 @@ def gain_space(controller: str, start: dict) -> tuple:
     space = []
     for name in TUNED_GAINS[controller]:
         center = float(start[name])
-        space.append(Gain(name, center, 'logit' if name in _UNIT_INTERVAL else 'log'))
+        space.append(Gain(name, center, 'logit' if _in_unit_interval(name) else 'log'))
     return tuple(space)
 
 
@@ -460,30 +465,17 @@ def tune_and_hold_out(controller: str, train_runs: Sequence[Run], test_runs: Seq
 
 
 def _dask_map(tasks, workers, scheduler):
-    """Run ``tune_and_hold_out(*task)`` for every task on Dask; results in task order."""
-    import logging
+    """
+    Run ``tune_and_hold_out(*task)`` for every task on Dask; results in task order.
 
-    from distributed import Client
-    from distributed import LocalCluster
+    The cluster is the study's (``study._Dask``: a LocalCluster of ``workers`` processes on
+    127.0.0.1, or the scheduler at ``scheduler``), so tune and study run on the same set-up.
+    """
+    from roofbolter_study.study import _Dask
 
-    cluster = None
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout='15s')
-        except (OSError, TimeoutError, ValueError) as err:
-            raise TuneError('--scheduler %s: cannot connect: %s' % (scheduler, err))
-    else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, memory_limit=0,
-                               silence_logs=logging.ERROR)
-        client = Client(cluster)
-    try:
-        futures = [client.submit(tune_and_hold_out, *task, pure=False) for task in tasks]
-        return client.gather(futures)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    with _Dask(workers, scheduler) as dask:
+        futures = [dask.client.submit(tune_and_hold_out, *task, pure=False) for task in tasks]
+        return dask.client.gather(futures)
 
 
 def tune_spec(spec, out: str, controllers: Sequence[str], evaluations: int, train: int,

@@ -138,6 +138,34 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def _leave_interrupt_to_study():
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return True
+    return False
+
+
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin
+except ImportError:          # distributed is pinned in requirements.txt; imported lazily
+    WorkerPlugin = object
+
+
+class _LeaveInterruptToStudy(WorkerPlugin):
+    """
+    Make a local worker process ignore SIGINT.
+
+    Ctrl-C reaches the whole process group; the study process then closes the cluster in
+    order, instead of every worker dying with a KeyboardInterrupt traceback.
+    """
+
+    def setup(self, worker):
+        """Ignore SIGINT in this worker process (its event loop is the main thread)."""
+        _leave_interrupt_to_study()
+
+
 class _Dask:
     """A Dask client on a new LocalCluster or on an existing scheduler; closed on exit."""
 
@@ -165,6 +193,7 @@ class _Dask:
                                         scheduler_kwargs={'dashboard_address': '127.0.0.1:0'},
                                         memory_limit=0, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
+            self.client.register_plugin(_LeaveInterruptToStudy(), name='roofbolter-sigint')
             self.where = '%d local worker process%s' % (workers, '' if workers == 1 else 'es')
 
     def __enter__(self):
@@ -364,11 +393,11 @@ def read_rows(path):
 # ---------------------------------------------------------------------------------------------
 # command line
 
-class _Terminated(Exception):
-    pass
+class _Terminated(BaseException):
+    """SIGINT or SIGTERM: a BaseException, so no ``except Exception`` swallows it."""
 
 
-def _on_sigterm(signum, frame):
+def _on_signal(signum, frame):
     raise _Terminated()
 
 
@@ -396,7 +425,9 @@ def main(argv=None):
     group.add_argument('--no-progress', dest='progress', action='store_false')
     args = parser.parse_args(argv)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    # SIGINT (Ctrl-C) and SIGTERM both end the study the same way: the Dask client and
+    # cluster are closed in order (the finished runs are in the cache already)
+    previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         summary = run_study(args.spec, args.out, workers=args.workers,
                             scheduler=args.scheduler, engine=args.engine, batch=args.batch,
@@ -416,7 +447,8 @@ def main(argv=None):
         print('study: error: %s' % err, file=sys.stderr)
         return 2
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     rows = summary['rows']
     diverged = sum(bool(r['diverged']) for r in rows)
     print('study: %d runs (%d executed, %d from the cache) on %s, engine %s, in %.1f s; '

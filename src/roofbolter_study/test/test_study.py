@@ -202,3 +202,47 @@ def test_a_run_that_raises_on_a_worker_is_reported_and_the_others_are_kept(tmp_p
     assert str(info.value).startswith('1 run(s) failed; first: run 0 (adrc on %s): RunError: '
                                       'scenario: ' % gone)
     assert sorted(kept, key=runs.index) == [runs[0], runs[2]]
+
+
+def test_ctrl_c_closes_the_cluster_keeps_the_cache_and_exits_130(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / 'out'
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'roofbolter_study.study', str(SMOKE), '--out', str(out),
+         '--runs', '30', '--workers', '2', '--engine', 'scalar', '--no-progress'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        cache = out / 'cache.jsonl'
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if cache.exists() and cache.read_text().count('\n') >= 2:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, 'the study ended before the interrupt'
+        os.killpg(proc.pid, signal.SIGINT)          # what Ctrl-C does: the whole group
+        stdout, stderr = proc.communicate(timeout=120)
+        assert proc.returncode == 130, stderr
+        assert stderr == 'study: interrupted; finished runs are cached in %s\n' % cache
+        assert not (out / 'runs.csv').exists()
+        kept = cache.read_text().count('\n')
+        assert 2 <= kept < 60
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:           # the workers are gone too
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail('worker processes outlived the study')
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait(timeout=30)

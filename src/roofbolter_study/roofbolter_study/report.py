@@ -32,7 +32,8 @@ Statistics (per scenario)
   the same samples; samples not run by every controller are left out (and counted).
 * Mean and 95 % bootstrap confidence interval of each index per controller over the runs that
   did not diverge (scipy.stats.bootstrap, BCa, ``--resamples`` resamples, seeded from
-  ``--seed``, the controller and the index); diverged runs are counted beside.
+  ``--seed``, the controller and the index); diverged runs are counted beside, and the mean
+  share of steps with u clipped over all runs is shown.
 * Win rate ``W[a, b]``: the fraction of paired samples where a's index is lower than b's
   (ties count one half; a diverged run loses to any finished one, two diverged runs tie).
 * SMC-INESO against each other controller, per index: Wilcoxon signed-rank test (two-sided,
@@ -293,7 +294,7 @@ def analyse(rows: Sequence[dict], seed: int = 0, resamples: int = 2000,
     Returns ``{scenario: {'controllers', 'samples', 'dropped', 'ci' {controller: {index:
     (mean, low, high, n)}}, 'diverged' {controller: count}, 'win' {index: matrix},
     'tests' [{'controller', 'index', 'n', 'win', 'hl', 'p', 'p_holm', 'result'}],
-    'values'}}``.
+    'values'}}``; ``clipped`` {controller: mean clipped fraction over all its runs}.
     """
     out = {}
     for scenario in sorted({r['scenario'] for r in rows}):
@@ -310,6 +311,8 @@ def analyse(rows: Sequence[dict], seed: int = 0, resamples: int = 2000,
                 ci[c][index] = bootstrap_ci([r[index] for r in finished], ss, resamples)
         diverged = {c: sum(1 for r in sub if r['controller'] == c and r['diverged'])
                     for c in controllers}
+        clipped = {c: float(np.mean([r['clipped'] for r in sub if r['controller'] == c]))
+                   for c in controllers}
         win = {index: win_rates(values[index]) for index in INDICES}
         tests = []
         if REFERENCE in controllers:
@@ -334,7 +337,8 @@ def analyse(rows: Sequence[dict], seed: int = 0, resamples: int = 2000,
                 else:
                     t['result'] = 'no significant difference'
         out[scenario] = {'controllers': controllers, 'samples': len(keys), 'dropped': dropped,
-                         'ci': ci, 'diverged': diverged, 'win': win, 'tests': tests,
+                         'ci': ci, 'diverged': diverged, 'clipped': clipped, 'win': win,
+                         'tests': tests,
                          'values': values, 'runs': len(sub)}
     return out
 
@@ -536,13 +540,14 @@ def _ci_cell(ci):
 
 
 def _ci_table(stats):
-    lines = ['| controller | runs | diverged | ' + ' | '.join(
+    lines = ['| controller | runs | diverged | u clipped | ' + ' | '.join(
         '%s (%s)' % (i, UNITS[i]) for i in INDICES) + ' |',
-        '| --- | ---: | ---: | ' + ' | '.join('---:' for _ in INDICES) + ' |']
+        '| --- | ---: | ---: | ---: | ' + ' | '.join('---:' for _ in INDICES) + ' |']
     for c in stats['controllers']:
         n = stats['diverged'][c] + stats['ci'][c]['MEAE'][3]
-        lines.append('| %s | %d | %d | %s |' % (c, n, stats['diverged'][c], ' | '.join(
-            _ci_cell(stats['ci'][c][i]) for i in INDICES)))
+        lines.append('| %s | %d | %d | %.1f %% | %s |' % (
+            c, n, stats['diverged'][c], 100.0 * stats['clipped'][c],
+            ' | '.join(_ci_cell(stats['ci'][c][i]) for i in INDICES)))
     return lines
 
 

@@ -96,8 +96,10 @@ def test_the_claim_holds_when_smc_ineso_beats_every_other_controller():
 def test_a_diverged_run_loses_and_is_counted_but_not_averaged():
     rows = _study(pd_ileso=False)
     rows[1] = _row('adrc', 0, 0.0, diverged=True)     # adrc's first run diverges
+    rows[3] = dict(rows[3], clipped=0.5)               # and its second clips half the time
     stats = report.analyse(rows, seed=0, resamples=500)['step']
     assert stats['diverged'] == {'smc_ineso': 0, 'adrc': 1}
+    assert stats['clipped'] == {'smc_ineso': 0.0, 'adrc': 0.5 / N}
     mean, low, high, n = stats['ci']['adrc']['MEAE']
     finite = [r['MEAE'] for r in rows if r['controller'] == 'adrc' and not r['diverged']]
     assert n == N - 1 and mean == float(np.mean(finite))
@@ -207,5 +209,5 @@ def test_a_controller_whose_every_run_diverged_is_reported(tmp_path):
     write_rows(rows, str(tmp_path))
     assert report.main([str(tmp_path), '--resamples', '200']) == 0
     text = (tmp_path / 'report' / 'report.md').read_text()
-    assert '| adrc | 20 | 20 | - | - | - | - | - | - | - | - |' in text
+    assert '| adrc | 20 | 20 | 0.0 % | - | - | - | - | - | - | - | - |' in text
     assert 'holds on all eight indices' in text        # a diverged run loses every pair

@@ -75,13 +75,16 @@ class _Recorder(PlantSession):
 
     def __init__(self, *args, **kwargs):
         self.log = []
+        self.load_pressure = []
         super().__init__(*args, **kwargs)
         _Recorder.made.append(self)
 
     def apply(self, current):
         value, _ = self.validate(current)
         self.log.append((self.plant.speed, value))
-        return super().apply(current)
+        status = super().apply(current)
+        self.load_pressure.append(self.plant.load_pressure)
+        return status
 
 
 def reference(run, monkeypatch):
@@ -161,6 +164,24 @@ VARIANTS = [
 @pytest.mark.parametrize('name,gains,preset', VARIANTS)
 def test_gain_variants_equal_run_one(name, gains, preset, monkeypatch):
     check(Run(name, 'step', 1, 5, gains=gains, preset=preset), monkeypatch)
+
+
+def test_the_relief_valve_bounds_are_the_plants(tmp_path, monkeypatch):
+    # Spin a heavy drill up to 70 rad/s on half the supply pressure, then stop it: p_L is
+    # held at +P_s while accelerating and at -P_s while braking (both relief branches).
+    data = _yamlio.load_yaml(Scenario.load('step').source, ScenarioError)
+    data['setpoint_schedule'] = [{'time': 0.0, 'setpoint': 0.0},
+                                 {'time': 0.1, 'setpoint': 70.0},
+                                 {'time': 1.0, 'setpoint': 0.0}]
+    path = tmp_path / 'stop.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    run = Run('smc_ineso', str(path), 0, 1,
+              factors=(('inertia', 3.0), ('supply_pressure', 0.5)))
+    check(run, monkeypatch)
+    (session,) = _Recorder.made                     # run_one's session in check()
+    p_l = np.array(session.load_pressure)
+    p_s = session.params.P_s
+    assert (p_l == p_s).sum() > 10 and (p_l == -p_s).sum() > 10
 
 
 @pytest.mark.parametrize('name', ['smc_ineso', 'adrc'])

@@ -184,6 +184,18 @@ def test_the_relief_valve_bounds_are_the_plants(tmp_path, monkeypatch):
     assert (p_l == p_s).sum() > 10 and (p_l == -p_s).sum() > 10
 
 
+@pytest.mark.parametrize('name', ['smc_ineso', 'asmc', 'pd_ileso'])
+def test_plant_terms_off_by_default_equal_run_one(name, tmp_path, monkeypatch):
+    # Eq. 2 literally (load_speed_epsilon = 0: no tanh), shaft stiffness G_t, a constant
+    # modelling-error torque Delta_r and an initial equilibrium pressure.
+    data = _yamlio.load_yaml(Scenario.load('step').source, ScenarioError)
+    data['hydraulics_overrides'] = {'load_speed_epsilon': 0.0, 'G_t': 2.0, 'Delta_r': 3.0}
+    data['initial'] = {'angle': 0.5, 'speed': 10.0, 'load_pressure': 'equilibrium'}
+    path = tmp_path / 'terms.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    assert not check(Run(name, str(path), 0, 1, delay_steps=1), monkeypatch)['diverged']
+
+
 @pytest.mark.parametrize('name', ['smc_ineso', 'adrc'])
 def test_a_diverging_run_stops_where_run_one_stops(name, monkeypatch):
     # The printed Eq. 13 (literal_td) drives x_d1 away: |e| passes 10 speed_max.

@@ -227,7 +227,10 @@ def test_ctrl_c_closes_the_cluster_keeps_the_cache_and_exits_130(tmp_path):
         os.killpg(proc.pid, signal.SIGINT)          # what Ctrl-C does: the whole group
         stdout, stderr = proc.communicate(timeout=120)
         assert proc.returncode == 130, stderr
-        assert stderr == 'study: interrupted; finished runs are cached in %s\n' % cache
+        # (a loaded machine may add Dask's 'event loop was unresponsive' warnings before it)
+        assert stderr.splitlines()[-1] == \
+            'study: interrupted; finished runs are cached in %s' % cache, stderr
+        assert 'Traceback' not in stderr, stderr
         assert not (out / 'runs.csv').exists()
         kept = cache.read_text().count('\n')
         assert 2 <= kept < 60

@@ -218,7 +218,7 @@ def execute(runs, engine, batch, workers=None, scheduler=None, on_row=None, prog
 
     rows = [None] * len(runs)
     if not runs:
-        return rows, 'nowhere (nothing to run)'
+        return rows, 'no workers (nothing to run)'
     chunks = [list(range(i, min(i + batch, len(runs)))) for i in range(0, len(runs), batch)]
     failures = []
     with _Dask(workers or default_workers(), scheduler) as dask:

@@ -56,12 +56,23 @@ and the gain variants that take the other branches.  The flow and torque disturb
 bulk-modulus drift and the setpoint schedule are evaluated by the scenario's and the
 session's own code (cached per scenario); the noise is drawn by the session's generator.
 
+The core's guards (issue 7)
+---------------------------
+A measurement outside ``[-measurement_max, measurement_max]`` (NaN, inf, or beyond 10 x
+setpoint_max) is rejected by the core: the compiled loop holds the last current and keeps
+x_d1, u and the saturation flag, as ``Controller.update`` does, and the first *accepted*
+measurement starts the transition process and the observer.  A step after which the state
+``Controller._state_finite`` sums is not finite ends the run as diverged, where run_one
+stops on the core's ``divergences`` counter.
+
 Fallback
 --------
-Wherever the scalar loop would raise (an observer state that is not finite, ``exp`` or
-``**`` overflowing, a division by zero, a drift profile <= 0, a non-finite scenario input),
-or for a controller or observer class this module does not know, the run is handed to
-``run_one``: its row (or its exception) is the engine's.  :data:`FALLBACKS` counts them.
+Wherever the core's step would raise inside ``Controller.update`` (an observer state that is
+not finite, ``exp`` or ``**`` overflowing; the core then resets itself and run_one stops
+with a diverged row), where the plant or the scenario would raise (a division by zero, a
+drift profile <= 0, a non-finite scenario input), or for a controller or observer class this
+module does not know, the run is handed to ``run_one``: its row (or its exception) is the
+engine's.  :data:`FALLBACKS` counts them.
 
 Compilation
 -----------
@@ -136,6 +147,7 @@ _Observer = collections.namedtuple('_Observer', (
 _DeadZone = collections.namedtuple('_DeadZone', ('delta_l', 'delta_r', 'i_max', 'smoothing'))
 _Law = collections.namedtuple('_Law', (
     'kind', 'integral_surface', 'exp_reaching', 'adaptation', 'anti_windup', 'setpoint_max',
+    'measurement_max',
     'td_r', 'td_h0', 'td_literal', 'u_min', 'u_max', 'sigma', 'speed_scale', 'scale_u0',
     'tau1', 'tau2', 'a', 'b', 'phi', 'k4', 'k5', 'exp_max', 'e_gain', 'f_gain', 'f_min',
     'f_max', 'f_literal', 'f_norm', 'kp', 'kd', 'f0', 'bias'))
@@ -396,105 +408,125 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
     steps = 0
     clipped = 0
     diverged = False
+    pending = True                    # Controller._start_pending
+    saturated = False
+    held = 0.0                        # Controller.current after reset (A)
+    mm = law.measurement_max
     for k in range(n):
         y = measured
-        if not y - y == 0.0:          # the controller rejects it; e is not finite: diverged
-            diverged = True
-            break
-        if k == 0:                    # Controller._start_at(y)
-            x_d1 = y
-            x_d2 = 0.0
-            z2 = y
-            z3 = 0.0
-            z4 = 0.0
-            z5 = 0.0
-        x_d = setpoint[k]
-        sm = law.setpoint_max
-        if x_d > sm:
-            x_d = sm
-        elif x_d < -sm:
-            x_d = -sm
-        # TrackingDifferentiator.update
-        u1 = fhan(x_d1 - x_d + law.td_h0 * x_d2, x_d2, law.td_r, law.td_h0, law.td_literal)
-        x_d1, x_d2 = x_d1 + h * x_d2, x_d2 + h * u1
-        x_d1_ddot = u1
-        # _step_states
-        if law.kind == _LINEAR:
-            bu = law.f0 * u
+        if not (-mm <= y <= mm):      # Controller.update rejects it (NaN, inf, implausible):
+            current = held            # the last current held; x_d1, u, saturated unchanged
         else:
-            bu = f * u
-        z2, z3, z4, z5 = _observer_update(o, z2, z3, z4, z5, y, bu, h, h3)
-        e = x_d1 - z2
-        e_dot = x_d2 - z3
-        if law.kind == _ASMC or (law.kind == _SMC and law.integral_surface):
-            if not sat_side * e > 0.0:
-                e_int += h * e
-        # _output
-        s = 0.0
-        if law.kind == _SMC:
-            if law.integral_surface:
-                s = e + sig * e_int + e_dot / sig
-                lin = sig * e_dot + sig * sig * e
+            if pending:           # Controller._start_at(y), the first valid measurement
+                pending = False
+                x_d1 = y
+                x_d2 = 0.0
+                z2 = y
+                z3 = 0.0
+                z4 = 0.0
+                z5 = 0.0
+            x_d = setpoint[k]
+            sm = law.setpoint_max
+            if x_d > sm:
+                x_d = sm
+            elif x_d < -sm:
+                x_d = -sm
+            # TrackingDifferentiator.update
+            u1 = fhan(x_d1 - x_d + law.td_h0 * x_d2, x_d2, law.td_r, law.td_h0, law.td_literal)
+            x_d1, x_d2 = x_d1 + h * x_d2, x_d2 + h * u1
+            x_d1_ddot = u1
+            # _step_states
+            if law.kind == _LINEAR:
+                bu = law.f0 * u
             else:
-                s = law.k5 * e + e_dot / sig
-                lin = law.k5 * sig * e_dot
-            if law.exp_reaching:
-                r = exponential_power_reaching(s / S, law.tau1, law.tau2, law.a, law.b,
-                                               law.phi, law.exp_max)
-            else:
-                r = power_reaching(s / S, law.tau1, law.a)
-            if not r - r == 0.0:
-                raise _Fallback()             # exp overflow (OverflowError) or inf in the scalar
-            u0 = x_d1_ddot + lin + law.scale_u0 * r + e4 + bias
-            u_new = (u0 - z4) / (law.k4 * f)
-        elif law.kind == _ASMC:
-            s = e + sig * e_int + e_dot / sig
-            u0 = (x_d1_ddot + law.scale_u0 * asmc_reaching(s / S, law.tau1, law.tau2, law.a,
-                                                           law.b, law.phi) + bias)
-            u_new = (u0 - g_hat) / f
-        else:
-            u0 = law.kp * e + law.kd * e_dot + bias
-            u_new = (u0 - z4) / law.f0
-        # limits and anti-windup
-        if u_new > law.u_max:
-            u_new = law.u_max
-            sat_side = 1
-        elif u_new < law.u_min:
-            u_new = law.u_min
-            sat_side = -1
-        else:
-            sat_side = 0
-        saturated = sat_side != 0
-        if not law.anti_windup:
-            sat_side = 0
-        u = u_new
-        # _adapt: ErrorAdaptation.update and GainAdaptation.update
-        if law.kind == _ASMC or (law.kind == _SMC and law.adaptation):
-            side = sat_side
-            e_side = side if law.kind == _SMC else -side
-            rate = law.e_gain * s
-            if not e_side * rate > 0.0:
-                if law.kind == _SMC:
-                    e4 += h * rate
+                bu = f * u
+            z2, z3, z4, z5 = _observer_update(o, z2, z3, z4, z5, y, bu, h, h3)
+            e = x_d1 - z2
+            e_dot = x_d2 - z3
+            if law.kind == _ASMC or (law.kind == _SMC and law.integral_surface):
+                if not sat_side * e > 0.0:
+                    e_int += h * e
+            # _output
+            s = 0.0
+            if law.kind == _SMC:
+                if law.integral_surface:
+                    s = e + sig * e_int + e_dot / sig
+                    lin = sig * e_dot + sig * sig * e
                 else:
-                    g_hat += h * rate
-            f_side = side * (1 if u * side > 0 else 0)
-            rate = law.f_gain * u * s
-            if not law.f_literal:
-                rate = -rate
-                if law.f_norm != 0.0:
-                    un = law.f_norm * u
-                    rate /= 1.0 + un * un
-            if not (f_side != 0 and rate < 0.0):
-                fn = f + h * rate
-                if fn < law.f_min:
-                    fn = law.f_min
-                elif fn > law.f_max:
-                    fn = law.f_max
-                f = fn
-        if bias != 0.0:
-            bias *= math.exp(-sig * h)
-        current = _dz_current(dz, u)
+                    s = law.k5 * e + e_dot / sig
+                    lin = law.k5 * sig * e_dot
+                if law.exp_reaching:
+                    r = exponential_power_reaching(s / S, law.tau1, law.tau2, law.a, law.b,
+                                                   law.phi, law.exp_max)
+                else:
+                    r = power_reaching(s / S, law.tau1, law.a)
+                if not r - r == 0.0:
+                    raise _Fallback()         # exp overflow (OverflowError) or inf in the scalar
+                u0 = x_d1_ddot + lin + law.scale_u0 * r + e4 + bias
+                u_new = (u0 - z4) / (law.k4 * f)
+            elif law.kind == _ASMC:
+                s = e + sig * e_int + e_dot / sig
+                u0 = (x_d1_ddot + law.scale_u0 * asmc_reaching(s / S, law.tau1, law.tau2, law.a,
+                                                               law.b, law.phi) + bias)
+                u_new = (u0 - g_hat) / f
+            else:
+                u0 = law.kp * e + law.kd * e_dot + bias
+                u_new = (u0 - z4) / law.f0
+            # limits and anti-windup
+            u_new0 = u_new
+            if u_new > law.u_max:
+                u_new = law.u_max
+                sat_side = 1
+            elif u_new < law.u_min:
+                u_new = law.u_min
+                sat_side = -1
+            else:
+                sat_side = 0
+            saturated = sat_side != 0
+            if not law.anti_windup:
+                sat_side = 0
+            u_unclipped = u_new0
+            u = u_new
+            # _adapt: ErrorAdaptation.update and GainAdaptation.update
+            if law.kind == _ASMC or (law.kind == _SMC and law.adaptation):
+                side = sat_side
+                e_side = side if law.kind == _SMC else -side
+                rate = law.e_gain * s
+                if not e_side * rate > 0.0:
+                    if law.kind == _SMC:
+                        e4 += h * rate
+                    else:
+                        g_hat += h * rate
+                f_side = side * (1 if u * side > 0 else 0)
+                rate = law.f_gain * u * s
+                if not law.f_literal:
+                    rate = -rate
+                    if law.f_norm != 0.0:
+                        un = law.f_norm * u
+                        rate /= 1.0 + un * un
+                if not (f_side != 0 and rate < 0.0):
+                    fn = f + h * rate
+                    if fn < law.f_min:
+                        fn = law.f_min
+                    elif fn > law.f_max:
+                        fn = law.f_max
+                    f = fn
+            if bias != 0.0:
+                bias *= math.exp(-sig * h)
+            current = _dz_current(dz, u)
+            # Controller._state_finite: a failed step resets the core; run_one stops there
+            if law.kind == _LINEAR:
+                law_sum = 0.0
+            elif law.kind == _ASMC:
+                law_sum = g_hat + f
+            else:
+                law_sum = e4 + f
+            t = x_d1 + x_d2 + e_int + u_unclipped + bias + law_sum
+            t += z2 + z3 + z4 + z5
+            if not t - t == 0.0:
+                diverged = True
+                break
+            held = current
         # run_one: divergence check and recording
         error = x_d1 - w
         if not abs(error) <= limit:
@@ -508,9 +540,9 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
         steps = k + 1
         if delay_steps > 0:
             slot = k % delay_steps
-            held = buf[slot]
+            queued = buf[slot]
             buf[slot] = current
-            current = held
+            current = queued
         # PlantSession.apply: validate, then the plant step
         if not current - current == 0.0:
             current = safe_current
@@ -625,6 +657,7 @@ def _law(c):
                  f_literal=bool(fa.literal), f_norm=f(fa.normalization))
     td = c.td
     v.update(kind=kind, anti_windup=bool(c.anti_windup), setpoint_max=f(c.setpoint_max),
+             measurement_max=f(c.measurement_max),
              td_r=f(td.r), td_h0=f(td.h0), td_literal=bool(td.literal), u_min=f(c.u_min),
              u_max=f(c.u_max), sigma=f(c.sigma), speed_scale=f(c.S), scale_u0=f(c.scale_u0),
              bias=f(c.bias))

@@ -48,9 +48,24 @@ and integrates ``[t_k, t_(k+1)]``.  ``e_k = x_d1,k - x2(t_k)`` (true speed) and 
 :func:`roofbolter_analysis.scoring.compute_indices`, exactly as a recorded bag is.
 
 A run *diverges* when ``e_k`` is not finite or ``|e_k| > 10 speed_max`` at some step, or the
-controller's or the plant's arithmetic fails (an ArithmeticError: observer divergence,
-overflow; a ValueError from a non-finite plant state): the loop stops there, the eight
-indices are ``inf`` and ``clipped`` is the fraction of the steps run.
+controller could not complete a step (its ``divergences`` counter moves: observer divergence,
+an overflow, a non-finite state; the core then resets itself and holds the last current, as
+the node does, but a study scores the controller it designed, not its restart), or the
+plant's arithmetic fails (an ArithmeticError, or a ValueError from a non-finite plant state):
+the loop stops there, the eight indices are ``inf`` and ``clipped`` is the fraction of the
+steps run.  A measurement the core rejects (beyond its plausibility bound
+``measurement_max``) is not a divergence by itself: the core holds its last current and the
+step is scored with the unchanged ``x_d1`` and ``u``.
+
+Why the core's public ``update`` and not ``roofbolter_control.stepper.Stepper`` (which
+``batch.run_in_process`` and the node use): the Stepper's rules are about messages (epochs,
+stamps, repeats, stale or jumping steps, a plant period that differs from h) and none of
+them fires in a lockstep in-process loop; what remains is dt from integer-ns stamps, which
+equals h at every step of every packaged scenario, and its setpoint clamp to
+``[0, speed_max]``, which every packaged schedule satisfies.  The fast engine mirrors this
+loop, so routing through the Stepper would add a second copy of its stamp arithmetic
+without changing a number; ``test/test_run.py`` pins ``run_one`` to ``run_in_process``
+(Stepper and all) on every controller.
 """
 
 import collections
@@ -430,7 +445,10 @@ def run_one(run: Run) -> dict:
     for k in range(n):
         try:
             current = ctrl.update(session.setpoint, session.measured, h)
-        except ArithmeticError:     # an observer state went non-finite, or an overflow
+        except ArithmeticError:     # a core that raises (the core itself resets and counts)
+            diverged = True
+            break
+        if ctrl.divergences:        # the core could not complete the step: it reset itself
             diverged = True
             break
         error = ctrl.x_d1 - session.plant.speed

@@ -124,9 +124,10 @@ TUNED_GAINS = {
 
 def _in_unit_interval(name: str) -> bool:
     """Return True for a gain whose core rule is 0 < g < 1 (searched on the logit scale)."""
-    from roofbolter_control import controllers
+    from roofbolter_control.controllers import param_rule
 
-    return controllers._RULES[name][0] is controllers._open01
+    rule = param_rule(name)
+    return rule is not None and tuple(rule[:4]) == (0.0, 1.0, True, True)
 
 
 W_CLIP = 10.0

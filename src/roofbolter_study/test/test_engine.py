@@ -25,7 +25,6 @@ import os
 import numpy as np
 import pytest
 from roofbolter_control.controllers import CONTROLLERS
-from roofbolter_control.observers import ObserverDivergenceError
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import available_scenarios
@@ -218,22 +217,49 @@ def outcome(fn, run):
     ('smc_ineso', (('literal_ineso', True),)),        # the unbounded INESO gain overflows
     ('adrc', (('observer_method', 'euler'),)),        # explicit Euler at h l1 = 27: unstable
 ])
-def test_where_the_scalar_raises_the_engine_hands_the_run_to_run_one(name, gains):
-    # The controller raises ObserverDivergenceError inside run_one's loop; whatever run_one
-    # makes of it (today a diverged row) is the engine's outcome too, through run_one itself.
+def test_where_the_core_cannot_complete_a_step_run_one_is_the_engine(name, gains):
+    # The core's step fails (ObserverDivergenceError or an overflow inside it): the core resets
+    # itself and counts it in ``divergences``; run_one stops there with a diverged row, and the
+    # engine hands such a run to run_one itself.
     run = Run(name, 'step', 0, 1, gains=gains)
-    with pytest.raises(ObserverDivergenceError):
-        prepared = runmod.prepare(run)
-        session = PlantSession(prepared.scenario, seed=run.seed)
-        for _ in range(prepared.scenario.total_steps):
-            session.apply(prepared.controller.update(session.setpoint, session.measured,
-                                                     session.period))
+    prepared = runmod.prepare(run)
+    ctrl = prepared.controller
+    session = PlantSession(prepared.scenario, seed=run.seed)
+    for _ in range(prepared.scenario.total_steps):
+        session.apply(ctrl.update(session.setpoint, session.measured, session.period))
+        if ctrl.divergences:
+            break
+    assert ctrl.divergences == 1
+    assert ctrl.divergence.startswith(('ObserverDivergenceError', 'OverflowError'))
     before = engine.FALLBACKS['_Fallback']
     fast = outcome(lambda r: engine.run_many([r])[0], run)
     assert engine.FALLBACKS['_Fallback'] == before + 1
-    assert fast == outcome(run_one, run)
+    ref = outcome(run_one, run)
+    assert fast == ref
+    assert ref[0] == 'row' and ref[1]['diverged'] is True and ref[1]['MEAE'] == float('inf')
     with pytest.raises(ValueError, match='not compiled for this run'):
         engine.trace(run)
+
+
+def test_an_implausible_measurement_is_held_as_run_one_holds_it(monkeypatch):
+    # The core's plausibility bound lowered to 0.35 x setpoint_max (25.7 rad/s): the step
+    # scenario's speed (to 55 rad/s) passes it, the core rejects those measurements and holds
+    # its last current, the run goes on; the engine does the same, step for step, without a
+    # fallback.
+    from roofbolter_control import controllers
+
+    monkeypatch.setattr(controllers, 'MEASUREMENT_BOUND', 0.35)
+    run = Run('pd_ileso', 'step', 0, 1)
+    assert runmod.prepare(run).controller.measurement_max < 0.5 * 73.3
+    ref, _, _ = reference(run, monkeypatch)
+    prepared = runmod.prepare(run)
+    ctrl = prepared.controller
+    session = PlantSession(prepared.scenario, seed=run.seed)
+    for _ in range(prepared.scenario.total_steps):
+        session.apply(ctrl.update(session.setpoint, session.measured, session.period))
+    assert ctrl.rejected_inputs > 0 and ctrl.divergences == 0
+    check(run, monkeypatch)
+    assert ref['diverged'] is False
 
 
 def test_a_batch_keeps_its_order():

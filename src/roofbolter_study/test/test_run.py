@@ -21,6 +21,7 @@ import pytest
 from roofbolter_analysis.scoring import compute_indices
 from roofbolter_analysis.scoring import INDICES
 from roofbolter_control.batch import run_in_process
+from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
@@ -35,10 +36,14 @@ from roofbolter_study.run import RunError
 from roofbolter_study.run import true_scenario
 
 
-def test_nominal_run_scores_exactly_what_the_batch_loop_runs():
+@pytest.mark.parametrize('name', list(CONTROLLERS))
+def test_nominal_run_scores_exactly_what_the_batch_loop_runs(name):
+    # batch.run_in_process steps the core through the node's Stepper (stamps k h in ns);
+    # run_one calls Controller.update with dt = h: the same MAAE, MEAE, clipped, bit for bit.
     scenario = Scenario.load('step')
-    ref = run_in_process('pd_ileso', scenario)
-    row = run_one(Run('pd_ileso', 'step', 0, scenario.seed))
+    ref = run_in_process(name, scenario)
+    assert ref['counters']['updates'] == scenario.total_steps
+    row = run_one(Run(name, 'step', 0, scenario.seed))
     e = np.abs(ref['e'])
     assert row['MAAE'] == float(e.max())
     assert row['MEAE'] == float(e.mean())

@@ -150,7 +150,7 @@ _Law = collections.namedtuple('_Law', (
     'measurement_max',
     'td_r', 'td_h0', 'td_literal', 'u_min', 'u_max', 'sigma', 'speed_scale', 'scale_u0',
     'tau1', 'tau2', 'a', 'b', 'phi', 'k4', 'k5', 'exp_max', 'e_gain', 'f_gain', 'f_min',
-    'f_max', 'f_literal', 'f_norm', 'kp', 'kd', 'f0', 'bias'))
+    'f_max', 'f_literal', 'f_norm', 'kp', 'kd', 'f0', 'bias', 'obs_gain'))
 
 
 def cache_dir() -> str:
@@ -300,6 +300,24 @@ def _plant_step(pp, current, dt, th, w, pl, load0, load_rate, q, d_r0, d_r_rate,
 
 
 @_jit()
+def _reduced_step(u, x1, x2, x3, fk, gk, h):
+    # ReducedPlant.step (time-varying branch), f and gamma at the stage times precomputed:
+    # fk[j, 0..2], gk[j, 0..2] at t, t + h/2, t + h of sub-step j; returns (x1, x2, x3).
+    for j in range(fk.shape[0]):
+        c1 = fk[j, 0] * u + gk[j, 0]
+        c2 = fk[j, 1] * u + gk[j, 1]
+        c4 = fk[j, 2] * u + gk[j, 2]
+        k10, k11, k12 = x2, x3, c1
+        k20, k21, k22 = x2 + 0.5 * h * k11, x3 + 0.5 * h * k12, c2
+        k30, k31, k32 = x2 + 0.5 * h * k21, x3 + 0.5 * h * k22, c2
+        k40, k41, k42 = x2 + h * k31, x3 + h * k32, c4
+        x1 += h / 6.0 * (k10 + 2.0 * (k20 + k30) + k40)
+        x2 += h / 6.0 * (k11 + 2.0 * (k21 + k31) + k41)
+        x3 += h / 6.0 * (k12 + 2.0 * (k22 + k32) + k42)
+    return x1, x2, x3
+
+
+@_jit()
 def _ineso_gains(o, e2):
     # ImprovedNESO.gains (Eq. 17); raises _Fallback where the scalar raises or overflows.
     en = abs(e2) * o.inv_s
@@ -382,7 +400,7 @@ def _observer_update(o, z2, z3, z4, z5, y, bu, h, h3):
 @_jit(nogil=True)
 def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, z,
           measured0, state0, f_init, g_init, delay0, safe_current, limit,
-          e_out, u_out, current_out, speed_out):
+          reduced, red_f, red_g, red_h, e_out, u_out, current_out, speed_out):
     """Run the loop; fill e, u, applied current, speed; return (steps, clipped, diverged)."""
     n = setpoint.shape[0]
     th, w, pl = state0
@@ -439,7 +457,7 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
             if law.kind == _LINEAR:
                 bu = law.f0 * u
             else:
-                bu = f * u
+                bu = law.obs_gain * f * u     # SlidingModeINESO: obs_gain f_hat u (k4_form)
             z2, z3, z4, z5 = _observer_update(o, z2, z3, z4, z5, y, bu, h, h3)
             e = x_d1 - z2
             e_dot = x_d2 - z3
@@ -549,9 +567,12 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
         elif current < pp.i_min or current > pp.i_max:
             current = min(max(current, pp.i_min), pp.i_max)
         current_out[k] = current
-        th, w, pl = _plant_step(pp, current, h, th, w, pl, load[k], (load[k + 1] - load[k]) / h,
-                                flow[k], torque[k] + pp.Delta_r,
-                                (torque[k + 1] - torque[k]) / h, beta[k])
+        if reduced:
+            th, w, pl = _reduced_step(current, th, w, pl, red_f[k], red_g[k], red_h)
+        else:
+            th, w, pl = _plant_step(pp, current, h, th, w, pl, load[k],
+                                    (load[k + 1] - load[k]) / h, flow[k], torque[k] + pp.Delta_r,
+                                    (torque[k + 1] - torque[k]) / h, beta[k])
         measured = w + noise_std * z[k]
     return steps, clipped, diverged
 
@@ -642,13 +663,13 @@ def _law(c):
         v.update(integral_surface=c.surface == 'integral',
                  exp_reaching=c.reaching == 'exponential_power', adaptation=bool(c.adaptation),
                  tau1=f(c.tau1), tau2=f(c.tau2), a=f(c.a), b=f(c.b_pow), phi=f(c.phi),
-                 k4=f(c.k4), k5=f(c.k5),
+                 k4=f(c.k4), k5=f(c.k5), obs_gain=f(getattr(c, 'obs_gain', 1.0)),
                  exp_max=math.inf if c.exp_max is None else f(c.exp_max),
                  e_gain=f(c.e4_adapt.gain))
     elif kind == _ASMC:
         t21, t22, a21, b21, phi = c.law
         v.update(tau1=f(t21), tau2=f(t22), a=f(a21), b=f(b21), phi=f(phi),
-                 e_gain=f(c.g_adapt.gain))
+                 e_gain=f(c.g_adapt.gain), obs_gain=1.0)
     else:
         v.update(kp=f(c.kp_si), kd=f(c.kd_si), f0=f(c.f0))
     if kind != _LINEAR:
@@ -674,6 +695,63 @@ def _plant(plant):
                   inv_eps=f(plant._inv_eps), Delta_r=f(p.Delta_r), substeps=int(p.substeps))
 
 
+_NO_REDUCED = np.zeros((1, 1, 3))
+_NO_REDUCED.flags.writeable = False
+
+
+def _reduced_plant(p):
+    # the reduced plant's input range (PlantSession.validate); the hydraulic fields unused
+    v = dict.fromkeys(_Plant._fields, 0.0)
+    v.update(i_min=float(p.i_min), i_max=float(p.i_max), substeps=int(p.substeps))
+    return _Plant(**v)
+
+
+_REDUCED = collections.OrderedDict()
+
+
+def _reduced_inputs(scenario, plant):
+    """
+    f ((rad/s^3)/A) and gamma (rad/s^3) of the reduced plant at every RK4 stage time, cached.
+
+    Evaluated by the scenario's own ``reduced_gain_at`` and ``reduced_disturbance_at`` at
+    the times ``ReducedPlant.step`` evaluates them (``t = k h``, then ``t``, ``t + hs/2``,
+    ``t + hs`` of each sub-step, ``t += hs``); they do not depend on the state.  Returns
+    ``(f, gamma, hs)`` with f and gamma of shape (n, substeps, 3).
+    """
+    if getattr(plant, '_constant', True) or plant._f != scenario.reduced_gain_at \
+            or plant._gamma != scenario.reduced_disturbance_at:
+        raise _Unsupported('reduced plant not built by make_plant')
+    period = float(scenario.period)
+    m = int(plant._substeps)
+    hs = period / m
+    n = scenario.total_steps
+    key = (period, n, m, repr(scenario.params), tuple(scenario._load_points),
+           tuple(scenario._load_values), tuple(scenario._load_targets), scenario._inv_tau,
+           repr(scenario.torque_profile), repr(scenario.beta_profile))
+    with _DISTURBANCES_LOCK:
+        hit = _REDUCED.get(key)
+        if hit is not None:
+            _REDUCED.move_to_end(key)
+            return hit
+    fn, gn = scenario.reduced_gain_at, scenario.reduced_disturbance_at
+    f = np.empty((n, m, 3))
+    g = np.empty((n, m, 3))
+    for k in range(n):
+        t = float(k * scenario.period)
+        for j in range(m):
+            for i, tt in enumerate((t, t + 0.5 * hs, t + hs)):
+                f[k, j, i] = fn(tt)
+                g[k, j, i] = gn(tt)
+            t += hs
+    for a in (f, g):
+        a.flags.writeable = False
+    with _DISTURBANCES_LOCK:
+        _REDUCED[key] = (f, g, hs)
+        while len(_REDUCED) > 4:
+            _REDUCED.popitem(last=False)
+    return f, g, hs
+
+
 def _simulate(run):
     """Prepare ``run``, run the compiled loop; return (prep, arrays, steps, clipped, diverged)."""
     prep = prepare(run)
@@ -685,19 +763,28 @@ def _simulate(run):
     dz = _DeadZone(float(d.delta_l), float(d.delta_r), float(d.i_max), float(d.smoothing))
     session = PlantSession(scenario, seed=run.seed)
     plant = session.plant
-    pp = _plant(plant)
     h = float(scenario.period)
     n = scenario.total_steps
+    reduced = getattr(scenario, 'model', 'hydraulic') == 'reduced'
     try:
         flow, torque, beta = _disturbances(scenario)
+        if reduced:
+            red_f, red_g, red_h = _reduced_inputs(scenario, plant)
     except ScenarioError as err:          # drift <= 0: session.apply raises, run_one handles it
         raise _Unsupported('scenario input: %s' % err) from None
+    if reduced:
+        pp = _reduced_plant(scenario.params)
+    else:
+        pp = _plant(plant)
+        red_f = red_g = _NO_REDUCED
+        red_h = 0.0
     load = load_torque_grid(n, h, np.asarray(scenario._load_points, dtype=float),
                             np.asarray(scenario._load_values, dtype=float),
                             np.asarray(scenario._load_targets, dtype=float),
                             float(scenario._inv_tau))
     if not (np.isfinite(load).all() and np.isfinite(flow).all() and np.isfinite(torque).all()
-            and np.isfinite(beta).all()):
+            and np.isfinite(beta).all()
+            and (not reduced or (np.isfinite(red_f).all() and np.isfinite(red_g).all()))):
         raise _Unsupported('non-finite scenario input')
     setpoint = _setpoints(session, n)
     z = session._rng.standard_normal(n)       # the draws of measurements 1..n, in order
@@ -712,7 +799,7 @@ def _simulate(run):
         float(scenario.noise_std), z, float(session.measured),
         tuple(float(x) for x in plant.state), f_init, g_init,
         np.array(prep.delay, dtype=float).reshape(-1), float(SAFE_CURRENT), float(prep.limit),
-        e, u, current, speed)
+        reduced, red_f, red_g, red_h, e, u, current, speed)
     arrays = {'e': e, 'u': u, 'current': current, 'speed': speed}
     return prep, arrays, steps, clipped, diverged
 

@@ -711,12 +711,13 @@ _REDUCED = collections.OrderedDict()
 
 def _reduced_inputs(scenario, plant):
     """
-    f ((rad/s^3)/A) and gamma (rad/s^3) of the reduced plant at every RK4 stage time, cached.
+    Return f ((rad/s^3)/A) and gamma (rad/s^3) of the reduced plant at its RK4 stage times.
 
     Evaluated by the scenario's own ``reduced_gain_at`` and ``reduced_disturbance_at`` at
     the times ``ReducedPlant.step`` evaluates them (``t = k h``, then ``t``, ``t + hs/2``,
-    ``t + hs`` of each sub-step, ``t += hs``); they do not depend on the state.  Returns
-    ``(f, gamma, hs)`` with f and gamma of shape (n, substeps, 3).
+    ``t + hs`` of each sub-step, ``t += hs``); they do not depend on the state, so runs of
+    one scenario share them (cached).  Returns ``(f, gamma, hs)`` with f and gamma of shape
+    (n, substeps, 3).
     """
     if getattr(plant, '_constant', True) or plant._f != scenario.reduced_gain_at \
             or plant._gamma != scenario.reduced_disturbance_at:

@@ -342,3 +342,18 @@ def test_a_run_with_loss_prints_an_incomplete_table_and_exits_1(
     out, err = capsys.readouterr()
     assert 'SMC-INESO (INCOMPLETE: 48 steps missing)' in out and 'bag: ' not in out
     assert err.count('\n') == 1 and 'INCOMPLETE: 48 steps missing' in err
+
+
+def test_a_bag_that_lacks_steps_is_reported_as_lost(tmp_path):
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src',
+                                    'roofbolter_analysis', 'test'))
+    import numpy as np
+    import synth
+    t = np.arange(10) * 0.002
+    synth.write_run_bag(tmp_path / 'bag', t, 1 + t, 1 + t, 0 * t,
+                        truth_steps=set(range(10)) - {3, 4})
+    result = {'bag': str(tmp_path / 'bag'), 'run_dir': str(tmp_path)}
+    launcher._score(result, False, 'markdown', expected=10)
+    assert result['lost_steps'] == 2 and result['scores'].n == 8
+    launcher._score(result, False, 'markdown', expected=8)
+    assert result['lost_steps'] == 0

@@ -3,6 +3,15 @@
     run_scenario [--controller smc_ineso] [--scenario default] [--realtime] [--domain N]
                  [--out DIR] [--plots | --no-plots] [--format markdown|csv|json]
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
+                 [--noise-std S] [--duration T] [--design-config FILE] [--force]
+
+The controller preset defaults to the scenario's (``preset`` in its file: ``paper`` for the
+reduced-model scenario ``paper``, ``hydraulic`` for the others); the paper preset is the only
+one a reduced (Eq. 11, paper units) scenario runs with, and it is refused on the hydraulic
+plant unless ``--force`` (roofbolter_control.presets.check_preset_for_model).
+``--noise-std`` (rad/s) and ``--duration`` (s) replace the scenario's values (the plant
+node's parameters of the same names); ``--design-config`` is the nominal hydraulic parameter
+file the controller's gains are designed from (default: the scenario's, the true plant).
 
 What it does, in order:
 
@@ -26,7 +35,8 @@ Complete means: not interrupted, every node exited with status 0, the bag is rea
 last PlantStatus is ``PlantStatus.STATE_FINISHED`` at the scenario's last step, and the
 recorder's loss account (``loss`` module) shows every per-step topic with every step
 0..total_steps (``total_steps + 1`` messages each). A run that finished but lost messages is
-scored anyway: its table says INCOMPLETE with the count, and the exit status is 1.
+scored anyway: its table says INCOMPLETE with the count, and the exit status is 1
+(``lost_steps`` in the result: the steps the scored bag lacks).
 
 The run directory also holds ``parameters.yaml`` (scenario, plant and the controller's gains
 as the node builds them, with ``h`` and the ``--set`` overrides) and each node's log.
@@ -69,6 +79,29 @@ GRACE = 5.0
 
 class LaunchError(RuntimeError):
     """A run could not be started or did not complete."""
+
+
+class PresetMismatchError(ValueError):
+    """The controller preset cannot drive the scenario's plant model."""
+
+
+def resolve_preset(scenario, preset=None, force=False):
+    """
+    Return the controller preset for ``scenario``: ``preset``, or the scenario's when None.
+
+    :raises PresetMismatchError: the preset cannot drive the scenario's plant model, with the
+        one-line reason of ``roofbolter_control.presets.check_preset_for_model`` (preset
+        'hydraulic' on a reduced scenario always; 'paper' on a hydraulic one unless
+        ``force``).
+    """
+    from roofbolter_control.presets import check_preset_for_model
+    from roofbolter_control.presets import PresetError
+    chosen = scenario.preset if preset is None else preset
+    try:
+        check_preset_for_model(chosen, scenario.model, force=force)
+    except PresetError as err:
+        raise PresetMismatchError('scenario %r: %s' % (scenario.name, err)) from err
+    return chosen
 
 
 @contextlib.contextmanager
@@ -309,15 +342,22 @@ def _check(stop):
 
 
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
-        params=None, preset='hydraulic', seed=None, timeout=None, quiet=False, plots=True,
-        fmt='markdown', stop=None):
+        params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
+        fmt='markdown', stop=None, noise_std=None, duration=None, design_config=None,
+        force=False):
     """
     Run a scenario through the node graph and score its bag.
+
+    ``preset`` None takes the scenario's (:func:`resolve_preset`, ``force`` as there);
+    ``noise_std`` (rad/s) and ``duration`` (s) replace the scenario's when given;
+    ``design_config`` is the hydraulic parameter file the controller is designed from
+    (default the scenario's).
 
     Return a dict with ``completed`` (bool, see the module docstring), ``bag``, ``run_dir``,
     ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s), ``steps``,
     ``domain``, ``status`` (the bag's last PlantStatus), ``loss`` (the bag's loss account,
-    ``loss.bag_loss``), ``problems`` (why it is not complete; empty when it is) and
+    ``loss.bag_loss``), ``lost_steps`` (steps 0..total_steps the scored bag lacks),
+    ``problems`` (why it is not complete; empty when it is) and
     ``interrupted`` (the signal's name) when stopped. ``stop`` is the flag the caller's
     signal handlers set (default: handlers are installed for the call). Raises
     :class:`LaunchError` when a node fails or the run times out, :class:`Interrupted` when
@@ -328,18 +368,26 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
     old = stop.install() if own else {}
     try:
         return _run(controller, scenario, realtime, domain, out, params, preset, seed,
-                    timeout, quiet, plots, fmt, stop)
+                    timeout, quiet, plots, fmt, stop, noise_std, duration, design_config,
+                    force)
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
 
 
 def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
-         plots, fmt, stop):
+         plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False):
     from roofbolter_plant.scenario import Scenario
 
     scen = Scenario.load(scenario)          # validate before starting anything
+    if noise_std is not None or duration is not None:
+        scen = scen.replace(noise_std=noise_std, duration=duration)
+    preset = resolve_preset(scen, preset, force)
     typed = typed_params(params)
+    design_params = None
+    if design_config:
+        from roofbolter_plant.hydraulics import load_params
+        design_params = load_params(design_config)
     _check(stop)
     stamp = time.strftime('%Y%m%d-%H%M%S')
     run_dir = os.path.abspath(out or os.path.join('runs', '%s-%s-%d' % (stamp, controller,
@@ -347,19 +395,30 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     bag_path = os.path.join(run_dir, 'bag')
     mode = 'realtime' if realtime else 'lockstep'
     plant_args = ['--ros-args', '-p', 'scenario:=%s' % (scen.source or scenario),
-                  '-p', 'mode:=%s' % mode, '-p', 'min_subscribers:=2']
+                  '-p', 'mode:=%s' % mode, '-p', 'min_subscribers:=2',
+                  '-p', 'min_recorders:=1']
     if seed is not None:
         plant_args += ['-p', 'seed:=%d' % seed]
+    if noise_std is not None:
+        plant_args += ['-p', 'noise_std:=%r' % float(noise_std)]
+    if duration is not None:
+        plant_args += ['-p', 'duration:=%r' % float(duration)]
     # the controller's step size is the scenario's: one source for h
     gains = dict(typed, h=float(scen.period))
+    # min_subscribers: the plant and controller writers wait until the recorder matched them
     ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
-                 '-p', 'plant_config:=%s' % scen.hydraulics]
+                 '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1']
+    if force:
+        ctrl_args += ['-p', 'force_preset:=true']
+    design = design_config or scen.hydraulics
+    if design:
+        ctrl_args += ['-p', 'design_config:=%s' % os.path.abspath(design)]
     for name, value in gains.items():
         ctrl_args += ['-p', '%s:=%s' % (name, _ros_arg(name, value))]
     from roofbolter_analysis.compare import write_parameters
     os.makedirs(run_dir, exist_ok=True)
     write_parameters(os.path.join(run_dir, 'parameters.yaml'), scen, scen.params,
-                     [controller], preset, overrides=gains)
+                     [controller], preset, overrides=gains, design=design_params)
     _check(stop)
     if timeout is None:
         per_step = scen.period if realtime else 0.02
@@ -367,7 +426,7 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     result = {'completed': False, 'bag': bag_path, 'run_dir': run_dir, 'scores': None,
               'table': '', 'elapsed': 0.0, 'steps': 0, 'domain': None, 'mode': mode,
               'controller': controller, 'scenario': scen.name, 'status': None, 'loss': None,
-              'problems': [], 'total_steps': scen.total_steps}
+              'problems': [], 'total_steps': scen.total_steps, 'lost_steps': 0}
     children = []
     codes = {}
     monitor = None
@@ -430,7 +489,7 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
         raise LaunchError('recorder: ' + recorder_error)
     _judge(result, scen, codes)
     if os.path.isdir(bag_path) and result['status'] is not None and stop.name is None:
-        _score(result, plots and stop.name is None, fmt)
+        _score(result, plots and stop.name is None, fmt, scen.total_steps + 1)
     if stop.name is not None:
         result['interrupted'] = stop.name
         result['completed'] = False
@@ -486,7 +545,8 @@ def _judge(result, scen, codes):
     result['completed'] = not problems
 
 
-def _score(result, plots, fmt):
+def _score(result, plots, fmt, expected=None):
+    """Score the bag into ``result``; ``expected``: the steps a whole bag holds (count)."""
     from roofbolter_analysis import bag as bagmod
     from roofbolter_analysis import scoring
     try:
@@ -496,6 +556,10 @@ def _score(result, plots, fmt):
         result['completed'] = False
         return
     result['scores'] = run
+    if expected is not None:
+        # steps k = 0 .. total_steps each with a ControllerState and a PlantTruth in the bag:
+        # fewer means the recorder lost messages (the scores then leave those steps out)
+        result['lost_steps'] = expected - run.n
     result['table'] = scoring.format_table([run], fmt=fmt)
     if plots:
         from roofbolter_analysis import plots as plots_mod
@@ -526,7 +590,19 @@ def build_parser():
                     help='step on the wall clock at h instead of lockstep simulated time')
     ap.add_argument('--domain', type=int, help='ROS domain id (default: a free one)')
     ap.add_argument('--out', help='run directory (default runs/<time>-<controller>-<pid>)')
-    ap.add_argument('--preset', default='hydraulic', choices=('hydraulic', 'paper'))
+    ap.add_argument('--preset', choices=('hydraulic', 'paper'),
+                    help="controller gain preset (default: the scenario's, e.g. paper for "
+                         '--scenario paper, hydraulic for the others)')
+    ap.add_argument('--noise-std', type=float, metavar='S',
+                    help="measurement noise std (rad/s, the scenario's units; default the "
+                         "scenario's)")
+    ap.add_argument('--duration', type=float, metavar='T',
+                    help="run length (s, a whole number of periods; default the scenario's)")
+    ap.add_argument('--design-config', metavar='FILE',
+                    help='hydraulic parameter file the controller is designed from (default '
+                         "the scenario's)")
+    ap.add_argument('--force', action='store_true',
+                    help='run preset paper on the hydraulic plant anyway')
     ap.add_argument('--set', action='append', metavar='NAME=VALUE',
                     help='controller parameter override (repeatable)')
     ap.add_argument('--seed', type=int, help='measurement noise seed (default: scenario seed)')
@@ -576,8 +652,10 @@ def _main(argv, stop):
         result = run(controller=args.controller, scenario=args.scenario,
                      realtime=args.realtime, domain=args.domain, out=args.out, params=params,
                      preset=args.preset, seed=args.seed, timeout=args.timeout,
-                     quiet=args.quiet, plots=not args.no_plots, fmt=args.format, stop=stop)
-    except (ScenarioError, ParameterError, ControllerError) as exc:
+                     quiet=args.quiet, plots=not args.no_plots, fmt=args.format, stop=stop,
+                     noise_std=args.noise_std, duration=args.duration,
+                     design_config=args.design_config, force=args.force)
+    except (ScenarioError, ParameterError, ControllerError, PresetMismatchError) as exc:
         if stop.name is not None:
             print('run_scenario: interrupted (%s)' % stop.name, file=sys.stderr)
             return 1

@@ -15,13 +15,18 @@ outside ``[0, speed_max]`` of the plant configuration is clamped and warned. Bef
 setpoint x_d = 0 rad/s. Bad input never poisons the state nor stops the loop: the rules and
 counters are the Stepper's; the counters are printed when the node stops.
 
-Parameters: ``algorithm``, ``preset``, ``plant_config`` and ``h`` are read-only (set them at
-start); every gain of the algorithm is a parameter of its own name. Every value given at start
-(``-p``, ``--params-file``) is validated by the core's rules and built into the core before
-the first update: an invalid one ends the node with exit status 2 and one line naming it.
-Declared ranges are the core's intervals (an open end, e.g. ``k4`` in (0, 1), is declared
-closed and enforced by the core, which rejects the end value with its reason). A value set at
-run time is validated and applied atomically and bumplessly, or rejected with the reason.
+Parameters: ``algorithm``, ``preset``, ``design_config`` (the nominal plant file the gains are
+designed from; ``plant_config`` is its deprecated alias), ``plant_model``, ``force_preset`` and
+``h`` are read-only (set them at start); preset 'paper' with ``plant_model`` 'hydraulic' is
+refused at start (exit 2, one line) unless ``force_preset``; the preset's departures from the
+paper are logged at start. Every gain of the algorithm is a parameter of its own name. Every
+value given at start (``-p``, ``--params-file``) is validated by the core's rules and built
+into the core before the first update: an invalid one ends the node with exit status 2 and one
+line naming it. Declared ranges are the core's intervals (an open end, e.g. ``k4`` in (0, 1),
+is declared closed and enforced by the core, which rejects the end value with its reason). A
+value set at run time is validated and applied atomically and bumplessly, or rejected with the
+reason. The controller's e and e_dot are x_d1 - x2_hat and x_d2 - x3_hat (observer
+estimates), not differences of the measured speed.
 """
 
 import sys
@@ -42,6 +47,8 @@ from roofbolter_control.controllers import ControllerError
 from roofbolter_control.controllers import ControllerParameterError
 from roofbolter_control.controllers import make_controller
 from roofbolter_control.controllers import param_rule
+from roofbolter_control.presets import check_preset_for_model
+from roofbolter_control.presets import preset_banner
 from roofbolter_control.presets import PresetError
 from roofbolter_control.stepper import Stepper
 from roofbolter_msgs.msg import ControllerState
@@ -49,6 +56,7 @@ from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
+from roofbolter_plant import flow
 from roofbolter_plant import ros_common
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.hydraulics import load_params
@@ -56,10 +64,13 @@ from roofbolter_plant.hydraulics import load_params
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
 _AUTO = 0.0
-"""ROS value of ``lambda_max`` that means the automatic bound (the core's None)."""
+"""ROS value of ``lambda_max`` / ``ineso_bandwidth_max`` that means the automatic bound (the
+core's None)."""
+_AUTO_NAMES = ('lambda_max', 'ineso_bandwidth_max')
 _DBL_MAX = sys.float_info.max
 _INT64_MAX = 2 ** 63 - 1
-_READ_ONLY = ('algorithm', 'preset', 'plant_config', 'h')
+_READ_ONLY = ('algorithm', 'preset', 'design_config', 'plant_config', 'plant_model',
+              'force_preset', 'h')
 
 
 def _param_description(name):
@@ -71,8 +82,8 @@ def _param_description(name):
                 "of the step logic; must equal the plant's period (the node refuses to answer "
                 'a plant with another); the update itself uses the measurement stamps')
     rule_text = rule[4] if rule else ''
-    if name == 'lambda_max':
-        rule_text += '; 0 = automatic bound from the discrete stability limit'
+    if name in _AUTO_NAMES:
+        rule_text += '; 0 = automatic bound (observers.ineso_bounds)'
     if rule and (rule[2] or rule[3]):
         rule_text += ' (the declared range is closed; its open end is enforced by the core)'
     return '%s; %s' % (text, rule_text) if rule_text else text
@@ -84,14 +95,15 @@ def _param_descriptor(name, value):
 
     The range is the core's interval (:func:`~roofbolter_control.controllers.param_rule`),
     an unbounded end declared as the largest double (inf and NaN are outside the range, as
-    the core requires finite values); ``lambda_max`` also admits 0 (automatic).
+    the core requires finite values); ``lambda_max`` and ``ineso_bandwidth_max`` also admit 0
+    (automatic).
     """
     d = ParameterDescriptor(description=_param_description(name), read_only=name == 'h')
     rule = param_rule(name)
     if rule is None or isinstance(value, bool):
         return d
     lo, hi = rule[0], rule[1]
-    if name == 'lambda_max':
+    if name in _AUTO_NAMES:
         lo = _AUTO
     if isinstance(value, int):
         d.integer_range = [IntegerRange(from_value=int(max(lo, -_INT64_MAX)),
@@ -104,7 +116,7 @@ def _param_descriptor(name, value):
 
 
 def _ros_value(name, value):
-    if name == 'lambda_max' and value is None:
+    if name in _AUTO_NAMES and value is None:
         return _AUTO
     if name in controllers.INTEGER_PARAMS:
         return int(value)
@@ -112,7 +124,7 @@ def _ros_value(name, value):
 
 
 def _core_value(name, value):
-    if name == 'lambda_max' and value == _AUTO:
+    if name in _AUTO_NAMES and value == _AUTO:
         return None
     return value
 
@@ -120,8 +132,9 @@ def _core_value(name, value):
 class ControllerNode(Node):
     """The controller node; see the module docstring."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, stop=None, **kwargs):
         super().__init__('controller', **kwargs)
+        self._stop = stop if stop is not None else ros_common.StopFlag()
         ro = ParameterDescriptor
         algorithm = self._declare(
             'algorithm', 'smc_ineso',
@@ -132,12 +145,42 @@ class ControllerNode(Node):
             ro(description="Gain preset: 'hydraulic' (scaled to the plant configuration) or "
                            "'paper' (the paper's values, literal units).",
                read_only=True))
+        design_config = self._declare(
+            'design_config', '',
+            ro(description='Nominal hydraulic parameter YAML the controller is designed from '
+                           '(preset hydraulic: sigma from w_h, nominal gain f, f range, dead '
+                           'zone, limits; setpoint clamp speed_max); empty = plant_config, '
+                           'else the packaged default.', read_only=True))
         plant_config = self._declare(
             'plant_config', '',
-            ro(description='Hydraulic parameter YAML the gains are scaled from (nominal gain '
-                           'f, ranges, dead zone); empty = the packaged default.',
+            ro(description='Deprecated alias of design_config (kept for old launch files); '
+                           "the simulated plant file is the plant node's.",
                read_only=True))
-        self.plant = load_params(plant_config or None)
+        self.min_subscribers = self._declare(
+            'min_subscribers', 0,
+            ro(description='Subscribers besides the plant (e.g. a recorder) that the command '
+                           'and state writers must have matched before the first measurement '
+                           'of a plant session is answered (count); the launcher sets 1, so '
+                           'its bag holds every command and state from step 0.',
+               read_only=True,
+               integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
+        plant_model = self._declare(
+            'plant_model', 'hydraulic',
+            ro(description="Plant model the controller drives: 'hydraulic' (Eq. 1-6) or "
+                           "'reduced' (Eq. 11 in paper units); preset 'paper' is refused on "
+                           "'hydraulic' unless force_preset.", read_only=True))
+        force_preset = self._declare(
+            'force_preset', False,
+            ro(description="Run preset 'paper' on the hydraulic plant anyway (true/false).",
+               read_only=True))
+        if design_config and plant_config and design_config != plant_config:
+            raise ParameterError('design_config %r and its alias plant_config %r differ: '
+                                 'give one' % (design_config, plant_config))
+        try:
+            check_preset_for_model(preset, plant_model, force=force_preset)
+        except PresetError as err:
+            raise PresetError('%s (force_preset:=true runs it anyway)' % err) from None
+        self.plant = load_params(design_config or plant_config or None)
         defaults = make_controller(algorithm, preset=preset, plant=self.plant).params
         # every value given at start, validated together by the core and built into it
         values = {name: _core_value(name, self._declare(name, _ros_value(name, value),
@@ -145,6 +188,8 @@ class ControllerNode(Node):
                   for name, value in defaults.items()}
         self.controller = make_controller(algorithm, params=values, preset=preset,
                                           plant=self.plant)
+        for line in preset_banner(preset, force=force_preset):     # once the start is valid
+            self.get_logger().info(line)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.algorithm = algorithm
         self.stepper = Stepper(self.controller, self.plant.speed_max, log=self._log)
@@ -164,6 +209,14 @@ class ControllerNode(Node):
                                rc.latched_qos())
         self._last_cmd = None
         self._state = ControllerState(algorithm=algorithm)
+        # lockstep flow control of the controller's own per-step writers (see _hold)
+        self._lockstep = False
+        self._flow = flow.AckGate([self.pub_cmd, self.pub_state])
+        self._stall_logged = False
+        # a measurement held until the writers matched their subscribers (min_subscribers)
+        self._matched = self.min_subscribers == 0
+        self._deferred = None
+        self._match_timer = None if self._matched else self.create_timer(0.01, self._on_match)
         changed = sorted(k for k in defaults if values[k] != defaults[k])
         self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
             algorithm, preset, self.h, '; set at start: ' + ', '.join(
@@ -216,11 +269,54 @@ class ControllerNode(Node):
 
     def _on_status(self, msg):
         self.stepper.plant_status(msg.epoch, msg.period)
+        self._lockstep = msg.mode == 'lockstep'
+
+    def _hold(self, step):
+        """
+        Lockstep flow control: every ``flow.FLOW_EVERY`` steps, wait for the acknowledgements.
+
+        The plant gates its own writers (``roofbolter_plant.flow``); this covers the two the
+        controller publishes per step (command and state, reliable keep_last(1000)), so a
+        recorder that falls behind holds the loop instead of losing samples. The wait blocks
+        this callback (the plant waits for the command meanwhile) and ends on acknowledgement
+        or on SIGINT/SIGTERM; a stall of ``flow.STALL_LOG`` s is logged once.
+        """
+        if not (self._lockstep and self._flow.due(step)):
+            return
+        start = time.monotonic()
+        while not self._flow.acked(flow.FIRST_WAIT):
+            if self._stop or not rclpy.ok():
+                return
+            if not self._stall_logged and time.monotonic() - start >= flow.STALL_LOG:
+                self._stall_logged = True
+                self.get_logger().warning(
+                    'a subscriber of %s has not acknowledged for %.1f s: holding step %d '
+                    '(logged once)' % (self._flow.pending, time.monotonic() - start, step))
 
     def _on_setpoint(self, msg):
         self.stepper.setpoint(msg.step, msg.speed, msg.source)
 
+    def _writers_matched(self):
+        n = self.min_subscribers
+        return (self.pub_state.get_subscription_count() >= n
+                and self.pub_cmd.get_subscription_count() >= n + 1)     # + the plant
+
+    def _on_match(self):
+        if self._deferred is None or not self._writers_matched():
+            return
+        self._matched = True
+        self._match_timer.cancel()
+        msg, self._deferred = self._deferred, None
+        self._on_measurement(msg)
+
     def _on_measurement(self, msg):
+        if not self._matched:
+            if self._writers_matched():
+                self._matched = True
+                self._match_timer.cancel()
+            else:
+                self._deferred = msg                   # answered once the writers matched
+                return
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec   # ns
         t0 = time.perf_counter()
         answer = self.stepper.measurement(msg.epoch, msg.step, stamp, msg.speed)
@@ -243,15 +339,17 @@ class ControllerNode(Node):
         state.saturated = bool(comps['saturated'])
         state.compute_time = elapsed
         self.pub_state.publish(state)
+        self._hold(msg.step)
 
 
 def main(args=None):
     stop = ros_common.install_stop_handlers()
+    flow.use_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         try:
-            node = ControllerNode()
+            node = ControllerNode(stop=stop)
         except (ControllerError, ParameterError, PresetError, ValueError) as exc:
             print('controller_node: error: %s' % str(exc).replace('\n', ' '), file=sys.stderr)
             return 2
@@ -261,6 +359,10 @@ def main(args=None):
     finally:
         if node is not None:
             print('controller_node: counters: %s' % node.counters, file=sys.stderr)
+            if node._flow.waits:
+                print('controller_node: flow control: %d waits (every %d steps), %.2f s in '
+                      'total' % (node._flow.waits, node._flow.every, node._flow.waited),
+                      file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -110,6 +110,8 @@ _RULES = {
     'alpha1': (-_INF, 0.0, False, True, 'must be < 0 (Eq. 17: alpha1 < alpha_j - 1 <= 0)'),
     'alpha2': _GT0 + ('must be > 0 (Eq. 17: alpha2 > alpha_j - 1)',),
     'lambda_max': (1.0, _INF, True, False, 'must be > 1 (or None for the automatic bound)'),
+    'ineso_error_scale': _GT0 + ('must be > 0 (units of the speed scale S)',),
+    'ineso_bandwidth_max': _GT0 + ('must be > 0 rad/s (or None for the automatic bound)',),
     'beta01': _GT0 + ('must be > 0',),
     'beta02': _GT0 + ('must be > 0',),
     'beta03': _GT0 + ('must be > 0',),
@@ -160,6 +162,8 @@ PARAM_DOCS = {
     'phi': 'Boundary layer phi of sat(s), Eq. 33 (%s)' % _DL,
     'k': 'Adaptation gain k of Eq. 43-44 (%s)' % _DL,
     'k4': 'Gain split k4 of Eq. 44-45 (dimensionless)',
+    'k4_form': "Input gain the INESO assumes: 'consistent' (k4 f_hat, Eq. 45) or 'paper' "
+               '(f_hat, Eq. 16 as printed)',
     'k5': 'Linear-surface gain k5, Eq. 49 (%s)' % _DL,
     'reach_exponent_max': 'Cap of |s|^a inside exp() of Eq. 32 (dimensionless)',
     'w01': 'INESO base bandwidth w01, Eq. 16 (%s; SI w01 sigma 1/s)' % _DL,
@@ -169,6 +173,9 @@ PARAM_DOCS = {
     'alpha1': 'INESO exponent alpha1 for |e2| < 1, Eq. 17 (dimensionless)',
     'alpha2': 'INESO exponent alpha2 for |e2| >= 1, Eq. 17 (dimensionless)',
     'lambda_max': 'Bound of the INESO gain lambda01 (dimensionless)',
+    'ineso_error_scale': 'INESO error scale E: |e2| = E S is the breakpoint |e2| = 1 of Eq. 17 '
+                         '(dimensionless, in units of the speed scale S)',
+    'ineso_bandwidth_max': 'Bound of the INESO observer bandwidth w_base lambda01 (rad/s)',
     'beta01': 'ESO gain beta01, Eq. 14 (%s; SI beta01 sigma 1/s)' % _DL,
     'beta02': 'ESO gain beta02, Eq. 14 (%s; SI beta02 sigma^2 1/s^2)' % _DL,
     'beta03': 'ESO gain beta03, Eq. 14 (%s; SI beta03 sigma^3 1/s^3)' % _DL,
@@ -221,6 +228,7 @@ def _in_rule(v, rule):
 
 _BOOL_PARAMS = ('literal_td', 'literal_ineso', 'literal_reaching', 'anti_windup')
 _CHOICE_PARAMS = {'observer_method': ('implicit', 'euler'),
+                  'k4_form': ('consistent', 'paper'),
                   'adaptation_form': ('normalized', 'lyapunov', 'literal')}
 
 #: Parameters every controller takes.
@@ -230,7 +238,8 @@ COMMON_PARAMS = ('h', 'h0', 'r', 'sigma', 'speed_scale', 'f_nominal', 'f_min', '
                  'observer_method', 'observer_substeps')
 
 _OBSERVER_PARAMS = {
-    'ineso': ('w01', 'k1', 'k2', 'k3', 'alpha1', 'alpha2', 'lambda_max', 'literal_ineso'),
+    'ineso': ('w01', 'k1', 'k2', 'k3', 'alpha1', 'alpha2', 'lambda_max', 'literal_ineso',
+              'ineso_error_scale', 'ineso_bandwidth_max'),
     'leso': ('beta01', 'beta02', 'beta03'),
     'neso': ('beta01', 'beta02', 'beta03', 'neso_alpha1', 'neso_alpha2', 'neso_alpha3',
              'neso_delta'),
@@ -245,7 +254,8 @@ def _make_observer(kind, p):
         return ImprovedNESO(p['w01'], p['k1'], p['k2'], p['k3'], p['alpha1'], p['alpha2'],
                             lambda_max=p['lambda_max'], literal=p['literal_ineso'],
                             sigma=p['sigma'], speed_scale=p['speed_scale'], h=p['h'],
-                            method=method, substeps=n)
+                            method=method, substeps=n, error_scale=p['ineso_error_scale'],
+                            bandwidth_max=p['ineso_bandwidth_max'])
     if kind == 'leso':
         return LinearESO(p['beta01'], p['beta02'], p['beta03'], sigma=p['sigma'],
                          method=method, substeps=n)
@@ -335,7 +345,7 @@ class Controller:
                     raise ControllerParameterError(
                         '%s must be one of %s, got %r' % (n, ', '.join(_CHOICE_PARAMS[n]), v))
                 continue
-            if n == 'lambda_max' and v is None:
+            if n in ('lambda_max', 'ineso_bandwidth_max') and v is None:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ControllerParameterError('%s must be a number, got %r' % (n, v))
@@ -394,9 +404,11 @@ class Controller:
         try:
             u_before = self.u_unclipped
             keep = self._save_state()
+            old_params = self._params
             self._params = p
             self._build_checked(kw)
             self._restore_state(keep)
+            self._transfer_model(old_params)
             if self._has_output:
                 u_after, _ = self._output()
                 delta_u0 = (u_before - u_after) * self._denominator()
@@ -495,6 +507,9 @@ class Controller:
 
     def _after_restore(self):
         pass
+
+    def _transfer_model(self, old_params):
+        """Adjust observer states after a change of the model the observer assumes."""
 
     def _state_names(self):
         return ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'u0',
@@ -703,7 +718,7 @@ class SlidingModeINESO(Controller):
     surface = 'integral'
     reaching = 'exponential_power'
     adaptation = True
-    own_params = ('tau1', 'tau2', 'a', 'b', 'phi', 'k', 'k4', 'reach_exponent_max',
+    own_params = ('tau1', 'tau2', 'a', 'b', 'phi', 'k', 'k4', 'k4_form', 'reach_exponent_max',
                   'literal_reaching', 'adaptation_form')
 
     def _build_law(self):
@@ -714,6 +729,8 @@ class SlidingModeINESO(Controller):
         self.b_pow = p['b']
         self.phi = p['phi']
         self.k4 = p['k4']
+        # input gain the observer assumes: k4 f_hat (consistent with Eq. 45) or f_hat (Eq. 16)
+        self.obs_gain = p['k4'] if p['k4_form'] == 'consistent' else 1.0
         self.k5 = p.get('k5', 1.0)
         self.exp_max = None if p['literal_reaching'] else p['reach_exponent_max']
         sig = self.sigma
@@ -741,6 +758,13 @@ class SlidingModeINESO(Controller):
         fa = self.f_adapt
         return [self.e4_adapt.gain, fa.gain, fa.normalization, fa.f0]
 
+    def _transfer_model(self, old_params):
+        # the observer's input gain k4 f_hat (consistent form) changed: keep its predicted
+        # acceleration rate obs_gain f_hat u + x4_hat, so the next step sees no jump
+        old_gain = old_params['k4'] if old_params['k4_form'] == 'consistent' else 1.0
+        if old_gain != self.obs_gain:
+            self.observer.x4_hat += (old_gain - self.obs_gain) * self._f * self.u
+
     def _reset_law(self):
         self.e4_adapt.reset()
         self.f_adapt.reset()
@@ -748,7 +772,7 @@ class SlidingModeINESO(Controller):
         self._f = self.f_adapt.f_hat
 
     def _step_states(self, y, dt):
-        self.observer.update(y, self._f * self.u, dt)
+        self.observer.update(y, self.obs_gain * self._f * self.u, dt)
         o = self.observer
         e = self.x_d1 - o.x2_hat
         self.e = e

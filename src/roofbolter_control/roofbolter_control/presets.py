@@ -163,6 +163,9 @@ def hydraulic_params(name=None, plant=None, rule=None):
     sc = scales_from_plant(plant, rule)
     sc.pop('w_h')
     p.update(sc)
+    rule = dict(load_presets()['hydraulic_rule'], **(rule or {}))
+    p.update(rule.get('overrides') or {})
+    p['ineso_error_scale'] = float(rule['ineso_error_scale']) / p['speed_scale']
     if name is None:
         return p
     from roofbolter_control.controllers import controller_class
@@ -178,6 +181,61 @@ def preset_params(name, preset='hydraulic', plant=None):
     raise PresetError("unknown preset %r; valid: 'paper', 'hydraulic'" % (preset,))
 
 
+PRESETS = ('hydraulic', 'paper')
+"""The preset names."""
+
+
+PAPER_ON_HYDRAULIC = (
+    "preset 'paper' is the paper's gains in its units (sigma = S = f_nominal = 1 (rad/s^3)/A); "
+    'on the hydraulic plant (f ~ 7e6) it clips u 93-100 % of the steps (MEAE 25-42 rad/s): '
+    "use preset 'hydraulic'")
+
+
+def preset_departures(preset):
+    """Return ``[(name, reason)]``: every value of ``preset`` that is not the paper's printed one.
+
+    Read from ``presets.yaml`` (``paper_departures``; for 'hydraulic' those not overridden by
+    the rule, then ``hydraulic_departures``).
+    """
+    data = load_presets()
+    paper = list((data.get('paper_departures') or {}).items())
+    if preset == 'paper':
+        return paper
+    if preset == 'hydraulic':
+        hyd = data.get('hydraulic_departures') or {}
+        return [(k, v) for k, v in paper if k not in hyd] + list(hyd.items())
+    raise PresetError("unknown preset %r; valid: 'paper', 'hydraulic'" % (preset,))
+
+
+def preset_banner(preset, force=False):
+    """Return the lines to print at start: the preset and each of its departures, by name."""
+    deps = preset_departures(preset)
+    lines = ["preset %r: the paper's printed values except %d departures:" % (preset, len(deps))]
+    lines += ['  %s: %s' % (name, reason) for name, reason in deps]
+    if force and preset == 'paper':
+        lines.append('  forced onto the hydraulic plant: %s'
+                     % PAPER_ON_HYDRAULIC.split(': use')[0])
+    return lines
+
+
+def check_preset_for_model(preset, model, force=False):
+    """Refuse a preset on a plant model it cannot drive.
+
+    ``preset`` 'paper' on ``model`` 'hydraulic' raises :class:`PresetError` (one line) unless
+    ``force``; 'hydraulic' on 'reduced' always raises (its scaling needs the hydraulic plant's
+    w_h and gain).
+    """
+    if preset not in PRESETS:
+        raise PresetError("unknown preset %r; valid: 'paper', 'hydraulic'" % (preset,))
+    if model not in ('hydraulic', 'reduced'):
+        raise PresetError("unknown plant model %r; valid: 'hydraulic', 'reduced'" % (model,))
+    if preset == 'paper' and model == 'hydraulic' and not force:
+        raise PresetError(PAPER_ON_HYDRAULIC)
+    if preset == 'hydraulic' and model == 'reduced':
+        raise PresetError("preset 'hydraulic' cannot drive the reduced model Eq. 11 in paper "
+                          "units: use preset 'paper'")
+
+
 def scaled_gains(params):
     """Return the SI gains a parameter dict implies (reports; the controllers do the same).
 
@@ -191,16 +249,16 @@ def scaled_gains(params):
          'td_r': params['r'] * S * sig ** 2,
          'u0_scale': S * sig ** 2}
     if 'w01' in params:
-        from roofbolter_control.observers import ineso_lambda_limit
-        w = params['w01'] * sig
-        lam = params.get('lambda_max')
-        if lam is None:
-            lam = ineso_lambda_limit(params['w01'], params['k1'], params['k2'], params['k3'],
-                                     sig, params['h'], substeps=int(params['observer_substeps']),
-                                     method=params['observer_method'])
+        from roofbolter_control.observers import ineso_bounds
+        w, lam, wmax = ineso_bounds(params['w01'], params['k1'], params['k2'], params['k3'],
+                                    sig, params['h'], int(params['observer_substeps']),
+                                    params['observer_method'],
+                                    lambda_max=params.get('lambda_max'),
+                                    bandwidth_max=params.get('ineso_bandwidth_max'))
         g.update({'ineso_w': w, 'ineso_lambda_max': lam,
                   'ineso_beta': (3 * w, 3 * w * w, w ** 3),
-                  'ineso_bandwidth_max': w * lam})
+                  'ineso_bandwidth_max': wmax,
+                  'ineso_error_scale': params.get('ineso_error_scale', 1.0) * S})
     if 'beta01' in params:
         g['leso_beta'] = (params['beta01'] * sig, params['beta02'] * sig ** 2,
                           params['beta03'] * sig ** 3)

@@ -114,8 +114,8 @@ class PlantNode(Node):
         self.epoch = time.time_ns()
         p = self._declare(
             'scenario', 'default',
-            _describe('Scenario: a packaged name (default, realistic, step) or a YAML path.',
-                      read_only=True))
+            _describe('Scenario: a packaged name (default, realistic, step, paper) or a YAML '
+                      'path.', read_only=True))
         self.mode = self._declare(
             'mode', 'lockstep',
             _describe("Simulation mode: 'lockstep' (simulated time, steps on each command) "
@@ -124,10 +124,24 @@ class PlantNode(Node):
             'seed', -1,
             _describe('Seed of the measurement noise; -1 keeps the scenario seed (count).',
                       read_only=True, low=-1, high=2**31 - 1, integer=True))
+        noise_std = self._declare(
+            'noise_std', -1.0,
+            _describe("Std of the measurement noise (rad/s, the scenario's units); -1 keeps "
+                      "the scenario's.", read_only=True, low=-1.0, high=1.0e6))
+        duration = self._declare(
+            'duration', -1.0,
+            _describe('Length of the run (s), a whole number of periods; -1 keeps the '
+                      "scenario's.", read_only=True, low=-1.0, high=1.0e6))
         self.min_subscribers = self._declare(
             'min_subscribers', 1,
             _describe('Subscribers of the measurement to wait for before stepping (count); '
                       'the launcher sets 2 (controller and recorder).',
+                      low=0, high=100, integer=True))
+        self.min_recorders = self._declare(
+            'min_recorders', 0,
+            _describe('Subscribers that the truth writer (and, in lockstep, the /clock '
+                      'writer) must have matched before stepping (count); the launcher sets '
+                      '1 (its recorder), so the bag holds every step from 0.',
                       low=0, high=100, integer=True))
         self.start_delay = self._declare(
             'start_delay', 0.5,
@@ -152,6 +166,10 @@ class PlantNode(Node):
             raise ParameterError('mode: must be one of %s, got %r' % (MODES, self.mode),
                                  field='mode')
         self.scenario = Scenario.load(p)
+        if noise_std != -1.0 or duration != -1.0:   # -1: keep the scenario's value
+            self.scenario = self.scenario.replace(
+                noise_std=None if noise_std == -1.0 else noise_std,
+                duration=None if duration == -1.0 else duration)
         self.session = PlantSession(self.scenario, seed=None if seed < 0 else seed)
         self.h = self.scenario.period
         self.lockstep = self.mode == 'lockstep'
@@ -219,6 +237,8 @@ class PlantNode(Node):
                 self.resend_after = param.value
             elif param.name == 'min_subscribers':
                 self.min_subscribers = param.value
+            elif param.name == 'min_recorders':
+                self.min_recorders = param.value
             elif param.name == 'exit_delay':
                 self.exit_delay = param.value
         return SetParametersResult(successful=True)
@@ -228,7 +248,12 @@ class PlantNode(Node):
     def _supervise(self):
         now = time.monotonic()
         if self.state == PlantStatus.STATE_WAITING:
+            # matched on the writers' side: what a writer has not matched it does not send
+            others = self.min_recorders
             ready = (self.pub_meas.get_subscription_count() >= self.min_subscribers
+                     and self.pub_truth.get_subscription_count() >= others
+                     and (self.pub_clock is None
+                          or self.pub_clock.get_subscription_count() >= others)
                      and self.count_publishers(ros_common.COMMAND_TOPIC) >= 1)
             if not ready:
                 self._matched_at = None

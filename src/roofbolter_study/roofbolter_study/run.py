@@ -83,6 +83,8 @@ from roofbolter_analysis.scoring import compute_indices
 from roofbolter_analysis.scoring import INDICES
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
+from roofbolter_control.presets import check_preset_for_model
+from roofbolter_control.presets import PresetError
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import Scenario
@@ -388,6 +390,10 @@ def prepare(run: Run) -> Prepared:
     if not isinstance(run, Run):
         raise TypeError('prepare: expected a Run, got %s' % type(run).__name__)
     nominal = _nominal(run.scenario)
+    try:     # a Run's preset is an explicit choice (like --force): only an impossible one fails
+        check_preset_for_model(run.preset, getattr(nominal, 'model', 'hydraulic'), force=True)
+    except PresetError as err:
+        raise RunError('preset: %s (scenario %r)' % (err, run.scenario)) from None
     scenario = true_scenario(run.scenario, run.factors, run.noise_std)
     try:
         controller = make_controller(run.controller, params=dict(run.gains) or None,

@@ -125,7 +125,9 @@ def check(run, monkeypatch):
 def test_every_controller_on_every_packaged_scenario_equals_run_one(name, scenario,
                                                                     scenario_source,
                                                                     monkeypatch):
-    ref = check(Run(name, scenario_source[scenario], 0, 7), monkeypatch)
+    # each scenario with the preset it is meant for ('paper' on the reduced model Eq. 11)
+    preset = Scenario.load(scenario).preset
+    ref = check(Run(name, scenario_source[scenario], 0, 7, preset=preset), monkeypatch)
     assert not ref['diverged']
 
 
@@ -136,6 +138,19 @@ def test_sampled_plant_delay_and_noise_equal_run_one(name, monkeypatch):
                 monkeypatch)
     assert ref['noise_std'] == 0.2
     assert ref['rock_torque'] == 1.3
+
+
+@pytest.mark.parametrize('name', NAMES)
+def test_the_reduced_model_with_load_delay_and_noise_equals_run_one(name, monkeypatch):
+    # scenario paper (Eq. 11, preset paper): a heavier rock load moves f(t) and gamma(t)
+    ref = check(Run(name, 'paper', 2, 13, factors=(('rock_torque', 1.3),), delay_steps=1,
+                    noise_std=0.002, preset='paper'), monkeypatch)
+    assert ref['rock_torque'] == 1.3 and ref['noise_std'] == 0.002
+
+
+def test_the_hydraulic_preset_on_the_reduced_model_is_a_run_error():
+    with pytest.raises(runmod.RunError, match="^preset: .*'paper'"):
+        engine.run_many([Run('smc_ineso', 'paper', 0, 1)])
 
 
 # Gains and presets that take the other branches: explicit-Euler observers with sub-steps,
@@ -157,6 +172,9 @@ VARIANTS = [
     ('smc_ineso', (), 'paper'),
     ('asmc', (), 'paper'),
     ('adrc', (), 'paper'),
+    ('smc_ineso', (('k4_form', 'paper'),), 'hydraulic'),       # the observer fed f_hat u
+    ('smc_ineso_lss', (('k4_form', 'paper'), ('k4', 0.5)), 'hydraulic'),
+    ('smc_ineso', (('ineso_error_scale', 0.3), ('ineso_bandwidth_max', 900.0)), 'hydraulic'),
 ]
 
 

@@ -42,7 +42,9 @@ def test_nominal_run_scores_exactly_what_the_batch_loop_runs(name):
     # run_one calls Controller.update with dt = h: the same MAAE, MEAE, clipped, bit for bit.
     scenario = Scenario.load('step')
     ref = run_in_process(name, scenario)
-    assert ref['counters']['updates'] == scenario.total_steps
+    # every measurement (steps 0..N: the batch also answers the last, unintegrated one) updated
+    counters = ref['counters']
+    assert counters['updates'] == counters['measurements'] == scenario.total_steps + 1
     row = run_one(Run(name, 'step', 0, scenario.seed))
     e = np.abs(ref['e'])
     assert row['MAAE'] == float(e.max())

@@ -41,14 +41,23 @@ from roofbolter_study.run import RunError
 
 
 def sample_runs(controller, scenario, count, seed=2026):
-    """``count`` runs of ``controller``: plant factors uniform in [0.8, 1.25], spawned seeds."""
+    """
+    ``count`` runs of ``controller``: plant factors uniform in [0.8, 1.25], spawned seeds.
+
+    On a reduced-model scenario (``paper``: Eq. 11 has no hydraulic parameters) only the rock
+    torque is sampled; every run uses the preset the scenario names.
+    """
+    nominal = nominal_scenario(scenario)
+    reduced = getattr(nominal, 'model', 'hydraulic') == 'reduced'
+    names = ('rock_torque',) if reduced else PLANT_FACTORS
+    preset = getattr(nominal, 'preset', 'hydraulic')
     seq = np.random.SeedSequence(seed)
     runs = []
     for index, child in enumerate(seq.spawn(count)):
         rng = np.random.default_rng(child)
-        factors = tuple((name, float(rng.uniform(0.8, 1.25))) for name in PLANT_FACTORS)
+        factors = tuple((name, float(rng.uniform(0.8, 1.25))) for name in names)
         runs.append(Run(controller, scenario, index, int(child.generate_state(1)[0]),
-                        factors=factors))
+                        factors=factors, preset=preset))
     return runs
 
 

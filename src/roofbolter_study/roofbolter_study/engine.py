@@ -47,9 +47,12 @@ built (controller, observer, adaptation laws, plant, session); only ``h ** 3`` o
 step is computed here.  What is written a second time, because the scalar code keeps it in
 stateful methods or closures, is pinned to ``run_one`` by ``test/test_engine.py``: the RK4
 loop of ``HydraulicPlant._integrate``, the session's command validation and the delay line,
-the step updates of the tracking differentiator, the observers, the INESO gain (Eq. 17), the
-adaptation laws and ``Controller.update``, and the lagged load torque of
-``Scenario.load_torque_at``.  The tests ask for more than the contract's 1e-9 relative:
+the step updates of the tracking differentiator, the observers (the SMC family's observer
+input ``obs_gain f_hat u``, k4_form), the INESO gain (Eq. 17), the adaptation laws and
+``Controller.update``, the lagged load torque of ``Scenario.load_torque_at``, and the RK4 of
+``ReducedPlant.step`` (the reduced model Eq. 11 of ``model: reduced`` scenarios such as
+``paper``; its f(t) and gamma(t) are evaluated by the scenario's own ``reduced_gain_at`` and
+``reduced_disturbance_at`` at the stage times, cached per scenario).  The tests ask for more than the contract's 1e-9 relative:
 the per-step applied current and true speed and every row value (wall_time aside) equal to
 run_one's, for all nine controllers on all packaged scenarios, sampled plants, delay, noise
 and the gain variants that take the other branches.  The flow and torque disturbances, the
@@ -709,15 +712,98 @@ def _reduced_plant(p):
 _REDUCED = collections.OrderedDict()
 
 
+@_jit(nogil=True)
+def reduced_stage_times(n, period, m, hs):
+    """
+    Times (s) at which ``ReducedPlant.step`` evaluates f and gamma, shape (n, m, 3).
+
+    Step k starts at ``t = k period``; sub-step j evaluates ``t``, ``t + hs/2``, ``t + hs``
+    and then ``t += hs`` (the scalar's own expressions, in its order).
+    """
+    out = np.empty((n, m, 3))
+    for k in range(n):
+        t = k * period
+        for j in range(m):
+            out[k, j, 0] = t
+            out[k, j, 1] = t + 0.5 * hs
+            out[k, j, 2] = t + hs
+            t += hs
+    return out
+
+
+@_jit(nogil=True)
+def reduced_inputs(times, points, values, targets, inv_tau, torque, beta, gain, stall,
+                   per_torque, offset):
+    """
+    ``Scenario.reduced_gain_at`` and ``reduced_disturbance_at`` at ``times`` (any shape).
+
+    The smoothed load torque T_t is ``Scenario._load_segment`` (bisect per time);
+    ``torque`` (N m, the torque disturbance) and ``beta`` (the drift multiplier) are given at
+    the same times; ``stall`` <= 0 means no stall torque.  Returns (f, gamma) like times.
+    """
+    flat = times.reshape(-1)
+    tq = torque.reshape(-1)
+    bt = beta.reshape(-1)
+    f = np.empty(flat.shape[0])
+    g = np.empty(flat.shape[0])
+    m = points.shape[0]
+    for i in range(flat.shape[0]):
+        t = flat[i]
+        lo = 0                            # bisect_right(points, t)
+        hi = m
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if t < points[mid]:
+                hi = mid
+            else:
+                lo = mid + 1
+        j = lo - 1
+        if j < 0:
+            j = 0
+        if t <= points[j]:
+            load = values[j]
+        else:
+            load = targets[j] + (values[j] - targets[j]) * math.exp(-(t - points[j]) * inv_tau)
+        value = gain * bt[i]
+        if stall > 0.0:
+            x = 1.0 - (load + tq[i]) / stall
+            value *= math.sqrt(x if x > 0.0 else 0.0)    # max(0.0, x)
+        f[i] = value
+        g[i] = offset - per_torque * (load + tq[i])
+    return f.reshape(times.shape), g.reshape(times.shape)
+
+
+def _reduced_profiles(scenario, times):
+    """Torque disturbance (N m) and drift multiplier at ``times``, by the scenario (cached)."""
+    key = (times.shape, float(times[0, 0, 1]), float(times[-1, -1, -1]),
+           repr(scenario.torque_profile),
+           repr(scenario.beta_profile))
+    with _DISTURBANCES_LOCK:
+        hit = _REDUCED.get(key)
+        if hit is not None:
+            _REDUCED.move_to_end(key)
+            return hit
+    flat = times.reshape(-1)
+    torque = np.array([scenario.torque_profile(t) for t in flat.tolist()]).reshape(times.shape)
+    beta = np.array([scenario.beta_scale_at(t) for t in flat.tolist()]).reshape(times.shape)
+    for a in (torque, beta):
+        a.flags.writeable = False
+    with _DISTURBANCES_LOCK:
+        _REDUCED[key] = (torque, beta)
+        while len(_REDUCED) > 4:
+            _REDUCED.popitem(last=False)
+    return torque, beta
+
+
 def _reduced_inputs(scenario, plant):
     """
     Return f ((rad/s^3)/A) and gamma (rad/s^3) of the reduced plant at its RK4 stage times.
 
-    Evaluated by the scenario's own ``reduced_gain_at`` and ``reduced_disturbance_at`` at
-    the times ``ReducedPlant.step`` evaluates them (``t = k h``, then ``t``, ``t + hs/2``,
-    ``t + hs`` of each sub-step, ``t += hs``); they do not depend on the state, so runs of
-    one scenario share them (cached).  Returns ``(f, gamma, hs)`` with f and gamma of shape
-    (n, substeps, 3).
+    The times ``ReducedPlant.step`` evaluates them at (:func:`reduced_stage_times`); the
+    torque disturbance and the drift come from the scenario's own profiles (cached per
+    scenario: they do not depend on the plant factors), T_t and the two formulas of
+    ``reduced_gain_at`` / ``reduced_disturbance_at`` compiled (:func:`reduced_inputs`).
+    Returns ``(f, gamma, hs)`` with f and gamma of shape (n, substeps, 3).
     """
     if getattr(plant, '_constant', True) or plant._f != scenario.reduced_gain_at \
             or plant._gamma != scenario.reduced_disturbance_at:
@@ -725,31 +811,15 @@ def _reduced_inputs(scenario, plant):
     period = float(scenario.period)
     m = int(plant._substeps)
     hs = period / m
-    n = scenario.total_steps
-    key = (period, n, m, repr(scenario.params), tuple(scenario._load_points),
-           tuple(scenario._load_values), tuple(scenario._load_targets), scenario._inv_tau,
-           repr(scenario.torque_profile), repr(scenario.beta_profile))
-    with _DISTURBANCES_LOCK:
-        hit = _REDUCED.get(key)
-        if hit is not None:
-            _REDUCED.move_to_end(key)
-            return hit
-    fn, gn = scenario.reduced_gain_at, scenario.reduced_disturbance_at
-    f = np.empty((n, m, 3))
-    g = np.empty((n, m, 3))
-    for k in range(n):
-        t = float(k * scenario.period)
-        for j in range(m):
-            for i, tt in enumerate((t, t + 0.5 * hs, t + hs)):
-                f[k, j, i] = fn(tt)
-                g[k, j, i] = gn(tt)
-            t += hs
-    for a in (f, g):
-        a.flags.writeable = False
-    with _DISTURBANCES_LOCK:
-        _REDUCED[key] = (f, g, hs)
-        while len(_REDUCED) > 4:
-            _REDUCED.popitem(last=False)
+    times = reduced_stage_times(scenario.total_steps, period, m, hs)
+    torque, beta = _reduced_profiles(scenario, times)
+    p = scenario.params
+    f, g = reduced_inputs(times, np.asarray(scenario._load_points, dtype=float),
+                          np.asarray(scenario._load_values, dtype=float),
+                          np.asarray(scenario._load_targets, dtype=float),
+                          float(scenario._inv_tau), torque, beta, float(p.gain),
+                          -1.0 if p.stall_torque is None else float(p.stall_torque),
+                          float(p.disturbance_per_torque), float(p.disturbance_offset))
     return f, g, hs
 
 

@@ -141,7 +141,9 @@ class Run:
     gains : tuple of (str, value)
         Controller parameter overrides (a tuned preset), stored sorted by name.
     preset : str
-        Controller preset, 'hydraulic' or 'paper'.
+        Controller preset, 'hydraulic' or 'paper'.  A reduced-model scenario (``paper``)
+        needs 'paper' (:func:`prepare` raises RunError otherwise); 'paper' on a hydraulic
+        scenario is allowed (an explicit choice, like the batch's ``--force``).
     """
 
     controller: str

@@ -148,6 +148,16 @@ def test_the_reduced_model_with_load_delay_and_noise_equals_run_one(name, monkey
     assert ref['rock_torque'] == 1.3 and ref['noise_std'] == 0.002
 
 
+def test_the_reduced_model_with_rk4_substeps_equals_run_one(tmp_path, monkeypatch):
+    data = _yamlio.load_yaml(Scenario.load('paper').source, ScenarioError)
+    data['reduced']['substeps'] = 3
+    data['duration'] = 4.0
+    data['events'] = [e for e in data.get('events') or [] if e['start'] < 4.0]
+    path = tmp_path / 'paper3.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    check(Run('smc_ineso', str(path), 0, 3, preset='paper'), monkeypatch)
+
+
 def test_the_hydraulic_preset_on_the_reduced_model_is_a_run_error():
     with pytest.raises(runmod.RunError, match="^preset: .*'paper'"):
         engine.run_many([Run('smc_ineso', 'paper', 0, 1)])
@@ -299,6 +309,25 @@ def test_load_torque_grid_is_the_scenarios_load_torque(scenario):
                                    float(sc._inv_tau))
     expected = np.array([sc.load_torque_at(k * h) for k in range(n + 1)])
     np.testing.assert_array_equal(grid, expected)
+
+
+@pytest.mark.parametrize('substeps', [1, 3])
+def test_reduced_inputs_are_the_scenarios_f_and_gamma_at_the_plants_stage_times(substeps):
+    sc = true_scenario('paper', (('rock_torque', 1.37),))
+    object.__setattr__(sc.params, 'substeps', substeps)     # frozen dataclass, this copy
+    plant = PlantSession(sc).plant
+    times = []
+    real_f = plant._f
+    plant._f = lambda t: times.append(t) or real_f(t)       # record what the plant asks for
+    plant.step(0.0, sc.period, start=5 * sc.period)
+    plant._f = real_f
+    f, g, hs = engine._reduced_inputs(sc, plant)
+    assert f.shape == (sc.total_steps, substeps, 3)
+    stages = engine.reduced_stage_times(sc.total_steps, float(sc.period), substeps, hs)
+    assert len(times) == 3 * substeps and stages[5].reshape(-1).tolist() == times
+    flat = stages.reshape(-1)
+    np.testing.assert_array_equal(f.reshape(-1), [sc.reduced_gain_at(t) for t in flat])
+    np.testing.assert_array_equal(g.reshape(-1), [sc.reduced_disturbance_at(t) for t in flat])
 
 
 def test_the_compiled_cache_lives_in_a_directory_of_this_code_version(tmp_path, monkeypatch):

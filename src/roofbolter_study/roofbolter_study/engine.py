@@ -51,11 +51,13 @@ the step updates of the tracking differentiator, the observers (the SMC family's
 input ``obs_gain f_hat u``, k4_form), the INESO gain (Eq. 17), the adaptation laws and
 ``Controller.update``, the lagged load torque of ``Scenario.load_torque_at``, and the RK4 of
 ``ReducedPlant.step`` (the reduced model Eq. 11 of ``model: reduced`` scenarios such as
-``paper``; its f(t) and gamma(t) are evaluated by the scenario's own ``reduced_gain_at`` and
-``reduced_disturbance_at`` at the stage times, cached per scenario).  The tests ask for more than the contract's 1e-9 relative:
-the per-step applied current and true speed and every row value (wall_time aside) equal to
-run_one's, for all nine controllers on all packaged scenarios, sampled plants, delay, noise
-and the gain variants that take the other branches.  The flow and torque disturbances, the
+``paper``) with the smoothed load torque and the two formulas of ``Scenario.reduced_gain_at``
+and ``reduced_disturbance_at`` at its stage times (the torque disturbance and drift profiles
+there by the scenario's own code, cached per scenario).  The tests ask for more than the
+contract's 1e-9 relative: the per-step applied current and true speed and every row value
+(wall_time aside) equal to run_one's, for all nine controllers on all packaged scenarios
+(``paper`` with its preset), sampled plants, delay, noise and the gain variants that take the
+other branches.  The flow and torque disturbances, the
 bulk-modulus drift and the setpoint schedule are evaluated by the scenario's and the
 session's own code (cached per scenario); the noise is drawn by the session's generator.
 
@@ -715,7 +717,7 @@ _REDUCED = collections.OrderedDict()
 @_jit(nogil=True)
 def reduced_stage_times(n, period, m, hs):
     """
-    Times (s) at which ``ReducedPlant.step`` evaluates f and gamma, shape (n, m, 3).
+    Return the times (s) at which ``ReducedPlant.step`` evaluates f and gamma, (n, m, 3).
 
     Step k starts at ``t = k period``; sub-step j evaluates ``t``, ``t + hs/2``, ``t + hs``
     and then ``t += hs`` (the scalar's own expressions, in its order).
@@ -735,7 +737,7 @@ def reduced_stage_times(n, period, m, hs):
 def reduced_inputs(times, points, values, targets, inv_tau, torque, beta, gain, stall,
                    per_torque, offset):
     """
-    ``Scenario.reduced_gain_at`` and ``reduced_disturbance_at`` at ``times`` (any shape).
+    Return ``Scenario.reduced_gain_at`` and ``reduced_disturbance_at`` at ``times``.
 
     The smoothed load torque T_t is ``Scenario._load_segment`` (bisect per time);
     ``torque`` (N m, the torque disturbance) and ``beta`` (the drift multiplier) are given at

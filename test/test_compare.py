@@ -45,6 +45,15 @@ def test_a_report_has_tables_figures_parameters_and_ranking(tmp_path):
     figures = os.listdir(os.path.join(out, 'figures'))
     assert 'sec42_fig08_errors.png' in figures
     assert os.path.isdir(os.path.join(out, 'runs', 'adrc', 'bag'))
+    # the noise sweep of the same controllers on the same scenario, equal to the command's
+    from roofbolter_control import noise
+    from roofbolter_plant.scenario import Scenario
+    text = open(os.path.join(out, 'noise.md')).read()
+    expected = noise.format_noise_rows(noise.noise_rows(Scenario.load('step'),
+                                                        controllers=['smc_ineso', 'adrc'],
+                                                        preset='hydraulic'))
+    assert text.endswith(expected)
+    assert '| smc_ineso | 0.0841 / 0 % |' in text and '| adrc |' in text
 
 
 def _series_run(name, label, n=11, **overrides):

@@ -43,7 +43,10 @@ Statistics (per scenario)
   tests of a scenario are adjusted together by Holm's step-down method (:func:`holm`).
 * Direction of a significant difference: the sign of the Hodges-Lehmann estimate (the median
   of the Walsh averages of the differences, the effect the signed-rank test measures; with
-  the same substitution for diverged runs): negative, SMC-INESO is *better* (lower).
+  the same substitution for diverged runs): negative, SMC-INESO is *better* (lower). Where
+  most differences are zero (e.g. MAACI at the valve limit in most runs) that estimate is 0
+  although the test, which drops zero differences, is significant: the direction is then the
+  sign of the Hodges-Lehmann estimate of the nonzero differences (``hl_nonzero``).
 * Verdict: the paper claims SMC-INESO obtains the best value of every index (Tables 2-5).
   On an index the claim holds when SMC-INESO is significantly better (Holm-adjusted p <
   ``--alpha``, Hodges-Lehmann estimate < 0) than every other controller of the study; the
@@ -261,6 +264,13 @@ def hodges_lehmann(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.median(0.5 * (d[i] + d[j])))
 
 
+def _hl_nonzero(x: np.ndarray, y: np.ndarray) -> float:
+    """Hodges-Lehmann estimate of the nonzero paired differences (the ones Wilcoxon ranks)."""
+    a, b = _finite_substitute(np.asarray(x, float), np.asarray(y, float))
+    keep = a != b
+    return hodges_lehmann(a[keep], b[keep])
+
+
 def bootstrap_ci(values: np.ndarray, seed, resamples: int = 2000, level: float = 0.95):
     """
     Mean and BCa bootstrap confidence interval of ``values`` (finite ones only).
@@ -325,14 +335,15 @@ def analyse(rows: Sequence[dict], seed: int = 0, resamples: int = 2000,
                     tests.append({'controller': c, 'index': index, 'n': len(keys),
                                   'win': float(win[index][ref, j]) if len(keys) else math.nan,
                                   'hl': hodges_lehmann(v[:, ref], v[:, j]),
+                                  'hl_nonzero': _hl_nonzero(v[:, ref], v[:, j]),
                                   'p': wilcoxon_p(v[:, ref], v[:, j])})
             for t, p in zip(tests, holm([t['p'] for t in tests])):
                 t['p_holm'] = p
                 if not p < alpha:
                     t['result'] = 'no significant difference'
-                elif t['hl'] < 0.0:
+                elif t['hl'] < 0.0 or (t['hl'] == 0.0 and t['hl_nonzero'] < 0.0):
                     t['result'] = 'better'
-                elif t['hl'] > 0.0:
+                elif t['hl'] > 0.0 or (t['hl'] == 0.0 and t['hl_nonzero'] > 0.0):
                     t['result'] = 'worse'
                 else:
                     t['result'] = 'no significant difference'

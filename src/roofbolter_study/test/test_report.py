@@ -86,6 +86,22 @@ def test_a_controller_better_on_every_run_wins_always_and_is_significant():
     assert 'not distinguishable from pd_ileso (win rate 0.50, p 1)' in lines[2]
 
 
+def test_a_significant_difference_among_many_ties_takes_the_sign_of_the_nonzero_ones():
+    # 60 pairs: 48 tie exactly (the median Walsh average of all differences is 0), 12 where
+    # smc_ineso is lower
+    rows = []
+    for i in range(60):
+        base = 1.0 + 0.125 * i
+        rows.append(_row('smc_ineso', i, base))
+        rows.append(_row('adrc', i, base + (0.25 if i < 12 else 0.0)))
+    stats = report.analyse(rows, seed=0, resamples=200)['step']
+    t = next(t for t in stats['tests'] if t['index'] == 'MEAE')
+    assert t['hl'] == 0.0 and t['hl_nonzero'] < 0.0
+    assert t['p'] < 1e-3                       # the 12 nonzero differences, all one sign
+    assert t['p_holm'] < 0.05
+    assert t['result'] == 'better'
+
+
 def test_the_claim_holds_when_smc_ineso_beats_every_other_controller():
     stats = report.analyse(_study(pd_ileso=False), seed=0, resamples=500)['step']
     lines = report.verdict(stats)

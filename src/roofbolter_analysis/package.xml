@@ -15,11 +15,13 @@
   <exec_depend>roofbolter_msgs</exec_depend>
   <exec_depend>roofbolter_plant</exec_depend>
   <exec_depend>roofbolter_control</exec_depend>
-  <!-- mcap and rosbags come from PyPI (requirements.txt); rosdep has no keys for them -->
+  <!-- mcap, rosbags, foxglove-sdk: from PyPI (requirements.txt), no rosdep keys -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

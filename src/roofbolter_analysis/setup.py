@@ -20,6 +20,7 @@ setup(
     extras_require={
         'test': [
             'pytest',
+            'websockets',
         ],
     },
     entry_points={
@@ -34,6 +35,7 @@ setup(
             'compare = roofbolter_analysis.compare:main',
             'bench_graph = roofbolter_analysis.bench_graph:main',
             'pingpong = roofbolter_analysis.pingpong:main',
+            'live_view = roofbolter_analysis.live_view:main',
         ],
     },
 )

@@ -3,6 +3,7 @@
     run_scenario [--controller smc_ineso] [--scenario default] [--realtime] [--domain N]
                  [--out DIR] [--plots | --no-plots] [--format markdown|csv|json]
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
+                 [--live [PORT]]
 
 What it does, in order:
 
@@ -18,6 +19,10 @@ What it does, in order:
 4. stops the plant and the controller (SIGINT, then SIGKILL after a grace period: no
    orphans), scores the bag, prints the table of the eight indices and where the bag and
    the plots are.
+
+``--live`` also starts the ``live_view`` node (a Foxglove WebSocket on ws://localhost:8765,
+or PORT) beside the run; the plant then waits for its subscription too, so the view has the
+run from step 0.
 
 The run directory also holds ``parameters.yaml`` (scenario, plant and the controller's gains
 as the node builds them, with the ``--set`` overrides) and each node's log.
@@ -197,13 +202,14 @@ def _status_reader(domain):
 
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
         params=None, preset='hydraulic', seed=None, timeout=None, quiet=False, plots=True,
-        fmt='markdown'):
+        fmt='markdown', live=None):
     """
     Run a scenario through the node graph and score its bag.
 
     Return a dict with ``completed`` (bool), ``bag``,
     ``run_dir``, ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s),
-    ``steps`` and ``domain``. Raises :class:`LaunchError` when a node fails to start.
+    ``steps`` and ``domain``. ``live``: a TCP port: serve the run on a Foxglove WebSocket
+    there (the ``live_view`` node). Raises :class:`LaunchError` when a node fails to start.
     """
     from roofbolter_plant.scenario import Scenario
 
@@ -215,7 +221,8 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
     bag_path = os.path.join(run_dir, 'bag')
     mode = 'realtime' if realtime else 'lockstep'
     plant_args = ['--ros-args', '-p', 'scenario:=%s' % (scen.source or scenario),
-                  '-p', 'mode:=%s' % mode, '-p', 'min_subscribers:=2']
+                  '-p', 'mode:=%s' % mode,
+                  '-p', 'min_subscribers:=%d' % (2 if live is None else 3)]
     if seed is not None:
         plant_args += ['-p', 'seed:=%d' % seed]
     ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
@@ -241,6 +248,10 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
         with reserve_domain(domain) as dom:
             result['domain'] = dom
             env = ros_env(dom)
+            if live is not None:
+                children.append(Child('live_view', node_command(
+                    'roofbolter_analysis.live_view', ['--ros-args', '-p', 'port:=%d' % live]),
+                    env, run_dir))
             recorder = Child('recorder', node_command('roofbolter_analysis.recorder_node',
                                                       ['-o', bag_path]), env, run_dir)
             children.append(recorder)
@@ -280,7 +291,7 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
         # closes the bag); each node flushes its publishers before it exits
         # (the monitor lives until then: a reader that vanishes first would make the plant
         # wait for its acknowledgements)
-        order = {'plant': 0, 'controller': 1, 'recorder': 2}
+        order = {'plant': 0, 'controller': 1, 'recorder': 2, 'live_view': 3}
         for child in sorted(children, key=lambda c: order[c.name]):
             child.stop()
         if monitor is not None:
@@ -333,8 +344,11 @@ def build_parser():
     ap.add_argument('--seed', type=int, help='measurement noise seed (default: scenario seed)')
     ap.add_argument('--timeout', type=float, help='give up after this many seconds (s)')
     ap.add_argument('--format', default='markdown', choices=('markdown', 'csv', 'json'))
-    ap.add_argument('--no-plots', action='store_true', help='do not write PNG figures')
+    ap.add_argument('--no-plots', action='store_true', help='do not write the figures')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
+    ap.add_argument('--live', nargs='?', type=int, const=8765, metavar='PORT',
+                    help='serve the run live on a Foxglove WebSocket, ws://localhost:PORT '
+                         '(default 8765)')
     return ap
 
 
@@ -345,17 +359,23 @@ def main(argv=None):
         params = _parse_set(args.set)
     except argparse.ArgumentTypeError as exc:
         ap.error(str(exc))
+    if args.live is not None and not 1 <= args.live <= 65535:
+        ap.error('--live takes a TCP port in 1-65535, got %d' % args.live)
     from roofbolter_control.controllers import CONTROLLERS
     if args.controller not in CONTROLLERS:
         ap.error('unknown controller %r; valid: %s' % (args.controller, ', '.join(CONTROLLERS)))
     from roofbolter_control.controllers import ControllerError
     from roofbolter_plant.errors import ParameterError
     from roofbolter_plant.errors import ScenarioError
+    if args.live is not None:
+        print('run_scenario: live view on ws://localhost:%d (Foxglove WebSocket)' % args.live,
+              file=sys.stderr)
     try:
         result = run(controller=args.controller, scenario=args.scenario,
                      realtime=args.realtime, domain=args.domain, out=args.out, params=params,
                      preset=args.preset, seed=args.seed, timeout=args.timeout,
-                     quiet=args.quiet, plots=not args.no_plots, fmt=args.format)
+                     quiet=args.quiet, plots=not args.no_plots, fmt=args.format,
+                     live=args.live)
     except (ScenarioError, ParameterError, ControllerError) as exc:
         print('run_scenario: error: %s' % exc, file=sys.stderr)
         return 2

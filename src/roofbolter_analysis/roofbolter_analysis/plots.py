@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Figures like the paper's Figs. 5-13, drawn from scored runs with the `png` rasteriser.
+"""Figures like the paper's Figs. 5-13, drawn from scored runs with matplotlib (Agg).
 
 | file                              | paper      | content                                      |
 | --------------------------------- | ---------- | -------------------------------------------- |
@@ -22,6 +22,17 @@
 | fig08_errors.png                  | Figs. 8/12 | tracking error e = x_d1 - x2 (rad/s)         |
 | fig09_inputs.png                  | Figs. 9/13 | control input u (A) of every run             |
 | fig10_disturbance_estimates.png   | Fig. 10    | observers' x4_hat vs the true disturbance    |
+| fig10_speed_estimates.png         | Fig. 10    | each x2_hat vs its run's true speed (dashed) |
+| fig10_acceleration_estimates.png  | Fig. 10    | each x3_hat vs its run's true x3 (dashed)    |
+
+Each figure is written twice, ``<name>.png`` (1000 x 560 px, 100 dpi) and ``<name>.svg``
+beside it (text kept as text, so it is searchable and scales). Fig. 10's three figures are
+written only for runs whose estimate has a finite sample (an observer); the last two need
+the series ``x2_hat``, ``x3_hat`` and ``acceleration`` (every scored bag has them); the RMS
+errors of the three estimates are :func:`roofbolter_analysis.compare.estimation_errors`.
+
+The legend sits outside the axes, to their right, so it never hides a curve. A NaN or inf
+sample breaks the line there (nothing is drawn across it).
 
 Figs. 11-13 are Figs. 7-9 for the second group of controllers: call `write_figures` with
 that group and another `prefix` (or directory).
@@ -29,9 +40,32 @@ that group and another `prefix` (or directory).
 
 from pathlib import Path
 
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+import matplotlib.style
 import numpy as np
 
-from . import png
+#: Size of every figure (inches) and its PNG resolution (dots per inch): 1000 x 560 px.
+FIGSIZE = (10.0, 5.6)
+DPI = 100
+
+#: Colours of the runs (matplotlib's tab10), the reference curves are black.
+COLORS = ('#1f77b4', '#ff7f0e', '#2ca02c', '#d62728', '#9467bd', '#8c564b', '#e377c2',
+          '#7f7f7f', '#bcbd22', '#17becf')
+BLACK = '#000000'
+
+_STYLE = {
+    'font.size': 11,
+    'axes.titlesize': 13,
+    'axes.labelsize': 12,
+    'legend.fontsize': 10,
+    'axes.grid': True,
+    'grid.alpha': 0.3,
+    'lines.linewidth': 1.4,
+    'svg.fonttype': 'none',      # text as <text>, not paths
+    'svg.hashsalt': 'roofbolter',  # reproducible ids in the SVG
+    'path.simplify': True,
+}
 
 
 def _label(run, i):
@@ -44,11 +78,55 @@ def _series(run):
     return run['series'] if isinstance(run, dict) else run.series
 
 
+def _finite(values):
+    return bool(np.any(np.isfinite(np.asarray(values, dtype=float))))
+
+
+def line_figure(lines, title, xlabel, ylabel):
+    """Return a matplotlib Figure (Agg canvas) with one line chart, the legend right of it.
+
+    :param lines: dicts with 'x', 'y' (arrays), 'label', optional 'color', 'width' (points)
+        and 'dash' (True for a dashed line). Non-finite samples leave a gap.
+    :param title: figure title.
+    :param xlabel: x axis label, with its unit.
+    :param ylabel: y axis label, with its unit.
+    """
+    with matplotlib.style.context(_STYLE):
+        fig = Figure(figsize=FIGSIZE, dpi=DPI, layout='constrained')
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+        for i, line in enumerate(lines):
+            y = np.asarray(line['y'], dtype=float)
+            y = np.where(np.isfinite(y), y, np.nan)
+            ax.plot(np.asarray(line['x'], dtype=float), y, label=line['label'],
+                    color=line.get('color', COLORS[i % len(COLORS)]),
+                    linewidth=line.get('width', 1.4),
+                    linestyle='--' if line.get('dash') else '-')
+        ax.set_title(title)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  frameon=False)
+    return fig
+
+
+def save_figure(fig, path):
+    """Write ``fig`` as ``path`` (PNG) and as the same name with ``.svg``; return ``path``."""
+    path = Path(path)
+    with matplotlib.style.context(_STYLE):
+        fig.savefig(path, format='png', dpi=DPI)
+        fig.savefig(path.with_suffix('.svg'), format='svg')
+    return path
+
+
 def write_figures(runs_data, outdir, prefix=''):
-    """Write the PNG figures of the runs into `outdir` and return their paths.
+    """Write the figures of the runs into `outdir` and return the PNG paths.
+
+    Each PNG has an SVG of the same name beside it (see the module docstring).
 
     :param runs_data: `scoring.Run` objects, or dicts with 'label' and 'series' (numpy
-        arrays t, x_d, x_d1, x2, e, u, x4_hat, disturbance as in `scoring.Run.series`).
+        arrays t, x_d, x_d1, x2, e, u, x4_hat, disturbance as in `scoring.Run.series`, and
+        for Fig. 10's speed and acceleration figures x2_hat, x3_hat, acceleration).
     :param outdir: directory (created if needed).
     :param prefix: put before each file name, e.g. 'sec42_'.
     """
@@ -62,39 +140,56 @@ def write_figures(runs_data, outdir, prefix=''):
     first = data[0]
     paths = []
 
-    def chart(name, series, title, ylabel):
-        paths.append(png.line_chart(out / f'{prefix}{name}', series, title=title,
-                                    xlabel='time t (s)', ylabel=ylabel))
+    def chart(name, lines, title, ylabel):
+        fig = line_figure(lines, title, 'time t (s)', ylabel)
+        paths.append(save_figure(fig, out / f'{prefix}{name}'))
+
+    def each_run(key):
+        return [{'x': d['t'], 'y': d[key], 'label': lab, 'color': COLORS[i % len(COLORS)]}
+                for i, (d, lab) in enumerate(zip(data, labels))]
 
     chart('fig05_reference.png', [
-        {'x': first['t'], 'y': first['x_d'], 'label': 'x_d', 'color': png.BLACK, 'width': 2},
-        {'x': first['t'], 'y': first['x_d1'], 'label': 'x_d1', 'color': png.PALETTE[1],
-         'width': 2, 'dash': (10, 6)},
+        {'x': first['t'], 'y': first['x_d'], 'label': 'x_d (setpoint)', 'color': BLACK,
+         'width': 2.0},
+        {'x': first['t'], 'y': first['x_d1'], 'label': 'x_d1 (transition process)',
+         'color': COLORS[1], 'width': 2.0, 'dash': True},
     ], f'The signal of x_d and x_d1 ({labels[0]})', 'speed (rad/s)')
-    chart('fig06_disturbance.png', [
-        {'x': d['t'], 'y': d['disturbance'], 'label': lab}
-        for d, lab in zip(data, labels)
-    ], 'The total disturbance gamma (plant truth)', 'gamma (rad/s^3)')
+    chart('fig06_disturbance.png', each_run('disturbance'),
+          'The total disturbance γ (plant truth)', 'γ (rad/s³)')
     chart('fig07_outputs.png', [
-        {'x': first['t'], 'y': first['x_d1'], 'label': 'x_d1', 'color': png.BLACK,
-         'width': 2, 'dash': (10, 6)},
-    ] + [
-        {'x': d['t'], 'y': d['x2'], 'label': lab} for d, lab in zip(data, labels)
-    ], f'Outputs x2 of {len(runs)} control method(s)', 'speed x2 (rad/s)')
-    chart('fig08_errors.png', [
-        {'x': d['t'], 'y': d['e'], 'label': lab} for d, lab in zip(data, labels)
-    ], f'Tracking errors of {len(runs)} control method(s)', 'e = x_d1 - x2 (rad/s)')
-    chart('fig09_inputs.png', [
-        {'x': d['t'], 'y': d['u'], 'label': lab} for d, lab in zip(data, labels)
-    ], f'Control inputs of {len(runs)} control method(s)', 'u (A)')
-    observed = [(d, lab) for d, lab in zip(data, labels)
-                if np.any(np.isfinite(np.asarray(d['x4_hat'], dtype=float)))]
+        {'x': first['t'], 'y': first['x_d1'], 'label': 'x_d1', 'color': BLACK, 'width': 2.0,
+         'dash': True},
+    ] + each_run('x2'), f'Outputs x2 of {len(runs)} control method(s)', 'speed x2 (rad/s)')
+    chart('fig08_errors.png', each_run('e'),
+          f'Tracking errors of {len(runs)} control method(s)', 'e = x_d1 - x2 (rad/s)')
+    chart('fig09_inputs.png', each_run('u'),
+          f'Control inputs of {len(runs)} control method(s)', 'valve current u (A)')
+    colored = [(d, lab, COLORS[i % len(COLORS)]) for i, (d, lab) in enumerate(zip(data, labels))]
+    observed = [(d, lab, c) for d, lab, c in colored if _finite(d['x4_hat'])]
     if observed:
         truth = observed[0][0]
         chart('fig10_disturbance_estimates.png', [
-            {'x': truth['t'], 'y': truth['disturbance'], 'label': 'gamma (true)',
-             'color': png.BLACK, 'width': 3},
+            {'x': truth['t'], 'y': truth['disturbance'], 'label': 'γ (true)', 'color': BLACK,
+             'width': 2.5},
         ] + [
-            {'x': d['t'], 'y': d['x4_hat'], 'label': f'x4_hat {lab}'} for d, lab in observed
-        ], 'Estimation of disturbances', 'gamma, x4_hat (rad/s^3)')
+            {'x': d['t'], 'y': d['x4_hat'], 'label': f'x4_hat {lab}', 'color': c}
+            for d, lab, c in observed
+        ], 'Estimation of disturbances', 'γ, x4_hat (rad/s³)')
+    for hat, true, symbol, name, title, ylabel in (
+            ('x2_hat', 'x2', 'x2', 'speed', 'Estimation of the speed', 'x2, x2_hat (rad/s)'),
+            ('x3_hat', 'acceleration', 'x3', 'acceleration', 'Estimation of the acceleration',
+             'x3, x3_hat (rad/s²)')):
+        with_hat = [(d, lab, c) for d, lab, c in colored
+                    if hat in d and true in d and _finite(d[hat])]
+        if not with_hat:
+            continue
+        # each run against its own truth (the trajectories differ between controllers):
+        # the truth dashed, the estimate solid, in the run's colour
+        lines = []
+        for d, lab, c in with_hat:
+            lines.append({'x': d['t'], 'y': d[true], 'label': f'{symbol} {lab} (true)',
+                          'color': c, 'width': 1.0, 'dash': True})
+            lines.append({'x': d['t'], 'y': d[hat], 'label': f'{hat} {lab}', 'color': c,
+                          'width': 1.8})
+        chart(f'fig10_{name}_estimates.png', lines, title, ylabel)
     return paths

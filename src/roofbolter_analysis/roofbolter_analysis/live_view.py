@@ -1,0 +1,259 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The `live_view` node: the rig's topics on a Foxglove WebSocket, as foxglove_bridge serves them.
+
+    live_view [--ros-args -p port:=8765 -p host:=127.0.0.1]
+
+Open the Foxglove app, "Open connection", "Foxglove WebSocket", ``ws://localhost:8765``; a
+Plot panel then plots e.g. ``/roofbolter/measured_speed.speed`` (rad/s),
+``/roofbolter/setpoint.speed`` (rad/s) and ``/roofbolter/valve_command.current`` (A) while a
+run goes.
+
+Served topics: measured speed, setpoint, valve command, plant truth, controller state and
+plant status (the names of ``roofbolter_plant.ros_common``, resolved by this node, so a
+remap or namespace moves them). Each is one Foxglove channel with message encoding ``cdr``
+and a schema of encoding ``ros2msg`` named ``pkg/msg/Type`` whose text is what rosbag2 writes
+(:func:`roofbolter_analysis.msgdefs.message_definition`); the payload is the CDR bytes as
+received (raw subscription, no deserialisation), the message time the receive time on this
+node's clock (wall time, or simulated time with ``use_sim_time``), as foxglove_bridge does.
+
+Subscriptions use the rig's QoS (reliable; setpoint and plant status transient_local), are
+made at start, not on a Foxglove client's demand (foxglove_bridge's way), so a node waiting
+for its subscribers counts the live view from the start. The last setpoint and plant status
+are sent again when a client subscribes to them later (they are published only on change;
+the bridge does the same for transient_local topics); the SDK cannot address one client, so
+clients subscribed already get that copy too. A client that reads too slowly loses its
+oldest queued messages (foxglove-sdk's backlog of 1024 per client), never the rig.
+
+Parameters (read-only):
+
+* ``port`` (int, 8765): TCP port of the WebSocket server; 0 picks a free port (printed).
+* ``host`` (str, '127.0.0.1'): address to listen on. The server has no authentication:
+  keep the default loopback address unless the network is trusted (other addresses are
+  served with a warning).
+
+At exit the number of messages forwarded per topic is printed. Exit status 0, or 2 with a
+one-line error when a parameter is invalid or the port cannot be bound.
+"""
+
+import ipaddress
+import sys
+import threading
+
+import foxglove
+from foxglove import Channel
+from foxglove import Schema
+from foxglove.websocket import ServerListener
+from rcl_interfaces.msg import IntegerRange
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from roofbolter_msgs.msg import ControllerState
+from roofbolter_msgs.msg import PlantStatus
+from roofbolter_msgs.msg import PlantTruth
+from roofbolter_msgs.msg import RotationMeasurement
+from roofbolter_msgs.msg import SpeedSetpoint
+from roofbolter_msgs.msg import ValveCommand
+from roofbolter_plant import ros_common
+
+from . import msgdefs
+
+DEFAULT_PORT = 8765
+"""TCP port the Foxglove app connects to by default (ws://localhost:8765)."""
+
+DEFAULT_HOST = '127.0.0.1'
+"""Listen address: loopback only."""
+
+#: (topic, message class, latched) of what the live view serves.
+TOPICS = (
+    (ros_common.MEASUREMENT_TOPIC, RotationMeasurement, False),
+    (ros_common.SETPOINT_TOPIC, SpeedSetpoint, True),
+    (ros_common.COMMAND_TOPIC, ValveCommand, False),
+    (ros_common.TRUTH_TOPIC, PlantTruth, False),
+    (ros_common.CONTROLLER_STATE_TOPIC, ControllerState, False),
+    (ros_common.STATUS_TOPIC, PlantStatus, True),
+)
+
+
+class LiveViewError(RuntimeError):
+    """The live view cannot start (bad parameter, port in use, missing definition)."""
+
+
+def type_name(cls) -> str:
+    """Return the ROS type name 'pkg/msg/Type' of a generated message class."""
+    return '%s/msg/%s' % (cls.__module__.split('.')[0], cls.__name__)
+
+
+def is_loopback(host: str) -> bool:
+    """Tell whether ``host`` is a loopback address or 'localhost'."""
+    if host == 'localhost':
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+class _Served:
+    """One served topic: its Foxglove channel, counter and (latched topics) last message."""
+
+    __slots__ = ('topic', 'channel', 'latched', 'count', 'last')
+
+    def __init__(self, topic, channel, latched):
+        self.topic = topic
+        self.channel = channel
+        self.latched = latched
+        self.count = 0
+        self.last = None
+
+
+class _Listener(ServerListener):
+    """Note the latched channels a client subscribes to; the node re-sends their last message.
+
+    Called on the server's thread: it only notes the channel and how many messages it had
+    forwarded at that moment; the node's timer re-sends the last one if no newer message
+    came since (a newer one reached the new subscriber already).
+    """
+
+    def __init__(self, served_by_channel):
+        self.lock = threading.Lock()
+        self.pending = {}
+        self.served = served_by_channel
+
+    def on_subscribe(self, client, channel):
+        entry = self.served.get(channel.id)
+        if entry is not None and entry.latched:
+            with self.lock:
+                self.pending[channel.id] = entry.count
+
+    def take(self):
+        with self.lock:
+            pending, self.pending = self.pending, {}
+        return pending
+
+
+class LiveViewNode(Node):
+    """Forward the rig's topics, raw CDR, to a Foxglove WebSocket server."""
+
+    def __init__(self, **kwargs):
+        super().__init__('live_view', **kwargs)
+        port = self.declare_parameter('port', DEFAULT_PORT, ParameterDescriptor(
+            description='TCP port of the Foxglove WebSocket server (0: a free port, printed '
+                        'at start); the Foxglove app connects to ws://localhost:8765 by default',
+            read_only=True,
+            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)])).value
+        self.host = self.declare_parameter('host', DEFAULT_HOST, ParameterDescriptor(
+            description='address the server listens on; the default is loopback only (the '
+                        'server has no authentication)', read_only=True)).value
+        if not self.host:
+            raise LiveViewError('host must not be empty')
+        if not is_loopback(self.host):
+            self.get_logger().warn(
+                f'serving on {self.host}: anyone who can reach this address can watch the rig '
+                '(the Foxglove WebSocket has no authentication)')
+        self.context_fx = foxglove.Context()
+        self.served = {}
+        self._by_channel = {}
+        for topic, cls, latched in TOPICS:
+            self._serve(topic, cls, latched)
+        self.listener = _Listener(self._by_channel)
+        try:
+            self.server = foxglove.start_server(
+                name='roofbolter live_view', host=self.host, port=port,
+                context=self.context_fx, server_listener=self.listener)
+        except RuntimeError as exc:
+            raise LiveViewError(f'cannot serve on {self.host}:{port}: {exc}') from None
+        self.port = self.server.port
+        self.url = f'ws://{self.host}:{self.port}'
+        self.create_timer(0.1, self._resend_latched)
+        self.get_logger().info(f'serving {len(self.served)} topics on {self.url}')
+
+    def _serve(self, topic, cls, latched):
+        msgtype = type_name(cls)
+        try:
+            definition = msgdefs.message_definition(msgtype)
+        except msgdefs.DefinitionNotFound as exc:
+            raise LiveViewError(str(exc)) from None
+        name = self.resolve_topic_name(topic)
+        channel = Channel(name, schema=Schema(name=msgtype, encoding='ros2msg',
+                                              data=definition.encode('utf-8')),
+                          message_encoding='cdr', context=self.context_fx)
+        entry = _Served(name, channel, latched)
+        qos = ros_common.latched_qos() if latched else ros_common.data_qos()
+        ros_common.create_subscription(self, cls, topic, self._callback(entry), qos, raw=True)
+        self.served[name] = entry
+        self._by_channel[channel.id()] = entry
+
+    def _callback(self, entry):
+        clock = self.get_clock()
+        log = entry.channel.log
+
+        def callback(data):
+            stamp = clock.now().nanoseconds
+            log(data, log_time=stamp)
+            entry.count += 1
+            if entry.latched:
+                entry.last = (data, stamp)
+        return callback
+
+    def _resend_latched(self):
+        for channel_id, count in self.listener.take().items():
+            entry = self._by_channel[channel_id]
+            if entry.last is not None and entry.count == count:
+                data, stamp = entry.last
+                entry.channel.log(data, log_time=stamp)
+
+    def counts(self) -> dict:
+        """Return the number of messages forwarded per topic."""
+        return {name: entry.count for name, entry in self.served.items()}
+
+    def destroy_node(self):
+        server = getattr(self, 'server', None)
+        if server is not None:
+            server.stop()
+            self.server = None
+        return super().destroy_node()
+
+
+def main(args=None):
+    stop = ros_common.install_stop_handlers()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = 0
+    try:
+        node = LiveViewNode()
+        print(f'live_view: serving {len(node.served)} topics on {node.url}', flush=True)
+        ros_common.spin(node, stop)
+    except (LiveViewError, ParameterException) as exc:
+        print(f'live_view: error: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            counts = node.counts()
+            print('live_view: forwarded %d messages' % sum(counts.values()), flush=True)
+            for name, count in counts.items():
+                print(f'  {name}: {count}', flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -21,8 +21,8 @@ What it does, in order:
    the plots are.
 
 ``--live`` also starts the ``live_view`` node (a Foxglove WebSocket on ws://localhost:8765,
-or PORT) beside the run; the plant then waits for its subscription too, so the view has the
-run from step 0.
+or PORT) beside the run; the plant then waits for its measurement subscription too, so the
+view has the run from step 0.
 
 The run directory also holds ``parameters.yaml`` (scenario, plant and the controller's gains
 as the node builds them, with the ``--set`` overrides) and each node's log.

@@ -31,7 +31,8 @@ node's clock (wall time, or simulated time with ``use_sim_time``), as foxglove_b
 
 Subscriptions use the rig's QoS (reliable; setpoint and plant status transient_local), are
 made at start, not on a Foxglove client's demand (foxglove_bridge's way), so a node waiting
-for its subscribers counts the live view from the start. The last setpoint and plant status
+for its subscribers counts the live view from the start; the measurement's is made last (the
+plant waits for that one; the endpoints announced before it have matched by then). The last setpoint and plant status
 are sent again when a client subscribes to them later (they are published only on change;
 the bridge does the same for transient_local topics); the SDK cannot address one client, so
 clients subscribed already get that copy too. A client that reads too slowly loses its
@@ -169,8 +170,13 @@ class LiveViewNode(Node):
         self.context_fx = foxglove.Context()
         self.served = {}
         self._by_channel = {}
+        # the measurement last: a plant waiting for its subscribers counts that one, and by
+        # the time it matched, the endpoints announced before it have matched too
+        subscribe = []
         for topic, cls, latched in TOPICS:
-            self._serve(topic, cls, latched)
+            subscribe.append(self._serve(topic, cls, latched))
+        for make in sorted(subscribe, key=lambda make: make[0] == ros_common.MEASUREMENT_TOPIC):
+            make[1]()
         self.listener = _Listener(self._by_channel)
         try:
             self.server = foxglove.start_server(
@@ -184,6 +190,7 @@ class LiveViewNode(Node):
         self.get_logger().info(f'serving {len(self.served)} topics on {self.url}')
 
     def _serve(self, topic, cls, latched):
+        """Add the Foxglove channel of ``topic``; return (topic, a function subscribing it)."""
         msgtype = type_name(cls)
         try:
             definition = msgdefs.message_definition(msgtype)
@@ -194,10 +201,11 @@ class LiveViewNode(Node):
                                               data=definition.encode('utf-8')),
                           message_encoding='cdr', context=self.context_fx)
         entry = _Served(name, channel, latched)
-        qos = ros_common.latched_qos() if latched else ros_common.data_qos()
-        ros_common.create_subscription(self, cls, topic, self._callback(entry), qos, raw=True)
         self.served[name] = entry
         self._by_channel[channel.id()] = entry
+        qos = ros_common.latched_qos() if latched else ros_common.data_qos()
+        return topic, lambda: ros_common.create_subscription(
+            self, cls, topic, self._callback(entry), qos, raw=True)
 
     def _callback(self, entry):
         clock = self.get_clock()

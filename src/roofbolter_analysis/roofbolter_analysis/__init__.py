@@ -15,5 +15,6 @@
 """roofbolter_analysis: recording, replay, scoring and figures for the roofbolter runs.
 
 Modules: `bag` (rosbag2/MCAP bags), `recorder_node`, `replay_node`, `recover`, `scoring`
-(the paper's eight indices), `plots` and `png` (figures without matplotlib).
+(the paper's eight indices), `plots` (figures with matplotlib, PNG and SVG), `live_view`
+(the rig on a Foxglove WebSocket).
 """

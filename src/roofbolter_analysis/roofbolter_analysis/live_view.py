@@ -35,8 +35,9 @@ for its subscribers counts the live view from the start; the measurement's is ma
 plant waits for that one; the endpoints announced before it have matched by then). The last
 setpoint and plant status are sent again when a client subscribes to them later (they are
 published only on change; the bridge does the same for transient_local topics); the SDK
-cannot address one client, so clients subscribed already get that copy too. A client that reads too slowly loses its
-oldest queued messages (foxglove-sdk's backlog of 1024 per client), never the rig.
+cannot address one client, so clients subscribed already get that copy too. A client that
+reads too slowly loses its oldest queued messages (foxglove-sdk's backlog of 1024 per
+client), never the rig.
 
 Parameters (read-only):
 

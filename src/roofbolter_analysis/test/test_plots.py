@@ -88,10 +88,8 @@ def test_titles_axis_labels_with_units_and_legend_entries_are_in_the_svg(tmp_pat
 
 def test_each_run_is_drawn_in_its_own_colour(tmp_path):
     plots.write_figures(_runs(), tmp_path)
-    rgb = np.asarray(Image.open(tmp_path / 'fig08_errors.png').convert('RGB'))
     for color in plots.COLORS[:2]:
-        want = np.array([int(color[i:i + 2], 16) for i in (1, 3, 5)])
-        assert np.all(rgb == want, axis=2).sum() > 500
+        assert _pixels(tmp_path / 'fig08_errors.png', color) > 500
 
 
 def test_the_legend_is_outside_the_axes_and_inside_the_figure():
@@ -109,6 +107,12 @@ def test_the_legend_is_outside_the_axes_and_inside_the_figure():
     assert len(ax.get_legend().get_texts()) == 9
 
 
+def _pixels(path, color):
+    rgb = np.asarray(Image.open(path).convert('RGB'))
+    want = np.array([int(color[i:i + 2], 16) for i in (1, 3, 5)])
+    return int(np.all(rgb == want, axis=2).sum())
+
+
 def test_speed_and_acceleration_estimates_when_the_series_have_them(tmp_path):
     paths = plots.write_figures(_runs(estimates=True), tmp_path)
     assert [p.name for p in paths] == BASE + ['fig10_speed_estimates.png',
@@ -116,6 +120,10 @@ def test_speed_and_acceleration_estimates_when_the_series_have_them(tmp_path):
     speed = _svg_texts(tmp_path / 'fig10_speed_estimates.svg')
     assert 'x2 SMC-INESO (true)' in speed and 'x2_hat SMC-INESO' in speed
     assert 'x2_hat ASMC' not in speed        # all-NaN estimate: not drawn
+    # the run with estimates in its colour (truth dashed, estimate solid); the run without
+    # estimates draws nothing
+    assert _pixels(tmp_path / 'fig10_speed_estimates.png', plots.COLORS[0]) > 500
+    assert _pixels(tmp_path / 'fig10_speed_estimates.png', plots.COLORS[1]) == 0
     accel = _svg_texts(tmp_path / 'fig10_acceleration_estimates.svg')
     assert 'x3, x3_hat (rad/s²)' in accel and 'x3 SMC-INESO (true)' in accel
 

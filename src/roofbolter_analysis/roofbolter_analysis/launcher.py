@@ -4,6 +4,7 @@
                  [--out DIR] [--plots | --no-plots] [--format markdown|csv|json]
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
                  [--noise-std S] [--duration T] [--design-config FILE] [--force]
+                 [--live [PORT]]
 
 The controller preset defaults to the scenario's (``preset`` in its file: ``paper`` for the
 reduced-model scenario ``paper``, ``hydraulic`` for the others); the paper preset is the only
@@ -37,6 +38,10 @@ recorder's loss account (``loss`` module) shows every per-step topic with every 
 0..total_steps (``total_steps + 1`` messages each). A run that finished but lost messages is
 scored anyway: its table says INCOMPLETE with the count, and the exit status is 1
 (``lost_steps`` in the result: the steps the scored bag lacks).
+
+``--live`` also starts the ``live_view`` node (a Foxglove WebSocket on ws://localhost:8765,
+or PORT) beside the run; the plant then waits for its measurement subscription too, so the
+view has the run from step 0.
 
 The run directory also holds ``parameters.yaml`` (scenario, plant and the controller's gains
 as the node builds them, with ``h`` and the ``--set`` overrides) and each node's log.
@@ -344,14 +349,15 @@ def _check(stop):
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
         params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
         fmt='markdown', stop=None, noise_std=None, duration=None, design_config=None,
-        force=False):
+        force=False, live=None):
     """
     Run a scenario through the node graph and score its bag.
 
     ``preset`` None takes the scenario's (:func:`resolve_preset`, ``force`` as there);
     ``noise_std`` (rad/s) and ``duration`` (s) replace the scenario's when given;
     ``design_config`` is the hydraulic parameter file the controller is designed from
-    (default the scenario's).
+    (default the scenario's). ``live``: a TCP port: serve the run on a Foxglove WebSocket
+    there (the ``live_view`` node).
 
     Return a dict with ``completed`` (bool, see the module docstring), ``bag``, ``run_dir``,
     ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s), ``steps``,
@@ -369,14 +375,15 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
     try:
         return _run(controller, scenario, realtime, domain, out, params, preset, seed,
                     timeout, quiet, plots, fmt, stop, noise_std, duration, design_config,
-                    force)
+                    force, live)
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
 
 
 def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
-         plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False):
+         plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False,
+         live=None):
     from roofbolter_plant.scenario import Scenario
 
     scen = Scenario.load(scenario)          # validate before starting anything
@@ -395,7 +402,8 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     bag_path = os.path.join(run_dir, 'bag')
     mode = 'realtime' if realtime else 'lockstep'
     plant_args = ['--ros-args', '-p', 'scenario:=%s' % (scen.source or scenario),
-                  '-p', 'mode:=%s' % mode, '-p', 'min_subscribers:=2',
+                  '-p', 'mode:=%s' % mode,
+                  '-p', 'min_subscribers:=%d' % (2 if live is None else 3),
                   '-p', 'min_recorders:=1']
     if seed is not None:
         plant_args += ['-p', 'seed:=%d' % seed]
@@ -436,6 +444,10 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
             result['domain'] = dom
             env = ros_env(dom)
             _check(stop)
+            if live is not None:
+                children.append(Child('live_view', node_command(
+                    'roofbolter_analysis.live_view', ['--ros-args', '-p', 'port:=%d' % live]),
+                    env, run_dir))
             recorder = Child('recorder', node_command('roofbolter_analysis.recorder_node',
                                                       ['-o', bag_path]), env, run_dir)
             children.append(recorder)
@@ -478,7 +490,7 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
         # closes the bag); each node flushes its publishers before it exits
         # (the monitor lives until then: a reader that vanishes first would make the plant
         # wait for its acknowledgements)
-        order = {'plant': 0, 'controller': 1, 'recorder': 2}
+        order = {'plant': 0, 'controller': 1, 'recorder': 2, 'live_view': 3}
         for child in sorted(children, key=lambda c: order[c.name]):
             codes[child.name] = child.stop()
         if monitor is not None:
@@ -608,8 +620,11 @@ def build_parser():
     ap.add_argument('--seed', type=int, help='measurement noise seed (default: scenario seed)')
     ap.add_argument('--timeout', type=float, help='give up after this many seconds (s)')
     ap.add_argument('--format', default='markdown', choices=('markdown', 'csv', 'json'))
-    ap.add_argument('--no-plots', action='store_true', help='do not write PNG figures')
+    ap.add_argument('--no-plots', action='store_true', help='do not write the figures')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
+    ap.add_argument('--live', nargs='?', type=int, const=8765, metavar='PORT',
+                    help='serve the run live on a Foxglove WebSocket, ws://localhost:PORT '
+                         '(default 8765)')
     return ap
 
 
@@ -642,19 +657,25 @@ def _main(argv, stop):
         params = _parse_set(args.set)
     except argparse.ArgumentTypeError as exc:
         ap.error(str(exc))
+    if args.live is not None and not 1 <= args.live <= 65535:
+        ap.error('--live takes a TCP port in 1-65535, got %d' % args.live)
     from roofbolter_control.controllers import CONTROLLERS
     if args.controller not in CONTROLLERS:
         ap.error('unknown controller %r; valid: %s' % (args.controller, ', '.join(CONTROLLERS)))
     from roofbolter_control.controllers import ControllerError
     from roofbolter_plant.errors import ParameterError
     from roofbolter_plant.errors import ScenarioError
+    if args.live is not None:
+        print('run_scenario: live view on ws://localhost:%d (Foxglove WebSocket)' % args.live,
+              file=sys.stderr)
     try:
         result = run(controller=args.controller, scenario=args.scenario,
                      realtime=args.realtime, domain=args.domain, out=args.out, params=params,
                      preset=args.preset, seed=args.seed, timeout=args.timeout,
                      quiet=args.quiet, plots=not args.no_plots, fmt=args.format, stop=stop,
                      noise_std=args.noise_std, duration=args.duration,
-                     design_config=args.design_config, force=args.force)
+                     design_config=args.design_config, force=args.force,
+                     live=args.live)
     except (ScenarioError, ParameterError, ControllerError, PresetMismatchError) as exc:
         if stop.name is not None:
             print('run_scenario: interrupted (%s)' % stop.name, file=sys.stderr)

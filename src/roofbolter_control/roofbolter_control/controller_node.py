@@ -159,9 +159,9 @@ class ControllerNode(Node):
         self.min_subscribers = self._declare(
             'min_subscribers', 0,
             ro(description='Subscribers besides the plant (e.g. a recorder) that the command '
-                           'and state writers must have matched before the first measurement '
-                           'of a plant session is answered (count); the launcher sets 1, so '
-                           'its bag holds every command and state from step 0.',
+                           'and state writers must have matched before the node answers its '
+                           'first measurement (count); the launcher sets 1, so its bag holds '
+                           'every command and state from step 0.',
                read_only=True,
                integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
         plant_model = self._declare(

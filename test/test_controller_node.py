@@ -65,9 +65,7 @@ def test_controller_node_matches_the_core_and_survives_bad_measurements(probe):
     try:
         fake = FakePlant(probe)
         assert wait_for_text(proc, 'ready'), output(proc)
-        fake.connect()
-        fake.sp.publish(SpeedSetpoint(step=0, speed=40.0, source='test'))
-        assert wait_for_text(proc, 'x_d = 40.000 rad/s'), output(proc)
+        _connect(proc, fake)
         ref = make_controller('smc_ineso', plant=load_params(None))
         speeds = [0.0, 1.0, 2.5, math.nan, 4.0, math.inf, 5.0]
         got = []
@@ -176,10 +174,15 @@ def _get(probe, *names):
     return [v.double_value for v in future.result().values]
 
 
-def _drive(proc, fake, speeds):
+def _connect(proc, fake):
+    """Match the fake plant with the node and put x_d = 40 rad/s in force."""
     fake.connect()
     fake.sp.publish(SpeedSetpoint(step=0, speed=40.0, source='test'))
     assert wait_for_text(proc, 'x_d = 40.000 rad/s'), output(proc)
+
+
+def _drive(proc, fake, speeds):
+    _connect(proc, fake)
     got = []
     for k, y in enumerate(speeds):
         fake.measure(k, y)
@@ -260,9 +263,7 @@ def test_restarts_corrupted_and_huge_measurements_do_not_stop_the_loop(probe):
     try:
         fake = FakePlant(probe)
         assert wait_for_text(proc, 'ready'), output(proc)
-        fake.connect()
-        fake.sp.publish(SpeedSetpoint(step=0, speed=40.0, source='test'))
-        assert wait_for_text(proc, 'x_d = 40.000 rad/s'), output(proc)
+        _connect(proc, fake)
         ref = make_controller('smc_ineso', plant=load_params(None))
         for k in range(3):
             fake.measure(k, float(k), epoch=11)

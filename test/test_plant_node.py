@@ -20,6 +20,7 @@ from roofbolter_plant import ros_common
 from roofbolter_plant.hydraulics import load_params
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
+from rosgraph_msgs.msg import Clock
 
 PLANT = 'roofbolter_plant.plant_node'
 
@@ -316,10 +317,10 @@ def test_realtime_plant_applies_no_stale_command_and_counts_messages(probe):
 CONTROLLER = 'roofbolter_control.controller_node'
 
 
-def _graph_plant(mode):
+def _graph_plant(mode, *args):
     # the realistic scenario (484 s) does not end during the test
     return start_node(PLANT, '-p', 'scenario:=realistic', '-p', 'mode:=%s' % mode,
-                      '-p', 'start_delay:=0.2')
+                      '-p', 'start_delay:=0.2', *args)
 
 
 def _drain(probe, *boxes, quiet=0.5):
@@ -339,6 +340,7 @@ def test_a_restarted_plant_is_answered_by_the_running_controller(probe, mode):
         data = ros_common.data_qos()
         meas = probe.collect(RotationMeasurement, ros_common.MEASUREMENT_TOPIC, data)
         truth = probe.collect(PlantTruth, ros_common.TRUTH_TOPIC, data)
+        probe.collect(Clock, '/clock', data)
         first_run = 3000
         # both subscriptions past first_run: on a loaded machine the truth one may match
         # seconds after the measurement one (which alone lets the plant start)
@@ -351,7 +353,9 @@ def test_a_restarted_plant_is_answered_by_the_running_controller(probe, mode):
         _drain(probe, meas, truth)
         meas.clear()
         truth.clear()
-        plant = _graph_plant(mode)
+        # the new plant starts once its writers matched the probe (controller and probe on the
+        # measurement; the probe on truth and /clock), so the probe sees it from step 0
+        plant = _graph_plant(mode, '-p', 'min_subscribers:=2', '-p', 'min_recorders:=1')
         # the new session (new epoch, steps from 0 again) is answered: in lockstep it steps
         # on, in real time the controller's currents reach the valve long before the new
         # plant's step passes the old one (the old controller ignored steps <= 3000)

@@ -3,7 +3,8 @@
 <package format="3">
   <name>roofbolter_study</name>
   <version>0.1.0</version>
-  <description>Monte Carlo studies of the nine rotary speed controllers on sampled hydraulic
+  <description>In-process runs without ROS (batch, noise sweep, the measurements behind
+    DEVIATIONS.md) and Monte Carlo studies of the nine rotary speed controllers on sampled hydraulic
     plants (controllers designed on the nominal plant), run through Dask: the study command,
     the fast engine, equal-budget tuning, robustness margins and the study report.</description>
   <maintainer email="maintainers@roofbolter-control.org">Roofbolter control maintainers</maintainer>

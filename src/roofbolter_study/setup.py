@@ -7,6 +7,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    package_data={package_name: ['py.typed']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -15,8 +16,9 @@ setup(
     zip_safe=True,
     maintainer='Roofbolter control maintainers',
     maintainer_email='maintainers@roofbolter-control.org',
-    description='Monte Carlo studies of the nine controllers: sampled plants, Dask runner, '
-                'equal-budget tuning, robustness margins and the study report.',
+    description='In-process runs of the nine controllers without ROS (batch, noise sweep, '
+                'the measurements behind DEVIATIONS.md) and the Monte Carlo studies: sampled '
+                'plants, Dask runner, equal-budget tuning, robustness margins, study report.',
     license='Apache-2.0',
     extras_require={
         'test': [
@@ -25,6 +27,8 @@ setup(
     },
     entry_points={
         'console_scripts': [
+            'batch = roofbolter_study.batch:main',
+            'noise_sweep = roofbolter_study.noise:main',
             'study = roofbolter_study.study:main',
             'tune = roofbolter_study.tune:main',
             'margins = roofbolter_study.margins:main',

@@ -37,59 +37,15 @@ import sys
 import numpy as np
 
 from . import bag as bagmod
+from . import indices as indices_mod
 from . import loss as lossmod
 from . import topics as topics_mod
 
-ERROR_INDICES = ('MAAE', 'MEAE', 'SDAE', 'ITAE')
-INPUT_INDICES = ('MAACI', 'MEACI', 'SDACI', 'ITACI')
-INDICES = ERROR_INDICES + INPUT_INDICES
-
-
-def _four(t, x, t0):
-    """max, mean, population std of |x| and integral of (t - t0)|x| dt (trapezoid rule)."""
-    a = np.abs(x)
-    if a.size == 1:
-        integral = 0.0
-    else:
-        f = (t - t0) * a
-        integral = float(np.sum(np.diff(t) * (f[1:] + f[:-1])) * 0.5)
-    return float(np.max(a)), float(np.mean(a)), float(np.std(a, ddof=0)), integral
-
-
-def compute_indices(t, e, u, t0=None):
-    """Return the paper's eight indices of the tracking error e and the control input u.
-
-    With samples k = 0..N-1 at times t_k (s), a_k = |e_k| and b_k = |u_k|:
-
-    * MAAE  = max_k a_k                                  (rad/s)
-    * MEAE  = (1/N) sum_k a_k                            (rad/s)
-    * SDAE  = sqrt((1/N) sum_k (a_k - MEAE)^2)           (rad/s), population std, ddof = 0
-    * ITAE  = integral of (t - t0) |e| dt over [t_0, t_{N-1}], trapezoid rule:
-              sum_{k=0}^{N-2} (t_{k+1} - t_k) * (g_k + g_{k+1}) / 2,  g_k = (t_k - t0) a_k
-              (rad*s); 0 for a single sample
-    * MAACI, MEACI, SDACI, ITACI: the same four of u (A, A, A, A*s^2).
-
-    :param t: sample times (s), non-decreasing.
-    :param e: tracking error samples (rad/s), e = x_d1 - x2.
-    :param u: control input samples (A).
-    :param t0: time origin of the ITAE weight (s); default t[0], the first sample.
-    :returns: dict with keys MAAE, MEAE, SDAE, ITAE, MAACI, MEACI, SDACI, ITACI (floats).
-        NaN samples make the affected indices NaN.
-    :raises ValueError: empty or mismatched arrays, or decreasing times.
-    """
-    t = np.asarray(t, dtype=float).ravel()
-    e = np.asarray(e, dtype=float).ravel()
-    u = np.asarray(u, dtype=float).ravel()
-    if t.size == 0:
-        raise ValueError('no samples to score')
-    if not t.size == e.size == u.size:
-        raise ValueError(f't, e and u differ in length ({t.size}, {e.size}, {u.size})')
-    if t.size > 1 and np.any(np.diff(t) < 0):
-        raise ValueError('sample times decrease')
-    origin = float(t[0]) if t0 is None else float(t0)
-    result = dict(zip(ERROR_INDICES, _four(t, e, origin)))
-    result.update(zip(INPUT_INDICES, _four(t, u, origin)))
-    return result
+# the one definition of the eight indices (re-exported: callers import them from here too)
+ERROR_INDICES = indices_mod.ERROR_INDICES
+INPUT_INDICES = indices_mod.INPUT_INDICES
+INDICES = indices_mod.INDICES
+compute_indices = indices_mod.compute_indices
 
 
 @dataclass

@@ -12,13 +12,20 @@ without ROS:
 * the measurement of step k is drawn once (seeded Gaussian noise, ``scenario.noise_std``
   rad/s), so re-publishing it gives the same number;
 * the setpoint in force is the scenario's schedule unless a user override has been set.
+
+:meth:`PlantSession.run` is the project's one in-process closed loop (no ROS): the batch
+runner, the noise sweep, the measurements behind DEVIATIONS.md and the study's reference run
+(``roofbolter_study``) all step a session through it, as the lockstep node graph does.
 """
 
 import bisect
 import math
+from typing import Callable
+from typing import Optional
 
 import numpy as np
 from roofbolter_plant.scenario import make_plant
+from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.scenario import simulate_step
 
 SAFE_CURRENT = 0.0
@@ -30,13 +37,21 @@ class PlantSession:
     A scenario stepped by valve commands.
 
     ``measured`` is y_k; :meth:`apply` integrates ``[t_k, t_k + h]`` with a current held
-    constant (zero-order hold) and moves to k + 1.
+    constant (zero-order hold) and moves to k + 1; :meth:`run` is the closed loop over all
+    steps.
 
     ``last_status`` is the validation status of the last applied current ('ok', 'rejected',
     'saturated'); the gate counts the commands.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The drilling scenario (plant, loads, setpoints, noise).
+    seed : int, optional
+        Seed of the measurement noise generator; None = ``scenario.seed``.
     """
 
-    def __init__(self, scenario, seed=None):
+    def __init__(self, scenario: 'Scenario', seed: Optional[int] = None) -> None:
         self.scenario = scenario
         self.params = scenario.params
         self._seed = scenario.seed if seed is None else int(seed)
@@ -102,8 +117,25 @@ class PlantSession:
             return min(max(current, low), high), 'saturated'
         return current, 'ok'
 
-    def apply(self, current):
-        """Integrate step k with ``current`` (A) after validation; return the status."""
+    def apply(self, current: float) -> str:
+        """
+        Integrate step k with ``current`` held over ``[t_k, t_k + h]``, then move to k + 1.
+
+        Parameters
+        ----------
+        current : float
+            Valve current (A); validated first (:meth:`validate`).
+
+        Returns
+        -------
+        str
+            The validation status: 'ok', 'rejected' or 'saturated'.
+
+        Raises
+        ------
+        RuntimeError
+            The scenario has ended (every step integrated).
+        """
         if self.finished:
             raise RuntimeError('PlantSession.apply: the scenario has ended (step %d of %d)'
                                % (self.k, self.total_steps))
@@ -113,6 +145,49 @@ class PlantSession:
         self.k += 1
         self._draw()
         return status
+
+    def run(self, answer: Callable[['PlantSession'], Optional[float]],
+            observe: Optional[Callable[['PlantSession', float], bool]] = None) -> bool:
+        """
+        Run the closed loop from the current step to the end, as the lockstep graph runs it.
+
+        At each step k = ``self.k`` .. N (N = :attr:`total_steps`): ``current =
+        answer(self)`` (the controller's answer to ``self.measured``, y_k), then
+        ``observe(self, current)`` (record what step k shows: the plant is still at t_k), then
+        :meth:`apply` integrates ``[t_k, t_(k+1)]``.  Step N is answered and observed but not
+        integrated: the graph's plant publishes measurement N, the controller answers it and
+        the run ends, so a bag holds steps 0..N and so does what ``observe`` sees.
+
+        Parameters
+        ----------
+        answer : callable
+            ``answer(session) -> current`` (A), or None to stop the run at this step.
+        observe : callable, optional
+            ``observe(session, current) -> stop``: a true return stops the run after step k
+            is observed (before it is integrated).
+
+        Returns
+        -------
+        bool
+            True when every step 0..N was answered, False when ``answer`` or ``observe``
+            stopped the run.
+
+        Raises
+        ------
+        Exception
+            Whatever ``answer``, ``observe`` or :meth:`apply` raise (the plant raises
+            ValueError on a non-finite state, ArithmeticError on an overflow).
+        """
+        n = self.scenario.total_steps
+        while True:
+            current = answer(self)
+            if current is None:
+                return False
+            if observe is not None and observe(self, current):
+                return False
+            if self.k >= n:
+                return True
+            self.apply(current)
 
     def _draw(self):
         self.measured = self.scenario.measure(self.plant.speed, self._rng)

@@ -97,7 +97,7 @@ from typing import Sequence
 import numba
 from numba.extending import register_jitable
 import numpy as np
-from roofbolter_analysis.scoring import compute_indices
+from roofbolter_analysis.indices import compute_indices
 from roofbolter_control import controllers as ctl
 from roofbolter_control import observers as obs
 from roofbolter_control.deadzone import DeadZoneCompensator
@@ -406,8 +406,13 @@ def _observer_update(o, z2, z3, z4, z5, y, bu, h, h3):
 def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, z,
           measured0, state0, f_init, g_init, delay0, safe_current, limit,
           reduced, red_f, red_g, red_h, e_out, u_out, current_out, speed_out):
-    """Run the loop; fill e, u, applied current, speed; return (steps, clipped, diverged)."""
-    n = setpoint.shape[0]
+    """
+    Run the loop; fill e, u, applied current, speed; return (steps, clipped, diverged).
+
+    Steps 0..n with n = ``setpoint.shape[0] - 1`` (PlantSession.run): step n is answered and
+    recorded but not integrated (its applied current stays 0).
+    """
+    n = setpoint.shape[0] - 1
     th, w, pl = state0
     measured = measured0
     # controller state after Controller.reset (the start is pending: first measurement)
@@ -435,7 +440,7 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
     saturated = False
     held = 0.0                        # Controller.current after reset (A)
     mm = law.measurement_max
-    for k in range(n):
+    for k in range(n + 1):
         y = measured
         if not (-mm <= y <= mm):      # Controller.update rejects it (NaN, inf, implausible):
             current = held            # the last current held; x_d1, u, saturated unchanged
@@ -561,6 +566,8 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
         if saturated:
             clipped += 1
         steps = k + 1
+        if k == n:                    # PlantSession.run: step N is not integrated
+            break
         if delay_steps > 0:
             slot = k % delay_steps
             queued = buf[slot]
@@ -859,12 +866,12 @@ def _simulate(run):
             and np.isfinite(beta).all()
             and (not reduced or (np.isfinite(red_f).all() and np.isfinite(red_g).all()))):
         raise _Unsupported('non-finite scenario input')
-    setpoint = _setpoints(session, n)
+    setpoint = _setpoints(session, n + 1)     # steps 0..n
     z = session._rng.standard_normal(n)       # the draws of measurements 1..n, in order
-    e = np.zeros(n)
-    u = np.zeros(n)
-    current = np.zeros(n)
-    speed = np.zeros(n)
+    e = np.zeros(n + 1)
+    u = np.zeros(n + 1)
+    current = np.zeros(n + 1)
+    speed = np.zeros(n + 1)
     f_init = float(getattr(c, '_f', 0.0))
     g_init = float(getattr(c, '_g', 0.0))
     steps, clipped, diverged = _loop(
@@ -885,9 +892,10 @@ def trace(run: Run) -> dict:
     -------
     dict
         ``e`` (x_d1 - true speed, rad/s), ``u`` (A, before dead-zone compensation),
-        ``current`` (A, the command the valve received after the delay line and the
-        session's validation), ``speed`` (true speed x2 at t_k, rad/s), each of the ``steps``
-        steps run, plus ``steps`` (count),
+        ``speed`` (true speed x2 at t_k, rad/s), each of the ``steps`` steps run (0..N for a
+        whole run), ``current`` (A, the command the valve received after the delay line and
+        the session's validation) of each step integrated (0..N-1 for a whole run: step N
+        is answered, not integrated), plus ``steps`` (count),
         ``clipped`` (count of steps with u clipped) and ``diverged`` (bool).
 
     Raises
@@ -901,6 +909,7 @@ def trace(run: Run) -> dict:
         raise ValueError('engine.trace: not compiled for this run (%s: %s)'
                          % (type(err).__name__, err)) from None
     out = {key: value[:steps] for key, value in arrays.items()}
+    out['current'] = arrays['current'][:min(steps, arrays['current'].shape[0] - 1)]
     out.update(steps=int(steps), clipped=int(clipped), diverged=bool(diverged))
     return out
 
@@ -916,7 +925,7 @@ def run_fast(run: Run) -> dict:
     indices = None
     if not diverged:
         n = prep.scenario.total_steps
-        indices = compute_indices(np.arange(n) * prep.scenario.period, arrays['e'],
+        indices = compute_indices(np.arange(n + 1) * prep.scenario.period, arrays['e'],
                                   arrays['u'])
     fraction = clipped / steps if steps else 0.0
     return make_row(run, prep.scenario, indices, fraction, diverged,

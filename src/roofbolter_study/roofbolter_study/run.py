@@ -38,14 +38,14 @@ factors applied (:func:`true_scenario`).  Factor -> what it multiplies (1.0 = no
 * ``dead_zone``        both boundaries ``delta_l`` and ``delta_r`` (A)
 * ``valve_gain``       ``k_v`` (m/A)
 
-Loop (lockstep, as ``roofbolter_control.batch.run_in_process``)
+Loop (lockstep, as ``roofbolter_study.batch.run_in_process``)
 ---------------------------------------------------------------
 At step k (t_k = k h): ``i_k = controller.update(setpoint_k, y_k, h)``; the valve receives
 the command of step ``k - delay_steps`` (a FIFO; the first ``delay_steps`` steps get
 ``SAFE_CURRENT`` = 0 A, spool centred: no command has arrived yet); the session validates it
 and integrates ``[t_k, t_(k+1)]``.  ``e_k = x_d1,k - x2(t_k)`` (true speed) and ``u_k``
 (A, before dead-zone compensation) are scored by
-:func:`roofbolter_analysis.scoring.compute_indices`, exactly as a recorded bag is.
+:func:`roofbolter_analysis.indices.compute_indices`, exactly as a recorded bag is.
 
 A run *diverges* when ``e_k`` is not finite or ``|e_k| > 10 speed_max`` at some step, or the
 controller could not complete a step (its ``divergences`` counter moves: observer divergence,
@@ -79,8 +79,8 @@ import time
 from typing import Optional
 
 import numpy as np
-from roofbolter_analysis.scoring import compute_indices
-from roofbolter_analysis.scoring import INDICES
+from roofbolter_analysis.indices import compute_indices
+from roofbolter_analysis.indices import INDICES
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
 from roofbolter_control.presets import check_preset_for_model
@@ -433,8 +433,20 @@ def run_one(run: Run) -> dict:
     """
     Run ``run`` with the scalar reference loop; return its row (:func:`make_row`).
 
-    PlantSession (seed ``run.seed``) + ``make_controller`` stepped with dt = h, the valve
-    command delayed by ``run.delay_steps`` steps, indices from ``compute_indices``.
+    The loop is :meth:`PlantSession.run` (seed ``run.seed``, the project's one in-process
+    loop) with the ``make_controller`` core stepped with dt = h, the valve command delayed
+    by ``run.delay_steps`` steps; steps 0..N are scored (step N answered, not integrated, as
+    in a lockstep bag) with :func:`roofbolter_analysis.indices.compute_indices`.
+
+    Parameters
+    ----------
+    run : Run
+        The run to do.
+
+    Returns
+    -------
+    dict
+        Its row, keys :data:`ROW_KEYS`.
     """
     start = time.perf_counter()
     prep = prepare(run)
@@ -445,38 +457,44 @@ def run_one(run: Run) -> dict:
     session = PlantSession(scenario, seed=run.seed)
     h = scenario.period
     n = scenario.total_steps
-    e = np.empty(n)
-    u = np.empty(n)
-    clipped = 0
-    steps = 0
-    diverged = False
-    for k in range(n):
+    e = np.empty(n + 1)
+    u = np.empty(n + 1)
+    count = {'clipped': 0, 'steps': 0}
+
+    def answer(s):
         try:
-            current = ctrl.update(session.setpoint, session.measured, h)
+            current = ctrl.update(s.setpoint, s.measured, h)
         except ArithmeticError:     # a core that raises (the core itself resets and counts)
-            diverged = True
-            break
+            return None
         if ctrl.divergences:        # the core could not complete the step: it reset itself
-            diverged = True
-            break
-        error = ctrl.x_d1 - session.plant.speed
+            return None
+        return current
+
+    def observe(s, current):
+        k = s.k
+        error = ctrl.x_d1 - s.plant.speed
         if not abs(error) <= limit:        # also catches NaN
-            diverged = True
-            break
+            return True
         e[k] = error
         u[k] = ctrl.u
-        clipped += bool(ctrl.saturated)
-        steps = k + 1
-        if delay:
+        count['clipped'] += bool(ctrl.saturated)
+        count['steps'] = k + 1
+        return False
+
+    def delayed(s):
+        current = answer(s)
+        if current is not None and delay:
             delay.append(current)
             current = delay.popleft()
-        try:
-            session.apply(current)
-        except (ArithmeticError, ValueError):   # overflow or a non-finite plant state
-            diverged = True
-            break
+        return current
+
+    try:
+        diverged = not session.run(delayed, observe)
+    except (ArithmeticError, ValueError):   # overflow or a non-finite plant state
+        diverged = True
     indices = None
     if not diverged:
-        indices = compute_indices(np.arange(n) * h, e, u)
-    fraction = clipped / steps if steps else 0.0
+        indices = compute_indices(np.arange(n + 1) * h, e, u)
+    steps = count['steps']
+    fraction = count['clipped'] / steps if steps else 0.0
     return make_row(run, scenario, indices, fraction, diverged, time.perf_counter() - start)

@@ -113,9 +113,11 @@ def check(run, monkeypatch):
     assert sum(engine.FALLBACKS.values()) == before, 'the compiled loop was not used'
     same_row(fast, ref)
     tr = engine.trace(run)
-    assert tr['steps'] == len(current)
+    # a whole run scores steps 0..N and integrates 0..N-1 (PlantSession.run); a diverged one
+    # stops at the step it diverged in
+    assert tr['steps'] == len(current) + (0 if ref['diverged'] else 1)
     np.testing.assert_array_equal(tr['current'], current)
-    np.testing.assert_array_equal(tr['speed'], speed)
+    np.testing.assert_array_equal(tr['speed'][:len(current)], speed)
     assert tr['diverged'] == ref['diverged']
     return ref
 

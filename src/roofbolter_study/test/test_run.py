@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from roofbolter_analysis.scoring import compute_indices
 from roofbolter_analysis.scoring import INDICES
-from roofbolter_control.batch import run_in_process
+from roofbolter_study.batch import run_in_process
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
 from roofbolter_plant.scenario import Scenario

@@ -6,10 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from roofbolter_control import batch
-
-pytest.importorskip('roofbolter_plant.scenario')
-scoring = pytest.importorskip('roofbolter_analysis.scoring')
+from roofbolter_analysis import indices as scoring
+from roofbolter_study import batch
 
 
 @pytest.fixture(scope='module')
@@ -173,7 +171,7 @@ def one_ms_step(tmp_path):
 
 
 def test_the_controller_takes_the_scenario_period_as_its_h(one_ms_step, monkeypatch):
-    from roofbolter_control import batch
+    from roofbolter_study import batch
     from roofbolter_control import controllers
 
     built = []
@@ -192,7 +190,7 @@ def test_the_controller_takes_the_scenario_period_as_its_h(one_ms_step, monkeypa
 
 
 def test_a_controller_designed_for_another_period_is_refused(one_ms_step):
-    from roofbolter_control.batch import run_in_process
+    from roofbolter_study.batch import run_in_process
 
     with pytest.raises(ValueError) as info:
         run_in_process('smc_ineso', one_ms_step, params={'h': 0.002})
@@ -201,7 +199,7 @@ def test_a_controller_designed_for_another_period_is_refused(one_ms_step):
 
 def test_the_closed_loop_runner_refuses_a_dt_the_controller_is_not_designed_for():
     from roofbolter_control.controllers import make_controller
-    from roofbolter_control.simulate import run_closed_loop
+    from roofbolter_study.simulate import run_closed_loop
     from roofbolter_plant.reduced import ReducedPlant
 
     c = make_controller('adrc', preset='paper')

@@ -1,6 +1,6 @@
 """Batch runs without ROS: a controller against the plant session, as the node graph runs it.
 
-    python -m roofbolter_control.batch [--scenario default] [--controllers a,b]
+    python -m roofbolter_study.batch [--scenario default] [--controllers a,b]
         [--preset hydraulic|paper] [--force] [--seed N] [--design-config YAML]
         [--plant-config YAML] [--format markdown|csv|json]
 
@@ -11,7 +11,7 @@ stamps k h) and the same controller core designed for the scenario's period, so 
 equal the ones a lockstep run records, bit for bit (``test/test_launcher.py`` checks it).
 
 The command prints, per controller, the paper's eight indices as the bag scorer computes
-them (:func:`roofbolter_analysis.scoring.compute_indices`, the project's one definition) of
+them (:func:`roofbolter_analysis.indices.compute_indices`, the project's one definition) of
 e = x_d1 - x2 (x2 the true speed, rad/s) and u (A, before dead-zone compensation), and the
 share of steps with u clipped. The controller's e and e_dot are x_d1 - x2_hat and x_d2 -
 x3_hat (observer estimates), not differences of the measured y; the scored e uses the true
@@ -32,35 +32,67 @@ import json
 import math
 import os
 import sys
+from typing import Optional
+from typing import Sequence
 
 import numpy as np
+from roofbolter_analysis.indices import compute_indices
+from roofbolter_analysis.indices import INDICES
+from roofbolter_plant.scenario import Scenario
 
-#: Keys of the index table, in order: the paper's eight and the clipped share.
-INDEX_KEYS = ('MAAE', 'MEAE', 'SDAE', 'ITAE', 'MAACI', 'MEACI', 'SDACI', 'ITACI')
+#: Keys of the index table, in order: the paper's eight (the clipped share follows them).
+INDEX_KEYS = INDICES
 
 
-def run_in_process(name, scenario, preset='hydraulic', params=None, design=None, seed=None):
+def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
+                   params: Optional[dict] = None, design=None, seed: Optional[int] = None,
+                   signals: Sequence[str] = ()) -> dict:
     """
-    Run controller ``name`` on ``scenario`` (a Scenario); return a dict of numpy arrays.
+    Run controller ``name`` on ``scenario`` as the lockstep node graph does; return arrays.
 
-    ``design``: plant parameters (dict, HydraulicParams or a YAML path) the controller is
-    designed from; None = the scenario's own (``scenario.params``), i.e. design plant = true
-    plant. ``seed``: noise seed (None = the scenario's).
+    The loop is :meth:`roofbolter_plant.session.PlantSession.run` (the project's one
+    in-process loop); each step goes through :class:`roofbolter_control.stepper.Stepper`
+    with the integer-ns stamps ``k h`` of a lockstep plant, as the node runs it.  The
+    controller is designed for the scenario's period (``h`` = ``scenario.period``).
 
-    The controller is designed for the scenario's period (``h`` = ``scenario.period``; an
-    ``h`` in ``params`` that differs raises ValueError, as the node refuses such a plant). Each
-    step goes through :class:`roofbolter_control.stepper.Stepper` with the integer-ns stamps
-    ``k h`` of a lockstep plant, as the node runs it.
+    Parameters
+    ----------
+    name : str
+        Controller name (``roofbolter_control.controllers.CONTROLLERS``).
+    scenario : Scenario
+        The scenario the plant runs.
+    preset : str, optional
+        Gain preset, 'hydraulic' or 'paper'.
+    params : dict, optional
+        Controller parameter overrides.
+    design : dict, HydraulicParams or path, optional
+        Plant parameters the controller is designed from (a YAML path is loaded); None =
+        the scenario's own (``scenario.params``), i.e. design plant = true plant.
+    seed : int, optional
+        Noise seed; None = the scenario's.
+    signals : sequence of str, optional
+        Further controller components (``Controller.components`` keys, e.g. 'f_hat',
+        'x4_hat') to record per step, as arrays under the same keys.
 
-    Keys: ``t`` (s), ``current`` (A, commanded), ``u`` (A, before dead-zone compensation),
-    ``e`` (x_d1 - true speed, rad/s), ``saturated`` (bool), ``observer_gain`` (-), all per
-    step k = 0 .. total_steps - 1 (e at t_k, before step k is integrated), ``final_speed``
-    (rad/s, after the last step), and ``last``: the same quantities (scalars) at step
-    N = total_steps, which the graph also runs (the plant publishes measurement N, the
-    controller answers it, nothing integrates it) and its bag holds, so :func:`indices`
-    scores steps 0..N as ``score`` does; ``counters``: the Stepper's counters over steps
-    0..N (:mod:`roofbolter_control.stepper`) and ``divergences``, ``divergence``: the core's
-    resets after a failed step and the first reason (None).
+    Returns
+    -------
+    dict
+        ``t`` (s), ``current`` (A, commanded), ``u`` (A, before dead-zone compensation),
+        ``e`` (x_d1 - true speed, rad/s), ``speed`` (true speed at t_k, rad/s),
+        ``saturated`` (bool), ``observer_gain`` (-) and the ``signals``, all per step
+        k = 0 .. total_steps - 1 (at t_k, before step k is integrated); ``final_speed``
+        (rad/s, after the last step), and ``last``: the same quantities (scalars) at step
+        N = total_steps, which the graph also runs (the plant publishes measurement N, the
+        controller answers it, nothing integrates it) and its bag holds, so :func:`indices`
+        scores steps 0..N as ``score`` does; ``counters``: the Stepper's counters over steps
+        0..N (:mod:`roofbolter_control.stepper`) and ``divergences``, ``divergence``: the
+        core's resets after a failed step and the first reason (None).
+
+    Raises
+    ------
+    ValueError
+        An ``h`` in ``params`` that differs from the scenario period (the node refuses
+        such a plant), or bad controller parameters.
     """
     from roofbolter_control.controllers import make_controller
     from roofbolter_control.stepper import Stepper
@@ -82,30 +114,40 @@ def run_in_process(name, scenario, preset='hydraulic', params=None, design=None,
     for step, speed in session.setpoint_changes():
         stepper.setpoint(step, float(speed), 'scenario')
 
-    def answer(k):
-        stamp = int(round(k * h * 1e9))        # ns, as ros_common.stamp_from_seconds
-        return stepper.measurement(0, k, stamp, session.measured).current
-
     n = scenario.total_steps
-    out = {'t': np.arange(n) * h, 'current': np.zeros(n), 'u': np.zeros(n),
-           'e': np.zeros(n), 'saturated': np.zeros(n, dtype=bool),
-           'observer_gain': np.zeros(n)}
-    for k in range(n):
-        current = answer(k)
+    keys = ('current', 'u', 'e', 'speed', 'saturated', 'observer_gain') + tuple(
+        k for k in signals if k not in ('current', 'u', 'e', 'speed', 'saturated',
+                                        'observer_gain'))
+    out = {k: np.zeros(n + 1, dtype=bool if k == 'saturated' else float) for k in keys}
+    extra = keys[6:]
+
+    def answer(s):
+        stamp = int(round(s.k * h * 1e9))        # ns, as ros_common.stamp_from_seconds
+        return stepper.measurement(0, s.k, stamp, s.measured).current
+
+    def observe(s, current):
+        k = s.k
         comps = ctrl.components
+        speed = s.plant.speed
         out['current'][k] = current
         out['u'][k] = comps['u']
-        out['e'][k] = comps['x_d1'] - session.plant.speed
+        out['e'][k] = comps['x_d1'] - speed
+        out['speed'][k] = speed
         out['saturated'][k] = comps['saturated']
         out['observer_gain'][k] = comps['observer_gain']
-        session.apply(current)
+        for key in extra:
+            out[key][k] = comps[key]
+        return False
+
+    session.run(answer, observe)
     out['final_speed'] = session.plant.speed
-    current = answer(n)
-    comps = ctrl.components
-    out['last'] = {'t': n * h, 'current': current, 'u': comps['u'],
-                   'e': comps['x_d1'] - session.plant.speed,
-                   'saturated': bool(comps['saturated']),
-                   'observer_gain': comps['observer_gain']}
+    last = {'t': n * h}
+    for key in keys:
+        last[key] = out[key][n]
+        out[key] = out[key][:n]
+    last['saturated'] = bool(last['saturated'])
+    out['t'] = np.arange(n) * h
+    out['last'] = last
     out['counters'] = dict(stepper.counters)
     out['divergences'] = ctrl.divergences
     out['divergence'] = ctrl.divergence
@@ -131,15 +173,24 @@ def not_answered(result):
                                                c['measurements'], text)
 
 
-def indices(result):
-    """Return the eight indices of a :func:`run_in_process` result and ``clipped``.
-
-    The indices are :func:`roofbolter_analysis.scoring.compute_indices` of (t, e, u) over
-    steps 0..N (with ``result['last']`` when present: the samples a lockstep bag holds), the
-    same function that scores bags; ``clipped`` is the fraction of those steps with u clipped.
+def indices(result: dict) -> dict:
     """
-    from roofbolter_analysis.scoring import compute_indices
+    Return the eight indices of a run and ``clipped``.
 
+    Parameters
+    ----------
+    result : dict
+        A :func:`run_in_process` result (or a :func:`roofbolter_study.simulate.
+        run_closed_loop` one: arrays ``t``, ``e``, ``u``, ``saturated``).
+
+    Returns
+    -------
+    dict
+        :func:`roofbolter_analysis.indices.compute_indices` of (t, e, u) over steps 0..N
+        (with ``result['last']`` when present: the samples a lockstep bag holds), the same
+        function that scores bags, and ``clipped``: the fraction of those steps with u
+        clipped.
+    """
     cols = {k: np.asarray(result[k]) for k in ('t', 'e', 'u', 'saturated')}
     last = result.get('last')
     if last is not None:

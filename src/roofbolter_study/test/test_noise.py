@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from roofbolter_control import batch
-from roofbolter_control import noise
+from roofbolter_study import batch
+from roofbolter_study import noise
 
 scenario_mod = pytest.importorskip('roofbolter_plant.scenario')
 pytest.importorskip('roofbolter_analysis.scoring')

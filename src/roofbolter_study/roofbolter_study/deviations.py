@@ -1,21 +1,24 @@
 """Measurements behind DEVIATIONS.md (prints tables; asserts nothing).
 
-``python -m roofbolter_control.deviations [NAME ...]`` runs the named studies (default: all)
-and prints each as a Markdown table. Every study is a plain function returning rows, so the
-tests can call the small ones. Needs roofbolter_plant (hydraulic model and scenarios).
+``python -m roofbolter_study.deviations [NAME ...]`` runs the named studies (default: all)
+and prints each as a Markdown table. Every study is a plain function returning rows
+(``head, rows``); ``test/test_deviations.py`` runs the small ones.
 
 Set-ups:
 
 * ``reduced`` (paper units): preset ``paper`` on the reduced model Eq. 11 with f = 1.2,
-  gamma = -2 (t < 5) then -4, setpoint 0 -> 5 at 0.5 s -> 3 at 8 s, h = 2 ms, 12 s.
-* ``hydraulic``: preset ``hydraulic`` on HydraulicPlant with scenarios/default.yaml (20 s,
-  noise 0.05 rad/s, seed 42), error e = x_d1 - x2 (true speed).
+  gamma = -2 (t < 5) then -4, setpoint 0 -> 5 at 0.5 s -> 3 at 8 s, h = 2 ms, 12 s, by
+  :func:`roofbolter_study.simulate.run_closed_loop` (no scenario: f and gamma are given).
+* ``hydraulic``: preset ``hydraulic`` on the hydraulic plant with scenarios/default.yaml
+  (20 s, noise 0.05 rad/s, seed 42), error e = x_d1 - x2 (true speed), through
+  :func:`roofbolter_study.batch.run_in_process` (the PlantSession loop of the node graph).
 * ``paper``: scenarios/paper.yaml (the reduced model Eq. 11 with f(t), gamma(t) from the rock
-  load, Table 1 setpoints, 20 s, no noise) through :func:`roofbolter_control.batch.
+  load, Table 1 setpoints, 20 s, no noise) through :func:`roofbolter_study.batch.
   run_in_process`, preset ``paper``.
 
-Indices: :func:`roofbolter_analysis.scoring.compute_indices` (via ``simulate.
-performance_indices`` and ``batch.indices``), the one definition that scores bags.
+Indices: :func:`roofbolter_study.batch.indices`, i.e.
+:func:`roofbolter_analysis.indices.compute_indices` over steps 0..N for the scenario runs,
+the one definition that scores bags.
 """
 
 import math
@@ -26,9 +29,9 @@ import numpy as np
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
 from roofbolter_control.observers import ObserverDivergenceError
-from roofbolter_control.simulate import performance_indices
-from roofbolter_control.simulate import run_closed_loop
 from roofbolter_control.transition import TrackingDifferentiator
+from roofbolter_study import batch
+from roofbolter_study.simulate import run_closed_loop
 
 
 def reduced_setpoint(t):
@@ -54,13 +57,14 @@ def run_reduced(name, params=None, t_end=12.0, f=1.2):
         return None, '%s: %s' % (type(err).__name__, err)
     if c.divergences:           # the core reset itself after a failed step: the run failed
         return None, c.divergence
-    return r, performance_indices(r)
+    return r, batch.indices(r)
 
 
 _scenario_cache = {}
 
 
 def default_scenario(name='default'):
+    """Return the packaged scenario ``name`` (loaded once)."""
     from roofbolter_plant.scenario import Scenario
 
     if name not in _scenario_cache:
@@ -68,21 +72,25 @@ def default_scenario(name='default'):
     return _scenario_cache[name]
 
 
-def run_hydraulic(name, params=None, scenario='default', steps=None):
-    """Run the ``hydraulic`` set-up; returns (result, indices) or (None, error text)."""
-    from roofbolter_plant.hydraulics import HydraulicPlant
+#: Controller components the studies read besides the batch's (f_hat range, k4_form).
+SIGNALS = ('f_hat', 'e4_hat', 'x4_hat')
 
-    scn = default_scenario(scenario)
-    c = make_controller(name, dict(params or {}, h=scn.period), plant=scn.params)
-    plant = HydraulicPlant(scn.params, x0=scn.initial_state())
+
+def run_scenario(name, scn, preset='hydraulic', params=None):
+    """Run ``name`` on the Scenario ``scn``; returns (result, indices) or (None, error text)."""
     try:
-        r = run_closed_loop(c, plant, scn, steps or scn.total_steps, scn.period,
-                            scn.noise_std, scn.seed)
-    except (ObserverDivergenceError, OverflowError, ValueError) as err:
+        r = batch.run_in_process(name, scn, preset, params=params, signals=SIGNALS)
+    except (ObserverDivergenceError, OverflowError) as err:
         return None, '%s: %s' % (type(err).__name__, err)
-    if c.divergences:
-        return None, c.divergence
-    return r, performance_indices(r)
+    why = batch.not_answered(r)
+    if why:
+        return None, why
+    return r, batch.indices(r)
+
+
+def run_hydraulic(name, params=None, scenario='default'):
+    """Run the ``hydraulic`` set-up; returns (result, indices) or (None, error text)."""
+    return run_scenario(name, default_scenario(scenario), 'hydraulic', params)
 
 
 def _row(label, r, m):
@@ -198,30 +206,33 @@ def study_scaling():
     return _HEAD, rows
 
 
-class SaturatingScenario:
-    """Windup test: an unreachable setpoint for 2 s, then 40 rad/s.
+def saturating_scenario():
+    """Windup test: an unreachable setpoint for 2 s, then 40 rad/s, 4 s, no noise.
 
-    73 rad/s against 250 N m, where the fully open valve gives about 63 rad/s.
+    73 rad/s against a constant 250 N m (one stratum, no lag), where the fully open valve
+    gives about 63 rad/s.
     """
+    from roofbolter_plant.scenario import Scenario
 
-    def setpoint_at(self, t):
-        return 73.0 if t < 2.0 else 40.0
-
-    def load_torque_at(self, t):
-        return 250.0
+    return Scenario.from_dict({
+        'name': 'saturating', 'description': 'windup test (deviations.study_anti_windup)',
+        'period': 0.002, 'duration': 4.0, 'seed': 1, 'noise_std': 0.0, 'feed_rate': 0.001,
+        'load_model': {'base_torque': 250.0, 'strength_coefficient': 0.0,
+                       'pressure_coefficient': 0.0, 'time_constant': 0.02},
+        'initial': {'angle': 0.0, 'speed': 0.0, 'load_pressure': 0.0},
+        'strata': [{'name': 'rock', 'thickness': 1.0, 'pressure': 0.0, 'strength': 0.0,
+                    'setpoint': 73.0}],
+        'setpoint_schedule': [{'time': 0.0, 'setpoint': 73.0},
+                              {'time': 2.0, 'setpoint': 40.0}]})
 
 
 def study_anti_windup():
     """Conditional integration while u is clipped: saturate 2 s, then step down."""
-    from roofbolter_plant.hydraulics import HydraulicPlant
-    from roofbolter_plant.hydraulics import load_params
-
-    p = load_params()
+    scn = saturating_scenario()
     rows = []
     for name in ('smc_ineso', 'asmc', 'smc_ineso_no_al'):
         for aw in (True, False):
-            c = make_controller(name, {'anti_windup': aw}, plant=p)
-            r = run_closed_loop(c, HydraulicPlant(p), SaturatingScenario(), 2000, 0.002)
+            r, _ = run_scenario(name, scn, params={'anti_windup': aw})
             after = r['t'] >= 2.0
             e = np.abs(r['e'][after])
             settle = r['t'][after][np.nonzero(e > 1.0)[0][-1]] - 2.0 if (e > 1.0).any() \
@@ -308,13 +319,11 @@ def study_ineso_adaptive():
 
 def run_paper(name, params=None, noise=None):
     """Run scenario ``paper`` (preset paper); returns (result, indices) or (None, error)."""
-    from roofbolter_control import batch
-
     scn = default_scenario('paper')
     if noise is not None:
         scn = scn.replace(noise_std=noise)
     try:
-        r = batch.run_in_process(name, scn, 'paper', params=params)
+        r = batch.run_in_process(name, scn, 'paper', params=params, signals=SIGNALS)
     except (ObserverDivergenceError, OverflowError) as err:
         return None, '%s: %s' % (type(err).__name__, err)
     return r, batch.indices(r)
@@ -340,7 +349,7 @@ def study_k4_form():
 
 def study_paper_lambda():
     """Scenario paper: the INESO bound lambda_max (base w01 = 6) against speed noise."""
-    from roofbolter_control.noise import mean_setpoint
+    from roofbolter_study.noise import mean_setpoint
 
     mean = mean_setpoint(default_scenario('paper'))
     rows = []
@@ -359,8 +368,6 @@ def study_paper_lambda():
 
 def study_defaults():
     """All nine on the default scenario: the eight indices, previous and new defaults."""
-    from roofbolter_control import batch
-
     scn = default_scenario()
     rows = []
     for label, prev in (('previous', True), ('new', False)):
@@ -392,10 +399,12 @@ STUDIES = {
 
 
 def _cell(x):
+    """Return ``x`` as a Markdown table cell (pipes escaped)."""
     return str(x).replace('|', '\\|')
 
 
 def print_table(head, rows, out=sys.stdout):
+    """Write ``head`` and ``rows`` to ``out`` as a Markdown table."""
     out.write('| ' + ' | '.join(_cell(x) for x in head) + ' |\n')
     out.write('|' + '---|' * len(head) + '\n')
     for row in rows:
@@ -403,7 +412,13 @@ def print_table(head, rows, out=sys.stdout):
 
 
 def main(argv=None):
+    """Run the studies named in ``argv`` (default: all); exit status 0, 2 for an unknown one."""
     names = (argv if argv is not None else sys.argv[1:]) or list(STUDIES)
+    unknown = [n for n in names if n not in STUDIES]
+    if unknown:
+        print('deviations: error: unknown study %s; valid: %s'
+              % (', '.join(map(repr, unknown)), ', '.join(STUDIES)), file=sys.stderr)
+        return 2
     for name in names:
         study = STUDIES[name]
         print('\n### %s\n\n%s\n' % (name, study.__doc__.strip()))

@@ -1,7 +1,8 @@
 """Closed loops in process (no ROS).
 
-The nine controllers on the reduced and hydraulic models, and the tracking of SMC-INESO on
-the default scenario.
+The nine controllers on the reduced model (``simulate.run_closed_loop``) and on the hydraulic
+model with the default scenario (``batch.run_in_process``, the PlantSession loop), and the
+tracking of SMC-INESO on the default scenario.
 """
 
 import numpy as np
@@ -10,8 +11,8 @@ import pytest
 from rbc_closed_loop import run_hydraulic
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
-from roofbolter_control.simulate import performance_indices
-from roofbolter_control.simulate import run_closed_loop
+from roofbolter_study.batch import indices as performance_indices
+from roofbolter_study.simulate import run_closed_loop
 
 NAMES = list(CONTROLLERS)
 
@@ -26,7 +27,7 @@ def paper_gamma(t):
 
 @pytest.mark.parametrize('name', NAMES)
 def test_controller_tracks_on_the_reduced_model_in_paper_units(name):
-    reduced = pytest.importorskip('roofbolter_plant.reduced')
+    from roofbolter_plant import reduced
     c = make_controller(name, preset='paper')
     plant = reduced.ReducedPlant(f=1.2, gamma=paper_gamma)
     r = run_closed_loop(c, plant, paper_setpoint, 6000, 0.002)
@@ -46,7 +47,7 @@ def test_controller_stays_bounded_on_the_reduced_model_at_hydraulic_scale(name, 
     necessarily good: the SMC variants limit-cycle on a pure double integrator at
     sigma h = 0.27 (DEVIATIONS.md).
     """
-    reduced = pytest.importorskip('roofbolter_plant.reduced')
+    from roofbolter_plant import reduced
     c = make_controller(name, {'delta_l_hat': 0.0, 'delta_r_hat': 0.0}, plant=plant_params)
     plant = reduced.ReducedPlant(f=1.2 * plant_params.f_nominal, gamma=-4.0e6)
     r = run_closed_loop(c, plant, lambda t: 0.0 if t < 0.1 else 60.0, 1500, 0.002)

@@ -1,6 +1,6 @@
 """Noise robustness: every controller at several measurement-noise levels, in process.
 
-    python -m roofbolter_control.noise [--scenario default] [--scenario paper]
+    python -m roofbolter_study.noise [--scenario default] [--scenario paper]
         [--levels 0,0.001,0.01,0.03] [--controllers a,b] [--seed N]
         [--format markdown|csv|json]
     noise_sweep ...   (the same, as a console script)
@@ -8,9 +8,9 @@
 A level is a fraction of the scenario's mean setpoint (time average over the run, rad/s;
 62.8 rad/s for ``default``, 4.69 for ``paper``): the speed noise std is ``level x mean
 setpoint``, Gaussian, seeded (``--seed``, default the scenario's). Each run is
-:func:`roofbolter_control.batch.run_in_process` with the scenario's preset (``hydraulic`` for
+:func:`roofbolter_study.batch.run_in_process` with the scenario's preset (``hydraulic`` for
 the drilling scenarios, ``paper`` for ``paper``) and the indices of
-:func:`roofbolter_analysis.scoring.compute_indices`. The Markdown table has one row per
+:func:`roofbolter_analysis.indices.compute_indices`. The Markdown table has one row per
 controller and, per level, MEAE (rad/s, of e = x_d1 - true speed) and the share of steps with
 u clipped; CSV and JSON carry all eight indices.
 
@@ -47,8 +47,8 @@ def noise_rows(scenario, levels=LEVELS, controllers=None, seed=None, preset=None
     ``noise_std`` (rad/s), ``controller``, the eight indices, ``clipped`` (fraction of
     steps), ``error`` ('' or why the run stopped; then the indices are NaN).
     """
-    from roofbolter_control.batch import indices
-    from roofbolter_control.batch import run_in_process
+    from roofbolter_study.batch import indices
+    from roofbolter_study.batch import run_in_process
     from roofbolter_control.controllers import CONTROLLERS
     from roofbolter_control.observers import ObserverDivergenceError
     from roofbolter_plant.scenario import Scenario

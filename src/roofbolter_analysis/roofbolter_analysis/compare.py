@@ -24,7 +24,7 @@ directory holds
   tau-b, same best method, SMC-INESO's rank) and the paper's own inconsistencies.  On the
   ``paper`` scenario (Eq. 11 in the paper's units) the magnitudes are comparable; on the
   hydraulic scenarios only the ranks are;
-* ``noise.md``: the noise sweep (:mod:`roofbolter_control.noise`: measurement noise 0, 0.1,
+* ``noise.md``: the noise sweep (:mod:`roofbolter_study.noise`: measurement noise 0, 0.1,
   1 and 3 % of the mean setpoint, in process) of the same controllers on the same scenario.
 
 No gain is tuned here: every controller gets its preset (``--preset``, default the
@@ -351,7 +351,7 @@ def _write_outputs(out, scen, preset, controllers, runs):
     with open(os.path.join(out, 'paper_tables.md'), 'w') as f:
         f.write(paper_tables.report_markdown({n: r.indices for n, r in runs.items()},
                                              scen.name))
-    from roofbolter_control import noise
+    from roofbolter_study import noise
     with open(os.path.join(out, 'noise.md'), 'w') as f:     # in process, the same loop
         f.write('# Noise sweep (scenario %r, preset %r)\n\n' % (scen.name, preset))
         f.write(noise.format_noise_rows(noise.noise_rows(scen, controllers=list(runs),

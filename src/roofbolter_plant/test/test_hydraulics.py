@@ -27,7 +27,6 @@ from roofbolter_plant.hydraulics import HydraulicParams
 from roofbolter_plant.hydraulics import HydraulicPlant
 from roofbolter_plant.hydraulics import load_flow
 from roofbolter_plant.hydraulics import load_params
-from roofbolter_plant.hydraulics import natural_frequency
 from roofbolter_plant.hydraulics import rotation_dynamics
 from roofbolter_plant.hydraulics import saturate_current
 from roofbolter_plant.hydraulics import spool_position
@@ -320,6 +319,51 @@ def test_rotation_dynamics_agrees_with_the_plant(simple):
     assert np.allclose(rotation_dynamics(0.0, [0, 0, 0], [0.0], simple), 0.0)
 
 
+def test_the_rk4_right_hand_side_is_rotation_dynamics(simple, monkeypatch):
+    # the closure the plant's RK4 evaluates, captured, against rotation_dynamics: exactly
+    from roofbolter_plant import hydraulics
+    built = []
+    real = hydraulics.right_hand_side
+
+    def spy(*args):
+        built.append(real(*args))
+        return built[-1]
+    monkeypatch.setattr(hydraulics, 'right_hand_side', spy)
+    p = simple.replace(load_speed_epsilon=0.5)
+    plant = HydraulicPlant(p, x0=(0.5, 12.0, 2e6))
+    for current in (0.7, -0.6, 0.0):
+        plant.step(current, 0.002, load_torque=15.0, flow_disturbance=1e-5,
+                   torque_disturbance=1.5, beta_scale=0.9)
+        rates = built[-1]
+        for x in ((0.5, 12.0, 2e6), (-1.0, -3.0, -5e6), (2.0, 40.0, p.P_s)):
+            rhs = rotation_dynamics(0.0, x, current,
+                                    {'hydraulics': p, 'T_t': 15.0, 'q': 1e-5, 'Delta_r': 1.5,
+                                     'beta_scale': 0.9})
+            assert rhs.tolist() == [x[1], *rates(*x, 0.0)]
+
+
+def test_one_plant_step_is_classic_rk4_of_rotation_dynamics(simple):
+    # substeps = 1, constant inputs: HydraulicPlant.step is x + h/6 (k1 + 2 k2 + 2 k3 + k4) of
+    # rotation_dynamics, bit for bit
+    p = simple.replace(substeps=1, load_speed_epsilon=0.5)
+    args = {'hydraulics': p, 'T_t': 20.0, 'q': 2e-5, 'Delta_r': -1.0, 'beta_scale': 1.1}
+    x = np.array([0.3, 25.0, 3e6])
+    h = 0.002
+    plant = HydraulicPlant(p, x0=tuple(x))
+    plant.step(0.8, h, load_torque=20.0, flow_disturbance=2e-5, torque_disturbance=-1.0,
+               beta_scale=1.1)
+
+    def f(y):
+        return rotation_dynamics(0.0, y, 0.8, args)
+    k1 = f(x)
+    k2 = f([x[i] + 0.5 * h * k1[i] for i in range(3)])
+    k3 = f([x[i] + 0.5 * h * k2[i] for i in range(3)])
+    k4 = f([x[i] + h * k3[i] for i in range(3)])
+    expected = [x[i] + h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(3)]
+    expected[2] = min(max(expected[2], -p.P_s), p.P_s)
+    assert list(plant.state) == expected
+
+
 def test_rk4_converges_with_more_substeps(simple):
     coarse = HydraulicPlant(simple)
     fine = HydraulicPlant(simple.replace(substeps=200))
@@ -343,10 +387,27 @@ def test_same_inputs_give_bit_identical_runs(simple):
 
 # --- parameters ----------------------------------------------------------------------------
 
+def _oscillation_frequency(p, dt=0.0005, steps=800):
+    """Angular frequency (rad/s) of the plant's free speed oscillation at a closed valve."""
+    plant = HydraulicPlant(p.replace(B_t=0.0, C_tm=0.0), x0=(0.0, 0.0, 1e5))
+    t, w = [0.0], [plant.speed]
+    for k in range(steps):
+        plant.step(0.0, dt)            # 0 A: inside the dead zone, spool centred
+        t.append((k + 1) * dt)
+        w.append(plant.speed)
+    t, w = np.array(t), np.array(w)
+    i = np.nonzero((w[:-1] > 0.0) & (w[1:] <= 0.0))[0]          # downward zero crossings
+    crossings = t[i] + w[i] / (w[i] - w[i + 1]) * dt
+    return 2.0 * math.pi * (len(crossings) - 1) / (crossings[-1] - crossings[0])
+
+
 def test_default_parameter_file_loads_and_resolves_the_hydraulic_mode():
     p = load_params(default_params_path())
-    w_h = natural_frequency(p)
+    # the plant's own hydraulic mode (undamped: B_t = C_tm = 0, valve closed) oscillates at
+    # w_h = sqrt(4 beta D_m^2 / (V_r J_t)) = 270.1 rad/s, and RK4 resolves it at 2 ms / 10
+    w_h = math.sqrt(4.0 * p.beta * p.D_m ** 2 / (p.V_r * p.J_t))
     assert w_h == pytest.approx(270.1, abs=0.1)
+    assert _oscillation_frequency(p) == pytest.approx(w_h, rel=1e-3)
     assert w_h * 0.002 / p.substeps < 0.1
     assert p.delta_l < 0.0 < p.delta_r < p.i_max
     assert p.speed_max == pytest.approx(700 * 2 * math.pi / 60, abs=0.05)

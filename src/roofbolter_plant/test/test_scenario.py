@@ -29,7 +29,6 @@ from roofbolter_plant.hydraulics import steady_state
 from roofbolter_plant.scenario import available_scenarios
 from roofbolter_plant.scenario import make_plant
 from roofbolter_plant.scenario import Scenario
-from roofbolter_plant.scenario import simulate
 from roofbolter_plant.scenario import simulate_step
 from roofbolter_plant.session import PlantSession
 import yaml
@@ -389,25 +388,50 @@ def test_simulate_step_ramps_the_load_between_the_step_ends(two):
     assert plant.time == pytest.approx(0.002, rel=1e-12)
 
 
-def test_simulate_is_deterministic_and_tracks_with_a_simple_pi():
+def _run_pi(scenario):
+    """Run ``scenario`` with a simple PI on the measured speed through PlantSession.run."""
+    session = PlantSession(scenario)
+    state = {'integral': 0.0}
+    out = {'step': [], 'speed': [], 'load_torque': [], 'current': []}
+
+    def answer(s):
+        error = s.setpoint - s.measured
+        state['integral'] += error * scenario.period
+        return 0.12 + 0.005 * error + 0.6 * state['integral'] if s.setpoint > 0 else 0.0
+
+    def observe(s, current):
+        out['step'].append(s.k)
+        out['speed'].append(s.plant.speed)
+        out['load_torque'].append(scenario.load_torque_at(s.time))
+        out['current'].append(current)
+        return False
+
+    assert session.run(answer, observe) is True
+    return {k: np.array(v) for k, v in out.items()}, session
+
+
+def test_the_session_loop_is_deterministic_and_tracks_with_a_simple_pi():
     scenario = Scenario.load('step')
-
-    def make_policy():
-        state = {'integral': 0.0}
-
-        def policy(k, t, measured, setpoint):
-            error = setpoint - measured
-            state['integral'] += error * scenario.period
-            return 0.12 + 0.005 * error + 0.6 * state['integral'] if setpoint > 0 else 0.0
-        return policy
-
-    first = simulate(scenario, make_policy())
-    second = simulate(scenario, make_policy())
+    first, session = _run_pi(scenario)
+    second, _ = _run_pi(scenario)
     assert np.array_equal(first['speed'], second['speed'])
-    assert len(first['time']) == scenario.total_steps == 1000
+    # steps 0..N answered and observed, 0..N-1 integrated (as the lockstep graph runs them)
+    assert first['step'].tolist() == list(range(scenario.total_steps + 1))
+    assert session.k == scenario.total_steps == 1000 and session.finished
     assert first['speed'][-1] == pytest.approx(55.0, abs=0.5)
     assert np.all(np.abs(first['load_torque'] - 60.33) < 1e-9)    # constant load
     assert first['speed'][:50].max() == 0.0                        # at rest before the step
+
+
+def test_the_session_loop_stops_when_answer_or_observe_says_so():
+    scenario = Scenario.load('step')
+    session = PlantSession(scenario)
+    assert session.run(lambda s: None if s.k == 7 else 0.5) is False
+    assert session.k == 7                   # step 7 was not answered, nothing integrated it
+    session.reset()
+    seen = []
+    assert session.run(lambda s: 0.5, lambda s, c: seen.append(s.k) or s.k == 3) is False
+    assert seen == [0, 1, 2, 3] and session.k == 3
 
 
 def test_make_plant_starts_at_the_initial_state(two):

@@ -1,0 +1,333 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""
+Eq. 1-6 of the paper as plain functions of :class:`~roofbolter_plant.params.HydraulicParams`.
+
+The valve (Eq. 3-6: saturation, dead zone, spool position, load flow, the gain f of Eq. 11),
+steady states, and the one right-hand side of Eq. 1-3 (:func:`rates`) that both the plant's
+RK4 (:class:`roofbolter_plant.hydraulics.HydraulicPlant`) and the python-control style
+:func:`rotation_dynamics` evaluate.
+"""
+
+import math
+from typing import Callable
+from typing import Tuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+from roofbolter_plant.params import HydraulicParams
+
+
+# ---------------------------------------------------------------------------------------------
+# Eq. 3-6 as plain functions
+
+
+def saturate_current(i, p):
+    """Return the current clipped to ``[i_min, i_max]`` (A): what the valve driver applies."""
+    return min(max(i, p.i_min), p.i_max)
+
+
+def dead_zone(i, p):
+    """Dead-zone function ``d(i)`` of Eq. 6 (A)."""
+    if i <= p.delta_l:
+        return p.delta_l
+    if i >= p.delta_r:
+        return p.delta_r
+    return i
+
+
+def spool_position(i, p):
+    """
+    Spool displacement ``x_v`` of Eq. 5-6 (m) for the current ``i`` (A).
+
+    ``x_v = k_v (i - d(i))`` for ``i_min <= i <= i_max``, ``-+x_vmax`` beyond, and never more
+    than ``x_vmax`` in magnitude.  Exactly 0 for ``delta_l <= i <= delta_r``.
+    """
+    i = min(max(i, p.i_min), p.i_max)
+    if i > p.delta_r:
+        x_v = p.k_v * (i - p.delta_r)
+    elif i < p.delta_l:
+        x_v = p.k_v * (i - p.delta_l)
+    else:
+        return 0.0
+    return min(max(x_v, -p.x_vmax), p.x_vmax)
+
+
+def load_flow(x_v, p_L, p):
+    """
+    Load flow ``Q_L`` of Eq. 3 (m^3/s) through the valve for spool ``x_v`` (m), ``p_L`` (Pa).
+
+    ``Q_L = C_d W x_v sqrt(max(0, P_s - sgn(x_v) p_L) / rho)``: positive ``x_v`` feeds the
+    motor from supply (flow falls to 0 as ``p_L`` reaches ``P_s``), negative reverses it.
+    """
+    if x_v == 0.0:
+        return 0.0
+    arg = p.P_s - p_L if x_v > 0.0 else p.P_s + p_L
+    if arg <= 0.0:
+        return 0.0
+    return p.C_d * p.W * x_v * math.sqrt(arg / p.rho)
+
+
+def gain_factor(p, beta_scale=1.0):
+    """Return f / sqrt(dP) = 4 beta C_d W k_v D_m / (V_r J_t sqrt(rho)), (rad/s^3)/(A sqrt(Pa))."""
+    return (4.0 * p.beta * beta_scale * p.C_d * p.W * p.k_v * p.D_m
+            / (p.V_r * p.J_t * math.sqrt(p.rho)))
+
+
+def gain_f(x_v, p_L, p, beta_scale=1.0):
+    """
+    Uncertain gain ``f(t)`` of Eq. 11 ((rad/s^3)/A) at spool ``x_v`` (m) and ``p_L`` (Pa).
+
+    ``f = 4 beta C_d W k_v D_m / (V_r J_t sqrt(rho)) * sqrt(max(0, P_s - sgn(x_v) p_L))``;
+    ``sgn(0) = 0`` (Eq. 4), so at a closed spool the argument is ``P_s``.
+    """
+    if x_v > 0.0:
+        arg = p.P_s - p_L
+    elif x_v < 0.0:
+        arg = p.P_s + p_L
+    else:
+        arg = p.P_s
+    return gain_factor(p, beta_scale) * math.sqrt(max(0.0, arg))
+
+
+def gain_bounds(p, p_low, p_high, uncertainty=0.2):
+    """
+    Range ``(f_min, f_max)`` of f ((rad/s^3)/A) for forward flow over ``p_L`` in [p_low, p_high].
+
+    ``uncertainty`` is the relative uncertainty of beta and of k_v each (0.2 = +-20 %).
+    """
+    low = (1.0 - uncertainty) ** 2 * gain_factor(p) * math.sqrt(max(0.0, p.P_s - p_high))
+    high = (1.0 + uncertainty) ** 2 * gain_factor(p) * math.sqrt(max(0.0, p.P_s - p_low))
+    return low, high
+
+
+def stall_torque(p):
+    """Largest torque the motor can hold, ``D_m P_s`` (N m)."""
+    return p.D_m * p.P_s
+
+
+def load_pressure_for(speed, load_torque, p, torque_disturbance=0.0, angle=0.0):
+    """Load pressure (Pa) that balances Eq. 2 at constant ``speed`` (rad/s), i.e. domega/dt = 0."""
+    torque = load_torque
+    if p.load_speed_epsilon > 0.0:
+        torque = load_torque * math.tanh(speed / p.load_speed_epsilon)
+    return (p.B_t * speed + p.G_t * angle + torque + torque_disturbance + p.Delta_r) / p.D_m
+
+
+def steady_state(current, p, load_torque=0.0, torque_disturbance=0.0, flow_disturbance=0.0):
+    """
+    Steady speed and load pressure ``(omega, p_L)`` (rad/s, Pa) for a constant current (A).
+
+    Solves ``Q_L(x_v, p_L) + q = D_m omega + C_tm p_L`` with
+    ``D_m p_L = B_t omega + T(omega) + Delta_r`` by bisection on omega (needs ``G_t = 0``:
+    with a spring there is no steady rotation).  ``T(omega)`` is the (resistive) load of
+    Eq. 2.  If the valve cannot overcome the load the drill stalls and ``omega`` is 0 (or the
+    speed at which the load is balanced if the load is active, ``load_speed_epsilon = 0``).
+    """
+    if p.G_t != 0.0:
+        raise ValueError('steady_state: needs G_t = 0 (no steady rotation with a spring)')
+    x_v = spool_position(current, p)
+
+    def residual(omega):
+        p_l = load_pressure_for(omega, load_torque, p, torque_disturbance)
+        p_l = min(max(p_l, -p.P_s), p.P_s)
+        return load_flow(x_v, p_l, p) + flow_disturbance - p.D_m * omega - p.C_tm * p_l
+
+    span = 10.0 * (p.C_d * p.W * p.x_vmax * math.sqrt(2.0 * p.P_s / p.rho)
+                   + abs(flow_disturbance)) / p.D_m + 10.0
+    low, high = -span, span
+    r_low, r_high = residual(low), residual(high)
+    if r_low * r_high > 0.0:
+        raise ValueError('steady_state: no steady speed within +-%g rad/s' % span)
+    if p.load_speed_epsilon > 0.0 and load_torque > 0.0:
+        # Resistive load: sticks at omega = 0 when the net flow cannot overcome it.
+        r_plus, r_minus = residual(1e-12), residual(-1e-12)
+        if r_plus <= 0.0 <= r_minus:
+            return 0.0, load_pressure_for(0.0, load_torque, p, torque_disturbance)
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        r_mid = residual(mid)
+        if r_mid == 0.0:
+            low = high = mid
+            break
+        if (r_mid > 0.0) == (r_low > 0.0):
+            low, r_low = mid, r_mid
+        else:
+            high = mid
+    omega = 0.5 * (low + high)
+    p_l = load_pressure_for(omega, load_torque, p, torque_disturbance)
+    return omega, min(max(p_l, -p.P_s), p.P_s)
+
+
+# ---------------------------------------------------------------------------------------------
+# the one right-hand side of Eq. 1-3 (the plant's RK4 evaluates it; so does rotation_dynamics)
+
+
+def plant_constants(p: HydraulicParams) -> Tuple[float, float, float, float]:
+    """
+    Return the loop-invariant constants of the right-hand side of ``p``.
+
+    Returns
+    -------
+    tuple of float
+        ``(c_valve, inv_j, k_p, inv_eps)``: C_d W / sqrt(rho) (m^2/sqrt(kg/m^3)),
+        1 / J_t (1/(kg m^2)), 4 beta / V_r (Pa/m^3, before ``beta_scale``) and
+        1 / load_speed_epsilon (s/rad; 0 when epsilon is 0: the load is not resistive).
+    """
+    c_valve = p.C_d * p.W / math.sqrt(p.rho)
+    inv_j = 1.0 / p.J_t
+    k_p = 4.0 * p.beta / p.V_r
+    inv_eps = 1.0 / p.load_speed_epsilon if p.load_speed_epsilon > 0.0 else 0.0
+    return c_valve, inv_j, k_p, inv_eps
+
+
+def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: float,
+                    d_r0: float, d_r_rate: float, q: float, k_p: float, c_valve: float,
+                    inv_j: float, inv_eps: float) -> Callable[[float, float, float, float],
+                                                              Tuple[float, float]]:
+    """
+    Return the right-hand side of Eq. 1-3 for one control step: ``rates(th, w, pl, s)``.
+
+    ``rates`` returns ``(domega/dt, dp_L/dt)`` (rad/s^2, Pa/s) at angle ``th`` (rad), speed
+    ``w`` (rad/s), load pressure ``pl`` (Pa) and ``s`` (s) into the step::
+
+        domega/dt = (D_m p_L - B_t w - G_t th - T(s) tanh(w / eps) - Delta_r(s)) / J_t  (Eq. 2)
+        dp_L/dt   = k_p (Q_L(x_v, p_L) + q - C_tm p_L - D_m w)                        (Eq. 1)
+        Q_L       = C_d W x_v sqrt(max(0, P_s - sgn(x_v) p_L) / rho)                  (Eq. 3)
+
+    with ``T(s) = load0 + load_rate s``, ``Delta_r(s) = d_r0 + d_r_rate s`` (``d_r0``
+    includes ``p.Delta_r``), tanh replaced by 1 when ``inv_eps`` is 0, and dp_L/dt projected
+    to 0 at the relief bounds ``+-P_s``.  dtheta/dt is ``w``.
+
+    Parameters
+    ----------
+    p : HydraulicParams
+        The plant.
+    x_v : float
+        Spool position (m), held over the step (Eq. 5-6).
+    load0, load_rate : float
+        Load torque at the start of the step (N m) and its rate (N m/s).
+    d_r0, d_r_rate : float
+        Torque disturbance plus ``p.Delta_r`` at the start (N m) and its rate (N m/s).
+    q : float
+        Flow disturbance (m^3/s).
+    k_p : float
+        4 beta beta_scale / V_r (Pa/m^3).
+    c_valve, inv_j, inv_eps : float
+        :func:`plant_constants` of ``p``.
+
+    Returns
+    -------
+    callable
+        ``rates(th, w, pl, s) -> (domega/dt, dp_L/dt)``.
+    """
+    d_m = p.D_m
+    b_t = p.B_t
+    g_t = p.G_t
+    c_tm = p.C_tm
+    p_s = p.P_s
+    tanh = math.tanh
+    sqrt = math.sqrt
+    if x_v > 0.0:
+        a_v, sg = c_valve * x_v, 1.0
+    elif x_v < 0.0:
+        a_v, sg = c_valve * x_v, -1.0
+    else:
+        a_v, sg = 0.0, 0.0
+    k_q = k_p * q
+    k_c = k_p * c_tm
+    k_d = k_p * d_m
+    resist = inv_eps > 0.0
+
+    def rates(th, w, pl, s):
+        load = load0 + load_rate * s
+        if resist:
+            load *= tanh(w * inv_eps)
+        dw = (d_m * pl - b_t * w - g_t * th - load - d_r0 - d_r_rate * s) * inv_j
+        if sg == 0.0:
+            dp = k_q - k_c * pl - k_d * w
+        else:
+            arg = p_s - sg * pl
+            flow = a_v * sqrt(arg) if arg > 0.0 else 0.0
+            dp = k_p * flow + k_q - k_c * pl - k_d * w
+        if pl >= p_s:
+            if dp > 0.0:
+                dp = 0.0
+        elif pl <= -p_s and dp < 0.0:
+            dp = 0.0
+        return dw, dp
+
+    return rates
+
+
+# ---------------------------------------------------------------------------------------------
+# python-control style right-hand side (slow, general; the plant's RK4 is the fast path)
+
+
+def _lookup(params, name, default):
+    if isinstance(params, dict):
+        return params.get(name, default)
+    return getattr(params, name, default)
+
+
+def rotation_dynamics(t: float, x: ArrayLike, u: ArrayLike, params) -> np.ndarray:
+    """
+    Right-hand side ``dx/dt`` of Eq. 1-6 in python-control's ``(t, x, u, params)`` form.
+
+    The same right-hand side the plant integrates (:func:`right_hand_side`), at the start
+    of a step (no load ramp).
+
+    Parameters
+    ----------
+    t : float
+        Time (s), unused (the inputs are constant).
+    x : array_like
+        ``[theta (rad), omega (rad/s), p_L (Pa)]``.
+    u : float or array_like
+        The valve current (A), scalar or 1-element sequence.
+    params : HydraulicParams, dict or object
+        A :class:`HydraulicParams` (no loads) or a dict / object with ``hydraulics`` (a
+        HydraulicParams) and optionally ``T_t`` (load torque, N m), ``T_t_dot`` (its rate,
+        N m/s, unused here), ``q`` (flow disturbance, m^3/s), ``Delta_r`` (modelling-error
+        torque, N m, added to ``hydraulics.Delta_r``) and ``beta_scale`` (bulk-modulus
+        multiplier).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``[dtheta/dt, domega/dt, dp_L/dt]`` (rad/s, rad/s^2, Pa/s).
+
+    Raises
+    ------
+    TypeError
+        ``params`` has no HydraulicParams.
+    """
+    if isinstance(params, HydraulicParams):
+        hp, load, q, d_r, b_s = params, 0.0, 0.0, 0.0, 1.0
+    else:
+        hp = _lookup(params, 'hydraulics', None)
+        if not isinstance(hp, HydraulicParams):
+            raise TypeError('rotation_dynamics: params needs a HydraulicParams under '
+                            "'hydraulics'")
+        load = float(_lookup(params, 'T_t', 0.0))
+        q = float(_lookup(params, 'q', 0.0))
+        d_r = float(_lookup(params, 'Delta_r', 0.0))
+        b_s = float(_lookup(params, 'beta_scale', 1.0))
+    current = float(np.asarray(u, dtype=float).reshape(-1)[0]) if np.ndim(u) else float(u)
+    theta, omega, p_l = (float(v) for v in np.asarray(x, dtype=float).reshape(-1)[:3])
+    c_valve, inv_j, k_p, inv_eps = plant_constants(hp)
+    rates = right_hand_side(hp, spool_position(current, hp), load, 0.0, d_r + hp.Delta_r, 0.0,
+                            q, k_p * b_s, c_valve, inv_j, inv_eps)
+    d_omega, d_p = rates(theta, omega, p_l, 0.0)
+    return np.array([omega, d_omega, d_p])

@@ -40,10 +40,16 @@ torque disturbance may ramp linearly over the period (``load_torque_rate`` and
 and the reported jerk and total disturbance are consistent with the integration.  The flow
 disturbance ``q`` and the bulk-modulus multiplier ``beta_scale`` are held.
 
-Integration: classic RK4 with ``params.substeps`` sub-steps per call, plain floats.  The
-hydraulic natural frequency ``w_h = sqrt(4 beta D_m^2 / (V_r J_t))`` (:func:`natural_frequency`)
-must be resolved: keep ``w_h * dt / substeps`` well below 1 (0.054 for the defaults at
-``dt = 2 ms`` and 10 sub-steps).
+Integration: classic RK4 with ``params.substeps`` sub-steps per call, plain floats, of the
+one right-hand side :func:`roofbolter_plant.equations.right_hand_side` (which
+:func:`rotation_dynamics` evaluates too).  The hydraulic natural frequency
+``w_h = sqrt(4 beta D_m^2 / (V_r J_t))`` must be resolved: keep ``w_h * dt / substeps`` well
+below 1 (0.054 for the defaults at ``dt = 2 ms`` and 10 sub-steps; ``test_hydraulics.py``
+measures the plant's oscillation at w_h).
+
+Files: :mod:`roofbolter_plant.params` (parameters and their YAML file),
+:mod:`roofbolter_plant.equations` (Eq. 1-6 as functions) and this module (the plant); the
+names of the first two are importable from here.
 """
 
 import math
@@ -97,9 +103,23 @@ class HydraulicPlant:
     after saturation), ``gain_f`` ((rad/s^3)/A, f of Eq. 11),
     ``total_disturbance = jerk - gain_f * spool_position / k_v`` (rad/s^3, gamma of Eq. 11
     w.r.t. the dead-zone-free current ``u = x_v / k_v``), ``load_flow`` (m^3/s), ``time`` (s).
+
+    Parameters
+    ----------
+    params : HydraulicParams
+        The plant's parameters.
+    x0 : sequence of 3 floats, optional
+        Initial state ``[theta (rad), omega (rad/s), p_L (Pa)]``; default at rest.
+
+    Raises
+    ------
+    TypeError
+        ``params`` is not a HydraulicParams.
+    ValueError
+        ``x0`` is not 3 finite numbers.
     """
 
-    def __init__(self, params, x0=None):
+    def __init__(self, params: HydraulicParams, x0=None) -> None:
         if not isinstance(params, HydraulicParams):
             raise TypeError('HydraulicPlant: params must be HydraulicParams, got %s'
                             % type(params).__name__)
@@ -144,17 +164,37 @@ class HydraulicPlant:
 
     # -- stepping ----------------------------------------------------------------------------
 
-    def step(self, current, dt, load_torque=0.0, flow_disturbance=0.0, torque_disturbance=0.0,
-             load_torque_rate=0.0, torque_disturbance_rate=0.0, beta_scale=1.0):
+    def step(self, current: float, dt: float, load_torque: float = 0.0,
+             flow_disturbance: float = 0.0, torque_disturbance: float = 0.0,
+             load_torque_rate: float = 0.0, torque_disturbance_rate: float = 0.0,
+             beta_scale: float = 1.0) -> None:
         """
         Advance by ``dt`` (s) holding ``current`` (A).
 
-        ``load_torque`` T_t (N m) at the start of the step, ramping at ``load_torque_rate``
-        (N m/s); ``flow_disturbance`` q (m^3/s, held); ``torque_disturbance`` Delta_r (N m)
-        ramping at ``torque_disturbance_rate`` (N m/s); ``beta_scale`` multiplies beta
-        (dimensionless, > 0, held).  A current outside ``[i_min, i_max]`` is saturated (see
-        :attr:`saturated`).  ``dt < 0``, non-finite values or ``beta_scale <= 0`` raise
-        ValueError; ``dt = 0`` only applies the current.
+        A current outside ``[i_min, i_max]`` is saturated (see :attr:`saturated`); ``dt = 0``
+        only applies the current.
+
+        Parameters
+        ----------
+        current : float
+            Valve current (A), held over the step (zero-order hold).
+        dt : float
+            Step length (s), >= 0.
+        load_torque : float, optional
+            Load torque T_t at the start of the step (N m).
+        flow_disturbance : float, optional
+            Flow disturbance q (m^3/s), held.
+        torque_disturbance : float, optional
+            Torque disturbance Delta_r at the start of the step (N m).
+        load_torque_rate, torque_disturbance_rate : float, optional
+            Their rates over the step (N m/s).
+        beta_scale : float, optional
+            Bulk-modulus multiplier (dimensionless, > 0), held.
+
+        Raises
+        ------
+        ValueError
+            ``dt < 0``, a non-finite input or ``beta_scale <= 0``.
         """
         values = (current, dt, load_torque, flow_disturbance, torque_disturbance,
                   load_torque_rate, torque_disturbance_rate, beta_scale)

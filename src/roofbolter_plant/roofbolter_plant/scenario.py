@@ -115,20 +115,60 @@ class Scenario:
     :class:`~roofbolter_plant.reduced.ReducedParams` for ``model`` 'reduced', and
     ``hydraulics`` is then ''), ``model`` ('hydraulic' or 'reduced'), ``preset`` (the
     controller preset it is meant for).
+
+    Parameters
+    ----------
+    parsed : dict
+        The validated fields (:func:`roofbolter_plant.scenario_file.parse`); use the
+        class methods rather than the constructor.
     """
 
     # -- construction ------------------------------------------------------------------------
 
     @classmethod
-    def from_yaml(cls, path):
-        """Load a scenario file; errors raise :class:`ScenarioError`."""
+    def from_yaml(cls, path: 'str | os.PathLike') -> 'Scenario':
+        """
+        Load a scenario file.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The YAML file.
+
+        Returns
+        -------
+        Scenario
+            The validated scenario.
+
+        Raises
+        ------
+        ScenarioError
+            A bad file or field (one line naming it).
+        """
         path = os.fspath(path)
         data = _yamlio.load_yaml(path, ScenarioError)
         return cls.from_dict(data, source=path)
 
     @classmethod
-    def load(cls, name_or_path):
-        """Load ``name_or_path``: a file path, or the name of a packaged scenario ('default')."""
+    def load(cls, name_or_path: 'str | os.PathLike') -> 'Scenario':
+        """
+        Load a file path, or the name of a packaged scenario ('default').
+
+        Parameters
+        ----------
+        name_or_path : str or os.PathLike
+            File path or packaged scenario name.
+
+        Returns
+        -------
+        Scenario
+            The validated scenario.
+
+        Raises
+        ------
+        ScenarioError
+            No such file or scenario, or a bad field.
+        """
         text = os.fspath(name_or_path)
         if os.path.exists(text):
             return cls.from_yaml(text)
@@ -140,12 +180,29 @@ class Scenario:
                             % (text, ', '.join(available_scenarios())), field='scenario')
 
     @classmethod
-    def from_dict(cls, data, source='', base_dir=None):
+    def from_dict(cls, data: dict, source: str = '', base_dir=None) -> 'Scenario':
         """
         Build from a dict as read from YAML.
 
-        ``source`` names the file in error messages; ``base_dir`` (default: the file's
-        directory) is where a relative ``hydraulics`` path is looked up first.
+        Parameters
+        ----------
+        data : dict
+            The scenario mapping (keys: ``scenarios/default.yaml``).
+        source : str, optional
+            Names the file in error messages.
+        base_dir : str, optional
+            Where a relative ``hydraulics`` path is looked up first (default: the file's
+            directory).
+
+        Returns
+        -------
+        Scenario
+            The validated scenario.
+
+        Raises
+        ------
+        ScenarioError
+            The first bad field.
         """
         if base_dir is None and source:
             base_dir = os.path.dirname(os.path.abspath(source))
@@ -154,14 +211,14 @@ class Scenario:
         scenario._base_dir = base_dir
         return scenario
 
-    def __init__(self, parsed):
+    def __init__(self, parsed: dict) -> None:
         for key, value in parsed.items():
             setattr(self, key, value)
         self._data = None
         self._base_dir = None
         self._prepare()
 
-    def replace(self, **changes):
+    def replace(self, **changes) -> 'Scenario':
         """
         Return a new scenario with some of :data:`REPLACEABLE` changed, validated like a file.
 

@@ -83,8 +83,8 @@ def run_scenario(name, scn, preset='hydraulic', params=None):
     except (ObserverDivergenceError, OverflowError) as err:
         return None, '%s: %s' % (type(err).__name__, err)
     why = batch.not_answered(r)
-    if why:
-        return None, why
+    if why:                     # the core reset itself after a failed step: the run failed
+        return None, r['divergence'] or why
     return r, batch.indices(r)
 
 

@@ -55,7 +55,7 @@ feed_rate: 0.484          # m/s: 9.68 m of strata in 20 s, as default.yaml
 
 reduced:
   # f at no load (paper units, (rad/s^3)/A): 1.2 = the 20 % gain error of the earlier
-  # reduced set-up (roofbolter_control.deviations.run_reduced), at no load
+  # reduced set-up (roofbolter_study.deviations.run_reduced), at no load
   gain: 1.2
   # N m: D_m P_s of config/hydraulics.yaml (180 cm^3/rev, 13.5 MPa), where P_L = P_s and
   # the valve can pass no more flow: f = gain sqrt(1 - T / stall_torque)

@@ -65,8 +65,8 @@ import time
 from typing import Optional, Sequence
 
 import numpy as np
-from roofbolter_analysis.scoring import ERROR_INDICES
-from roofbolter_analysis.scoring import INDICES
+from roofbolter_analysis.indices import ERROR_INDICES
+from roofbolter_analysis.indices import INDICES
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_study.run import ROW_KEYS
 

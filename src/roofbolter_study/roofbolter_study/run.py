@@ -38,14 +38,16 @@ factors applied (:func:`true_scenario`).  Factor -> what it multiplies (1.0 = no
 * ``dead_zone``        both boundaries ``delta_l`` and ``delta_r`` (A)
 * ``valve_gain``       ``k_v`` (m/A)
 
-Loop (lockstep, as ``roofbolter_study.batch.run_in_process``)
----------------------------------------------------------------
-At step k (t_k = k h): ``i_k = controller.update(setpoint_k, y_k, h)``; the valve receives
-the command of step ``k - delay_steps`` (a FIFO; the first ``delay_steps`` steps get
+Loop (lockstep: ``PlantSession.run``, as ``batch.run_in_process``)
+------------------------------------------------------------------
+At step k (t_k = k h, k = 0..N): ``i_k = controller.update(setpoint_k, y_k, h)``; the valve
+receives the command of step ``k - delay_steps`` (a FIFO; the first ``delay_steps`` steps get
 ``SAFE_CURRENT`` = 0 A, spool centred: no command has arrived yet); the session validates it
-and integrates ``[t_k, t_(k+1)]``.  ``e_k = x_d1,k - x2(t_k)`` (true speed) and ``u_k``
-(A, before dead-zone compensation) are scored by
-:func:`roofbolter_analysis.indices.compute_indices`, exactly as a recorded bag is.
+and integrates ``[t_k, t_(k+1)]``; step N is answered and scored, not integrated, as the
+lockstep graph runs it.  ``e_k = x_d1,k - x2(t_k)`` (true speed) and ``u_k`` (A, before
+dead-zone compensation) of steps 0..N are scored by
+:func:`roofbolter_analysis.indices.compute_indices`, exactly as a recorded bag is.  (Before
+issue 11 the study scored steps 0..N-1; its figures moved by a few 1e-4 relative.)
 
 A run *diverges* when ``e_k`` is not finite or ``|e_k| > 10 speed_max`` at some step, or the
 controller could not complete a step (its ``divergences`` counter moves: observer divergence,
@@ -259,10 +261,10 @@ def code_version() -> str:
     Hash (hex, 16 digits) of the sources a run's result depends on.
 
     Every ``.py`` file of roofbolter_plant and roofbolter_control, the presets file,
-    roofbolter_analysis/scoring.py and this package's ``run.py`` and ``engine.py``: a change
-    to any of them invalidates cached runs.
+    roofbolter_analysis/indices.py (the indices) and this package's ``run.py`` and
+    ``engine.py``: a change to any of them invalidates cached runs.
     """
-    import roofbolter_analysis.scoring
+    import roofbolter_analysis.indices
     import roofbolter_control
     import roofbolter_plant
     from roofbolter_control.presets import presets_path
@@ -274,8 +276,8 @@ def code_version() -> str:
             if name.endswith('.py'):
                 files.append((package.__name__ + '/' + name, os.path.join(folder, name)))
     files.append(('roofbolter_control/presets.yaml', presets_path()))
-    files.append(('roofbolter_analysis/scoring.py',
-                  os.path.abspath(roofbolter_analysis.scoring.__file__)))
+    files.append(('roofbolter_analysis/indices.py',
+                  os.path.abspath(roofbolter_analysis.indices.__file__)))
     here = os.path.dirname(os.path.abspath(__file__))
     for name in ('run.py', 'engine.py'):
         path = os.path.join(here, name)

@@ -10,7 +10,7 @@ from roofbolter_study import batch
 from roofbolter_study import noise
 
 scenario_mod = pytest.importorskip('roofbolter_plant.scenario')
-pytest.importorskip('roofbolter_analysis.scoring')
+pytest.importorskip('roofbolter_analysis.indices')
 
 
 def test_ineso_gain_varies_over_the_default_scenario_within_its_bound(default_scenario):

@@ -18,14 +18,15 @@ import math
 
 import numpy as np
 import pytest
-from roofbolter_analysis.scoring import compute_indices
-from roofbolter_analysis.scoring import INDICES
-from roofbolter_study.batch import run_in_process
+from roofbolter_analysis.indices import compute_indices
+from roofbolter_analysis.indices import INDICES
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_study import run as runmod
+from roofbolter_study.batch import indices as batch_indices
+from roofbolter_study.batch import run_in_process
 from roofbolter_study.run import nominal_scenario
 from roofbolter_study.run import PLANT_FACTORS
 from roofbolter_study.run import prepare
@@ -46,10 +47,13 @@ def test_nominal_run_scores_exactly_what_the_batch_loop_runs(name):
     counters = ref['counters']
     assert counters['updates'] == counters['measurements'] == scenario.total_steps + 1
     row = run_one(Run(name, 'step', 0, scenario.seed))
-    e = np.abs(ref['e'])
+    # both score steps 0..N (the answered last measurement too), as a bag is scored
+    expected = batch_indices(ref)
+    assert {k: row[k] for k in INDICES} == {k: expected[k] for k in INDICES}
+    e = np.abs(np.append(ref['e'], ref['last']['e']))
     assert row['MAAE'] == float(e.max())
     assert row['MEAE'] == float(e.mean())
-    assert row['clipped'] == float(ref['saturated'].mean())
+    assert row['clipped'] == expected['clipped']
     assert row['diverged'] is False
     assert list(row) == list(ROW_KEYS)
     assert all(row[name] == 1.0 for name in PLANT_FACTORS)
@@ -62,15 +66,16 @@ def test_row_indices_are_the_scoring_function_of_e_and_u():
     session = PlantSession(prep.scenario, seed=run.seed)
     h = prep.scenario.period
     n = prep.scenario.total_steps
-    e, u = np.empty(n), np.empty(n)
+    e, u = np.empty(n + 1), np.empty(n + 1)
     ctrl = prep.controller
-    for k in range(n):
+    for k in range(n + 1):                # steps 0..N; step N is answered, not integrated
         current = ctrl.update(session.setpoint, session.measured, h)
         comps = ctrl.components
         e[k] = comps['x_d1'] - session.plant.speed
         u[k] = comps['u']
-        session.apply(current)
-    expected = compute_indices(np.arange(n) * h, e, u)
+        if k < n:
+            session.apply(current)
+    expected = compute_indices(np.arange(n + 1) * h, e, u)
     row = run_one(run)
     assert {k: row[k] for k in INDICES} == expected
     assert row['noise_std'] == 0.02
@@ -135,9 +140,11 @@ def test_delay_line_hands_the_plant_the_command_of_k_minus_d(monkeypatch):
     monkeypatch.setattr(runmod, 'PlantSession', Session)
     monkeypatch.setattr(runmod, 'make_controller', recording)
     run_one(Run('adrc', 'step', 0, 1, delay_steps=3))
-    assert len(applied) == len(commands) == nominal_scenario('step').total_steps
+    # steps 0..N answered, 0..N-1 applied (step N is not integrated)
+    n = nominal_scenario('step').total_steps
+    assert len(applied) == n and len(commands) == n + 1
     assert applied[:3] == [0.0, 0.0, 0.0]
-    assert applied[3:] == commands[:-3]
+    assert applied[3:] == commands[:n - 3]
 
 
 def test_an_extra_delay_changes_the_result():

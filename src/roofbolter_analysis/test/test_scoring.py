@@ -17,13 +17,32 @@
 import json
 import math
 import subprocess
+import sys
 
 import conftest
 import numpy as np
 import pytest
+from roofbolter_analysis import indices
 from roofbolter_analysis import scoring
 from roofbolter_analysis import topics as tp
 import synth
+
+
+def test_the_scorer_uses_the_one_indices_module():
+    assert scoring.compute_indices is indices.compute_indices
+    assert scoring.INDICES == indices.INDICES == indices.ERROR_INDICES + indices.INPUT_INDICES
+    e, u = [1.0, -2.0, 0.5], [0.1, 0.2, -0.3]
+    assert indices.step_indices(0.002, e, u) == indices.compute_indices([0.0, 0.002, 0.004],
+                                                                         e, u)
+
+
+def test_the_indices_module_is_pure():
+    # numpy only: importing it loads neither rclpy nor another roofbolter module
+    code = ('import sys, roofbolter_analysis.indices; '
+            "print(sorted(m for m in sys.modules if m.startswith(('rclpy', 'roofbolter'))))")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "['roofbolter_analysis', 'roofbolter_analysis.indices']"
 
 
 def test_indices_hand_computed():

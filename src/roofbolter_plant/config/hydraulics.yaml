@@ -9,7 +9,8 @@
 # relief valve, a proportional valve and a 180 cm^3/rev rotation motor at the chuck.
 # Textbook values follow H. E. Merritt, "Hydraulic Control Systems", Wiley 1967 (orifice
 # flow, bulk modulus, valve-controlled motor).  Derived numbers below were computed with
-# roofbolter_plant.hydraulics (natural_frequency, gain_factor, gain_bounds, steady_state).
+# roofbolter_plant.hydraulics (w_h = sqrt(4 beta D_m^2 / (V_r J_t)), gain_factor, gain_bounds,
+# steady_state).
 #
 # Resulting machine (the numbers are checked in test/test_hydraulics.py):
 #   hydraulic natural frequency w_h = sqrt(4 beta D_m^2 / (V_r J_t)) = 270 rad/s (43 Hz)

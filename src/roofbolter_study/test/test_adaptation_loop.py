@@ -8,7 +8,7 @@ import pytest
 from rbc_closed_loop import run_hydraulic
 from roofbolter_control.controllers import make_controller
 from roofbolter_plant.reduced import ReducedPlant
-from roofbolter_study.batch import indices as performance_indices
+from roofbolter_study.batch import indices
 from roofbolter_study.simulate import run_closed_loop
 
 
@@ -41,4 +41,4 @@ def test_literal_eq_44_wrecks_the_hydraulic_loop_while_the_default_does_not(defa
     assert np.nanmin(lit['f_hat']) == pytest.approx(p.f_min)
     assert np.nanmax(lit['f_hat']) == pytest.approx(p.f_max)
     assert 0.9 * p.f_nominal < np.min(dft['f_hat']) <= np.max(dft['f_hat']) < 1.2 * p.f_nominal
-    assert performance_indices(lit)['MEAE'] > 10.0 * performance_indices(dft)['MEAE']
+    assert indices(lit)['MEAE'] > 10.0 * indices(dft)['MEAE']

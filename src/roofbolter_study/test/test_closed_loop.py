@@ -11,7 +11,7 @@ import pytest
 from rbc_closed_loop import run_hydraulic
 from roofbolter_control.controllers import CONTROLLERS
 from roofbolter_control.controllers import make_controller
-from roofbolter_study.batch import indices as performance_indices
+from roofbolter_study.batch import indices
 from roofbolter_study.simulate import run_closed_loop
 
 NAMES = list(CONTROLLERS)
@@ -31,7 +31,7 @@ def test_controller_tracks_on_the_reduced_model_in_paper_units(name):
     c = make_controller(name, preset='paper')
     plant = reduced.ReducedPlant(f=1.2, gamma=paper_gamma)
     r = run_closed_loop(c, plant, paper_setpoint, 6000, 0.002)
-    m = performance_indices(r)
+    m = indices(r)
     assert np.all(np.isfinite(r['speed']))
     # measured MEAE 0.031 (smc_ineso) .. 0.136 (asmc), MAAE 0.06 .. 0.49
     assert m['MEAE'] < 0.2
@@ -63,14 +63,14 @@ def test_controller_stays_bounded_on_the_hydraulic_model_with_the_default_scenar
     assert np.all(np.isfinite(r['speed'])) and np.all(np.isfinite(r['current']))
     # measured: max speed 67.9 .. 94.9 rad/s (smc_ineso_prl limit-cycles after the start)
     assert np.max(np.abs(r['speed'])) < 1.5 * default_scenario.params.speed_max
-    m = performance_indices(r)
+    m = indices(r)
     # measured MEAE 0.12 .. 0.28 rad/s except smc_ineso_prl (9.4)
     assert m['MEAE'] < (15.0 if name == 'smc_ineso_prl' else 0.4)
 
 
 def test_smc_ineso_tracks_the_default_scenario_on_the_hydraulic_model(default_scenario):
     r = run_hydraulic('smc_ineso', default_scenario)
-    m = performance_indices(r)
+    m = indices(r)
     # e = x_d1 - x2 with x2 the true speed; measured MEAE 0.147 rad/s, MAAE 8.10 rad/s (at
     # t = 0.07 s, the start-up ramp 0 -> 67 rad/s), 2.73 rad/s after 0.5 s (the jam)
     assert m['MEAE'] < 0.2

@@ -324,7 +324,7 @@ def rotation_dynamics(t: float, x: ArrayLike, u: ArrayLike, params) -> np.ndarra
         q = float(_lookup(params, 'q', 0.0))
         d_r = float(_lookup(params, 'Delta_r', 0.0))
         b_s = float(_lookup(params, 'beta_scale', 1.0))
-    current = float(np.asarray(u, dtype=float).reshape(-1)[0]) if np.ndim(u) else float(u)
+    current = float(np.asarray(u, dtype=float).reshape(-1)[0])
     theta, omega, p_l = (float(v) for v in np.asarray(x, dtype=float).reshape(-1)[:3])
     c_valve, inv_j, k_p, inv_eps = plant_constants(hp)
     rates = right_hand_side(hp, spool_position(current, hp), load, 0.0, d_r + hp.Delta_r, 0.0,

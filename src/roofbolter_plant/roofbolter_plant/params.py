@@ -122,7 +122,7 @@ class HydraulicParams:
     f_nominal: float
     f_min: float
     f_max: float
-    i_min: float = None
+    i_min: float = None  # type: ignore[assignment]  # None -> -i_max in __post_init__
     Delta_r: float = 0.0
     load_speed_epsilon: float = 0.0
     p_nominal: float = 0.0

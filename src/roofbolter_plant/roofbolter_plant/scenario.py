@@ -74,6 +74,9 @@ import bisect
 import copy
 import math
 import os
+from typing import Any
+from typing import Optional
+from typing import Tuple
 
 import numpy as np
 from roofbolter_plant import _yamlio
@@ -122,6 +125,27 @@ class Scenario:
         The validated fields (:func:`roofbolter_plant.scenario_file.parse`); use the
         class methods rather than the constructor.
     """
+
+    name: str
+    description: str
+    source: str
+    period: float
+    duration: float
+    total_steps: int
+    seed: int
+    noise_std: float
+    feed_rate: float
+    model: str
+    preset: str
+    hydraulics: str
+    params: Any
+    load_model: LoadModel
+    strata: Tuple[Stratum, ...]
+    events: Tuple[Event, ...]
+    initial: InitialState
+    setpoint_schedule: Optional[tuple]
+    _data: Optional[dict]
+    _base_dir: Optional[str]
 
     # -- construction ------------------------------------------------------------------------
 

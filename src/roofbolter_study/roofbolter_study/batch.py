@@ -118,7 +118,7 @@ def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
     keys = ('current', 'u', 'e', 'speed', 'saturated', 'observer_gain') + tuple(
         k for k in signals if k not in ('current', 'u', 'e', 'speed', 'saturated',
                                         'observer_gain'))
-    out = {k: np.zeros(n + 1, dtype=bool if k == 'saturated' else float) for k in keys}
+    out: dict = {k: np.zeros(n + 1, dtype=bool if k == 'saturated' else float) for k in keys}
     extra = keys[6:]
 
     def answer(s):

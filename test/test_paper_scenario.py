@@ -9,8 +9,8 @@ import pytest
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import compare
 from roofbolter_analysis import launcher
-from roofbolter_study.batch import run_in_process
 from roofbolter_plant.scenario import Scenario
+from roofbolter_study.batch import run_in_process
 import yaml
 
 DURATION = 1.0

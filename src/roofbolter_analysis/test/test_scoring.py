@@ -32,8 +32,8 @@ def test_the_scorer_uses_the_one_indices_module():
     assert scoring.compute_indices is indices.compute_indices
     assert scoring.INDICES == indices.INDICES == indices.ERROR_INDICES + indices.INPUT_INDICES
     e, u = [1.0, -2.0, 0.5], [0.1, 0.2, -0.3]
-    assert indices.step_indices(0.002, e, u) == indices.compute_indices([0.0, 0.002, 0.004],
-                                                                         e, u)
+    expected = indices.compute_indices([0.0, 0.002, 0.004], e, u)
+    assert indices.step_indices(0.002, e, u) == expected
 
 
 def test_the_indices_module_is_pure():

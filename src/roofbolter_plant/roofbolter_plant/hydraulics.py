@@ -379,4 +379,3 @@ class HydraulicPlant:
     def total_disturbance(self):
         """Total disturbance gamma of Eq. 11: jerk - gain_f * spool_position / k_v (rad/s^3)."""
         return self._gamma
-

@@ -215,5 +215,3 @@ def load_params(source=None, overrides=None):
         if err.source or not origin:
             raise
         raise ParameterError(err.reason, field=err.field, source=origin) from None
-
-

@@ -327,5 +327,3 @@ class _Parser:
             raise self.error('drift.beta: must be > 0, got %r at t = 0 s' % at_zero,
                              'drift.beta')
         return profile
-
-

@@ -5,13 +5,13 @@ import pytest
 
 @pytest.fixture(scope='session')
 def plant_params():
-    """The plant package's default hydraulic parameters (config/hydraulics.yaml)."""
+    """Return the plant package's default hydraulic parameters (config/hydraulics.yaml)."""
     from roofbolter_plant.hydraulics import load_params
     return load_params()
 
 
 @pytest.fixture(scope='session')
 def default_scenario():
-    """The packaged scenario ``default``."""
+    """Return the packaged scenario ``default``."""
     from roofbolter_plant.scenario import Scenario
     return Scenario.load('default')

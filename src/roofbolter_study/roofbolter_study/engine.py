@@ -46,7 +46,8 @@ three reaching laws (sliding), ``DeadZoneCompensator.current`` (deadzone) and
 built (controller, observer, adaptation laws, plant, session); only ``h ** 3`` of the ILESO
 step is computed here.  What is written a second time, because the scalar code keeps it in
 stateful methods or closures, is pinned to ``run_one`` by ``test/test_engine.py``: the RK4
-loop of ``HydraulicPlant._integrate``, the session's command validation and the delay line,
+loop of ``HydraulicPlant._integrate`` with ``equations.right_hand_side``, the session's command
+validation and the delay line,
 the step updates of the tracking differentiator, the observers (the SMC family's observer
 input ``obs_gain f_hat u``, k4_form), the INESO gain (Eq. 17), the adaptation laws and
 ``Controller.update``, the lagged load torque of ``Scenario.load_torque_at``, and the RK4 of

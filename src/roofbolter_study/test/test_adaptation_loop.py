@@ -12,6 +12,13 @@ from roofbolter_study.batch import indices
 from roofbolter_study.simulate import run_closed_loop
 
 
+@pytest.fixture(scope='module')
+def default_scenario():
+    """Return the packaged scenario ``default``."""
+    from roofbolter_plant.scenario import Scenario
+    return Scenario.load('default')
+
+
 def test_literal_eq_44_drifts_away_from_the_true_gain_on_the_reduced_model():
     ends = {}
     for form in ('normalized', 'literal'):

@@ -14,6 +14,21 @@ from roofbolter_control.controllers import make_controller
 from roofbolter_study.batch import indices
 from roofbolter_study.simulate import run_closed_loop
 
+
+@pytest.fixture(scope='module')
+def default_scenario():
+    """Return the packaged scenario ``default``."""
+    from roofbolter_plant.scenario import Scenario
+    return Scenario.load('default')
+
+
+@pytest.fixture(scope='module')
+def plant_params():
+    """Return the plant package's default hydraulic parameters (config/hydraulics.yaml)."""
+    from roofbolter_plant.hydraulics import load_params
+    return load_params()
+
+
 NAMES = list(CONTROLLERS)
 
 

@@ -13,6 +13,13 @@ scenario_mod = pytest.importorskip('roofbolter_plant.scenario')
 pytest.importorskip('roofbolter_analysis.indices')
 
 
+@pytest.fixture(scope='module')
+def default_scenario():
+    """Return the packaged scenario ``default``."""
+    from roofbolter_plant.scenario import Scenario
+    return Scenario.load('default')
+
+
 def test_ineso_gain_varies_over_the_default_scenario_within_its_bound(default_scenario):
     from roofbolter_control.controllers import make_controller
     r = batch.run_in_process('smc_ineso', default_scenario)

@@ -17,8 +17,8 @@
 In-process runs: `batch` (the `batch` command and `run_in_process`, through
 `PlantSession.run`), `noise` (the `noise_sweep` command), `deviations` (the measurements
 behind roofbolter_control's DEVIATIONS.md), `simulate` (the reduced-model loop without a
-"""roofbolter_study: in-process runs and Monte Carlo studies of the controllers (no ROS).
-scalar reference loop), `spec` (study specs and sampling), `study` (the `study` command, the
-Dask runner, CSV/JSON output), `cache` (finished runs by key), `engine` (the fast engine),
-`tune`, `margins` and `report`.
+scenario). Studies: `run` (one run: the sampled plant, the controller designed on the
+nominal plant, the scalar reference loop), `spec` (study specs and sampling), `study` (the
+`study` command, the Dask runner, CSV/JSON output), `cache` (finished runs by key), `engine`
+(the fast engine), `tune`, `margins` and `report`.
 """

@@ -6,11 +6,18 @@ import math
 import numpy as np
 import pytest
 
-from roofbolter_control import batch
-from roofbolter_control import noise
+from roofbolter_study import batch
+from roofbolter_study import noise
 
 scenario_mod = pytest.importorskip('roofbolter_plant.scenario')
-pytest.importorskip('roofbolter_analysis.scoring')
+pytest.importorskip('roofbolter_analysis.indices')
+
+
+@pytest.fixture(scope='module')
+def default_scenario():
+    """Return the packaged scenario ``default``."""
+    from roofbolter_plant.scenario import Scenario
+    return Scenario.load('default')
 
 
 def test_ineso_gain_varies_over_the_default_scenario_within_its_bound(default_scenario):

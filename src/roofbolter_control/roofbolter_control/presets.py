@@ -8,8 +8,9 @@ has f ~ 1e6 (rad/s^3)/A, speeds ~ 60 rad/s and a hydraulic natural frequency
 ``w_h = sqrt(4 beta D_m^2 / (V_r J_t))`` of a few hundred rad/s. Nondimensionalise
 
 * time by ``sigma = sigma_fraction * w_h`` (1/s): the loop is sigma times faster than the
-  paper's unit-time design (sigma_fraction = 0.1: the tracking loop, whose sliding dynamics
-  ``s = 0`` have natural frequency sigma, stays a decade below the hydraulic resonance);
+  paper's unit-time design (``hydraulic_rule.sigma_fraction`` of presets.yaml, 0.5: the LESO's
+  slow poles (3.1 sigma) sit above w_h and ADRC's fast pole (7.1 sigma) inside the discrete
+  limit 2/h; the measured sweep 0.1-1.0 is in DEVIATIONS.md);
 * speed by ``S`` (rad/s): the paper's speed unit read as 1 rad/s;
 * the input by the nominal gain ``f_nominal`` ((rad/s^3)/A) of the plant.
 
@@ -25,15 +26,22 @@ Then, with ``e = x_d1 - x2_hat`` and every paper gain unchanged::
 
 With sigma = S = f_nominal = 1 these are the paper's formulas (tested). The discrete-time
 quantities ``h`` (the controller period, 2 ms in both) and ``h0`` keep their values: they
-belong to the sampling, not to the design time scale (h0 / h = 5 as in the paper). The plant
-supplies f_nominal, f_min, f_max, the dead-zone estimates (exact: delta_hat = delta), i_max,
-speed_max (the setpoint clamp) and the output limits ``u_max = min(i_max - delta_r, x_vmax /
-k_v)``, ``u_min = max(i_min - delta_l, -x_vmax / k_v)`` so the compensated current and the
-spool stay inside their ranges.
+belong to the sampling, not to the design time scale (h0 / h = 5 as in the paper). The nominal
+plant (:class:`~roofbolter_control.nominal.NominalPlant`) supplies w_h, f_nominal, f_min,
+f_max, the dead-zone estimates (exact: delta_hat = delta), i_max, speed_max (the setpoint
+clamp) and the output limits ``u_max = min(i_max - delta_r, x_vmax / k_v)``, ``u_min =
+max(i_min - delta_l, -x_vmax / k_v)`` so the compensated current and the spool stay inside
+their ranges. The SI gain formulas are :mod:`roofbolter_control.si`.
 """
 
-import math
 import os
+from typing import Any, Dict, List, Optional, Tuple
+
+from roofbolter_control import si
+from roofbolter_control._yaml import load_yaml
+from roofbolter_control.base import make_observer
+from roofbolter_control.nominal import NominalPlant
+from roofbolter_control.registry import controller_class
 
 _CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
                        'presets.yaml')
@@ -49,8 +57,8 @@ class PresetError(ValueError):
         self.source = source
 
 
-def presets_path():
-    """Path of ``presets.yaml`` (source tree or installed share directory)."""
+def presets_path() -> str:
+    """Return the path of ``presets.yaml`` (source tree or installed share directory)."""
     if os.path.exists(_CONFIG):
         return _CONFIG
     try:
@@ -61,12 +69,27 @@ def presets_path():
         return _CONFIG
 
 
-def load_presets(path=None):
-    """Return the parsed presets file (cached)."""
+def load_presets(path: Optional[str] = None) -> Dict[str, Any]:
+    """
+    Return the parsed presets file (cached).
+
+    Parameters
+    ----------
+    path : str or None
+        The file; None: :func:`presets_path`.
+
+    Returns
+    -------
+    dict
+        The document: ``paper`` (sections of parameters), ``hydraulic_rule``, the departures.
+
+    Raises
+    ------
+    PresetError
+        The file cannot be read or lacks these mappings.
+    """
     path = path or presets_path()
     if path not in _cache:
-        from roofbolter_plant._yamlio import load_yaml   # the project's one YAML 1.2 reader
-
         data = load_yaml(path, PresetError)
         if not isinstance(data, dict) or not isinstance(data.get('paper'), dict) \
                 or not all(isinstance(v, dict) for v in data['paper'].values()) \
@@ -77,88 +100,137 @@ def load_presets(path=None):
     return _cache[path]
 
 
-def paper_params(name=None):
-    """All paper parameters merged into one dict (or only those controller ``name`` takes)."""
+def paper_params(name: Optional[str] = None) -> Dict[str, Any]:
+    """
+    Return the ``paper`` preset: the paper's parameters (Section 4) in its units.
+
+    Parameters
+    ----------
+    name : str or None
+        A controller name: only the parameters it takes; None: all, merged into one dict.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value.
+
+    Raises
+    ------
+    UnknownControllerError
+        ``name`` is not a controller.
+    """
     data = load_presets()['paper']
     merged = {}
     for section in data.values():
         merged.update(section)
     if name is None:
         return merged
-    from roofbolter_control.controllers import controller_class
     return {k: merged[k] for k in controller_class(name).param_names()}
 
 
-def _plant_dict(plant):
+def nominal_plant(plant: Any = None) -> NominalPlant:
+    """
+    Return the nominal plant the hydraulic preset is designed from.
+
+    Parameters
+    ----------
+    plant : NominalPlant, mapping, object or None
+        A :class:`~roofbolter_control.nominal.NominalPlant`, a dict or an object with its
+        fields (e.g. ``roofbolter_plant`` HydraulicParams); None: :meth:`NominalPlant.default`
+        (the design plant file, read without the plant package).
+
+    Returns
+    -------
+    NominalPlant
+        The nominal plant.
+
+    Raises
+    ------
+    NominalPlantError
+        A field is missing or bad.
+    """
     if plant is None:
-        try:
-            from roofbolter_plant.hydraulics import load_params
-        except ImportError as err:
-            raise PresetError("preset 'hydraulic' needs a plant configuration: pass plant= "
-                              '(roofbolter_plant is not importable: %s)' % err)
-        plant = load_params()
-    if isinstance(plant, dict):
-        return dict(plant)
-    if hasattr(plant, 'as_dict'):
-        return dict(plant.as_dict())
-    return {k: getattr(plant, k) for k in dir(plant) if not k.startswith('_')}
+        return NominalPlant.default()
+    return NominalPlant.from_mapping(plant)
 
 
-def natural_frequency(plant):
-    """Return the hydraulic natural frequency ``sqrt(4 beta D_m^2 / (V_r J_t))`` (rad/s).
-
-    The plant's ``w_h`` entry is used when given.
+def scales_from_plant(plant: Any = None, rule: Optional[Dict[str, Any]] = None
+                      ) -> Dict[str, float]:
     """
-    if plant.get('w_h') is not None:
-        return float(plant['w_h'])
-    try:
-        return math.sqrt(4.0 * plant['beta'] * plant['D_m'] ** 2 / (plant['V_r'] * plant['J_t']))
-    except KeyError as err:
-        raise PresetError('plant configuration lacks %s (needed for w_h)' % err)
+    Return the inputs of the scaling rule from a nominal plant.
 
+    Parameters
+    ----------
+    plant : NominalPlant, mapping, object or None
+        The nominal plant (see :func:`nominal_plant`; None: the default).
+    rule : dict or None
+        Entries replacing those of ``hydraulic_rule`` in presets.yaml.
 
-def scales_from_plant(plant=None, rule=None):
-    """Return the inputs of the scaling rule from a plant configuration.
+    Returns
+    -------
+    dict
+        sigma (1/s), speed_scale (rad/s), w_h (rad/s), f_nominal, f_min, f_max
+        ((rad/s^3)/A), i_max, delta_l_hat, delta_r_hat, u_min, u_max (A), setpoint_max (rad/s).
 
-    ``plant``: dict or HydraulicParams (None: the plant package's default).
-
-    Returns a dict: sigma (1/s), speed_scale (rad/s), w_h (rad/s), f_nominal, f_min, f_max
-    ((rad/s^3)/A), i_max, delta_l_hat, delta_r_hat, u_min, u_max (A), setpoint_max (rad/s).
+    Raises
+    ------
+    NominalPlantError
+        The plant lacks a field or has a bad one.
     """
-    p = _plant_dict(plant)
+    p = nominal_plant(plant)
     rule = dict(load_presets()['hydraulic_rule'], **(rule or {}))
-    for key in ('f_nominal', 'f_min', 'f_max', 'i_max', 'delta_l', 'delta_r', 'speed_max'):
-        if p.get(key) is None:
-            raise PresetError('plant configuration lacks %r (needed by the scaling rule)'
-                              % key)
-    w_h = natural_frequency(p)
-    i_max = float(p['i_max'])
-    i_min = float(p['i_min']) if p.get('i_min') is not None else -i_max
-    d_l = float(p['delta_l'])
-    d_r = float(p['delta_r'])
+    w_h = p.natural_frequency
+    i_max = p.i_max
+    i_min = p.current_min
+    d_l = p.delta_l
+    d_r = p.delta_r
     u_max = i_max - d_r
     u_min = i_min - d_l
-    if p.get('x_vmax') and p.get('k_v'):
-        u_max = min(u_max, p['x_vmax'] / p['k_v'])
-        u_min = max(u_min, -p['x_vmax'] / p['k_v'])
+    if p.x_vmax is not None and p.k_v is not None:
+        u_max = min(u_max, p.x_vmax / p.k_v)
+        u_min = max(u_min, -p.x_vmax / p.k_v)
     return {
         'sigma': float(rule['sigma_fraction']) * w_h,
-        'speed_scale': float(rule['speed_scale_fraction']) * float(p['speed_max']),
+        'speed_scale': float(rule['speed_scale_fraction']) * p.speed_max,
         'w_h': w_h,
-        'f_nominal': float(p['f_nominal']),
-        'f_min': float(p['f_min']),
-        'f_max': float(p['f_max']),
+        'f_nominal': p.f_nominal,
+        'f_min': p.f_min,
+        'f_max': p.f_max,
         'i_max': max(i_max, -i_min),
         'delta_l_hat': d_l,
         'delta_r_hat': d_r,
         'u_min': u_min,
         'u_max': u_max,
-        'setpoint_max': float(p['speed_max']),
+        'setpoint_max': p.speed_max,
     }
 
 
-def hydraulic_params(name=None, plant=None, rule=None):
-    """Return the ``hydraulic`` preset: the paper parameters with the plant's scales."""
+def hydraulic_params(name: Optional[str] = None, plant: Any = None,
+                     rule: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+    """
+    Return the ``hydraulic`` preset: the paper parameters with the nominal plant's scales.
+
+    Parameters
+    ----------
+    name : str or None
+        A controller name: only the parameters it takes; None: all.
+    plant : NominalPlant, mapping, object or None
+        The nominal plant (see :func:`nominal_plant`; None: the default).
+    rule : dict or None
+        Entries replacing those of ``hydraulic_rule`` in presets.yaml.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value.
+
+    Raises
+    ------
+    NominalPlantError
+        The plant lacks a field or has a bad one.
+    UnknownControllerError
+        ``name`` is not a controller.
+    """
     p = paper_params()
     sc = scales_from_plant(plant, rule)
     sc.pop('w_h')
@@ -168,12 +240,36 @@ def hydraulic_params(name=None, plant=None, rule=None):
     p['ineso_error_scale'] = float(rule['ineso_error_scale']) / p['speed_scale']
     if name is None:
         return p
-    from roofbolter_control.controllers import controller_class
     return {k: p[k] for k in controller_class(name).param_names()}
 
 
-def preset_params(name, preset='hydraulic', plant=None):
-    """Parameters of controller ``name`` in ``preset`` ('paper' or 'hydraulic')."""
+def preset_params(name: str, preset: str = 'hydraulic', plant: Any = None) -> Dict[str, Any]:
+    """
+    Return the parameters of controller ``name`` in ``preset``.
+
+    Parameters
+    ----------
+    name : str
+        A controller name.
+    preset : str
+        'hydraulic' (scaled to ``plant``) or 'paper' (the paper's values, its units).
+    plant : NominalPlant, mapping, object or None
+        The nominal plant of the hydraulic preset (None: the default); unused by 'paper'.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value, every parameter the controller takes.
+
+    Raises
+    ------
+    PresetError
+        ``preset`` is unknown.
+    NominalPlantError
+        The plant lacks a field or has a bad one.
+    UnknownControllerError
+        ``name`` is not a controller.
+    """
     if preset == 'paper':
         return paper_params(name)
     if preset == 'hydraulic':
@@ -191,11 +287,27 @@ PAPER_ON_HYDRAULIC = (
     "use preset 'hydraulic'")
 
 
-def preset_departures(preset):
-    """Return ``[(name, reason)]``: every value of ``preset`` that is not the paper's printed one.
+def preset_departures(preset: str) -> List[Tuple[str, str]]:
+    """
+    Return every value of ``preset`` that is not the paper's printed one, with the reason.
 
     Read from ``presets.yaml`` (``paper_departures``; for 'hydraulic' those not overridden by
     the rule, then ``hydraulic_departures``).
+
+    Parameters
+    ----------
+    preset : str
+        'paper' or 'hydraulic'.
+
+    Returns
+    -------
+    list of (str, str)
+        ``(name, reason)`` pairs.
+
+    Raises
+    ------
+    PresetError
+        ``preset`` is unknown.
     """
     data = load_presets()
     paper = list((data.get('paper_departures') or {}).items())
@@ -207,8 +319,27 @@ def preset_departures(preset):
     raise PresetError("unknown preset %r; valid: 'paper', 'hydraulic'" % (preset,))
 
 
-def preset_banner(preset, force=False):
-    """Return the lines to print at start: the preset and each of its departures, by name."""
+def preset_banner(preset: str, force: bool = False) -> List[str]:
+    """
+    Return the lines to print at start: the preset and each of its departures, by name.
+
+    Parameters
+    ----------
+    preset : str
+        'paper' or 'hydraulic'.
+    force : bool
+        The paper preset is forced onto the hydraulic plant (one more line says so).
+
+    Returns
+    -------
+    list of str
+        The lines.
+
+    Raises
+    ------
+    PresetError
+        ``preset`` is unknown.
+    """
     deps = preset_departures(preset)
     lines = ["preset %r: the paper's printed values except %d departures:" % (preset, len(deps))]
     lines += ['  %s: %s' % (name, reason) for name, reason in deps]
@@ -218,12 +349,25 @@ def preset_banner(preset, force=False):
     return lines
 
 
-def check_preset_for_model(preset, model, force=False):
-    """Refuse a preset on a plant model it cannot drive.
+def check_preset_for_model(preset: str, model: str, force: bool = False) -> None:
+    """
+    Refuse a preset on a plant model it cannot drive.
 
-    ``preset`` 'paper' on ``model`` 'hydraulic' raises :class:`PresetError` (one line) unless
-    ``force``; 'hydraulic' on 'reduced' always raises (its scaling needs the hydraulic plant's
-    w_h and gain).
+    Parameters
+    ----------
+    preset : str
+        'paper' or 'hydraulic'.
+    model : str
+        'hydraulic' (Eq. 1-6) or 'reduced' (Eq. 11 in paper units).
+    force : bool
+        Allow 'paper' on 'hydraulic'.
+
+    Raises
+    ------
+    PresetError
+        (one line) ``preset`` or ``model`` is unknown, 'paper' on 'hydraulic' without
+        ``force``, or 'hydraulic' on 'reduced' (its scaling needs the hydraulic plant's w_h
+        and gain).
     """
     if preset not in PRESETS:
         raise PresetError("unknown preset %r; valid: 'paper', 'hydraulic'" % (preset,))
@@ -236,45 +380,53 @@ def check_preset_for_model(preset, model, force=False):
                           "units: use preset 'paper'")
 
 
-def scaled_gains(params):
-    """Return the SI gains a parameter dict implies (reports; the controllers do the same).
+def scaled_gains(params: Dict[str, Any]) -> Dict[str, Any]:
+    """
+    Return the SI gains a parameter dict implies, as the controllers build them.
 
-    Keys: TD acceleration bound (rad/s^3), INESO base bandwidth and lambda bound, LESO/NESO
-    and ILESO injection gains, e4_hat and f_hat rates, ADRC/PD gains.
+    The formulas are the controllers' own (:mod:`roofbolter_control.si`, the observers of
+    :mod:`roofbolter_control.observers` built by :func:`~roofbolter_control.base.
+    make_observer`), so a report shows what runs.
+
+    Parameters
+    ----------
+    params : dict
+        A controller's parameters (or all of a preset's).
+
+    Returns
+    -------
+    dict
+        sigma (1/s), S (rad/s), f_nominal ((rad/s^3)/A), td_r (rad/s^3), u0_scale (rad/s^3);
+        where the parameters exist: the INESO base bandwidth ineso_w (1/s), lambda bound,
+        ineso_beta (1/s, 1/s^2, 1/s^3), ineso_bandwidth_max (rad/s), ineso_error_scale
+        (rad/s); leso_beta (1/s, 1/s^2, 1/s^3); ileso_l (1/s .. 1/s^4); e4_rate and
+        gamma_rate (1/s^3, magnitudes), f_rate; adrc_kp, pd_kp (1/s^2), adrc_kd, pd_kd (1/s).
     """
     sig = params['sigma']
     S = params['speed_scale']
     fn = params['f_nominal']
     g = {'sigma': sig, 'S': S, 'f_nominal': fn,
-         'td_r': params['r'] * S * sig ** 2,
-         'u0_scale': S * sig ** 2}
+         'td_r': si.td_acceleration(params['r'], S, sig),
+         'u0_scale': si.u0_scale(S, sig)}
     if 'w01' in params:
-        from roofbolter_control.observers import ineso_bounds
-        w, lam, wmax = ineso_bounds(params['w01'], params['k1'], params['k2'], params['k3'],
-                                    sig, params['h'], int(params['observer_substeps']),
-                                    params['observer_method'],
-                                    lambda_max=params.get('lambda_max'),
-                                    bandwidth_max=params.get('ineso_bandwidth_max'))
-        g.update({'ineso_w': w, 'ineso_lambda_max': lam,
-                  'ineso_beta': (3 * w, 3 * w * w, w ** 3),
-                  'ineso_bandwidth_max': wmax,
-                  'ineso_error_scale': params.get('ineso_error_scale', 1.0) * S})
+        o = make_observer('ineso', params)
+        g.update({'ineso_w': o.w_base, 'ineso_lambda_max': o.lambda_max,
+                  'ineso_beta': (o.b1, o.b2, o.b3), 'ineso_bandwidth_max': o.bandwidth_max,
+                  'ineso_error_scale': S * params['ineso_error_scale']})
     if 'beta01' in params:
-        g['leso_beta'] = (params['beta01'] * sig, params['beta02'] * sig ** 2,
-                          params['beta03'] * sig ** 3)
+        o = make_observer('leso', params)
+        g['leso_beta'] = (o.l1, o.l2, o.l3)
     if 'w0_ileso' in params:
-        w = params['w0_ileso'] * sig
-        g['ileso_l'] = (4 * w, 6 * w ** 2, 4 * w ** 3, w ** 4)
+        o = make_observer('ileso', params)
+        g['ileso_l'] = (o.l1, o.l2, o.l3, o.l4)
     if 'k' in params:
-        g['e4_rate'] = params['k'] * sig ** 3
-        g['f_rate'] = params['k'] * (1 - params['k4']) * fn * fn / (S * S * sig)
+        g['e4_rate'] = si.e4_rate(params['k'], sig)
+        g['f_rate'] = si.smc_f_rate(params['k'], params['k4'], fn, S, sig)
     if 'k21' in params:
-        g['gamma_rate'] = params['k21'] * sig ** 3
-        g['f_rate'] = params['k21'] * fn * fn / (S * S * sig)
+        g['gamma_rate'] = -si.gamma_rate(params['k21'], sig)
+        g['f_rate'] = si.asmc_f_rate(params['k21'], fn, S, sig)
     if 'k31' in params:
-        g['adrc_kp'] = params['k31'] * sig ** 2
-        g['adrc_kd'] = params['k32'] * sig
+        g['adrc_kp'], g['adrc_kd'] = si.pd_gains(params['k31'], params['k32'], sig)
     if 'kp' in params:
-        g['pd_kp'] = params['kp'] * sig ** 2
-        g['pd_kd'] = params['kd'] * sig
+        g['pd_kp'], g['pd_kd'] = si.pd_gains(params['kp'], params['kd'], sig)
     return g

@@ -1,0 +1,56 @@
+"""Build a controller by name: :func:`make_controller`."""
+
+from typing import Any, Dict, Optional
+
+from roofbolter_control.base import Controller
+from roofbolter_control.errors import ControllerParameterError
+from roofbolter_control.presets import preset_params
+from roofbolter_control.registry import controller_class
+
+
+def make_controller(name: str, params: Optional[Dict[str, Any]] = None,
+                    preset: str = 'hydraulic', plant: Any = None) -> Controller:
+    """
+    Build controller ``name`` from ``preset``, with ``params`` overriding it.
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`roofbolter_control.registry.CONTROLLER_NAMES`.
+    params : dict or None
+        Parameter name -> value replacing the preset's (units of
+        :data:`roofbolter_control.params.PARAMETERS`).
+    preset : str
+        'hydraulic' (the paper's design scaled to ``plant``) or 'paper' (the paper's values,
+        in its units).
+    plant : NominalPlant, mapping, object or None
+        The nominal plant the hydraulic preset is designed from
+        (:class:`~roofbolter_control.nominal.NominalPlant`, a dict or an object with its fields,
+        e.g. ``roofbolter_plant`` HydraulicParams); None: :meth:`NominalPlant.default`.
+
+    Returns
+    -------
+    Controller
+        The controller, reset (it starts at the first measurement).
+
+    Raises
+    ------
+    UnknownControllerError
+        ``name`` is not registered.
+    ControllerParameterError
+        A parameter is unknown for this controller or breaks its rule.
+    PresetError
+        ``preset`` is unknown.
+    NominalPlantError
+        The nominal plant lacks a field or has a bad one.
+    """
+    cls = controller_class(name)
+    base = preset_params(name, preset, plant)
+    if params:
+        unknown = sorted(set(params) - set(cls.param_names()))
+        if unknown:
+            raise ControllerParameterError(
+                'unknown parameter %s for %s; valid: %s'
+                % (', '.join(repr(u) for u in unknown), name, ', '.join(cls.param_names())))
+        base.update(params)
+    return cls(base)

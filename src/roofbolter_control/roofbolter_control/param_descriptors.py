@@ -1,0 +1,173 @@
+"""ROS parameter descriptors of the controller parameters, built from the core's table.
+
+Used by the controller node to declare every parameter of its algorithm; importable without a
+node (it needs only the ``rcl_interfaces`` message classes), so a test can check that each
+declared range is the core's rule (:data:`roofbolter_control.params.PARAMETERS`).
+
+Ranges. A ROS ``FloatingPointRange`` is closed (step 0: any value in between). An unbounded
+end is declared as the largest double (+-1.797e308: inf and NaN stay outside, as the core
+requires finite values). An open end (e.g. ``k4`` in (0, 1)) is declared as the nearest double
+inside it (``math.nextafter``: ``(0, 1)`` is declared ``[5e-324, 0.9999999999999999]``), so
+``ros2 param describe`` shows the true interval. rclpy accepts a value within a relative
+1e-6 of either end (``Node._apply_floating_point_range``, ``PARAM_REL_TOL``), so e.g. ``k4 =
+1.0`` passes the ROS check; the core then rejects it with its rule (the node's
+set-parameters callback), so the core stays the final check. ``lambda_max`` and
+``ineso_bandwidth_max`` also take 0, the core's None (the automatic bound): their declared
+range starts at 0 and the core rejects values between 0 and the rule's lower end.
+"""
+
+import math
+import sys
+from typing import Any, Tuple
+
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import IntegerRange
+from rcl_interfaces.msg import ParameterDescriptor
+from roofbolter_control.params import AUTOMATIC_PARAMS
+from roofbolter_control.params import describe
+from roofbolter_control.params import INTEGER_PARAMS
+from roofbolter_control.params import param
+from roofbolter_control.params import param_rule
+
+AUTO = 0.0
+"""ROS value of ``lambda_max`` / ``ineso_bandwidth_max`` that means the automatic bound (the
+core's None)."""
+DBL_MAX = sys.float_info.max
+INT64_MAX = 2 ** 63 - 1
+
+_H_TEXT = ('Control period h (s) the controller is designed for: the dt of the first step, '
+           'the base of the automatic INESO bound and of the plausibility rules of the step '
+           "logic; must equal the plant's period (the node refuses to answer a plant with "
+           'another); the update itself uses the measurement stamps. Read-only.')
+
+
+def ros_range(name: str) -> Tuple[float, float]:
+    """
+    Return the closed interval declared for numeric parameter ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A numeric parameter of :data:`roofbolter_control.params.PARAMETERS`.
+
+    Returns
+    -------
+    tuple of float
+        ``(from_value, to_value)``: the core's interval with each open end moved to the
+        nearest double inside, each unbounded end at +-DBL_MAX; ``from_value`` 0 (:data:`AUTO`)
+        for a parameter that takes the automatic bound.
+
+    Raises
+    ------
+    ValueError
+        ``name`` is not numeric.
+    """
+    rule = param_rule(name)
+    if rule is None:
+        raise ValueError('%s has no interval rule' % name)
+    lo, hi, lo_open, hi_open = rule[:4]
+    if lo_open:
+        lo = math.nextafter(lo, math.inf)
+    if hi_open:
+        hi = math.nextafter(hi, -math.inf)
+    lo = max(float(lo), -DBL_MAX)
+    hi = min(float(hi), DBL_MAX)
+    if name in AUTOMATIC_PARAMS:
+        lo = AUTO
+    return lo, hi
+
+
+def param_description(name: str) -> str:
+    """
+    Return the ROS description of controller parameter ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A parameter of :data:`roofbolter_control.params.PARAMETERS`.
+
+    Returns
+    -------
+    str
+        :func:`roofbolter_control.params.describe` (meaning, unit, paper equation, rule), with
+        the node's notes: h is read-only, 0 is the automatic bound.
+    """
+    text = describe(name)
+    if name == 'h':
+        text = '%s %s' % (_H_TEXT, text.split('. ', 1)[1])
+    if name in AUTOMATIC_PARAMS:
+        text += ' ROS: 0 = automatic bound (observers.ineso_bounds).'
+    return text
+
+
+def param_descriptor(name: str, value: Any) -> ParameterDescriptor:
+    """
+    Return the descriptor of controller parameter ``name`` (declared with ``value``).
+
+    Parameters
+    ----------
+    name : str
+        A parameter of :data:`roofbolter_control.params.PARAMETERS`.
+    value : bool, int, float or str
+        The value it is declared with (its ROS type).
+
+    Returns
+    -------
+    ParameterDescriptor
+        Description (:func:`param_description`), ``read_only`` for h, and for a number the
+        range of :func:`ros_range` (an ``IntegerRange`` with step 1 for an integer).
+    """
+    d = ParameterDescriptor(description=param_description(name), read_only=name == 'h')
+    if not param(name).numeric or isinstance(value, bool):
+        return d
+    lo, hi = ros_range(name)
+    if isinstance(value, int):
+        d.integer_range = [IntegerRange(from_value=int(max(math.ceil(lo), -INT64_MAX)),
+                                        to_value=int(min(math.floor(hi), INT64_MAX)), step=1)]
+    else:
+        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    return d
+
+
+def ros_value(name: str, value: Any) -> Any:
+    """
+    Return the ROS value of a core value (None -> :data:`AUTO`, integers as int).
+
+    Parameters
+    ----------
+    name : str
+        The parameter.
+    value : object
+        The core's value.
+
+    Returns
+    -------
+    object
+        The value to declare.
+    """
+    if name in AUTOMATIC_PARAMS and value is None:
+        return AUTO
+    if name in INTEGER_PARAMS:
+        return int(value)
+    return value
+
+
+def core_value(name: str, value: Any) -> Any:
+    """
+    Return the core value of a ROS value (:data:`AUTO` -> None for the automatic bounds).
+
+    Parameters
+    ----------
+    name : str
+        The parameter.
+    value : object
+        The ROS value.
+
+    Returns
+    -------
+    object
+        The value for the core.
+    """
+    if name in AUTOMATIC_PARAMS and value == AUTO:
+        return None
+    return value

@@ -1,0 +1,303 @@
+"""The sliding-mode family: SMC-INESO (Eq. 12-45), its five ablations and ASMC (Eq. 52-55).
+
+The part they share is written once in :class:`AdaptiveSlidingMode`: errors from the observer
+estimates, the sliding surface (Eq. 29 or 49, :mod:`roofbolter_control.sliding`), the two
+adaptive estimates (a disturbance estimate, e4_hat of Eq. 43 or gamma_hat of Eq. 54, and the
+input gain f_hat of Eq. 44/55 projected onto [f_min, f_max]) with conditional integration
+while u is clipped, and the bumpless transfer into the disturbance estimate.
+"""
+
+from roofbolter_control import si
+from roofbolter_control.adaptation import ErrorAdaptation
+from roofbolter_control.adaptation import GainAdaptation
+from roofbolter_control.base import Controller
+from roofbolter_control.base import NAN
+from roofbolter_control.sliding import asmc_reaching
+from roofbolter_control.sliding import exponential_power_reaching
+from roofbolter_control.sliding import integral_surface
+from roofbolter_control.sliding import linear_surface
+from roofbolter_control.sliding import power_reaching
+
+
+class AdaptiveSlidingMode(Controller):
+    """Shared part of SMC-INESO and ASMC (not registered itself).
+
+    A subclass sets :attr:`surface` ('integral', Eq. 29, or 'linear', Eq. 49),
+    :attr:`d_sign` (+1: the disturbance estimate d_hat enters ``u0`` with a plus sign, as
+    e4_hat of Eq. 42; -1: it is subtracted from ``u0``, as gamma_hat of Eq. 52) and builds,
+    in ``_build_law``, :attr:`d_adapt` (an :class:`~roofbolter_control.adaptation.
+    ErrorAdaptation`) and :attr:`f_adapt` (a :class:`~roofbolter_control.adaptation.
+    GainAdaptation`) with :meth:`_build_adaptation`. ``_d`` (rad/s^3) and ``_f``
+    ((rad/s^3)/A) are their present values.
+    """
+
+    surface = 'integral'
+    d_sign = 1
+    adaptation = True
+    #: Input gain the observer assumes, times f_hat (1: the observer is fed f_hat u).
+    obs_gain = 1.0
+
+    def _build_adaptation(self, d_gain, f_gain, literal=False):
+        p = self._params
+        fn = p['f_nominal']
+        self.d_adapt = ErrorAdaptation(d_gain)
+        form = p['adaptation_form']
+        self.f_adapt = GainAdaptation(f_gain, p['f_min'], p['f_max'], fn, literal=literal,
+                                      normalization=(si.f_normalization(fn, self.S, self.sigma)
+                                                     if form == 'normalized' else 0.0))
+
+    def _state_names(self):
+        return Controller._state_names(self) + ('_d', '_f')
+
+    def _after_restore(self):
+        self.d_adapt.e4_hat = self._d
+        self.f_adapt.f_hat = self._f
+
+    def _law_sum(self):
+        return self._d + self._f
+
+    def _law_gains(self):
+        fa = self.f_adapt
+        return [self.d_adapt.gain, fa.gain, fa.normalization, fa.f0]
+
+    def _reset_law(self):
+        self.d_adapt.reset()
+        self.f_adapt.reset()
+        self._d = 0.0
+        self._f = self.f_adapt.f_hat
+
+    def _step_states(self, y, dt):
+        self.observer.update(y, self.obs_gain * self._f * self.u, dt)
+        o = self.observer
+        e = self.x_d1 - o.x2_hat
+        self.e = e
+        self.e_dot = self.x_d2 - o.x3_hat
+        if self.surface == 'integral' and not self.sat_side * e > 0.0:
+            self.e_int += dt * e
+
+    def _surface(self):
+        """Return (and keep in ``s``) the sliding variable s (rad/s), Eq. 29 or Eq. 49."""
+        if self.surface == 'integral':
+            s = integral_surface(self.e, self.e_int, self.e_dot, self.sigma)
+        else:
+            s = linear_surface(self.e, self.e_dot, self.k5, self.sigma)
+        self.s = s
+        return s
+
+    def _absorb(self, delta_u0):
+        if not self.adaptation:
+            self.bias += delta_u0
+        elif self.d_sign > 0:
+            self._d += delta_u0
+            self.d_adapt.e4_hat = self._d
+        else:
+            self._d -= delta_u0
+            self.d_adapt.e4_hat = self._d
+
+    def _adapt(self, u, dt):
+        if not self.adaptation:
+            return
+        side = self.sat_side
+        # d_hat deepens saturation when it moves with u (d_sign +1) or against it (-1)
+        self._d = self.d_adapt.update(self.s, dt, side if self.d_sign > 0 else -side)
+        self._f = self.f_adapt.update(u, self.s, dt, side * (1 if u * side > 0 else 0))
+
+    def _component_values(self):
+        c = Controller._component_values(self)
+        c['s'] = self.s
+        c['e_int'] = self.e_int if self.surface == 'integral' else NAN
+        c['f_hat'] = self._f
+        return c
+
+
+class SlidingModeINESO(AdaptiveSlidingMode):
+    """SMC-INESO (Eq. 12-45) and its five ablations of Section 4.1.
+
+    Paper equations (sigma = S = f_nominal = 1)::
+
+        e = x_d1 - x2_hat,  e' = x_d2 - x3_hat
+        s = e + int(e) + e'                                               (29)
+        u0 = tau1 exp(|s|^a) sat(s) + tau2 s^b + e' + e + x''_d1 + e4_hat (42)
+        e4_hat' = k s                                                     (43)
+        f_hat' = -k (1 - k4) u s   (printed: +k (1 - k4) u s)             (44)
+        u = (u0 - x4_hat) / (k4 f_hat)                                    (45)
+
+    Preset (paper): tau1 = tau2 = 0.5, a = 0.5, b = 1/3, k = 1, k4 = 0.8, INESO w01 = 6,
+    k1..3 = 1, 2, 3 (Section 4 prints k3 = 4, see ImprovedNESO), alpha1 = -0.75,
+    alpha2 = 0.5; phi is not given (0 < phi < 1): 0.5.
+
+    Variants (fixed by the registry name): ``surface`` 'integral' (29) or 'linear' (49:
+    ``s = k5 e + e'``, ``u0 = R(s) + k5 e' + x''_d1 + e4_hat`` (50)); ``reaching``
+    'exponential_power' (32-33) or 'power' (51: ``R = tau1 |s|^a sgn(s)``); ``observer``
+    'ineso', 'leso', 'neso'; ``adaptation`` False for SMC-INESO/AL (e4_hat = 0, f_hat =
+    f_nominal).
+
+    SI form (rule of :mod:`presets`): ``s = e + sigma int(e) + e'/sigma``, ``u0 = x''_d1 +
+    sigma e' + sigma^2 e + S sigma^2 R(s/S) + e4_hat``, ``e4_hat' = k sigma^3 s``,
+    ``f_hat' = -k (1 - k4) f_nom^2 / (S^2 sigma) u s / (1 + u_n^2)``, ``u_n = f_nom u /
+    (S sigma^2)``.
+
+    Deviations (default -> literal option): Eq. 44 sign and normalisation
+    (``adaptation_form`` 'normalized' -> 'lyapunov' (sign only) or 'literal'), INESO lambda
+    bound (``literal_ineso``), k3 = 3 (``k3=4``), exp(|s|^a) bounded (``literal_reaching``),
+    Han's TD sign (``literal_td``), semi-implicit observer step (``observer_method='euler'``),
+    anti-windup; see DEVIATIONS.md for the measurements.
+    """
+
+    name = 'smc_ineso'
+    observer_kind = 'ineso'
+    surface = 'integral'
+    reaching = 'exponential_power'
+    adaptation = True
+    own_params = ('tau1', 'tau2', 'a', 'b', 'phi', 'k', 'k4', 'k4_form', 'reach_exponent_max',
+                  'literal_reaching', 'adaptation_form')
+
+    def _build_law(self):
+        p = self._params
+        self.tau1 = p['tau1']
+        self.tau2 = p['tau2']
+        self.a = p['a']
+        self.b_pow = p['b']
+        self.phi = p['phi']
+        self.k4 = p['k4']
+        # input gain the observer assumes: k4 f_hat (consistent with Eq. 45) or f_hat (Eq. 16)
+        self.obs_gain = p['k4'] if p['k4_form'] == 'consistent' else 1.0
+        self.k5 = p.get('k5', 1.0)
+        self.exp_max = None if p['literal_reaching'] else p['reach_exponent_max']
+        sig = self.sigma
+        self._build_adaptation(si.e4_rate(p['k'], sig),
+                               si.smc_f_rate(p['k'], p['k4'], p['f_nominal'], self.S, sig),
+                               literal=p['adaptation_form'] == 'literal')
+        self.e4_adapt = self.d_adapt
+
+    def _transfer_model(self, old_params):
+        # the observer's input gain k4 f_hat (consistent form) changed: keep its predicted
+        # acceleration rate obs_gain f_hat u + x4_hat, so the next step sees no jump
+        old_gain = old_params['k4'] if old_params['k4_form'] == 'consistent' else 1.0
+        if old_gain != self.obs_gain:
+            self.observer.x4_hat += (old_gain - self.obs_gain) * self._f * self.u
+
+    def _output(self):
+        sig = self.sigma
+        e = self.e
+        ed = self.e_dot
+        s = self._surface()
+        if self.surface == 'integral':
+            lin = sig * ed + sig * sig * e
+        else:
+            lin = self.k5 * sig * ed
+        S = self.S
+        if self.reaching == 'exponential_power':
+            r = exponential_power_reaching(s / S, self.tau1, self.tau2, self.a, self.b_pow,
+                                           self.phi, self.exp_max)
+        else:
+            r = power_reaching(s / S, self.tau1, self.a)
+        u0 = self.x_d1_ddot + lin + self.scale_u0 * r + self._d + self.bias
+        u = (u0 - self.observer.x4_hat) / (self.k4 * self._f)
+        return u, u0
+
+    def _denominator(self):
+        return self.k4 * self._f
+
+    def _component_values(self):
+        c = AdaptiveSlidingMode._component_values(self)
+        c['e4_hat'] = self._d
+        return c
+
+
+class SlidingModeINESOLinearSurface(SlidingModeINESO):
+    """SMC-INESO-LSS: linear surface Eq. 49 and law Eq. 50, k5 = 1 (paper)."""
+
+    name = 'smc_ineso_lss'
+    surface = 'linear'
+    own_params = SlidingModeINESO.own_params + ('k5',)
+
+
+class SlidingModeINESOPowerReaching(SlidingModeINESO):
+    """SMC-INESO-PRL: power reaching law, Eq. 51 (``tau1 |s|^a sgn(s)``)."""
+
+    name = 'smc_ineso_prl'
+    reaching = 'power'
+
+
+class SlidingModeLESO(SlidingModeINESO):
+    """SMC-INESO-LESO: linear ESO with beta = [100, 600, 1000] (paper)."""
+
+    name = 'smc_ineso_leso'
+    observer_kind = 'leso'
+
+
+class SlidingModeNESO(SlidingModeINESO):
+    """SMC-INESO-NESO: fal ESO, beta = [100, 600, 1000], alpha = [1, 0.75, 0.5] (paper)."""
+
+    name = 'smc_ineso_neso'
+    observer_kind = 'neso'
+
+
+class SlidingModeINESONoAdaptation(SlidingModeINESO):
+    """SMC-INESO/AL: no adaptation laws (e4_hat = 0, f_hat = f_nominal)."""
+
+    name = 'smc_ineso_no_al'
+    adaptation = False
+
+    def _component_values(self):
+        c = SlidingModeINESO._component_values(self)
+        c['e4_hat'] = NAN
+        return c
+
+
+class AdaptiveSMC(AdaptiveSlidingMode):
+    """ASMC (ref. 5), Eq. 52-55, with the gaps settled as follows.
+
+    ::
+
+        u = (u0 - gamma_hat) / f_hat                                             (52)
+        u0 = x''_d1 + tau21 |s|^(a21 sgn(|s|-1)) sat(s) + tau22 |s|^(b21 sgn(|s|-1)) s   (53)
+        gamma_hat' = -k21 s                                                      (54)
+        f_hat' = -k21 u s,  projected onto [f_min, f_max]                         (55)
+
+    Paper: tau21 = tau22 = 0.5, a21 = 0.6, b21 = 0.8, k21 = 1.
+
+    Gaps settled (documented in DEVIATIONS.md):
+
+    * ``s`` is not defined for ASMC: the integral surface Eq. 29 is used (as SMC-INESO), with
+      ``e = x_d1 - x2_hat``, ``e' = x_d2 - x3_hat`` from a linear ESO (paper LESO gains) used
+      only as a differentiator; its x4_hat is not used in the law (reported NaN).
+    * Eq. 54 prints ``gamma_hat = -k21 s`` (algebraic). Read as an adaptation law
+      ``gamma_hat' = -k21 s``: with ``x3' = f u + gamma`` and V = s^2/2 + (gamma_hat -
+      gamma)^2/(2 k21) the cross term cancels for this sign (s > 0 needs more u, so
+      gamma_hat falls). SI: ``-k21 sigma^3 s``.
+    * Eq. 55's sign is the Lyapunov one (the same derivation as Eq. 44's default); its
+      lower bound is f_min from the plant (f_hat > 0 keeps Eq. 52 finite). SI gain
+      ``k21 f_nom^2 / (S^2 sigma)``.
+    * ``phi`` of sat() is the SMC-INESO one (0.5).
+    """
+
+    name = 'asmc'
+    observer_kind = 'leso'
+    d_sign = -1
+    own_params = ('tau21', 'tau22', 'a21', 'b21', 'k21', 'phi', 'adaptation_form')
+
+    def _build_law(self):
+        p = self._params
+        sig = self.sigma
+        self._build_adaptation(si.gamma_rate(p['k21'], sig),
+                               si.asmc_f_rate(p['k21'], p['f_nominal'], self.S, sig))
+        self.g_adapt = self.d_adapt
+        self.law = (p['tau21'], p['tau22'], p['a21'], p['b21'], p['phi'])
+
+    def _output(self):
+        s = self._surface()
+        t21, t22, a21, b21, phi = self.law
+        u0 = (self.x_d1_ddot + self.scale_u0 * asmc_reaching(s / self.S, t21, t22, a21, b21,
+                                                             phi) + self.bias)
+        return (u0 - self._d) / self._f, u0
+
+    def _denominator(self):
+        return self._f
+
+    def _component_values(self):
+        c = AdaptiveSlidingMode._component_values(self)
+        c['x4_hat'] = NAN
+        c['e4_hat'] = NAN
+        return c

@@ -11,6 +11,7 @@ the families are :mod:`roofbolter_control.smc` and :mod:`roofbolter_control.adrc
 import math
 from typing import Any, Dict, Optional, Tuple
 
+from roofbolter_control import si
 from roofbolter_control.deadzone import DeadZoneCompensator
 from roofbolter_control.errors import ControllerParameterError
 from roofbolter_control.observers import ImprovedLinearESO
@@ -21,7 +22,6 @@ from roofbolter_control.params import check_relations
 from roofbolter_control.params import check_value
 from roofbolter_control.params import COMMON_PARAMS
 from roofbolter_control.params import OBSERVER_PARAMS
-from roofbolter_control import si
 from roofbolter_control.transition import TrackingDifferentiator
 
 NAN = math.nan
@@ -529,4 +529,3 @@ class Controller:
              'saturated': bool(self.saturated)}
         c.update(self._component_values())
         return {k: c[k] for k in COMPONENT_KEYS}
-

@@ -3,7 +3,7 @@
 Event driven: every ``/roofbolter/measured_speed`` message (step k) goes through the step
 logic of :class:`roofbolter_control.stepper.Stepper` (setpoint schedule, restart, stale and
 plausibility rules, dt from the integer stamps) around the core of
-:mod:`roofbolter_control.controllers`, and the node publishes ``/roofbolter/valve_command``
+:mod:`roofbolter_control.factory`, and the node publishes ``/roofbolter/valve_command``
 answering step k (with the measurement's stamp and plant session ``epoch``) and
 ``/roofbolter/controller_state``. ``dt`` (s) is the difference of the measurements' header
 stamps, so the node works unchanged with the plant's lockstep (simulated stamps) and
@@ -22,8 +22,9 @@ refused at start (exit 2, one line) unless ``force_preset``; the preset's depart
 paper are logged at start. Every gain of the algorithm is a parameter of its own name. Every
 value given at start (``-p``, ``--params-file``) is validated by the core's rules and built
 into the core before the first update: an invalid one ends the node with exit status 2 and one
-line naming it. Declared ranges are the core's intervals (an open end, e.g. ``k4`` in (0, 1),
-is declared closed and enforced by the core, which rejects the end value with its reason). A
+line naming it. Descriptions (meaning, unit, paper equation, rule) and declared ranges come
+from the core's table (:mod:`roofbolter_control.param_descriptors`, PARAMETERS.md): an open
+end, e.g. ``k4`` in (0, 1), is declared as the nearest double inside it. A
 value set at run time is validated and applied atomically and bumplessly, or rejected with the
 reason. The controller's e and e_dot are x_d1 - x2_hat and x_d2 - x3_hat (observer
 estimates), not differences of the measured speed.
@@ -32,7 +33,6 @@ estimates), not differences of the measured speed.
 import sys
 import time
 
-from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
@@ -42,11 +42,13 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from roofbolter_control import controllers
-from roofbolter_control.controllers import ControllerError
-from roofbolter_control.controllers import ControllerParameterError
-from roofbolter_control.controllers import make_controller
-from roofbolter_control.controllers import param_rule
+from roofbolter_control import registry
+from roofbolter_control.errors import ControllerError
+from roofbolter_control.errors import ControllerParameterError
+from roofbolter_control.factory import make_controller
+from roofbolter_control.param_descriptors import core_value as _core_value
+from roofbolter_control.param_descriptors import param_descriptor as _param_descriptor
+from roofbolter_control.param_descriptors import ros_value as _ros_value
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import preset_banner
 from roofbolter_control.presets import PresetError
@@ -63,70 +65,8 @@ from roofbolter_plant.hydraulics import load_params
 
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
-_AUTO = 0.0
-"""ROS value of ``lambda_max`` / ``ineso_bandwidth_max`` that means the automatic bound (the
-core's None)."""
-_AUTO_NAMES = ('lambda_max', 'ineso_bandwidth_max')
-_DBL_MAX = sys.float_info.max
-_INT64_MAX = 2 ** 63 - 1
 _READ_ONLY = ('algorithm', 'preset', 'design_config', 'plant_config', 'plant_model',
               'force_preset', 'h')
-
-
-def _param_description(name):
-    rule = param_rule(name)
-    text = controllers.PARAM_DOCS[name]
-    if name == 'h':
-        text = ('Control period h (s) the controller is designed for: the dt of the first '
-                'step, the base of the automatic INESO bound and of the plausibility rules '
-                "of the step logic; must equal the plant's period (the node refuses to answer "
-                'a plant with another); the update itself uses the measurement stamps')
-    rule_text = rule[4] if rule else ''
-    if name in _AUTO_NAMES:
-        rule_text += '; 0 = automatic bound (observers.ineso_bounds)'
-    if rule and (rule[2] or rule[3]):
-        rule_text += ' (the declared range is closed; its open end is enforced by the core)'
-    return '%s; %s' % (text, rule_text) if rule_text else text
-
-
-def _param_descriptor(name, value):
-    """
-    Return the descriptor of parameter ``name`` (declared with ``value``).
-
-    The range is the core's interval (:func:`~roofbolter_control.controllers.param_rule`),
-    an unbounded end declared as the largest double (inf and NaN are outside the range, as
-    the core requires finite values); ``lambda_max`` and ``ineso_bandwidth_max`` also admit 0
-    (automatic).
-    """
-    d = ParameterDescriptor(description=_param_description(name), read_only=name == 'h')
-    rule = param_rule(name)
-    if rule is None or isinstance(value, bool):
-        return d
-    lo, hi = rule[0], rule[1]
-    if name in _AUTO_NAMES:
-        lo = _AUTO
-    if isinstance(value, int):
-        d.integer_range = [IntegerRange(from_value=int(max(lo, -_INT64_MAX)),
-                                        to_value=int(min(hi, _INT64_MAX)), step=1)]
-    else:
-        d.floating_point_range = [FloatingPointRange(
-            from_value=max(float(lo), -_DBL_MAX), to_value=min(float(hi), _DBL_MAX),
-            step=0.0)]
-    return d
-
-
-def _ros_value(name, value):
-    if name in _AUTO_NAMES and value is None:
-        return _AUTO
-    if name in controllers.INTEGER_PARAMS:
-        return int(value)
-    return value
-
-
-def _core_value(name, value):
-    if name in _AUTO_NAMES and value == _AUTO:
-        return None
-    return value
 
 
 class ControllerNode(Node):
@@ -138,7 +78,7 @@ class ControllerNode(Node):
         ro = ParameterDescriptor
         algorithm = self._declare(
             'algorithm', 'smc_ineso',
-            ro(description='Controller: one of %s.' % ', '.join(controllers.CONTROLLERS),
+            ro(description='Controller: one of %s.' % ', '.join(registry.CONTROLLER_NAMES),
                read_only=True))
         preset = self._declare(
             'preset', 'hydraulic',

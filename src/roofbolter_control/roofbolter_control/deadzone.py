@@ -1,24 +1,8 @@
-"""Valve dead zone (Eq. 5-6) and its compensation (Eq. 7-9, Lewis et al., ref. 1)."""
+"""Compensation of the valve dead zone (Eq. 7-9, Lewis et al., ref. 1).
 
-
-def valve_dead_zone(i, k_v, delta_l, delta_r, x_vmax):
-    """Spool displacement of Eq. 5-6 for a valve current ``i`` (A); result in m.
-
-    ``x_v = k_v (i - d(i))`` with ``d(i) = delta_l`` for ``i <= delta_l``, ``i`` inside the
-    dead band, ``delta_r`` for ``i >= delta_r``; clipped at ``+-x_vmax``. ``delta_l <= 0 <=
-    delta_r`` (A), ``k_v`` (m/A).
-    """
-    if i >= delta_r:
-        x = k_v * (i - delta_r)
-    elif i <= delta_l:
-        x = k_v * (i - delta_l)
-    else:
-        x = 0.0
-    if x > x_vmax:
-        return x_vmax
-    if x < -x_vmax:
-        return -x_vmax
-    return x
+The dead zone itself (Eq. 5-6) is the plant's (``roofbolter_plant.hydraulics.spool_position``);
+the control core only inverts it.
+"""
 
 
 class DeadZoneCompensator:

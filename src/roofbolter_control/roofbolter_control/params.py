@@ -180,7 +180,7 @@ _TABLE = (
     _opt('k4_form', "Input gain the INESO assumes: 'consistent' (k4 f_hat, Eq. 45) or 'paper' "
          '(f_hat, Eq. 16 as printed)', 'Eq. 16, 45', ('consistent', 'paper')),
     _num('k5', 'Linear-surface gain k5', PAPER_UNITS, 'Eq. 49-50', _GT0, 'must be > 0',
-         si='s = k5 e + e\'/sigma (rad/s)'),
+         si="s = k5 e + e'/sigma (rad/s)"),
     _num('reach_exponent_max', 'Cap of |s|^a inside exp() of the reaching law',
          'dimensionless', 'Eq. 32; the bound is %s' % _IMPL, (0.0, EXP_MAX, True, False),
          'must be in (0, 700]'),
@@ -227,8 +227,9 @@ _TABLE = (
          'must be in (0, 1]'),
     _num('neso_delta', 'NESO fal linear zone delta (normalised speed)', 'dimensionless',
          'Eq. 15', _OPEN01, 'must be in (0, 1)'),
-    _num('w0_ileso', 'ILESO bandwidth w0', PAPER_UNITS, 'Eq. 58 (ref. 10); not printed (the paper\'s w01 read '
-         'for it)', _GT0, 'must be > 0', si='w0 sigma (1/s)'),
+    _num('w0_ileso', 'ILESO bandwidth w0', PAPER_UNITS,
+         "Eq. 58 (ref. 10); not printed (the paper's w01 read for it)", _GT0, 'must be > 0',
+         si='w0 sigma (1/s)'),
     # --- ASMC -------------------------------------------------------------------------------
     _num('tau21', 'ASMC reaching gain tau21', PAPER_UNITS, 'Eq. 53', _GT0, 'must be > 0',
          si='S sigma^2 R(s/S) (rad/s^3)'),

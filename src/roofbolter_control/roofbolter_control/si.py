@@ -38,7 +38,7 @@ def f_normalization(f_nominal: float, speed_scale: float, sigma: float) -> float
 
 
 def gamma_rate(k21: float, sigma: float) -> float:
-    """Return the signed rate ``-k21 sigma^3`` (1/s^3) of ``gamma_hat' = -k21 sigma^3 s``, Eq. 54."""
+    """Return the signed rate ``-k21 sigma^3`` (1/s^3) of ``gamma_hat' = -rate s``, Eq. 54."""
     return -k21 * sigma ** 3
 
 

@@ -1,7 +1,7 @@
 """
 The controller node's step logic without ROS: one measurement in, at most one answer out.
 
-:class:`Stepper` sits between the messages and a :class:`~roofbolter_control.controllers.
+:class:`Stepper` sits between the messages and a :class:`~roofbolter_control.base.
 Controller` core. The node (``controller_node``) only converts messages and calls it; the
 in-process loop (``batch``) calls it with the stamps a lockstep plant would send, so both run
 this code. Times are integer nanoseconds (the header stamps), dt = stamp difference x 1e-9 s.
@@ -46,6 +46,8 @@ import math
 from typing import Callable
 from typing import NamedTuple
 from typing import Optional
+
+from roofbolter_control.base import clamp_setpoint
 
 RESYNC = 3
 """Consecutive plausibly ordered dropped measurements that restart the controller (count)."""
@@ -177,8 +179,8 @@ class Stepper:
             self._warn('setpoint_nan', 'setpoint %r is not finite: ignored' % (speed,), True)
             return
         top = self.speed_max
-        if speed < 0.0 or speed > top:
-            clamped = min(max(speed, 0.0), top)
+        clamped, outside = clamp_setpoint(speed, 0.0, top)
+        if outside:
             c['clamped_setpoints'] += 1
             self._warn('setpoint_range', 'setpoint %.3f rad/s outside the plant range [0, %.3f] '
                        'rad/s: clamped to %.3f' % (speed, top, clamped), True)

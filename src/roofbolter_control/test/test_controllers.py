@@ -7,18 +7,19 @@ import math
 import os
 import re
 
+from eq11 import TripleIntegrator
 from hypothesis import given
 from hypothesis import settings
 from hypothesis import strategies as hst
 import pytest
 
-from roofbolter_control.controllers import COMPONENT_KEYS
-from roofbolter_control.controllers import controller_class
-from roofbolter_control.controllers import ControllerParameterError
-from roofbolter_control.controllers import CONTROLLERS
-from roofbolter_control.controllers import make_controller
-from roofbolter_control.controllers import param_rule
-from roofbolter_control.controllers import UnknownControllerError
+from roofbolter_control.base import COMPONENT_KEYS
+from roofbolter_control.errors import ControllerParameterError
+from roofbolter_control.errors import UnknownControllerError
+from roofbolter_control.factory import make_controller
+from roofbolter_control.params import param_rule
+from roofbolter_control.registry import controller_class
+from roofbolter_control.registry import CONTROLLERS
 
 MSG = os.path.join(os.path.dirname(__file__), '..', '..', 'roofbolter_msgs', 'msg',
                    'ControllerState.msg')
@@ -196,7 +197,6 @@ def test_set_params_is_bumpless(name, change):
     The step change of u at the switch is no larger than the twin's (unchanged) step change
     plus 1 % of its level.
     """
-    reduced = pytest.importorskip('roofbolter_plant.reduced')
     runs = []
     # k4_form 'paper' (preset paper's own): in the consistent form smc_ineso_no_al dithers at
     # period 2 on this loop (mean |du| = 0.028 per step, DEVIATIONS.md 15), which this
@@ -205,7 +205,7 @@ def test_set_params_is_bumpless(name, change):
     form = {'k4_form': 'paper'} if 'k4' in controller_class(name).param_names() else {}
     for apply in (False, True):
         c = paper(name, **form)
-        plant = reduced.ReducedPlant(f=1.2, gamma=-2.0)
+        plant = TripleIntegrator(f=1.2, gamma=-2.0)
         us = []
         for k in range(3000):
             if apply and k == 2500:
@@ -224,9 +224,8 @@ def test_set_params_is_bumpless(name, change):
 def test_k4_change_keeps_the_consistent_observer_prediction():
     # consistent form: the observer is fed k4 f_hat u; a new k4 shifts x4_hat so that the
     # predicted rate k4 f_hat u + x4_hat (rad/s^3) is the same before and after
-    reduced = pytest.importorskip('roofbolter_plant.reduced')
     c = paper('smc_ineso', k4_form='consistent')
-    plant = reduced.ReducedPlant(f=1.2, gamma=-2.0)
+    plant = TripleIntegrator(f=1.2, gamma=-2.0)
     for k in range(400):
         plant.step(c.update(2.0, plant.speed, 0.002), 0.002)
     assert not c.saturated and c.u != 0.0
@@ -372,14 +371,21 @@ _RELATED = ('h', 'h0', 'f_min', 'f_max', 'neso_alpha1', 'neso_alpha2', 'neso_alp
 """Parameters also bound by a relation to another (Controller._check_relations)."""
 
 
-def test_every_parameter_is_documented_with_its_unit():
-    from roofbolter_control.controllers import PARAM_DOCS
+def test_every_parameter_is_in_the_table_with_its_unit_and_equation():
+    from roofbolter_control.params import describe
+    from roofbolter_control.params import PARAMETERS
 
     for name in NAMES:
         for pname, value in make_controller(name).params.items():
-            assert pname in PARAM_DOCS, pname
-            if not isinstance(value, str):
-                assert PARAM_DOCS[pname].endswith(')'), pname     # '(unit)' or '(true/false)'
+            p = PARAMETERS[pname]
+            assert p.unit and p.equation and p.meaning, pname
+            assert (p.kind in ('bool', 'choice')) == isinstance(value, (bool, str)), pname
+            text = describe(pname)
+            assert 'Unit: ' in text and 'Paper: %s.' % p.equation in text, pname
+            assert ('Eq.' in p.equation or 'Section' in p.equation
+                    or 'not in the paper' in p.equation), pname
+            if p.kind in ('bool', 'choice'):             # an option, not a gain
+                assert 'Unit: none (option)' in text and 'must be' in p.rule, pname
 
 
 def test_every_numeric_parameter_has_one_interval_rule_that_validation_applies():

@@ -1,27 +1,22 @@
-"""Dead-zone compensation (Eq. 5-9)."""
+"""Dead-zone compensation (Eq. 7-9)."""
 
 import pytest
 
 from roofbolter_control.deadzone import DeadZoneCompensator
-from roofbolter_control.deadzone import valve_dead_zone
 
-K_V, D_L, D_R, I_MAX, X_VMAX = 2.5e-3, -0.10, 0.12, 1.0, 2.2e-3
+D_L, D_R, I_MAX = -0.10, 0.12, 1.0
 
 
-def test_compensation_with_exact_estimates_inverts_the_plant_dead_zone():
+def test_compensation_adds_the_estimated_boundary_on_each_side():
+    # Eq. 7-9: i = u + delta_r_hat (u > 0), u + delta_l_hat (u < 0), so a dead zone with
+    # these boundaries passes exactly u (its inverse is checked against the plant's spool
+    # model across packages, see test/ at the top level)
     comp = DeadZoneCompensator(D_L, D_R, I_MAX)
-    for k in range(-88, 89):
-        u = k / 100.0  # A, where neither i_max nor x_vmax clips: |u| <= x_vmax / k_v = 0.88
-        x_v = valve_dead_zone(comp.current(u), K_V, D_L, D_R, X_VMAX)
-        assert x_v == pytest.approx(K_V * u, abs=1e-15)
-
-
-def test_compensation_inverts_the_plant_packages_spool_model():
-    hydraulics = pytest.importorskip('roofbolter_plant.hydraulics')
-    p = hydraulics.load_params()
-    comp = DeadZoneCompensator(p.delta_l, p.delta_r, p.i_max)
-    for u in (-0.85, -0.3, -0.01, 0.01, 0.3, 0.85):
-        assert hydraulics.spool_position(comp.current(u), p) == pytest.approx(p.k_v * u)
+    for k in range(1, 89):
+        u = k / 100.0
+        assert comp.current(u) == u + D_R
+        assert comp.current(-u) == -u + D_L
+        assert comp.current(u) - D_R == pytest.approx(u, abs=1e-15)
 
 
 def test_current_is_zero_at_zero_and_limited_to_i_max():

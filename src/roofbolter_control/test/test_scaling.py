@@ -4,13 +4,13 @@ import math
 
 import pytest
 
-from roofbolter_control.controllers import CONTROLLERS
-from roofbolter_control.controllers import make_controller
+from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import hydraulic_params
 from roofbolter_control.presets import paper_params
 from roofbolter_control.presets import preset_departures
 from roofbolter_control.presets import scaled_gains
 from roofbolter_control.presets import scales_from_plant
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.sliding import exponential_power_reaching
 from roofbolter_control.sliding import power_reaching
 

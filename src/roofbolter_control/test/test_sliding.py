@@ -83,3 +83,25 @@ def test_asmc_reaching_is_continuous_at_one_and_vanishes_at_zero():
     assert asmc_reaching(1.0 - 1e-9, *args) == pytest.approx(asmc_reaching(1.0 + 1e-9, *args),
                                                              rel=1e-6)
     assert asmc_reaching(-2.0, *args) == -asmc_reaching(2.0, *args)
+
+
+@pytest.mark.parametrize('name', ['smc_ineso', 'smc_ineso_lss', 'smc_ineso_prl', 'smc_ineso_leso',
+                                  'smc_ineso_neso', 'smc_ineso_no_al', 'asmc'])
+def test_the_controllers_compute_s_with_these_functions(name, monkeypatch):
+    # what runs is what is tested here: every s of a run is the surface function's value
+    from roofbolter_control import smc
+    from roofbolter_control.factory import make_controller
+
+    calls = []
+    for fn in ('integral_surface', 'linear_surface'):
+        real = getattr(smc, fn)
+        monkeypatch.setattr(smc, fn, lambda *a, _r=real, _n=fn: calls.append(_n) or _r(*a))
+    c = make_controller(name, preset='paper')
+    linear = name == 'smc_ineso_lss'
+    for k in range(200):
+        c.update(2.0, 0.01 * k, 0.002)
+        expected = (linear_surface(c.e, c.e_dot, c.k5, c.sigma) if linear
+                    else integral_surface(c.e, c.e_int, c.e_dot, c.sigma))
+        assert c.components['s'] == expected
+    assert set(calls) == {'linear_surface' if linear else 'integral_surface'}
+    assert len(calls) >= 200

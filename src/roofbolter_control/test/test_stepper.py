@@ -7,8 +7,8 @@ from hypothesis import settings
 from hypothesis import strategies as st_
 import pytest
 
-from roofbolter_control.controllers import CONTROLLERS
-from roofbolter_control.controllers import make_controller
+from roofbolter_control.factory import make_controller
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.stepper import RESYNC
 from roofbolter_control.stepper import Stepper
 
@@ -285,3 +285,21 @@ def test_no_message_sequence_raises_or_puts_a_non_finite_value_in_state_or_outpu
             st.plant_status(*msg[1:])
         _finite_state(ctrl, name)
     assert_counted(st)
+
+
+def test_the_setpoint_range_is_clamped_by_the_cores_one_clamp(monkeypatch):
+    from roofbolter_control import base
+    from roofbolter_control import stepper as stepper_mod
+
+    calls = []
+
+    def spy(value, low, high):
+        calls.append((value, low, high))
+        return base.clamp_setpoint(value, low, high)
+    monkeypatch.setattr(stepper_mod, 'clamp_setpoint', spy)
+    st = Stepper(make_controller('adrc'), SPEED_MAX)
+    st.setpoint(0, 100.0)
+    assert st.x_d == SPEED_MAX and calls == [(100.0, 0.0, SPEED_MAX)]
+    assert st.counters['clamped_setpoints'] == 1
+    assert base.clamp_setpoint(-3.0, -2.0, 2.0) == (-2.0, True)
+    assert base.clamp_setpoint(1.5, -2.0, 2.0) == (1.5, False)

@@ -12,6 +12,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>roofbolter_msgs</exec_depend>
+  <!-- the design plant file config/hydraulics.yaml (data, read by nominal.py), the node's
+       plant-file loader and, until issue 11's merge, the YAML loader (_yaml.py) -->
   <exec_depend>roofbolter_plant</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

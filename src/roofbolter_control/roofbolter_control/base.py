@@ -9,7 +9,7 @@ the families are :mod:`roofbolter_control.smc` and :mod:`roofbolter_control.adrc
 """
 
 import math
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 from roofbolter_control import si
 from roofbolter_control.deadzone import DeadZoneCompensator
@@ -141,9 +141,9 @@ class Controller:
     transfer term that decays with rate sigma (the others).
     """
 
-    name = 'controller'
-    observer_kind = None
-    own_params = ()
+    name: str = 'controller'
+    observer_kind: Optional[str] = None
+    own_params: Tuple[str, ...] = ()
 
     def __init__(self, params: Dict[str, Any]) -> None:
         self._params = {}
@@ -168,7 +168,7 @@ class Controller:
             law's own (:attr:`own_params`); each is described in
             :data:`roofbolter_control.params.PARAMETERS`.
         """
-        names = list(COMMON_PARAMS)
+        names: List[str] = list(COMMON_PARAMS)
         if cls.observer_kind:
             names += [n for n in OBSERVER_PARAMS[cls.observer_kind] if n not in names]
         names += [n for n in cls.own_params if n not in names]

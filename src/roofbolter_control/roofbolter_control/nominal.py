@@ -13,7 +13,7 @@ found in the source tree or the installed share directory, no plant code runs).
 import dataclasses
 import math
 import os
-from typing import Any, Mapping, Optional
+from typing import Any, Dict, Mapping, Optional
 
 from roofbolter_control._yaml import load_yaml
 from roofbolter_control.errors import NominalPlantError
@@ -107,7 +107,9 @@ class NominalPlant:
         """
         if self.w_h is not None:
             return self.w_h
-        return math.sqrt(4.0 * self.beta * self.D_m ** 2 / (self.V_r * self.J_t))
+        beta, d_m, v_r, j_t = self.beta, self.D_m, self.V_r, self.J_t
+        assert beta is not None and d_m is not None and v_r is not None and j_t is not None
+        return math.sqrt(4.0 * beta * d_m ** 2 / (v_r * j_t))
 
     @property
     def current_min(self) -> float:
@@ -160,8 +162,9 @@ class NominalPlant:
                                     % type(data).__name__, source=source)
         else:
             values = {k: getattr(data, k) for k in names if getattr(data, k, None) is not None}
+        kwargs: Dict[str, Any] = {k: values.get(k) for k in names}
         try:
-            return cls(**{k: values.get(k) for k in names})
+            return cls(**kwargs)
         except NominalPlantError as err:
             if not source:
                 raise
@@ -211,7 +214,7 @@ class NominalPlant:
         return _cache[path]
 
 
-_cache = {}
+_cache: Dict[str, NominalPlant] = {}
 
 
 def default_path() -> str:

@@ -45,7 +45,7 @@ from roofbolter_control.registry import controller_class
 
 _CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
                        'presets.yaml')
-_cache = {}
+_cache: Dict[str, Dict[str, Any]] = {}
 
 
 class PresetError(ValueError):

@@ -7,6 +7,8 @@ input gain f_hat of Eq. 44/55 projected onto [f_min, f_max]) with conditional in
 while u is clipped, and the bumpless transfer into the disturbance estimate.
 """
 
+from typing import Tuple
+
 from roofbolter_control import si
 from roofbolter_control.adaptation import ErrorAdaptation
 from roofbolter_control.adaptation import GainAdaptation
@@ -149,8 +151,8 @@ class SlidingModeINESO(AdaptiveSlidingMode):
     surface = 'integral'
     reaching = 'exponential_power'
     adaptation = True
-    own_params = ('tau1', 'tau2', 'a', 'b', 'phi', 'k', 'k4', 'k4_form', 'reach_exponent_max',
-                  'literal_reaching', 'adaptation_form')
+    own_params: Tuple[str, ...] = ('tau1', 'tau2', 'a', 'b', 'phi', 'k', 'k4', 'k4_form',
+                                   'reach_exponent_max', 'literal_reaching', 'adaptation_form')
 
     def _build_law(self):
         p = self._params

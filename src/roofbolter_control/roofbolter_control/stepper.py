@@ -44,8 +44,12 @@ an episode ends when normal input resumes (the next update, or an in-range setpo
 
 import math
 from typing import Callable
+from typing import Dict
+from typing import List
 from typing import NamedTuple
 from typing import Optional
+from typing import Set
+from typing import Tuple
 
 from roofbolter_control.base import clamp_setpoint
 
@@ -117,15 +121,17 @@ class Stepper:
             ('measurements',) + _MEASUREMENT_OUTCOMES
             + ('restarts', 'setpoints', 'late_setpoints', 'clamped_setpoints',
                'rejected_setpoints'), 0)
-        self._pending = []        # [(step, speed rad/s, accepted count at arrival)]
+        # [(step, speed rad/s, accepted count at arrival)]
+        self._pending: List[Tuple[int, float, int]] = []
         self._last = None         # _Seen of the last measurement answered in sequence
         self._t_update = None     # stamp of the core's last update (ns)
         self._candidate = None    # (_Seen, count) of consecutive dropped measurements
         self._accepted = 0        # measurements accepted in sequence, all sessions
-        self._status_epoch = None
-        self._refusing = None     # (epoch, period) of a status with the wrong period
-        self._episode = {}        # warning key -> count in this episode (measurements)
-        self._sp_episode = set()  # the same for setpoints
+        self._status_epoch: Optional[int] = None
+        # (epoch, period) of a status with the wrong period
+        self._refusing: Optional[Tuple[int, float]] = None
+        self._episode: Dict[str, int] = {}   # warning key -> count in this episode (measurements)
+        self._sp_episode: Set[str] = set()   # the same for setpoints
 
     # -- logging ---------------------------------------------------------------------------
 

@@ -1,7 +1,7 @@
 """
 The controller node's step logic without ROS: one measurement in, at most one answer out.
 
-:class:`Stepper` sits between the messages and a :class:`~roofbolter_control.controllers.
+:class:`Stepper` sits between the messages and a :class:`~roofbolter_control.base.
 Controller` core. The node (``controller_node``) only converts messages and calls it; the
 in-process loop (``batch``) calls it with the stamps a lockstep plant would send, so both run
 this code. Times are integer nanoseconds (the header stamps), dt = stamp difference x 1e-9 s.
@@ -44,8 +44,14 @@ an episode ends when normal input resumes (the next update, or an in-range setpo
 
 import math
 from typing import Callable
+from typing import Dict
+from typing import List
 from typing import NamedTuple
 from typing import Optional
+from typing import Set
+from typing import Tuple
+
+from roofbolter_control.base import clamp_setpoint
 
 RESYNC = 3
 """Consecutive plausibly ordered dropped measurements that restart the controller (count)."""
@@ -115,15 +121,17 @@ class Stepper:
             ('measurements',) + _MEASUREMENT_OUTCOMES
             + ('restarts', 'setpoints', 'late_setpoints', 'clamped_setpoints',
                'rejected_setpoints'), 0)
-        self._pending = []        # [(step, speed rad/s, accepted count at arrival)]
+        # [(step, speed rad/s, accepted count at arrival)]
+        self._pending: List[Tuple[int, float, int]] = []
         self._last = None         # _Seen of the last measurement answered in sequence
         self._t_update = None     # stamp of the core's last update (ns)
         self._candidate = None    # (_Seen, count) of consecutive dropped measurements
         self._accepted = 0        # measurements accepted in sequence, all sessions
-        self._status_epoch = None
-        self._refusing = None     # (epoch, period) of a status with the wrong period
-        self._episode = {}        # warning key -> count in this episode (measurements)
-        self._sp_episode = set()  # the same for setpoints
+        self._status_epoch: Optional[int] = None
+        # (epoch, period) of a status with the wrong period
+        self._refusing: Optional[Tuple[int, float]] = None
+        self._episode: Dict[str, int] = {}   # warning key -> count in this episode (measurements)
+        self._sp_episode: Set[str] = set()   # the same for setpoints
 
     # -- logging ---------------------------------------------------------------------------
 
@@ -177,8 +185,8 @@ class Stepper:
             self._warn('setpoint_nan', 'setpoint %r is not finite: ignored' % (speed,), True)
             return
         top = self.speed_max
-        if speed < 0.0 or speed > top:
-            clamped = min(max(speed, 0.0), top)
+        clamped, outside = clamp_setpoint(speed, 0.0, top)
+        if outside:
             c['clamped_setpoints'] += 1
             self._warn('setpoint_range', 'setpoint %.3f rad/s outside the plant range [0, %.3f] '
                        'rad/s: clamped to %.3f' % (speed, top, clamped), True)

@@ -27,8 +27,6 @@ setup(
         'console_scripts': [
             'controller_node = roofbolter_control.controller_node:main',
             'bench_update = roofbolter_control.bench:main',
-            'batch = roofbolter_control.batch:main',
-            'noise_sweep = roofbolter_control.noise:main',
         ],
     },
 )

@@ -37,12 +37,13 @@ import os
 import sys
 import time
 
+from roofbolter_control.registry import CONTROLLER_NAMES
+
 SECTION_41 = ('smc_ineso_lss', 'smc_ineso_prl', 'smc_ineso_leso', 'smc_ineso_neso',
               'smc_ineso_no_al', 'smc_ineso')
 SECTION_42 = ('asmc', 'adrc', 'pd_ileso', 'smc_ineso')
 OBSERVERS = ('smc_ineso', 'smc_ineso_leso', 'smc_ineso_neso')
-ALL = ('smc_ineso', 'smc_ineso_lss', 'smc_ineso_prl', 'smc_ineso_leso', 'smc_ineso_neso',
-       'smc_ineso_no_al', 'asmc', 'adrc', 'pd_ileso')
+ALL = CONTROLLER_NAMES     # the control registry's one list of the nine
 
 
 def _yaml_value(v):
@@ -65,7 +66,7 @@ def write_parameters(path, scenario, plant, controllers, preset, overrides=None,
     every controller listed; ``design`` (HydraulicParams) the nominal plant the controllers
     are designed from when it is not the simulated ``plant`` (then written as ``design:``).
     """
-    from roofbolter_control.controllers import make_controller
+    from roofbolter_control.factory import make_controller
     lines = ["# Parameters of this comparison (SI units; gains in the paper's units, scaled "
              'by sigma and speed_scale)', 'scenario:',
              '  name: %s' % _yaml_value(scenario.name),
@@ -376,7 +377,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from roofbolter_analysis.launcher import LaunchError
     from roofbolter_analysis.launcher import PresetMismatchError
-    from roofbolter_control.controllers import CONTROLLERS
+    from roofbolter_control.registry import CONTROLLERS
     from roofbolter_plant.errors import ScenarioError
     names = [n.strip() for n in args.controllers.split(',') if n.strip()]
     unknown = [n for n in names if n not in CONTROLLERS]

@@ -35,6 +35,7 @@ from pathlib import Path
 import sys
 
 import numpy as np
+from roofbolter_control.registry import PAPER_LABELS
 
 from . import bag as bagmod
 from . import indices as indices_mod
@@ -204,7 +205,7 @@ def score_bag(path, allow_gaps=False):
     indices = compute_indices(t, series['e'], series['u'])
     cur = compute_indices(t, series['e'], series['current'])
     current_indices = {k: cur[k] for k in INPUT_INDICES}
-    return Run(name=name, label=topics_mod.PAPER_LABELS.get(name, name or '?'),
+    return Run(name=name, label=PAPER_LABELS.get(name, name or '?'),
                path=str(path), indices=indices, current_indices=current_indices,
                n=int(steps.size), duration=float(t[-1] - t[0]), series=series, notes=notes,
                missing=missing)

@@ -18,7 +18,7 @@ import math
 
 import pytest
 from roofbolter_analysis import paper_tables as pt
-from roofbolter_analysis import topics
+from roofbolter_control.registry import PAPER_LABELS
 
 
 def test_the_tables_hold_the_printed_rows_of_sections_4_1_and_4_2():
@@ -30,7 +30,7 @@ def test_the_tables_hold_the_printed_rows_of_sections_4_1_and_4_2():
         assert list(pt.TABLES[number + 1 if number % 2 == 0 else number - 1]['rows']) == \
             list(spec['rows'])
         for name, (label, values) in spec['rows'].items():
-            assert label == topics.PAPER_LABELS[name]
+            assert label == PAPER_LABELS[name]
             assert len(values) == 4 and all(v > 0 for v in values)
     assert pt.TABLES[2]['indices'] == ('MAAE', 'MEAE', 'SDAE', 'ITAE')
     assert pt.TABLES[5]['indices'] == ('MAACI', 'MEACI', 'SDACI', 'ITACI')

@@ -58,7 +58,7 @@ def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
     Parameters
     ----------
     name : str
-        Controller name (``roofbolter_control.controllers.CONTROLLERS``).
+        Controller name (``roofbolter_control.registry.CONTROLLERS``).
     scenario : Scenario
         The scenario the plant runs.
     preset : str, optional
@@ -94,7 +94,7 @@ def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
         An ``h`` in ``params`` that differs from the scenario period (the node refuses
         such a plant), or bad controller parameters.
     """
-    from roofbolter_control.controllers import make_controller
+    from roofbolter_control.factory import make_controller
     from roofbolter_control.stepper import Stepper
     from roofbolter_plant.session import PlantSession
 
@@ -238,7 +238,7 @@ class BatchError(Exception):
 
 
 def _parser():
-    from roofbolter_control.controllers import CONTROLLERS
+    from roofbolter_control.registry import CONTROLLERS
 
     ap = argparse.ArgumentParser(prog='batch', description=__doc__.splitlines()[0])
     ap.add_argument('--scenario', default='default', help='packaged scenario name or YAML path')
@@ -266,7 +266,7 @@ def prepare(args):
 
     :raises BatchError: with a one-line reason.
     """
-    from roofbolter_control.controllers import CONTROLLERS
+    from roofbolter_control.registry import CONTROLLERS
     from roofbolter_control.presets import check_preset_for_model
     from roofbolter_control.presets import PresetError
     from roofbolter_plant.errors import ParameterError
@@ -301,7 +301,7 @@ def prepare(args):
 
 
 def main(argv=None):
-    from roofbolter_control.controllers import ControllerError
+    from roofbolter_control.errors import ControllerError
     from roofbolter_control.observers import ObserverDivergenceError
     from roofbolter_control.presets import preset_banner
     from roofbolter_control.presets import PresetError

@@ -79,7 +79,7 @@ def _chunk(runs):
 
 
 def main(argv=None):
-    from roofbolter_control.controllers import CONTROLLERS
+    from roofbolter_control.registry import CONTROLLERS
     from roofbolter_study import engine
     from roofbolter_study.run import run_one
 

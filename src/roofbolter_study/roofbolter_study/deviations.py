@@ -26,8 +26,8 @@ import sys
 
 import numpy as np
 
-from roofbolter_control.controllers import CONTROLLERS
-from roofbolter_control.controllers import make_controller
+from roofbolter_control.registry import CONTROLLERS
+from roofbolter_control.factory import make_controller
 from roofbolter_control.observers import ObserverDivergenceError
 from roofbolter_control.transition import TrackingDifferentiator
 from roofbolter_study import batch
@@ -278,7 +278,7 @@ PREVIOUS_DEFAULTS = {'k4_form': 'paper', 'ineso_error_scale': 1.0, 'lambda_max':
 
 
 def _previous(name):
-    from roofbolter_control.controllers import controller_class
+    from roofbolter_control.registry import controller_class
     names = controller_class(name).param_names()
     return {k: v for k, v in PREVIOUS_DEFAULTS.items() if k in names}
 

@@ -99,8 +99,9 @@ import numba
 from numba.extending import register_jitable
 import numpy as np
 from roofbolter_analysis.indices import compute_indices
-from roofbolter_control import controllers as ctl
+from roofbolter_control import adrc
 from roofbolter_control import observers as obs
+from roofbolter_control import smc
 from roofbolter_control.deadzone import DeadZoneCompensator
 from roofbolter_control.sliding import asmc_reaching
 from roofbolter_control.sliding import exponential_power_reaching
@@ -136,11 +137,11 @@ _LESO, _NESO, _INESO, _ILESO = 1, 2, 3, 4
 
 _OBSERVER_KIND = {obs.LinearESO: _LESO, obs.NonlinearESO: _NESO, obs.ImprovedNESO: _INESO,
                   obs.ImprovedLinearESO: _ILESO}
-_LAW_KIND = {ctl.SlidingModeINESO: _SMC, ctl.SlidingModeINESOLinearSurface: _SMC,
-             ctl.SlidingModeINESOPowerReaching: _SMC, ctl.SlidingModeLESO: _SMC,
-             ctl.SlidingModeNESO: _SMC, ctl.SlidingModeINESONoAdaptation: _SMC,
-             ctl.AdaptiveSMC: _ASMC, ctl.ActiveDisturbanceRejection: _LINEAR,
-             ctl.PDImprovedLESO: _LINEAR}
+_LAW_KIND = {smc.SlidingModeINESO: _SMC, smc.SlidingModeINESOLinearSurface: _SMC,
+             smc.SlidingModeINESOPowerReaching: _SMC, smc.SlidingModeLESO: _SMC,
+             smc.SlidingModeNESO: _SMC, smc.SlidingModeINESONoAdaptation: _SMC,
+             smc.AdaptiveSMC: _ASMC, adrc.ActiveDisturbanceRejection: _LINEAR,
+             adrc.PDImprovedLESO: _LINEAR}
 
 # Attribute holders handed to the compiled loop (numba reads namedtuple fields by name, so
 # the scalar methods compiled above see the attributes they read on ``self``).

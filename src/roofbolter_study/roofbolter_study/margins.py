@@ -60,7 +60,7 @@ import os
 import sys
 from typing import Callable, Optional, Sequence
 
-from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.run import Run
 from roofbolter_study.run import RunError
 

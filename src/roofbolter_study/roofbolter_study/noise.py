@@ -49,7 +49,7 @@ def noise_rows(scenario, levels=LEVELS, controllers=None, seed=None, preset=None
     """
     from roofbolter_study.batch import indices
     from roofbolter_study.batch import run_in_process
-    from roofbolter_control.controllers import CONTROLLERS
+    from roofbolter_control.registry import CONTROLLERS
     from roofbolter_control.observers import ObserverDivergenceError
     from roofbolter_plant.scenario import Scenario
 

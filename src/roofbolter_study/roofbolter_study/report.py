@@ -67,7 +67,7 @@ from typing import Optional, Sequence
 import numpy as np
 from roofbolter_analysis.indices import ERROR_INDICES
 from roofbolter_analysis.indices import INDICES
-from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.run import ROW_KEYS
 
 REFERENCE = 'smc_ineso'

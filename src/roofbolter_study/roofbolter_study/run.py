@@ -83,8 +83,8 @@ from typing import Optional
 import numpy as np
 from roofbolter_analysis.indices import compute_indices
 from roofbolter_analysis.indices import INDICES
-from roofbolter_control.controllers import CONTROLLERS
-from roofbolter_control.controllers import make_controller
+from roofbolter_control.registry import CONTROLLERS
+from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import PresetError
 from roofbolter_plant import _yamlio
@@ -126,7 +126,7 @@ class Run:
     Parameters
     ----------
     controller : str
-        A name of ``roofbolter_control.controllers.CONTROLLERS``.
+        A name of ``roofbolter_control.registry.CONTROLLERS``.
     scenario : str
         A packaged scenario name ('default', 'step', ...) or a scenario YAML path.
     index : int

@@ -31,7 +31,7 @@ def run_closed_loop(controller, plant, setpoint: Callable[[float], float], steps
 
     Parameters
     ----------
-    controller : roofbolter_control.controllers.Controller
+    controller : roofbolter_control.base.Controller
         The core (``update``, ``components``), designed for ``h = dt``.
     plant : object
         Anything with ``step(current, dt)`` and ``speed`` (rad/s), e.g. ReducedPlant.

@@ -61,7 +61,7 @@ import os
 from typing import Optional
 
 import numpy as np
-from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_plant import _yamlio
 from roofbolter_study.run import PLANT_FACTORS
 from roofbolter_study.run import Run
@@ -436,7 +436,7 @@ def _gains(value, controllers):
     if not isinstance(value, dict):
         raise SpecError('gains: must be a mapping controller -> {parameter: value}, got %s'
                         % type(value).__name__)
-    from roofbolter_control.controllers import controller_class
+    from roofbolter_control.registry import controller_class
 
     out = []
     for name in sorted(value):

@@ -92,9 +92,9 @@ import sys
 from typing import Callable, Optional, Sequence
 
 import numpy as np
-from roofbolter_control.controllers import ControllerError
-from roofbolter_control.controllers import CONTROLLERS
-from roofbolter_control.controllers import make_controller
+from roofbolter_control.errors import ControllerError
+from roofbolter_control.registry import CONTROLLERS
+from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import preset_params
 from roofbolter_study.run import DIVERGENCE_FACTOR
 from roofbolter_study.run import nominal_scenario
@@ -124,7 +124,7 @@ TUNED_GAINS = {
 
 def _in_unit_interval(name: str) -> bool:
     """Return True for a gain whose core rule is 0 < g < 1 (searched on the logit scale)."""
-    from roofbolter_control.controllers import param_rule
+    from roofbolter_control.params import param_rule
 
     rule = param_rule(name)
     return rule is not None and tuple(rule[:4]) == (0.0, 1.0, True, True)

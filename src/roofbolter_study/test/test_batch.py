@@ -172,16 +172,16 @@ def one_ms_step(tmp_path):
 
 def test_the_controller_takes_the_scenario_period_as_its_h(one_ms_step, monkeypatch):
     from roofbolter_study import batch
-    from roofbolter_control import controllers
+    from roofbolter_control import factory
 
     built = []
-    real = controllers.make_controller
+    real = factory.make_controller
 
     def spy(*args, **kwargs):
         c = real(*args, **kwargs)
         built.append(c)
         return c
-    monkeypatch.setattr(controllers, 'make_controller', spy)
+    monkeypatch.setattr(factory, 'make_controller', spy)
     r = batch.run_in_process('smc_ineso', one_ms_step)
     assert built[0].params['h'] == 0.001
     # steps 0..N: the N integrated and the answered last measurement, as the graph runs them
@@ -198,7 +198,7 @@ def test_a_controller_designed_for_another_period_is_refused(one_ms_step):
 
 
 def test_the_closed_loop_runner_refuses_a_dt_the_controller_is_not_designed_for():
-    from roofbolter_control.controllers import make_controller
+    from roofbolter_control.factory import make_controller
     from roofbolter_study.simulate import run_closed_loop
     from roofbolter_plant.reduced import ReducedPlant
 

@@ -24,7 +24,7 @@ import os
 
 import numpy as np
 import pytest
-from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import available_scenarios
@@ -276,9 +276,9 @@ def test_an_implausible_measurement_is_held_as_run_one_holds_it(monkeypatch):
     # scenario's speed (to 55 rad/s) passes it, the core rejects those measurements and holds
     # its last current, the run goes on; the engine does the same, step for step, without a
     # fallback.
-    from roofbolter_control import controllers
+    from roofbolter_control import base
 
-    monkeypatch.setattr(controllers, 'MEASUREMENT_BOUND', 0.35)
+    monkeypatch.setattr(base, 'MEASUREMENT_BOUND', 0.35)
     run = Run('pd_ileso', 'step', 0, 1)
     assert runmod.prepare(run).controller.measurement_max < 0.5 * 73.3
     ref, _, _ = reference(run, monkeypatch)

@@ -21,7 +21,7 @@ def default_scenario():
 
 
 def test_ineso_gain_varies_over_the_default_scenario_within_its_bound(default_scenario):
-    from roofbolter_control.controllers import make_controller
+    from roofbolter_control.factory import make_controller
     r = batch.run_in_process('smc_ineso', default_scenario)
     g = r['observer_gain']
     bound = make_controller('smc_ineso', plant=default_scenario.params).observer.lambda_max

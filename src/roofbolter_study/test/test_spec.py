@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from roofbolter_control.controllers import CONTROLLERS
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
 from roofbolter_study.spec import noise_seed

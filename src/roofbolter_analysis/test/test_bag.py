@@ -20,7 +20,6 @@ import zlib
 
 import pytest
 from roofbolter_analysis import bag as bagmod
-from roofbolter_analysis import mcap_io
 from roofbolter_analysis import msgdefs
 from roofbolter_analysis import topics as tp
 import synth
@@ -331,20 +330,25 @@ def test_truncated_and_missing_metadata(tmp_path):
         bagmod.bag_info(tmp_path / 'bad')
 
 
+def _foreign(path, profile, message=True):
+    from mcap.writer import Writer
+    with open(path, 'wb') as f:
+        w = Writer(f)
+        w.start(profile=profile, library='other')
+        sid = w.register_schema('thing', 'jsonschema', b'{}')
+        cid = w.register_channel('/json', 'json', sid)
+        if message:
+            w.add_message(cid, 1, b'{}', 1)
+        w.finish()
+
+
 def test_foreign_mcap(tmp_path):
     f = tmp_path / 'foreign.mcap'
-    w = mcap_io.McapWriter(f, profile='', library='other')
-    sid = w.add_schema('thing', 'jsonschema', '{}')
-    cid = w.add_channel(sid, '/json', 'json', {})
-    w.add_message(cid, 1, 1, b'{}')
-    w.close()
+    _foreign(f, '')
     with pytest.raises(bagmod.BagError, match="profile ''"):
         bagmod.bag_info(f)
     f2 = tmp_path / 'json.mcap'
-    w = mcap_io.McapWriter(f2, profile='ros2')
-    sid = w.add_schema('thing', 'jsonschema', '{}')
-    w.add_channel(sid, '/json', 'json', {})
-    w.close()
+    _foreign(f2, 'ros2', message=False)
     with pytest.raises(bagmod.BagError, match="encoded as 'json'"):
         bagmod.bag_info(f2)
 
@@ -354,8 +358,9 @@ def test_corrupt_chunk_is_named(tmp_path):
     small_bag(path, steps=400, chunk_size=3000)
     f = path / 'run_0.mcap'
     data = bytearray(f.read_bytes())
-    with mcap_io.McapReader(f) as r:
-        offset = r.chunk_indexes[2][0]
+    from mcap.reader import make_reader
+    with open(f, 'rb') as stream:
+        offset = make_reader(stream).get_summary().chunk_indexes[2].chunk_start_offset
     data[offset + 80] ^= 0xFF  # inside the records of the third chunk
     f.write_bytes(bytes(data))
     with pytest.raises(bagmod.BagError, match='CRC mismatch'):
@@ -386,8 +391,11 @@ def test_recover_truncated_files(tmp_path):
     w.close()
     full = (src / 'full_0.mcap').read_bytes()
     size = len(full)
-    with mcap_io.McapReader(src / 'full_0.mcap') as r:
-        header_end = r.data_start
+    from mcap.stream_reader import StreamReader
+    import io
+    stream = io.BytesIO(full)
+    next(StreamReader(stream).records)       # the Header record
+    header_end = stream.tell()
     cuts = sorted({0, 8, 30, 90, 200, size // 7, size // 3, size // 2, size - 100, size - 1}
                   | {size * k // 23 for k in range(1, 23)})
     for cut in cuts:

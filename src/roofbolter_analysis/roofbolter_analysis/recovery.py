@@ -1,0 +1,506 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Recovery of a bag cut by a hard kill or a full disk: a thin wrapper over `mcap`'s reader.
+
+`scan` reads a .mcap record by record with `mcap.stream_reader.StreamReader` (chunks CRC
+checked by `mcap.stream_reader.breakup_chunk`) and stops at the first incomplete or damaged
+record; `seal` cuts the file there and appends DataEnd, the summary (schemas, channels,
+statistics, chunk and metadata indexes, summary offsets) and the footer, all serialized by
+`mcap.records`, in place.
+
+Why in place and not `pymcap-cli recover` (which recovers the same messages): that command
+writes a second, complete copy of the file, and the recorder seals its bag when the disk is
+full, with 256 KiB reserved.  Measured on a 2 MiB tmpfs holding a 1.9 MB cut bag
+(`pymcap-cli recover run_0.mcap -o out.mcap --compression none`): "No space left on device";
+`seal` needs only the summary's size (2.6 kB for the default scenario's bag).
+`pymcap-cli recover-inplace` does it in place but through private `small_mcap.writer`
+helpers, and `mcap.writer.Writer` cannot append to an existing file.
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+import io
+import json
+import os
+from pathlib import Path
+import shutil
+import struct
+from typing import Optional
+from typing import Union
+import zlib
+
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import Attachment
+from mcap.records import Channel
+from mcap.records import Chunk
+from mcap.records import ChunkIndex
+from mcap.records import DataEnd
+from mcap.records import Footer
+from mcap.records import Header
+from mcap.records import Message
+from mcap.records import MessageIndex
+from mcap.records import Metadata
+from mcap.records import MetadataIndex
+from mcap.records import Schema
+from mcap.records import Statistics
+from mcap.records import SummaryOffset
+from mcap.stream_reader import breakup_chunk
+from mcap.stream_reader import StreamReader
+
+from . import bag as bagmod
+from . import metadata as meta
+from .metadata import BagError
+
+MAGIC = b'\x89MCAP0\r\n'
+
+
+@dataclass
+class Scan:
+    """What `scan` found in a .mcap: the complete part (times in ns, sizes in bytes)."""
+
+    path: Path
+    size: int = 0
+    header: Optional[Header] = None
+    schemas: dict = field(default_factory=dict)
+    channels: dict = field(default_factory=dict)
+    chunk_indexes: list = field(default_factory=list)
+    metadata: list = field(default_factory=list)        # (offset, length, Metadata)
+    counts: dict = field(default_factory=dict)          # channel id -> messages
+    total: int = 0
+    start: int = 0
+    end: int = 0
+    good_end: int = 0
+    complete: bool = False
+    error: Optional[str] = None
+
+    def _add_messages(self, messages: list) -> None:
+        for m in messages:
+            self.counts[m.channel_id] = self.counts.get(m.channel_id, 0) + 1
+            self.start = m.log_time if self.total == 0 else min(self.start, m.log_time)
+            self.end = max(self.end, m.log_time)
+            self.total += 1
+
+
+def scan(path: Union[str, Path]) -> Scan:
+    """Read a .mcap up to its first incomplete or damaged record.
+
+    Parameters
+    ----------
+    path : str or Path
+        The .mcap file.
+
+    Returns
+    -------
+    Scan
+        Schemas, channels, chunk indexes, metadata and message counts of the complete part;
+        `good_end` is where it ends (bytes), `complete` whether a footer was found.
+
+    Raises
+    ------
+    BagError
+        The file is empty, not MCAP, or has no complete Header record.
+    """
+    path = Path(path)
+    result = Scan(path=path, size=path.stat().st_size)
+    with open(path, 'rb') as f:
+        magic = f.read(len(MAGIC))
+        if not magic:
+            raise BagError(f'{path} is empty: not an MCAP file')
+        if magic != MAGIC:
+            raise BagError(f'{path} is not an MCAP file (its first bytes are not the MCAP '
+                           'magic)')
+        _scan_records(f, result)
+    if result.header is None:
+        raise BagError(f'{path} is cut inside its MCAP Header record: nothing to recover')
+    return result
+
+
+def _scan_records(f: io.BufferedReader, result: Scan) -> None:
+    reader = StreamReader(f, skip_magic=True, emit_chunks=True,
+                          record_size_limit=max(result.size, 1))
+    pending = None                  # [chunk index, channels to index, messages]
+    end = f.tell()
+    records = reader.records
+    while True:
+        begin = end
+        try:
+            record = next(records)
+        except StopIteration:
+            break
+        except Exception as exc:    # cut or damaged: EndOfFile, struct, CRC, length errors
+            result.error = (f'the file ends inside a record at byte {begin}'
+                            if begin < result.size else None) if _is_eof(exc) else \
+                f'damaged record at byte {begin}: {exc}'
+            break
+        end = f.tell()
+        if isinstance(record, MessageIndex) and pending is not None:
+            pending[0].message_index_offsets[record.channel_id] = begin
+            pending[0].message_index_length = end - pending[0].chunk_start_offset \
+                - pending[0].chunk_length
+            pending[1].discard(record.channel_id)
+            result.good_end = end
+            if not pending[1]:
+                _commit(result, pending)
+                pending = None
+            continue
+        if pending is not None:
+            _commit(result, pending)
+            pending = None
+        if isinstance(record, Header):
+            result.header = record
+            result.good_end = end
+        elif isinstance(record, (Schema, Channel)):
+            _add_definition(result, record)
+            result.good_end = end
+        elif isinstance(record, Chunk):
+            try:
+                inner = breakup_chunk(record, validate_crc=True)
+            except Exception as exc:  # CRC mismatch, unknown compression, cut inside
+                result.error = f'damaged chunk at byte {begin}: {exc}'
+                break
+            messages = []
+            for r in inner:
+                if isinstance(r, (Schema, Channel)):
+                    _add_definition(result, r)
+                elif isinstance(r, Message):
+                    messages.append(r)
+            if any(m.channel_id not in result.channels for m in messages):
+                result.error = f'chunk at byte {begin} has messages without a channel'
+                break
+            index = ChunkIndex(
+                message_start_time=record.message_start_time,
+                message_end_time=record.message_end_time, chunk_start_offset=begin,
+                chunk_length=end - begin, message_index_offsets={}, message_index_length=0,
+                compression=record.compression, compressed_size=len(record.data),
+                uncompressed_size=record.uncompressed_size)
+            pending = [index, {m.channel_id for m in messages}, messages]
+            result.good_end = end
+        elif isinstance(record, Metadata):
+            result.metadata.append((begin, end - begin, record))
+            result.good_end = end
+        elif isinstance(record, Attachment):
+            result.good_end = end
+        elif isinstance(record, DataEnd):
+            break                   # the rest is the summary (or what is left of it)
+        elif isinstance(record, Footer):
+            break
+    if pending is not None:
+        _commit(result, pending)
+    try:
+        f.seek(-len(MAGIC), os.SEEK_END)
+        result.complete = f.read(len(MAGIC)) == MAGIC and result.error is None and \
+            result.size > result.good_end
+    except OSError:
+        result.complete = False
+
+
+def _is_eof(exc: Exception) -> bool:
+    from mcap.exceptions import EndOfFile
+    return isinstance(exc, (EndOfFile, struct.error))
+
+
+def _add_definition(result: Scan, record: Union[Schema, Channel]) -> None:
+    target = result.schemas if isinstance(record, Schema) else result.channels
+    target.setdefault(record.id, record)
+
+
+def _commit(result: Scan, pending: list) -> None:
+    index, _, messages = pending
+    result.chunk_indexes.append(index)
+    result._add_messages(messages)
+
+
+def seal(path: Union[str, Path], found: Scan, rosbag2: Optional[dict] = None) -> None:
+    """Cut a .mcap after its complete part and append a summary and footer, in place.
+
+    Parameters
+    ----------
+    path : str or Path
+        The .mcap file `found` describes.
+    found : Scan
+        From `scan(path)`.
+    rosbag2 : dict, optional
+        A 'rosbag2' Metadata record to add (serialized_metadata); an old one is dropped.
+
+    Raises
+    ------
+    OSError
+        The file cannot be written (e.g. no room for the summary).
+    """
+    kept = [(o, n, m) for o, n, m in found.metadata if not (rosbag2 and m.name == 'rosbag2')]
+    with open(path, 'r+b') as f:
+        if rosbag2 is not None and len(kept) != len(found.metadata):
+            # an old rosbag2 record sits at the end of the data section: cut it away
+            found.good_end = min(o for o, _, m in found.metadata if m.name == 'rosbag2')
+            kept = [(o, n, m) for o, n, m in kept if o < found.good_end]
+        base = found.good_end
+        data = RecordBuilder()
+        indexes = [MetadataIndex(offset=o, length=n, name=m.name) for o, n, m in kept]
+        if rosbag2 is not None:
+            Metadata(name='rosbag2', metadata=rosbag2).write(data)
+            indexes.append(MetadataIndex(offset=base, length=data.count, name='rosbag2'))
+        DataEnd(data_section_crc=0).write(data)
+        summary_start = base + data.count
+        summary = RecordBuilder()
+        offsets = []
+        stats = Statistics(
+            attachment_count=0, channel_count=len(found.channels),
+            channel_message_counts=dict(found.counts), chunk_count=len(found.chunk_indexes),
+            message_count=found.total, message_end_time=found.end,
+            message_start_time=found.start, metadata_count=len(indexes),
+            schema_count=len(found.schemas))
+        for opcode, group in ((Opcode.SCHEMA, list(found.schemas.values())),
+                              (Opcode.CHANNEL, list(found.channels.values())),
+                              (Opcode.STATISTICS, [stats]),
+                              (Opcode.CHUNK_INDEX, found.chunk_indexes),
+                              (Opcode.METADATA_INDEX, indexes)):
+            if not group:
+                continue
+            begin = summary.count
+            for record in group:
+                record.write(summary)
+            offsets.append(SummaryOffset(group_opcode=opcode,
+                                         group_start=summary_start + begin,
+                                         group_length=summary.count - begin))
+        offset_start = summary_start + summary.count
+        for offset in offsets:
+            offset.write(summary)
+        body = summary.end()
+        crc = zlib.crc32(struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, offset_start),
+                         zlib.crc32(body))
+        tail = RecordBuilder()
+        Footer(summary_start=summary_start, summary_offset_start=offset_start,
+               summary_crc=crc).write(tail)
+        f.seek(base)
+        f.truncate()
+        f.write(data.end() + body + tail.end() + MAGIC)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+# -- bags ---------------------------------------------------------------------------------
+@dataclass
+class RecoveryReport:
+    """What `recover_bag` did (sizes in bytes)."""
+
+    path: Path
+    files: list = field(default_factory=list)
+    recovered_messages: int = 0
+    topic_counts: dict = field(default_factory=dict)
+    repaired_files: list = field(default_factory=list)
+    backups: list = field(default_factory=list)
+    discarded_bytes: int = 0
+    dropped_messages: int = 0
+    reasons: list = field(default_factory=list)
+    metadata_rebuilt: bool = False
+
+    @property
+    def was_complete(self) -> bool:
+        """Whether the bag needed nothing."""
+        return not self.repaired_files and not self.metadata_rebuilt
+
+    def to_text(self) -> str:
+        """Return the report as text for the recover command."""
+        if self.was_complete:
+            head = (f'{self.path}: nothing to recover, the bag is complete '
+                    f'({self.recovered_messages} messages)')
+        else:
+            head = (f'{self.path}: recovered {self.recovered_messages} messages '
+                    f'({len(self.repaired_files)} file(s) rebuilt, metadata.yaml '
+                    f'{"rebuilt" if self.metadata_rebuilt else "kept"})')
+        lines = [head]
+        for name, count in self.topic_counts.items():
+            lines.append(f'  {name}: {count}')
+        for reason in self.reasons:
+            lines.append(f'  note: {reason}')
+        if self.discarded_bytes:
+            lines.append(f'  discarded {self.discarded_bytes} bytes after the last complete '
+                         'chunk')
+        if self.dropped_messages:
+            lines.append(f'  dropped {self.dropped_messages} messages without a channel')
+        for b in self.backups:
+            lines.append(f'  damaged original kept as {b}')
+        return '\n'.join(lines)
+
+
+def _file_metadata(name: str, found: Scan) -> dict:
+    """Return the 'rosbag2' serialized_metadata of one rebuilt file."""
+    topics = []
+    for cid, channel in found.channels.items():
+        schema = found.schemas.get(channel.schema_id)
+        try:
+            profiles = meta.normalize_qos_profiles(
+                channel.metadata.get('offered_qos_profiles', ''))
+        except BagError:
+            profiles = []
+        topics.append({'name': channel.topic, 'type': schema.name if schema else '',
+                       'serialization_format': channel.message_encoding,
+                       'offered_qos_profiles': profiles,
+                       'type_description_hash': channel.metadata.get('topic_type_hash', ''),
+                       'message_count': found.counts.get(cid, 0)})
+    return {'serialized_metadata': meta.dump_yaml(meta.metadata_dict(
+        [(name, found.start, found.end, found.total)], topics))}
+
+
+def _rebuild_mcap(src: Path, report: RecoveryReport, keep_damaged: bool) -> None:
+    found = scan(src)
+    if keep_damaged:
+        backup = src.with_name(src.name + '.damaged')
+        shutil.copyfile(src, backup)
+        report.backups.append(backup.name)
+    seal(src, found, _file_metadata(src.name, found))
+    if found.error:
+        report.reasons.append(f'{src.name}: {found.error}')
+    report.discarded_bytes += max(0, found.size - found.good_end)
+    report.repaired_files.append(src.name)
+
+
+def _complete(path: Path) -> bool:
+    try:
+        files = bagmod.open_files([path], path.parent)
+    except BagError:
+        return False
+    bagmod.close_files(files)
+    return True
+
+
+def recover_bag(path: Union[str, Path], keep_damaged: bool = True) -> RecoveryReport:
+    """Rebuild a bag whose recording was cut (SIGKILL, power loss) and return a report.
+
+    The .mcap of a cut recording lacks its summary and footer, and metadata.yaml is missing
+    (or stale).  Every record up to the first incomplete one is kept: schemas, channels and
+    all messages of complete chunks (CRC checked); the summary is appended in place (`seal`),
+    the damaged original is kept as `<file>.damaged` (unless `keep_damaged` is False), and
+    metadata.yaml is rebuilt from the result (custom_data of an existing metadata.yaml is
+    kept, the loss account recounted).  A complete bag is left alone; a complete .mcap with
+    a missing or wrong metadata.yaml only gets a new metadata.yaml.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag directory.
+    keep_damaged : bool
+        Keep a copy of each damaged .mcap as `<file>.damaged`.
+
+    Returns
+    -------
+    RecoveryReport
+        Files rebuilt, messages recovered per topic, bytes discarded.
+
+    Raises
+    ------
+    BagError
+        Not a bag directory, no .mcap, or a .mcap that is not MCAP at all.
+    """
+    bagdir = Path(path)
+    if bagdir.is_file():
+        raise BagError(f'{bagdir} is a file; pass the bag directory')
+    if not bagdir.is_dir():
+        raise BagError(f'{bagdir} does not exist')
+    report = RecoveryReport(path=bagdir)
+    try:
+        (bagdir / meta.RESERVE_FILE).unlink()     # the reserve of a recording cut by a kill
+    except OSError:
+        pass
+    old_meta = None
+    meta_problem = None
+    if (bagdir / meta.METADATA_FILE).exists():
+        try:
+            old_meta = meta.load_metadata(bagdir)
+        except BagError as exc:
+            meta_problem = str(exc)
+    if old_meta is not None and all((bagdir / str(p)).is_file()
+                                    for p in old_meta['relative_file_paths']):
+        names = [str(p) for p in old_meta['relative_file_paths']]
+    else:
+        names = sorted(p.name for p in bagdir.glob('*.mcap'))
+        if old_meta is not None:
+            meta_problem = f'{meta.METADATA_FILE} lists files that are missing'
+    if not names:
+        raise BagError(f'{bagdir} has no .mcap file to recover')
+    report.files = names
+    for name in names:
+        src = bagdir / name
+        if not _complete(src):
+            try:
+                _rebuild_mcap(src, report, keep_damaged)
+            except BagError as exc:
+                raise BagError(f'cannot recover {src}: {exc}') from None
+    info = None
+    try:
+        if old_meta is not None and meta_problem is None and not report.repaired_files:
+            info = bagmod.bag_info(bagdir)  # raises if metadata.yaml lies
+    except BagError as exc:
+        meta_problem = str(exc)
+    if info is None:
+        info = _rebuild_metadata(bagdir, names, old_meta)
+        custom = _recount_loss(bagdir, info.custom_data)
+        if custom != info.custom_data:
+            info = _rebuild_metadata(bagdir, names, {'custom_data': custom})
+        report.metadata_rebuilt = True
+        if meta_problem:
+            report.reasons.append(meta_problem)
+        elif old_meta is None:
+            report.reasons.append(f'{meta.METADATA_FILE} was missing')
+    report.recovered_messages = info.message_count
+    report.topic_counts = {t.name: t.message_count for t in info.topics.values()}
+    return report
+
+
+def _recount_loss(bagdir: Path, custom: dict) -> dict:
+    """Return custom_data with the loss account recounted from the messages of the bag.
+
+    A recording cut by a kill never wrote its account; one it did write is kept where it
+    counts more (per topic, the larger of the two missing counts; its lost counts).
+    """
+    from . import loss as lossmod
+    old = lossmod.bag_loss(custom)
+    fresh = lossmod.tally_bag(bagdir).custom_data(old['lost'], old['write_error'])
+    missing = json.loads(fresh[lossmod.MISSING_KEY])
+    for topic, count in old['missing'].items():
+        missing[topic] = max(count, missing.get(topic, 0))
+    fresh[lossmod.MISSING_KEY] = json.dumps(missing)
+    merged = dict(custom or {})
+    merged.update(fresh)
+    merged['recovered'] = 'true'
+    return merged
+
+
+def _rebuild_metadata(bagdir: Path, names: list, old_meta: Optional[dict]) -> 'bagmod.BagInfo':
+    files = bagmod.open_files([bagdir / n for n in names], bagdir)
+    try:
+        topics = {}
+        files_meta = []
+        for f in files:
+            for t in f.topics.values():
+                known = topics.get(t.name)
+                if known is None:
+                    topics[t.name] = {'name': t.name, 'type': t.msgtype,
+                                      'serialization_format': t.serialization_format,
+                                      'offered_qos_profiles': t.offered_qos_profiles,
+                                      'type_description_hash': t.type_description_hash,
+                                      'message_count': t.message_count}
+                else:
+                    known['message_count'] += t.message_count
+            st = f.statistics
+            files_meta.append((f.path.name, st.message_start_time, st.message_end_time,
+                               st.message_count))
+    finally:
+        bagmod.close_files(files)
+    custom = (old_meta or {}).get('custom_data') if isinstance(old_meta, dict) else None
+    meta.write_metadata_file(bagdir, meta.metadata_dict(
+        files_meta, list(topics.values()), custom if isinstance(custom, dict) else None))
+    return bagmod.bag_info(bagdir)

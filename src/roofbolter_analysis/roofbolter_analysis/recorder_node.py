@@ -15,31 +15,43 @@
 """The `recorder` node: records the topics of a run into a rosbag2 bag (MCAP).
 
     recorder [-o BAG] [--topics T [T ...]] [--compression none|lz4|zstd]
-             [--timestamp header|receive] [--no-stop-on-finished] [--ros-args ...]
+             [--no-stop-on-finished] [--ros-args [-r __ns:=/rig2] [-p use_sim_time:=true]]
+
+The rig's topics are subscribed by their names relative to the recorder's namespace
+(default /roofbolter, so /roofbolter/measured_speed ...); /clock and /parameter_events are
+absolute.  `--ros-args -r __ns:=/rig2` records rig 2 only, and the bag stores the resolved
+names (/rig2/measured_speed ...).
 
 Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
 
 * `bag_path` (str): bag directory to create; default `bags/run_<YYYYmmdd_HHMMSS>`.
-* `topics` (str[]): topics to record, `name` for the run's topics (topics.RUN_TOPICS) or
-  `name:pkg/msg/Type` for others; default all eight run topics.
+* `topics` (str[]): topics to record, `name` for the run's topics (relative, e.g.
+  'plant_truth', or full) or `name:pkg/msg/Type` for others; default all eight run topics.
 * `stop_on_finished` (bool, true): when PlantStatus.state is FINISHED, drain and exit: at
   once when every per-step topic holds every step up to FINISHED's, else once no stream
   message came for `drain_quiet`, or `drain_timeout` after FINISHED.
 * `drain_quiet` (s, 2.0): after FINISHED with steps still missing, stop once no stream
   message came for this long.
 * `drain_timeout` (s, 10.0): after FINISHED, stop after this long in any case.
-* `timestamp` ('header'): the bag (log) time of each message.  'header': the message's
-  stamp (std_msgs/Header or leading builtin_interfaces/Time, read from the CDR bytes without
-  deserialising); in lockstep that is simulated time t_k = k*h (so 0 is a valid stamp), the
-  time axis the analysis wants, in real time it is wall time.  /parameter_events (stamped by
-  each node's own clock, often wall time even in lockstep) and types without a stamp take
-  the latest log time so far; those that come before the first stamped message are held
-  back and logged at that message's stamp (at their receive time if none ever comes), so a
-  lockstep bag never mixes wall-clock and simulated times.  'receive': the wall-clock
-  receive time, as `ros2 bag record` does.  The MCAP publish time always holds the
-  wall-clock receive time (ns).
+* `use_sim_time` (bool, false; rclpy's own parameter): the recorder's clock.  Log time is
+  the receive time on that clock, as `ros2 bag record [--use-sim-time]` writes it
+  (rosbag2_transport recorder.cpp, Jazzy): with use_sim_time (lockstep runs) the simulated
+  time of the latest /clock the recorder heard (node.now()), else the wall-clock receive
+  time.  Log times never decrease (a receive time before the previous one is logged at the
+  previous one), so chunks are in log-time order and do not overlap in time.  Sequence 0
+  (rosbag2_storage_mcap writes 0).  The scores do not use the log time: they read the
+  header stamps and steps.
+* `executor` ('events' or 'single'): the publish time.  'single': the publisher's source
+  timestamp and, in real time, the middleware's receive timestamp (rclpy's MessageInfo, which
+  rclpy hands only to a two-argument callback).  'events' (default): rclpy's EventsExecutor
+  of Jazzy cannot call a two-argument callback (measured with rclpy in this venv: the first
+  message fails with "SystemError: null argument to internal routine"), so the log time is
+  taken at the start of the callback and the publish time equals it.  'single' is too slow
+  for a fast run: in test_records_everything_of_a_fast_run (5 topics at 2000 steps/s) it
+  had taken 6483 of 10000 steps per topic when the drain timeout ended it; 'events' takes
+  all 10000.
 * `compression` ('none'), `flush_period` (s, 0.5: a chunk older than this is written, which
-  bounds what a hard kill loses), `executor` ('events' or 'single'), `queue_depth` (1000,
+  bounds what a hard kill loses), `queue_depth` (1000,
   the subscriptions' keep_last depth when `keep_all` is false), `keep_all` (true: keep_all
   subscriptions: a sample the recorder has not taken yet is never evicted on its side; when
   its reader cache is full it does not acknowledge, so a publisher that waits for
@@ -47,7 +59,8 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
 
 Subscriptions are raw (serialized CDR bytes, no deserialisation), reliable, keep_all;
 setpoint and plant status are transient_local.  A topic's channel is added to the bag
-when its first message arrives, with the publishers' offered QoS and type hash from the graph.
+when its first message arrives, with the publishers' offered QoS and type hash from the graph;
+a recorded topic that got no message is added at the end (0 messages, still listed).
 SIGINT and SIGTERM close the bag completely (summary and metadata.yaml); the per-topic counts
 are printed at exit.
 
@@ -88,10 +101,37 @@ from . import rosutil
 from . import topics as topics_mod
 
 
-class _Recorded:
-    """One recorded topic: subscription, bag handle, stamp rule."""
+# -- the rig's topic names: the one place this module reads them (roofbolter_ros.names at
+# the merge).  Relative to the recorder's namespace, except /clock and /parameter_events.
+NAMESPACE = '/roofbolter'
+"""The recorder's default namespace: today's topic names."""
 
-    __slots__ = ('name', 'msgtype', 'kind', 'cls', 'handle', 'stamped', 'stream', 'status',
+
+def _relative(name):
+    prefix = NAMESPACE + '/'
+    return name[len(prefix):] if name.startswith(prefix) else name
+
+
+RIG_TOPICS = tuple((_relative(name), typ, kind) for name, typ, kind in topics_mod.RUN_TOPICS)
+"""(name relative to the namespace, or absolute, type, QoS class) of the recorded topics."""
+_TYPES = {name: typ for name, typ, _ in RIG_TOPICS}
+_KINDS = {name: kind for name, _, kind in RIG_TOPICS}
+
+
+def parse_topic_spec(spec):
+    """Split 'topic' or 'topic:pkg/msg/Type' into (topic, type or None).
+
+    The rig's topics are known by their relative names ('plant_truth') and by their full
+    names under the default namespace ('/roofbolter/plant_truth').
+    """
+    topic, _, typ = spec.partition(':')
+    return topic, typ or _TYPES.get(_relative(topic))
+
+
+class _Recorded:
+    """One recorded topic: subscription, bag handle, what to count."""
+
+    __slots__ = ('name', 'msgtype', 'kind', 'cls', 'handle', 'stream', 'status',
                  'subscription', 'per_step', 'clock', 'skip')
 
     def __init__(self, name, msgtype, kind, cls):
@@ -100,8 +140,8 @@ class _Recorded:
         self.kind = kind
         self.cls = cls
         self.handle = None
-        self.stamped = False
-        self.stream = name not in (topics_mod.PLANT_STATUS, topics_mod.PARAMETER_EVENTS)
+        self.stream = msgtype not in (topics_mod.PLANT_STATUS_TYPE,
+                                      topics_mod.PARAMETER_EVENT_TYPE)
         self.status = msgtype == topics_mod.PLANT_STATUS_TYPE
         self.subscription = None
         self.per_step = msgtype in topics_mod.PER_STEP_TYPES
@@ -126,16 +166,15 @@ def default_bag_path():
 class RecorderNode(Node):
     """Record raw messages of the configured topics into a `bag.BagWriter`."""
 
-    def __init__(self, bag_path=None, topics=None, compression='none', timestamp='header',
-                 stop_on_finished=True, **kwargs):
-        super().__init__('recorder', **kwargs)
-        specs = list(topics) if topics else [t[0] for t in topics_mod.RUN_TOPICS]
+    def __init__(self, bag_path=None, topics=None, compression='none', stop_on_finished=True,
+                 namespace=NAMESPACE, **kwargs):
+        super().__init__('recorder', namespace=namespace, **kwargs)
+        specs = list(topics) if topics else [t[0] for t in RIG_TOPICS]
         self.declare_parameter('bag_path', bag_path or '')
         self.declare_parameter('topics', specs)
         self.declare_parameter('stop_on_finished', bool(stop_on_finished))
         self.declare_parameter('drain_quiet', 2.0)
         self.declare_parameter('drain_timeout', 10.0)
-        self.declare_parameter('timestamp', timestamp)
         self.declare_parameter('compression', compression or 'none')
         self.declare_parameter('flush_period', 0.5)
         self.declare_parameter('executor', 'events')
@@ -145,10 +184,10 @@ class RecorderNode(Node):
         self.stop_on_finished = p('stop_on_finished').value
         self.drain_quiet = float(p('drain_quiet').value)
         self.drain_timeout = float(p('drain_timeout').value)
-        self.timestamp_mode = p('timestamp').value
-        if self.timestamp_mode not in ('header', 'receive'):
-            raise ValueError(f'timestamp must be header or receive, not {self.timestamp_mode!r}')
+        self.sim_time = bool(p('use_sim_time').value)
         self.executor_name = p('executor').value
+        if self.executor_name not in ('single', 'events'):
+            raise ValueError(f'executor must be single or events, not {self.executor_name!r}')
         self.queue_depth = int(p('queue_depth').value)
         self.keep_all = bool(p('keep_all').value)
         path = p('bag_path').value or default_bag_path()
@@ -159,8 +198,7 @@ class RecorderNode(Node):
         self.bag_path = self.writer.path
         self.finished_at = None
         self.last_stream_rx = time.monotonic()
-        self._last_log = None
-        self._early = []
+        self._last_log = 0
         self._closed = False
         self.lost = {}
         self.tally = lossmod.Tally()
@@ -168,7 +206,7 @@ class RecorderNode(Node):
         self._pending = []
         self.recorded = {}
         for spec in p('topics').value:
-            name, msgtype = topics_mod.parse_topic_spec(spec)
+            name, msgtype = parse_topic_spec(spec)
             if msgtype is None:
                 self._pending.append(name)
                 continue
@@ -185,17 +223,24 @@ class RecorderNode(Node):
         except LookupError as exc:
             self.get_logger().error(f'not recording {name}: {exc}')
             return
-        kind = topics_mod.KNOWN_CLASSES.get(name, topics_mod.STREAM)
-        entry = _Recorded(name, msgdefs.full_name(msgtype), kind, cls)
-        self.tally.track(name, entry.msgtype)
+        kind = _KINDS.get(_relative(name), topics_mod.STREAM)
+        try:
+            full = self.resolve_topic_name(name)
+        except Exception as exc:  # rclpy raises assorted errors on an invalid name
+            self.get_logger().error(f'not recording {name}: {exc}')
+            return
+        if full in self.recorded:
+            return
+        entry = _Recorded(full, msgdefs.full_name(msgtype), kind, cls)
         qos = rosutil.qos_for(kind, self.queue_depth)
         if self.keep_all:
             qos.history = HistoryPolicy.KEEP_ALL
         entry.subscription = self.create_subscription(
-            cls, name, self._callback(entry), qos, raw=True,
+            cls, full, self._callback(entry), qos, raw=True,
             event_callbacks=rosutil.subscription_events(
-                self, name, lambda total, name=name: self.lost.__setitem__(name, total)))
-        self.recorded[name] = entry
+                self, full, lambda total, name=full: self.lost.__setitem__(name, total)))
+        self.tally.track(full, entry.msgtype)
+        self.recorded[full] = entry
 
     def _discover(self):
         """Subscribe to configured topics whose type was unknown once the graph shows it."""
@@ -203,7 +248,10 @@ class RecorderNode(Node):
             return
         graph = dict(self.get_topic_names_and_types())
         for name in list(self._pending):
-            types = graph.get(name)
+            try:
+                types = graph.get(self.resolve_topic_name(name))
+            except Exception:  # an invalid name: _subscribe reports it
+                types = ['?']
             if types:
                 self._pending.remove(name)
                 self._subscribe(name, types[0])
@@ -218,8 +266,6 @@ class RecorderNode(Node):
         except Exception as exc:  # graph queries can fail during shutdown
             self.get_logger().warn(f'no publisher QoS for {entry.name}: {exc}')
         entry.handle = self.writer.add_topic(entry.name, entry.msgtype, offers)
-        entry.stamped = (msgdefs.leading_stamp(entry.handle.definition)
-                         and entry.msgtype != topics_mod.PARAMETER_EVENT_TYPE)
         if entry.per_step:
             entry.skip = msgdefs.step_field_index(entry.handle.definition)
         if digest and str(digest) != entry.handle.type_hash:
@@ -228,37 +274,33 @@ class RecorderNode(Node):
                 f'{entry.msgtype} ({entry.handle.type_hash}); rebuild the workspace')
 
     def _callback(self, entry):
+        """Return the subscription callback of `entry` (see the `executor` parameter)."""
         writer = self.writer
-        header_mode = self.timestamp_mode == 'header'
         read_stamp = msgdefs.read_stamp_ns
         read_step = msgdefs.read_header_step
         wall = time.time_ns
         monotonic = time.monotonic
-
+        clock = self.get_clock()
+        sim = self.sim_time
         tally = self.tally
 
-        def callback(data):
-            received = wall()
+        def record(data, info):
             if self._closed:
                 return
+            if sim:
+                log = clock.now().nanoseconds
+            elif info is not None:
+                log = info['received_timestamp']
+            else:
+                log = wall()
+            sent = info['source_timestamp'] if info is not None else log
+            if log < self._last_log:
+                log = self._last_log
+            self._last_log = log
             if entry.handle is None:
                 self._open_channel(entry)
-            if header_mode:
-                if entry.stamped:
-                    stamp = max(read_stamp(data), 0)
-                    if self._last_log is None:
-                        self._last_log = stamp
-                        self._write_early(stamp)
-                    self._last_log = stamp
-                elif self._last_log is not None:
-                    stamp = self._last_log
-                else:
-                    self._early.append((entry, data, received))
-                    return
-            else:
-                stamp = received
             try:
-                writer.write(entry.handle, stamp, data, received)
+                writer.write(entry.handle, log, data, sent)
             except OSError as exc:
                 self._write_failed(exc)
                 return
@@ -271,14 +313,10 @@ class RecorderNode(Node):
                 self.last_stream_rx = monotonic()
             if entry.status:
                 self._on_status(data, entry.cls)
-        return callback
 
-    def _write_early(self, stamp):
-        """Write the messages without a stamp that came before the first stamped one."""
-        early, self._early = self._early, []
-        for entry, data, received in early:
-            self.writer.write(entry.handle, received if stamp is None else stamp, data,
-                              received)
+        if self.executor_name == 'events':
+            return lambda data: record(data, None)
+        return record
 
     def _on_status(self, data, cls):
         try:
@@ -343,11 +381,10 @@ class RecorderNode(Node):
         if self.writer.closed:
             return self.write_error is None
         self._closed = True
-        try:
-            if self.write_error is None:
-                self._write_early(None)
-        except OSError as exc:
-            self._write_failed(exc)
+        if self.write_error is None:
+            for entry in self.recorded.values():
+                if entry.handle is None:     # no message came: the topic is still listed
+                    self._open_channel(entry)
         missing = self.tally.missing()
         for key, value in self.tally.custom_data(self.lost, self.write_error).items():
             self.writer.set_custom_data(key, value)
@@ -388,7 +425,6 @@ def parse_args(argv):
     parser.add_argument('--topics', nargs='+', metavar='T',
                         help='topics (name or name:pkg/msg/Type); default: all run topics')
     parser.add_argument('--compression', choices=('none', 'lz4', 'zstd'), default='none')
-    parser.add_argument('--timestamp', choices=('header', 'receive'), default='header')
     parser.add_argument('--no-stop-on-finished', action='store_true',
                         help='keep recording after the plant reports FINISHED')
     return parser.parse_args(argv)
@@ -404,7 +440,7 @@ def main(args=None):
     code = 0
     try:
         node = RecorderNode(bag_path=options.output, topics=options.topics,
-                            compression=options.compression, timestamp=options.timestamp,
+                            compression=options.compression,
                             stop_on_finished=not options.no_stop_on_finished)
         executor = ros_common.make_executor(name=node.executor_name)
         executor.add_node(node)

@@ -39,6 +39,9 @@ from typing import Any
 from typing import Optional
 from typing import Union
 
+from mcap.data_stream import RecordBuilder
+from mcap.records import Channel
+from mcap.records import Schema
 from mcap.writer import CompressionType
 from mcap.writer import IndexType
 from mcap.writer import Writer
@@ -187,6 +190,7 @@ class BagWriter:
         self._last = 0
         self._total = 0
         self._reserve = None
+        self._unwritten = []       # Schema/Channel records only in the open chunk builder
         try:
             self._mcap.start(profile='ros2',
                              library=f'roofbolter_analysis {_version()}; mcap Writer')
@@ -250,15 +254,20 @@ class BagWriter:
             encoding = 'ros2idl' if definition.startswith(msgdefs.SEPARATOR + '\nIDL: ') \
                 else 'ros2msg'
             schema_id = self._mcap.register_schema(msgtype, encoding, definition.encode())
+            self._unwritten.append(Schema(id=schema_id, name=msgtype, encoding=encoding,
+                                          data=definition.encode()))
             schema = self._schemas[msgtype] = (schema_id, definition, digest)
         schema_id, definition, digest = schema
         if type_hash and type_hash != digest:
             digest = type_hash
         profiles = meta.normalize_qos_profiles(qos_profiles)
-        channel_id = self._mcap.register_channel(topic, serialization_format, schema_id, {
-            'offered_qos_profiles': meta.qos_yaml(profiles),
-            'topic_type_hash': digest,
-        })
+        channel_meta = {'offered_qos_profiles': meta.qos_yaml(profiles),
+                        'topic_type_hash': digest}
+        channel_id = self._mcap.register_channel(topic, serialization_format, schema_id,
+                                                 channel_meta)
+        self._unwritten.append(Channel(id=channel_id, schema_id=schema_id, topic=topic,
+                                       message_encoding=serialization_format,
+                                       metadata=channel_meta))
         handle = TopicHandle(topic, msgtype, channel_id, digest, profiles,
                              serialization_format, definition)
         self._topics[topic] = handle
@@ -316,6 +325,7 @@ class BagWriter:
         if sink.pos != before:               # the chunk was full and is on disk now
             self._durable = sink.pos
             self._pending = 0
+            self._unwritten = []
             return
         if self._pending == 0:
             self._since = time.monotonic()
@@ -346,6 +356,7 @@ class BagWriter:
             raise
         self._durable = self._sink.pos
         self._pending = 0
+        self._unwritten = []
 
     def flush_if_due(self) -> None:
         """Write the open chunk if it is older than `flush_interval` (for an idle timer)."""
@@ -410,6 +421,7 @@ class BagWriter:
         if self._failed:
             return self._close_failed()
         self.flush()
+        self._write_definitions()
         inner = meta.metadata_dict(
             [(self.file_name, self._start or 0, self._end, self._total)],
             self._topic_dicts(), self._custom_data)
@@ -422,6 +434,27 @@ class BagWriter:
         self._sink.close()
         self._closed = True
         return meta.write_metadata_file(self.path, inner)
+
+    def _write_definitions(self) -> None:
+        """Put the schemas and channels no chunk carried into the data section.
+
+        `mcap.writer.Writer` puts Schema and Channel records into the open chunk, and drops a
+        chunk without messages: a topic that got no message would be in the summary only,
+        which `pymcap-cli doctor` reports as an error (SUMMARY_CHANNEL_MISSING_IN_DATA).
+        They are written here with `mcap.records`, outside any chunk, as the spec allows.
+        """
+        if not self._unwritten:
+            return
+        records = RecordBuilder()
+        for record in self._unwritten:
+            record.write(records)
+        try:
+            self._sink.write(records.end())
+        except OSError:
+            self._fail()
+            raise
+        self._durable = self._sink.pos
+        self._unwritten = []
 
     def _close_failed(self) -> Path:
         from . import recovery

@@ -14,13 +14,15 @@
 
 """Test helper process: publish a run's topics as fast as a lockstep run would.
 
-    python burst_publisher.py --steps N --rate R [--no-finish] [--period H]
+    python burst_publisher.py --steps N --rate R [--no-finish] [--period H] [--namespace NS]
 
 Waits until every stream publisher is matched by a subscriber, publishes a SpeedSetpoint and
 PlantStatus RUNNING, then per step k (paced at R steps/s): RotationMeasurement,
 ValveCommand, PlantTruth, ControllerState and /clock, all stamped t_k = k*H (simulated
 time), then PlantStatus FINISHED (unless --no-finish), waits until every reliable message is
-acknowledged and prints the published counts as one JSON line.
+acknowledged and prints the published counts (by full topic name) as one JSON line.  The
+rig's topics are published by their relative names in the namespace NS (default
+/roofbolter); /clock and /parameter_events are absolute.
 """
 
 import argparse
@@ -42,6 +44,7 @@ def main():
     parser.add_argument('--period', type=float, default=1e-3, help='simulated step (s)')
     parser.add_argument('--no-finish', action='store_true')
     parser.add_argument('--match-timeout', type=float, default=30.0)
+    parser.add_argument('--namespace', default='/roofbolter')
     options = parser.parse_args()
 
     from rosgraph_msgs.msg import Clock
@@ -53,16 +56,20 @@ def main():
     from roofbolter_msgs.msg import ValveCommand
 
     rclpy.init()
-    node = rclpy.create_node('burst_publisher')
+    node = rclpy.create_node('burst_publisher', namespace=options.namespace)
     stream = rosutil.qos_for(tp.STREAM)
     latched = rosutil.qos_for(tp.LATCHED)
-    p_meas = node.create_publisher(RotationMeasurement, tp.MEASURED_SPEED, stream)
-    p_cmd = node.create_publisher(ValveCommand, tp.VALVE_COMMAND, stream)
-    p_truth = node.create_publisher(PlantTruth, tp.PLANT_TRUTH, stream)
-    p_state = node.create_publisher(ControllerState, tp.CONTROLLER_STATE, stream)
+
+    def rel(name):
+        return name.split('/roofbolter/', 1)[-1]
+
+    p_meas = node.create_publisher(RotationMeasurement, rel(tp.MEASURED_SPEED), stream)
+    p_cmd = node.create_publisher(ValveCommand, rel(tp.VALVE_COMMAND), stream)
+    p_truth = node.create_publisher(PlantTruth, rel(tp.PLANT_TRUTH), stream)
+    p_state = node.create_publisher(ControllerState, rel(tp.CONTROLLER_STATE), stream)
     p_clock = node.create_publisher(Clock, tp.CLOCK, stream)
-    p_set = node.create_publisher(SpeedSetpoint, tp.SETPOINT, latched)
-    p_status = node.create_publisher(PlantStatus, tp.PLANT_STATUS, latched)
+    p_set = node.create_publisher(SpeedSetpoint, rel(tp.SETPOINT), latched)
+    p_status = node.create_publisher(PlantStatus, rel(tp.PLANT_STATUS), latched)
     streams = [p_meas, p_cmd, p_truth, p_state, p_clock]
     everything = streams + [p_set, p_status]
 
@@ -81,7 +88,7 @@ def main():
         time.sleep(0.01)
     node.declare_parameter('burst_marker', 1)
 
-    counts = {tp.SETPOINT: 1, tp.PLANT_STATUS: 1}
+    counts = {p_set.topic_name: 1, p_status.topic_name: 1}
     sp = SpeedSetpoint(speed=12.5, source='scenario')
     p_set.publish(sp)
     status = PlantStatus(state=PlantStatus.STATE_RUNNING, mode='lockstep',
@@ -118,14 +125,13 @@ def main():
         if ahead > 0:
             time.sleep(ahead)
     elapsed = time.monotonic() - start
-    for name in (tp.MEASURED_SPEED, tp.VALVE_COMMAND, tp.PLANT_TRUTH, tp.CONTROLLER_STATE,
-                 tp.CLOCK):
-        counts[name] = options.steps
+    for p in streams:
+        counts[p.topic_name] = options.steps
     if not options.no_finish:
         status.state = PlantStatus.STATE_FINISHED
         status.step = max(options.steps - 1, 0)
         p_status.publish(status)
-        counts[tp.PLANT_STATUS] += 1
+        counts[p_status.topic_name] += 1
     acked = all(p.wait_for_all_acked(Duration(seconds=30.0)) for p in everything)
     print(json.dumps({'counts': counts, 'elapsed': elapsed, 'acked': acked}), flush=True)
     node.destroy_node()

@@ -18,13 +18,14 @@ import json
 import signal
 import subprocess
 import sys
+import time
 
 import conftest
 from conftest import requires_ros
 from conftest import wait_for
 import pytest
 from roofbolter_analysis import bag as bagmod
-from roofbolter_analysis import mcap_io
+from roofbolter_analysis import recovery
 from roofbolter_analysis import msgdefs
 from roofbolter_analysis import topics as tp
 
@@ -51,11 +52,13 @@ def recorder_output(bag):
     return out, err
 
 
-def publish(env, steps, rate=2000.0, finish=True, timeout=180):
+def publish(env, steps, rate=2000.0, finish=True, timeout=180, namespace=None):
     argv = [sys.executable, str(conftest.TEST_DIR / 'burst_publisher.py'), '--steps',
             str(steps), '--rate', str(rate)]
     if not finish:
         argv.append('--no-finish')
+    if namespace:
+        argv += ['--namespace', namespace]
     proc = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=timeout)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout.strip().split('\n')[-1])
@@ -73,16 +76,29 @@ def scanned_counts(mcap_file):
     """Messages per topic already on disk in a (possibly unfinished) .mcap."""
     if not mcap_file.exists() or mcap_file.stat().st_size < 64:
         return {}
-    with mcap_io.McapReader(mcap_file) as r:
-        counts = {}
-        for m in r.scan(tolerant=True):
-            counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
-        return {r.channels[cid].topic: n for cid, n in counts.items()}
+    try:
+        found = recovery.scan(mcap_file)
+    except bagmod.BagError:        # not even the Header on disk yet
+        return {}
+    return {found.channels[cid].topic: n for cid, n in found.counts.items()}
+
+
+def check_time_conventions(bag, wall_from=None, wall_to=None):
+    """rosbag2's conventions: log times non-decreasing over the file, sequence 0; on a
+    wall-clock recording on one host, publish (source) time <= log (receive) time."""
+    raw = list(bagmod.read_raw(bag))
+    logs = [m.log_time for m in raw]
+    assert logs == sorted(logs)
+    assert {m.sequence for m in raw} == {0}
+    if wall_from is not None:
+        assert all(wall_from <= m.publish_time <= m.log_time <= wall_to for m in raw)
+    return raw
 
 
 def test_records_everything_of_a_fast_run(tmp_path, env):
     """10000 steps of each kind at 2000 steps/s (10000 msg/s): the bag has all of them."""
     bag = tmp_path / 'run'
+    started = time.time_ns()
     rec = start_recorder(bag, env)
     try:
         report = publish(env, 10000, rate=2000.0)
@@ -97,18 +113,19 @@ def test_records_everything_of_a_fast_run(tmp_path, env):
         assert counts.get(name) == sent, (name, counts, report)
     assert counts[tp.PLANT_TRUTH] == 10000 and counts[tp.PLANT_STATUS] == 2
     assert f'{tp.PLANT_TRUTH}: 10000' in out and 'closed' in out
-    # log time = header stamp = simulated time k * 1 ms; per-topic order kept
-    truth = list(bagmod.read_raw(bag, [tp.PLANT_TRUTH]))
-    assert [m.log_time for m in truth] == [k * 1_000_000 for k in range(10000)]
-    assert [m.sequence for m in truth] == list(range(1, 10001))
+    # log time = wall receive time, publish time = the publisher's send time; the header
+    # stamps (what the scores read) stay simulated time k * 1 ms
+    check_time_conventions(bag, started, time.time_ns())
+    stamps = [msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+              for _, _, _, msg in bagmod.read_bag(bag, [tp.PLANT_TRUTH])]
+    assert stamps == [k * 1_000_000 for k in range(10000)]
     steps = [msg.step for _, _, _, msg in bagmod.read_bag(bag, [tp.CONTROLLER_STATE])]
     assert steps == list(range(10000))
     assert json.loads(info.custom_data['recorder_missing_steps']) == dict.fromkeys(
         (tp.MEASURED_SPEED, tp.VALVE_COMMAND, tp.PLANT_TRUTH, tp.CONTROLLER_STATE, tp.CLOCK), 0)
     assert info.custom_data['recorder_final_step'] == '9999'
     assert info.custom_data['recorder_finished'] == 'true'
-    # the publisher's wall-clock ParameterEvent did not pull the bag off simulated time
-    assert info.duration_ns == 9_999_000_000 and info.start_ns == 0
+    assert started <= info.start_ns <= info.end_ns <= time.time_ns()
     # offered QoS and type hashes as the graph reported them
     pt = info.topics[tp.PLANT_TRUTH]
     assert pt.offered_qos_profiles[0]['reliability'] == 'reliable'
@@ -199,8 +216,9 @@ def test_sigkill_mid_run_keeps_a_clean_prefix(tmp_path, env):
     for name in STREAMS:
         msgs = list(bagmod.read_raw(bag, [name]))
         assert 1000 <= len(msgs) < 20000
-        assert [m.sequence for m in msgs] == list(range(1, len(msgs) + 1))
-        assert [m.log_time for m in msgs] == [k * 1_000_000 for k in range(len(msgs))]
+        assert [m.log_time for m in msgs] == sorted(m.log_time for m in msgs)
+        assert [msgdefs.read_stamp_ns(m.data) for m in msgs] == [
+            k * 1_000_000 for k in range(len(msgs))]
 
 
 def _stamped(cls, ns, **fields):
@@ -213,42 +231,78 @@ def _stamped(cls, ns, **fields):
     return serialize_message(msg)
 
 
-@pytest.mark.parametrize('mode', ['header', 'receive'])
-def test_recorder_log_times(tmp_path, ros_context, mode):
-    """The stamp rules, driven through the subscription callbacks in-process."""
-    import time
+def _single():
+    """Return the executor parameter whose callbacks get rclpy's MessageInfo."""
+    from rclpy.parameter import Parameter
+    return Parameter('executor', value='single')
+
+
+def _info(received, source=None):
+    """rclpy's MessageInfo of a message received at `received` (ns)."""
+    return {'source_timestamp': max(received - 1, 0) if source is None else source,
+            'received_timestamp': received, 'publication_sequence_number': 1,
+            'reception_sequence_number': None}
+
+
+def test_recorder_log_times_wall_clock(tmp_path, ros_context):
+    """Real time: log = received_timestamp (never decreasing), publish = source_timestamp."""
     from rcl_interfaces.msg import ParameterEvent
     from roofbolter_msgs.msg import PlantStatus
     from roofbolter_msgs.msg import PlantTruth
     from roofbolter_analysis.recorder_node import RecorderNode
-    node = RecorderNode(bag_path=str(tmp_path / 'b'), timestamp=mode,
-                        topics=[tp.PLANT_TRUTH, tp.PARAMETER_EVENTS, tp.PLANT_STATUS],
-                        context=ros_context)
+    node = RecorderNode(bag_path=str(tmp_path / 'b'),
+                        topics=[tp.PLANT_TRUTH, tp.PARAMETER_EVENTS, tp.PLANT_STATUS,
+                                tp.SETPOINT],
+                        context=ros_context, parameter_overrides=[_single()])
     try:
         cb = {name: e.subscription.callback for name, e in node.recorded.items()}
-        wall = time.time_ns()
-        before = time.time_ns()
-        cb[tp.PARAMETER_EVENTS](_stamped(ParameterEvent, wall, node='/x'))
-        cb[tp.PLANT_TRUTH](_stamped(PlantTruth, 0, step=0))
-        cb[tp.PLANT_TRUTH](_stamped(PlantTruth, 1_000_000, step=1))
-        cb[tp.PARAMETER_EVENTS](_stamped(ParameterEvent, wall + 5, node='/y'))
-        assert node.finished_at is None and not node.finished()
-        cb[tp.PLANT_STATUS](_stamped(PlantStatus, 1_000_000, state=PlantStatus.STATE_FINISHED))
+        cb[tp.PARAMETER_EVENTS](_stamped(ParameterEvent, 5, node='/x'), _info(1000, 900))
+        cb[tp.PLANT_TRUTH](_stamped(PlantTruth, 0, step=0), _info(2000, 1500))
+        cb[tp.PLANT_TRUTH](_stamped(PlantTruth, 1_000_000, step=1), _info(1900, 1800))
+        cb[tp.PLANT_STATUS](_stamped(PlantStatus, 1_000_000, state=PlantStatus.STATE_FINISHED),
+                            _info(3000, 2999))
         assert node.finished_at is not None
         node.drain_quiet = 0.0
         assert node.finished()
-        after = time.time_ns()
     finally:
         node.destroy_node()
-    times = [(m.topic, m.log_time) for m in bagmod.read_raw(tmp_path / 'b')]
-    if mode == 'header':
-        assert times == [(tp.PARAMETER_EVENTS, 0), (tp.PLANT_TRUTH, 0),
-                         (tp.PLANT_TRUTH, 1_000_000), (tp.PARAMETER_EVENTS, 1_000_000),
-                         (tp.PLANT_STATUS, 1_000_000)]
-    else:
-        assert all(before <= t <= after for _, t in times) and len(times) == 5
     raw = list(bagmod.read_raw(tmp_path / 'b'))
-    assert all(before <= m.publish_time <= after for m in raw)  # receive time
+    assert [(m.topic, m.log_time, m.publish_time, m.sequence) for m in raw] == [
+        (tp.PARAMETER_EVENTS, 1000, 900, 0), (tp.PLANT_TRUTH, 2000, 1500, 0),
+        (tp.PLANT_TRUTH, 2000, 1800, 0), (tp.PLANT_STATUS, 3000, 2999, 0)]
+    info = bagmod.bag_info(tmp_path / 'b')
+    assert info.topics[tp.SETPOINT].message_count == 0     # listed with 0 messages
+    meta = (tmp_path / 'b' / 'metadata.yaml').read_text()
+    assert tp.SETPOINT in meta
+    from mcap.reader import make_reader
+    with open(info.files[0], 'rb') as f:
+        channels = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert channels == {tp.PARAMETER_EVENTS, tp.PLANT_TRUTH, tp.PLANT_STATUS, tp.SETPOINT}
+
+
+def test_recorder_log_times_sim_time(tmp_path, ros_context):
+    """use_sim_time: log = the recorder's ROS clock (simulated), publish = source stamp."""
+    from rclpy.parameter import Parameter
+    from rclpy.time import Time
+    from roofbolter_msgs.msg import PlantTruth
+    from roofbolter_analysis.recorder_node import RecorderNode
+    node = RecorderNode(bag_path=str(tmp_path / 'b'), topics=[tp.PLANT_TRUTH],
+                        context=ros_context,
+                        parameter_overrides=[Parameter('use_sim_time', value=True),
+                                             _single()])
+    try:
+        cb = node.recorded[tp.PLANT_TRUTH].subscription.callback
+        clock = node.get_clock()
+        cb(_stamped(PlantTruth, 0, step=0), _info(10**18))     # before any /clock: 0
+        clock.set_ros_time_override(Time(nanoseconds=2_000_000))
+        cb(_stamped(PlantTruth, 1, step=1), _info(10**18 + 5))
+        clock.set_ros_time_override(Time(nanoseconds=1_000_000))   # a clock going back
+        cb(_stamped(PlantTruth, 2, step=2), _info(10**18 + 9))
+    finally:
+        node.destroy_node()
+    raw = list(bagmod.read_raw(tmp_path / 'b'))
+    assert [(m.log_time, m.publish_time) for m in raw] == [
+        (0, 10**18 - 1), (2_000_000, 10**18 + 4), (2_000_000, 10**18 + 8)]
 
 
 def test_recorder_counts_missing_steps(tmp_path, ros_context, capfd):
@@ -256,12 +310,14 @@ def test_recorder_counts_missing_steps(tmp_path, ros_context, capfd):
     from roofbolter_msgs.msg import PlantTruth
     from roofbolter_analysis.recorder_node import RecorderNode
     node = RecorderNode(bag_path=str(tmp_path / 'b'), context=ros_context,
+                        parameter_overrides=[_single()],
                         topics=[tp.PLANT_TRUTH, tp.CONTROLLER_STATE])
     try:
         cb = {name: e.subscription.callback for name, e in node.recorded.items()}
         for k in (0, 1, 4, 5):
-            cb[tp.PLANT_TRUTH](_stamped(PlantTruth, k, step=k, stratum='coal'))
-        cb[tp.CONTROLLER_STATE](_stamped(ControllerState, 2, step=2, algorithm='adrc'))
+            cb[tp.PLANT_TRUTH](_stamped(PlantTruth, k, step=k, stratum='coal'), _info(k))
+        cb[tp.CONTROLLER_STATE](_stamped(ControllerState, 2, step=2, algorithm='adrc'),
+                                _info(2))
     finally:
         node.destroy_node()
     info = bagmod.bag_info(tmp_path / 'b')
@@ -278,19 +334,21 @@ def test_recorder_counts_the_tail_and_ignores_impossible_steps(tmp_path, ros_con
     from roofbolter_msgs.msg import RotationMeasurement
     from roofbolter_analysis.recorder_node import RecorderNode
     node = RecorderNode(bag_path=str(tmp_path / 'b'), context=ros_context,
+                        parameter_overrides=[_single()],
                         topics=[tp.PLANT_TRUTH, tp.MEASURED_SPEED, tp.PLANT_STATUS])
     try:
         cb = {name: e.subscription.callback for name, e in node.recorded.items()}
         for k in range(4):
-            cb[tp.PLANT_TRUTH](_stamped(PlantTruth, k, step=k, stratum='coal'))
-            cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, k, step=k, epoch=7))
-        cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, 4, step=2**64 - 1, epoch=7))
-        cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, 4, step=3, epoch=7))
+            cb[tp.PLANT_TRUTH](_stamped(PlantTruth, k, step=k, stratum='coal'), _info(k))
+            cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, k, step=k, epoch=7), _info(k))
+        cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, 4, step=2**64 - 1, epoch=7),
+                             _info(4))
+        cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, 4, step=3, epoch=7), _info(4))
         for k in range(4, 10):
-            cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, k, step=k, epoch=7))
+            cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, k, step=k, epoch=7), _info(k))
         assert not node.tally.complete()
         cb[tp.PLANT_STATUS](_stamped(PlantStatus, 9, state=PlantStatus.STATE_FINISHED,
-                                     step=9, total_steps=9, period=1e-3))
+                                     step=9, total_steps=9, period=1e-3), _info(9))
         assert not node.tally.complete()   # truth 4..9 never came: the tail
     finally:
         node.destroy_node()

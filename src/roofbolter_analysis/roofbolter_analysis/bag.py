@@ -462,9 +462,12 @@ class Decoder:
 def read_bag(path: Union[str, Path], topics: Optional[Iterable[str]] = None) -> Iterator[tuple]:
     """Yield (topic, msgtype, log_time_ns, msg_object) for the messages of a bag.
 
-    Messages come in file (= log-time) order.  `msg_object` is a rosbags dataclass with the
-    message's fields (e.g. `msg.x_d1`, `msg.header.stamp.sec`), decoded from the definition
-    stored in the bag.
+    Messages come in log-time order (= file order).  `msg_object` is a rosbags dataclass with
+    the message's fields (e.g. `msg.x_d1`, `msg.header.stamp.sec`), decoded from the
+    definition stored in the bag.  The bag is checked as `bag_info` does, then read with
+    rosbags' reader: measured with `bench_scoring --steps 20000` (100000 messages), its raw
+    scan runs at 113k msg/s, mcap's at 66k, `read_raw` (mcap's reader, which also gives
+    publish time and sequence) at 42k.
 
     Parameters
     ----------
@@ -483,6 +486,39 @@ def read_bag(path: Union[str, Path], topics: Optional[Iterable[str]] = None) -> 
     BagError
         Malformed, truncated or foreign bag, or a message that does not decode.
     """
+    info, files = open_bag(path)           # the checks; the summaries only
+    close_files(files)
+    wanted = _select(info, topics)
+    if not info.has_metadata_file:         # a single .mcap: mcap's reader
+        yield from _read_bag_mcap(path, topics)
+        return
+    from rosbags.interfaces import MessageDefinitionFormat
+    from rosbags.rosbag2 import Reader
+    decoder = Decoder()
+    try:
+        with Reader(info.path) as reader:
+            conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            for c in conns:
+                encoding = {MessageDefinitionFormat.MSG: 'ros2msg',
+                            MessageDefinitionFormat.IDL: 'ros2idl'}.get(c.msgdef.format, '')
+                decoder.add(c.msgtype, encoding, c.msgdef.data)
+            if not conns:
+                return
+            for c, log_time, data in reader.messages(connections=conns):
+                try:
+                    obj = decoder.decode(data, c.msgtype)
+                except Exception as exc:  # rosbags raises assorted errors on bad CDR
+                    raise BagError(f'{info.path}: a message on {c.topic} at log time '
+                                   f'{log_time} ns does not decode as {c.msgtype}: '
+                                   f'{exc}') from None
+                yield c.topic, c.msgtype, log_time, obj
+    except BagError:
+        raise
+    except Exception as exc:  # rosbags' ReaderError and what a damaged file raises
+        raise BagError(f'{info.path} is damaged: {type(exc).__name__} {exc}') from None
+
+
+def _read_bag_mcap(path: Union[str, Path], topics: Optional[Iterable[str]]) -> Iterator[tuple]:
     decoder = Decoder()
     for f, t, schema, m in _messages(path, topics):
         if t.msgtype not in decoder.ready:

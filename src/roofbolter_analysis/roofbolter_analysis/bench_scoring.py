@@ -18,7 +18,10 @@
 
 Writes a synthetic bag of N steps (ControllerState + PlantTruth + RotationMeasurement +
 ValveCommand + /clock per step, serialized with rosbags from the installed definitions),
-then times the raw MCAP scan, read_bag decoding of the two scored topics, and score_bag.
+then times the raw scan of the bag module (`read_raw`: mcap's SeekingReader with the bag's
+checks) against the same scan with rosbags (`rosbags.rosbag2.Reader.messages`) and with
+mcap alone (`make_reader(...).iter_messages`), read_bag decoding of the two scored topics,
+and score_bag.
 """
 
 import argparse
@@ -83,6 +86,18 @@ def write_synthetic_bag(path, steps, period=1e-3):
     return sum(writer.message_counts.values())
 
 
+def _rosbags_scan(path):
+    from rosbags.rosbag2 import Reader
+    with Reader(path) as reader:
+        return sum(1 for _ in reader.messages())
+
+
+def _mcap_scan(path):
+    from mcap.reader import make_reader
+    with open(path / f'{path.name}_0.mcap', 'rb') as f:
+        return sum(1 for _ in make_reader(f).iter_messages(log_time_order=False))
+
+
 def main(args=None):
     parser = argparse.ArgumentParser(prog='bench_scoring', description=__doc__.split('\n')[0])
     parser.add_argument('--steps', type=int, default=20000)
@@ -101,6 +116,9 @@ def main(args=None):
         for label, func, count in (
                 ('raw scan (read_raw, all topics)',
                  lambda: sum(1 for _ in bagmod.read_raw(path)), total),
+                ('raw scan (rosbags Reader.messages, all topics)',
+                 lambda: _rosbags_scan(path), total),
+                ('raw scan (mcap iter_messages, all topics)', lambda: _mcap_scan(path), total),
                 ('decode (read_bag, 2 scored topics)',
                  lambda: sum(1 for _ in bagmod.read_bag(
                      path, topics=[topics_mod.CONTROLLER_STATE, topics_mod.PLANT_TRUTH])),

@@ -50,7 +50,7 @@ def doctor(mcap_file):
 
 
 def test_doctor_finds_nothing_in_a_real_time_run(tmp_path):
-    """recorder + plant + controller (real time, wall clock): no error, no warning."""
+    """Recorder + plant + controller (real time, wall clock): no error, no warning."""
     from roofbolter_analysis import launcher
     started = time.time_ns()
     result = launcher.run(controller='smc_ineso', scenario='step', realtime=True,
@@ -97,7 +97,7 @@ def test_sim_time_recorder_logs_simulated_time(tmp_path, env):
 
 
 def _decoy(ros_context):
-    """A publisher of PlantTruth on /roofbolter/plant_truth: another rig."""
+    """Return a node and its PlantTruth publisher on /roofbolter/plant_truth: another rig."""
     import rclpy
     from roofbolter_msgs.msg import PlantTruth
     from roofbolter_analysis import rosutil

@@ -25,8 +25,8 @@ from conftest import requires_ros
 from conftest import wait_for
 import pytest
 from roofbolter_analysis import bag as bagmod
-from roofbolter_analysis import recovery
 from roofbolter_analysis import msgdefs
+from roofbolter_analysis import recovery
 from roofbolter_analysis import topics as tp
 
 pytestmark = requires_ros
@@ -84,8 +84,11 @@ def scanned_counts(mcap_file):
 
 
 def check_time_conventions(bag, wall_from=None, wall_to=None):
-    """rosbag2's conventions: log times non-decreasing over the file, sequence 0; on a
-    wall-clock recording on one host, publish (source) time <= log (receive) time."""
+    """Check rosbag2's conventions on a bag and return its raw messages.
+
+    Log times non-decreasing over the file, sequence 0; on a wall-clock recording on one host
+    (`wall_from`/`wall_to` given, ns), wall_from <= publish time <= log time <= wall_to.
+    """
     raw = list(bagmod.read_raw(bag))
     logs = [m.log_time for m in raw]
     assert logs == sorted(logs)
@@ -238,7 +241,7 @@ def _single():
 
 
 def _info(received, source=None):
-    """rclpy's MessageInfo of a message received at `received` (ns)."""
+    """Return the rclpy MessageInfo of a message received at `received` (ns)."""
     return {'source_timestamp': max(received - 1, 0) if source is None else source,
             'received_timestamp': received, 'publication_sequence_number': 1,
             'reception_sequence_number': None}
@@ -342,7 +345,7 @@ def test_recorder_counts_the_tail_and_ignores_impossible_steps(tmp_path, ros_con
             cb[tp.PLANT_TRUTH](_stamped(PlantTruth, k, step=k, stratum='coal'), _info(k))
             cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, k, step=k, epoch=7), _info(k))
         cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, 4, step=2**64 - 1, epoch=7),
-                             _info(4))
+                              _info(4))
         cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, 4, step=3, epoch=7), _info(4))
         for k in range(4, 10):
             cb[tp.MEASURED_SPEED](_stamped(RotationMeasurement, k, step=k, epoch=7), _info(k))

@@ -21,12 +21,14 @@ statistics, chunk and metadata indexes, summary offsets) and the footer, all ser
 `mcap.records`, in place.
 
 Why in place and not `pymcap-cli recover` (which recovers the same messages): that command
-writes a second, complete copy of the file, and the recorder seals its bag when the disk is
-full, with 256 KiB reserved.  Measured on a 2 MiB tmpfs holding a 1.9 MB cut bag
-(`pymcap-cli recover run_0.mcap -o out.mcap --compression none`): "No space left on device";
-`seal` needs only the summary's size (2.6 kB for the default scenario's bag).
-`pymcap-cli recover-inplace` does it in place but through private `small_mcap.writer`
-helpers, and `mcap.writer.Writer` cannot append to an existing file.
+writes a second, complete copy of the file, and the recorder seals its own bag when the disk
+is full, with only its 256 KiB reserve free.  Measured: on a 2 MiB tmpfs holding a cut
+2.09 MB .mcap (`bench_scoring.write_synthetic_bag`, 3000 steps),
+`pymcap-cli recover b_0.mcap -o out.mcap --compression none` fails with "OSError: [Errno 28]
+No space left on device" after 8 kB of the copy; `seal` appends only the tail (13.2 kB for
+that bag of 15000 messages: rosbag2 record, repeated schemas, indexes).
+`pymcap-cli recover-inplace` works in place but through private `small_mcap.writer` helpers,
+and `mcap.writer.Writer` cannot append to an existing file.
 """
 
 from dataclasses import dataclass
@@ -83,7 +85,6 @@ class Scan:
     start: int = 0
     end: int = 0
     good_end: int = 0
-    complete: bool = False
     error: Optional[str] = None
 
     def _add_messages(self, messages: list) -> None:
@@ -106,7 +107,7 @@ def scan(path: Union[str, Path]) -> Scan:
     -------
     Scan
         Schemas, channels, chunk indexes, metadata and message counts of the complete part;
-        `good_end` is where it ends (bytes), `complete` whether a footer was found.
+        `good_end` is where it ends (bytes); `error` says why the scan stopped early.
 
     Raises
     ------
@@ -199,12 +200,6 @@ def _scan_records(f: io.BufferedReader, result: Scan) -> None:
             break
     if pending is not None:
         _commit(result, pending)
-    try:
-        f.seek(-len(MAGIC), os.SEEK_END)
-        result.complete = f.read(len(MAGIC)) == MAGIC and result.error is None and \
-            result.size > result.good_end
-    except OSError:
-        result.complete = False
 
 
 def _is_eof(exc: Exception) -> bool:

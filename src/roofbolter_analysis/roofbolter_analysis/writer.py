@@ -70,13 +70,17 @@ class _Sink:
     """An unbuffered file for `mcap.writer.Writer`: every write goes to the OS at once."""
 
     def __init__(self, path: Path):
+        self.path = path
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         self.pos = 0
 
     def write(self, data: Any) -> int:
         view = memoryview(data)
         while view:
-            n = os.write(self.fd, view)
+            try:
+                n = os.write(self.fd, view)
+            except OSError as exc:    # name the file (os.write does not)
+                raise OSError(exc.errno, exc.strerror, str(self.path)) from None
             self.pos += n
             view = view[n:]
         return len(data)

@@ -18,8 +18,10 @@
                [--wait-timeout S] [--ros-args ...]
 
 * Messages are published raw (the recorded CDR bytes, no deserialisation) in recording order,
-  spaced by their log-time differences divided by R (default 1.0; R <= 0: as fast as
-  possible).
+  which is log-time order (rosbag2's convention, see `bag`), spaced by their log-time
+  differences divided by R (default 1.0; R <= 0: as fast as possible).  The log time is the
+  recorder's receive time: wall time, or simulated time for a recorder with use_sim_time
+  (lockstep), so R = 1 replays a lockstep bag at one simulated second per second.
 * `--clock`: publish rosgraph_msgs/Clock on /clock with each message's log time before the
   message (simulated time for nodes with use_sim_time); the recorded /clock is then not
   replayed.

@@ -1,8 +1,8 @@
 """batch prints the indices score computes from the node graph's bag of the same run."""
 
 from roofbolter_analysis import launcher
-from roofbolter_control import batch
 from roofbolter_plant.scenario import Scenario
+from roofbolter_study import batch
 
 
 def test_batch_indices_equal_the_scores_of_the_graph_run(tmp_path):

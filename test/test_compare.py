@@ -46,7 +46,7 @@ def test_a_report_has_tables_figures_parameters_and_ranking(tmp_path):
     assert 'sec42_fig08_errors.png' in figures
     assert os.path.isdir(os.path.join(out, 'runs', 'adrc', 'bag'))
     # the noise sweep of the same controllers on the same scenario, equal to the command's
-    from roofbolter_control import noise
+    from roofbolter_study import noise
     from roofbolter_plant.scenario import Scenario
     text = open(os.path.join(out, 'noise.md')).read()
     expected = noise.format_noise_rows(noise.noise_rows(Scenario.load('step'),

@@ -15,6 +15,8 @@
   <exec_depend>roofbolter_msgs</exec_depend>
   <exec_depend>roofbolter_plant</exec_depend>
   <exec_depend>roofbolter_control</exec_depend>
+  <!-- the indices, the in-process noise sweep of compare -->
+  <exec_depend>roofbolter_study</exec_depend>
   <!-- mcap, rosbags, foxglove-sdk: from PyPI (requirements.txt), no rosdep keys -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -12,7 +12,6 @@
 
   <exec_depend>roofbolter_plant</exec_depend>
   <exec_depend>roofbolter_control</exec_depend>
-  <exec_depend>roofbolter_analysis</exec_depend>
   <!-- dask, distributed, scipy and matplotlib come pinned from PyPI (requirements.txt) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -529,10 +529,3 @@ def _read_bag_mcap(path: Union[str, Path], topics: Optional[Iterable[str]]) -> I
             raise BagError(f'{f.path}: a message on {t.name} at log time {m.log_time} ns '
                            f'does not decode as {t.msgtype}: {exc}') from None
         yield t.name, t.msgtype, m.log_time, obj
-
-
-# the writer and the recovery, re-exported (they import this module: keep these last)
-from .recovery import recover_bag  # noqa: E402,F401
-from .recovery import RecoveryReport  # noqa: E402,F401
-from .writer import BagWriter  # noqa: E402,F401
-from .writer import TopicHandle  # noqa: E402,F401

@@ -31,9 +31,11 @@ import tempfile
 import time
 
 from . import bag as bagmod
+
 from . import msgdefs
 from . import scoring
 from . import topics as topics_mod
+from . import writer as writermod
 
 
 def _store(types):
@@ -52,7 +54,7 @@ def write_synthetic_bag(path, steps, period=1e-3):
     t = store.types
     time_cls = t['builtin_interfaces/msg/Time']
     header_cls = t['std_msgs/msg/Header']
-    writer = bagmod.BagWriter(path)
+    writer = writermod.BagWriter(path)
     h_cs = writer.add_topic(topics_mod.CONTROLLER_STATE, types[0])
     h_pt = writer.add_topic(topics_mod.PLANT_TRUTH, types[1])
     h_ms = writer.add_topic(topics_mod.MEASURED_SPEED, types[2])

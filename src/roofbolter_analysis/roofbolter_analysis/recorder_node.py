@@ -99,6 +99,7 @@ from . import loss as lossmod
 from . import msgdefs
 from . import rosutil
 from . import topics as topics_mod
+from . import writer as writermod
 
 
 # -- the rig's topic names: the one place this module reads them (roofbolter_ros.names at
@@ -192,9 +193,9 @@ class RecorderNode(Node):
         self.keep_all = bool(p('keep_all').value)
         path = p('bag_path').value or default_bag_path()
         compression = p('compression').value
-        self.writer = bagmod.BagWriter(path, None if compression == 'none' else compression,
-                                       flush_interval=float(p('flush_period').value),
-                                       reserve=RESERVE)
+        self.writer = writermod.BagWriter(path, None if compression == 'none' else compression,
+                                          flush_interval=float(p('flush_period').value),
+                                          reserve=RESERVE)
         self.bag_path = self.writer.path
         self.finished_at = None
         self.last_stream_rx = time.monotonic()

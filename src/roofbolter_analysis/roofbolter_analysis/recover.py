@@ -39,7 +39,9 @@ import argparse
 import sys
 
 from . import bag as bagmod
+
 from . import loss
+from . import recovery as recoverymod
 
 
 def main(args=None):
@@ -50,7 +52,7 @@ def main(args=None):
                         help='delete the damaged .mcap instead of keeping it as .damaged')
     options = parser.parse_args(args)
     try:
-        report = bagmod.recover_bag(options.bag, keep_damaged=not options.no_backup)
+        report = recoverymod.recover_bag(options.bag, keep_damaged=not options.no_backup)
     except bagmod.BagError as exc:
         print(f'recover: error: {exc}', file=sys.stderr)
         return 2

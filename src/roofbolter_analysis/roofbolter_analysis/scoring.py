@@ -36,9 +36,9 @@ import sys
 
 import numpy as np
 from roofbolter_control.registry import PAPER_LABELS
+from roofbolter_study import indices as indices_mod
 
 from . import bag as bagmod
-from . import indices as indices_mod
 from . import loss as lossmod
 from . import topics as topics_mod
 

@@ -17,8 +17,10 @@
 import numpy as np
 
 from roofbolter_analysis import bag as bagmod
+
 from roofbolter_analysis import msgdefs
 from roofbolter_analysis import topics as tp
+from roofbolter_analysis import writer as writermod
 
 _STORES = {}
 
@@ -87,7 +89,7 @@ def write_run_bag(path, t, x_d1, x2, u, current=None, algorithm='smc_ineso', x4_
     x2_hat = np.zeros(n) if x2_hat is None else x2_hat
     x3_hat = np.zeros(n) if x3_hat is None else x3_hat
     acceleration = np.zeros(n) if acceleration is None else acceleration
-    with bagmod.BagWriter(path) as w:
+    with writermod.BagWriter(path) as w:
         hs = w.add_topic(tp.CONTROLLER_STATE, tp.CONTROLLER_STATE_TYPE) if with_state else None
         ht = w.add_topic(tp.PLANT_TRUTH, tp.PLANT_TRUTH_TYPE) if with_truth else None
         for k in range(n):

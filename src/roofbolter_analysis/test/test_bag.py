@@ -21,7 +21,9 @@ import zlib
 import pytest
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import msgdefs
+from roofbolter_analysis import recovery as recoverymod
 from roofbolter_analysis import topics as tp
+from roofbolter_analysis import writer as writermod
 import synth
 import yaml
 
@@ -33,7 +35,7 @@ LATCHED_1 = {'history': 'keep_last', 'depth': 1, 'reliability': 'reliable',
 
 def small_bag(path, steps=50, compression=None, chunk_size=768 * 1024):
     s = synth.store(tp.CONTROLLER_STATE_TYPE, tp.PLANT_TRUTH_TYPE)
-    w = bagmod.BagWriter(path, compression, chunk_size=chunk_size)
+    w = writermod.BagWriter(path, compression, chunk_size=chunk_size)
     hs = w.add_topic(tp.CONTROLLER_STATE, tp.CONTROLLER_STATE_TYPE, [RELIABLE_1000])
     ht = w.add_topic(tp.PLANT_TRUTH, tp.PLANT_TRUTH_TYPE, [RELIABLE_1000])
     sent = {tp.CONTROLLER_STATE: [], tp.PLANT_TRUTH: []}
@@ -183,16 +185,16 @@ def test_refuses_existing_non_empty_dir(tmp_path):
     (tmp_path / 'old').mkdir()
     (tmp_path / 'old' / 'something').write_text('x')
     with pytest.raises(bagmod.BagError, match='not empty'):
-        bagmod.BagWriter(tmp_path / 'old')
+        writermod.BagWriter(tmp_path / 'old')
     (tmp_path / 'empty').mkdir()
-    bagmod.BagWriter(tmp_path / 'empty').close()
+    writermod.BagWriter(tmp_path / 'empty').close()
     (tmp_path / 'afile').write_text('x')
     with pytest.raises(bagmod.BagError, match='file'):
-        bagmod.BagWriter(tmp_path / 'afile')
+        writermod.BagWriter(tmp_path / 'afile')
 
 
 def test_close_is_idempotent_and_counts(tmp_path):
-    w = bagmod.BagWriter(tmp_path / 'b')
+    w = writermod.BagWriter(tmp_path / 'b')
     h = w.add_topic('/x', 'std_msgs/msg/String', '')
     assert w.add_topic('/x', 'std_msgs/msg/String') is h
     with pytest.raises(bagmod.BagError, match='already'):
@@ -381,7 +383,7 @@ def _expected_prefix(full_file, cut):
 def test_recover_truncated_files(tmp_path):
     from mcap.reader import make_reader
     src = tmp_path / 'full'
-    w = bagmod.BagWriter(src, chunk_size=1500)
+    w = writermod.BagWriter(src, chunk_size=1500)
     ha = w.add_topic('/a', 'std_msgs/msg/String', [RELIABLE_1000])
     hb = w.add_topic('/b', 'std_msgs/msg/String', [LATCHED_1])
     for i in range(600):
@@ -404,9 +406,9 @@ def test_recover_truncated_files(tmp_path):
         (bagdir / 'cut_0.mcap').write_bytes(full[:cut])
         if cut < header_end:
             with pytest.raises(bagmod.BagError, match='MCAP|empty|Header'):
-                bagmod.recover_bag(bagdir)
+                recoverymod.recover_bag(bagdir)
             continue
-        report = bagmod.recover_bag(bagdir)
+        report = recoverymod.recover_bag(bagdir)
         expected = _expected_prefix(src / 'full_0.mcap', cut)
         assert report.recovered_messages == expected, cut
         assert 'cut_0.mcap.damaged' in report.backups
@@ -417,23 +419,23 @@ def test_recover_truncated_files(tmp_path):
             info.topics['/a'].offered_qos_profiles[0]['depth'] == 1000
         with open(bagdir / 'cut_0.mcap', 'rb') as f:
             assert sum(1 for _ in make_reader(f).iter_messages()) == expected
-        assert bagmod.recover_bag(bagdir).was_complete
+        assert recoverymod.recover_bag(bagdir).was_complete
 
 
 def test_recover_complete_bag_and_metadata_only(tmp_path):
     path = tmp_path / 'run'
     small_bag(path)
     before = (path / 'run_0.mcap').read_bytes()
-    report = bagmod.recover_bag(path)
+    report = recoverymod.recover_bag(path)
     assert report.was_complete and report.recovered_messages == 100
     assert 'nothing to recover' in report.to_text()
     (path / 'metadata.yaml').unlink()
-    report = bagmod.recover_bag(path)
+    report = recoverymod.recover_bag(path)
     assert report.metadata_rebuilt and not report.repaired_files
     assert (path / 'run_0.mcap').read_bytes() == before
     assert bagmod.bag_info(path).message_count == 100
     _rewrite_metadata(path, _count_lie)
-    assert bagmod.recover_bag(path).metadata_rebuilt
+    assert recoverymod.recover_bag(path).metadata_rebuilt
     assert bagmod.bag_info(path).topics[tp.CONTROLLER_STATE].message_count == 50
 
 
@@ -443,7 +445,7 @@ def test_recover_without_backup(tmp_path):
     f = path / 'run_0.mcap'
     f.write_bytes(f.read_bytes()[:-300])
     (path / 'metadata.yaml').unlink()
-    report = bagmod.recover_bag(path, keep_damaged=False)
+    report = recoverymod.recover_bag(path, keep_damaged=False)
     assert report.repaired_files == ['run_0.mcap'] and not report.backups
     assert sorted(p.name for p in path.iterdir()) == ['metadata.yaml', 'run_0.mcap']
     assert report.recovered_messages == 600  # the cut hit the summary only

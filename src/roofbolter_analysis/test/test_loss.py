@@ -18,7 +18,9 @@ import json
 
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import loss
+from roofbolter_analysis import recovery as recoverymod
 from roofbolter_analysis import topics as tp
+from roofbolter_analysis import writer as writermod
 import synth
 
 
@@ -104,7 +106,7 @@ def test_bag_loss_reads_the_account_back_without_counting_a_loss_twice():
 
 def _gapped_bag(path, steps, custom=None):
     s = synth.store(tp.PLANT_TRUTH_TYPE, tp.CONTROLLER_STATE_TYPE)
-    with bagmod.BagWriter(path) as w:
+    with writermod.BagWriter(path) as w:
         ht = w.add_topic(tp.PLANT_TRUTH, tp.PLANT_TRUTH_TYPE)
         hc = w.add_topic(tp.CONTROLLER_STATE, tp.CONTROLLER_STATE_TYPE)
         for k in steps:
@@ -119,7 +121,7 @@ def _gapped_bag(path, steps, custom=None):
 def test_recover_recounts_the_loss_of_a_bag_without_metadata(tmp_path):
     bag = _gapped_bag(tmp_path / 'b', [0, 1, 2, 5, 6])
     (bag / 'metadata.yaml').unlink()       # what a hard kill leaves
-    report = bagmod.recover_bag(bag)
+    report = recoverymod.recover_bag(bag)
     assert report.metadata_rebuilt
     custom = bagmod.bag_info(bag).custom_data
     # no FINISHED: truth (the plant's) should hold 0..6, the state 0..5; 3, 4 are missing
@@ -136,7 +138,7 @@ def test_recover_keeps_the_recorders_counters(tmp_path):
     bag = _gapped_bag(tmp_path / 'b', range(10), custom)
     meta = bag / 'metadata.yaml'
     meta.write_text(meta.read_text().replace('message_count: 20', 'message_count: 21', 1))
-    bagmod.recover_bag(bag)               # metadata.yaml lied: rebuilt, counters kept
+    recoverymod.recover_bag(bag)               # metadata.yaml lied: rebuilt, counters kept
     account = loss.bag_loss(bagmod.bag_info(bag).custom_data)
     assert account['missing'][tp.PLANT_TRUTH] == 7 and account['lost'] == {tp.PLANT_TRUTH: 4}
 

@@ -26,8 +26,10 @@ from conftest import wait_for
 import pytest
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import msgdefs
+from roofbolter_analysis import recovery as recoverymod
 from roofbolter_analysis import recovery
 from roofbolter_analysis import topics as tp
+from roofbolter_analysis import writer as writermod
 
 pytestmark = requires_ros
 
@@ -214,7 +216,7 @@ def test_sigkill_mid_run_keeps_a_clean_prefix(tmp_path, env):
     finally:
         stop(rec, signal.SIGKILL)
         stop(pub, signal.SIGKILL)
-    report = bagmod.recover_bag(bag)
+    report = recoverymod.recover_bag(bag)
     assert report.repaired_files == ['run_0.mcap']
     for name in STREAMS:
         msgs = list(bagmod.read_raw(bag, [name]))
@@ -250,9 +252,9 @@ def _info(received, source=None):
 def test_recorder_log_times_wall_clock(tmp_path, ros_context):
     """Real time: log = received_timestamp (never decreasing), publish = source_timestamp."""
     from rcl_interfaces.msg import ParameterEvent
+    from roofbolter_analysis.recorder_node import RecorderNode
     from roofbolter_msgs.msg import PlantStatus
     from roofbolter_msgs.msg import PlantTruth
-    from roofbolter_analysis.recorder_node import RecorderNode
     node = RecorderNode(bag_path=str(tmp_path / 'b'),
                         topics=[tp.PLANT_TRUTH, tp.PARAMETER_EVENTS, tp.PLANT_STATUS,
                                 tp.SETPOINT],
@@ -287,8 +289,8 @@ def test_recorder_log_times_sim_time(tmp_path, ros_context):
     """use_sim_time: log = the recorder's ROS clock (simulated), publish = source stamp."""
     from rclpy.parameter import Parameter
     from rclpy.time import Time
-    from roofbolter_msgs.msg import PlantTruth
     from roofbolter_analysis.recorder_node import RecorderNode
+    from roofbolter_msgs.msg import PlantTruth
     node = RecorderNode(bag_path=str(tmp_path / 'b'), topics=[tp.PLANT_TRUTH],
                         context=ros_context,
                         parameter_overrides=[Parameter('use_sim_time', value=True),
@@ -309,9 +311,9 @@ def test_recorder_log_times_sim_time(tmp_path, ros_context):
 
 
 def test_recorder_counts_missing_steps(tmp_path, ros_context, capfd):
+    from roofbolter_analysis.recorder_node import RecorderNode
     from roofbolter_msgs.msg import ControllerState
     from roofbolter_msgs.msg import PlantTruth
-    from roofbolter_analysis.recorder_node import RecorderNode
     node = RecorderNode(bag_path=str(tmp_path / 'b'), context=ros_context,
                         parameter_overrides=[_single()],
                         topics=[tp.PLANT_TRUTH, tp.CONTROLLER_STATE])
@@ -332,10 +334,10 @@ def test_recorder_counts_missing_steps(tmp_path, ros_context, capfd):
 
 
 def test_recorder_counts_the_tail_and_ignores_impossible_steps(tmp_path, ros_context):
+    from roofbolter_analysis.recorder_node import RecorderNode
     from roofbolter_msgs.msg import PlantStatus
     from roofbolter_msgs.msg import PlantTruth
     from roofbolter_msgs.msg import RotationMeasurement
-    from roofbolter_analysis.recorder_node import RecorderNode
     node = RecorderNode(bag_path=str(tmp_path / 'b'), context=ros_context,
                         parameter_overrides=[_single()],
                         topics=[tp.PLANT_TRUTH, tp.MEASURED_SPEED, tp.PLANT_STATUS])
@@ -383,7 +385,7 @@ def _replay_bag(path, n=120):
                 'durability': 'transient_local'}]
     stream = [{'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
                'durability': 'volatile'}]
-    with bagmod.BagWriter(path) as w:
+    with writermod.BagWriter(path) as w:
         hs = w.add_topic(tp.SETPOINT, tp.SPEED_SETPOINT_TYPE, latched)
         ht = w.add_topic(tp.PLANT_TRUTH, tp.PLANT_TRUTH_TYPE, stream)
         hc = w.add_topic(tp.CONTROLLER_STATE, tp.CONTROLLER_STATE_TYPE, stream)

@@ -22,9 +22,9 @@ import sys
 import conftest
 import numpy as np
 import pytest
-from roofbolter_analysis import indices
 from roofbolter_analysis import scoring
 from roofbolter_analysis import topics as tp
+from roofbolter_study import indices
 import synth
 
 
@@ -38,11 +38,11 @@ def test_the_scorer_uses_the_one_indices_module():
 
 def test_the_indices_module_is_pure():
     # numpy only: importing it loads neither rclpy nor another roofbolter module
-    code = ('import sys, roofbolter_analysis.indices; '
+    code = ('import sys, roofbolter_study.indices; '
             "print(sorted(m for m in sys.modules if m.startswith(('rclpy', 'roofbolter'))))")
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout
-    assert out.strip() == "['roofbolter_analysis', 'roofbolter_analysis.indices']"
+    assert out.strip() == "['roofbolter_study', 'roofbolter_study.indices']"
 
 
 def test_indices_hand_computed():

@@ -11,7 +11,7 @@ stamps k h) and the same controller core designed for the scenario's period, so 
 equal the ones a lockstep run records, bit for bit (``test/test_launcher.py`` checks it).
 
 The command prints, per controller, the paper's eight indices as the bag scorer computes
-them (:func:`roofbolter_analysis.indices.compute_indices`, the project's one definition) of
+them (:func:`roofbolter_study.indices.compute_indices`, the project's one definition) of
 e = x_d1 - x2 (x2 the true speed, rad/s) and u (A, before dead-zone compensation), and the
 share of steps with u clipped. The controller's e and e_dot are x_d1 - x2_hat and x_d2 -
 x3_hat (observer estimates), not differences of the measured y; the scored e uses the true
@@ -36,9 +36,9 @@ from typing import Optional
 from typing import Sequence
 
 import numpy as np
-from roofbolter_analysis.indices import compute_indices
-from roofbolter_analysis.indices import INDICES
 from roofbolter_plant.scenario import Scenario
+from roofbolter_study.indices import compute_indices
+from roofbolter_study.indices import INDICES
 
 #: Keys of the index table, in order: the paper's eight (the clipped share follows them).
 INDEX_KEYS = INDICES
@@ -186,7 +186,7 @@ def indices(result: dict) -> dict:
     Returns
     -------
     dict
-        :func:`roofbolter_analysis.indices.compute_indices` of (t, e, u) over steps 0..N
+        :func:`roofbolter_study.indices.compute_indices` of (t, e, u) over steps 0..N
         (with ``result['last']`` when present: the samples a lockstep bag holds), the same
         function that scores bags, and ``clipped``: the fraction of those steps with u
         clipped.

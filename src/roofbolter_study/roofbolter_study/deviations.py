@@ -17,7 +17,7 @@ Set-ups:
   run_in_process`, preset ``paper``.
 
 Indices: :func:`roofbolter_study.batch.indices`, i.e.
-:func:`roofbolter_analysis.indices.compute_indices` over steps 0..N for the scenario runs,
+:func:`roofbolter_study.indices.compute_indices` over steps 0..N for the scenario runs,
 the one definition that scores bags.
 """
 
@@ -26,9 +26,9 @@ import sys
 
 import numpy as np
 
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
 from roofbolter_control.observers import ObserverDivergenceError
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.transition import TrackingDifferentiator
 from roofbolter_study import batch
 from roofbolter_study.simulate import run_closed_loop

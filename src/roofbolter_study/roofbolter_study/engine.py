@@ -98,7 +98,6 @@ from typing import Sequence
 import numba
 from numba.extending import register_jitable
 import numpy as np
-from roofbolter_analysis.indices import compute_indices
 from roofbolter_control import adrc
 from roofbolter_control import observers as obs
 from roofbolter_control import smc
@@ -112,6 +111,7 @@ from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.hydraulics import spool_position
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
+from roofbolter_study.indices import compute_indices
 from roofbolter_study.run import code_version
 from roofbolter_study.run import make_row
 from roofbolter_study.run import prepare

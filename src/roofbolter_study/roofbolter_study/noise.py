@@ -10,7 +10,7 @@ A level is a fraction of the scenario's mean setpoint (time average over the run
 setpoint``, Gaussian, seeded (``--seed``, default the scenario's). Each run is
 :func:`roofbolter_study.batch.run_in_process` with the scenario's preset (``hydraulic`` for
 the drilling scenarios, ``paper`` for ``paper``) and the indices of
-:func:`roofbolter_analysis.indices.compute_indices`. The Markdown table has one row per
+:func:`roofbolter_study.indices.compute_indices`. The Markdown table has one row per
 controller and, per level, MEAE (rad/s, of e = x_d1 - true speed) and the share of steps with
 u clipped; CSV and JSON carry all eight indices.
 

@@ -65,9 +65,9 @@ import time
 from typing import Optional, Sequence
 
 import numpy as np
-from roofbolter_analysis.indices import ERROR_INDICES
-from roofbolter_analysis.indices import INDICES
 from roofbolter_control.registry import CONTROLLERS
+from roofbolter_study.indices import ERROR_INDICES
+from roofbolter_study.indices import INDICES
 from roofbolter_study.run import ROW_KEYS
 
 REFERENCE = 'smc_ineso'

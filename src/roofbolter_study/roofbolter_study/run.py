@@ -46,7 +46,7 @@ receives the command of step ``k - delay_steps`` (a FIFO; the first ``delay_step
 and integrates ``[t_k, t_(k+1)]``; step N is answered and scored, not integrated, as the
 lockstep graph runs it.  ``e_k = x_d1,k - x2(t_k)`` (true speed) and ``u_k`` (A, before
 dead-zone compensation) of steps 0..N are scored by
-:func:`roofbolter_analysis.indices.compute_indices`, exactly as a recorded bag is.  (Before
+:func:`roofbolter_study.indices.compute_indices`, exactly as a recorded bag is.  (Before
 issue 11 the study scored steps 0..N-1; its figures moved by a few 1e-4 relative.)
 
 A run *diverges* when ``e_k`` is not finite or ``|e_k| > 10 speed_max`` at some step, or the
@@ -81,17 +81,17 @@ import time
 from typing import Optional
 
 import numpy as np
-from roofbolter_analysis.indices import compute_indices
-from roofbolter_analysis.indices import INDICES
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import PresetError
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
+from roofbolter_study.indices import compute_indices
+from roofbolter_study.indices import INDICES
 
 PLANT_FACTORS = ('inertia', 'bulk_modulus', 'rock_torque', 'supply_pressure', 'pump_flow',
                  'dead_zone', 'valve_gain')
@@ -261,10 +261,10 @@ def code_version() -> str:
     Hash (hex, 16 digits) of the sources a run's result depends on.
 
     Every ``.py`` file of roofbolter_plant and roofbolter_control, the presets file,
-    roofbolter_analysis/indices.py (the indices) and this package's ``run.py`` and
+    roofbolter_study/indices.py (the indices) and this package's ``run.py`` and
     ``engine.py``: a change to any of them invalidates cached runs.
     """
-    import roofbolter_analysis.indices
+    import roofbolter_study.indices
     import roofbolter_control
     import roofbolter_plant
     from roofbolter_control.presets import presets_path
@@ -276,8 +276,8 @@ def code_version() -> str:
             if name.endswith('.py'):
                 files.append((package.__name__ + '/' + name, os.path.join(folder, name)))
     files.append(('roofbolter_control/presets.yaml', presets_path()))
-    files.append(('roofbolter_analysis/indices.py',
-                  os.path.abspath(roofbolter_analysis.indices.__file__)))
+    files.append(('roofbolter_study/indices.py',
+                  os.path.abspath(roofbolter_study.indices.__file__)))
     here = os.path.dirname(os.path.abspath(__file__))
     for name in ('run.py', 'engine.py'):
         path = os.path.join(here, name)
@@ -438,7 +438,7 @@ def run_one(run: Run) -> dict:
     The loop is :meth:`PlantSession.run` (seed ``run.seed``, the project's one in-process
     loop) with the ``make_controller`` core stepped with dt = h, the valve command delayed
     by ``run.delay_steps`` steps; steps 0..N are scored (step N answered, not integrated, as
-    in a lockstep bag) with :func:`roofbolter_analysis.indices.compute_indices`.
+    in a lockstep bag) with :func:`roofbolter_study.indices.compute_indices`.
 
     Parameters
     ----------

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from roofbolter_analysis import indices as scoring
 from roofbolter_study import batch
+from roofbolter_study import indices as scoring
 
 
 @pytest.fixture(scope='module')

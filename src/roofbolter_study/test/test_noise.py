@@ -10,7 +10,6 @@ from roofbolter_study import batch
 from roofbolter_study import noise
 
 scenario_mod = pytest.importorskip('roofbolter_plant.scenario')
-pytest.importorskip('roofbolter_analysis.indices')
 
 
 @pytest.fixture(scope='module')

@@ -18,8 +18,8 @@ import json
 import math
 
 import numpy as np
-from roofbolter_analysis.indices import INDICES
 from roofbolter_study import report
+from roofbolter_study.indices import INDICES
 from roofbolter_study.run import PLANT_FACTORS
 from roofbolter_study.run import ROW_KEYS
 from roofbolter_study.study import write_rows

@@ -18,15 +18,15 @@ import math
 
 import numpy as np
 import pytest
-from roofbolter_analysis.indices import compute_indices
-from roofbolter_analysis.indices import INDICES
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_study import run as runmod
 from roofbolter_study.batch import indices as batch_indices
 from roofbolter_study.batch import run_in_process
+from roofbolter_study.indices import compute_indices
+from roofbolter_study.indices import INDICES
 from roofbolter_study.run import nominal_scenario
 from roofbolter_study.run import PLANT_FACTORS
 from roofbolter_study.run import prepare

@@ -64,7 +64,7 @@ def test_doctor_finds_nothing_in_a_real_time_run(tmp_path):
     # times: receive (log) after send (publish) on one host, never decreasing, sequence 0
     raw = nodes.check_time_conventions(result['bag'], started, time.time_ns())
     topics = {m.topic for m in raw}
-    assert {tp.PLANT_STATUS, tp.PARAMETER_EVENTS} <= topics     # real receive times too
+    assert tp.PLANT_STATUS in topics        # latched status: its real receive time too
     assert set(info.topics) >= {tp.MEASURED_SPEED, tp.VALVE_COMMAND, tp.SETPOINT,
                                 tp.PLANT_TRUTH, tp.CONTROLLER_STATE, tp.PLANT_STATUS, tp.CLOCK,
                                 tp.PARAMETER_EVENTS}

@@ -29,10 +29,12 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
   'plant_truth', or full) or `name:pkg/msg/Type` for others; default all eight run topics.
 * `stop_on_finished` (bool, true): when PlantStatus.state is FINISHED, drain and exit: at
   once when every per-step topic holds every step up to FINISHED's, else once no stream
-  message came for `drain_quiet`, or `drain_timeout` after FINISHED.
+  message came for `drain_quiet`, or no per-step message for `drain_timeout`.
 * `drain_quiet` (s, 2.0): after FINISHED with steps still missing, stop once no stream
   message came for this long.
-* `drain_timeout` (s, 10.0): after FINISHED, stop after this long in any case.
+* `drain_timeout` (s, 10.0): after FINISHED, stop once no per-step message came for this long
+  (counted from FINISHED or the last per-step message, whichever is later: a backlog that is
+  still arriving is drained, a foreign stream such as another /clock does not hold it).
 * `use_sim_time` (bool, false; rclpy's own parameter): the recorder's clock.  Log time is
   the receive time on that clock, as `ros2 bag record [--use-sim-time]` writes it
   (rosbag2_transport recorder.cpp, Jazzy): with use_sim_time (lockstep runs) the simulated
@@ -199,6 +201,7 @@ class RecorderNode(Node):
         self.bag_path = self.writer.path
         self.finished_at = None
         self.last_stream_rx = time.monotonic()
+        self.last_step_rx = self.last_stream_rx
         self._last_log = 0
         self._closed = False
         self.lost = {}
@@ -308,6 +311,7 @@ class RecorderNode(Node):
             if entry.per_step:
                 tally.add_step(entry.name, None if entry.skip is None
                                else read_step(data, entry.skip))
+                self.last_step_rx = monotonic()
             elif entry.clock:
                 tally.add_clock(entry.name, read_stamp(data))
             if entry.stream:
@@ -363,7 +367,7 @@ class RecorderNode(Node):
             return True
         now = time.monotonic()
         return (now - self.last_stream_rx >= self.drain_quiet
-                or now - self.finished_at >= self.drain_timeout)
+                or now - max(self.finished_at, self.last_step_rx) >= self.drain_timeout)
 
     def drain(self, executor, limit=100000):
         """Take what has already arrived (after a stop request), without waiting."""

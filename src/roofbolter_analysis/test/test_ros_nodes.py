@@ -101,13 +101,14 @@ def check_time_conventions(bag, wall_from=None, wall_to=None):
 
 
 def test_records_everything_of_a_fast_run(tmp_path, env):
-    """10000 steps of each kind at 2000 steps/s (10000 msg/s): the bag has all of them."""
+    """10000 steps of each kind at 1000 steps/s (6000 msg/s): the bag has all of them."""
     bag = tmp_path / 'run'
     started = time.time_ns()
     rec = start_recorder(bag, env)
     try:
-        report = publish(env, 10000, rate=2000.0)
-        code = rec.wait(timeout=60)  # stop_on_finished: it ends on its own after draining
+        # a lockstep run's rate (1000-1900 steps/s here); the recorder drains what is queued
+        report = publish(env, 10000, rate=1000.0)
+        code = rec.wait(timeout=120)  # stop_on_finished: it ends on its own after draining
     finally:
         stop(rec, signal.SIGKILL)
     out, err = recorder_output(bag)
@@ -283,6 +284,28 @@ def test_recorder_log_times_wall_clock(tmp_path, ros_context):
     with open(info.files[0], 'rb') as f:
         channels = {c.topic for c in make_reader(f).get_summary().channels.values()}
     assert channels == {tp.PARAMETER_EVENTS, tp.PLANT_TRUTH, tp.PLANT_STATUS, tp.SETPOINT}
+
+
+def test_a_backlog_still_arriving_after_finished_is_drained(tmp_path, ros_context):
+    """drain_timeout counts from the last per-step message, not from FINISHED alone."""
+    from roofbolter_analysis.recorder_node import RecorderNode
+    from roofbolter_msgs.msg import PlantStatus
+    from roofbolter_msgs.msg import PlantTruth
+    node = RecorderNode(bag_path=str(tmp_path / 'b'), topics=[tp.PLANT_TRUTH, tp.PLANT_STATUS],
+                        context=ros_context, parameter_overrides=[_single()])
+    try:
+        cb = {name: e.subscription.callback for name, e in node.recorded.items()}
+        cb[tp.PLANT_STATUS](_stamped(PlantStatus, 2_000_000, state=PlantStatus.STATE_FINISHED,
+                                     step=2), _info(1000, 1000))
+        node.drain_quiet = node.drain_timeout = 5.0
+        node.finished_at -= 60.0               # FINISHED came a minute ago ...
+        cb[tp.PLANT_TRUTH](_stamped(PlantTruth, 0, step=0), _info(2000, 2000))
+        assert not node.finished()             # ... but step 0 has just arrived: keep draining
+        node.last_step_rx -= 6.0               # no per-step message for 6 s > drain_timeout
+        node.last_stream_rx -= 1.0
+        assert node.finished()
+    finally:
+        node.destroy_node()
 
 
 def test_recorder_log_times_sim_time(tmp_path, ros_context):

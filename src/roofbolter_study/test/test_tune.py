@@ -162,10 +162,7 @@ def test_the_controller_node_declares_the_tuned_gains_of_a_params_file(tmp_path)
             node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
-    if core['k31'] != 3.25:
-        pytest.xfail('issue #7: the node declares start parameters but does not apply them '
-                     'to the core (k31 = %r)' % core['k31'])
-    assert core['sigma'] == 150.5
+    assert core['k31'] == 3.25 and core['sigma'] == 150.5      # the core runs them
 
 
 def test_bad_requests_exit_2_with_one_line(tmp_path, capsys):

@@ -19,7 +19,7 @@ export LD_LIBRARY_PATH="$_rb_ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
 # What a sourced /opt/ros/jazzy/setup.bash sets (ros2 doctor and other tools read them).
 export ROS_DISTRO=jazzy ROS_VERSION=2 ROS_PYTHON_VERSION=3
-for _rb_d in roofbolter_plant roofbolter_control roofbolter_analysis roofbolter_study; do
+for _rb_d in roofbolter_ros roofbolter_plant roofbolter_control roofbolter_analysis roofbolter_study; do
   export PATH="$_rb_root/install/$_rb_d/lib/$_rb_d:$PATH"
 done
 unset _rb_root _rb_py _rb_ld _rb_d _rb_nounset

@@ -10,7 +10,7 @@ source "$root/scripts/env.sh"
 cd "$root"
 set +e
 python -m pytest -q -p no:cacheprovider src/roofbolter_plant/test src/roofbolter_control/test \
-  src/roofbolter_analysis/test src/roofbolter_study/test test "$@"
+  src/roofbolter_analysis/test src/roofbolter_study/test src/roofbolter_ros/test test "$@"
 rc=$?
 set -e
 if [ "$rc" = 5 ]; then

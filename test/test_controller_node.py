@@ -108,7 +108,7 @@ def test_controller_node_matches_the_core_and_survives_bad_measurements(probe):
 
 
 def _set(probe, **values):
-    client = probe.create_client(SetParameters, '/controller/set_parameters')
+    client = probe.create_client(SetParameters, '/roofbolter/controller/set_parameters')
     assert client.wait_for_service(timeout_sec=20.0)
     req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
                                             for k, v in values.items()])
@@ -167,7 +167,7 @@ def test_controller_drives_the_plant_to_its_setpoint(probe):
 
 
 def _get(probe, *names):
-    client = probe.create_client(GetParameters, '/controller/get_parameters')
+    client = probe.create_client(GetParameters, '/roofbolter/controller/get_parameters')
     assert client.wait_for_service(timeout_sec=20.0)
     future = client.call_async(GetParameters.Request(names=list(names)))
     assert probe.spin_until(future.done)
@@ -192,7 +192,7 @@ def _drive(proc, fake, speeds):
 
 def test_gains_given_at_start_are_validated_and_are_what_runs(probe):
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
-        f.write('/controller:\n  ros__parameters:\n    tau1: 0.6\n')
+        f.write('/roofbolter/controller:\n  ros__parameters:\n    tau1: 0.6\n')
     proc = start_node(CONTROLLER, '--params-file', f.name, '-p', 'k4:=0.5')
     try:
         fake = FakePlant(probe)
@@ -207,7 +207,8 @@ def test_gains_given_at_start_are_validated_and_are_what_runs(probe):
         assert got != [default.update(40.0, y, H) for y in speeds]
         assert _get(probe, 'k4', 'tau1') == [0.5, 0.6]
         # the declared ranges are the core's intervals (unbounded ends: the largest double)
-        client = probe.create_client(DescribeParameters, '/controller/describe_parameters')
+        client = probe.create_client(DescribeParameters,
+                                     '/roofbolter/controller/describe_parameters')
         assert client.wait_for_service(timeout_sec=20.0)
         names = ['k4', 'tau1', 'alpha1', 'k1', 'observer_substeps', 'h']
         future = client.call_async(DescribeParameters.Request(names=names))
@@ -337,3 +338,77 @@ def test_a_restarted_plant_is_answered_at_once_and_runs_to_its_end(probe):
     assert codes[1:] == [0, 0], text
     assert 'controller reset: the plant session changed' in text
     assert "'restarts': 1" in text
+
+
+def _default_publisher(probe, topic):
+    """Return a publisher as ``ros2 topic pub`` makes it: reliable, volatile, keep_last 10."""
+    from rclpy.qos import DurabilityPolicy
+    from rclpy.qos import QoSProfile
+    from rclpy.qos import ReliabilityPolicy
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+    return probe.create_publisher(SpeedSetpoint, topic, qos)
+
+
+def test_a_setpoint_from_a_default_qos_publisher_changes_the_command(probe):
+    proc = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    try:
+        fake = FakePlant(probe)
+        assert wait_for_text(proc, 'ready'), output(proc)
+        _connect(proc, fake)                 # x_d = 40 rad/s from the latched publisher
+        user = _default_publisher(probe, '/roofbolter/setpoint')
+        assert probe.spin_until(lambda: user.get_subscription_count() >= 1), \
+            'a volatile publisher never matched the controller'
+        ref = make_controller('smc_ineso', plant=load_params(None))
+        fake.measure(0, 1.0)
+        assert fake.answer(0).current == ref.update(40.0, 1.0, H)
+        user.publish(SpeedSetpoint(step=0, speed=25.0, source='ros2 topic pub'))
+        assert wait_for_text(proc, "x_d = 25.000 rad/s from 'ros2 topic pub'"), output(proc)
+        fake.measure(1, 2.0)
+        got = fake.answer(1).current
+        assert got == ref.update(25.0, 2.0, H)       # the effect: the law tracks 25 rad/s
+        assert probe.spin_until(lambda: any(s.step == 1 for s in fake.states))
+        assert [s for s in fake.states if s.step == 1][-1].x_d == 25.0
+    finally:
+        assert stop(proc, signal.SIGINT) == 0
+    # the latched publisher's samples reach both subscriptions and count once
+    assert "'setpoints': 2" in output(proc), output(proc)
+
+
+def test_a_late_controller_gets_the_setpoint_in_force_from_the_latched_publisher(probe):
+    fake = FakePlant(probe)
+    fake.sp.publish(SpeedSetpoint(step=0, speed=33.0, source='plant'))   # before it starts
+    proc = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    try:
+        assert wait_for_text(proc, "x_d = 33.000 rad/s from 'plant'"), output(proc)
+        fake.connect()
+        ref = make_controller('smc_ineso', plant=load_params(None))
+        fake.measure(0, 3.0)
+        assert fake.answer(0).current == ref.update(33.0, 3.0, H)
+    finally:
+        assert stop(proc, signal.SIGINT) == 0
+    assert output(proc).count('x_d = 33.000') == 1, output(proc)
+
+
+def test_an_incompatible_qos_warning_names_the_topic_and_the_policy(probe):
+    from rclpy.qos import QoSProfile
+    from rclpy.qos import ReliabilityPolicy
+    proc = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    try:
+        assert wait_for_text(proc, 'ready'), output(proc)
+        # a best-effort publisher of measurements: the node's reliable subscription warns
+        best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        pub = probe.create_publisher(RotationMeasurement, '/roofbolter/measured_speed',
+                                     best_effort)
+        assert wait_for_text(
+            proc, 'incompatible QoS on subscription /roofbolter/measured_speed: a publisher '
+                  'offers an incompatible RELIABILITY policy'), output(proc)
+        probe.destroy_publisher(pub)
+        # a transient_local reader of the (volatile) commands: the node's publisher warns
+        probe.create_subscription(ValveCommand, '/roofbolter/valve_command', lambda m: None,
+                                  ros_common.latched_qos())
+        assert wait_for_text(
+            proc, 'incompatible QoS on publisher /roofbolter/valve_command: a subscription '
+                  'requests an incompatible DURABILITY policy'), output(proc)
+    finally:
+        assert stop(proc, signal.SIGINT) == 0

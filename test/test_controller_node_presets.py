@@ -12,7 +12,7 @@ CONTROLLER = 'roofbolter_control.controller_node'
 
 
 def _get(probe, *names):
-    client = probe.create_client(GetParameters, '/controller/get_parameters')
+    client = probe.create_client(GetParameters, '/roofbolter/controller/get_parameters')
     assert client.wait_for_service(timeout_sec=20.0)
     future = client.call_async(GetParameters.Request(names=list(names)))
     assert probe.spin_until(future.done, timeout=20.0)

@@ -9,8 +9,8 @@ import time
 
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
-from roofbolter_plant import flow
 from roofbolter_plant.scenario import Scenario
+from roofbolter_ros import flow
 
 STEP_TOPICS = launcher.STEP_TOPICS
 

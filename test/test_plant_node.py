@@ -156,13 +156,17 @@ def test_bad_scenario_is_refused_at_start_with_the_field_named(tmp_path, probe):
     assert 'Traceback' not in text
 
 
-def test_a_user_setpoint_overrides_the_schedule(probe):
+@pytest.mark.parametrize('durability', ['transient_local', 'volatile'])
+def test_a_user_setpoint_overrides_the_schedule(probe, durability):
+    from rclpy.qos import QoSProfile
     proc = start_node(PLANT, '-p', 'scenario:=step', '-p', 'start_delay:=0.2')
     try:
         drv = Driver(probe)
-        user = probe.create_publisher(SpeedSetpoint, ros_common.SETPOINT_TOPIC,
-                                      ros_common.latched_qos())
+        # volatile, depth 10: a default `ros2 topic pub` publisher
+        qos = ros_common.latched_qos() if durability == 'transient_local' else QoSProfile(depth=10)
+        user = probe.create_publisher(SpeedSetpoint, ros_common.SETPOINT_TOPIC, qos)
         drv.wait_measurement(0)
+        assert probe.spin_until(lambda: user.get_subscription_count() >= 1)
         user.publish(SpeedSetpoint(step=0, speed=500.0, source='operator'))
         assert wait_for_text(proc, 'setpoint override'), output(proc)
         drv.command(0, 0.5)
@@ -200,8 +204,8 @@ def test_an_invalid_mode_is_refused_with_the_parameter_named(probe):
     (['-p', 'mode:=5'], 'mode'),
     (['-p', 'mode:=fast'], 'mode'),
     (['-p', 'scenario:=/nonexistent/x.yaml'], 'scenario'),
-    (['params-file', 'plant:\n  ros__parameters:\n    seed: -7\n'], 'seed'),
-    (['params-file', 'plant:\n  ros__parameters:\n    seed: [1\n'], 'params file'),
+    (['params-file', '/**/plant:\n  ros__parameters:\n    seed: -7\n'], 'seed'),
+    (['params-file', '/**/plant:\n  ros__parameters:\n    seed: [1\n'], 'params file'),
 ])
 def test_a_refused_start_parameter_exits_2_with_one_line_naming_it(tmp_path, probe, args,
                                                                    name):

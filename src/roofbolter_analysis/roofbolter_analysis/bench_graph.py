@@ -5,7 +5,7 @@
 
 ``lockstep``: runs the scenario through plant, controller and recorder in lockstep mode (with
 the plant's flow control: it waits for its subscribers' acknowledgements every
-``roofbolter_plant.flow.FLOW_EVERY`` steps; the waits and their total time are printed) and
+``roofbolter_ros.flow.FLOW_EVERY`` steps; the waits and their total time are printed) and
 reports the stepping rate (steps/s while RUNNING, from the wall-clock receive times the
 recorder stores as MCAP publish times of the measurements), the real-time factor (simulated
 seconds per wall second), and, in the same ROS domain right after, the round-trip rate of a

@@ -4,7 +4,7 @@
                  [--out DIR] [--plots | --no-plots] [--format markdown|csv|json]
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
                  [--noise-std S] [--duration T] [--design-config FILE] [--force]
-                 [--live [PORT]]
+                 [--live [PORT]] [--rigs N | --namespace NS]
 
 The controller preset defaults to the scenario's (``preset`` in its file: ``paper`` for the
 reduced-model scenario ``paper``, ``hydraulic`` for the others); the paper preset is the only
@@ -39,6 +39,18 @@ recorder's loss account (``loss`` module) shows every per-step topic with every 
 scored anyway: its table says INCOMPLETE with the count, and the exit status is 1
 (``lost_steps`` in the result: the steps the scored bag lacks).
 
+``--namespace NS`` runs the rig in the namespace NS instead of ``/roofbolter`` (every topic
+moves: ``NS/measured_speed`` ...). ``--rigs N`` runs N rigs at once in one domain, in the
+namespaces ``/rig1`` .. ``/rigN``, each with its own ``/clock`` (``/rigK/clock``), bag and logs
+in ``<run dir>/rigK`` (:mod:`roofbolter_analysis.launch_rigs`); each rig is judged and scored
+on its own, the run is complete when every rig is.
+
+The parts: :mod:`~roofbolter_analysis.launch_domain` (domain reservation, environment),
+:mod:`~roofbolter_analysis.launch_procs` (the node processes),
+:mod:`~roofbolter_analysis.launch_rigs` (namespaces, node arguments),
+:mod:`~roofbolter_analysis.launch_check` (status monitor, completeness, scoring); this module
+runs them (:func:`run`) and is the command line.
+
 ``--live`` also starts the ``live_view`` node (a Foxglove WebSocket on ws://localhost:8765,
 or PORT) beside the run; the plant then waits for its measurement subscription too, so the
 view has the run from step 0.
@@ -65,25 +77,27 @@ if __name__ == '__main__':
         signal.signal(_sig, lambda signum, frame: _EARLY.append(signum))
 
 import argparse  # noqa: E402, I100 (the early handlers come first)
-import collections  # noqa: E402
-import contextlib  # noqa: E402
-import fcntl  # noqa: E402
 import os  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
-import threading  # noqa: E402
 import time  # noqa: E402
 
-DOMAIN_RANGE = range(1, 102)
-"""ROS domain ids the launcher picks from (the ids safe with default ports)."""
+from roofbolter_analysis.launch_check import DRAIN_LIMIT  # noqa: E402
+from roofbolter_analysis.launch_check import judge as _judge  # noqa: E402
+from roofbolter_analysis.launch_check import score as _score  # noqa: E402
+from roofbolter_analysis.launch_check import StatusMonitor  # noqa: E402
+from roofbolter_analysis.launch_check import step_topics  # noqa: E402
+from roofbolter_analysis.launch_domain import DOMAIN_RANGE  # noqa: E402, F401
+from roofbolter_analysis.launch_domain import LaunchError  # noqa: E402
+from roofbolter_analysis.launch_domain import reserve_domain  # noqa: E402
+from roofbolter_analysis.launch_domain import ros_env  # noqa: E402
+from roofbolter_analysis.launch_procs import Child  # noqa: E402
+from roofbolter_analysis.launch_procs import GRACE  # noqa: E402, F401
+from roofbolter_analysis.launch_procs import node_command  # noqa: E402
+from roofbolter_analysis.launch_rigs import plan_rigs  # noqa: E402
+from roofbolter_ros.node import StopFlag  # noqa: E402
 
-GRACE = 5.0
-"""Seconds a child gets after SIGINT before SIGKILL (s)."""
-
-
-class LaunchError(RuntimeError):
-    """A run could not be started or did not complete."""
+STEP_TOPICS = step_topics()
+"""The per-step topics a complete bag of a rig in ``/roofbolter`` holds total_steps + 1 of."""
 
 
 class PresetMismatchError(ValueError):
@@ -107,151 +121,6 @@ def resolve_preset(scenario, preset=None, force=False):
     except PresetError as err:
         raise PresetMismatchError('scenario %r: %s' % (scenario.name, err)) from err
     return chosen
-
-
-@contextlib.contextmanager
-def reserve_domain(domain=None):
-    """
-    Yield a ROS domain id reserved for this process (a held ``flock`` on a lock file).
-
-    With ``domain`` given, that id is reserved (waiting if another run of ours holds it);
-    otherwise the first free id of :data:`DOMAIN_RANGE`, starting at an offset from the pid
-    so that concurrent runs rarely contend.
-    """
-    folder = os.path.join(tempfile.gettempdir(), 'roofbolter-domains')
-    os.makedirs(folder, exist_ok=True)
-    ids = list(DOMAIN_RANGE)
-    if domain is not None:
-        candidates = [int(domain)]
-    else:
-        start = os.getpid() % len(ids)
-        candidates = ids[start:] + ids[:start]
-    for candidate in candidates:
-        fd = os.open(os.path.join(folder, '%d.lock' % candidate), os.O_RDWR | os.O_CREAT)
-        try:
-            flags = fcntl.LOCK_EX if domain is not None else fcntl.LOCK_EX | fcntl.LOCK_NB
-            fcntl.flock(fd, flags)
-        except OSError:
-            os.close(fd)
-            continue
-        try:
-            yield candidate
-        finally:
-            fcntl.flock(fd, fcntl.LOCK_UN)
-            os.close(fd)
-        return
-    raise LaunchError('no free ROS domain id in %d-%d' % (ids[0], ids[-1]))
-
-
-def ros_env(domain, base=None):
-    """Return the environment of a child: ``base`` (default os.environ) on ``domain``."""
-    env = dict(os.environ if base is None else base)
-    env['ROS_DOMAIN_ID'] = str(domain)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    env['PYTHONUNBUFFERED'] = '1'
-    from roofbolter_plant import flow
-    flow.use_profile(env)          # prompt acknowledgements for the lockstep flow control
-    return env
-
-
-def node_command(module, args=()):
-    """Command line of a node run with this interpreter: ``python -m module args``."""
-    return [sys.executable, '-m', module] + list(args)
-
-
-def _stop_with_parent():
-    """In the child, before exec: get SIGTERM when the launcher dies (even by SIGKILL).
-
-    Linux ``prctl(PR_SET_PDEATHSIG)``; elsewhere nothing (the launcher's own stop still
-    applies). The node then stops as on any SIGTERM: bag closed, publishers flushed.
-    """
-    try:
-        import ctypes
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)   # 1 = PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-class Child:
-    """A node process in its own process group, with its output in a log file.
-
-    The last lines of its stderr are also kept in memory (``errors``), read by a thread: on a
-    full disk the log file cannot hold them, and the launcher still names the cause.
-    """
-
-    def __init__(self, name, cmd, env, logdir):
-        self.name = name
-        self.log_path = os.path.join(logdir, name + '.log')
-        self._log = open(self.log_path, 'wb')
-        self.errors = collections.deque(maxlen=40)
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.PIPE,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
-                                     preexec_fn=_stop_with_parent)
-        self._reader = threading.Thread(target=self._read_errors, daemon=True)
-        self._reader.start()
-
-    def _read_errors(self):
-        for line in self.proc.stderr:
-            self.errors.append(line.decode(errors='replace').rstrip('\n'))
-            with contextlib.suppress(OSError, ValueError):
-                self._log.write(line)
-                self._log.flush()
-
-    def poll(self):
-        return self.proc.poll()
-
-    def signal(self, signum):
-        """Send ``signum`` to the child's process group (if it still runs)."""
-        if self.proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(self.proc.pid, signum)
-
-    def stop(self, grace=GRACE):
-        """SIGINT, then SIGKILL after ``grace`` s; returns the exit code."""
-        if self.proc.poll() is None:
-            self.signal(signal.SIGINT)
-            try:
-                self.proc.wait(grace)
-            except subprocess.TimeoutExpired:
-                self.signal(signal.SIGKILL)
-                self.proc.wait()
-        self._reader.join(grace)
-        with contextlib.suppress(OSError):
-            self._log.close()
-        return self.proc.returncode
-
-    def error_line(self, prefix):
-        """Return the last stderr line starting with ``prefix`` (without it), or None."""
-        for line in reversed(self.errors):
-            if line.startswith(prefix):
-                return line[len(prefix):].strip()
-        return None
-
-    def tail(self, lines=15):
-        try:
-            with open(self.log_path, 'rb') as f:
-                return b''.join(f.readlines()[-lines:]).decode(errors='replace')
-        except OSError:
-            return '\n'.join(list(self.errors)[-lines:])
-
-
-class _StopFlag:
-    """
-    Set by SIGINT/SIGTERM; every stage of :func:`run` checks it (the wait loop every 0.1 s).
-
-    A flag rather than an exception, so nothing is raised inside rclpy or subprocess code.
-    """
-
-    def __init__(self):
-        self.name = None
-
-    def raise_flag(self, signum, frame=None):
-        self.name = signal.Signals(signum).name
-
-    def install(self):
-        """Make SIGINT and SIGTERM set this flag; return the previous handlers."""
-        return {s: signal.signal(s, self.raise_flag) for s in (signal.SIGINT, signal.SIGTERM)}
 
 
 class Interrupted(LaunchError):
@@ -283,37 +152,6 @@ class Progress:
             sys.stderr.write('\n')
 
 
-def _status_reader(domain):
-    """Return ``(rclpy, node, latest)``: a tiny node following the plant's status."""
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    import rclpy
-    from rclpy.node import Node
-    from roofbolter_msgs.msg import PlantStatus
-    from roofbolter_plant import ros_common
-
-    rclpy.init(args=[], domain_id=domain,
-               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    node = Node('run_scenario_monitor')
-    latest = {}
-
-    def on_status(msg):
-        if msg.state == PlantStatus.STATE_FINISHED:
-            latest['finished'] = True      # for the progress bar and the drain limit only
-        latest['state'] = msg.state
-        latest['step'] = msg.step
-        latest['total'] = msg.total_steps
-        latest['msg'] = msg
-
-    node.create_subscription(PlantStatus, ros_common.STATUS_TOPIC, on_status,
-                             ros_common.latched_qos())
-    return rclpy, node, latest
-
-
-STEP_TOPICS = ('/roofbolter/measured_speed', '/roofbolter/valve_command',
-               '/roofbolter/plant_truth', '/roofbolter/controller_state', '/clock')
-"""The per-step topics a complete bag holds total_steps + 1 messages of."""
-
-
 def _ros_arg(name, value):
     """Format a typed ``--set`` value for ``-p name:=value`` (a float stays a float)."""
     from roofbolter_control.controllers import INTEGER_PARAMS
@@ -328,7 +166,7 @@ def _ros_arg(name, value):
 
 def typed_params(params):
     """Type ``--set`` values (str) by the YAML 1.2 rules of the scenario files."""
-    from roofbolter_plant._yamlio import parse_value
+    from roofbolter_ros.yamlio import parse_value
     from roofbolter_plant.errors import ParameterError
     out = {}
     for name, value in (params or {}).items():
@@ -349,58 +187,47 @@ def _check(stop):
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
         params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
         fmt='markdown', stop=None, noise_std=None, duration=None, design_config=None,
-        force=False, live=None):
+        force=False, live=None, rigs=1, namespace=None):
     """
-    Run a scenario through the node graph and score its bag.
+    Run a scenario through the node graph and score its bag (each rig's bag).
 
     ``preset`` None takes the scenario's (:func:`resolve_preset`, ``force`` as there);
     ``noise_std`` (rad/s) and ``duration`` (s) replace the scenario's when given;
     ``design_config`` is the hydraulic parameter file the controller is designed from
     (default the scenario's). ``live``: a TCP port: serve the run on a Foxglove WebSocket
-    there (the ``live_view`` node).
+    there (the ``live_view`` node; rig K of several on port ``live + K - 1``).
+    ``namespace``: the one rig's namespace (default ``/roofbolter``); ``rigs`` > 1: that many
+    rigs at once in one domain (:func:`roofbolter_analysis.launch_rigs.plan_rigs`).
 
     Return a dict with ``completed`` (bool, see the module docstring), ``bag``, ``run_dir``,
     ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s), ``steps``,
-    ``domain``, ``status`` (the bag's last PlantStatus), ``loss`` (the bag's loss account,
-    ``loss.bag_loss``), ``lost_steps`` (steps 0..total_steps the scored bag lacks),
-    ``problems`` (why it is not complete; empty when it is) and
-    ``interrupted`` (the signal's name) when stopped. ``stop`` is the flag the caller's
-    signal handlers set (default: handlers are installed for the call). Raises
-    :class:`LaunchError` when a node fails or the run times out, :class:`Interrupted` when
-    stopped before any node started, OSError when the run directory cannot be written.
+    ``domain``, ``namespace``, ``status`` (the bag's last PlantStatus), ``loss`` (the bag's
+    loss account, ``loss.bag_loss``), ``lost_steps`` (steps 0..total_steps the scored bag
+    lacks), ``problems`` (why it is not complete; empty when it is) and ``interrupted`` (the
+    signal's name) when stopped. With ``rigs`` > 1 the dict of the run has ``completed``
+    (every rig's), ``rigs`` (one such dict per rig), ``run_dir``, ``domain``, ``elapsed``,
+    ``problems`` (each prefixed by the rig's namespace) and ``table`` (the rigs' tables).
+    ``stop`` is the flag the caller's signal handlers set (default: handlers are installed
+    for the call). Raises :class:`LaunchError` when a node fails or the run times out,
+    :class:`Interrupted` when stopped before any node started, ValueError for a bad
+    ``rigs``/``namespace``, OSError when the run directory cannot be written.
     """
     own = stop is None
-    stop = stop or _StopFlag()
+    if own:
+        stop = StopFlag()
     old = stop.install() if own else {}
     try:
         return _run(controller, scenario, realtime, domain, out, params, preset, seed,
                     timeout, quiet, plots, fmt, stop, noise_std, duration, design_config,
-                    force, live)
+                    force, live, rigs, namespace)
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
 
 
-def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
-         plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False,
-         live=None):
-    from roofbolter_plant.scenario import Scenario
-
-    scen = Scenario.load(scenario)          # validate before starting anything
-    if noise_std is not None or duration is not None:
-        scen = scen.replace(noise_std=noise_std, duration=duration)
-    preset = resolve_preset(scen, preset, force)
-    typed = typed_params(params)
-    design_params = None
-    if design_config:
-        from roofbolter_plant.hydraulics import load_params
-        design_params = load_params(design_config)
-    _check(stop)
-    stamp = time.strftime('%Y%m%d-%H%M%S')
-    run_dir = os.path.abspath(out or os.path.join('runs', '%s-%s-%d' % (stamp, controller,
-                                                                        os.getpid())))
-    bag_path = os.path.join(run_dir, 'bag')
-    mode = 'realtime' if realtime else 'lockstep'
+def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std, duration,
+               design, force, live):
+    """Return (plant args, controller args, gains) of every rig's nodes."""
     plant_args = ['--ros-args', '-p', 'scenario:=%s' % (scen.source or scenario),
                   '-p', 'mode:=%s' % mode,
                   '-p', 'min_subscribers:=%d' % (2 if live is None else 3),
@@ -418,165 +245,168 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
                  '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1']
     if force:
         ctrl_args += ['-p', 'force_preset:=true']
-    design = design_config or scen.hydraulics
     if design:
         ctrl_args += ['-p', 'design_config:=%s' % os.path.abspath(design)]
     for name, value in gains.items():
         ctrl_args += ['-p', '%s:=%s' % (name, _ros_arg(name, value))]
-    from roofbolter_analysis.compare import write_parameters
+    return plant_args, ctrl_args, gains
+
+
+def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
+         plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False,
+         live=None, rigs=1, namespace=None):
+    from roofbolter_analysis.runfiles import write_parameters
+    from roofbolter_plant.scenario import Scenario
+
+    scen = Scenario.load(scenario)          # validate before starting anything
+    if noise_std is not None or duration is not None:
+        scen = scen.replace(noise_std=noise_std, duration=duration)
+    preset = resolve_preset(scen, preset, force)
+    typed = typed_params(params)
+    design_params = None
+    if design_config:
+        from roofbolter_plant.hydraulics import load_params
+        design_params = load_params(design_config)
+    _check(stop)
+    stamp = time.strftime('%Y%m%d-%H%M%S')
+    run_dir = os.path.abspath(out or os.path.join('runs', '%s-%s-%d' % (stamp, controller,
+                                                                        os.getpid())))
+    plan = plan_rigs(run_dir, rigs, namespace)
+    mode = 'realtime' if realtime else 'lockstep'
+    design = design_config or scen.hydraulics
+    plant_args, ctrl_args, gains = _node_args(scen, scenario, mode, controller, preset, typed,
+                                              seed, noise_std, duration, design, force, live)
     os.makedirs(run_dir, exist_ok=True)
     write_parameters(os.path.join(run_dir, 'parameters.yaml'), scen, scen.params,
                      [controller], preset, overrides=gains, design=design_params)
+    for rig in plan:
+        os.makedirs(rig.run_dir, exist_ok=True)
     _check(stop)
     if timeout is None:
-        per_step = scen.period if realtime else 0.02
+        per_step = scen.period if realtime else 0.02 * len(plan)
         timeout = 60.0 + scen.total_steps * per_step
-    result = {'completed': False, 'bag': bag_path, 'run_dir': run_dir, 'scores': None,
-              'table': '', 'elapsed': 0.0, 'steps': 0, 'domain': None, 'mode': mode,
-              'controller': controller, 'scenario': scen.name, 'status': None, 'loss': None,
-              'problems': [], 'total_steps': scen.total_steps, 'lost_steps': 0}
-    children = []
-    codes = {}
+    results = []
+    for rig in plan:
+        results.append({
+            'completed': False, 'bag': rig.bag, 'run_dir': rig.run_dir, 'scores': None,
+            'table': '', 'elapsed': 0.0, 'steps': 0, 'domain': None, 'mode': mode,
+            'controller': controller, 'scenario': scen.name, 'status': None, 'loss': None,
+            'problems': [], 'total_steps': scen.total_steps, 'lost_steps': 0,
+            'namespace': rig.namespace, 'clock_topic': rig.clock_topic})
+    procs = [{} for _ in plan]          # per rig: node name -> Child
     monitor = None
     progress = Progress(not quiet)
     try:
         with reserve_domain(domain) as dom:
-            result['domain'] = dom
             env = ros_env(dom)
+            for res in results:
+                res['domain'] = dom
             _check(stop)
-            if live is not None:
-                children.append(Child('live_view', node_command(
-                    'roofbolter_analysis.live_view', ['--ros-args', '-p', 'port:=%d' % live]),
-                    env, run_dir))
-            recorder = Child('recorder', node_command('roofbolter_analysis.recorder_node',
-                                                      ['-o', bag_path]), env, run_dir)
-            children.append(recorder)
-            if stop.name is None:
-                children.append(Child(
-                    'controller', node_command('roofbolter_control.controller_node',
-                                               ctrl_args), env, run_dir))
-            if stop.name is None:
-                children.append(Child('plant', node_command('roofbolter_plant.plant_node',
-                                                            plant_args), env, run_dir))
-            if stop.name is None:
-                monitor = _status_reader(dom)
-            t0 = time.monotonic()
-            finished_seen = None
-            while stop.name is None:
-                rclpy, mon, latest = monitor
-                rclpy.spin_once(mon, timeout_sec=0.1)
-                progress.show(latest.get('step', 0), latest.get('total', 0), t0)
-                for child in children:
-                    code = child.poll()
-                    if code is not None and child is not recorder:
-                        raise LaunchError('%s exited with status %d before the scenario '
-                                          'ended:\n%s' % (child.name, code, child.tail()))
-                if recorder.poll() is not None:
+            for i, rig in enumerate(plan):
+                if stop.name is not None:
                     break
-                now = time.monotonic()
-                if latest.get('finished') and finished_seen is None:
-                    finished_seen = now
-                if finished_seen is not None and now - finished_seen > DRAIN_LIMIT:
-                    recorder.signal(signal.SIGINT)   # it closes the bag with what it has
-                if now - t0 > timeout:
-                    raise LaunchError('time out after %.0f s (step %s of %s)'
-                                      % (timeout, latest.get('step'), latest.get('total')))
-            result['elapsed'] = time.monotonic() - t0
+                ros = rig.ros_args()
+                if live is not None:
+                    procs[i]['live_view'] = Child('live_view', node_command(
+                        'roofbolter_analysis.live_view',
+                        ['--ros-args', '-p', 'port:=%d' % (live + i)] + ros),
+                        env, rig.run_dir)
+                procs[i]['recorder'] = Child('recorder', node_command(
+                    'roofbolter_analysis.recorder_node', rig.recorder_args()), env, rig.run_dir)
+                if stop.name is None:
+                    procs[i]['controller'] = Child('controller', node_command(
+                        'roofbolter_control.controller_node', ctrl_args + ros), env,
+                        rig.run_dir)
+                if stop.name is None:
+                    procs[i]['plant'] = Child('plant', node_command(
+                        'roofbolter_plant.plant_node', plant_args + ros), env, rig.run_dir)
+            if stop.name is None:
+                monitor = StatusMonitor(dom, [rig.namespace for rig in plan])
+            t0 = time.monotonic()
+            _supervise(monitor, procs, results, progress, stop, t0, timeout)
+            for res in results:
+                res['elapsed'] = time.monotonic() - t0
     finally:
-        if stop.name is not None:
-            result['interrupted'] = stop.name
         progress.close()
-        # stop order: the plant (it drives the loop), the controller, the recorder last (it
-        # closes the bag); each node flushes its publishers before it exits
-        # (the monitor lives until then: a reader that vanishes first would make the plant
-        # wait for its acknowledgements)
-        order = {'plant': 0, 'controller': 1, 'recorder': 2, 'live_view': 3}
-        for child in sorted(children, key=lambda c: order[c.name]):
-            codes[child.name] = child.stop()
+        codes = _stop_all(procs)
         if monitor is not None:
-            monitor[1].destroy_node()
-            monitor[0].try_shutdown()
-    recorder_error = children[0].error_line('recorder: error:') if children else None
-    if recorder_error:
-        raise LaunchError('recorder: ' + recorder_error)
-    _judge(result, scen, codes)
-    if os.path.isdir(bag_path) and result['status'] is not None and stop.name is None:
-        _score(result, plots and stop.name is None, fmt, scen.total_steps + 1)
-    if stop.name is not None:
-        result['interrupted'] = stop.name
-        result['completed'] = False
-    return result
+            monitor.close()
+    for i, res in enumerate(results):
+        if stop.name is not None:
+            res['interrupted'] = stop.name
+        recorder = procs[i].get('recorder')
+        recorder_error = recorder.error_line('recorder: error:') if recorder else None
+        if recorder_error:
+            raise LaunchError('recorder: ' + recorder_error)
+        _judge(res, scen, codes[i])
+        if os.path.isdir(res['bag']) and res['status'] is not None and stop.name is None:
+            _score(res, plots and stop.name is None, fmt, scen.total_steps + 1)
+        if stop.name is not None:
+            res['completed'] = False
+    if len(results) == 1:
+        return results[0]
+    return _combine(results, run_dir)
 
 
-DRAIN_LIMIT = 30.0
-"""After the monitor saw FINISHED, the recorder gets this long to stop by itself (s)."""
+def _supervise(monitor, procs, results, progress, stop, t0, timeout):
+    """Follow the rigs until every recorder closed its bag (or stop, failure, time out)."""
+    finished_seen = [None] * len(procs)
+    while stop.name is None and monitor is not None:
+        monitor.spin_once(0.1)
+        latest = monitor.latest
+        progress.show(sum(d.get('step', 0) for d in latest),
+                      sum(d.get('total', 0) for d in latest), t0)
+        for rig in procs:
+            for name, child in rig.items():
+                code = child.poll()
+                if code is not None and name != 'recorder':
+                    raise LaunchError('%s exited with status %d before the scenario '
+                                      'ended:\n%s' % (child.name, code, child.tail()))
+        if all(rig['recorder'].poll() is not None for rig in procs):
+            break
+        now = time.monotonic()
+        for i, rig in enumerate(procs):
+            if latest[i].get('finished') and finished_seen[i] is None:
+                finished_seen[i] = now
+            if finished_seen[i] is not None and now - finished_seen[i] > DRAIN_LIMIT:
+                rig['recorder'].signal(signal.SIGINT)   # it closes the bag with what it has
+        if now - t0 > timeout:
+            where = ', '.join('step %s of %s' % (d.get('step'), d.get('total'))
+                              for d in latest)
+            raise LaunchError('time out after %.0f s (%s)' % (timeout, where))
 
 
-def _judge(result, scen, codes):
-    """Decide ``completed`` from the facts: exit codes, the bag's last status and counts."""
-    from roofbolter_analysis import bag as bagmod
-    from roofbolter_analysis import loss as lossmod
-    from roofbolter_msgs.msg import PlantStatus
-    problems = result['problems']
-    if 'interrupted' in result:
-        problems.append('interrupted (%s)' % result['interrupted'])
-    for name in ('plant', 'controller', 'recorder'):
-        code = codes.get(name)
-        if code is None:
-            problems.append('%s was not started' % name)
-        elif code != 0:
-            problems.append('%s exited with status %d' % (name, code))
-    try:
-        info = bagmod.bag_info(result['bag'])
-    except bagmod.BagError as exc:
-        problems.append('the bag is not readable: %s' % exc)
-        return
-    account = lossmod.bag_loss(info.custom_data)
-    result['loss'] = account
-    status = None
-    if '/roofbolter/plant_status' in info.topics:
-        for _, _, _, msg in bagmod.read_bag(result['bag'], topics=['/roofbolter/plant_status']):
-            status = msg
-    result['status'] = status
-    result['steps'] = int(status.step) if status is not None else 0
-    if status is None or status.state != PlantStatus.STATE_FINISHED:
-        problems.append('the plant did not report FINISHED (last status step %s of %d)'
-                        % (None if status is None else status.step, scen.total_steps))
-    elif status.step != scen.total_steps:
-        problems.append('FINISHED at step %d, the scenario has %d'
-                        % (status.step, scen.total_steps))
-    if account['total']:
-        problems.append('INCOMPLETE: ' + lossmod.describe(account))
-    for topic in STEP_TOPICS:
-        if topic == '/clock' and result['mode'] == 'realtime':
-            continue                       # real time runs on the wall clock: no /clock
-        count = info.topics[topic].message_count if topic in info.topics else 0
-        if count < scen.total_steps + 1:
-            problems.append('%s holds %d of %d messages' % (topic, count,
-                                                            scen.total_steps + 1))
-    result['completed'] = not problems
+def _stop_all(procs):
+    """
+    Stop every rig's nodes in order; return each rig's exit codes by name.
+
+    The plants first (they drive the loops), the controllers, the recorders last (they
+    close the bags), then the live views. Each node flushes its publishers before it
+    exits; the monitor lives until then (a reader that vanishes first would make a plant
+    wait for its acknowledgements).
+    """
+    codes = [{} for _ in procs]
+    for name in ('plant', 'controller', 'recorder', 'live_view'):
+        for i, rig in enumerate(procs):
+            if name in rig:
+                codes[i][name] = rig[name].stop()
+    return codes
 
 
-def _score(result, plots, fmt, expected=None):
-    """Score the bag into ``result``; ``expected``: the steps a whole bag holds (count)."""
-    from roofbolter_analysis import bag as bagmod
-    from roofbolter_analysis import scoring
-    try:
-        run = scoring.score_bag(result['bag'], allow_gaps=True)
-    except bagmod.BagError as exc:
-        result['problems'].append('not scored: %s' % exc)
-        result['completed'] = False
-        return
-    result['scores'] = run
-    if expected is not None:
-        # steps k = 0 .. total_steps each with a ControllerState and a PlantTruth in the bag:
-        # fewer means the recorder lost messages (the scores then leave those steps out)
-        result['lost_steps'] = expected - run.n
-    result['table'] = scoring.format_table([run], fmt=fmt)
-    if plots:
-        from roofbolter_analysis import plots as plots_mod
-        outdir = os.path.join(result['run_dir'], 'plots')
-        result['plots'] = plots_mod.write_figures([run], outdir)
+def _combine(results, run_dir):
+    """Return the result of a run of several rigs (see :func:`run`)."""
+    problems = ['%s: %s' % (r['namespace'], p) for r in results for p in r['problems']]
+    tables = ['%s:\n%s' % (r['namespace'], r['table']) for r in results if r['table']]
+    out = {'completed': all(r['completed'] for r in results), 'rigs': results,
+           'run_dir': run_dir, 'domain': results[0]['domain'],
+           'elapsed': max(r['elapsed'] for r in results), 'problems': problems,
+           'table': '\n\n'.join(tables), 'mode': results[0]['mode'],
+           'controller': results[0]['controller'], 'scenario': results[0]['scenario'],
+           'total_steps': results[0]['total_steps'],
+           'steps': min(r['steps'] for r in results)}
+    if any('interrupted' in r for r in results):
+        out['interrupted'] = next(r['interrupted'] for r in results if 'interrupted' in r)
+    return out
 
 
 def _parse_set(items):
@@ -625,6 +455,10 @@ def build_parser():
     ap.add_argument('--live', nargs='?', type=int, const=8765, metavar='PORT',
                     help='serve the run live on a Foxglove WebSocket, ws://localhost:PORT '
                          '(default 8765)')
+    ap.add_argument('--rigs', type=int, default=1, metavar='N',
+                    help='run N rigs at once in one domain, in /rig1 .. /rigN (default 1)')
+    ap.add_argument('--namespace', metavar='NS',
+                    help='namespace of the rig (default /roofbolter)')
     return ap
 
 
@@ -636,7 +470,21 @@ def _os_error(exc):
 
 
 def main(argv=None):
-    stop = _StopFlag()
+    """
+    Run ``run_scenario`` with the command line ``argv``; return the exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 complete, 1 not (interrupted, a node failed, loss, time out, disk full), 2 bad
+        arguments.
+    """
+    stop = StopFlag()
     old = stop.install()       # first: a Ctrl-C at any moment stops the run
     if _EARLY:
         stop.raise_flag(_EARLY[0])
@@ -659,6 +507,10 @@ def _main(argv, stop):
         ap.error(str(exc))
     if args.live is not None and not 1 <= args.live <= 65535:
         ap.error('--live takes a TCP port in 1-65535, got %d' % args.live)
+    try:
+        plan_rigs('.', args.rigs, args.namespace)
+    except ValueError as exc:
+        ap.error(str(exc))
     from roofbolter_control.controllers import CONTROLLERS
     if args.controller not in CONTROLLERS:
         ap.error('unknown controller %r; valid: %s' % (args.controller, ', '.join(CONTROLLERS)))
@@ -675,7 +527,7 @@ def _main(argv, stop):
                      quiet=args.quiet, plots=not args.no_plots, fmt=args.format, stop=stop,
                      noise_std=args.noise_std, duration=args.duration,
                      design_config=args.design_config, force=args.force,
-                     live=args.live)
+                     live=args.live, rigs=args.rigs, namespace=args.namespace)
     except (ScenarioError, ParameterError, ControllerError, PresetMismatchError) as exc:
         if stop.name is not None:
             print('run_scenario: interrupted (%s)' % stop.name, file=sys.stderr)
@@ -688,20 +540,23 @@ def _main(argv, stop):
     except OSError as exc:
         print('run_scenario: error: %s' % _os_error(exc), file=sys.stderr)
         return 1
-    print('run: %s on %s, %s mode, domain %s, %d of %d steps in %.1f s'
+    print('run: %s on %s, %s mode, domain %s, %d of %d steps in %.1f s%s'
           % (result['controller'], result['scenario'], result['mode'], result['domain'],
-             result['steps'], result['total_steps'], result['elapsed']))
+             result['steps'], result['total_steps'], result['elapsed'],
+             ', %d rigs' % len(result['rigs']) if 'rigs' in result else ''))
     if result['table']:
         print(result['table'])
+    rigs = result.get('rigs', [result])
     if not result['completed']:
         why = '; '.join(result['problems']) or 'the scenario did not finish'
-        where = ('bag of what ran: %s' % result['bag'] if os.path.isdir(result['bag'])
-                 else 'no bag')
+        bags = [r['bag'] for r in rigs if os.path.isdir(r['bag'])]
+        where = 'bag of what ran: %s' % ', '.join(bags) if bags else 'no bag'
         print('run_scenario: incomplete (%s); %s' % (why, where), file=sys.stderr)
         return 1
-    print('bag: %s' % result['bag'])
-    if result.get('plots'):
-        print('plots: %s' % os.path.dirname(result['plots'][0]))
+    for r in rigs:
+        print('bag: %s' % r['bag'])
+        if r.get('plots'):
+            print('plots: %s' % os.path.dirname(r['plots'][0]))
     return 0
 
 

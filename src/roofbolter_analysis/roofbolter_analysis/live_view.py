@@ -19,17 +19,20 @@
 Open the Foxglove app, "Open connection", "Foxglove WebSocket", ``ws://localhost:8765``; a
 Plot panel then plots e.g. ``/roofbolter/measured_speed.speed`` (rad/s),
 ``/roofbolter/setpoint.speed`` (rad/s) and ``/roofbolter/valve_command.current`` (A) while a
-run goes.
+run goes (``/rig2/...`` for a rig in the namespace ``/rig2``: start the view with
+``--ros-args -r __ns:=/rig2``).
 
 Served topics: measured speed, setpoint, valve command, plant truth, controller state and
-plant status (the names of ``roofbolter_plant.ros_common``, resolved by this node, so a
-remap or namespace moves them). Each is one Foxglove channel with message encoding ``cdr``
+plant status (the relative names of :mod:`roofbolter_ros.names`, resolved in this node's
+namespace, default ``/roofbolter``, so a remap or namespace moves them). Each is one Foxglove
+channel with message encoding ``cdr``
 and a schema of encoding ``ros2msg`` named ``pkg/msg/Type`` whose text is what rosbag2 writes
 (:func:`roofbolter_analysis.msgdefs.message_definition`); the payload is the CDR bytes as
 received (raw subscription, no deserialisation), the message time the receive time on this
 node's clock (wall time, or simulated time with ``use_sim_time``), as foxglove_bridge does.
 
-Subscriptions use the rig's QoS (reliable; setpoint and plant status transient_local), are
+Subscriptions use the rig's QoS (reliable; plant status transient_local; the setpoint both
+volatile and transient_local, as the controller's, so a default ``ros2 topic pub`` shows), are
 made at start, not on a Foxglove client's demand (foxglove_bridge's way), so a node waiting
 for its subscribers counts the live view from the start; the measurement's is made last (the
 plant waits for that one; the endpoints announced before it have matched by then). The last
@@ -60,18 +63,17 @@ from foxglove import Schema
 from foxglove.websocket import ServerListener
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import PlantTruth
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
-from roofbolter_plant import ros_common
+from roofbolter_ros import names
+from roofbolter_ros import node as rosnode
+from roofbolter_ros import qos as rosqos
 
 from . import msgdefs
 
@@ -83,12 +85,12 @@ DEFAULT_HOST = '127.0.0.1'
 
 #: (topic, message class, latched) of what the live view serves.
 TOPICS = (
-    (ros_common.MEASUREMENT_TOPIC, RotationMeasurement, False),
-    (ros_common.SETPOINT_TOPIC, SpeedSetpoint, True),
-    (ros_common.COMMAND_TOPIC, ValveCommand, False),
-    (ros_common.TRUTH_TOPIC, PlantTruth, False),
-    (ros_common.CONTROLLER_STATE_TOPIC, ControllerState, False),
-    (ros_common.STATUS_TOPIC, PlantStatus, True),
+    (names.MEASURED_SPEED, RotationMeasurement, False),
+    (names.SETPOINT, SpeedSetpoint, True),
+    (names.VALVE_COMMAND, ValveCommand, False),
+    (names.PLANT_TRUTH, PlantTruth, False),
+    (names.CONTROLLER_STATE, ControllerState, False),
+    (names.PLANT_STATUS, PlantStatus, True),
 )
 
 
@@ -153,6 +155,7 @@ class LiveViewNode(Node):
     """Forward the rig's topics, raw CDR, to a Foxglove WebSocket server."""
 
     def __init__(self, **kwargs):
+        kwargs.setdefault('namespace', names.NAMESPACE)
         super().__init__('live_view', **kwargs)
         port = self.declare_parameter('port', DEFAULT_PORT, ParameterDescriptor(
             description='TCP port of the Foxglove WebSocket server (0: a free port, printed '
@@ -176,7 +179,7 @@ class LiveViewNode(Node):
         subscribe = []
         for topic, cls, latched in TOPICS:
             subscribe.append(self._serve(topic, cls, latched))
-        for make in sorted(subscribe, key=lambda make: make[0] == ros_common.MEASUREMENT_TOPIC):
+        for make in sorted(subscribe, key=lambda make: make[0] == names.MEASURED_SPEED):
             make[1]()
         self.listener = _Listener(self._by_channel)
         try:
@@ -204,8 +207,11 @@ class LiveViewNode(Node):
         entry = _Served(name, channel, latched)
         self.served[name] = entry
         self._by_channel[channel.id()] = entry
-        qos = ros_common.latched_qos() if latched else ros_common.data_qos()
-        return topic, lambda: ros_common.create_subscription(
+        if topic == names.SETPOINT:    # any reliable publisher, ros2 topic pub too
+            return topic, lambda: rosqos.create_state_subscriptions(
+                self, cls, topic, self._callback(entry), raw=True)
+        qos = rosqos.latched_qos() if latched else rosqos.data_qos()
+        return topic, lambda: rosqos.create_subscription(
             self, cls, topic, self._callback(entry), qos, raw=True)
 
     def _callback(self, entry):
@@ -239,29 +245,34 @@ class LiveViewNode(Node):
         return super().destroy_node()
 
 
+def _ready(node):
+    print(f'live_view: serving {len(node.served)} topics on {node.url}', flush=True)
+
+
+def _report(node):
+    counts = node.counts()
+    print('live_view: forwarded %d messages' % sum(counts.values()), flush=True)
+    for name, count in counts.items():
+        print(f'  {name}: {count}', flush=True)
+
+
 def main(args=None):
-    stop = ros_common.install_stop_handlers()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    code = 0
-    try:
-        node = LiveViewNode()
-        print(f'live_view: serving {len(node.served)} topics on {node.url}', flush=True)
-        ros_common.spin(node, stop)
-    except (LiveViewError, ParameterException) as exc:
-        print(f'live_view: error: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            counts = node.counts()
-            print('live_view: forwarded %d messages' % sum(counts.values()), flush=True)
-            for name, count in counts.items():
-                print(f'  {name}: {count}', flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """
+    Run the live view (``live_view [--ros-args ...]``); return the exit status.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The command line (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0, or 2 with one line ``live_view: error: ...`` (bad parameter, port in use).
+    """
+    return rosnode.run_node(lambda stop: LiveViewNode(), 'live_view',
+                            errors=(LiveViewError, ParameterException), args=args,
+                            on_ready=_ready, on_exit=_report)
 
 
 if __name__ == '__main__':

@@ -4,7 +4,7 @@
 
 One process publishes ``std_msgs/UInt64`` on ``/pingpong/ping`` and waits for the echo on
 ``/pingpong/pong`` before sending the next; the other echoes. Both use the same executor and
-QoS as our nodes (``ros_common.make_executor``, spun with ``spin_once``;
+QoS as our nodes (``roofbolter_ros.node.make_executor``, spun with ``spin_once``;
 reliable keep-last 1000). Prints the round trips per
 second (median of the whole run) and returns them from :func:`measure`.
 """
@@ -17,37 +17,29 @@ import time
 
 
 def _qos():
-    from roofbolter_plant import ros_common
-    return ros_common.data_qos()
+    from roofbolter_ros import qos
+    return qos.data_qos()
 
 
-def _echo():
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+def _echo_node(stop):
     from rclpy.node import Node
-    from rclpy.signals import SignalHandlerOptions
-    from roofbolter_plant import ros_common
     from std_msgs.msg import UInt64
-
-    stop = ros_common.install_stop_handlers()
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Node('pingpong_echo')
     pub = node.create_publisher(UInt64, '/pingpong/pong', _qos())
     node.create_subscription(UInt64, '/pingpong/ping', pub.publish, _qos())
-    try:
-        ros_common.spin(node, stop)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return node
+
+
+def _echo():
+    from roofbolter_ros.node import run_node
+    return run_node(_echo_node, 'pingpong')
 
 
 def measure(count=5000, env=None, timeout=120.0):
     """Run ``count`` round trips against an echo process; return round trips per second."""
     import rclpy
     from rclpy.node import Node
-    from roofbolter_plant import ros_common
+    from roofbolter_ros.node import make_executor
     from std_msgs.msg import UInt64
 
     env = dict(os.environ if env is None else env)
@@ -56,7 +48,7 @@ def measure(count=5000, env=None, timeout=120.0):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(env.get('ROS_DOMAIN_ID', '0')))
     node = Node('pingpong', context=ctx)
-    executor = ros_common.make_executor(context=ctx)
+    executor = make_executor(context=ctx)
     executor.add_node(node)
     pub = node.create_publisher(UInt64, '/pingpong/ping', _qos())
     state = {'n': 0, 't0': None, 't1': None}

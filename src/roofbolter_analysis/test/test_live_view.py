@@ -28,6 +28,7 @@ from conftest import requires_ros
 from conftest import wait_for
 import pytest
 from roofbolter_analysis import msgdefs
+from roofbolter_ros import names
 
 pytestmark = requires_ros
 
@@ -116,12 +117,12 @@ def publisher(ros_context):
     from roofbolter_msgs.msg import RotationMeasurement
     from roofbolter_msgs.msg import SpeedSetpoint
     from roofbolter_msgs.msg import ValveCommand
-    from roofbolter_plant import ros_common
+    from roofbolter_ros import qos
     node = rclpy.create_node('live_view_test_publisher', context=ros_context)
     pubs = {
-        MEASURED: node.create_publisher(RotationMeasurement, MEASURED, ros_common.data_qos()),
-        COMMAND: node.create_publisher(ValveCommand, COMMAND, ros_common.data_qos()),
-        SETPOINT: node.create_publisher(SpeedSetpoint, SETPOINT, ros_common.latched_qos()),
+        MEASURED: node.create_publisher(RotationMeasurement, MEASURED, qos.data_qos()),
+        COMMAND: node.create_publisher(ValveCommand, COMMAND, qos.data_qos()),
+        SETPOINT: node.create_publisher(SpeedSetpoint, SETPOINT, qos.latched_qos()),
     }
     try:
         yield node, pubs
@@ -236,6 +237,6 @@ def test_type_names_and_loopback_hosts():
     from roofbolter_analysis import live_view
     from roofbolter_msgs.msg import PlantStatus
     assert live_view.type_name(PlantStatus) == 'roofbolter_msgs/msg/PlantStatus'
-    assert [t for t, _, _ in live_view.TOPICS] == list(SERVED)
+    assert [names.qualify(t) for t, _, _ in live_view.TOPICS] == list(SERVED)
     assert all(live_view.is_loopback(h) for h in ('127.0.0.1', '::1', 'localhost', '127.1.2.3'))
     assert not any(live_view.is_loopback(h) for h in ('0.0.0.0', '192.168.1.2', 'example.org'))

@@ -1,18 +1,25 @@
 """ROS 2 node ``controller``: a rotary speed controller of the roofbolter (glue only).
 
-Event driven: every ``/roofbolter/measured_speed`` message (step k) goes through the step
+Topics are relative names (:mod:`roofbolter_ros.names`) in the node's namespace, default
+``/roofbolter`` (``--ros-args -r __ns:=/rig2`` moves them all).
+
+Event driven: every ``measured_speed`` message (step k) goes through the step
 logic of :class:`roofbolter_control.stepper.Stepper` (setpoint schedule, restart, stale and
 plausibility rules, dt from the integer stamps) around the core of
-:mod:`roofbolter_control.controllers`, and the node publishes ``/roofbolter/valve_command``
+:mod:`roofbolter_control.controllers`, and the node publishes ``valve_command``
 answering step k (with the measurement's stamp and plant session ``epoch``) and
-``/roofbolter/controller_state``. ``dt`` (s) is the difference of the measurements' header
+``controller_state``. ``dt`` (s) is the difference of the measurements' header
 stamps, so the node works unchanged with the plant's lockstep (simulated stamps) and
-real-time (wall stamps) modes. ``/roofbolter/plant_status`` tells the plant's period: if it
+real-time (wall stamps) modes. ``plant_status`` tells the plant's period: if it
 differs from ``h`` the node refuses to answer (see the Stepper).
 
-Setpoints (``/roofbolter/setpoint``, rad/s) apply from their ``step`` on (0 = at once); a value
+Setpoints (``setpoint``, rad/s) apply from their ``step`` on (0 = at once); a value
 outside ``[0, speed_max]`` of the plant configuration is clamped and warned. Before any
-setpoint x_d = 0 rad/s. Bad input never poisons the state nor stops the loop: the rules and
+setpoint x_d = 0 rad/s. Two subscriptions feed the setpoints, each sample once
+(:func:`roofbolter_ros.qos.create_state_subscriptions`): reliable volatile, which matches every
+reliable publisher (a default ``ros2 topic pub`` takes effect), and reliable transient_local,
+which gets the plant's latched setpoint in force when the controller joins late. Bad input
+never poisons the state nor stops the loop: the rules and
 counters are the Stepper's; the counters are printed when the node stops.
 
 Parameters: ``algorithm``, ``preset``, ``design_config`` (the nominal plant file the gains are
@@ -39,9 +46,7 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from roofbolter_control import controllers
 from roofbolter_control.controllers import ControllerError
 from roofbolter_control.controllers import ControllerParameterError
@@ -56,10 +61,12 @@ from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
-from roofbolter_plant import flow
-from roofbolter_plant import ros_common
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.hydraulics import load_params
+from roofbolter_ros import flow
+from roofbolter_ros import names
+from roofbolter_ros import node as rosnode
+from roofbolter_ros import qos as rosqos
 
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
@@ -133,8 +140,9 @@ class ControllerNode(Node):
     """The controller node; see the module docstring."""
 
     def __init__(self, stop=None, **kwargs):
+        kwargs.setdefault('namespace', names.NAMESPACE)
         super().__init__('controller', **kwargs)
-        self._stop = stop if stop is not None else ros_common.StopFlag()
+        self._stop = stop if stop is not None else rosnode.StopFlag()
         ro = ParameterDescriptor
         algorithm = self._declare(
             'algorithm', 'smc_ineso',
@@ -196,17 +204,15 @@ class ControllerNode(Node):
         self.h = self.stepper.h
         self.counters = self.stepper.counters
 
-        rc = ros_common
-        data = rc.data_qos()
-        self.pub_cmd = rc.create_publisher(self, ValveCommand, rc.COMMAND_TOPIC, data)
-        self.pub_state = rc.create_publisher(self, ControllerState, rc.CONTROLLER_STATE_TOPIC,
-                                             data)
-        rc.create_subscription(self, RotationMeasurement, rc.MEASUREMENT_TOPIC,
-                               self._on_measurement, data)
-        rc.create_subscription(self, SpeedSetpoint, rc.SETPOINT_TOPIC, self._on_setpoint,
-                               rc.latched_qos())
-        rc.create_subscription(self, PlantStatus, rc.STATUS_TOPIC, self._on_status,
-                               rc.latched_qos())
+        q = rosqos
+        data = q.data_qos()
+        self.pub_cmd = q.create_publisher(self, ValveCommand, names.VALVE_COMMAND, data)
+        self.pub_state = q.create_publisher(self, ControllerState, names.CONTROLLER_STATE, data)
+        q.create_subscription(self, RotationMeasurement, names.MEASURED_SPEED,
+                              self._on_measurement, data)
+        q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT, self._on_setpoint)
+        q.create_subscription(self, PlantStatus, names.PLANT_STATUS, self._on_status,
+                              q.latched_qos())
         self._last_cmd = None
         self._state = ControllerState(algorithm=algorithm)
         # lockstep flow control of the controller's own per-step writers (see _hold)
@@ -275,7 +281,7 @@ class ControllerNode(Node):
         """
         Lockstep flow control: every ``flow.FLOW_EVERY`` steps, wait for the acknowledgements.
 
-        The plant gates its own writers (``roofbolter_plant.flow``); this covers the two the
+        The plant gates its own writers (``roofbolter_ros.flow``); this covers the two the
         controller publishes per step (command and state, reliable keep_last(1000)), so a
         recorder that falls behind holds the loop instead of losing samples. The wait blocks
         this callback (the plant waits for the command meanwhile) and ends on acknowledgement
@@ -344,30 +350,30 @@ class ControllerNode(Node):
         self._hold(msg.step)
 
 
+def _report(node):
+    print('controller_node: counters: %s' % node.counters, file=sys.stderr)
+    if node._flow.waits:
+        print('controller_node: flow control: %d waits (every %d steps), %.2f s in total'
+              % (node._flow.waits, node._flow.every, node._flow.waited), file=sys.stderr)
+
+
 def main(args=None):
-    stop = ros_common.install_stop_handlers()
-    flow.use_profile()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    try:
-        try:
-            node = ControllerNode(stop=stop)
-        except (ControllerError, ParameterError, PresetError, ValueError) as exc:
-            print('controller_node: error: %s' % str(exc).replace('\n', ' '), file=sys.stderr)
-            return 2
-        ros_common.spin(node, stop)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            print('controller_node: counters: %s' % node.counters, file=sys.stderr)
-            if node._flow.waits:
-                print('controller_node: flow control: %d waits (every %d steps), %.2f s in '
-                      'total' % (node._flow.waits, node._flow.every, node._flow.waited),
-                      file=sys.stderr)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """
+    Run the controller node (``controller_node [--ros-args ...]``); return the exit status.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The command line (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0, or 2 with one line ``controller_node: error: ...`` for an invalid start value.
+    """
+    return rosnode.run_node(lambda stop: ControllerNode(stop=stop), 'controller_node',
+                            errors=(ControllerError, ParameterError, PresetError, ValueError),
+                            args=args, fast_acks=True, on_exit=_report)
 
 
 if __name__ == '__main__':

@@ -1,15 +1,18 @@
 """ROS 2 node ``plant``: the simulated rotation system of a hydraulic roofbolter (glue only).
 
-Publishes (see :mod:`roofbolter_plant.ros_common` for names and QoS)
-  ``/roofbolter/measured_speed`` RotationMeasurement, one per control step k
-  ``/roofbolter/plant_truth``    PlantTruth, the ground truth at the same step
-  ``/roofbolter/setpoint``       SpeedSetpoint, the scenario's schedule (changes only)
-  ``/roofbolter/plant_status``   PlantStatus, on every state change and every 500 steps
-  ``/clock``                     rosgraph_msgs/Clock = k h (lockstep mode only)
+Topics are relative names (:mod:`roofbolter_ros.names`, QoS :mod:`roofbolter_ros.qos`) in
+the node's namespace, default ``/roofbolter``; ``--ros-args -r __ns:=/rig2`` moves them all.
+Publishes
+  ``measured_speed``  RotationMeasurement, one per control step k
+  ``plant_truth``     PlantTruth, the ground truth at the same step
+  ``setpoint``        SpeedSetpoint, the scenario's schedule (changes only; transient_local)
+  ``plant_status``    PlantStatus, on every state change and every 500 steps (transient_local)
+  ``/clock``          rosgraph_msgs/Clock = k h (lockstep mode only; global, remappable)
 Subscribes
-  ``/roofbolter/valve_command``  ValveCommand (A), answering step k
-  ``/roofbolter/setpoint``       a SpeedSetpoint whose source is not 'scenario' overrides the
-                                 schedule from then on
+  ``valve_command``   ValveCommand (A), answering step k
+  ``setpoint``        a SpeedSetpoint whose source is not 'scenario' overrides the schedule
+                      from then on; any reliable publisher matches (a default ``ros2 topic
+                      pub`` too: :func:`roofbolter_ros.qos.create_state_subscriptions`)
 
 Modes (read-only parameter ``mode``)
   ``lockstep``: step k + 1 is integrated only when the command answering step k arrives; time
@@ -29,7 +32,8 @@ Start parameters outside their declared range or of the wrong type, an unreadabl
 file, and a bad scenario or hydraulics file exit 2 with one line ``plant_node: error: ...``.
 
 Start and end: the plant waits in WAITING until ``min_subscribers`` subscribe to the
-measurement and a publisher of commands exists, then ``start_delay`` s more, then RUNNING. After
+measurement and a publisher of commands matched its own command subscription, then
+``start_delay`` s more, then RUNNING. After
 the last step it publishes FINISHED and idles until stopped (SIGINT/SIGTERM), or exits by
 itself after ``exit_delay`` s when that is >= 0.
 """
@@ -42,27 +46,25 @@ from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import PlantTruth
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
-from roofbolter_plant import flow
-from roofbolter_plant import ros_common
 from roofbolter_plant.admission import CommandGate
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
+from roofbolter_ros import flow
+from roofbolter_ros import names
+from roofbolter_ros import node as rosnode
+from roofbolter_ros import qos as rosqos
 from rosgraph_msgs.msg import Clock
 
 MODES = ('lockstep', 'realtime')
@@ -109,6 +111,7 @@ class PlantNode(Node):
     """The plant node; see the module docstring for topics, modes and parameters."""
 
     def __init__(self, **kwargs):
+        kwargs.setdefault('namespace', names.NAMESPACE)
         super().__init__('plant', **kwargs)
         # Plant session id (ns since the Unix epoch), in every measurement and status.
         self.epoch = time.time_ns()
@@ -177,14 +180,13 @@ class PlantNode(Node):
         self.gate = CommandGate(self.session, self.epoch, self.lockstep, self.timeout_periods,
                                 quiet_steps=max(1, int(round(1.0 / self.h))))
 
-        rc = ros_common
-        data, latched = rc.data_qos(), rc.latched_qos()
-        self.pub_meas = rc.create_publisher(self, RotationMeasurement, rc.MEASUREMENT_TOPIC,
-                                            data)
-        self.pub_truth = rc.create_publisher(self, PlantTruth, rc.TRUTH_TOPIC, data)
-        self.pub_setpoint = rc.create_publisher(self, SpeedSetpoint, rc.SETPOINT_TOPIC, latched)
-        self.pub_status = rc.create_publisher(self, PlantStatus, rc.STATUS_TOPIC, latched)
-        self.pub_clock = (rc.create_publisher(self, Clock, '/clock', data) if self.lockstep
+        q = rosqos
+        data, latched = q.data_qos(), q.latched_qos()
+        self.pub_meas = q.create_publisher(self, RotationMeasurement, names.MEASURED_SPEED, data)
+        self.pub_truth = q.create_publisher(self, PlantTruth, names.PLANT_TRUTH, data)
+        self.pub_setpoint = q.create_publisher(self, SpeedSetpoint, names.SETPOINT, latched)
+        self.pub_status = q.create_publisher(self, PlantStatus, names.PLANT_STATUS, latched)
+        self.pub_clock = (q.create_publisher(self, Clock, names.CLOCK, data) if self.lockstep
                           else None)
         # lockstep flow control (flow.AckGate): never more than FLOW_EVERY steps ahead of a
         # reliable subscriber of what the plant publishes
@@ -193,8 +195,9 @@ class PlantNode(Node):
                       if self.lockstep else None)
         self._held_since = None
         self._stall_logged = False
-        rc.create_subscription(self, ValveCommand, rc.COMMAND_TOPIC, self._on_command, data)
-        rc.create_subscription(self, SpeedSetpoint, rc.SETPOINT_TOPIC, self._on_setpoint, latched)
+        self.sub_cmd = q.create_subscription(self, ValveCommand, names.VALVE_COMMAND,
+                                             self._on_command, data)
+        q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT, self._on_setpoint)
 
         self.done = False
         self.state = PlantStatus.STATE_WAITING
@@ -248,13 +251,14 @@ class PlantNode(Node):
     def _supervise(self):
         now = time.monotonic()
         if self.state == PlantStatus.STATE_WAITING:
-            # matched on the writers' side: what a writer has not matched it does not send
+            # matched on the writers' side: what a writer has not matched it does not send;
+            # every count is of this node's own (remapped) endpoints
             others = self.min_recorders
             ready = (self.pub_meas.get_subscription_count() >= self.min_subscribers
                      and self.pub_truth.get_subscription_count() >= others
                      and (self.pub_clock is None
                           or self.pub_clock.get_subscription_count() >= others)
-                     and self.count_publishers(ros_common.COMMAND_TOPIC) >= 1)
+                     and self.sub_cmd.get_publisher_count() >= 1)
             if not ready:
                 self._matched_at = None
                 return
@@ -376,7 +380,7 @@ class PlantNode(Node):
 
     def _stamp(self):
         if self.lockstep:
-            return ros_common.stamp_from_seconds(Time(), self.session.time)
+            return rosnode.stamp_from_seconds(Time(), self.session.time)
         return self.get_clock().now().to_msg()
 
     def _publish_step(self, resend=False):
@@ -446,27 +450,21 @@ class PlantNode(Node):
 
 
 def main(args=None):
-    stop = ros_common.install_stop_handlers()
-    flow.use_profile()     # prompt acknowledgements for the flow control: before rclpy.init
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except _rclpy.RCLError as exc:   # e.g. an unreadable --params-file
-        print('plant_node: error: %s' % str(exc).split(', at ')[0], file=sys.stderr)
-        return 2
-    node = None
-    try:
-        node = PlantNode()
-        ros_common.spin(node, stop)
-    except (ScenarioError, ParameterError) as exc:
-        print('plant_node: error: %s' % exc, file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """
+    Run the plant node (``plant_node [--ros-args ...]``); return the exit status.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The command line (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0, or 2 with one line ``plant_node: error: ...`` for a bad parameter or file.
+    """
+    return rosnode.run_node(lambda stop: PlantNode(), 'plant_node',
+                            errors=(ScenarioError, ParameterError), args=args, fast_acks=True)
 
 
 if __name__ == '__main__':

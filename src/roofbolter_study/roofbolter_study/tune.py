@@ -382,9 +382,10 @@ def params_file_text(controller: str, preset: str, gains: dict) -> str:
     """
     Return a ROS 2 parameters file (text) for the controller node with ``gains``.
 
-    ``controller_node --ros-args --params-file FILE`` reads it (node name ``controller``).
+    ``controller_node --ros-args --params-file FILE`` reads it (node ``/**/controller``: the
+    controller in any namespace, ``/roofbolter/controller`` by default).
     """
-    body = {'controller': {'ros__parameters': dict(
+    body = {'/**/controller': {'ros__parameters': dict(
         [('algorithm', controller), ('preset', preset)]
         + [(k, float(v)) for k, v in sorted(gains.items())])}}
     head = ('# Tuned gains of %s (tune: equal-budget differential evolution; see tune.json).\n'

@@ -1,14 +1,29 @@
-"""Tests of roofbolter_plant._yamlio: the YAML 1.2 loader, its limits, and parse_value."""
+"""Tests of roofbolter_ros.yamlio: the YAML 1.2 loader, its limits, and parse_value."""
 
 import math
 import os
 
 import pytest
-from roofbolter_plant import _yamlio
-from roofbolter_plant._yamlio import load_yaml
-from roofbolter_plant._yamlio import parse_value
-from roofbolter_plant.errors import ParameterError
-from roofbolter_plant.errors import ScenarioError
+from roofbolter_ros import yamlio as _yamlio
+from roofbolter_ros.yamlio import load_yaml
+from roofbolter_ros.yamlio import parse_value
+
+
+class _FieldError(ValueError):
+    """An error class as the loaders pass it (message, field, source), as the plant's."""
+
+    def __init__(self, message, field='', source=''):
+        super().__init__(message if not source else '%s [%s]' % (message, source))
+        self.field = field
+        self.source = source
+
+
+class ScenarioError(_FieldError):
+    """Stands for the plant's ScenarioError."""
+
+
+class ParameterError(_FieldError):
+    """Stands for the plant's ParameterError."""
 
 
 @pytest.mark.parametrize('text, value', [

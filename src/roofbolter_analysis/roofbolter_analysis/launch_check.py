@@ -1,0 +1,195 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Is a run complete? The status monitor, and the judgement and scoring of each rig's bag.
+
+Complete means: not interrupted, every node exited with status 0, the bag is readable, its
+last PlantStatus is ``PlantStatus.STATE_FINISHED`` at the scenario's last step, and the
+recorder's loss account (``loss`` module) shows every per-step topic with every step
+0..total_steps (``total_steps + 1`` messages each).
+"""
+
+import os
+
+from roofbolter_ros import names
+
+DRAIN_LIMIT = 30.0
+"""After the monitor saw FINISHED, the recorder gets this long to stop by itself (s)."""
+
+
+def step_topics(namespace=names.NAMESPACE, clock=names.CLOCK):
+    """
+    Return the per-step topics of a rig, fully qualified.
+
+    Parameters
+    ----------
+    namespace : str
+        The rig's namespace (default ``/roofbolter``).
+    clock : str
+        The rig's clock topic (``/clock``, or ``<ns>/clock`` when remapped).
+
+    Returns
+    -------
+    tuple of str
+        The topics a complete bag holds ``total_steps + 1`` messages of.
+    """
+    return tuple(clock if t == names.CLOCK else names.qualify(t, namespace)
+                 for t in names.STEP_TOPICS)
+
+
+class StatusMonitor:
+    """
+    A tiny node in the run's domain following each rig's PlantStatus (progress, drain).
+
+    Parameters
+    ----------
+    domain : int
+        The ROS domain id.
+    namespaces : sequence of str
+        The rigs' namespaces; ``latest[i]`` holds what rig i last reported (``state``,
+        ``step``, ``total``, ``finished``).
+    """
+
+    def __init__(self, domain, namespaces):
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+        from roofbolter_msgs.msg import PlantStatus
+        from roofbolter_ros import qos as rosqos
+        self._rclpy = rclpy
+        self.context = Context()
+        rclpy.init(args=[], domain_id=domain, context=self.context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node('run_scenario_monitor', context=self.context)
+        self.latest = [{} for _ in namespaces]
+        for latest, ns in zip(self.latest, namespaces):
+            def on_status(msg, latest=latest):
+                if msg.state == PlantStatus.STATE_FINISHED:
+                    latest['finished'] = True      # for the progress bar and the drain only
+                latest['state'] = msg.state
+                latest['step'] = msg.step
+                latest['total'] = msg.total_steps
+                latest['msg'] = msg
+            self.node.create_subscription(PlantStatus, names.qualify(names.PLANT_STATUS, ns),
+                                          on_status, rosqos.latched_qos())
+        from rclpy.executors import SingleThreadedExecutor
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self.node)
+
+    def spin_once(self, timeout):
+        """Handle what arrived, waiting up to ``timeout`` s."""
+        self._executor.spin_once(timeout_sec=timeout)
+
+    def close(self):
+        """Destroy the node and shut its context down."""
+        self._executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def judge(result, scen, codes):
+    """
+    Decide ``result['completed']`` from the facts: exit codes, the bag's last status, counts.
+
+    Parameters
+    ----------
+    result : dict
+        One rig's result (see ``launcher.run``): ``bag``, ``mode``, ``problems`` and, for a
+        rig outside the default namespace, ``namespace`` and ``clock_topic``; filled with
+        ``loss``, ``status``, ``steps``, ``completed`` and the reasons in ``problems``.
+    scen : roofbolter_plant.scenario.Scenario
+        The scenario that ran.
+    codes : dict
+        Exit status of each node by name ('plant', 'controller', 'recorder').
+    """
+    from roofbolter_analysis import bag as bagmod
+    from roofbolter_analysis import loss as lossmod
+    from roofbolter_msgs.msg import PlantStatus
+    problems = result['problems']
+    if 'interrupted' in result:
+        problems.append('interrupted (%s)' % result['interrupted'])
+    for name in ('plant', 'controller', 'recorder'):
+        code = codes.get(name)
+        if code is None:
+            problems.append('%s was not started' % name)
+        elif code != 0:
+            problems.append('%s exited with status %d' % (name, code))
+    try:
+        info = bagmod.bag_info(result['bag'])
+    except bagmod.BagError as exc:
+        problems.append('the bag is not readable: %s' % exc)
+        return
+    account = lossmod.bag_loss(info.custom_data)
+    result['loss'] = account
+    namespace = result.get('namespace', names.NAMESPACE)
+    status_topic = names.qualify(names.PLANT_STATUS, namespace)
+    status = None
+    if status_topic in info.topics:
+        for _, _, _, msg in bagmod.read_bag(result['bag'], topics=[status_topic]):
+            status = msg
+    result['status'] = status
+    result['steps'] = int(status.step) if status is not None else 0
+    if status is None or status.state != PlantStatus.STATE_FINISHED:
+        problems.append('the plant did not report FINISHED (last status step %s of %d)'
+                        % (None if status is None else status.step, scen.total_steps))
+    elif status.step != scen.total_steps:
+        problems.append('FINISHED at step %d, the scenario has %d'
+                        % (status.step, scen.total_steps))
+    if account['total']:
+        problems.append('INCOMPLETE: ' + lossmod.describe(account))
+    for topic in step_topics(namespace, result.get('clock_topic', names.CLOCK)):
+        if topic == result.get('clock_topic', names.CLOCK) and result['mode'] == 'realtime':
+            continue                       # real time runs on the wall clock: no /clock
+        count = info.topics[topic].message_count if topic in info.topics else 0
+        if count < scen.total_steps + 1:
+            problems.append('%s holds %d of %d messages' % (topic, count,
+                                                            scen.total_steps + 1))
+    result['completed'] = not problems
+
+
+def score(result, plots, fmt, expected=None):
+    """
+    Score the bag of ``result`` into it (``scores``, ``table``, ``lost_steps``, ``plots``).
+
+    Parameters
+    ----------
+    result : dict
+        One rig's result with ``bag`` and ``run_dir``.
+    plots : bool
+        Write the figures under ``<run_dir>/plots``.
+    fmt : str
+        Table format: 'markdown', 'csv' or 'json'.
+    expected : int, optional
+        The steps a whole bag holds (count): fewer scored steps are ``lost_steps``.
+    """
+    from roofbolter_analysis import bag as bagmod
+    from roofbolter_analysis import scoring
+    try:
+        run = scoring.score_bag(result['bag'], allow_gaps=True)
+    except bagmod.BagError as exc:
+        result['problems'].append('not scored: %s' % exc)
+        result['completed'] = False
+        return
+    result['scores'] = run
+    if expected is not None:
+        # steps k = 0 .. total_steps each with a ControllerState and a PlantTruth in the bag:
+        # fewer means the recorder lost messages (the scores then leave those steps out)
+        result['lost_steps'] = expected - run.n
+    result['table'] = scoring.format_table([run], fmt=fmt)
+    if plots:
+        from roofbolter_analysis import plots as plots_mod
+        outdir = os.path.join(result['run_dir'], 'plots')
+        result['plots'] = plots_mod.write_figures([run], outdir)

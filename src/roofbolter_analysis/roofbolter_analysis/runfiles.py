@@ -1,0 +1,68 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Files a run leaves in its run directory besides the bag (no ROS import).
+
+:func:`write_parameters` writes ``parameters.yaml``: the scenario, the plant and the
+controllers' gains as the node builds them (used by ``run_scenario`` and ``compare``).
+"""
+
+import json
+
+
+def _yaml_value(v):
+    if v is None:
+        return 'null'
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (int,)):
+        return str(v)
+    return json.dumps(str(v))
+
+
+def write_parameters(path, scenario, plant, controllers, preset, overrides=None, design=None):
+    """
+    Write the scenario, plant and controller parameters of a run or a report as YAML.
+
+    ``overrides`` (dict name -> value) are the gains set on the command line, applied to
+    every controller listed; ``design`` (HydraulicParams) the nominal plant the controllers
+    are designed from when it is not the simulated ``plant`` (then written as ``design:``).
+    """
+    from roofbolter_control.controllers import make_controller
+    lines = ["# Parameters of this comparison (SI units; gains in the paper's units, scaled "
+             'by sigma and speed_scale)', 'scenario:',
+             '  name: %s' % _yaml_value(scenario.name),
+             '  source: %s' % _yaml_value(scenario.source),
+             '  model: %s' % _yaml_value(scenario.model),
+             '  period: %r' % scenario.period, '  total_steps: %d' % scenario.total_steps,
+             '  duration: %r' % scenario.duration, '  noise_std: %r' % scenario.noise_std,
+             '  seed: %d' % scenario.seed, 'plant:']
+    for k, v in sorted(plant.as_dict().items()):
+        lines.append('  %s: %s' % (k, _yaml_value(v)))
+    if design is not None:
+        lines.append('design:')
+        for k, v in sorted(design.as_dict().items()):
+            lines.append('  %s: %s' % (k, _yaml_value(v)))
+    lines.append('preset: %s' % _yaml_value(preset))
+    lines.append('controllers:')
+    for name in controllers:
+        lines.append('  %s:' % name)
+        params = make_controller(name, params=overrides, preset=preset,
+                                 plant=plant if design is None else design).params
+        for k, v in sorted(params.items()):
+            lines.append('    %s: %s' % (k, _yaml_value(v)))
+    with open(path, 'w') as f:
+        f.write('\n'.join(lines) + '\n')

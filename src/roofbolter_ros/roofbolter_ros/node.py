@@ -1,0 +1,378 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""How a roofbolter node runs: the stop flag, the executor, the spin loop and ``main``.
+
+* :class:`StopFlag` / :func:`install_stop_handlers`: SIGINT and SIGTERM only set a flag,
+  from the first line of ``main`` on (with ``rclpy.init(signal_handler_options=NO)``).
+* :func:`make_executor`: the EventsExecutor (or the SingleThreadedExecutor).
+* :func:`spin_until` is the one spin loop (``spin_once`` with a timeout, so the flag is seen
+  within the period; never ``executor.spin()``: a process blocked in
+  ``EventsExecutor.spin()`` ignores SIGTERM); :func:`spin` runs one node on it until the flag,
+  ``node.done`` or shutdown, and flushes its publishers (:func:`flush_publishers`).
+* :func:`run_node`: the one Jazzy ``main`` of every node.
+* :func:`stamp_from_seconds`, :func:`seconds_from_stamp`, :func:`stamp_ns`, :func:`wall_ns`,
+  :func:`message_class`.
+"""
+
+import importlib
+import os
+import signal
+import sys
+import time
+from typing import Callable, Optional, Sequence, Tuple, Type
+
+DEFAULT_PERIOD = 0.1
+"""Longest time :func:`spin` blocks in ``spin_once`` before it looks at the flag again (s)."""
+
+
+class StopFlag:
+    """
+    Set by SIGINT/SIGTERM (see :func:`install_stop_handlers`); the spin loop polls it.
+
+    A flag rather than an exception, so nothing is raised inside rclpy or subprocess code.
+    ``bool(flag)`` is True once a signal came; ``signal`` is its number, ``name`` its name
+    ('SIGINT'), both None before.
+    """
+
+    def __init__(self) -> None:
+        self.signal: Optional[int] = None
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+    @property
+    def name(self) -> Optional[str]:
+        """The name of the signal that set the flag ('SIGINT', 'SIGTERM'), or None."""
+        if self.signal is None:
+            return None
+        try:
+            return signal.Signals(self.signal).name
+        except ValueError:
+            return str(self.signal)
+
+    def raise_flag(self, signum: int, frame=None) -> None:
+        """Set the flag (a signal handler: ``signum`` is the signal number)."""
+        self.signal = signum
+
+    def install(self) -> dict:
+        """
+        Make SIGINT and SIGTERM set this flag.
+
+        Returns
+        -------
+        dict
+            The previous handlers by signal (restore them with ``signal.signal``).
+        """
+        return {s: signal.signal(s, self.raise_flag) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
+def install_stop_handlers() -> StopFlag:
+    """
+    Make SIGINT and SIGTERM only set a flag, from the first line of ``main`` on; return it.
+
+    Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)`` and :func:`spin`.
+    A signal that arrives while the node is still being built is seen by the spin loop as
+    soon as it starts, so a node stops cleanly on either signal at any moment (measured: a
+    process blocked in ``EventsExecutor.spin()`` ignored both signals, and rclpy's own
+    SIGTERM handling killed a node that was still in its constructor).
+
+    Returns
+    -------
+    StopFlag
+        The flag the handlers set.
+    """
+    flag = StopFlag()
+    flag.install()
+    return flag
+
+
+def make_executor(context=None, name: Optional[str] = None):
+    """
+    Return the executor of our nodes.
+
+    Parameters
+    ----------
+    context : rclpy.context.Context, optional
+        The context (default rclpy's default context).
+    name : str, optional
+        'events': rclpy's C++ EventsExecutor when available (measured here: 1.6 times the
+        lockstep rate of the SingleThreadedExecutor), else the SingleThreadedExecutor (same
+        behaviour, more Python overhead per callback); 'single': the latter. Without it the
+        environment variable ``ROOFBOLTER_EXECUTOR`` (default 'events') decides.
+
+    Returns
+    -------
+    rclpy.executors.Executor
+        A new executor.
+
+    Raises
+    ------
+    ValueError
+        For another name.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+    name = name or os.environ.get('ROOFBOLTER_EXECUTOR', 'events')
+    if name not in ('events', 'single'):
+        raise ValueError('unknown executor %r: use events or single' % name)
+    if name == 'single':
+        return SingleThreadedExecutor(context=context)
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:      # rclpy before Jazzy
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def flush_publishers(node, timeout: float = 1.0) -> bool:
+    """
+    Wait until every reliable subscriber acknowledged what ``node`` published.
+
+    Called when a node stops: a DDS writer that is destroyed right after publishing drops
+    the samples its slower readers have not acknowledged yet (measured: a recorder lost the
+    last 3 commands of a run stopped with Ctrl-C while the plant had received them).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node whose publishers are flushed.
+    timeout : float
+        Longest wait per publisher (s).
+
+    Returns
+    -------
+    bool
+        True when all were acknowledged.
+    """
+    from rclpy.duration import Duration
+    done = True
+    for pub in list(node.publishers):
+        try:
+            done = pub.wait_for_all_acked(Duration(seconds=timeout)) and done
+        except Exception:  # noqa: B902 - a publisher of a shut-down context: nothing to wait for
+            done = False
+    return done
+
+
+def spin_until(executor, done: Callable[[], bool], period: float = DEFAULT_PERIOD,
+               housekeeping: Optional[Callable[[], None]] = None, context=None) -> None:
+    """
+    Spin ``executor`` until ``done()`` is true or the context shut down: the one spin loop.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        The executor, its nodes added.
+    done : callable
+        Checked before every ``spin_once``.
+    period : float
+        ``spin_once`` timeout (s): control comes back to Python at least this often, so the
+        stop flag is seen within ``period``.
+    housekeeping : callable, optional
+        Called after every ``spin_once``.
+    context : rclpy.context.Context, optional
+        The context whose shutdown ends the loop (default rclpy's default context).
+    """
+    import rclpy
+    while not done() and rclpy.ok(context=context):
+        executor.spin_once(timeout_sec=period)
+        if housekeeping is not None:
+            housekeeping()
+
+
+def spin(node, stop=None, period: float = DEFAULT_PERIOD, executor=None,
+         housekeeping: Optional[Callable[[], None]] = None) -> None:
+    """
+    Spin ``node`` until ``stop`` is set, ``node.done`` is true or rclpy shuts down.
+
+    On the way out the node's publishers are flushed (:func:`flush_publishers`), so nothing
+    it published is lost.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node; an attribute ``done`` that turns true ends the loop.
+    stop : StopFlag, optional
+        The flag of :func:`install_stop_handlers`.
+    period : float
+        ``spin_once`` timeout (s).
+    executor : rclpy.executors.Executor, optional
+        Default :func:`make_executor` (created, and shut down at the end, here).
+    housekeeping : callable, optional
+        Called after every ``spin_once``.
+    """
+    import rclpy
+    context = node.context
+    own = executor is None
+    if own:
+        executor = make_executor(context=context)
+    executor.add_node(node)
+    try:
+        spin_until(executor, lambda: bool(stop) or bool(getattr(node, 'done', False)),
+                   period, housekeeping, context=context)
+    finally:
+        if rclpy.ok(context=context):
+            flush_publishers(node)
+        executor.remove_node(node)
+        if own:
+            executor.shutdown()
+
+
+def _one_line(exc: BaseException) -> str:
+    return str(exc).replace('\n', ' ') or type(exc).__name__
+
+
+def run_node(build: Callable[[StopFlag], object], prog: str,
+             errors: Tuple[Type[BaseException], ...] = (),
+             args: Optional[Sequence[str]] = None,
+             fast_acks: bool = False,
+             on_ready: Optional[Callable[[object], None]] = None,
+             on_exit: Optional[Callable[[object], None]] = None,
+             period: float = DEFAULT_PERIOD) -> int:
+    """
+    Run a node the one Jazzy way; the ``main`` of every roofbolter node.
+
+    In order: stop handlers (first, so a signal at any moment stops cleanly), the Fast DDS
+    acknowledgement profile (``fast_acks``, before ``rclpy.init``), ``rclpy.init(args,
+    signal_handler_options=NO)``, ``build(stop)``, ``on_ready(node)``, :func:`spin` until the
+    flag, ``node.done`` or shutdown, ``on_exit(node)``, destroy, shutdown.
+
+    Parameters
+    ----------
+    build : callable
+        ``build(stop)`` returns the node (it may keep the flag to end long waits).
+    prog : str
+        Program name of the error line, e.g. 'plant_node'.
+    errors : tuple of exception classes
+        Configuration errors of ``build`` (bad parameter, unreadable file): one line
+        ``<prog>: error: <reason>`` on stderr and exit status 2, no traceback.
+    args : sequence of str, optional
+        The command line for rclpy (default ``sys.argv``).
+    fast_acks : bool
+        Use the lockstep flow control's Fast DDS profile (:func:`roofbolter_ros.flow.use_profile`).
+    on_ready, on_exit : callable, optional
+        Called with the node once built / after spinning (before destroy).
+    period : float
+        ``spin_once`` timeout (s).
+
+    Returns
+    -------
+    int
+        The exit status: 2 for a configuration error or a command line rclpy refuses (e.g. an
+        unreadable ``--params-file``), else ``node.exit_code`` if the node has one, else 0.
+    """
+    stop = install_stop_handlers()
+    if fast_acks:
+        from . import flow
+        flow.use_profile()      # prompt acknowledgements for the flow control: before init
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.signals import SignalHandlerOptions
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:   # e.g. an unreadable --params-file
+        # rcl's message ends in ', at <source file>:<line>': not the user's business
+        print('%s: error: %s' % (prog, _one_line(exc).split(', at ')[0]), file=sys.stderr)
+        return 2
+    node = None
+    code = 0
+    try:
+        try:
+            node = build(stop)
+        except errors as exc:
+            print('%s: error: %s' % (prog, _one_line(exc)), file=sys.stderr)
+            return 2
+        if on_ready is not None:
+            on_ready(node)
+        spin(node, stop, period)
+        code = int(getattr(node, 'exit_code', 0) or 0)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            if on_exit is not None:
+                on_exit(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def stamp_from_seconds(stamp, seconds: float):
+    """
+    Fill a ``builtin_interfaces/Time`` from a time in seconds.
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time
+        Filled in place.
+    seconds : float
+        The time (s), rounded to the nanosecond.
+
+    Returns
+    -------
+    builtin_interfaces.msg.Time
+        ``stamp``.
+    """
+    ns = int(round(seconds * 1e9))
+    stamp.sec = ns // 1_000_000_000
+    stamp.nanosec = ns % 1_000_000_000
+    return stamp
+
+
+def seconds_from_stamp(stamp) -> float:
+    """Return a ``builtin_interfaces/Time`` as seconds (s)."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_ns(stamp) -> int:
+    """Return a ``builtin_interfaces/Time`` as integer nanoseconds (ns)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def wall_ns() -> int:
+    """Return the wall-clock time (ns since the Unix epoch)."""
+    return time.time_ns()
+
+
+def message_class(msgtype: str):
+    """
+    Import the Python class of a message type.
+
+    Parameters
+    ----------
+    msgtype : str
+        'pkg/msg/Type' (or 'pkg/Type').
+
+    Returns
+    -------
+    type
+        The message class.
+
+    Raises
+    ------
+    LookupError
+        When the name is malformed or the type is not installed.
+    """
+    parts = msgtype.split('/')
+    if len(parts) == 2:
+        parts = [parts[0], 'msg', parts[1]]
+    if len(parts) != 3:
+        raise LookupError(f'{msgtype!r} is not a type name like pkg/msg/Type')
+    try:
+        module = importlib.import_module(f'{parts[0]}.{parts[1]}')
+        return getattr(module, parts[2])
+    except (ImportError, AttributeError):
+        raise LookupError(f'message type {msgtype} is not installed (source the workspace)') \
+            from None

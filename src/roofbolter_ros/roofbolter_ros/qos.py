@@ -1,0 +1,380 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The QoS profiles of the roofbolter topics and endpoints with lean event handlers (rclpy).
+
+One definition of each profile (the classes of :mod:`roofbolter_ros.names`):
+
+* :func:`qos_for` (``STREAM``): reliable, keep_last 1000, volatile, the per-step data topics;
+  (``LATCHED``): reliable, keep_last 1, transient_local, setpoint and plant status.
+* :func:`command_qos`: reliable, keep_last 10, volatile: what ``ros2 topic pub`` and every
+  rclpy/rclcpp default publisher offer. A subscription with it matches any reliable
+  publisher, volatile or transient_local (the controller's setpoint input, see there).
+* :func:`qos_from_recorded`: what replay offers for a topic recorded with given profiles.
+
+:func:`create_publisher` / :func:`create_subscription` replace rclpy's two default event
+handlers by one that logs an incompatible QoS naming the topic and the policy.
+"""
+
+from typing import Callable, Optional
+
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+
+from . import names
+
+COMMAND_DEPTH = 10
+"""Depth of the default publisher QoS of rclpy/rclcpp and ``ros2 topic pub`` (messages)."""
+
+
+def qos_for(kind: str = names.STREAM, depth: Optional[int] = None) -> QoSProfile:
+    """
+    Return the QoS profile of a topic of QoS class ``kind``.
+
+    Parameters
+    ----------
+    kind : str
+        :data:`names.STREAM` (reliable, keep_last, volatile) or :data:`names.LATCHED`
+        (reliable, keep_last, transient_local).
+    depth : int, optional
+        Queue depth (messages); default :data:`names.STREAM_DEPTH` (1000) for a stream, 1 for
+        a latched topic.
+
+    Returns
+    -------
+    QoSProfile
+        A new profile (the caller may change it).
+
+    Raises
+    ------
+    ValueError
+        For an unknown class.
+    """
+    if kind == names.LATCHED:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or 1,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    if kind != names.STREAM:
+        raise ValueError('unknown QoS class %r: use %r or %r'
+                         % (kind, names.STREAM, names.LATCHED))
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or names.STREAM_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def data_qos() -> QoSProfile:
+    """Return the profile of the per-step data topics, ``qos_for(STREAM)``."""
+    return qos_for(names.STREAM)
+
+
+def latched_qos() -> QoSProfile:
+    """Return the profile of setpoint and plant status, ``qos_for(LATCHED)``."""
+    return qos_for(names.LATCHED)
+
+
+def command_qos() -> QoSProfile:
+    """Return the default publisher profile of ``ros2 topic pub``: reliable, depth 10, volatile."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=COMMAND_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def qos_from_recorded(profiles, kind: Optional[str] = None) -> QoSProfile:
+    """
+    Return the offer-side QoS for replay from a bag's ``offered_qos_profiles``.
+
+    Reliability and durability come from the recorded publishers (all must agree, as in
+    rosbag2's adapt_offer_to_recorded_offers; otherwise the QoS class default is used).
+    History is keep_last with the recorded depth when known, else the class default (1000
+    for streams, 1 for transient_local topics).
+
+    Parameters
+    ----------
+    profiles : list of dict
+        The recorded profiles (rosbag2 v9 dicts: 'reliability', 'durability', 'history',
+        'depth'), possibly empty.
+    kind : str, optional
+        The topic's QoS class (default :data:`names.STREAM`).
+
+    Returns
+    -------
+    QoSProfile
+        The profile to offer.
+    """
+    base = qos_for(kind or names.STREAM)
+    if not profiles:
+        return base
+    rel = {p.get('reliability') for p in profiles}
+    dur = {p.get('durability') for p in profiles}
+    if len(rel) == 1 and len(dur) == 1:
+        r = rel.pop()
+        d = dur.pop()
+        if r in ('reliable', 'best_effort'):
+            base.reliability = (ReliabilityPolicy.RELIABLE if r == 'reliable'
+                                else ReliabilityPolicy.BEST_EFFORT)
+        if d in ('volatile', 'transient_local'):
+            base.durability = (DurabilityPolicy.TRANSIENT_LOCAL if d == 'transient_local'
+                               else DurabilityPolicy.VOLATILE)
+    depths = [p.get('depth', 0) for p in profiles if p.get('history') == 'keep_last']
+    if depths and max(depths) > 0:
+        base.depth = max(depths)
+    elif base.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+        base.depth = 1
+    return base
+
+
+def policy_name(kind) -> str:
+    """Return the name of a QoS policy kind: ``RELIABILITY``, ``DURABILITY``, ..."""
+    name = getattr(kind, 'name', None) or str(kind)
+    for prefix in ('RMW_QOS_POLICY_', 'QoSPolicyKind.'):
+        if name.startswith(prefix):
+            name = name[len(prefix):]
+    return name
+
+
+def _resolved(node, topic: str) -> str:
+    try:
+        return node.resolve_topic_name(topic)
+    except Exception:  # noqa: B902 - an invalid name fails again, with rclpy's reason, below
+        return topic
+
+
+def publisher_events(node, topic: str):
+    """
+    Return publisher event callbacks that log an incompatible QoS naming topic and policy.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node whose logger warns.
+    topic : str
+        The topic as given to ``create_publisher`` (resolved in the node's namespace for the
+        message).
+
+    Returns
+    -------
+    PublisherEventCallbacks
+        Only ``incompatible_qos`` (no default callbacks: each is a waitable).
+    """
+    from rclpy.event_handler import PublisherEventCallbacks
+    full = _resolved(node, topic)
+
+    def incompatible(event):
+        node.get_logger().warning(
+            'incompatible QoS on publisher %s: a subscription requests an incompatible %s '
+            'policy; it gets nothing from this publisher (%d incompatible so far)'
+            % (full, policy_name(event.last_policy_kind), event.total_count))
+    return PublisherEventCallbacks(incompatible_qos=incompatible, use_default_callbacks=False)
+
+
+def subscription_events(node, topic: str, on_lost: Optional[Callable[[int], None]] = None,
+                        consequence: str = 'its messages are not received'):
+    """
+    Return subscription event callbacks: log an incompatible QoS offer, report lost messages.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node whose logger warns.
+    topic : str
+        The subscribed topic (resolved in the node's namespace for the message).
+    on_lost : callable, optional
+        Called with the total count of messages the middleware reports lost on ``topic``
+        (rmw message_lost event); without it no message_lost handler is installed.
+    consequence : str
+        The end of the warning, e.g. 'its messages are not recorded'.
+
+    Returns
+    -------
+    SubscriptionEventCallbacks
+        ``incompatible_qos`` (and ``message_lost`` with ``on_lost``), no default callbacks.
+    """
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    full = _resolved(node, topic)
+
+    def incompatible(event):
+        node.get_logger().warning(
+            'incompatible QoS on subscription %s: a publisher offers an incompatible %s '
+            'policy; %s (%d incompatible so far)'
+            % (full, policy_name(event.last_policy_kind), consequence, event.total_count))
+
+    extra = {}
+    if on_lost is not None:
+        def lost(event):
+            on_lost(event.total_count)
+        extra['message_lost'] = lost
+    return SubscriptionEventCallbacks(incompatible_qos=incompatible,
+                                      use_default_callbacks=False, **extra)
+
+
+def create_publisher(node, msg_type, topic: str, qos: QoSProfile):
+    """
+    Create a publisher with one QoS event handler instead of rclpy's default two.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    msg_type : type
+        The message class.
+    topic : str
+        Topic name, relative (resolved in the node's namespace) or absolute.
+    qos : QoSProfile
+        The offered QoS.
+
+    Returns
+    -------
+    rclpy.publisher.Publisher
+        The publisher; the kept handler logs incompatible QoS (:func:`publisher_events`).
+        Every handler is a waitable the executor polls on every wake-up.
+    """
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=publisher_events(node, topic))
+
+
+def create_subscription(node, msg_type, topic: str, callback, qos: QoSProfile, **kwargs):
+    """
+    Create a subscription with the lean event handler of :func:`create_publisher`.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    msg_type : type
+        The message class.
+    topic : str
+        Topic name, relative or absolute.
+    callback : callable
+        Called with each message.
+    qos : QoSProfile
+        The requested QoS.
+    **kwargs
+        Passed to ``node.create_subscription`` (e.g. ``raw=True``).
+
+    Returns
+    -------
+    rclpy.subscription.Subscription
+        The subscription (:func:`subscription_events` logs an incompatible offer).
+    """
+    return node.create_subscription(msg_type, topic, callback, qos,
+                                    event_callbacks=subscription_events(node, topic),
+                                    **kwargs)
+
+
+class OnceFilter:
+    """
+    Pass each sample once when two subscriptions of one topic may both deliver it.
+
+    A sample of a transient_local publisher reaches both the volatile and the
+    transient_local subscription of :func:`create_state_subscriptions`; one of a volatile
+    publisher only the volatile one. A sample is known by its content (the serialized bytes:
+    header stamp, fields); a content that one subscription delivered and that then comes
+    from the OTHER subscription is that sample's copy: dropped, once. The same content
+    again from the same subscription is a new publication, passed on. (Message info with
+    the writer's sequence number would identify samples exactly, but the EventsExecutor of
+    the Jazzy wheels fails on such callbacks: ``SystemError: null argument to internal
+    routine``, measured.) The contents of the last ``memory`` samples are remembered.
+
+    Parameters
+    ----------
+    memory : int
+        How many recent samples are remembered (count).
+    """
+
+    def __init__(self, memory: int = 256) -> None:
+        import collections
+        self._memory = int(memory)
+        self._owner = collections.OrderedDict()
+        self.duplicates = 0
+
+    def first(self, key, via) -> bool:
+        """
+        Tell whether the sample ``key`` delivered by subscription ``via`` is passed on.
+
+        Parameters
+        ----------
+        key : hashable
+            The sample's content (e.g. its serialized bytes).
+        via : hashable
+            Which subscription delivered it.
+
+        Returns
+        -------
+        bool
+            False for the copy of a sample the other subscription delivered (counted in
+            ``duplicates``), True otherwise (remembered).
+        """
+        owner = self._owner.get(key)
+        if owner is not None and owner != via:
+            del self._owner[key]
+            self.duplicates += 1
+            return False
+        self._owner[key] = via
+        self._owner.move_to_end(key)
+        while len(self._owner) > self._memory:
+            self._owner.popitem(last=False)
+        return True
+
+
+def create_state_subscriptions(node, msg_type, topic: str, callback, depth: int = 10,
+                               **kwargs):
+    """
+    Subscribe to a state topic (e.g. the setpoint) so every reliable publisher reaches us.
+
+    Two subscriptions feed ``callback`` through one :class:`OnceFilter`: reliable + volatile
+    (:func:`command_qos`), which matches any reliable publisher, the default ``ros2 topic
+    pub`` included; and reliable + transient_local, which on joining gets the last sample
+    of a latched publisher (the plant's setpoint in force). A sample of a transient_local
+    publisher reaches both; it is passed on once.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    msg_type : type
+        The message class.
+    topic : str
+        The topic, relative or absolute.
+    callback : callable
+        Called with each message once.
+    depth : int
+        Queue depth of each subscription (messages).
+    **kwargs
+        Passed to both ``create_subscription`` calls (e.g. ``raw=True``: the callback gets
+        the serialized bytes).
+
+    Returns
+    -------
+    tuple
+        (volatile subscription, transient_local subscription, the filter).
+    """
+    from rclpy.serialization import serialize_message
+    gate = OnceFilter()
+    raw = kwargs.get('raw', False)
+
+    def deliver(via):
+        def on_message(msg):
+            key = bytes(msg) if raw else serialize_message(msg)
+            if gate.first(key, via):
+                callback(msg)
+        return on_message
+
+    volatile = command_qos()
+    volatile.depth = depth
+    latched = qos_for(names.LATCHED, depth)
+    first = create_subscription(node, msg_type, topic, deliver('volatile'), volatile, **kwargs)
+    second = create_subscription(node, msg_type, topic, deliver('latched'), latched, **kwargs)
+    return first, second, gate

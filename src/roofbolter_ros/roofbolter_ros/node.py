@@ -166,26 +166,24 @@ def flush_publishers(node, timeout: float = 1.0) -> bool:
 
 
 def spin_until(executor, done: Callable[[], bool], period: float = DEFAULT_PERIOD,
-               housekeeping: Optional[Callable[[], None]] = None, context=None) -> None:
+               housekeeping: Optional[Callable[[], None]] = None) -> None:
     """
-    Spin ``executor`` until ``done()`` is true or the context shut down: the one spin loop.
+    Spin ``executor`` until ``done()`` is true: the one spin loop.
 
     Parameters
     ----------
     executor : rclpy.executors.Executor
         The executor, its nodes added.
     done : callable
-        Checked before every ``spin_once``.
+        Checked before every ``spin_once`` (include ``not rclpy.ok()`` to end on shutdown,
+        as :func:`spin` does).
     period : float
         ``spin_once`` timeout (s): control comes back to Python at least this often, so the
         stop flag is seen within ``period``.
     housekeeping : callable, optional
         Called after every ``spin_once``.
-    context : rclpy.context.Context, optional
-        The context whose shutdown ends the loop (default rclpy's default context).
     """
-    import rclpy
-    while not done() and rclpy.ok(context=context):
+    while not done():
         executor.spin_once(timeout_sec=period)
         if housekeeping is not None:
             housekeeping()
@@ -219,8 +217,9 @@ def spin(node, stop=None, period: float = DEFAULT_PERIOD, executor=None,
         executor = make_executor(context=context)
     executor.add_node(node)
     try:
-        spin_until(executor, lambda: bool(stop) or bool(getattr(node, 'done', False)),
-                   period, housekeeping, context=context)
+        spin_until(executor, lambda: (bool(stop) or bool(getattr(node, 'done', False))
+                                      or not rclpy.ok(context=context)),
+                   period, housekeeping)
     finally:
         if rclpy.ok(context=context):
             flush_publishers(node)

@@ -53,3 +53,15 @@ def test_each_rig_scores_bit_for_bit_as_a_single_rig_run(runs):
     for rig in both['rigs']:
         assert rig['scores'].indices == single['scores'].indices
         assert rig['scores'].current_indices == single['scores'].current_indices
+
+
+def test_the_launcher_brought_each_rigs_managed_nodes_up_over_their_services(runs):
+    import os
+    _, both = runs
+    for rig in both['rigs']:
+        for name, text in (('plant', 'active: waiting for'),
+                           ('controller', 'active: answering measurements')):
+            log = open(os.path.join(rig['run_dir'], name + '.log')).read()
+            # started with autostart:=false: only the launcher's 'activate' makes it active
+            assert log.count(text) == 1, log
+            assert '[%s.%s]' % (rig['namespace'][1:], name) in log

@@ -89,6 +89,13 @@ class StatusMonitor:
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
 
+    def client(self, srv_type, name):
+        """Return a service client of this node for ``name`` (made once per name)."""
+        clients = self.__dict__.setdefault('_clients', {})
+        if name not in clients:
+            clients[name] = self.node.create_client(srv_type, name)
+        return clients[name]
+
     def spin_once(self, timeout):
         """Handle what arrived, waiting up to ``timeout`` s."""
         self._executor.spin_once(timeout_sec=timeout)

@@ -22,6 +22,9 @@ What it does, in order:
    never hear each other;
 2. starts the recorder, the controller and the plant as separate processes, each in its own
    process group (so a Ctrl-C reaches the launcher only and the stop order stays ours); the
+   controller and the plant are managed (lifecycle) nodes started with ``autostart:=false``:
+   the launcher configures and activates the controller, then the plant, through their
+   ``<node>/change_state`` services (:mod:`~roofbolter_analysis.launch_lifecycle`); the
    plant waits for both subscribers of its measurement before step 0; the controller gets
    the scenario's period as ``-p h:=<period>`` and the ``--set`` values, typed by the YAML 1.2
    rules of the scenario files (``k=1e-3`` is the float 0.001);
@@ -81,6 +84,7 @@ import os  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 
+from roofbolter_analysis import launch_lifecycle  # noqa: E402
 from roofbolter_analysis.launch_check import DRAIN_LIMIT  # noqa: E402
 from roofbolter_analysis.launch_check import judge as _judge  # noqa: E402
 from roofbolter_analysis.launch_check import score as _score  # noqa: E402
@@ -228,7 +232,9 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
 def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std, duration,
                design, force, live):
     """Return (plant args, controller args, gains) of every rig's nodes."""
-    plant_args = ['--ros-args', '-p', 'scenario:=%s' % (scen.source or scenario),
+    # managed nodes: configured and activated by the launcher (launch_lifecycle)
+    plant_args = ['--ros-args', '-p', 'autostart:=false',
+                  '-p', 'scenario:=%s' % (scen.source or scenario),
                   '-p', 'mode:=%s' % mode,
                   '-p', 'min_subscribers:=%d' % (2 if live is None else 3),
                   '-p', 'min_recorders:=1']
@@ -241,7 +247,8 @@ def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std,
     # the controller's step size is the scenario's: one source for h
     gains = dict(typed, h=float(scen.period))
     # min_subscribers: the plant and controller writers wait until the recorder matched them
-    ctrl_args = ['--ros-args', '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
+    ctrl_args = ['--ros-args', '-p', 'autostart:=false',
+                 '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
                  '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1']
     if force:
         ctrl_args += ['-p', 'force_preset:=true']
@@ -322,6 +329,8 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
                         'roofbolter_plant.plant_node', plant_args + ros), env, rig.run_dir)
             if stop.name is None:
                 monitor = StatusMonitor(dom, [rig.namespace for rig in plan])
+                for rig, nodes in zip(plan, procs):
+                    launch_lifecycle.bring_up(monitor, rig.namespace, nodes, stop)
             t0 = time.monotonic()
             _supervise(monitor, procs, results, progress, stop, t0, timeout)
             for res in results:

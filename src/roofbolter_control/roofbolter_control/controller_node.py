@@ -22,6 +22,16 @@ which gets the plant's latched setpoint in force when the controller joins late.
 never poisons the state nor stops the loop: the rules and
 counters are the Stepper's; the counters are printed when the node stops.
 
+Managed (lifecycle) node, ``rclpy.lifecycle``, driven through ``<node>/change_state`` and
+``<node>/get_state``: *configure* reads the current parameter values, validates them by the
+core's rules and builds the core (a failure is logged, the node stays unconfigured);
+*activate* resets the observers and integrators (a fresh core after configure, ``reset()``
+after a deactivation) and answers measurements from then on; *deactivate* stops answering and
+publishes one command with the safe current (0 A) for the last measurement; *cleanup* and
+*shutdown* flush the publishers (shutdown then ends the process). ``autostart`` (read-only,
+default true) configures and activates at start (``ros2 run`` is one command). Run-time
+``ros2 param set`` validation works in every state.
+
 Parameters: ``algorithm``, ``preset``, ``design_config`` (the nominal plant file the gains are
 designed from; ``plant_config`` is its deprecated alias), ``plant_model``, ``force_preset`` and
 ``h`` are read-only (set them at start); preset 'paper' with ``plant_model`` 'hydraulic' is
@@ -46,7 +56,8 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.exceptions import ParameterException
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode
+from rclpy.lifecycle import TransitionCallbackReturn
 from roofbolter_control import controllers
 from roofbolter_control.controllers import ControllerError
 from roofbolter_control.controllers import ControllerParameterError
@@ -67,6 +78,9 @@ from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
+
+SAFE_CURRENT = 0.0
+"""Valve current of the safe position (A): no flow (the plant's SAFE_CURRENT)."""
 
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
@@ -136,7 +150,7 @@ def _core_value(name, value):
     return value
 
 
-class ControllerNode(Node):
+class ControllerNode(LifecycleNode):
     """The controller node; see the module docstring."""
 
     def __init__(self, stop=None, **kwargs):
@@ -200,6 +214,7 @@ class ControllerNode(Node):
             self.get_logger().info(line)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.algorithm = algorithm
+        self._preset = preset
         self.stepper = Stepper(self.controller, self.plant.speed_max, log=self._log)
         self.h = self.stepper.h
         self.counters = self.stepper.counters
@@ -227,6 +242,91 @@ class ControllerNode(Node):
         self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
             algorithm, preset, self.h, '; set at start: ' + ', '.join(
                 '%s = %r' % (k, values[k]) for k in changed) if changed else ''))
+        self._init_lifecycle()
+
+    # -- life cycle (managed node) -------------------------------------------------------------
+
+    def _init_lifecycle(self):
+        autostart = self.declare_parameter('autostart', True, ParameterDescriptor(
+            description='Configure and activate at start (true: one command, `ros2 run`); '
+                        'false: wait in unconfigured for the lifecycle services '
+                        '(<node>/change_state), as the launcher does.',
+            read_only=True)).value
+        self.done = False
+        self.configure_error = None
+        self._active = False
+        self._fresh = True          # the core has not run since it was built or reset
+        self._status = None         # (epoch, period s) of the last PlantStatus
+        self._last_seen = None      # the last measurement received
+        if autostart:
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise self.configure_error
+            self.trigger_activate()
+
+    def _new_stepper(self):
+        """Make a fresh Stepper around the core, keeping the setpoint and the plant's period."""
+        x_d = self.stepper.x_d
+        self.stepper = Stepper(self.controller, self.plant.speed_max, log=self._log)
+        self.stepper.x_d = x_d
+        if self._status is not None:
+            self.stepper.plant_status(*self._status)
+        self.counters = self.stepper.counters
+
+    def on_configure(self, state):
+        """Read and validate the parameters; build the core from them."""
+        values = {name: _core_value(name, self.get_parameter(name).value)
+                  for name in self.controller.params}
+        try:
+            core = make_controller(self.algorithm, params=values, preset=self._preset,
+                                   plant=self.plant)
+        except (ControllerError, ValueError) as exc:
+            self.configure_error = ControllerParameterError(str(exc))
+            self.get_logger().error('configure failed: %s' % exc)
+            return TransitionCallbackReturn.FAILURE
+        self.configure_error = None
+        self.controller = core
+        if self.counters['measurements'] == 0:
+            self.stepper.controller = core     # nothing ran yet: keep what it received
+        else:
+            self._new_stepper()
+        self._fresh = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        """Reset the observers and integrators (unless fresh) and answer measurements."""
+        if not self._fresh:
+            self.controller.reset()
+            self._new_stepper()
+            self._fresh = True
+        self._active = True
+        self.get_logger().info('active: answering measurements')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state):
+        """Stop answering; publish one safe command (0 A) for the last measurement."""
+        self._active = False
+        last = self._last_seen
+        cmd = ValveCommand(epoch=0 if last is None else last.epoch,
+                           step=0 if last is None else last.step, current=SAFE_CURRENT)
+        if last is not None:
+            cmd.header.stamp = last.header.stamp
+        self.pub_cmd.publish(cmd)
+        self._last_cmd = None
+        self.get_logger().info('inactive: valve command %g A (safe) sent for step %d'
+                               % (SAFE_CURRENT, cmd.step))
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state):
+        """Flush the publishers (back to unconfigured; a configure rebuilds the core)."""
+        rosnode.flush_publishers(self)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """Flush the publishers; the process then exits."""
+        self._active = False
+        rosnode.flush_publishers(self)
+        self.done = True
+        return TransitionCallbackReturn.SUCCESS
 
     # -- parameters ----------------------------------------------------------------------------
 
@@ -274,6 +374,7 @@ class ControllerNode(Node):
             logger.info(text)
 
     def _on_status(self, msg):
+        self._status = (msg.epoch, msg.period)
         self.stepper.plant_status(msg.epoch, msg.period)
         self._lockstep = msg.mode == 'lockstep'
 
@@ -318,6 +419,10 @@ class ControllerNode(Node):
         self._on_measurement(msg)
 
     def _on_measurement(self, msg):
+        self._last_seen = msg
+        if not self._active:
+            return                                     # unconfigured or inactive: no answer
+        self._fresh = False
         if not self._matched:
             if self._writers_matched():
                 self._matched = True

@@ -31,6 +31,17 @@ each warning is logged once per episode (until 1 s of steps without that trouble
 Start parameters outside their declared range or of the wrong type, an unreadable parameter
 file, and a bad scenario or hydraulics file exit 2 with one line ``plant_node: error: ...``.
 
+Managed (lifecycle) node, ``rclpy.lifecycle``, driven through the standard services
+``<node>/change_state`` and ``<node>/get_state`` (``ros2 lifecycle set /roofbolter/plant
+configure``): *configure* reads and validates the parameters and builds the session, the
+command gate and the endpoints (invalid: the transition fails with the reason logged and the
+node stays unconfigured); *activate* starts (WAITING, then RUNNING once matched; a new
+activation voids the command the valve held: safe until a fresh command); *deactivate* stops
+stepping (the valve safe, status WAITING); *cleanup* flushes and removes the endpoints;
+*shutdown* flushes and the process exits. ``autostart`` (read-only, default true) configures
+and activates at start, so ``ros2 run`` stays one command; a configuration error then ends the
+node with exit 2 and one line, as before.
+
 Start and end: the plant waits in WAITING until ``min_subscribers`` subscribe to the
 measurement and a publisher of commands matched its own command subscription, then
 ``start_delay`` s more, then RUNNING. After
@@ -49,7 +60,8 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.exceptions import ParameterException
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode
+from rclpy.lifecycle import TransitionCallbackReturn
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import PlantTruth
 from roofbolter_msgs.msg import RotationMeasurement
@@ -107,15 +119,13 @@ def _refusal(name, default, descriptor, exc, given=None):
     return '%s: %s' % (name, exc)
 
 
-class PlantNode(Node):
+class PlantNode(LifecycleNode):
     """The plant node; see the module docstring for topics, modes and parameters."""
 
     def __init__(self, **kwargs):
         kwargs.setdefault('namespace', names.NAMESPACE)
         super().__init__('plant', **kwargs)
-        # Plant session id (ns since the Unix epoch), in every measurement and status.
-        self.epoch = time.time_ns()
-        p = self._declare(
+        self._scenario_name = self._declare(
             'scenario', 'default',
             _describe('Scenario: a packaged name (default, realistic, step, paper) or a YAML '
                       'path.', read_only=True))
@@ -123,15 +133,15 @@ class PlantNode(Node):
             'mode', 'lockstep',
             _describe("Simulation mode: 'lockstep' (simulated time, steps on each command) "
                       "or 'realtime' (wall timer every h).", read_only=True))
-        seed = self._declare(
+        self._seed = self._declare(
             'seed', -1,
             _describe('Seed of the measurement noise; -1 keeps the scenario seed (count).',
                       read_only=True, low=-1, high=2**31 - 1, integer=True))
-        noise_std = self._declare(
+        self._noise_std = self._declare(
             'noise_std', -1.0,
             _describe("Std of the measurement noise (rad/s, the scenario's units); -1 keeps "
                       "the scenario's.", read_only=True, low=-1.0, high=1.0e6))
-        duration = self._declare(
+        self._duration = self._declare(
             'duration', -1.0,
             _describe('Length of the run (s), a whole number of periods; -1 keeps the '
                       "scenario's.", read_only=True, low=-1.0, high=1.0e6))
@@ -163,12 +173,104 @@ class PlantNode(Node):
             'exit_delay', -1.0,
             _describe('Wall time after FINISHED before the node exits by itself (s); '
                       '-1 = stay until stopped.', low=-1.0, high=3600.0))
+        autostart = self._declare(
+            'autostart', True,
+            _describe('Configure and activate at start (true: one command, `ros2 run`); '
+                      'false: wait in unconfigured for the lifecycle services '
+                      '(<node>/change_state), as the launcher does.', read_only=True))
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.done = False
+        self.configure_error = None
+        self.state = PlantStatus.STATE_WAITING
+        self._active = False
+        self._activations = 0
+        self._endpoints = []
+        self._step_timer = None
+        self._supervisor = None
+        if autostart:
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise self.configure_error
+            self.trigger_activate()
 
+    # -- life cycle (managed node) -------------------------------------------------------------
+
+    def on_configure(self, state):
+        """Read and validate the parameters, build the session and the endpoints."""
+        try:
+            self._configure()
+        except (ScenarioError, ParameterError) as exc:
+            self.configure_error = exc
+            self.get_logger().error('configure failed: %s' % exc)
+            self._destroy_endpoints()
+            return TransitionCallbackReturn.FAILURE
+        self.configure_error = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        """Start: wait for the subscribers, then step (a re-activation: valve from safe)."""
+        if self._activations:
+            # what the valve held before the deactivation is void: safe until a fresh command
+            counters = self.gate.counters
+            self.gate = self._make_gate()
+            self.gate.counters = counters
+        self._activations += 1
+        self._active = True
+        self._matched_at = None
+        self.get_logger().info('active: waiting for %d subscriber(s)' % self.min_subscribers)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state):
+        """Stop stepping; the valve is safe (0 A) until a fresh command after activation."""
+        self._active = False
+        if self._step_timer is not None:
+            self._step_timer.cancel()
+            self._step_timer = None
+        self._held_since = None
+        if self.state == PlantStatus.STATE_RUNNING:
+            self.state = PlantStatus.STATE_WAITING
+        self._publish_status()
+        self.get_logger().info('inactive at step %d: stepping stopped, valve safe (%g A)'
+                               % (self.session.k, SAFE_CURRENT))
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state):
+        """Flush and destroy the endpoints and the session (back to unconfigured)."""
+        rosnode.flush_publishers(self)
+        self._destroy_endpoints()
+        self.state = PlantStatus.STATE_WAITING
+        self._activations = 0
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """Flush the publishers; the process then exits."""
+        self._active = False
+        rosnode.flush_publishers(self)
+        self.done = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def _make_gate(self):
+        # an episode of warnings ends after 1 s of steps without the trouble (count)
+        return CommandGate(self.session, self.epoch, self.lockstep, self.timeout_periods,
+                           quiet_steps=max(1, int(round(1.0 / self.h))))
+
+    def _destroy_endpoints(self):
+        for kind, entity in self._endpoints:
+            getattr(self, 'destroy_' + kind)(entity)
+        self._endpoints = []
+        self._step_timer = None
+        self._supervisor = None
+
+    def _configure(self):
+        """Build session, gate and endpoints from the parameters (ParameterError if invalid)."""
+        # Plant session id (ns since the Unix epoch), in every measurement and status.
+        self.epoch = time.time_ns()
+        self.mode = self.get_parameter('mode').value
+        seed = self._seed
+        noise_std, duration = self._noise_std, self._duration
         if self.mode not in MODES:
             raise ParameterError('mode: must be one of %s, got %r' % (MODES, self.mode),
                                  field='mode')
-        self.scenario = Scenario.load(p)
+        self.scenario = Scenario.load(self._scenario_name)
         if noise_std != -1.0 or duration != -1.0:   # -1: keep the scenario's value
             self.scenario = self.scenario.replace(
                 noise_std=None if noise_std == -1.0 else noise_std,
@@ -176,9 +278,7 @@ class PlantNode(Node):
         self.session = PlantSession(self.scenario, seed=None if seed < 0 else seed)
         self.h = self.scenario.period
         self.lockstep = self.mode == 'lockstep'
-        # an episode of warnings ends after 1 s of steps without the trouble (count)
-        self.gate = CommandGate(self.session, self.epoch, self.lockstep, self.timeout_periods,
-                                quiet_steps=max(1, int(round(1.0 / self.h))))
+        self.gate = self._make_gate()
 
         q = rosqos
         data, latched = q.data_qos(), q.latched_qos()
@@ -197,9 +297,9 @@ class PlantNode(Node):
         self._stall_logged = False
         self.sub_cmd = q.create_subscription(self, ValveCommand, names.VALVE_COMMAND,
                                              self._on_command, data)
-        q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT, self._on_setpoint)
+        sp_subs = q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT,
+                                               self._on_setpoint)
 
-        self.done = False
         self.state = PlantStatus.STATE_WAITING
         self._matched_at = None
         self._sent_at = 0.0
@@ -210,9 +310,14 @@ class PlantNode(Node):
         self._meas = RotationMeasurement(epoch=self.epoch)
         self._truth = PlantTruth()
         self._clock_msg = Clock()
-        self._publish_status()
-        self.create_timer(0.05, self._supervise)
+        self._supervisor = self.create_timer(0.05, self._supervise)
         self._step_timer = None
+        self._endpoints = ([('publisher', p) for p in (
+            self.pub_meas, self.pub_truth, self.pub_setpoint, self.pub_status, self.pub_clock)
+            if p is not None] + [('subscription', self.sub_cmd)]
+            + [('subscription', sub) for sub in sp_subs[:2]]
+            + [('timer', self._supervisor)])
+        self._publish_status()
         self.get_logger().info(
             'plant ready: scenario %r (%d steps of %g s, %s), waiting for %d subscriber(s)'
             % (self.scenario.name, self.session.total_steps, self.h, self.mode,
@@ -250,6 +355,8 @@ class PlantNode(Node):
 
     def _supervise(self):
         now = time.monotonic()
+        if not self._active:
+            return
         if self.state == PlantStatus.STATE_WAITING:
             # matched on the writers' side: what a writer has not matched it does not send;
             # every count is of this node's own (remapped) endpoints
@@ -282,11 +389,11 @@ class PlantNode(Node):
         self.state = PlantStatus.STATE_RUNNING
         self.get_logger().info('running')
         self._publish_status()
-        if self.lockstep:
-            self._publish_step()
-        else:
-            self._publish_step()
+        # after a re-activation step k was published already: the measurement again only
+        self._publish_step(resend=self._activations > 1 and self.session.k > 0)
+        if not self.lockstep:
             self._step_timer = self.create_timer(self.h, self._on_tick)
+            self._endpoints.append(('timer', self._step_timer))
 
     def _finish(self):
         self.state = PlantStatus.STATE_FINISHED

@@ -21,8 +21,18 @@ from roofbolter_msgs.msg import PlantTruth
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
-from roofbolter_plant import ros_common
 from roofbolter_plant.hydraulics import load_params
+from roofbolter_ros import names
+from roofbolter_ros import node as rosnode
+from roofbolter_ros import qos
+
+# the rig's topics in the default namespace, as a tool outside the rig names them
+MEASURED_SPEED = names.qualify(names.MEASURED_SPEED)
+VALVE_COMMAND = names.qualify(names.VALVE_COMMAND)
+SETPOINT = names.qualify(names.SETPOINT)
+PLANT_TRUTH = names.qualify(names.PLANT_TRUTH)
+PLANT_STATUS = names.qualify(names.PLANT_STATUS)
+CONTROLLER_STATE = names.qualify(names.CONTROLLER_STATE)
 
 CONTROLLER = 'roofbolter_control.controller_node'
 PLANT = 'roofbolter_plant.plant_node'
@@ -34,13 +44,13 @@ class FakePlant:
 
     def __init__(self, probe):
         self.probe = probe
-        data = ros_common.data_qos()
-        self.cmds = probe.collect(ValveCommand, ros_common.COMMAND_TOPIC, data)
-        self.states = probe.collect(ControllerState, ros_common.CONTROLLER_STATE_TOPIC, data)
-        self.pub = probe.create_publisher(RotationMeasurement, ros_common.MEASUREMENT_TOPIC,
+        data = qos.data_qos()
+        self.cmds = probe.collect(ValveCommand, VALVE_COMMAND, data)
+        self.states = probe.collect(ControllerState, CONTROLLER_STATE, data)
+        self.pub = probe.create_publisher(RotationMeasurement, MEASURED_SPEED,
                                           data)
-        self.sp = probe.create_publisher(SpeedSetpoint, ros_common.SETPOINT_TOPIC,
-                                         ros_common.latched_qos())
+        self.sp = probe.create_publisher(SpeedSetpoint, SETPOINT,
+                                         qos.latched_qos())
 
     def connect(self):
         assert self.probe.spin_until(lambda: self.pub.get_subscription_count() >= 1
@@ -48,7 +58,7 @@ class FakePlant:
 
     def measure(self, step, speed, t=None, epoch=0, sec=None, h=H):
         msg = RotationMeasurement(step=step, speed=speed, epoch=epoch)
-        ros_common.stamp_from_seconds(msg.header.stamp, step * h if t is None else t)
+        rosnode.stamp_from_seconds(msg.header.stamp, step * h if t is None else t)
         if sec is not None:
             msg.header.stamp.sec = sec
         self.pub.publish(msg)
@@ -149,10 +159,10 @@ def test_controller_drives_the_plant_to_its_setpoint(probe):
                        '-p', 'min_subscribers:=2')
     ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
     try:
-        data = ros_common.data_qos()
-        truth = probe.collect(PlantTruth, ros_common.TRUTH_TOPIC, data)
-        probe.collect(RotationMeasurement, ros_common.MEASUREMENT_TOPIC, data)
-        status = probe.collect(PlantStatus, ros_common.STATUS_TOPIC, ros_common.latched_qos())
+        data = qos.data_qos()
+        truth = probe.collect(PlantTruth, PLANT_TRUTH, data)
+        probe.collect(RotationMeasurement, MEASURED_SPEED, data)
+        status = probe.collect(PlantStatus, PLANT_STATUS, qos.latched_qos())
         assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_FINISHED
                                             for s in status), timeout=120.0)
         assert probe.spin_until(lambda: any(t.step == 1000 for t in truth))
@@ -296,8 +306,8 @@ def test_a_plant_with_another_period_is_refused_until_the_period_matches(probe):
     proc = start_node(CONTROLLER, '-p', 'h:=0.001')
     try:
         fake = FakePlant(probe)
-        status = probe.create_publisher(PlantStatus, ros_common.STATUS_TOPIC,
-                                        ros_common.latched_qos())
+        status = probe.create_publisher(PlantStatus, PLANT_STATUS,
+                                        qos.latched_qos())
         assert wait_for_text(proc, 'ready, h = 0.001 s'), output(proc)
         fake.connect()
         assert probe.spin_until(lambda: status.get_subscription_count() >= 1)
@@ -319,7 +329,7 @@ def test_a_plant_with_another_period_is_refused_until_the_period_matches(probe):
 
 def test_a_restarted_plant_is_answered_at_once_and_runs_to_its_end(probe):
     ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
-    status = probe.collect(PlantStatus, ros_common.STATUS_TOPIC, ros_common.latched_qos())
+    status = probe.collect(PlantStatus, PLANT_STATUS, qos.latched_qos())
     plants = [start_node(PLANT, '-p', 'scenario:=step', '-p', 'min_subscribers:=1')]
     try:
         assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_FINISHED
@@ -406,7 +416,7 @@ def test_an_incompatible_qos_warning_names_the_topic_and_the_policy(probe):
         probe.destroy_publisher(pub)
         # a transient_local reader of the (volatile) commands: the node's publisher warns
         probe.create_subscription(ValveCommand, '/roofbolter/valve_command', lambda m: None,
-                                  ros_common.latched_qos())
+                                  qos.latched_qos())
         assert wait_for_text(
             proc, 'incompatible QoS on publisher /roofbolter/valve_command: a subscription '
                   'requests an incompatible DURABILITY policy'), output(proc)

@@ -16,11 +16,20 @@ from roofbolter_msgs.msg import PlantTruth
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
-from roofbolter_plant import ros_common
 from roofbolter_plant.hydraulics import load_params
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
+from roofbolter_ros import names
+from roofbolter_ros import qos
 from rosgraph_msgs.msg import Clock
+
+# the rig's topics in the default namespace, as a tool outside the rig names them
+MEASURED_SPEED = names.qualify(names.MEASURED_SPEED)
+VALVE_COMMAND = names.qualify(names.VALVE_COMMAND)
+SETPOINT = names.qualify(names.SETPOINT)
+PLANT_TRUTH = names.qualify(names.PLANT_TRUTH)
+PLANT_STATUS = names.qualify(names.PLANT_STATUS)
+CONTROLLER_STATE = names.qualify(names.CONTROLLER_STATE)
 
 PLANT = 'roofbolter_plant.plant_node'
 
@@ -39,14 +48,14 @@ class Driver:
 
     def __init__(self, probe):
         self.probe = probe
-        data = ros_common.data_qos()
-        self.meas = probe.collect(RotationMeasurement, ros_common.MEASUREMENT_TOPIC, data)
-        self.truth = probe.collect(PlantTruth, ros_common.TRUTH_TOPIC, data)
-        self.status = probe.collect(PlantStatus, ros_common.STATUS_TOPIC,
-                                    ros_common.latched_qos())
-        self.setpoints = probe.collect(SpeedSetpoint, ros_common.SETPOINT_TOPIC,
-                                       ros_common.latched_qos())
-        self.pub = probe.create_publisher(ValveCommand, ros_common.COMMAND_TOPIC, data)
+        data = qos.data_qos()
+        self.meas = probe.collect(RotationMeasurement, MEASURED_SPEED, data)
+        self.truth = probe.collect(PlantTruth, PLANT_TRUTH, data)
+        self.status = probe.collect(PlantStatus, PLANT_STATUS,
+                                    qos.latched_qos())
+        self.setpoints = probe.collect(SpeedSetpoint, SETPOINT,
+                                       qos.latched_qos())
+        self.pub = probe.create_publisher(ValveCommand, VALVE_COMMAND, data)
 
     def command(self, step, current, epoch=None):
         """Answer ``step``; the epoch is the plant's (from its measurements) unless given."""
@@ -163,8 +172,9 @@ def test_a_user_setpoint_overrides_the_schedule(probe, durability):
     try:
         drv = Driver(probe)
         # volatile, depth 10: a default `ros2 topic pub` publisher
-        qos = ros_common.latched_qos() if durability == 'transient_local' else QoSProfile(depth=10)
-        user = probe.create_publisher(SpeedSetpoint, ros_common.SETPOINT_TOPIC, qos)
+        profile = (qos.latched_qos() if durability == 'transient_local'
+                   else QoSProfile(depth=10))
+        user = probe.create_publisher(SpeedSetpoint, SETPOINT, profile)
         drv.wait_measurement(0)
         assert probe.spin_until(lambda: user.get_subscription_count() >= 1)
         user.publish(SpeedSetpoint(step=0, speed=500.0, source='operator'))
@@ -341,9 +351,9 @@ def test_a_restarted_plant_is_answered_by_the_running_controller(probe, mode):
     ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
     plant = _graph_plant(mode)
     try:
-        data = ros_common.data_qos()
-        meas = probe.collect(RotationMeasurement, ros_common.MEASUREMENT_TOPIC, data)
-        truth = probe.collect(PlantTruth, ros_common.TRUTH_TOPIC, data)
+        data = qos.data_qos()
+        meas = probe.collect(RotationMeasurement, MEASURED_SPEED, data)
+        truth = probe.collect(PlantTruth, PLANT_TRUTH, data)
         probe.collect(Clock, '/clock', data)
         first_run = 3000
         # both subscriptions past first_run: on a loaded machine the truth one may match
@@ -380,10 +390,10 @@ def test_realtime_plant_does_not_apply_the_commands_a_stopped_controller_queued(
     ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
     plant = _graph_plant('realtime')
     try:
-        data = ros_common.data_qos()
-        truth = probe.collect(PlantTruth, ros_common.TRUTH_TOPIC, data)
-        cmds = probe.collect(ValveCommand, ros_common.COMMAND_TOPIC, data)
-        status = probe.collect(PlantStatus, ros_common.STATUS_TOPIC, ros_common.latched_qos())
+        data = qos.data_qos()
+        truth = probe.collect(PlantTruth, PLANT_TRUTH, data)
+        cmds = probe.collect(ValveCommand, VALVE_COMMAND, data)
+        status = probe.collect(PlantStatus, PLANT_STATUS, qos.latched_qos())
         assert probe.spin_until(lambda: any(t.current != 0.0 for t in truth), timeout=120)
         ctrl.send_signal(signal.SIGSTOP)
         stopped_at = truth[-1].step

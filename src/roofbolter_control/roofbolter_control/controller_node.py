@@ -1,19 +1,36 @@
 """ROS 2 node ``controller``: a rotary speed controller of the roofbolter (glue only).
 
-Event driven: every ``/roofbolter/measured_speed`` message (step k) goes through the step
+Topics are relative names (:mod:`roofbolter_ros.names`) in the node's namespace, default
+``/roofbolter`` (``--ros-args -r __ns:=/rig2`` moves them all).
+
+Event driven: every ``measured_speed`` message (step k) goes through the step
 logic of :class:`roofbolter_control.stepper.Stepper` (setpoint schedule, restart, stale and
 plausibility rules, dt from the integer stamps) around the core of
 :mod:`roofbolter_control.factory`, and the node publishes ``/roofbolter/valve_command``
 answering step k (with the measurement's stamp and plant session ``epoch``) and
-``/roofbolter/controller_state``. ``dt`` (s) is the difference of the measurements' header
+``controller_state``. ``dt`` (s) is the difference of the measurements' header
 stamps, so the node works unchanged with the plant's lockstep (simulated stamps) and
-real-time (wall stamps) modes. ``/roofbolter/plant_status`` tells the plant's period: if it
+real-time (wall stamps) modes. ``plant_status`` tells the plant's period: if it
 differs from ``h`` the node refuses to answer (see the Stepper).
 
-Setpoints (``/roofbolter/setpoint``, rad/s) apply from their ``step`` on (0 = at once); a value
+Setpoints (``setpoint``, rad/s) apply from their ``step`` on (0 = at once); a value
 outside ``[0, speed_max]`` of the plant configuration is clamped and warned. Before any
-setpoint x_d = 0 rad/s. Bad input never poisons the state nor stops the loop: the rules and
+setpoint x_d = 0 rad/s. Two subscriptions feed the setpoints, each sample once
+(:func:`roofbolter_ros.qos.create_state_subscriptions`): reliable volatile, which matches every
+reliable publisher (a default ``ros2 topic pub`` takes effect), and reliable transient_local,
+which gets the plant's latched setpoint in force when the controller joins late. Bad input
+never poisons the state nor stops the loop: the rules and
 counters are the Stepper's; the counters are printed when the node stops.
+
+Managed (lifecycle) node, ``rclpy.lifecycle``, driven through ``<node>/change_state`` and
+``<node>/get_state``: *configure* reads the current parameter values, validates them by the
+core's rules and builds the core (a failure is logged, the node stays unconfigured);
+*activate* resets the observers and integrators (a fresh core after configure, ``reset()``
+after a deactivation) and answers measurements from then on; *deactivate* stops answering and
+publishes one command with the safe current (0 A) for the last measurement; *cleanup* and
+*shutdown* flush the publishers (shutdown then ends the process). ``autostart`` (read-only,
+default true) configures and activates at start (``ros2 run`` is one command). Run-time
+``ros2 param set`` validation works in every state.
 
 Parameters: ``algorithm``, ``preset``, ``design_config`` (the nominal plant file the gains are
 designed from; ``plant_config`` is its deprecated alias), ``plant_model``, ``force_preset`` and
@@ -39,9 +56,8 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
+from rclpy.lifecycle import LifecycleNode
+from rclpy.lifecycle import TransitionCallbackReturn
 from roofbolter_control import registry
 from roofbolter_control.errors import ControllerError
 from roofbolter_control.errors import ControllerParameterError
@@ -58,10 +74,15 @@ from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
-from roofbolter_plant import flow
-from roofbolter_plant import ros_common
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.hydraulics import load_params
+from roofbolter_ros import flow
+from roofbolter_ros import names
+from roofbolter_ros import node as rosnode
+from roofbolter_ros import qos as rosqos
+
+SAFE_CURRENT = 0.0
+"""Valve current of the safe position (A): no flow (the plant's SAFE_CURRENT)."""
 
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
@@ -69,12 +90,13 @@ _READ_ONLY = ('algorithm', 'preset', 'design_config', 'plant_config', 'plant_mod
               'force_preset', 'h')
 
 
-class ControllerNode(Node):
+class ControllerNode(LifecycleNode):
     """The controller node; see the module docstring."""
 
     def __init__(self, stop=None, **kwargs):
+        kwargs.setdefault('namespace', names.NAMESPACE)
         super().__init__('controller', **kwargs)
-        self._stop = stop if stop is not None else ros_common.StopFlag()
+        self._stop = stop if stop is not None else rosnode.StopFlag()
         ro = ParameterDescriptor
         algorithm = self._declare(
             'algorithm', 'smc_ineso',
@@ -132,21 +154,20 @@ class ControllerNode(Node):
             self.get_logger().info(line)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.algorithm = algorithm
+        self._preset = preset
         self.stepper = Stepper(self.controller, self.plant.speed_max, log=self._log)
         self.h = self.stepper.h
         self.counters = self.stepper.counters
 
-        rc = ros_common
-        data = rc.data_qos()
-        self.pub_cmd = rc.create_publisher(self, ValveCommand, rc.COMMAND_TOPIC, data)
-        self.pub_state = rc.create_publisher(self, ControllerState, rc.CONTROLLER_STATE_TOPIC,
-                                             data)
-        rc.create_subscription(self, RotationMeasurement, rc.MEASUREMENT_TOPIC,
-                               self._on_measurement, data)
-        rc.create_subscription(self, SpeedSetpoint, rc.SETPOINT_TOPIC, self._on_setpoint,
-                               rc.latched_qos())
-        rc.create_subscription(self, PlantStatus, rc.STATUS_TOPIC, self._on_status,
-                               rc.latched_qos())
+        q = rosqos
+        data = q.data_qos()
+        self.pub_cmd = q.create_publisher(self, ValveCommand, names.VALVE_COMMAND, data)
+        self.pub_state = q.create_publisher(self, ControllerState, names.CONTROLLER_STATE, data)
+        q.create_subscription(self, RotationMeasurement, names.MEASURED_SPEED,
+                              self._on_measurement, data)
+        q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT, self._on_setpoint)
+        q.create_subscription(self, PlantStatus, names.PLANT_STATUS, self._on_status,
+                              q.latched_qos())
         self._last_cmd = None
         self._state = ControllerState(algorithm=algorithm)
         # lockstep flow control of the controller's own per-step writers (see _hold)
@@ -161,6 +182,91 @@ class ControllerNode(Node):
         self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
             algorithm, preset, self.h, '; set at start: ' + ', '.join(
                 '%s = %r' % (k, values[k]) for k in changed) if changed else ''))
+        self._init_lifecycle()
+
+    # -- life cycle (managed node) -------------------------------------------------------------
+
+    def _init_lifecycle(self):
+        autostart = self.declare_parameter('autostart', True, ParameterDescriptor(
+            description='Configure and activate at start (true: one command, `ros2 run`); '
+                        'false: wait in unconfigured for the lifecycle services '
+                        '(<node>/change_state), as the launcher does.',
+            read_only=True)).value
+        self.done = False
+        self.configure_error = None
+        self._active = False
+        self._fresh = True          # the core has not run since it was built or reset
+        self._status = None         # (epoch, period s) of the last PlantStatus
+        self._last_seen = None      # the last measurement received
+        if autostart:
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise self.configure_error
+            self.trigger_activate()
+
+    def _new_stepper(self):
+        """Make a fresh Stepper around the core, keeping the setpoint and the plant's period."""
+        x_d = self.stepper.x_d
+        self.stepper = Stepper(self.controller, self.plant.speed_max, log=self._log)
+        self.stepper.x_d = x_d
+        if self._status is not None:
+            self.stepper.plant_status(*self._status)
+        self.counters = self.stepper.counters
+
+    def on_configure(self, state):
+        """Read and validate the parameters; build the core from them."""
+        values = {name: _core_value(name, self.get_parameter(name).value)
+                  for name in self.controller.params}
+        try:
+            core = make_controller(self.algorithm, params=values, preset=self._preset,
+                                   plant=self.plant)
+        except (ControllerError, ValueError) as exc:
+            self.configure_error = ControllerParameterError(str(exc))
+            self.get_logger().error('configure failed: %s' % exc)
+            return TransitionCallbackReturn.FAILURE
+        self.configure_error = None
+        self.controller = core
+        if self.counters['measurements'] == 0:
+            self.stepper.controller = core     # nothing ran yet: keep what it received
+        else:
+            self._new_stepper()
+        self._fresh = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        """Reset the observers and integrators (unless fresh) and answer measurements."""
+        if not self._fresh:
+            self.controller.reset()
+            self._new_stepper()
+            self._fresh = True
+        self._active = True
+        self.get_logger().info('active: answering measurements')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state):
+        """Stop answering; publish one safe command (0 A) for the last measurement."""
+        self._active = False
+        last = self._last_seen
+        cmd = ValveCommand(epoch=0 if last is None else last.epoch,
+                           step=0 if last is None else last.step, current=SAFE_CURRENT)
+        if last is not None:
+            cmd.header.stamp = last.header.stamp
+        self.pub_cmd.publish(cmd)
+        self._last_cmd = None
+        self.get_logger().info('inactive: valve command %g A (safe) sent for step %d'
+                               % (SAFE_CURRENT, cmd.step))
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state):
+        """Flush the publishers (back to unconfigured; a configure rebuilds the core)."""
+        rosnode.flush_publishers(self)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """Flush the publishers; the process then exits."""
+        self._active = False
+        rosnode.flush_publishers(self)
+        self.done = True
+        return TransitionCallbackReturn.SUCCESS
 
     # -- parameters ----------------------------------------------------------------------------
 
@@ -208,6 +314,7 @@ class ControllerNode(Node):
             logger.info(text)
 
     def _on_status(self, msg):
+        self._status = (msg.epoch, msg.period)
         self.stepper.plant_status(msg.epoch, msg.period)
         self._lockstep = msg.mode == 'lockstep'
 
@@ -215,7 +322,7 @@ class ControllerNode(Node):
         """
         Lockstep flow control: every ``flow.FLOW_EVERY`` steps, wait for the acknowledgements.
 
-        The plant gates its own writers (``roofbolter_plant.flow``); this covers the two the
+        The plant gates its own writers (``roofbolter_ros.flow``); this covers the two the
         controller publishes per step (command and state, reliable keep_last(1000)), so a
         recorder that falls behind holds the loop instead of losing samples. The wait blocks
         this callback (the plant waits for the command meanwhile) and ends on acknowledgement
@@ -252,6 +359,10 @@ class ControllerNode(Node):
         self._on_measurement(msg)
 
     def _on_measurement(self, msg):
+        self._last_seen = msg
+        if not self._active:
+            return                                     # unconfigured or inactive: no answer
+        self._fresh = False
         if not self._matched:
             if self._writers_matched():
                 self._matched = True
@@ -284,30 +395,30 @@ class ControllerNode(Node):
         self._hold(msg.step)
 
 
+def _report(node):
+    print('controller_node: counters: %s' % node.counters, file=sys.stderr)
+    if node._flow.waits:
+        print('controller_node: flow control: %d waits (every %d steps), %.2f s in total'
+              % (node._flow.waits, node._flow.every, node._flow.waited), file=sys.stderr)
+
+
 def main(args=None):
-    stop = ros_common.install_stop_handlers()
-    flow.use_profile()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    try:
-        try:
-            node = ControllerNode(stop=stop)
-        except (ControllerError, ParameterError, PresetError, ValueError) as exc:
-            print('controller_node: error: %s' % str(exc).replace('\n', ' '), file=sys.stderr)
-            return 2
-        ros_common.spin(node, stop)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            print('controller_node: counters: %s' % node.counters, file=sys.stderr)
-            if node._flow.waits:
-                print('controller_node: flow control: %d waits (every %d steps), %.2f s in '
-                      'total' % (node._flow.waits, node._flow.every, node._flow.waited),
-                      file=sys.stderr)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """
+    Run the controller node (``controller_node [--ros-args ...]``); return the exit status.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The command line (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0, or 2 with one line ``controller_node: error: ...`` for an invalid start value.
+    """
+    return rosnode.run_node(lambda stop: ControllerNode(stop=stop), 'controller_node',
+                            errors=(ControllerError, ParameterError, PresetError, ValueError),
+                            args=args, fast_acks=True, on_exit=_report)
 
 
 if __name__ == '__main__':

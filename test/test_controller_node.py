@@ -13,8 +13,8 @@ from rcl_interfaces.srv import DescribeParameters
 from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
-from roofbolter_control.controllers import make_controller
-from roofbolter_control.controllers import param_rule
+from roofbolter_control.factory import make_controller
+from roofbolter_control.params import param_rule
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import PlantTruth

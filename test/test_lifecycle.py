@@ -9,7 +9,7 @@ from graph import wait_for_text
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from lifecycle_msgs.srv import GetState
-from roofbolter_control.controllers import make_controller
+from roofbolter_control.factory import make_controller
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import RotationMeasurement

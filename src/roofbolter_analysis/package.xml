@@ -8,6 +8,7 @@
   <maintainer email="maintainers@roofbolter-control.org">Roofbolter control maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>roofbolter_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -10,6 +10,7 @@
   <maintainer email="maintainers@roofbolter-control.org">Roofbolter control maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>roofbolter_ros</exec_depend>
   <exec_depend>roofbolter_plant</exec_depend>
   <exec_depend>roofbolter_control</exec_depend>
   <!-- dask, distributed, scipy and matplotlib come pinned from PyPI (requirements.txt) -->

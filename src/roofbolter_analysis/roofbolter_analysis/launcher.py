@@ -158,7 +158,7 @@ class Progress:
 
 def _ros_arg(name, value):
     """Format a typed ``--set`` value for ``-p name:=value`` (a float stays a float)."""
-    from roofbolter_control.controllers import INTEGER_PARAMS
+    from roofbolter_control.params import INTEGER_PARAMS
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if name in INTEGER_PARAMS and isinstance(value, int):
@@ -520,10 +520,10 @@ def _main(argv, stop):
         plan_rigs('.', args.rigs, args.namespace)
     except ValueError as exc:
         ap.error(str(exc))
-    from roofbolter_control.controllers import CONTROLLERS
+    from roofbolter_control.registry import CONTROLLERS
     if args.controller not in CONTROLLERS:
         ap.error('unknown controller %r; valid: %s' % (args.controller, ', '.join(CONTROLLERS)))
-    from roofbolter_control.controllers import ControllerError
+    from roofbolter_control.errors import ControllerError
     from roofbolter_plant.errors import ParameterError
     from roofbolter_plant.errors import ScenarioError
     if args.live is not None:

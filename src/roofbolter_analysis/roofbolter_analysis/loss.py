@@ -35,7 +35,7 @@ reads them back.
 from array import array
 import json
 
-from . import topics as topics_mod
+from roofbolter_ros import names
 
 STEP_LIMIT = 1 << 26
 """Steps tracked per topic (count): 67 million, 37 h at h = 2 ms; a bitmap of 8 MiB at most."""
@@ -45,11 +45,11 @@ ANSWER = 'answer'
 
 #: The per-step message types and who publishes them: the plant, or the controller answering.
 STEP_KINDS = {
-    topics_mod.ROTATION_MEASUREMENT_TYPE: PLANT,
-    topics_mod.PLANT_TRUTH_TYPE: PLANT,
-    topics_mod.CLOCK_TYPE: PLANT,
-    topics_mod.VALVE_COMMAND_TYPE: ANSWER,
-    topics_mod.CONTROLLER_STATE_TYPE: ANSWER,
+    names.ROTATION_MEASUREMENT_TYPE: PLANT,
+    names.PLANT_TRUTH_TYPE: PLANT,
+    names.CLOCK_TYPE: PLANT,
+    names.VALVE_COMMAND_TYPE: ANSWER,
+    names.CONTROLLER_STATE_TYPE: ANSWER,
 }
 
 MISSING_KEY = 'recorder_missing_steps'
@@ -137,7 +137,7 @@ class Tally:
         if topic not in self.ledgers:
             self.ledgers[topic] = StepLedger()
             self.kinds[topic] = kind
-            if msgtype == topics_mod.CLOCK_TYPE:
+            if msgtype == names.CLOCK_TYPE:
                 self._clock_pending[topic] = array('q')
         return True
 
@@ -170,7 +170,7 @@ class Tally:
                 for stamp in pending:
                     self.ledgers[topic].add(self._clock_step(stamp))
                 del pending[:]
-        if state == topics_mod.STATE_FINISHED:
+        if state == names.STATE_FINISHED:
             self.finished_step = int(step)
 
     def finals(self):
@@ -284,16 +284,16 @@ def tally_bag(path):
     tally = Tally()
     wanted = []
     for name, t in info.topics.items():
-        if tally.track(name, t.msgtype) or t.msgtype == topics_mod.PLANT_STATUS_TYPE:
+        if tally.track(name, t.msgtype) or t.msgtype == names.PLANT_STATUS_TYPE:
             wanted.append(name)
     if not wanted:
         return tally
-    status = [n for n in wanted if info.topics[n].msgtype == topics_mod.PLANT_STATUS_TYPE]
+    status = [n for n in wanted if info.topics[n].msgtype == names.PLANT_STATUS_TYPE]
     for _, _, _, msg in bagmod.read_bag(path, topics=status):
         tally.add_status(msg.state, msg.step, msg.period, msg.mode)
     steps = [n for n in wanted if n not in status]
     for topic, msgtype, _, msg in bagmod.read_bag(path, topics=steps):
-        if msgtype == topics_mod.CLOCK_TYPE:
+        if msgtype == names.CLOCK_TYPE:
             tally.add_clock(topic, msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
         else:
             tally.add_step(topic, msg.step)

@@ -93,21 +93,22 @@ from rclpy.qos import HistoryPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
-from roofbolter_plant import flow
-from roofbolter_plant import ros_common
+from roofbolter_ros import flow
+from roofbolter_ros import names
+from roofbolter_ros import node as rosnode
+from roofbolter_ros import qos as rosqos
 
 from . import bag as bagmod
 from . import loss as lossmod
 from . import msgdefs
-from . import rosutil
-from . import topics as topics_mod
+
 from . import writer as writermod
 
 
-# -- the rig's topic names: the one place this module reads them (roofbolter_ros.names at
-# the merge).  Relative to the recorder's namespace, except /clock and /parameter_events.
-NAMESPACE = '/roofbolter'
-"""The recorder's default namespace: today's topic names."""
+# -- the rig's topic names (roofbolter_ros.names): relative to the recorder's namespace,
+# except /clock and /parameter_events.
+NAMESPACE = names.NAMESPACE
+"""The recorder's default namespace (``/roofbolter``)."""
 
 
 def _relative(name):
@@ -115,7 +116,7 @@ def _relative(name):
     return name[len(prefix):] if name.startswith(prefix) else name
 
 
-RIG_TOPICS = tuple((_relative(name), typ, kind) for name, typ, kind in topics_mod.RUN_TOPICS)
+RIG_TOPICS = tuple((_relative(name), typ, kind) for name, typ, kind in names.RUN_TOPICS)
 """(name relative to the namespace, or absolute, type, QoS class) of the recorded topics."""
 _TYPES = {name: typ for name, typ, _ in RIG_TOPICS}
 _KINDS = {name: kind for name, _, kind in RIG_TOPICS}
@@ -143,12 +144,12 @@ class _Recorded:
         self.kind = kind
         self.cls = cls
         self.handle = None
-        self.stream = msgtype not in (topics_mod.PLANT_STATUS_TYPE,
-                                      topics_mod.PARAMETER_EVENT_TYPE)
-        self.status = msgtype == topics_mod.PLANT_STATUS_TYPE
+        self.stream = msgtype not in (names.PLANT_STATUS_TYPE,
+                                      names.PARAMETER_EVENT_TYPE)
+        self.status = msgtype == names.PLANT_STATUS_TYPE
         self.subscription = None
-        self.per_step = msgtype in topics_mod.PER_STEP_TYPES
-        self.clock = msgtype == topics_mod.CLOCK_TYPE
+        self.per_step = msgtype in names.PER_STEP_TYPES
+        self.clock = msgtype == names.CLOCK_TYPE
         self.skip = 0
 
 
@@ -181,7 +182,7 @@ class RecorderNode(Node):
         self.declare_parameter('compression', compression or 'none')
         self.declare_parameter('flush_period', 0.5)
         self.declare_parameter('executor', 'events')
-        self.declare_parameter('queue_depth', topics_mod.STREAM_DEPTH)
+        self.declare_parameter('queue_depth', names.STREAM_DEPTH)
         self.declare_parameter('keep_all', True)
         p = self.get_parameter
         self.stop_on_finished = p('stop_on_finished').value
@@ -223,11 +224,11 @@ class RecorderNode(Node):
     # -- subscriptions ---------------------------------------------------------------------
     def _subscribe(self, name, msgtype):
         try:
-            cls = rosutil.message_class(msgtype)
+            cls = rosnode.message_class(msgtype)
         except LookupError as exc:
             self.get_logger().error(f'not recording {name}: {exc}')
             return
-        kind = _KINDS.get(_relative(name), topics_mod.STREAM)
+        kind = _KINDS.get(_relative(name), names.STREAM)
         try:
             full = self.resolve_topic_name(name)
         except Exception as exc:  # rclpy raises assorted errors on an invalid name
@@ -236,13 +237,14 @@ class RecorderNode(Node):
         if full in self.recorded:
             return
         entry = _Recorded(full, msgdefs.full_name(msgtype), kind, cls)
-        qos = rosutil.qos_for(kind, self.queue_depth)
+        qos = rosqos.qos_for(kind, self.queue_depth)
         if self.keep_all:
             qos.history = HistoryPolicy.KEEP_ALL
         entry.subscription = self.create_subscription(
             cls, full, self._callback(entry), qos, raw=True,
-            event_callbacks=rosutil.subscription_events(
-                self, full, lambda total, name=full: self.lost.__setitem__(name, total)))
+            event_callbacks=rosqos.subscription_events(
+                self, full, lambda total, name=full: self.lost.__setitem__(name, total),
+                consequence='its messages are not recorded'))
         self.tally.track(full, entry.msgtype)
         self.recorded[full] = entry
 
@@ -331,7 +333,7 @@ class RecorderNode(Node):
         except Exception as exc:  # a foreign PlantStatus definition
             self.get_logger().warn(f'cannot read PlantStatus: {exc}')
             return
-        if state == topics_mod.STATE_FINISHED and self.finished_at is None:
+        if state == names.STATE_FINISHED and self.finished_at is None:
             self.finished_at = time.monotonic()
             self.get_logger().info('plant reports FINISHED' + (
                 '; draining' if self.stop_on_finished else ''))
@@ -438,7 +440,7 @@ def parse_args(argv):
 def main(args=None):
     argv = remove_ros_args(args=sys.argv if args is None else args)[1:]
     options = parse_args(argv)
-    stop = ros_common.install_stop_handlers()
+    stop = rosnode.install_stop_handlers()
     flow.use_profile()     # acknowledge promptly: the lockstep plant waits for it
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
@@ -447,9 +449,9 @@ def main(args=None):
         node = RecorderNode(bag_path=options.output, topics=options.topics,
                             compression=options.compression,
                             stop_on_finished=not options.no_stop_on_finished)
-        executor = ros_common.make_executor(name=node.executor_name)
+        executor = rosnode.make_executor(name=node.executor_name)
         executor.add_node(node)
-        rosutil.spin_until(executor, lambda: bool(stop) or node.finished(),
+        rosnode.spin_until(executor, lambda: bool(stop) or node.finished(), period=0.05,
                            housekeeping=node.housekeeping)
         node.drain(executor)
         if stop:

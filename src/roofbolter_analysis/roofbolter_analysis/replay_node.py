@@ -44,10 +44,10 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
-from roofbolter_plant import ros_common
+from roofbolter_ros import node as rosnode
+from roofbolter_ros import qos as rosqos
 
 from . import bag as bagmod
-from . import rosutil
 from . import topics as topics_mod
 
 
@@ -71,17 +71,17 @@ class ReplayNode(Node):
             from rosgraph_msgs.msg import Clock
             self.clock_msg = Clock()
             self.clock_pub = self.create_publisher(
-                Clock, topics_mod.CLOCK, rosutil.qos_for(topics_mod.STREAM, 100))
+                Clock, topics_mod.CLOCK, rosqos.qos_for(topics_mod.STREAM, 100))
         self.publishers_by_topic = {}
         for name in wanted:
             t = self.info.topics[name]
             try:
-                cls = rosutil.message_class(t.msgtype)
+                cls = rosnode.message_class(t.msgtype)
             except LookupError as exc:
                 self.get_logger().warn(f'not replaying {name}: {exc}')
                 continue
-            qos = rosutil.qos_from_recorded(t.offered_qos_profiles,
-                                            topics_mod.KNOWN_CLASSES.get(name))
+            qos = rosqos.qos_from_recorded(t.offered_qos_profiles,
+                                           topics_mod.KNOWN_CLASSES.get(name))
             self.publishers_by_topic[name] = self.create_publisher(cls, name, qos)
         self.published = 0
 
@@ -152,8 +152,8 @@ def parse_args(argv):
 def main(args=None):
     argv = remove_ros_args(args=sys.argv if args is None else args)[1:]
     options = parse_args(argv)
+    stop = rosnode.install_stop_handlers()      # first, as in every node (roofbolter_ros)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = ros_common.install_stop_handlers()
     node = None
     code = 0
     try:

@@ -41,7 +41,7 @@ def write_parameters(path, scenario, plant, controllers, preset, overrides=None,
     every controller listed; ``design`` (HydraulicParams) the nominal plant the controllers
     are designed from when it is not the simulated ``plant`` (then written as ``design:``).
     """
-    from roofbolter_control.controllers import make_controller
+    from roofbolter_control.factory import make_controller
     lines = ["# Parameters of this comparison (SI units; gains in the paper's units, scaled "
              'by sigma and speed_scale)', 'scenario:',
              '  name: %s' % _yaml_value(scenario.name),

@@ -1,6 +1,10 @@
-# TEMPORARY re-export, removed at merge: the names moved to roofbolter_ros.names (relative
-# names under the namespace /roofbolter); PAPER_LABELS goes to the control registry.
-"""Old home of :mod:`roofbolter_ros.names`, with the default namespace's absolute names."""
+"""The default rig's topics as a bag names them: derived from :mod:`roofbolter_ros.names`.
+
+Nothing is defined here: the rig's relative names, types and QoS classes are
+:mod:`roofbolter_ros.names`'; this module only qualifies them in the default namespace
+(``/roofbolter/measured_speed``, ...) for the analysis tools and tests that look topics up in
+a bag of the default rig.
+"""
 
 from roofbolter_ros import names as _names
 from roofbolter_ros.names import CLOCK  # noqa: F401
@@ -31,25 +35,3 @@ PLANT_STATUS = _names.qualify(_names.PLANT_STATUS)
 RUN_TOPICS = tuple((_names.qualify(name), typ, kind) for name, typ, kind in _names.RUN_TOPICS)
 KNOWN_TYPES = {name: typ for name, typ, _ in RUN_TOPICS}
 KNOWN_CLASSES = {name: kind for name, _, kind in RUN_TOPICS}
-
-#: Paper labels (Tables 2-5) of the controller algorithm names (DESIGN.md); the lead moves
-#: them to the control registry at merge.
-PAPER_LABELS = {
-    'smc_ineso': 'SMC-INESO',
-    'smc_ineso_lss': 'SMC-INESO-LSS',
-    'smc_ineso_prl': 'SMC-INESO-PRL',
-    'smc_ineso_leso': 'SMC-INESO-LESO',
-    'smc_ineso_neso': 'SMC-INESO-NESO',
-    'smc_ineso_no_al': 'SMC-INESO/AL',
-    'asmc': 'ASMC',
-    'adrc': 'ADRC',
-    'pd_ileso': 'PD-ILESO',
-}
-
-
-def parse_topic_spec(spec):
-    """Split 'topic' or 'topic:pkg/msg/Type' into (topic, type or None)."""
-    if ':' in spec:
-        topic, typ = spec.split(':', 1)
-        return topic, typ or None
-    return spec, KNOWN_TYPES.get(spec)

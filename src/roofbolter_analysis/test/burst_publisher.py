@@ -33,8 +33,8 @@ import time
 import rclpy
 from rclpy.duration import Duration
 
-from roofbolter_analysis import rosutil
 from roofbolter_analysis import topics as tp
+from roofbolter_ros import qos as rosqos
 
 
 def main():
@@ -57,8 +57,8 @@ def main():
 
     rclpy.init()
     node = rclpy.create_node('burst_publisher', namespace=options.namespace)
-    stream = rosutil.qos_for(tp.STREAM)
-    latched = rosutil.qos_for(tp.LATCHED)
+    stream = rosqos.qos_for(tp.STREAM)
+    latched = rosqos.qos_for(tp.LATCHED)
 
     def rel(name):
         return name.split('/roofbolter/', 1)[-1]

@@ -100,9 +100,9 @@ def _decoy(ros_context):
     """Return a node and its PlantTruth publisher on /roofbolter/plant_truth: another rig."""
     import rclpy
     from roofbolter_msgs.msg import PlantTruth
-    from roofbolter_analysis import rosutil
+    from roofbolter_ros import qos as rosqos
     node = rclpy.create_node('decoy', context=ros_context)
-    pub = node.create_publisher(PlantTruth, tp.PLANT_TRUTH, rosutil.qos_for(tp.STREAM))
+    pub = node.create_publisher(PlantTruth, tp.PLANT_TRUTH, rosqos.qos_for(tp.STREAM))
     return node, pub
 
 

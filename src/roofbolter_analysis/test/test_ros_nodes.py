@@ -423,14 +423,15 @@ def _replay_bag(path, n=120):
 def _subscribe(ros_context, topics):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from roofbolter_analysis import rosutil
+    from roofbolter_ros import node as rosnode
+    from roofbolter_ros import qos as rosqos
     node = rclpy.create_node('replay_check', context=ros_context)
     received = {name: [] for name, _ in topics}
     for name, typ in topics:
         kind = tp.KNOWN_CLASSES.get(name, tp.STREAM)
-        node.create_subscription(rosutil.message_class(typ), name,
+        node.create_subscription(rosnode.message_class(typ), name,
                                  lambda data, name=name: received[name].append(data),
-                                 rosutil.qos_for(kind, 1000), raw=True)
+                                 rosqos.qos_for(kind, 1000), raw=True)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
     return node, executor, received

@@ -1,7 +1,7 @@
 """The one place the control core reads a YAML file (through the project's YAML 1.2 loader).
 
-At the merge of issue 11 the loader moves to ``roofbolter_ros.yamlio`` (the only package the
-core may import); until then it is ``roofbolter_plant._yamlio`` (pure Python, no plant model).
+The loader is :mod:`roofbolter_ros.yamlio` (pure Python, no rclpy): the only module of
+another package the control core imports.
 """
 
 from typing import Any, Type
@@ -23,6 +23,6 @@ def load_yaml(path: str, error_class: Type[Exception]) -> Any:
     object
         The document (mappings are dicts).
     """
-    from roofbolter_plant._yamlio import load_yaml as _load    # -> roofbolter_ros.yamlio
+    from roofbolter_ros.yamlio import load_yaml as _load
 
     return _load(path, error_class)

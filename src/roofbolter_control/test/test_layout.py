@@ -39,7 +39,7 @@ def test_a_core_module_imports_no_rclpy_and_no_other_roofbolter_package(module):
         top = name.split('.')[0]
         assert top not in ('rclpy', 'rcl_interfaces', 'roofbolter_msgs'), (module, name)
         if top.startswith('roofbolter_') and top != 'roofbolter_control':
-            assert module == YAML and name == 'roofbolter_plant._yamlio', (module, name)
+            assert module == YAML and name == 'roofbolter_ros.yamlio', (module, name)
 
 
 def test_the_core_modules_import_each_other_without_a_cycle():

@@ -23,6 +23,6 @@ setpoints in time), :mod:`roofbolter_plant.scenario_file` (its YAML parser),
 :mod:`roofbolter_plant.scenario_types` (its parts), :mod:`roofbolter_plant.session` (one
 run, step by step, and ``PlantSession.run``: the project's one in-process loop),
 :mod:`roofbolter_plant.admission` (which valve commands are applied, watchdog, counters),
-:mod:`roofbolter_plant._yamlio` (the one YAML 1.2 loader) and :mod:`roofbolter_plant.errors`.
+:mod:`roofbolter_ros.yamlio` (the one YAML 1.2 loader) and :mod:`roofbolter_plant.errors`.
 The ROS node is :mod:`roofbolter_plant.plant_node`.
 """

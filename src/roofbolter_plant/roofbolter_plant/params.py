@@ -21,8 +21,8 @@ Parameters of the hydraulic rotation drive (Eq. 1-6, Eq. 11; SI units) and their
 import dataclasses
 import os
 
-from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
+from roofbolter_ros import yamlio as _yamlio
 
 
 def default_params_path():

@@ -30,8 +30,8 @@ there :class:`ReducedParams` says how the scenario's rock load sets ``f(t)`` and
 import dataclasses
 import math
 
-from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
+from roofbolter_ros import yamlio as _yamlio
 
 
 class ReducedPlant:

@@ -20,9 +20,9 @@ A scenario is a YAML file (``scenarios/*.yaml``; the keys are described in
 Every validation error is a :class:`ScenarioError` whose message starts with the field,
 e.g. ``strata[2].thickness: must be > 0 m, got -1.0``.  Beyond each field's own range:
 ``period`` in [``MIN_PERIOD``, ``MAX_PERIOD``] = [1e-6, 1] s, at most ``MAX_STEPS`` = 1e9
-steps, every number finite and within +-1e12 of its SI unit (``_yamlio.MAX_MAGNITUDE``, so no
-sum or product of them overflows), and the file limits of :func:`_yamlio.load_yaml` (1 MiB,
-UTF-8, nesting, node count).
+steps, every number finite and within +-1e12 of its SI unit
+(``roofbolter_ros.yamlio.MAX_MAGNITUDE``, so no sum or product of them overflows), and the
+file limits of :func:`roofbolter_ros.yamlio.load_yaml` (1 MiB, UTF-8, nesting, node count).
 
 Model
 -----
@@ -79,7 +79,6 @@ from typing import Optional
 from typing import Tuple
 
 import numpy as np
-from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.hydraulics import HydraulicPlant
 from roofbolter_plant.hydraulics import load_pressure_for
@@ -97,6 +96,7 @@ from roofbolter_plant.scenario_types import REPLACEABLE
 from roofbolter_plant.scenario_types import scenarios_dir
 from roofbolter_plant.scenario_types import StepInputs
 from roofbolter_plant.scenario_types import Stratum
+from roofbolter_ros import yamlio as _yamlio
 
 __all__ = ('Event', 'InitialState', 'LoadModel', 'MAX_PERIOD', 'MAX_STEPS', 'MIN_PERIOD',
            'MODELS', 'PRESETS', 'REPLACEABLE', 'Scenario', 'ScenarioError', 'StepInputs',

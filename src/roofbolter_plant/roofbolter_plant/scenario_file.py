@@ -23,7 +23,6 @@ Scenario.from_dict` calls it; the model (what the fields mean in time) is ``scen
 
 import os
 
-from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.hydraulics import load_params
@@ -41,6 +40,7 @@ from roofbolter_plant.scenario_types import MIN_PERIOD
 from roofbolter_plant.scenario_types import MODELS
 from roofbolter_plant.scenario_types import PRESETS
 from roofbolter_plant.scenario_types import Stratum
+from roofbolter_ros import yamlio as _yamlio
 
 
 def parse(data: dict, source: str = '', base_dir=None) -> dict:

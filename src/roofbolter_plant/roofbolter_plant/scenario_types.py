@@ -24,7 +24,7 @@ import collections
 import dataclasses
 from typing import Optional
 
-from roofbolter_plant import _yamlio
+from roofbolter_ros import yamlio as _yamlio
 
 
 @dataclasses.dataclass(frozen=True)

@@ -122,7 +122,7 @@ def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
     extra = keys[6:]
 
     def answer(s):
-        stamp = int(round(s.k * h * 1e9))        # ns, as ros_common.stamp_from_seconds
+        stamp = int(round(s.k * h * 1e9))        # ns, as roofbolter_ros.node.stamp_from_seconds
         return stepper.measurement(0, s.k, stamp, s.measured).current
 
     def observe(s, current):

@@ -85,11 +85,11 @@ from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import PresetError
 from roofbolter_control.registry import CONTROLLERS
-from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
+from roofbolter_ros import yamlio as _yamlio
 from roofbolter_study.indices import compute_indices
 from roofbolter_study.indices import INDICES
 

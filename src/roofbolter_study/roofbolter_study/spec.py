@@ -62,7 +62,7 @@ from typing import Optional
 
 import numpy as np
 from roofbolter_control.registry import CONTROLLERS
-from roofbolter_plant import _yamlio
+from roofbolter_ros import yamlio as _yamlio
 from roofbolter_study.run import PLANT_FACTORS
 from roofbolter_study.run import Run
 from roofbolter_study.run import RunError

@@ -422,7 +422,7 @@ def _write(path, text):
 
 
 def _tuned_spec_text(spec, tuned):
-    from roofbolter_plant import _yamlio
+    from roofbolter_ros import yamlio as _yamlio
 
     data = _yamlio.load_yaml(spec.source, SpecError) if spec.source else {}
     data['scenarios'] = list(spec.scenarios)          # absolute paths or packaged names

@@ -25,11 +25,11 @@ import os
 import numpy as np
 import pytest
 from roofbolter_control.registry import CONTROLLERS
-from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import available_scenarios
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
+from roofbolter_ros import yamlio as _yamlio
 from roofbolter_study import engine
 from roofbolter_study import run as runmod
 from roofbolter_study.run import PLANT_FACTORS

@@ -17,7 +17,6 @@
 import dataclasses
 import json
 
-import pytest
 from roofbolter_control.factory import make_controller
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study import tune

@@ -32,13 +32,26 @@ from roofbolter_analysis import pingpong
 MEAS = '/roofbolter/measured_speed'
 
 
-def _measurement_times(path):
-    recv, stamps = [], []
-    for topic, _, _, msg in bagmod.read_bag(path, topics=[MEAS]):
-        stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-    for raw in bagmod.read_raw(path, topics=[MEAS]):
-        recv.append(raw.publish_time * 1e-9)
-    return np.array(recv), np.array(stamps)
+def _measurement_stamps(path):
+    """Return the header stamps (s) of the bag's measurements."""
+    return np.array([msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                     for _, _, _, msg in bagmod.read_bag(path, topics=[MEAS])])
+
+
+def _stepping_wall_time(plant_log):
+    """
+    Return the wall time (s) the plant stepped: its 'running' to 'scenario finished' lines.
+
+    A lockstep bag's log times are simulated (the recorder runs on /clock), so the wall
+    time comes from the plant's log stamps (rclpy's ``[INFO] [<unix s>] [name]: text``).
+    """
+    with open(plant_log) as f:
+        text = f.read()
+    start = re.search(r'\[(\d+\.\d+)\] \[[^\]]*\]: running$', text, re.M)
+    end = re.search(r'\[(\d+\.\d+)\] \[[^\]]*\]: scenario finished', text)
+    if start is None or end is None:
+        raise RuntimeError('%s: no running/finished lines to time the run' % plant_log)
+    return float(end[1]) - float(start[1])
 
 
 def bench_lockstep(scenario='default', controller='smc_ineso', count=5000):
@@ -48,14 +61,14 @@ def bench_lockstep(scenario='default', controller='smc_ineso', count=5000):
                               plots=False)
         if not result['completed']:
             raise RuntimeError('the lockstep run did not complete')
-        recv, stamps = _measurement_times(result['bag'])
+        stamps = _measurement_stamps(result['bag'])
+        wall = _stepping_wall_time(os.path.join(result['run_dir'], 'plant.log'))
         with open(os.path.join(result['run_dir'], 'plant.log')) as f:
             found = re.search(r'flow control: (\d+) waits for acknowledgements \(every (\d+) '
                               r'steps\), ([0-9.]+) s', f.read())
         waits, every, waited = ((int(found[1]), int(found[2]), float(found[3])) if found
                                 else (0, 0, 0.0))
-        wall = recv[-1] - recv[0]
-        steps = len(recv) - 1
+        steps = len(stamps) - 1
         with launcher.reserve_domain() as domain:
             rate_pp = pingpong.measure(count, env=launcher.ros_env(domain))
     rate = steps / wall
@@ -73,7 +86,7 @@ def bench_realtime(scenario='default', controller='smc_ineso'):
         if not result['completed']:
             raise RuntimeError('the real-time run did not complete')
         status = result['status']
-        _, stamps = _measurement_times(result['bag'])
+        stamps = _measurement_stamps(result['bag'])
     steps = int(status.step)
     period = float(status.period)
     jitter = np.abs(np.diff(stamps) - period)

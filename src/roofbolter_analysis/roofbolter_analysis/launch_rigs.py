@@ -79,23 +79,27 @@ class Rig:
                      '-r', '%s:=%s' % (names.PARAMETER_EVENTS, self.events_topic)]
         return args
 
-    def recorder_args(self) -> List[str]:
+    def recorder_args(self, sim_time: bool = False) -> List[str]:
         """
-        Return the recorder's command line (bag, topics, ``--ros-args``).
+        Return the recorder's command line (bag, ``--ros-args``).
 
-        Outside the default namespace the topics are named fully qualified with their types,
-        so a recorder that subscribes absolute names records this rig's topics too.
+        The recorder subscribes the rig's relative names in its namespace (``-r __ns``), with
+        the rig's clock and parameter-event remaps; with ``sim_time`` (lockstep) it runs on the
+        rig's /clock, so log times are simulated receive times, as ``ros2 bag record
+        --use-sim-time`` writes them.
+
+        Parameters
+        ----------
+        sim_time : bool
+            Pass ``use_sim_time:=true`` to the recorder.
+
+        Returns
+        -------
+        list of str
+            The arguments after the program name.
         """
-        args = ['-o', self.bag]
-        if self.namespace != names.NAMESPACE or self.private:
-            topics = []
-            for name, typ, _ in names.RUN_TOPICS:
-                full = {names.CLOCK: self.clock_topic,
-                        names.PARAMETER_EVENTS: self.events_topic}.get(
-                            name, names.qualify(name, self.namespace))
-                topics.append('%s:%s' % (full, typ))
-            args += ['--topics'] + topics
-        return args + ['--ros-args'] + self.ros_args()
+        args = ['-o', self.bag, '--ros-args'] + self.ros_args()
+        return args + (['-p', 'use_sim_time:=true'] if sim_time else [])
 
 
 def plan_rigs(run_dir: str, rigs: int = 1, namespace: Optional[str] = None) -> List[Rig]:

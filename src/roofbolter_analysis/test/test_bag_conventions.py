@@ -72,6 +72,25 @@ def test_doctor_finds_nothing_in_a_real_time_run(tmp_path):
     assert info.topics[tp.CLOCK].message_count == 0
 
 
+def test_doctor_finds_nothing_in_a_lockstep_run_logged_on_sim_time(tmp_path):
+    """The launcher's lockstep run: the recorder on /clock, log times simulated, doctor clean."""
+    from roofbolter_analysis import launcher
+    result = launcher.run(controller='smc_ineso', scenario='step', out=str(tmp_path / 'run'),
+                          quiet=True, plots=False)
+    assert result['completed']
+    info = bagmod.bag_info(result['bag'])
+    code, findings, text = doctor(info.files[0])
+    assert code == 0, text
+    assert not findings.get('error') and not findings.get('warning'), text
+    raw = list(bagmod.read_raw(result['bag']))
+    logs = [m.log_time for m in raw]
+    assert logs == sorted(logs)
+    # receive times on the simulated clock: within the scenario's 2 s (1000 steps of 2 ms)
+    assert 0 <= logs[0] and logs[-1] <= 2_000_000_000
+    truth = [m for m in raw if m.topic == tp.PLANT_TRUTH]
+    assert len(truth) == 1001
+
+
 def test_sim_time_recorder_logs_simulated_time(tmp_path, env):
     """use_sim_time (lockstep): log times are the /clock times the recorder heard."""
     bag = tmp_path / 'run'

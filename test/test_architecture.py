@@ -5,8 +5,8 @@ included: a lazy import is still a dependency) is read with :mod:`ast`; nothing 
 """
 
 import ast
-import re
 from pathlib import Path
+import re
 import xml.etree.ElementTree as ET
 
 import pytest

@@ -319,7 +319,8 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
                         ['--ros-args', '-p', 'port:=%d' % (live + i)] + ros),
                         env, rig.run_dir)
                 procs[i]['recorder'] = Child('recorder', node_command(
-                    'roofbolter_analysis.recorder_node', rig.recorder_args(sim_time=not realtime)), env, rig.run_dir)
+                    'roofbolter_analysis.recorder_node',
+                    rig.recorder_args(sim_time=not realtime)), env, rig.run_dir)
                 if stop.name is None:
                     procs[i]['controller'] = Child('controller', node_command(
                         'roofbolter_control.controller_node', ctrl_args + ros), env,

@@ -14,14 +14,14 @@ class ErrorAdaptation:
     ``u`` is clipped high and ``s > 0`` (or clipped low and ``s < 0``). Explicit Euler.
     """
 
-    def __init__(self, gain):
+    def __init__(self, gain: float) -> None:
         self.gain = float(gain)
         self.e4_hat = 0.0
 
-    def reset(self, e4_hat=0.0):
+    def reset(self, e4_hat: float = 0.0) -> None:
         self.e4_hat = float(e4_hat)
 
-    def update(self, s, h, saturation=0):
+    def update(self, s: float, h: float, saturation: int = 0) -> float:
         rate = self.gain * s
         if saturation * rate > 0.0:
             return self.e4_hat
@@ -56,7 +56,8 @@ class GainAdaptation:
     (about 170 on the hydraulic plant, where u_n ~ 30): see DEVIATIONS.md.
     """
 
-    def __init__(self, gain, f_min, f_max, f0, literal=False, normalization=0.0):
+    def __init__(self, gain: float, f_min: float, f_max: float, f0: float,
+                 literal: bool = False, normalization: float = 0.0) -> None:
         if not 0.0 < f_min <= f_max:
             raise ValueError('need 0 < f_min <= f_max, got %r, %r' % (f_min, f_max))
         self.gain = float(gain)
@@ -67,11 +68,11 @@ class GainAdaptation:
         self.normalization = float(normalization)
         self.f_hat = self.f0
 
-    def reset(self, f_hat=None):
+    def reset(self, f_hat: float | None = None) -> None:
         self.f_hat = self.f0 if f_hat is None else min(max(float(f_hat), self.f_min),
                                                        self.f_max)
 
-    def update(self, u, s, h, saturation=0):
+    def update(self, u: float, s: float, h: float, saturation: int = 0) -> float:
         rate = self.gain * u * s
         if not self.literal:
             rate = -rate

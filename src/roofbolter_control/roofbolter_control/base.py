@@ -14,6 +14,7 @@ from typing import Any, Dict, List, Optional, Tuple
 from roofbolter_control import si
 from roofbolter_control.deadzone import DeadZoneCompensator
 from roofbolter_control.errors import ControllerParameterError
+from roofbolter_control.observers import ExtendedStateObserver
 from roofbolter_control.observers import ImprovedLinearESO
 from roofbolter_control.observers import ImprovedNESO
 from roofbolter_control.observers import LinearESO
@@ -70,7 +71,7 @@ def clamp_setpoint(value: float, low: float, high: float) -> Tuple[float, bool]:
     return value, False
 
 
-def make_observer(kind: str, p: Dict[str, Any]):
+def make_observer(kind: str, p: Dict[str, Any]) -> ExtendedStateObserver:
     """
     Build the observer of ``kind`` from a complete parameter dict.
 

@@ -25,7 +25,8 @@ class DeadZoneCompensator:
     default.
     """
 
-    def __init__(self, delta_l, delta_r, i_max, smoothing=0.0):
+    def __init__(self, delta_l: float, delta_r: float, i_max: float,
+                 smoothing: float = 0.0) -> None:
         if not delta_l <= 0.0 <= delta_r:
             raise ValueError('need delta_l <= 0 <= delta_r, got %r, %r' % (delta_l, delta_r))
         if not i_max > 0.0:
@@ -37,7 +38,7 @@ class DeadZoneCompensator:
         self.i_max = float(i_max)
         self.smoothing = float(smoothing)
 
-    def current(self, u):
+    def current(self, u: float) -> float:
         """Return the valve current, in A, for the effective input ``u`` (A)."""
         sm = self.smoothing
         if u > 0.0:

@@ -28,7 +28,7 @@ class ObserverDivergenceError(ArithmeticError):
     """Raised when an observer gain or state is no longer a finite number."""
 
 
-def fal(e, alpha, delta):
+def fal(e: float, alpha: float, delta: float) -> float:
     """Han's fal function, Eq. 15: ``|e|^alpha sgn(e)`` outside ``|e| <= delta``.
 
     Inside the linear zone ``fal = e / delta^(1 - alpha)``; continuous at ``|e| = delta``.
@@ -38,7 +38,7 @@ def fal(e, alpha, delta):
     return e / delta ** (1.0 - alpha)
 
 
-def fal_gain(e, alpha, delta):
+def fal_gain(e: float, alpha: float, delta: float) -> float:
     """Slope ``lambda_j(e) = fal(e) / e`` of Eq. 19 (dimensionless)."""
     ae = abs(e)
     if ae > delta:
@@ -46,7 +46,7 @@ def fal_gain(e, alpha, delta):
     return delta ** (alpha - 1.0)
 
 
-def ineso_exponent(e2, alpha1, alpha2):
+def ineso_exponent(e2: float, alpha1: float, alpha2: float) -> float:
     """Exponent ``|e2|^alpha`` of Eq. 17: ``alpha1`` below ``|e2| = 1``, ``alpha2`` above.
 
     Returns ``inf`` for ``e2 == 0`` when ``alpha1 < 0``.
@@ -59,7 +59,8 @@ def ineso_exponent(e2, alpha1, alpha2):
     return ae ** alpha2
 
 
-def ineso_gain(e2, k, alpha1, alpha2, exponent_max=None):
+def ineso_gain(e2: float, k: float, alpha1: float, alpha2: float,
+               exponent_max: float | None = None) -> float:
     """Adaptive gain ``lambda_0j(e2) = exp(k_j |e2|^alpha)`` of Eq. 17 (dimensionless).
 
     ``exponent_max`` bounds ``|e2|^alpha`` (sound default, see :class:`ImprovedNESO`); with
@@ -76,7 +77,8 @@ def ineso_gain(e2, k, alpha1, alpha2, exponent_max=None):
     return math.exp(x)
 
 
-def implicit_step3(z2, z3, z4, y, bu, h, l1, l2, l3):
+def implicit_step3(z2: float, z3: float, z4: float, y: float, bu: float, h: float,
+                   l1: float, l2: float, l3: float) -> tuple[float, float, float]:
     """One semi-implicit step of a third-order ESO with frozen gains ``l1..l3``.
 
     Solves the backward-Euler error injection exactly::
@@ -102,7 +104,7 @@ class ExtendedStateObserver:
 
     order = 3
 
-    def __init__(self, method='implicit', substeps=1):
+    def __init__(self, method: str = 'implicit', substeps: int = 1) -> None:
         if method not in ('implicit', 'euler'):
             raise ValueError("method must be 'implicit' or 'euler', got %r" % (method,))
         if int(substeps) < 1:
@@ -111,7 +113,7 @@ class ExtendedStateObserver:
         self.substeps = int(substeps)
         self.reset()
 
-    def reset(self, y0=0.0):
+    def reset(self, y0: float = 0.0) -> None:
         """Start at rest at the measured speed ``y0`` (rad/s)."""
         self.x2_hat = float(y0)
         self.x3_hat = 0.0
@@ -120,17 +122,18 @@ class ExtendedStateObserver:
         self.e2 = 0.0
         self.gain = math.nan
 
-    def gains(self, e2):
+    def gains(self, e2: float) -> tuple[float, float, float, float]:
+        """Return the SI gains ``(l1, l2, l3)`` (1/s, 1/s^2, 1/s^3) and the gain factor."""
         raise NotImplementedError
 
     #: Attributes holding the SI gains (see :meth:`gain_values`).
-    gain_names = ('l1', 'l2', 'l3')
+    gain_names: tuple[str, ...] = ('l1', 'l2', 'l3')
 
-    def gain_values(self):
+    def gain_values(self) -> list[float]:
         """Return the SI injection gains and bounds of this observer (list of floats)."""
         return [getattr(self, n) for n in self.gain_names]
 
-    def update(self, y, bu, h):
+    def update(self, y: float, bu: float, h: float) -> None:
         """Advance the observer by ``h`` seconds.
 
         ``y`` is the measured speed (rad/s), ``bu = f_hat * u`` (rad/s^3) the input held over
@@ -172,18 +175,20 @@ class LinearESO(ExtendedStateObserver):
     unknown and omitted (standard ESO). Reported gain factor: 1.
     """
 
-    def __init__(self, beta1, beta2, beta3, sigma=1.0, method='implicit', substeps=1):
+    def __init__(self, beta1: float, beta2: float, beta3: float, sigma: float = 1.0,
+                 method: str = 'implicit', substeps: int = 1) -> None:
         self.l1 = beta1 * sigma
         self.l2 = beta2 * sigma ** 2
         self.l3 = beta3 * sigma ** 3
         super().__init__(method, substeps)
 
-    def gains(self, e2):
+    def gains(self, e2: float) -> tuple[float, float, float, float]:
         return self.l1, self.l2, self.l3, 1.0
 
-    def update(self, y, bu, h):
+    def update(self, y: float, bu: float, h: float) -> None:
         if self.method != 'implicit':
-            return ExtendedStateObserver.update(self, y, bu, h)
+            ExtendedStateObserver.update(self, y, bu, h)
+            return
         z2, z3, z4 = implicit_step3(self.x2_hat, self.x3_hat, self.x4_hat, y, bu, h,
                                     self.l1, self.l2, self.l3)
         if not z4 - z4 == 0.0:
@@ -205,8 +210,10 @@ class NonlinearESO(ExtendedStateObserver):
     factor: the slope ``lambda_3`` of the disturbance channel (Eq. 19).
     """
 
-    def __init__(self, beta1, beta2, beta3, alpha1=1.0, alpha2=0.75, alpha3=0.5, delta=0.1,
-                 sigma=1.0, speed_scale=1.0, method='implicit', substeps=1):
+    def __init__(self, beta1: float, beta2: float, beta3: float, alpha1: float = 1.0,
+                 alpha2: float = 0.75, alpha3: float = 0.5, delta: float = 0.1,
+                 sigma: float = 1.0, speed_scale: float = 1.0, method: str = 'implicit',
+                 substeps: int = 1) -> None:
         self.b1 = beta1 * sigma
         self.b2 = beta2 * sigma ** 2
         self.b3 = beta3 * sigma ** 3
@@ -217,7 +224,7 @@ class NonlinearESO(ExtendedStateObserver):
 
     gain_names = ('b1', 'b2', 'b3', 'inv_s', 'delta')
 
-    def gains(self, e2):
+    def gains(self, e2: float) -> tuple[float, float, float, float]:
         en = abs(e2) * self.inv_s
         a1, a2, a3 = self.alphas
         dl = self.delta
@@ -237,8 +244,10 @@ class NonlinearESO(ExtendedStateObserver):
 INESO_MIN_EXPONENT_RANGE = 3.0
 
 
-def ineso_bounds(w01, k1, k2, k3, sigma, h, substeps=1, method='implicit', lambda_max=None,
-                 bandwidth_max=None, margin=0.8):
+def ineso_bounds(w01: float, k1: float, k2: float, k3: float, sigma: float, h: float,
+                 substeps: int = 1, method: str = 'implicit',
+                 lambda_max: float | None = None, bandwidth_max: float | None = None,
+                 margin: float = 0.8) -> tuple[float, float, float]:
     """Return ``(w_base, lambda_max, bandwidth_max)`` of the INESO (1/s, -, rad/s).
 
     The observer runs at ``w = w_base lambda01`` with ``exp(k1) <= lambda01 <= lambda_max``
@@ -281,8 +290,9 @@ def ineso_bounds(w01, k1, k2, k3, sigma, h, substeps=1, method='implicit', lambd
     return w_base, float(lambda_max), float(bandwidth_max)
 
 
-def ineso_lambda_limit(w01, k1, k2, k3, sigma, h, substeps=1, method='implicit',
-                       margin=0.8):
+def ineso_lambda_limit(w01: float, k1: float, k2: float, k3: float, sigma: float, h: float,
+                       substeps: int = 1, method: str = 'implicit',
+                       margin: float = 0.8) -> float:
     """Return the automatic bound ``lambda_max`` of lambda_01 (see :func:`ineso_bounds`)."""
     return ineso_bounds(w01, k1, k2, k3, sigma, h, substeps, method, margin=margin)[1]
 
@@ -328,9 +338,12 @@ class ImprovedNESO(ExtendedStateObserver):
     Reported gain: lambda01.
     """
 
-    def __init__(self, w01, k1=1.0, k2=2.0, k3=3.0, alpha1=-0.75, alpha2=0.5,
-                 lambda_max=None, literal=False, sigma=1.0, speed_scale=1.0, h=0.002,
-                 method='implicit', substeps=1, error_scale=1.0, bandwidth_max=None):
+    def __init__(self, w01: float, k1: float = 1.0, k2: float = 2.0, k3: float = 3.0,
+                 alpha1: float = -0.75, alpha2: float = 0.5,
+                 lambda_max: float | None = None, literal: bool = False, sigma: float = 1.0,
+                 speed_scale: float = 1.0, h: float = 0.002, method: str = 'implicit',
+                 substeps: int = 1, error_scale: float = 1.0,
+                 bandwidth_max: float | None = None) -> None:
         self.k = (float(k1), float(k2), float(k3))
         self.alpha1 = float(alpha1)
         self.alpha2 = float(alpha2)
@@ -359,12 +372,12 @@ class ImprovedNESO(ExtendedStateObserver):
     gain_names = ('b1', 'b2', 'b3', 'inv_s', 'w_base', 'lambda_max', 'bandwidth_max',
                   'gain_max')
 
-    def gain_values(self):
+    def gain_values(self) -> list[float]:
         """Return the SI gains and bounds (the literal form has no bounds: they are inf)."""
         names = self.gain_names[:5] if self.literal else self.gain_names
         return [getattr(self, n) for n in names]
 
-    def gains(self, e2):
+    def gains(self, e2: float) -> tuple[float, float, float, float]:
         en = abs(e2) * self.inv_s
         if en < 1.0:
             g = en ** self.alpha1 if en > 0.0 else math.inf
@@ -402,7 +415,8 @@ class ImprovedLinearESO(ExtendedStateObserver):
 
     order = 4
 
-    def __init__(self, w0=25.0, sigma=1.0, method='implicit', substeps=1):
+    def __init__(self, w0: float = 25.0, sigma: float = 1.0, method: str = 'implicit',
+                 substeps: int = 1) -> None:
         w = w0 * sigma
         self.l1 = 4.0 * w
         self.l2 = 6.0 * w ** 2
@@ -412,10 +426,10 @@ class ImprovedLinearESO(ExtendedStateObserver):
 
     gain_names = ('l1', 'l2', 'l3', 'l4')
 
-    def gains(self, e2):
+    def gains(self, e2: float) -> tuple[float, float, float, float]:
         return self.l1, self.l2, self.l3, 1.0
 
-    def update(self, y, bu, h):
+    def update(self, y: float, bu: float, h: float) -> None:
         z2 = self.x2_hat
         z3 = self.x3_hat
         z4 = self.x4_hat

@@ -51,7 +51,7 @@ _cache: Dict[str, Dict[str, Any]] = {}
 class PresetError(ValueError):
     """The preset name is unknown, the presets file is bad, or the plant lacks a scale."""
 
-    def __init__(self, message, field='', source=''):
+    def __init__(self, message: str, field: str = '', source: str = '') -> None:
         super().__init__(message if not source else '%s [%s]' % (message, source))
         self.field = field
         self.source = source

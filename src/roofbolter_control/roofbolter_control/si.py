@@ -47,6 +47,6 @@ def asmc_f_rate(k21: float, f_nominal: float, speed_scale: float, sigma: float) 
     return k21 * f_nominal * f_nominal / (speed_scale * speed_scale * sigma)
 
 
-def pd_gains(kp: float, kd: float, sigma: float):
+def pd_gains(kp: float, kd: float, sigma: float) -> tuple[float, float]:
     """Return the SI gains ``(kp sigma^2 (1/s^2), kd sigma (1/s))`` of Eq. 57 and Eq. 59."""
     return kp * sigma * sigma, kd * sigma

@@ -17,17 +17,17 @@ import math
 REACH_EXPONENT_MAX = 20.0
 
 
-def integral_surface(e, e_int, e_dot, sigma=1.0):
+def integral_surface(e: float, e_int: float, e_dot: float, sigma: float = 1.0) -> float:
     """Integral PID sliding surface, Eq. 29: ``s = e + sigma int(e) + e' / sigma`` (rad/s)."""
     return e + sigma * e_int + e_dot / sigma
 
 
-def linear_surface(e, e_dot, k5=1.0, sigma=1.0):
+def linear_surface(e: float, e_dot: float, k5: float = 1.0, sigma: float = 1.0) -> float:
     """Linear sliding surface, Eq. 49: ``s = k5 e + e' / sigma`` (rad/s)."""
     return k5 * e + e_dot / sigma
 
 
-def sgn(x):
+def sgn(x: float) -> float:
     """Sign function, Eq. 4 (0 at 0)."""
     if x > 0.0:
         return 1.0
@@ -36,7 +36,7 @@ def sgn(x):
     return 0.0
 
 
-def sat(s, phi):
+def sat(s: float, phi: float) -> float:
     """Boundary-layer saturation, Eq. 33: ``sgn(s)`` outside ``|s| <= phi``, else ``s/phi``."""
     if s > phi:
         return 1.0
@@ -45,19 +45,21 @@ def sat(s, phi):
     return s / phi
 
 
-def isokinetic_reaching(s, tau1):
+def isokinetic_reaching(s: float, tau1: float) -> float:
     """Isokinetic (constant rate) reaching law, Eq. 30: ``R(s) = tau1 sgn(s)``."""
     return tau1 * sgn(s)
 
 
-def power_reaching(s, tau1, a):
+def power_reaching(s: float, tau1: float, a: float) -> float:
     """Power reaching law, Eq. 31 and 51: ``R(s) = tau1 |s|^a sgn(s)``, 0 < a < 1."""
     if s == 0.0:
         return 0.0
     return math.copysign(tau1 * abs(s) ** a, s)
 
 
-def exponential_power_reaching(s, tau1, tau2, a, b, phi, exponent_max=REACH_EXPONENT_MAX):
+def exponential_power_reaching(s: float, tau1: float, tau2: float, a: float, b: float,
+                               phi: float,
+                               exponent_max: float | None = REACH_EXPONENT_MAX) -> float:
     """Improved exponential-power reaching law, Eq. 32-33.
 
     ``R(s) = tau1 exp(|s|^a) sat(s) + tau2 |s|^b sgn(s)`` (``s^b`` is the odd power).
@@ -73,7 +75,8 @@ def exponential_power_reaching(s, tau1, tau2, a, b, phi, exponent_max=REACH_EXPO
     return tau1 * math.exp(g) * sat(s, phi) + math.copysign(tau2 * ab ** b, s)
 
 
-def asmc_reaching(s, tau21, tau22, a21, b21, phi):
+def asmc_reaching(s: float, tau21: float, tau22: float, a21: float, b21: float,
+                  phi: float) -> float:
     """ASMC reaching term of Eq. 53 (without the feed-forward).
 
     ``tau21 |s|^(a21 sgn(|s|-1)) sat(s) + tau22 |s|^(b21 sgn(|s|-1)) s``; 0 at s = 0 (the
@@ -94,7 +97,7 @@ def asmc_reaching(s, tau21, tau22, a21, b21, phi):
     return tau21 * p1 * sat(s, phi) + tau22 * p2 * s
 
 
-def reaching_time_bound(tau1, tau2, a, b, phi):
+def reaching_time_bound(tau1: float, tau2: float, a: float, b: float, phi: float) -> float:
     """Theorem 2 bound on the reaching time, Eq. 36 as printed (time units of the law).
 
     ``t <= 2 phi / (tau1 2^((1 + a/2) a)) + 2 / (tau2 2^((1 + b)/2) (1 - b))``.

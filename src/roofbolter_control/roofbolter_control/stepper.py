@@ -52,6 +52,7 @@ from typing import Set
 from typing import Tuple
 
 from roofbolter_control.base import clamp_setpoint
+from roofbolter_control.base import Controller
 
 RESYNC = 3
 """Consecutive plausibly ordered dropped measurements that restart the controller (count)."""
@@ -109,8 +110,8 @@ class Stepper:
 
     """
 
-    def __init__(self, controller, speed_max: float,
-                 log: Optional[Callable[[str, str], None]] = None):
+    def __init__(self, controller: Controller, speed_max: float,
+                 log: Optional[Callable[[str, str], None]] = None) -> None:
         self.controller = controller
         self.h = float(controller.params['h'])
         self._h_ns = self.h * 1e9

@@ -3,7 +3,7 @@
 import math
 
 
-def fhan(y_prime, x_d2, r, h0, literal=False):
+def fhan(y_prime: float, x_d2: float, r: float, h0: float, literal: bool = False) -> float:
     """Return the fast control function u1 of Eq. 13 for the shifted error ``y_prime``.
 
     ``y_prime = x_d1 - x_d + h0 * x_d2`` (rad/s), ``x_d2`` (rad/s^2), ``r`` (rad/s^3) the
@@ -57,7 +57,7 @@ class TrackingDifferentiator:
     the acceleration applied over the step, used as the feed-forward ``x''_d1``.
     """
 
-    def __init__(self, r, h0, literal=False):
+    def __init__(self, r: float, h0: float, literal: bool = False) -> None:
         if not r > 0.0:
             raise ValueError('r must be > 0, got %r' % (r,))
         if not h0 > 0.0:
@@ -69,13 +69,13 @@ class TrackingDifferentiator:
         self.x_d2 = 0.0
         self.u1 = 0.0
 
-    def reset(self, x_d1=0.0, x_d2=0.0):
+    def reset(self, x_d1: float = 0.0, x_d2: float = 0.0) -> None:
         """Put the transition process at rest at ``x_d1`` (rad/s)."""
         self.x_d1 = float(x_d1)
         self.x_d2 = float(x_d2)
         self.u1 = 0.0
 
-    def update(self, x_d, h):
+    def update(self, x_d: float, h: float) -> tuple[float, float, float]:
         """Advance one step of ``h`` seconds toward the setpoint ``x_d`` (rad/s).
 
         Returns ``(x_d1, x_d2, u1)`` after the step.

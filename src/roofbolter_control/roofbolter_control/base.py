@@ -9,7 +9,7 @@ the families are :mod:`roofbolter_control.smc` and :mod:`roofbolter_control.adrc
 """
 
 import math
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, cast, Dict, List, Optional, Tuple
 
 from roofbolter_control import si
 from roofbolter_control.deadzone import DeadZoneCompensator
@@ -145,6 +145,10 @@ class Controller:
     name: str = 'controller'
     observer_kind: Optional[str] = None
     own_params: Tuple[str, ...] = ()
+    # instance attributes set by _build and reset (declarations only, for the type checker)
+    observer: Optional[ExtendedStateObserver]
+    u_unclipped: float
+    _has_output: bool
 
     def __init__(self, params: Dict[str, Any]) -> None:
         self._params = {}
@@ -327,7 +331,7 @@ class Controller:
         st = dict(st)
         self.td.x_d1, self.td.x_d2, self.td.u1 = st.pop('td')
         if 'obs' in st:
-            o = self.observer
+            o = cast(ExtendedStateObserver, self.observer)
             o.x2_hat, o.x3_hat, o.x4_hat, o.x5_hat, o.e2, o.gain = st.pop('obs')
         for k, v in st.items():
             setattr(self, k, v)

@@ -8,8 +8,8 @@ closed loop on a first-order speed response (so every branch sees realistic sign
 import argparse
 import time
 
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
+from roofbolter_control.registry import CONTROLLERS
 
 
 def time_updates(name, steps=20000, preset='hydraulic', plant=None, dt=0.002):

@@ -35,12 +35,15 @@ their ranges. The SI gain formulas are :mod:`roofbolter_control.si`.
 """
 
 import os
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, cast, Dict, List, Optional, Tuple
 
 from roofbolter_control import si
 from roofbolter_control._yaml import load_yaml
 from roofbolter_control.base import make_observer
 from roofbolter_control.nominal import NominalPlant
+from roofbolter_control.observers import ImprovedLinearESO
+from roofbolter_control.observers import ImprovedNESO
+from roofbolter_control.observers import LinearESO
 from roofbolter_control.registry import controller_class
 
 _CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
@@ -409,16 +412,16 @@ def scaled_gains(params: Dict[str, Any]) -> Dict[str, Any]:
          'td_r': si.td_acceleration(params['r'], S, sig),
          'u0_scale': si.u0_scale(S, sig)}
     if 'w01' in params:
-        o = make_observer('ineso', params)
-        g.update({'ineso_w': o.w_base, 'ineso_lambda_max': o.lambda_max,
-                  'ineso_beta': (o.b1, o.b2, o.b3), 'ineso_bandwidth_max': o.bandwidth_max,
+        oi = cast(ImprovedNESO, make_observer('ineso', params))
+        g.update({'ineso_w': oi.w_base, 'ineso_lambda_max': oi.lambda_max,
+                  'ineso_beta': (oi.b1, oi.b2, oi.b3), 'ineso_bandwidth_max': oi.bandwidth_max,
                   'ineso_error_scale': S * params['ineso_error_scale']})
     if 'beta01' in params:
-        o = make_observer('leso', params)
-        g['leso_beta'] = (o.l1, o.l2, o.l3)
+        ol = cast(LinearESO, make_observer('leso', params))
+        g['leso_beta'] = (ol.l1, ol.l2, ol.l3)
     if 'w0_ileso' in params:
-        o = make_observer('ileso', params)
-        g['ileso_l'] = (o.l1, o.l2, o.l3, o.l4)
+        oil = cast(ImprovedLinearESO, make_observer('ileso', params))
+        g['ileso_l'] = (oil.l1, oil.l2, oil.l3, oil.l4)
     if 'k' in params:
         g['e4_rate'] = si.e4_rate(params['k'], sig)
         g['f_rate'] = si.smc_f_rate(params['k'], params['k4'], fn, S, sig)

@@ -124,9 +124,11 @@ class Stepper:
                'rejected_setpoints'), 0)
         # [(step, speed rad/s, accepted count at arrival)]
         self._pending: List[Tuple[int, float, int]] = []
-        self._last = None         # _Seen of the last measurement answered in sequence
-        self._t_update = None     # stamp of the core's last update (ns)
-        self._candidate = None    # (_Seen, count) of consecutive dropped measurements
+        # _Seen of the last measurement answered in sequence
+        self._last: Optional[_Seen] = None
+        self._t_update: Optional[int] = None     # stamp of the core's last update (ns)
+        # (_Seen, count) of consecutive dropped measurements
+        self._candidate: Optional[Tuple[_Seen, int]] = None
         self._accepted = 0        # measurements accepted in sequence, all sessions
         self._status_epoch: Optional[int] = None
         # (epoch, period) of a status with the wrong period
@@ -137,13 +139,12 @@ class Stepper:
     # -- logging ---------------------------------------------------------------------------
 
     def _warn(self, key, text, setpoint=False):
-        episode = self._sp_episode if setpoint else self._episode
-        if key not in episode:
+        if key not in (self._sp_episode if setpoint else self._episode):
             self.log('warn', text + ' (logged once until normal input resumes; see counters)')
         if setpoint:
-            episode.add(key)
+            self._sp_episode.add(key)
         else:
-            episode[key] = episode.get(key, 0) + 1
+            self._episode[key] = self._episode.get(key, 0) + 1
 
     def _end_episode(self):
         if self._episode:

@@ -26,9 +26,9 @@ import sys
 
 import numpy as np
 
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
 from roofbolter_control.observers import ObserverDivergenceError
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.transition import TrackingDifferentiator
 from roofbolter_study import batch
 from roofbolter_study.simulate import run_closed_loop

@@ -83,10 +83,10 @@ from typing import Optional
 import numpy as np
 from roofbolter_analysis.indices import compute_indices
 from roofbolter_analysis.indices import INDICES
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import PresetError
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import Scenario

@@ -93,9 +93,9 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 from roofbolter_control.errors import ControllerError
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import preset_params
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.run import DIVERGENCE_FACTOR
 from roofbolter_study.run import nominal_scenario
 from roofbolter_study.run import Run

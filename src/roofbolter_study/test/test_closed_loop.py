@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from rbc_closed_loop import run_hydraulic
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.batch import indices
 from roofbolter_study.simulate import run_closed_loop
 

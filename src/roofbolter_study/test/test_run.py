@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 from roofbolter_analysis.indices import compute_indices
 from roofbolter_analysis.indices import INDICES
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_study import run as runmod

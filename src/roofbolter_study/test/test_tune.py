@@ -18,8 +18,8 @@ import dataclasses
 import json
 
 import pytest
-from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.factory import make_controller
+from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study import tune
 from roofbolter_study.run import nominal_scenario
 from roofbolter_study.run import Run

@@ -21,6 +21,7 @@ RK4 (:class:`roofbolter_plant.hydraulics.HydraulicPlant`) and the python-control
 """
 
 import math
+from typing import Any
 from typing import Callable
 from typing import Tuple
 
@@ -33,12 +34,12 @@ from roofbolter_plant.params import HydraulicParams
 # Eq. 3-6 as plain functions
 
 
-def saturate_current(i, p):
+def saturate_current(i: float, p: HydraulicParams) -> float:
     """Return the current clipped to ``[i_min, i_max]`` (A): what the valve driver applies."""
     return min(max(i, p.i_min), p.i_max)
 
 
-def dead_zone(i, p):
+def dead_zone(i: float, p: HydraulicParams) -> float:
     """Dead-zone function ``d(i)`` of Eq. 6 (A)."""
     if i <= p.delta_l:
         return p.delta_l
@@ -47,7 +48,7 @@ def dead_zone(i, p):
     return i
 
 
-def spool_position(i, p):
+def spool_position(i: float, p: HydraulicParams) -> float:
     """
     Spool displacement ``x_v`` of Eq. 5-6 (m) for the current ``i`` (A).
 
@@ -64,7 +65,7 @@ def spool_position(i, p):
     return min(max(x_v, -p.x_vmax), p.x_vmax)
 
 
-def load_flow(x_v, p_L, p):
+def load_flow(x_v: float, p_L: float, p: HydraulicParams) -> float:
     """
     Load flow ``Q_L`` of Eq. 3 (m^3/s) through the valve for spool ``x_v`` (m), ``p_L`` (Pa).
 
@@ -79,13 +80,13 @@ def load_flow(x_v, p_L, p):
     return p.C_d * p.W * x_v * math.sqrt(arg / p.rho)
 
 
-def gain_factor(p, beta_scale=1.0):
+def gain_factor(p: HydraulicParams, beta_scale: float = 1.0) -> float:
     """Return f / sqrt(dP) = 4 beta C_d W k_v D_m / (V_r J_t sqrt(rho)), (rad/s^3)/(A sqrt(Pa))."""
     return (4.0 * p.beta * beta_scale * p.C_d * p.W * p.k_v * p.D_m
             / (p.V_r * p.J_t * math.sqrt(p.rho)))
 
 
-def gain_f(x_v, p_L, p, beta_scale=1.0):
+def gain_f(x_v: float, p_L: float, p: HydraulicParams, beta_scale: float = 1.0) -> float:
     """
     Uncertain gain ``f(t)`` of Eq. 11 ((rad/s^3)/A) at spool ``x_v`` (m) and ``p_L`` (Pa).
 
@@ -101,7 +102,8 @@ def gain_f(x_v, p_L, p, beta_scale=1.0):
     return gain_factor(p, beta_scale) * math.sqrt(max(0.0, arg))
 
 
-def gain_bounds(p, p_low, p_high, uncertainty=0.2):
+def gain_bounds(p: HydraulicParams, p_low: float, p_high: float,
+                uncertainty: float = 0.2) -> Tuple[float, float]:
     """
     Range ``(f_min, f_max)`` of f ((rad/s^3)/A) for forward flow over ``p_L`` in [p_low, p_high].
 
@@ -112,12 +114,13 @@ def gain_bounds(p, p_low, p_high, uncertainty=0.2):
     return low, high
 
 
-def stall_torque(p):
+def stall_torque(p: HydraulicParams) -> float:
     """Largest torque the motor can hold, ``D_m P_s`` (N m)."""
     return p.D_m * p.P_s
 
 
-def load_pressure_for(speed, load_torque, p, torque_disturbance=0.0, angle=0.0):
+def load_pressure_for(speed: float, load_torque: float, p: HydraulicParams,
+                      torque_disturbance: float = 0.0, angle: float = 0.0) -> float:
     """Load pressure (Pa) that balances Eq. 2 at constant ``speed`` (rad/s), i.e. domega/dt = 0."""
     torque = load_torque
     if p.load_speed_epsilon > 0.0:
@@ -125,7 +128,9 @@ def load_pressure_for(speed, load_torque, p, torque_disturbance=0.0, angle=0.0):
     return (p.B_t * speed + p.G_t * angle + torque + torque_disturbance + p.Delta_r) / p.D_m
 
 
-def steady_state(current, p, load_torque=0.0, torque_disturbance=0.0, flow_disturbance=0.0):
+def steady_state(current: float, p: HydraulicParams, load_torque: float = 0.0,
+                 torque_disturbance: float = 0.0,
+                 flow_disturbance: float = 0.0) -> Tuple[float, float]:
     """
     Steady speed and load pressure ``(omega, p_L)`` (rad/s, Pa) for a constant current (A).
 
@@ -281,7 +286,7 @@ def _lookup(params, name, default):
     return getattr(params, name, default)
 
 
-def rotation_dynamics(t: float, x: ArrayLike, u: ArrayLike, params) -> np.ndarray:
+def rotation_dynamics(t: float, x: ArrayLike, u: ArrayLike, params: Any) -> np.ndarray:
     """
     Right-hand side ``dx/dt`` of Eq. 1-6 in python-control's ``(t, x, u, params)`` form.
 

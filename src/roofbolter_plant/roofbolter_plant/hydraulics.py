@@ -53,7 +53,9 @@ names of the first two are importable from here.
 """
 
 import math
-
+from typing import Optional
+from typing import Sequence
+from typing import Tuple
 from roofbolter_plant.equations import dead_zone
 from roofbolter_plant.equations import gain_bounds
 from roofbolter_plant.equations import gain_f
@@ -119,7 +121,8 @@ class HydraulicPlant:
         ``x0`` is not 3 finite numbers.
     """
 
-    def __init__(self, params: HydraulicParams, x0=None) -> None:
+    def __init__(self, params: HydraulicParams,
+                 x0: Optional[Sequence[float]] = None) -> None:
         if not isinstance(params, HydraulicParams):
             raise TypeError('HydraulicPlant: params must be HydraulicParams, got %s'
                             % type(params).__name__)
@@ -140,7 +143,7 @@ class HydraulicPlant:
                              'got %r' % (x0,))
         return values
 
-    def reset(self, x0=None):
+    def reset(self, x0: Optional[Sequence[float]] = None) -> None:
         """Return to ``x0`` (or the constructor's ``x0``), time 0, current 0, no loads."""
         x = self._x0 if x0 is None else self._check_state(x0)
         p_s = self._params.P_s
@@ -296,86 +299,86 @@ class HydraulicPlant:
     # -- read-only results -------------------------------------------------------------------
 
     @property
-    def params(self):
+    def params(self) -> HydraulicParams:
         """The :class:`HydraulicParams` of this plant."""
         return self._params
 
     @property
-    def state(self):
+    def state(self) -> Tuple[float, float, float]:
         """State (theta rad, omega rad/s, p_L Pa) at the end of the last step."""
         return (self._theta, self._omega, self._p)
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Simulated time since reset, the sum of the ``dt`` of all steps (s)."""
         return self._time
 
     @property
-    def steps(self):
+    def steps(self) -> int:
         """Number of steps with ``dt > 0`` since reset (count)."""
         return self._steps
 
     @property
-    def angle(self):
+    def angle(self) -> float:
         """Motor angle theta = x1 (rad)."""
         return self._theta
 
     @property
-    def speed(self):
+    def speed(self) -> float:
         """Rotation speed omega = x2 (rad/s), true value (no sensor noise)."""
         return self._omega
 
     @property
-    def acceleration(self):
+    def acceleration(self) -> float:
         """Angular acceleration x3 = domega/dt (rad/s^2) at the end of the step."""
         return self._acc
 
     @property
-    def jerk(self):
+    def jerk(self) -> float:
         """Angular jerk dx3/dt (rad/s^3), analytic, with the held/ramped inputs of the step."""
         return self._jerk
 
     @property
-    def load_pressure(self):
+    def load_pressure(self) -> float:
         """Load pressure p_L across the motor (Pa), within [-P_s, P_s]."""
         return self._p
 
     @property
-    def load_pressure_rate(self):
+    def load_pressure_rate(self) -> float:
         """Rate dp_L/dt (Pa/s) at the end of the step."""
         return self._dp
 
     @property
-    def spool_position(self):
+    def spool_position(self) -> float:
         """Spool displacement x_v after dead zone and saturation (m)."""
         return self._x_v
 
     @property
-    def current(self):
+    def current(self) -> float:
         """Valve current applied over the last step, after saturation (A)."""
         return self._current
 
     @property
-    def saturated(self):
+    def saturated(self) -> bool:
         """True if the last commanded current was outside [i_min, i_max] and was clipped."""
         return self._saturated
 
     @property
-    def load_flow(self):
+    def load_flow(self) -> float:
         """Valve load flow Q_L of Eq. 3 (m^3/s) at the end of the step."""
         return self._flow
 
     @property
-    def load_torque(self):
+    def load_torque(self) -> float:
         """Load torque T_t at the end of the step (N m), magnitude before tanh(omega/eps)."""
         return self._load
 
     @property
-    def gain_f(self):
+    def gain_f(self) -> float:
         """Gain f(t) of Eq. 11 at the current state ((rad/s^3)/A)."""
         return self._gain
 
     @property
-    def total_disturbance(self):
+    def total_disturbance(self) -> float:
         """Total disturbance gamma of Eq. 11: jerk - gain_f * spool_position / k_v (rad/s^3)."""
         return self._gamma

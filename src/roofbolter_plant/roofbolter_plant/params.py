@@ -20,12 +20,16 @@ Parameters of the hydraulic rotation drive (Eq. 1-6, Eq. 11; SI units) and their
 
 import dataclasses
 import os
-
+from typing import Any
+from typing import Dict
+from typing import Optional
+from typing import Tuple
+from typing import Union
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
 
 
-def default_params_path():
+def default_params_path() -> str:
     """Path of the package's ``config/hydraulics.yaml``."""
     return _yamlio.package_path('config', 'hydraulics.yaml')
 
@@ -127,7 +131,7 @@ class HydraulicParams:
     load_speed_epsilon: float = 0.0
     p_nominal: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.i_min is None and _yamlio.is_number(self.i_max):
             object.__setattr__(self, 'i_min', -float(self.i_max))
         for name, (unit, kind) in _FIELDS.items():
@@ -156,11 +160,11 @@ class HydraulicParams:
         _check(self.p_nominal < self.P_s, 'p_nominal',
                'must be < P_s = %g Pa' % self.P_s, self.p_nominal)
 
-    def replace(self, **changes):
+    def replace(self, **changes: Any) -> 'HydraulicParams':
         """Return a copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
-    def as_dict(self):
+    def as_dict(self) -> Dict[str, Any]:
         """All fields as a plain dict (YAML-able)."""
         return dataclasses.asdict(self)
 
@@ -170,12 +174,14 @@ def _check(ok, field, reason, value):
         raise ParameterError('%s: %s, got %r' % (field, reason, value), field=field)
 
 
-def field_names():
+def field_names() -> Tuple[str, ...]:
     """Names of all HydraulicParams fields, required ones first."""
     return tuple(_FIELDS)
 
 
-def load_params(source=None, overrides=None):
+def load_params(source: Union[None, str, 'os.PathLike[str]', Dict[str, Any],
+                                'HydraulicParams'] = None,
+                overrides: Optional[Dict[str, Any]] = None) -> 'HydraulicParams':
     """
     Load and validate hydraulic parameters.
 

@@ -29,10 +29,21 @@ there :class:`ReducedParams` says how the scenario's rock load sets ``f(t)`` and
 
 import dataclasses
 import math
-
+from typing import Any
+from typing import Callable
+from typing import Dict
+from typing import Iterable
+from typing import Optional
+from typing import Sequence
+from typing import Tuple
+from typing import Union
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
 
+#: A profile: a callable of time t (s) -> float (the unit of what it describes).
+Profile = Callable[[float], float]
+#: The exception class a parser raises: called as ``error_class(message, field=, source=)``.
+ErrorClass = Callable[..., Exception]
 
 class ReducedPlant:
     """
@@ -52,7 +63,9 @@ class ReducedPlant:
     spool, so :attr:`load_pressure` and :attr:`spool_position` are NaN (not modelled).
     """
 
-    def __init__(self, f=1.0, gamma=0.0, x0=(0.0, 0.0, 0.0), substeps=1, load_torque=None):
+    def __init__(self, f: Union[float, Profile] = 1.0, gamma: Union[float, Profile] = 0.0,
+                 x0: Sequence[float] = (0.0, 0.0, 0.0), substeps: int = 1,
+                 load_torque: Optional[Profile] = None) -> None:
         self._f = _as_profile(f, 'f')
         self._gamma = _as_profile(gamma, 'gamma')
         self._load = load_torque
@@ -61,13 +74,13 @@ class ReducedPlant:
         self._x0 = _check_x0(x0)
         self.reset()
 
-    def reset(self, x0=None):
+    def reset(self, x0: Optional[Sequence[float]] = None) -> None:
         """Return to ``x0`` (or the constructor's), time 0 s, u = 0 A."""
         self._x1, self._x2, self._x3 = self._x0 if x0 is None else _check_x0(x0)
         self._time = 0.0
         self._u = 0.0
 
-    def step(self, u, dt, start=None):
+    def step(self, u: float, dt: float, start: Optional[float] = None) -> None:
         """
         Advance by ``dt`` (s, >= 0) with the input ``u`` (A) held; NaN/inf raise ValueError.
 
@@ -113,62 +126,62 @@ class ReducedPlant:
         self._time += dt
 
     @property
-    def state(self):
+    def state(self) -> Tuple[float, float, float]:
         """``(x1 rad, x2 rad/s, x3 rad/s^2)``."""
         return (self._x1, self._x2, self._x3)
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Simulated time t (s)."""
         return self._time
 
     @property
-    def angle(self):
+    def angle(self) -> float:
         """x1 (rad)."""
         return self._x1
 
     @property
-    def speed(self):
+    def speed(self) -> float:
         """x2 = y (rad/s)."""
         return self._x2
 
     @property
-    def acceleration(self):
+    def acceleration(self) -> float:
         """x3 (rad/s^2)."""
         return self._x3
 
     @property
-    def jerk(self):
+    def jerk(self) -> float:
         """dx3/dt = f u + gamma at the current time (rad/s^3)."""
         return self.gain_f * self._u + self.total_disturbance
 
     @property
-    def current(self):
+    def current(self) -> float:
         """Input u held over the last step (A)."""
         return self._u
 
     @property
-    def gain_f(self):
+    def gain_f(self) -> float:
         """Gain f at the current time ((rad/s^3)/A)."""
         return self._f(self._time)
 
     @property
-    def total_disturbance(self):
+    def total_disturbance(self) -> float:
         """Total disturbance gamma at the current time (rad/s^3)."""
         return self._gamma(self._time)
 
     @property
-    def load_torque(self):
+    def load_torque(self) -> float:
         """Rock load torque the disturbance was derived from (N m); NaN if none was given."""
         return math.nan if self._load is None else self._load(self._time)
 
     @property
-    def load_pressure(self):
+    def load_pressure(self) -> float:
         """Not modelled by Eq. 11: NaN (Pa)."""
         return math.nan
 
     @property
-    def spool_position(self):
+    def spool_position(self) -> float:
         """Not modelled by Eq. 11: NaN (m)."""
         return math.nan
 
@@ -196,7 +209,7 @@ class ReducedParams:
     """
 
     gain: float
-    stall_torque: float
+    stall_torque: Optional[float]
     disturbance_per_torque: float
     disturbance_offset: float
     f_nominal: float
@@ -210,7 +223,9 @@ class ReducedParams:
     _OPTIONAL = ('i_min', 'substeps')
 
     @classmethod
-    def from_dict(cls, data, field='reduced', error_class=ParameterError, source=''):
+    def from_dict(cls, data: Dict[str, Any], field: str = 'reduced',
+                  error_class: ErrorClass = ParameterError,
+                  source: str = '') -> 'ReducedParams':
         """Validate a YAML mapping; errors raise ``error_class`` naming ``field.key``."""
         _yamlio.check_mapping(data, field, error_class, source, required=cls._REQUIRED,
                               optional=cls._OPTIONAL)
@@ -237,7 +252,7 @@ class ReducedParams:
             substeps=_yamlio.check_int(data.get('substeps', 1), field + '.substeps',
                                        error_class, source, low=1, high=1000))
 
-    def as_dict(self):
+    def as_dict(self) -> Dict[str, Any]:
         """All fields as a plain dict (YAML-able)."""
         return dataclasses.asdict(self)
 
@@ -262,41 +277,42 @@ def _as_profile(value, name):
 class Constant:
     """``value`` for all t."""
 
-    def __init__(self, value):
+    def __init__(self, value: float) -> None:
         self.value = value
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> float:
         return self.value
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return 'Constant(%r)' % self.value
 
 
 class Step:
     """``before`` for t < ``time``, ``after`` from ``time`` (s) on."""
 
-    def __init__(self, time, before, after):
+    def __init__(self, time: float, before: float, after: float) -> None:
         self.time, self.before, self.after = time, before, after
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> float:
         return self.after if t >= self.time else self.before
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return 'Step(time=%r, before=%r, after=%r)' % (self.time, self.before, self.after)
 
 
 class Sine:
     """``offset + amplitude sin(2 pi frequency t + phase)``; frequency in Hz, phase in rad."""
 
-    def __init__(self, amplitude, frequency, phase=0.0, offset=0.0):
+    def __init__(self, amplitude: float, frequency: float, phase: float = 0.0,
+                 offset: float = 0.0) -> None:
         self.amplitude, self.frequency = amplitude, frequency
         self.phase, self.offset = phase, offset
         self._omega = 2.0 * math.pi * frequency
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> float:
         return self.offset + self.amplitude * math.sin(self._omega * t + self.phase)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return 'Sine(amplitude=%r, frequency=%r, phase=%r, offset=%r)' % (
             self.amplitude, self.frequency, self.phase, self.offset)
 
@@ -304,13 +320,14 @@ class Sine:
 class Ramp:
     """``initial`` until ``start`` (s), then rising at ``slope`` (unit/s) until ``end`` (s)."""
 
-    def __init__(self, start, slope, initial=0.0, end=math.inf):
+    def __init__(self, start: float, slope: float, initial: float = 0.0,
+                 end: float = math.inf) -> None:
         self.start, self.slope, self.initial, self.end = start, slope, initial, end
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> float:
         return self.initial + self.slope * (min(max(t, self.start), self.end) - self.start)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return 'Ramp(start=%r, slope=%r, initial=%r, end=%r)' % (
             self.start, self.slope, self.initial, self.end)
 
@@ -318,14 +335,15 @@ class Ramp:
 class Pulse:
     """``base + value`` for ``start <= t < start + duration`` (s), ``base`` otherwise."""
 
-    def __init__(self, start, duration, value, base=0.0):
+    def __init__(self, start: float, duration: float, value: float,
+                 base: float = 0.0) -> None:
         self.start, self.duration, self.value, self.base = start, duration, value, base
         self._end = start + duration
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> float:
         return self.base + self.value if self.start <= t < self._end else self.base
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return 'Pulse(start=%r, duration=%r, value=%r, base=%r)' % (
             self.start, self.duration, self.value, self.base)
 
@@ -333,13 +351,13 @@ class Pulse:
 class Sum:
     """Sum of the terms' values."""
 
-    def __init__(self, terms):
+    def __init__(self, terms: Iterable[Profile]) -> None:
         self.terms = tuple(terms)
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> float:
         return sum(term(t) for term in self.terms)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return 'Sum(%r)' % (self.terms,)
 
 
@@ -353,7 +371,8 @@ _PROFILE_TYPES = {
 }
 
 
-def make_profile(spec, name='profile', error_class=ParameterError, source=''):
+def make_profile(spec: Union[float, Dict[str, Any]], name: str = 'profile',
+                 error_class: ErrorClass = ParameterError, source: str = '') -> Profile:
     """
     Build a callable ``t (s) -> float`` from a YAML-able spec.
 

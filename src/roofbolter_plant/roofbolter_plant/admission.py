@@ -26,8 +26,10 @@ consecutive steps without one; occurrences inside an episode are counted, not re
 """
 
 import dataclasses
+from typing import Any
 from typing import List
 from typing import Optional
+from typing import Tuple
 
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
@@ -124,7 +126,7 @@ class CommandGate:
     """
 
     def __init__(self, session: PlantSession, epoch: int, lockstep: bool,
-                 timeout_periods: int, quiet_steps: int):
+                 timeout_periods: int, quiet_steps: int) -> None:
         if int(timeout_periods) < 1 or int(quiet_steps) < 1:
             raise ValueError('timeout_periods and quiet_steps must be >= 1 (count), got %r, %r'
                              % (timeout_periods, quiet_steps))
@@ -135,11 +137,12 @@ class CommandGate:
         self.quiet_steps = int(quiet_steps)
         self.counters = Counters()
         self.valve_closed = False
-        self._held = None           # (step, current A, validation status) of the last admitted
-        self._last_good = None      # step of the last admitted finite command
+        # (step, current A, validation status) of the last admitted
+        self._held: Optional[Tuple[int, float, str]] = None
+        self._last_good: Optional[int] = None      # step of the last admitted finite command
         self._episodes = {kind: _Episode(int(quiet_steps))
                           for kind in ('stale', 'rejected', 'timeout')}
-        self._notices = []
+        self._notices: List[Notice] = []
 
     def set_timeout_periods(self, periods: int) -> None:
         """Change N (count, >= 1) from the next command or step on."""
@@ -201,7 +204,7 @@ class CommandGate:
             raise RuntimeError('CommandGate.tick: real-time mode only')
         k = self.session.k
         n = self.timeout_periods
-        held = self._held
+        held: Any = self._held   # set whenever _last_good is
         if held is None or held[0] != k:
             self.counters.missing += 1
         if self._last_good is None or k - self._last_good >= n:

@@ -75,8 +75,12 @@ import copy
 import math
 import os
 from typing import Any
+from typing import Callable
+from typing import cast
+from typing import List
 from typing import Optional
 from typing import Tuple
+from typing import Union
 
 import numpy as np
 from roofbolter_plant import _yamlio
@@ -146,7 +150,9 @@ class Scenario:
     setpoint_schedule: Optional[tuple]
     _data: Optional[dict]
     _base_dir: Optional[str]
-
+    flow_profile: Callable[[float], float]
+    torque_profile: Callable[[float], float]
+    beta_profile: Callable[[float], float]
     # -- construction ------------------------------------------------------------------------
 
     @classmethod
@@ -204,7 +210,8 @@ class Scenario:
                             % (text, ', '.join(available_scenarios())), field='scenario')
 
     @classmethod
-    def from_dict(cls, data: dict, source: str = '', base_dir=None) -> 'Scenario':
+    def from_dict(cls, data: dict, source: str = '',
+                  base_dir: Optional[str] = None) -> 'Scenario':
         """
         Build from a dict as read from YAML.
 
@@ -242,7 +249,7 @@ class Scenario:
         self._base_dir = None
         self._prepare()
 
-    def replace(self, **changes) -> 'Scenario':
+    def replace(self, **changes: Any) -> 'Scenario':
         """
         Return a new scenario with some of :data:`REPLACEABLE` changed, validated like a file.
 
@@ -288,11 +295,11 @@ class Scenario:
         self.total_thickness = depth
         self._stratum_torque = tuple(self.load_model.torque(s) for s in self.strata)
         # breakpoints of the load torque target and its lagged values there
-        points = set(starts)
+        point_set = set(starts)
         for event in self.events:
-            points.add(event.start)
-            points.add(event.end)
-        points = sorted(b for b in points if b >= 0.0)
+            point_set.add(event.start)
+            point_set.add(event.end)
+        points = sorted(b for b in point_set if b >= 0.0)
         targets = [self.target_load_torque_at(b) for b in points]
         tau = self.load_model.time_constant
         first = self.initial.load_torque
@@ -310,30 +317,30 @@ class Scenario:
     # -- lookups -----------------------------------------------------------------------------
 
     @property
-    def h(self):
+    def h(self) -> float:
         """Control period (s), same as ``period``."""
         return self.period
 
-    def time_of_step(self, k):
+    def time_of_step(self, k: int) -> float:
         """Start time ``k h`` (s) of control step ``k``."""
         return k * self.period
 
-    def stratum_index_at(self, t):
+    def stratum_index_at(self, t: float) -> int:
         """0-based index of the stratum drilled at time ``t`` (s)."""
         _check_time(t)
         return max(0, min(bisect.bisect_right(self._starts, t) - 1, len(self.strata) - 1))
 
-    def stratum_at(self, t):
+    def stratum_at(self, t: float) -> Tuple[int, Stratum]:
         """``(index, Stratum)`` drilled at ``t`` (s); the new stratum from its start time on."""
         index = self.stratum_index_at(t)
         return index, self.strata[index]
 
-    def stratum_times(self):
+    def stratum_times(self) -> List[Tuple[float, float]]:
         """``[(t_start, t_end)]`` (s) of every stratum."""
         ends = self._starts[1:] + (self.drilling_time,)
         return list(zip(self._starts, ends))
 
-    def depth_at(self, t):
+    def depth_at(self, t: float) -> float:
         """Drilled depth into the roof (m) at ``t`` (s): 0 at t <= 0, the total at the end."""
         _check_time(t)
         if t <= 0.0:
@@ -346,7 +353,7 @@ class Scenario:
         return min(self._tops[index] + feed * (t - self._starts[index]),
                    self._tops[index] + stratum.thickness)
 
-    def setpoint_at(self, t):
+    def setpoint_at(self, t: float) -> float:
         """Speed setpoint x_d (rad/s) at ``t`` (s)."""
         if self.setpoint_schedule is None:
             return self.strata[self.stratum_index_at(t)].setpoint
@@ -354,13 +361,13 @@ class Scenario:
         index = max(0, bisect.bisect_right(self._sp_times, t) - 1)
         return self.setpoint_schedule[index][1]
 
-    def setpoint_changes(self):
+    def setpoint_changes(self) -> List[Tuple[float, float]]:
         """Return the x_d step schedule ``[(t s, setpoint rad/s)]`` from t = 0 (changes only)."""
         if self.setpoint_schedule is not None:
             pairs = list(self.setpoint_schedule)
         else:
             pairs = [(t, s.setpoint) for t, s in zip(self._starts, self.strata)]
-        changes = []
+        changes: List[Tuple[float, float]] = []
         for t, value in pairs:
             if t >= self.duration and changes:
                 break
@@ -368,22 +375,22 @@ class Scenario:
                 changes.append((float(t), float(value)))
         return changes
 
-    def active_events(self, t):
+    def active_events(self, t: float) -> List[Event]:
         """Events active at ``t`` (s), in file order."""
         return [e for e in self.events if e.start <= t < e.end]
 
-    def active_event(self, t):
+    def active_event(self, t: float) -> str:
         """Name of the event active at ``t`` (s), '' if none (the earliest-listed if several)."""
         for event in self.events:
             if event.start <= t < event.end:
                 return event.name
         return ''
 
-    def stratum_torque(self, index):
+    def stratum_torque(self, index: int) -> float:
         """Load torque target (N m) of stratum ``index`` without events."""
         return self._stratum_torque[index]
 
-    def target_load_torque_at(self, t):
+    def target_load_torque_at(self, t: float) -> float:
         """Unsmoothed load torque target (N m): stratum torque + active events, floored at 0."""
         torque = self._stratum_torque[self.stratum_index_at(t)]
         for event in self.events:
@@ -400,16 +407,16 @@ class Scenario:
             math.exp(-(t - self._load_points[j]) * self._inv_tau)
         return value, self._load_targets[j]
 
-    def load_torque_at(self, t):
+    def load_torque_at(self, t: float) -> float:
         """Smoothed load torque T_t (N m) at ``t`` (s): first-order lag of the target."""
         return self._load_segment(t)[0]
 
-    def load_torque_rate_at(self, t):
+    def load_torque_rate_at(self, t: float) -> float:
         """dT_t/dt (N m/s) at ``t`` (s) (right derivative at a breakpoint)."""
         value, target = self._load_segment(t)
         return (target - value) * self._inv_tau
 
-    def disturbances_at(self, t):
+    def disturbances_at(self, t: float) -> Tuple[float, float]:
         """``(flow disturbance q (m^3/s), torque disturbance Delta_r (N m))`` at ``t`` (s)."""
         _check_time(t)
         flow = self.flow_profile(t)
@@ -418,7 +425,7 @@ class Scenario:
                 flow += event.flow
         return flow, self.torque_profile(t)
 
-    def reduced_disturbance_at(self, t):
+    def reduced_disturbance_at(self, t: float) -> float:
         """
         Total disturbance gamma(t) of the reduced plant (rad/s^3), ``model`` 'reduced' only.
 
@@ -429,7 +436,7 @@ class Scenario:
         return p.disturbance_offset - p.disturbance_per_torque * (
             self.load_torque_at(t) + self.torque_profile(t))
 
-    def reduced_gain_at(self, t):
+    def reduced_gain_at(self, t: float) -> float:
         """
         Gain f(t) of the reduced plant ((rad/s^3)/A), ``model`` 'reduced' only.
 
@@ -444,7 +451,7 @@ class Scenario:
             value *= math.sqrt(max(0.0, 1.0 - load / p.stall_torque))
         return value
 
-    def beta_scale_at(self, t):
+    def beta_scale_at(self, t: float) -> float:
         """Bulk-modulus multiplier (dimensionless) at ``t`` (s)."""
         value = self.beta_profile(t)
         if not (math.isfinite(value) and value > 0.0):
@@ -452,7 +459,7 @@ class Scenario:
                                 field='drift.beta', source=self.source)
         return value
 
-    def initial_state(self):
+    def initial_state(self) -> Tuple[float, float, float]:
         """
         Return the initial state for the plant.
 
@@ -469,15 +476,15 @@ class Scenario:
             p_l = min(max(p_l, -self.params.P_s), self.params.P_s)
         return (init.angle, init.speed, p_l)
 
-    def noise_rng(self):
+    def noise_rng(self) -> np.random.Generator:
         """Return a fresh ``numpy.random.default_rng(seed)`` for the measurement noise."""
         return np.random.default_rng(self.seed)
 
-    def measure(self, speed, rng):
+    def measure(self, speed: float, rng: np.random.Generator) -> float:
         """Measured speed (rad/s): ``speed + N(0, noise_std)``; draws exactly one normal."""
         return speed + self.noise_std * rng.standard_normal()
 
-    def describe(self):
+    def describe(self) -> str:
         """Return a few lines of text: strata with times, torques and setpoints; events."""
         lines = ['scenario %r: h = %g s, %d steps, %g s, feed %g m/s, noise %g rad/s, seed %d'
                  % (self.name, self.period, self.total_steps, self.duration, self.feed_rate,
@@ -501,11 +508,11 @@ class Scenario:
                          % (e.name, e.start, e.end, e.torque, e.flow))
         return '\n'.join(lines)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return 'Scenario(name=%r, source=%r)' % (self.name, self.source)
 
 
-def available_scenarios():
+def available_scenarios() -> List[str]:
     """Names of the packaged scenarios."""
     folder = scenarios_dir()
     if not os.path.isdir(folder):
@@ -522,7 +529,7 @@ def _check_time(t):
 # stepping helpers
 
 
-def make_plant(scenario):
+def make_plant(scenario: Scenario) -> Union[HydraulicPlant, ReducedPlant]:
     """
     Return the scenario's plant at its initial state.
 
@@ -537,7 +544,7 @@ def make_plant(scenario):
     return HydraulicPlant(scenario.params, scenario.initial_state())
 
 
-def step_inputs(scenario, k):
+def step_inputs(scenario: Scenario, k: int) -> StepInputs:
     """Return the :class:`StepInputs` of control step ``k`` (interval ``[k h, (k + 1) h]``)."""
     h = scenario.period
     t0 = k * h
@@ -550,7 +557,8 @@ def step_inputs(scenario, k):
                       (d_r1 - d_r0) / h, scenario.beta_scale_at(t0))
 
 
-def simulate_step(plant, scenario, k, current):
+def simulate_step(plant: Union[HydraulicPlant, ReducedPlant], scenario: Scenario, k: int,
+                  current: float) -> StepInputs:
     """
     Advance ``plant`` over control step ``k`` with ``current`` (A) and the scenario's loads.
 
@@ -564,12 +572,13 @@ def simulate_step(plant, scenario, k, current):
         p = scenario.params
         if math.isfinite(current):
             current = min(max(current, p.i_min), p.i_max)
-        plant.step(current, scenario.period, start=k * scenario.period)
+        cast(ReducedPlant, plant).step(current, scenario.period, start=k * scenario.period)
         return inputs
-    plant.step(current, scenario.period, load_torque=inputs.load_torque,
-               flow_disturbance=inputs.flow_disturbance,
-               torque_disturbance=inputs.torque_disturbance,
-               load_torque_rate=inputs.load_torque_rate,
-               torque_disturbance_rate=inputs.torque_disturbance_rate,
-               beta_scale=inputs.beta_scale)
+    cast(HydraulicPlant, plant).step(
+        current, scenario.period, load_torque=inputs.load_torque,
+        flow_disturbance=inputs.flow_disturbance,
+        torque_disturbance=inputs.torque_disturbance,
+        load_torque_rate=inputs.load_torque_rate,
+        torque_disturbance_rate=inputs.torque_disturbance_rate,
+        beta_scale=inputs.beta_scale)
     return inputs

@@ -22,7 +22,9 @@ Scenario.from_dict` calls it; the model (what the fields mean in time) is ``scen
 """
 
 import os
-
+from typing import List
+from typing import Optional
+from typing import Tuple
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
@@ -43,7 +45,7 @@ from roofbolter_plant.scenario_types import PRESETS
 from roofbolter_plant.scenario_types import Stratum
 
 
-def parse(data: dict, source: str = '', base_dir=None) -> dict:
+def parse(data: dict, source: str = '', base_dir: Optional[str] = None) -> dict:
     """
     Validate a scenario mapping; return its fields (the attributes of a Scenario).
 
@@ -290,7 +292,7 @@ class _Parser:
         if not isinstance(value, list) or not value:
             raise self.error('setpoint_schedule: must be a non-empty list of {time, setpoint}',
                              'setpoint_schedule')
-        result = []
+        result: List[Tuple[float, float]] = []
         for k, item in enumerate(value):
             where = 'setpoint_schedule[%d]' % k
             self.mapping(item, where, ('time', 'setpoint'))

@@ -61,7 +61,7 @@ class Event:
     flow: float = 0.0
 
     @property
-    def end(self):
+    def end(self) -> float:
         """End time (s), exclusive."""
         return self.start + self.duration
 
@@ -80,7 +80,7 @@ class LoadModel:
     pressure_coefficient: float
     time_constant: float
 
-    def torque(self, stratum):
+    def torque(self, stratum: 'Stratum') -> float:
         """Load torque target (N m) of ``stratum``."""
         return (self.base_torque + self.strength_coefficient * stratum.strength
                 + self.pressure_coefficient * stratum.pressure)
@@ -137,6 +137,6 @@ REPLACEABLE = ('noise_std', 'duration', 'seed', 'hydraulics')
 """Fields :meth:`Scenario.replace` can change."""
 
 
-def scenarios_dir():
+def scenarios_dir() -> str:
     """Directory of the package's scenario files."""
     return _yamlio.package_path('scenarios')

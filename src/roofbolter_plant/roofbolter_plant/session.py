@@ -20,8 +20,12 @@ runner, the noise sweep, the measurements behind DEVIATIONS.md and the study's r
 
 import bisect
 import math
+from typing import Any
 from typing import Callable
+from typing import Dict
+from typing import List
 from typing import Optional
+from typing import Tuple
 
 import numpy as np
 from roofbolter_plant.scenario import make_plant
@@ -57,46 +61,46 @@ class PlantSession:
         self._seed = scenario.seed if seed is None else int(seed)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Back to step 0 with the scenario's initial state and a fresh noise generator."""
         self.plant = make_plant(self.scenario)
         self._rng = np.random.default_rng(self._seed)
         self.k = 0
-        self.override = None
+        self.override: Optional[float] = None
         self.last_status = 'ok'
         self._schedule = self.setpoint_changes()
         self._schedule_steps = [k for k, _ in self._schedule]
         self._draw()
 
     @property
-    def period(self):
+    def period(self) -> float:
         """Control period h (s)."""
         return self.scenario.period
 
     @property
-    def total_steps(self):
+    def total_steps(self) -> int:
         """Number of control steps of the scenario (count)."""
         return self.scenario.total_steps
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Simulated time t_k = k h of the current step (s)."""
         return self.k * self.scenario.period
 
     @property
-    def finished(self):
+    def finished(self) -> bool:
         """True once the last step has been integrated."""
         return self.k >= self.scenario.total_steps
 
     @property
-    def setpoint(self):
+    def setpoint(self) -> float:
         """Speed setpoint x_d in force at t_k (rad/s): the override if set, else the schedule."""
         if self.override is not None:
             return self.override
         index = bisect.bisect_right(self._schedule_steps, self.k) - 1
         return self._schedule[max(index, 0)][1]
 
-    def set_override(self, speed):
+    def set_override(self, speed: float) -> float:
         """Set a user setpoint (rad/s), clamped to [0, speed_max]; returns the value used."""
         speed = float(speed)
         if not math.isfinite(speed):
@@ -104,7 +108,7 @@ class PlantSession:
         self.override = min(max(speed, 0.0), self.params.speed_max)
         return self.override
 
-    def validate(self, current):
+    def validate(self, current: Any) -> Tuple[float, str]:
         """Return ``(current to apply (A), status)``; status is 'ok', 'rejected', 'saturated'."""
         try:
             current = float(current)
@@ -192,7 +196,7 @@ class PlantSession:
     def _draw(self):
         self.measured = self.scenario.measure(self.plant.speed, self._rng)
 
-    def truth(self):
+    def truth(self) -> Dict[str, Any]:
         """Return the ground truth at t_k as a dict of PlantTruth field names (SI units)."""
         p = self.plant
         t = self.time
@@ -207,7 +211,7 @@ class PlantSession:
             'depth': self.scenario.depth_at(t), 'event': self.scenario.active_event(t),
         }
 
-    def setpoint_changes(self):
+    def setpoint_changes(self) -> List[Tuple[int, float]]:
         """
         Return the scheduled setpoint steps as ``[(step k, rad/s), ...]``, first at k = 0.
 
@@ -215,7 +219,7 @@ class PlantSession:
         step-indexed schedule, so what the node publishes and what the truth reports agree.
         """
         h = self.scenario.period
-        out = []
+        out: List[Tuple[int, float]] = []
         for t, value in self.scenario.setpoint_changes():
             k = int(round(t / h))
             if out and out[-1][0] == k:

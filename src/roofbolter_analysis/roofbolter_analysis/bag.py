@@ -39,9 +39,13 @@ from dataclasses import dataclass
 from dataclasses import field
 import os
 from pathlib import Path
+from typing import Any
+from typing import Dict
 from typing import Iterable
 from typing import Iterator
+from typing import List
 from typing import Optional
+from typing import Set
 from typing import Union
 
 from mcap.exceptions import McapError
@@ -88,14 +92,14 @@ class BagInfo:
     has_metadata_file: bool
 
     @property
-    def duration_ns(self):
+    def duration_ns(self) -> int:
         return self.end_ns - self.start_ns
 
-    def topics_of_type(self, msgtype):
+    def topics_of_type(self, msgtype: str) -> List[str]:
         """Return the topic names carrying `msgtype` ('pkg/msg/Type')."""
         return [t.name for t in self.topics.values() if t.msgtype == msgtype]
 
-    def to_text(self):
+    def to_text(self) -> str:
         """Return text like `ros2 bag info` prints."""
         lines = [
             f'Files:             {", ".join(p.name for p in self.files)}',
@@ -117,7 +121,8 @@ class BagInfo:
 class _File:
     """One checked .mcap of a bag: open file, mcap reader, summary, channel id -> TopicInfo."""
 
-    def __init__(self, path: Path, stream, reader: SeekingReader, summary, metadata: dict):
+    def __init__(self, path: Path, stream: Any, reader: SeekingReader, summary: Any,
+                 metadata: dict) -> None:
         self.path = path
         self.stream = stream
         self.reader = reader
@@ -273,11 +278,11 @@ def open_bag(path: Union[str, Path]) -> tuple:
 
 
 def _merge_info(path, bagdir, files, inner):
-    topics = {}
+    topics: Dict[str, Any] = {}
     start = None
     end = 0
     total = 0
-    custom = {}
+    custom: Dict[str, str] = {}
     distro = ''
     for f in files:
         st = f.statistics
@@ -431,13 +436,14 @@ def read_raw(path: Union[str, Path],
 class Decoder:
     """Deserialise CDR messages with rosbags from the definitions stored in a bag."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         from rosbags.typesys import get_typestore
         from rosbags.typesys import Stores
         self._store = get_typestore(Stores.EMPTY)
-        self.ready = set()
+        self.ready: Set[str] = set()
 
-    def add(self, msgtype, encoding, definition):
+    def add(self, msgtype: str, encoding: str, definition: str) -> None:
+        """Register the type ``msgtype`` from its stored ``definition`` (``encoding``)."""
         if msgtype in self.ready:
             return
         from rosbags.typesys import get_types_from_idl
@@ -455,7 +461,8 @@ class Decoder:
             raise BagError(f'the stored definition of {msgtype} does not parse: {exc}') from None
         self.ready.add(msgtype)
 
-    def decode(self, data, msgtype):
+    def decode(self, data: bytes, msgtype: str) -> Any:
+        """Return the message ``msgtype`` deserialised from the CDR bytes ``data``."""
         return self._store.deserialize_cdr(data, msgtype)
 
 

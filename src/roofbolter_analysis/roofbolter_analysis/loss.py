@@ -34,7 +34,12 @@ reads them back.
 
 from array import array
 import json
-
+from pathlib import Path
+from typing import Any
+from typing import Dict
+from typing import Mapping
+from typing import Optional
+from typing import Union
 from . import topics as topics_mod
 
 STEP_LIMIT = 1 << 26
@@ -66,14 +71,14 @@ class StepLedger:
 
     __slots__ = ('_bits', 'received', 'repeated', 'out_of_range', 'last')
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._bits = bytearray()
         self.received = 0
         self.repeated = 0
         self.out_of_range = 0
-        self.last = None
+        self.last: Optional[int] = None
 
-    def add(self, step):
+    def add(self, step: Optional[int]) -> None:
         """Record one message of step ``step`` (int, or None when it could not be read)."""
         if step is None or step < 0 or step >= STEP_LIMIT:
             self.out_of_range += 1
@@ -91,7 +96,7 @@ class StepLedger:
         if self.last is None or step > self.last:
             self.last = step
 
-    def count_upto(self, final):
+    def count_upto(self, final: Optional[int]) -> int:
         """Return how many distinct steps in 0..final were received."""
         if final is None or final < 0:
             return 0
@@ -103,13 +108,13 @@ class StepLedger:
             count += (self._bits[n >> 3] & ((1 << rest) - 1)).bit_count()
         return count
 
-    def missing(self, final):
+    def missing(self, final: Optional[int]) -> int:
         """Return the steps of 0..final never received (0 when final is None or < 0)."""
         if final is None or final < 0:
             return 0
         return final + 1 - self.count_upto(final)
 
-    def unexpected(self, final):
+    def unexpected(self, final: Optional[int]) -> int:
         """Return the messages whose step is above final or is no step at all."""
         beyond = self.received - self.count_upto(final) if final is not None else 0
         return self.out_of_range + beyond
@@ -122,14 +127,14 @@ class Tally:
     `add_status` (per PlantStatus); read `missing`, `complete` and `custom_data`.
     """
 
-    def __init__(self):
-        self.ledgers = {}
-        self.kinds = {}
-        self.finished_step = None
-        self.period = None
-        self._clock_pending = {}
+    def __init__(self) -> None:
+        self.ledgers: Dict[str, StepLedger] = {}
+        self.kinds: Dict[str, str] = {}
+        self.finished_step: Optional[int] = None
+        self.period: Optional[float] = None
+        self._clock_pending: Dict[str, 'array[int]'] = {}
 
-    def track(self, topic, msgtype):
+    def track(self, topic: str, msgtype: str) -> bool:
         """Start accounting ``topic`` if ``msgtype`` is a per-step type; return whether."""
         kind = STEP_KINDS.get(msgtype)
         if kind is None:
@@ -141,11 +146,11 @@ class Tally:
                 self._clock_pending[topic] = array('q')
         return True
 
-    def add_step(self, topic, step):
+    def add_step(self, topic: str, step: Optional[int]) -> None:
         """One message of a per-step topic with its `step` field."""
         self.ledgers[topic].add(step)
 
-    def add_clock(self, topic, stamp_ns):
+    def add_clock(self, topic: str, stamp_ns: int) -> None:
         """One /clock message (its stamp, ns): step = stamp / period once the period is known."""
         if topic not in self.ledgers:
             return
@@ -154,10 +159,11 @@ class Tally:
             return
         self.ledgers[topic].add(self._clock_step(stamp_ns))
 
-    def _clock_step(self, stamp_ns):
-        return int(round(stamp_ns / (self.period * 1e9)))
+    def _clock_step(self, stamp_ns: int) -> int:
+        period: Any = self.period   # known when this is called
+        return int(round(stamp_ns / (period * 1e9)))
 
-    def add_status(self, state, step, period, mode=''):
+    def add_status(self, state: int, step: int, period: float, mode: str = '') -> None:
         """One PlantStatus: its state, step, period (s) and mode ('realtime': no /clock)."""
         if mode == 'realtime':
             for topic in self._clock_pending:
@@ -173,14 +179,14 @@ class Tally:
         if state == topics_mod.STATE_FINISHED:
             self.finished_step = int(step)
 
-    def finals(self):
+    def finals(self) -> Dict[str, Optional[int]]:
         """Return topic -> the last step it should hold (None: nothing expected yet)."""
         if self.finished_step is not None:
             return dict.fromkeys(self.ledgers, self.finished_step)
         seen = [led.last for topic, led in self.ledgers.items()
                 if self.kinds[topic] == PLANT and led.last is not None]
         top = max(seen) if seen else None
-        out = {}
+        out: Dict[str, Optional[int]] = {}
         for topic in self.ledgers:
             if top is None:
                 out[topic] = None
@@ -188,7 +194,7 @@ class Tally:
                 out[topic] = top if self.kinds[topic] == PLANT else top - 1
         return out
 
-    def missing(self):
+    def missing(self) -> Dict[str, int]:
         """Return the steps missing per topic (gaps and tail; no clock check without period)."""
         finals = self.finals()
         out = {}
@@ -198,16 +204,18 @@ class Tally:
             out[topic] = led.missing(finals[topic])
         return out
 
-    def total_missing(self):
+    def total_missing(self) -> int:
+        """Return the steps missing on all topics together (count)."""
         return sum(self.missing().values())
 
-    def complete(self):
+    def complete(self) -> bool:
         """Tell whether FINISHED was seen and every tracked topic holds every step."""
         if self.finished_step is None or not self.ledgers:
             return False
         return self.total_missing() == 0 and len(self.missing()) == len(self.ledgers)
 
-    def custom_data(self, lost=None, write_error=None):
+    def custom_data(self, lost: Optional[Mapping[str, int]] = None,
+                    write_error: Optional[str] = None) -> Dict[str, str]:
         """Return the metadata.yaml custom_data entries (str -> str) of this account."""
         finals = self.finals()
         top = max((f for f in finals.values() if f is not None), default=None)
@@ -240,7 +248,7 @@ def _json_counts(text):
     return out
 
 
-def bag_loss(custom_data):
+def bag_loss(custom_data: Optional[Mapping[str, str]]) -> Dict[str, Any]:
     """Read a bag's loss account from its custom_data (dict str -> str).
 
     Returns a dict: ``missing`` (topic -> steps), ``lost`` (topic -> messages the middleware
@@ -265,7 +273,7 @@ def bag_loss(custom_data):
             'write_error': custom.get(WRITE_ERROR_KEY, '')}
 
 
-def describe(loss):
+def describe(loss: Mapping[str, Any]) -> str:
     """Return one phrase for a lossy account: '48 steps missing (/roofbolter/...: 48)'."""
     parts = [f'{t}: {n}' for t, n in sorted(loss['missing'].items()) if n]
     parts += [f'{t}: {n} messages lost' for t, n in sorted(loss['lost'].items())
@@ -277,7 +285,7 @@ def describe(loss):
     return text
 
 
-def tally_bag(path):
+def tally_bag(path: Union[str, Path]) -> Tally:
     """Recount a bag's loss from its messages (what `recover` stores); return a `Tally`."""
     from . import bag as bagmod
     info = bagmod.bag_info(path)

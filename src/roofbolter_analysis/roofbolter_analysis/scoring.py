@@ -33,7 +33,13 @@ import json
 import math
 from pathlib import Path
 import sys
-
+from typing import Any
+from typing import Dict
+from typing import Iterable
+from typing import List
+from typing import Optional
+from typing import Sequence
+from typing import Union
 import numpy as np
 from roofbolter_control.registry import PAPER_LABELS
 
@@ -77,7 +83,7 @@ class Run:
     scored topics when larger; > 0 only when scored with ``allow_gaps``."""
 
     @property
-    def display_label(self):
+    def display_label(self) -> str:
         """The label, with ``(INCOMPLETE: N steps missing)`` when steps are missing."""
         if self.missing:
             return f'{self.label} (INCOMPLETE: {self.missing} steps missing)'
@@ -119,8 +125,9 @@ def _first_unique(steps):
     return values, first
 
 
-def score_bag(path, allow_gaps=False):
-    """Score one bag: e = x_d1 - x2 and u, joined on the control step index.
+def score_bag(path: Union[str, Path], allow_gaps: bool = False) -> 'Run':
+    """
+    Score one bag: e = x_d1 - x2 and u, joined on the control step index.
 
     x_d1, u and the valve current come from ControllerState (topic
     /roofbolter/controller_state, else any topic of that type), the true speed x2 and the time
@@ -131,9 +138,25 @@ def score_bag(path, allow_gaps=False):
     steps of the two scored topics) raises `GapError` unless ``allow_gaps``; then the run's
     `missing` says how many.
 
-    :returns: `Run`.
-    :raises bagmod.BagError: the bag cannot be read or lacks ControllerState or PlantTruth.
-    :raises GapError: the bag misses steps (subclass of BagError).
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The bag directory (or its .mcap file).
+    allow_gaps : bool, optional
+        Score a bag that misses steps too (its `Run.missing` then says how many).
+
+    Returns
+    -------
+    Run
+        The eight indices (rad/s and A based, see :mod:`roofbolter_analysis.indices`), the
+        step count, the duration (s) and notes.
+
+    Raises
+    ------
+    roofbolter_analysis.bag.BagError
+        The bag cannot be read or lacks ControllerState or PlantTruth.
+    GapError
+        The bag misses steps and ``allow_gaps`` is False (subclass of BagError).
     """
     info = bagmod.bag_info(path)
     account = lossmod.bag_loss(info.custom_data)
@@ -141,11 +164,11 @@ def score_bag(path, allow_gaps=False):
                            'x_d1 and u come from it')
     pt_topic = _pick_topic(info, topics_mod.PLANT_TRUTH, topics_mod.PLANT_TRUTH_TYPE,
                            'the true speed x2 and the time come from it')
-    cs_steps = []
-    cs_cols = {k: [] for k in _STATE_FIELDS}
-    algorithms = Counter()
-    pt_steps = []
-    pt_cols = {k: [] for k in _TRUTH_FIELDS}
+    cs_steps: Any = []      # list of int, then np.ndarray
+    cs_cols: Dict[str, List[Any]] = {k: [] for k in _STATE_FIELDS}
+    algorithms: 'Counter[str]' = Counter()
+    pt_steps: Any = []
+    pt_cols: Dict[str, List[Any]] = {k: [] for k in _TRUTH_FIELDS}
     for topic, _, _, msg in bagmod.read_bag(path, topics=[cs_topic, pt_topic]):
         if topic == cs_topic:
             cs_steps.append(msg.step)
@@ -235,8 +258,9 @@ def _bag_name(path):
     return f'{p.parent.name}/{p.name}' if p.name == 'bag' and p.parent.name else p.name
 
 
-def format_table(runs, fmt='markdown', current=False):
-    """Format runs as a 'markdown', 'csv' or 'json' table.
+def format_table(runs: Iterable['Run'], fmt: str = 'markdown', current: bool = False) -> str:
+    """
+    Format runs as a 'markdown', 'csv' or 'json' table.
 
     With several runs the lowest (best) value of each index is marked: bold in markdown, a
     `best` column (';'-separated index names) in CSV, `best` lists and a `best` mapping in
@@ -291,7 +315,20 @@ def format_table(runs, fmt='markdown', current=False):
     raise ValueError(f'unknown table format {fmt!r}: use markdown, csv or json')
 
 
-def main(args=None):
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """
+    Run the ``score`` command line: score bags and print the table.
+
+    Parameters
+    ----------
+    args : sequence of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 with a one-line error on stderr.
+    """
     parser = argparse.ArgumentParser(
         prog='score', description="Compute the paper's eight performance indices from bags.")
     parser.add_argument('bags', nargs='+', metavar='BAG')

@@ -40,6 +40,7 @@ from typing import Dict
 from typing import Mapping
 from typing import Optional
 from typing import Union
+
 from . import topics as topics_mod
 
 STEP_LIMIT = 1 << 26

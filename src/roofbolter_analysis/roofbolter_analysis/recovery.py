@@ -132,7 +132,7 @@ def scan(path: Union[str, Path]) -> Scan:
 def _scan_records(f: io.BufferedReader, result: Scan) -> None:
     reader = StreamReader(f, skip_magic=True, emit_chunks=True,
                           record_size_limit=max(result.size, 1))
-    pending = None                  # [chunk index, channels to index, messages]
+    pending: Optional[list] = None   # [chunk index, channels to index, messages]
     end = f.tell()
     records = reader.records
     while True:
@@ -477,7 +477,7 @@ def _recount_loss(bagdir: Path, custom: dict) -> dict:
 def _rebuild_metadata(bagdir: Path, names: list, old_meta: Optional[dict]) -> 'bagmod.BagInfo':
     files = bagmod.open_files([bagdir / n for n in names], bagdir)
     try:
-        topics = {}
+        topics: dict = {}
         files_meta = []
         for f in files:
             for t in f.topics.values():

@@ -40,6 +40,7 @@ from typing import List
 from typing import Optional
 from typing import Sequence
 from typing import Union
+
 import numpy as np
 from roofbolter_control.registry import PAPER_LABELS
 

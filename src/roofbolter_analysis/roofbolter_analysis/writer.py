@@ -36,6 +36,10 @@ import os
 from pathlib import Path
 import time
 from typing import Any
+from typing import cast
+from typing import IO
+from typing import List
+from typing import Literal
 from typing import Optional
 from typing import Union
 
@@ -110,7 +114,7 @@ class TopicHandle:
                  'serialization_format', 'definition')
 
     def __init__(self, name: str, msgtype: str, channel_id: int, type_hash: str,
-                 qos_profiles: list, serialization_format: str, definition: str):
+                 qos_profiles: list, serialization_format: str, definition: str) -> None:
         self.name = name
         self.msgtype = msgtype
         self.channel_id = channel_id
@@ -153,7 +157,7 @@ class BagWriter:
 
     def __init__(self, path: Union[str, Path], compression: Optional[str] = None, *,
                  chunk_size: int = 768 * 1024, flush_interval: Optional[float] = 0.5,
-                 reserve: int = 0):
+                 reserve: int = 0) -> None:
         self.path = Path(path)
         if self.path.exists():
             if not self.path.is_dir():
@@ -178,7 +182,7 @@ class BagWriter:
             raise BagError(f'cannot create {self.path / self.file_name}: {exc}') from None
         # no attachment index: mcap 1.6 writes a SummaryOffset for the empty attachment
         # group, which `pymcap-cli doctor` reports as an error (SUMMARY_OFFSET_WITHOUT_GROUP)
-        self._mcap = Writer(self._sink, chunk_size=chunk_size,
+        self._mcap = Writer(cast(IO[bytes], self._sink), chunk_size=chunk_size,
                             compression=COMPRESSIONS[compression],
                             index_types=IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA)
         self._schemas: dict = {}
@@ -189,12 +193,13 @@ class BagWriter:
         self._durable = 0          # end of the last complete record on disk (bytes)
         self._pending = 0          # messages in the open chunk
         self._since = 0.0          # monotonic time of the open chunk's first message (s)
-        self._start = None
+        self._start: Optional[int] = None
         self._end = 0
         self._last = 0
         self._total = 0
         self._reserve = None
-        self._unwritten = []       # Schema/Channel records only in the open chunk builder
+        # Schema/Channel records only in the open chunk builder
+        self._unwritten: List[Union[Schema, Channel]] = []
         try:
             self._mcap.start(profile='ros2',
                              library=f'roofbolter_analysis {_version()}; mcap Writer')
@@ -494,6 +499,6 @@ class BagWriter:
     def __enter__(self) -> 'BagWriter':
         return self
 
-    def __exit__(self, *exc: Any) -> bool:
+    def __exit__(self, *exc: Any) -> Literal[False]:
         self.close()
         return False

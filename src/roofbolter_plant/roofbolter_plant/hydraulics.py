@@ -56,6 +56,7 @@ import math
 from typing import Optional
 from typing import Sequence
 from typing import Tuple
+
 from roofbolter_plant.equations import dead_zone
 from roofbolter_plant.equations import gain_bounds
 from roofbolter_plant.equations import gain_f

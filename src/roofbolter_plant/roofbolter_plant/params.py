@@ -25,6 +25,7 @@ from typing import Dict
 from typing import Optional
 from typing import Tuple
 from typing import Union
+
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
 
@@ -180,7 +181,7 @@ def field_names() -> Tuple[str, ...]:
 
 
 def load_params(source: Union[None, str, 'os.PathLike[str]', Dict[str, Any],
-                                'HydraulicParams'] = None,
+                              'HydraulicParams'] = None,
                 overrides: Optional[Dict[str, Any]] = None) -> 'HydraulicParams':
     """
     Load and validate hydraulic parameters.

@@ -37,6 +37,7 @@ from typing import Optional
 from typing import Sequence
 from typing import Tuple
 from typing import Union
+
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
 
@@ -44,6 +45,7 @@ from roofbolter_plant.errors import ParameterError
 Profile = Callable[[float], float]
 #: The exception class a parser raises: called as ``error_class(message, field=, source=)``.
 ErrorClass = Callable[..., Exception]
+
 
 class ReducedPlant:
     """

@@ -25,6 +25,7 @@ import os
 from typing import List
 from typing import Optional
 from typing import Tuple
+
 from roofbolter_plant import _yamlio
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError

@@ -32,8 +32,14 @@ import json
 import math
 import os
 import sys
+from typing import Any
+from typing import Dict
+from typing import List
+from typing import Mapping
 from typing import Optional
 from typing import Sequence
+from typing import Tuple
+from typing import Union
 
 import numpy as np
 from roofbolter_analysis.indices import compute_indices
@@ -45,7 +51,8 @@ INDEX_KEYS = INDICES
 
 
 def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
-                   params: Optional[dict] = None, design=None, seed: Optional[int] = None,
+                   params: Optional[dict] = None, design: Any = None,
+                   seed: Optional[int] = None,
                    signals: Sequence[str] = ()) -> dict:
     """
     Run controller ``name`` on ``scenario`` as the lockstep node graph does; return arrays.
@@ -123,7 +130,8 @@ def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
 
     def answer(s):
         stamp = int(round(s.k * h * 1e9))        # ns, as ros_common.stamp_from_seconds
-        return stepper.measurement(0, s.k, stamp, s.measured).current
+        reply: Any = stepper.measurement(0, s.k, stamp, s.measured)   # lockstep: answered
+        return reply.current
 
     def observe(s, current):
         k = s.k
@@ -154,12 +162,23 @@ def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
     return out
 
 
-def not_answered(result):
-    """Return a one-line reason when some step of ``result`` was not an ordinary update, else ''.
+def not_answered(result: Dict[str, Any]) -> str:
+    """
+    Return a one-line reason when some step of ``result`` was not an ordinary update, else ''.
 
     A step the core could not complete (it reset itself and held the last current) or a
     measurement it rejected makes the run's indices not the controller's: the caller reports
     the run as diverged.
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`run_in_process` returned (its ``counters`` and ``divergence``).
+
+    Returns
+    -------
+    str
+        The reason ('' when every measurement was an ordinary update).
     """
     c = result['counters']
     bad = {k: c[k] for k in ('diverged', 'rejected', 'stale', 'jumps', 'refused', 'repeats')
@@ -200,8 +219,9 @@ def indices(result: dict) -> dict:
     return m
 
 
-def format_rows(rows, fmt='markdown'):
-    """Format ``{controller: {index: value}}`` as 'markdown', 'csv' or 'json' text.
+def format_rows(rows: Mapping[str, Mapping[str, float]], fmt: str = 'markdown') -> str:
+    """
+    Format ``{controller: {index: value}}`` as 'markdown', 'csv' or 'json' text.
 
     Markdown and CSV: one row per controller, the eight indices (4 decimals in Markdown,
     full precision in CSV) and ``clipped`` (percent in Markdown, fraction in CSV); JSON: an
@@ -228,8 +248,27 @@ def format_rows(rows, fmt='markdown'):
     raise ValueError('unknown format %r: use markdown, csv or json' % (fmt,))
 
 
-def with_plant_config(scenario, path):
-    """Return ``scenario`` with its true plant read from the hydraulic file ``path``."""
+def with_plant_config(scenario: Scenario, path: Union[str, 'os.PathLike[str]']) -> Scenario:
+    """
+    Return ``scenario`` with its true plant read from the hydraulic file ``path``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A hydraulic-model scenario.
+    path : str or os.PathLike
+        The hydraulic parameter file of the true plant (SI units).
+
+    Returns
+    -------
+    Scenario
+        The copy (validated again).
+
+    Raises
+    ------
+    roofbolter_plant.errors.ScenarioError
+        The file or one of its values is bad.
+    """
     return scenario.replace(hydraulics=os.path.abspath(os.fspath(path)))
 
 
@@ -261,10 +300,25 @@ def _parser():
     return ap
 
 
-def prepare(args):
-    """Resolve the command's arguments: (scenario, preset, design params or None, names).
+def prepare(args: argparse.Namespace) -> Tuple[Scenario, str, Any, List[str]]:
+    """
+    Resolve the command's arguments.
 
-    :raises BatchError: with a one-line reason.
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    tuple of (Scenario, str, HydraulicParams or None, list of str)
+        The scenario, the preset, the design plant's parameters (None: the scenario's own)
+        and the controller names.
+
+    Raises
+    ------
+    BatchError
+        With a one-line reason.
     """
     from roofbolter_control.registry import CONTROLLERS
     from roofbolter_control.presets import check_preset_for_model
@@ -300,7 +354,20 @@ def prepare(args):
     return scenario, preset, design, names
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """
+    Run the ``batch`` command line; print the index table.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0, 1 when a controller diverged (its row is NaN), 2 on bad input (one line).
+    """
     from roofbolter_control.errors import ControllerError
     from roofbolter_control.observers import ObserverDivergenceError
     from roofbolter_control.presets import preset_banner

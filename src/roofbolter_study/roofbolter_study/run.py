@@ -78,11 +78,15 @@ import json
 import math
 import os
 import time
+from typing import cast
+from typing import Iterable
 from typing import Optional
+from typing import Tuple
 
 import numpy as np
 from roofbolter_analysis.indices import compute_indices
 from roofbolter_analysis.indices import INDICES
+from roofbolter_control.base import Controller
 from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import PresetError
@@ -158,7 +162,7 @@ class Run:
     gains: tuple = ()
     preset: str = 'hydraulic'
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
             raise RunError('controller: unknown %r; valid: %s'
                            % (self.controller, ', '.join(CONTROLLERS)))
@@ -271,7 +275,7 @@ def code_version() -> str:
 
     files = []
     for package in (roofbolter_plant, roofbolter_control):
-        folder = os.path.dirname(os.path.abspath(package.__file__))
+        folder = os.path.dirname(os.path.abspath(cast(str, package.__file__)))
         for name in sorted(os.listdir(folder)):
             if name.endswith('.py'):
                 files.append((package.__name__ + '/' + name, os.path.join(folder, name)))
@@ -310,7 +314,8 @@ def nominal_scenario(name: str) -> Scenario:
     return _nominal(name)
 
 
-def true_scenario(name: str, factors=(), noise_std: Optional[float] = None) -> Scenario:
+def true_scenario(name: str, factors: Iterable[Tuple[str, float]] = (),
+                  noise_std: Optional[float] = None) -> Scenario:
     """
     Scenario ``name`` with the plant factors applied and optionally another noise std.
 
@@ -334,19 +339,19 @@ def true_scenario(name: str, factors=(), noise_std: Optional[float] = None) -> S
         The modified scenario is invalid (e.g. P_s scaled below p_nominal), naming the field.
     """
     nominal = _nominal(name)
-    factors = dict(factors)
-    if not factors and noise_std is None:
+    table = dict(factors)
+    if not table and noise_std is None:
         return nominal
     data = json.loads(json.dumps(_raw(nominal.source)))   # deep copy of plain YAML data
     params = nominal.params
     overrides = dict(data.get('hydraulics_overrides') or {})
     for factor, fields in _PARAMS_OF_FACTOR.items():
-        if factor in factors:
+        if factor in table:
             for field in fields:
-                overrides[field] = getattr(params, field) * factors[factor]
+                overrides[field] = getattr(params, field) * table[factor]
     if overrides:
         data['hydraulics_overrides'] = overrides
-    rock = factors.get('rock_torque', 1.0)
+    rock = table.get('rock_torque', 1.0)
     if rock != 1.0:
         model = data['load_model']
         for key in ('base_torque', 'strength_coefficient', 'pressure_coefficient'):
@@ -362,7 +367,7 @@ def true_scenario(name: str, factors=(), noise_std: Optional[float] = None) -> S
     try:
         return Scenario.from_dict(data, source=nominal.source)
     except ScenarioError as err:
-        applied = ', '.join('%s=%r' % kv for kv in sorted(factors.items()))
+        applied = ', '.join('%s=%r' % kv for kv in sorted(table.items()))
         raise RunError('factors (%s): the sampled plant is invalid: %s'
                        % (applied or 'none', err.reason)) from None
 
@@ -384,7 +389,7 @@ class Prepared:
     run: Run
     scenario: Scenario
     design: object
-    controller: object
+    controller: Controller
     delay: collections.deque
     limit: float
 
@@ -409,8 +414,8 @@ def prepare(run: Run) -> Prepared:
                     delay=delay, limit=DIVERGENCE_FACTOR * scenario.params.speed_max)
 
 
-def make_row(run: Run, scenario: Scenario, indices: dict, clipped: float, diverged: bool,
-             wall_time: float) -> dict:
+def make_row(run: Run, scenario: Scenario, indices: Optional[dict], clipped: float,
+             diverged: bool, wall_time: float) -> dict:
     """
     One result row, keys :data:`ROW_KEYS` in order.
 
@@ -424,7 +429,7 @@ def make_row(run: Run, scenario: Scenario, indices: dict, clipped: float, diverg
     row['delay_steps'] = run.delay_steps
     row['noise_std'] = float(scenario.noise_std)
     for name in INDICES:
-        row[name] = math.inf if diverged else float(indices[name])
+        row[name] = math.inf if diverged else float(cast(dict, indices)[name])
     row['clipped'] = float(clipped)
     row['diverged'] = bool(diverged)
     row['wall_time'] = float(wall_time)

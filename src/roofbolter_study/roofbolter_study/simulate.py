@@ -12,15 +12,30 @@ setpoint is a function of time.  Every run of a scenario goes through the sessio
 (:func:`roofbolter_study.batch.run_in_process`).
 """
 
+from typing import Any
 from typing import Callable
+from typing import cast
+from typing import Protocol
 
 import numpy as np
-
+from roofbolter_control.base import Controller
 _SIGNALS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'e_int', 's', 'x2_hat', 'x3_hat', 'x4_hat',
             'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u')
 
 
-def run_closed_loop(controller, plant, setpoint: Callable[[float], float], steps: int,
+class SteppedPlant(Protocol):
+    """What :func:`run_closed_loop` needs of a plant (e.g. ReducedPlant)."""
+
+    @property
+    def speed(self) -> float:
+        """Return the true rotation speed at the end of the last step, in rad/s."""
+
+    def step(self, current: float, dt: float, /) -> Any:
+        """Advance the plant by ``dt`` (s) with ``current`` (A) held."""
+
+
+def run_closed_loop(controller: Controller, plant: SteppedPlant,
+                    setpoint: Callable[[float], float], steps: int,
                     dt: float, noise_std: float = 0.0, seed: int = 0) -> dict:
     """
     Run ``steps`` control periods of ``dt`` seconds; return a dict of numpy arrays.
@@ -90,9 +105,9 @@ def run_closed_loop(controller, plant, setpoint: Callable[[float], float], steps
         speed[k] = v
         cur[k] = i
         if has_dist:
-            dist[k] = plant.total_disturbance
+            dist[k] = cast(Any, plant).total_disturbance   # optional (hasattr above)
         if has_gain:
-            gain[k] = plant.gain_f
+            gain[k] = cast(Any, plant).gain_f
         plant.step(i, dt)
     out.update({'t': t_arr, 'y': y_arr, 'speed': speed, 'current': cur, 'saturated': sat,
                 'total_disturbance': dist, 'gain_f': gain, 'e': out['x_d1'] - speed})

@@ -58,7 +58,10 @@ Every error is a :class:`SpecError` whose message starts with the field, e.g.
 import dataclasses
 import math
 import os
+from typing import Any
+from typing import Dict
 from typing import Optional
+from typing import Union
 
 import numpy as np
 from roofbolter_control.registry import CONTROLLERS
@@ -82,7 +85,7 @@ _TRIES = 1000
 class SpecError(ValueError):
     """A study spec is invalid; the message starts with the field."""
 
-    def __init__(self, message, field='', source=''):
+    def __init__(self, message: str, field: str = '', source: str = '') -> None:
         super().__init__(message)
         self.field = field
         self.source = source
@@ -102,11 +105,11 @@ class Distribution:
     params: tuple
     integer: bool = False
 
-    def get(self, name, default=None):
+    def get(self, name: str, default: Any = None) -> Any:
         """Parameter ``name`` of the distribution."""
         return dict(self.params).get(name, default)
 
-    def sample(self, rng: np.random.Generator):
+    def sample(self, rng: np.random.Generator) -> Union[float, int]:
         """Draw one value with ``rng`` (a float, or an int when ``integer``)."""
         p = dict(self.params)
         if self.kind == 'fixed':
@@ -137,11 +140,11 @@ class Distribution:
         raise SpecError('normal distribution: no draw inside [%r, %r] in %d tries'
                         % (low, high, _TRIES))
 
-    def describe(self):
+    def describe(self) -> Any:
         """Plain dict for JSON/YAML: {'dist': kind, ...params}."""
         if self.kind == 'fixed':
             return self.get('value')
-        out = {'dist': self.kind}
+        out: Dict[str, Any] = {'dist': self.kind}
         for name, value in self.params:
             if name != 'low_open':
                 out[name] = list(value) if isinstance(value, tuple) else value
@@ -171,7 +174,7 @@ class Spec:
     distributions: tuple
     gains: tuple
 
-    def distribution(self, quantity) -> Optional[Distribution]:
+    def distribution(self, quantity: str) -> Optional[Distribution]:
         """Return the :class:`Distribution` of ``quantity`` or None (nominal / scenario's)."""
         return dict(self.distributions).get(quantity)
 
@@ -194,7 +197,7 @@ class Spec:
 # ---------------------------------------------------------------------------------------------
 # loading
 
-def load_spec(path) -> Spec:
+def load_spec(path: Union[str, 'os.PathLike[str]']) -> Spec:
     """Load and validate a spec file; every problem raises :class:`SpecError`."""
     path = os.fspath(path)
     if not os.path.isfile(path):
@@ -208,7 +211,7 @@ def load_spec(path) -> Spec:
     return parse_spec(data, source=path)
 
 
-def parse_spec(data, source='', base_dir=None) -> Spec:
+def parse_spec(data: Any, source: str = '', base_dir: Optional[str] = None) -> Spec:
     """Validate spec ``data`` (a dict as read from YAML); ``base_dir`` resolves scenario paths."""
     if base_dir is None:
         base_dir = os.path.dirname(os.path.abspath(source)) if source else os.getcwd()
@@ -265,7 +268,8 @@ def parse_spec(data, source='', base_dir=None) -> Spec:
     return spec
 
 
-def parse_distribution(value, field, low=None, low_open=False, integer=False) -> Distribution:
+def parse_distribution(value: Any, field: str, low: Optional[float] = None,
+                       low_open: bool = False, integer: bool = False) -> Distribution:
     """
     Validate one distribution: a number (fixed) or a mapping ``{dist: ..., ...}``.
 

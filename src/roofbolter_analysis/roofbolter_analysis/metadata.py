@@ -59,10 +59,20 @@ def _policy_name(value):
 
 
 def qos_to_dict(profile: Any) -> dict:
-    """Return a QoS profile as the dict rosbag2 v9 writes (string enums, {sec, nsec} times).
+    """
+    Return a QoS profile as the dict rosbag2 v9 writes (string enums, {sec, nsec} times).
 
-    :param profile: an rclpy `QoSProfile` (duck-typed, rclpy is not imported) or a dict in
-        the same form (missing keys take rosbag2's defaults).
+    Parameters
+    ----------
+    profile : rclpy.qos.QoSProfile or dict
+        An rclpy `QoSProfile` (duck-typed, rclpy is not imported) or a dict in the same form
+        (missing keys take rosbag2's defaults).
+
+    Returns
+    -------
+    dict
+        history, depth (count), reliability, durability, deadline and lifespan ({sec, nsec}:
+        s and ns), liveliness, liveliness_lease_duration, avoid_ros_namespace_conventions.
     """
     if isinstance(profile, dict):
         get = profile.get

@@ -39,6 +39,11 @@ that group and another `prefix` (or directory).
 """
 
 from pathlib import Path
+from typing import Any
+from typing import Dict
+from typing import Iterable
+from typing import List
+from typing import Union
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -82,14 +87,27 @@ def _finite(values):
     return bool(np.any(np.isfinite(np.asarray(values, dtype=float))))
 
 
-def line_figure(lines, title, xlabel, ylabel):
-    """Return a matplotlib Figure (Agg canvas) with one line chart, the legend right of it.
+def line_figure(lines: Iterable[Dict[str, Any]], title: str, xlabel: str,
+                ylabel: str) -> Figure:
+    """
+    Return a matplotlib Figure (Agg canvas) with one line chart, the legend right of it.
 
-    :param lines: dicts with 'x', 'y' (arrays), 'label', optional 'color', 'width' (points)
-        and 'dash' (True for a dashed line). Non-finite samples leave a gap.
-    :param title: figure title.
-    :param xlabel: x axis label, with its unit.
-    :param ylabel: y axis label, with its unit.
+    Parameters
+    ----------
+    lines : iterable of dict
+        'x', 'y' (arrays, in the units of the axis labels), 'label', optional 'color',
+        'width' (points) and 'dash' (True for a dashed line). Non-finite samples leave a gap.
+    title : str
+        Figure title.
+    xlabel : str
+        x axis label, with its unit.
+    ylabel : str
+        y axis label, with its unit.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (not yet saved).
     """
     with matplotlib.style.context(_STYLE):
         fig = Figure(figsize=FIGSIZE, dpi=DPI, layout='constrained')
@@ -119,16 +137,29 @@ def save_figure(fig, path):
     return path
 
 
-def write_figures(runs_data, outdir, prefix=''):
-    """Write the figures of the runs into `outdir` and return the PNG paths.
+def write_figures(runs_data: Iterable[Any], outdir: Union[str, Path],
+                  prefix: str = '') -> List[Path]:
+    """
+    Write the figures of the runs into `outdir` and return the PNG paths.
 
     Each PNG has an SVG of the same name beside it (see the module docstring).
 
-    :param runs_data: `scoring.Run` objects, or dicts with 'label' and 'series' (numpy
-        arrays t, x_d, x_d1, x2, e, u, x4_hat, disturbance as in `scoring.Run.series`, and
-        for Fig. 10's speed and acceleration figures x2_hat, x3_hat, acceleration).
-    :param outdir: directory (created if needed).
-    :param prefix: put before each file name, e.g. 'sec42_'.
+    Parameters
+    ----------
+    runs_data : iterable of scoring.Run or dict
+        `scoring.Run` objects, or dicts with 'label' and 'series' (numpy arrays t (s), x_d,
+        x_d1, x2, e (rad/s), u (A), x4_hat, disturbance (rad/s^3) as in
+        `scoring.Run.series`, and for Fig. 10's speed and acceleration figures x2_hat
+        (rad/s), x3_hat, acceleration (rad/s^2)).
+    outdir : str or pathlib.Path
+        Directory (created if needed).
+    prefix : str, optional
+        Put before each file name, e.g. 'sec42_'.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG files written, in figure order.
     """
     runs = list(runs_data)
     if not runs:

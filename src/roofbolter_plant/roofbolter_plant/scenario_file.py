@@ -22,6 +22,9 @@ Scenario.from_dict` calls it; the model (what the fields mean in time) is ``scen
 """
 
 import os
+from typing import List
+from typing import Optional
+from typing import Tuple
 
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
@@ -43,7 +46,7 @@ from roofbolter_plant.scenario_types import Stratum
 from roofbolter_ros import yamlio as _yamlio
 
 
-def parse(data: dict, source: str = '', base_dir=None) -> dict:
+def parse(data: dict, source: str = '', base_dir: Optional[str] = None) -> dict:
     """
     Validate a scenario mapping; return its fields (the attributes of a Scenario).
 
@@ -290,7 +293,7 @@ class _Parser:
         if not isinstance(value, list) or not value:
             raise self.error('setpoint_schedule: must be a non-empty list of {time, setpoint}',
                              'setpoint_schedule')
-        result = []
+        result: List[Tuple[float, float]] = []
         for k, item in enumerate(value):
             where = 'setpoint_schedule[%d]' % k
             self.mapping(item, where, ('time', 'setpoint'))

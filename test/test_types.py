@@ -21,7 +21,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MYPY_INI = os.path.join(ROOT, 'mypy.ini')
 
 #: The ament_python packages of ``src/``; a new package is one more name here.
-PACKAGES = ('roofbolter_plant', 'roofbolter_control', 'roofbolter_analysis',
+PACKAGES = ('roofbolter_ros', 'roofbolter_plant', 'roofbolter_control', 'roofbolter_analysis',
             'roofbolter_study')
 
 #: Package -> the modules whose public API is typed and checked by mypy.
@@ -31,9 +31,8 @@ TYPED_MODULES = {
                            'transition', 'deadzone', 'si'),
     'roofbolter_plant': ('hydraulics', 'params', 'equations', 'reduced', 'scenario',
                          'scenario_file', 'scenario_types', 'session', 'admission', 'errors'),
-    'roofbolter_analysis': ('indices', 'bag', 'writer', 'recovery', 'metadata', 'loss',
-                            'scoring'),
-    'roofbolter_study': ('spec', 'run', 'batch', 'simulate'),
+    'roofbolter_analysis': ('bag', 'writer', 'recovery', 'metadata', 'loss', 'scoring'),
+    'roofbolter_study': ('indices', 'spec', 'run', 'batch', 'simulate'),
 }
 
 #: Dunder methods that are public API (the constructor and calling an instance).

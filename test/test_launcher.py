@@ -10,7 +10,7 @@ import time
 import pytest
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
-from roofbolter_control.batch import run_in_process
+from roofbolter_study.batch import run_in_process
 from roofbolter_plant.scenario import Scenario
 import yaml
 

@@ -10,8 +10,8 @@ import time
 import pytest
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
-from roofbolter_study.batch import run_in_process
 from roofbolter_plant.scenario import Scenario
+from roofbolter_study.batch import run_in_process
 import yaml
 
 STEP_TOPICS = ('/roofbolter/measured_speed', '/roofbolter/valve_command',

@@ -26,6 +26,7 @@ PACKAGES = ('roofbolter_ros', 'roofbolter_plant', 'roofbolter_control', 'roofbol
 
 #: Package -> the modules whose public API is typed and checked by mypy.
 TYPED_MODULES = {
+    'roofbolter_ros': ('names', 'yamlio', 'node', 'qos'),
     'roofbolter_control': ('factory', 'base', 'params', 'registry', 'nominal', 'errors',
                            'presets', 'stepper', 'sliding', 'observers', 'adaptation',
                            'transition', 'deadzone', 'si'),

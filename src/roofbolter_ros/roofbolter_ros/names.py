@@ -33,6 +33,8 @@ the profiles themselves are :mod:`roofbolter_ros.qos`):
   1 at the publisher), so a node that starts late still gets the sample in force.
 """
 
+from typing import Optional, Tuple
+
 STREAM = 'stream'
 LATCHED = 'latched'
 
@@ -171,7 +173,7 @@ def relative(name: str, namespace: str = NAMESPACE) -> str:
     return name[len(prefix):] if name.startswith(prefix) else name
 
 
-def parse_topic_spec(spec: str, namespace: str = NAMESPACE):
+def parse_topic_spec(spec: str, namespace: str = NAMESPACE) -> Tuple[str, Optional[str]]:
     """
     Split 'topic' or 'topic:pkg/msg/Type' into (qualified topic, type or None).
 

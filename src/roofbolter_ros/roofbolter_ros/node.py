@@ -31,7 +31,8 @@ import os
 import signal
 import sys
 import time
-from typing import Callable, Optional, Sequence, Tuple, Type
+from types import FrameType
+from typing import Any, Callable, Optional, Sequence, Tuple, Type
 
 DEFAULT_PERIOD = 0.1
 """Longest time :func:`spin` blocks in ``spin_once`` before it looks at the flag again (s)."""
@@ -62,8 +63,17 @@ class StopFlag:
         except ValueError:
             return str(self.signal)
 
-    def raise_flag(self, signum: int, frame=None) -> None:
-        """Set the flag (a signal handler: ``signum`` is the signal number)."""
+    def raise_flag(self, signum: int, frame: Optional[FrameType] = None) -> None:
+        """
+        Set the flag (a signal handler).
+
+        Parameters
+        ----------
+        signum : int
+            The signal number.
+        frame : frame, optional
+            The interrupted stack frame (unused).
+        """
         self.signal = signum
 
     def install(self) -> dict:
@@ -98,7 +108,7 @@ def install_stop_handlers() -> StopFlag:
     return flag
 
 
-def make_executor(context=None, name: Optional[str] = None):
+def make_executor(context: Any = None, name: Optional[str] = None) -> Any:
     """
     Return the executor of our nodes.
 
@@ -135,7 +145,7 @@ def make_executor(context=None, name: Optional[str] = None):
     return EventsExecutor(context=context)
 
 
-def flush_publishers(node, timeout: float = 1.0) -> bool:
+def flush_publishers(node: Any, timeout: float = 1.0) -> bool:
     """
     Wait until every reliable subscriber acknowledged what ``node`` published.
 
@@ -165,7 +175,7 @@ def flush_publishers(node, timeout: float = 1.0) -> bool:
     return done
 
 
-def spin_until(executor, done: Callable[[], bool], period: float = DEFAULT_PERIOD,
+def spin_until(executor: Any, done: Callable[[], bool], period: float = DEFAULT_PERIOD,
                housekeeping: Optional[Callable[[], None]] = None) -> None:
     """
     Spin ``executor`` until ``done()`` is true: the one spin loop.
@@ -189,7 +199,8 @@ def spin_until(executor, done: Callable[[], bool], period: float = DEFAULT_PERIO
             housekeeping()
 
 
-def spin(node, stop=None, period: float = DEFAULT_PERIOD, executor=None,
+def spin(node: Any, stop: Optional[StopFlag] = None, period: float = DEFAULT_PERIOD,
+         executor: Any = None,
          housekeeping: Optional[Callable[[], None]] = None) -> None:
     """
     Spin ``node`` until ``stop`` is set, ``node.done`` is true or rclpy shuts down.
@@ -232,12 +243,12 @@ def _one_line(exc: BaseException) -> str:
     return str(exc).replace('\n', ' ') or type(exc).__name__
 
 
-def run_node(build: Callable[[StopFlag], object], prog: str,
+def run_node(build: Callable[[StopFlag], Any], prog: str,
              errors: Tuple[Type[BaseException], ...] = (),
              args: Optional[Sequence[str]] = None,
              fast_acks: bool = False,
-             on_ready: Optional[Callable[[object], None]] = None,
-             on_exit: Optional[Callable[[object], None]] = None,
+             on_ready: Optional[Callable[[Any], None]] = None,
+             on_exit: Optional[Callable[[Any], None]] = None,
              period: float = DEFAULT_PERIOD) -> int:
     """
     Run a node the one Jazzy way; the ``main`` of every roofbolter node.
@@ -280,7 +291,8 @@ def run_node(build: Callable[[StopFlag], object], prog: str,
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.signals import SignalHandlerOptions
     try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=None if args is None else list(args),
+                   signal_handler_options=SignalHandlerOptions.NO)
     except _rclpy.RCLError as exc:   # e.g. an unreadable --params-file
         # rcl's message ends in ', at <source file>:<line>': not the user's business
         print('%s: error: %s' % (prog, _one_line(exc).split(', at ')[0]), file=sys.stderr)
@@ -308,7 +320,7 @@ def run_node(build: Callable[[StopFlag], object], prog: str,
     return code
 
 
-def stamp_from_seconds(stamp, seconds: float):
+def stamp_from_seconds(stamp: Any, seconds: float) -> Any:
     """
     Fill a ``builtin_interfaces/Time`` from a time in seconds.
 
@@ -330,13 +342,37 @@ def stamp_from_seconds(stamp, seconds: float):
     return stamp
 
 
-def seconds_from_stamp(stamp) -> float:
-    """Return a ``builtin_interfaces/Time`` as seconds (s)."""
+def seconds_from_stamp(stamp: Any) -> float:
+    """
+    Return a ``builtin_interfaces/Time`` as seconds (s).
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time
+        The time (``sec`` in s, ``nanosec`` in ns).
+
+    Returns
+    -------
+    float
+        The time (s).
+    """
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def stamp_ns(stamp) -> int:
-    """Return a ``builtin_interfaces/Time`` as integer nanoseconds (ns)."""
+def stamp_ns(stamp: Any) -> int:
+    """
+    Return a ``builtin_interfaces/Time`` as integer nanoseconds (ns).
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time
+        The time (``sec`` in s, ``nanosec`` in ns).
+
+    Returns
+    -------
+    int
+        The time (ns).
+    """
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
@@ -345,7 +381,7 @@ def wall_ns() -> int:
     return time.time_ns()
 
 
-def message_class(msgtype: str):
+def message_class(msgtype: str) -> Any:
     """
     Import the Python class of a message type.
 

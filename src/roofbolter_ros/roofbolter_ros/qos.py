@@ -27,7 +27,7 @@ One definition of each profile (the classes of :mod:`roofbolter_ros.names`):
 handlers by one that logs an incompatible QoS naming the topic and the policy.
 """
 
-from typing import Callable, Optional
+from typing import Any, Callable, Hashable, Mapping, Optional, OrderedDict, Sequence, Tuple
 
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
@@ -92,7 +92,8 @@ def command_qos() -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
-def qos_from_recorded(profiles, kind: Optional[str] = None) -> QoSProfile:
+def qos_from_recorded(profiles: Sequence[Mapping[str, Any]],
+                      kind: Optional[str] = None) -> QoSProfile:
     """
     Return the offer-side QoS for replay from a bag's ``offered_qos_profiles``.
 
@@ -136,8 +137,20 @@ def qos_from_recorded(profiles, kind: Optional[str] = None) -> QoSProfile:
     return base
 
 
-def policy_name(kind) -> str:
-    """Return the name of a QoS policy kind: ``RELIABILITY``, ``DURABILITY``, ..."""
+def policy_name(kind: Any) -> str:
+    """
+    Return the name of a QoS policy kind: ``RELIABILITY``, ``DURABILITY``, ...
+
+    Parameters
+    ----------
+    kind : rclpy.qos.QoSPolicyKind or object
+        The policy kind (an enum member, or anything whose ``str`` names it).
+
+    Returns
+    -------
+    str
+        The name without the ``RMW_QOS_POLICY_`` / ``QoSPolicyKind.`` prefix.
+    """
     name = getattr(kind, 'name', None) or str(kind)
     for prefix in ('RMW_QOS_POLICY_', 'QoSPolicyKind.'):
         if name.startswith(prefix):
@@ -145,14 +158,14 @@ def policy_name(kind) -> str:
     return name
 
 
-def _resolved(node, topic: str) -> str:
+def _resolved(node: Any, topic: str) -> str:
     try:
         return node.resolve_topic_name(topic)
     except Exception:  # noqa: B902 - an invalid name fails again, with rclpy's reason, below
         return topic
 
 
-def publisher_events(node, topic: str):
+def publisher_events(node: Any, topic: str) -> Any:
     """
     Return publisher event callbacks that log an incompatible QoS naming topic and policy.
 
@@ -180,8 +193,9 @@ def publisher_events(node, topic: str):
     return PublisherEventCallbacks(incompatible_qos=incompatible, use_default_callbacks=False)
 
 
-def subscription_events(node, topic: str, on_lost: Optional[Callable[[int], None]] = None,
-                        consequence: str = 'its messages are not received'):
+def subscription_events(node: Any, topic: str,
+                        on_lost: Optional[Callable[[int], None]] = None,
+                        consequence: str = 'its messages are not received') -> Any:
     """
     Return subscription event callbacks: log an incompatible QoS offer, report lost messages.
 
@@ -211,7 +225,7 @@ def subscription_events(node, topic: str, on_lost: Optional[Callable[[int], None
             'policy; %s (%d incompatible so far)'
             % (full, policy_name(event.last_policy_kind), consequence, event.total_count))
 
-    extra = {}
+    extra: dict = {}
     if on_lost is not None:
         def lost(event):
             on_lost(event.total_count)
@@ -220,7 +234,7 @@ def subscription_events(node, topic: str, on_lost: Optional[Callable[[int], None
                                       use_default_callbacks=False, **extra)
 
 
-def create_publisher(node, msg_type, topic: str, qos: QoSProfile):
+def create_publisher(node: Any, msg_type: Any, topic: str, qos: QoSProfile) -> Any:
     """
     Create a publisher with one QoS event handler instead of rclpy's default two.
 
@@ -245,7 +259,8 @@ def create_publisher(node, msg_type, topic: str, qos: QoSProfile):
                                  event_callbacks=publisher_events(node, topic))
 
 
-def create_subscription(node, msg_type, topic: str, callback, qos: QoSProfile, **kwargs):
+def create_subscription(node: Any, msg_type: Any, topic: str, callback: Callable[[Any], None],
+                        qos: QoSProfile, **kwargs: Any) -> Any:
     """
     Create a subscription with the lean event handler of :func:`create_publisher`.
 
@@ -297,10 +312,10 @@ class OnceFilter:
     def __init__(self, memory: int = 256) -> None:
         import collections
         self._memory = int(memory)
-        self._owner = collections.OrderedDict()
+        self._owner: OrderedDict[Hashable, Hashable] = collections.OrderedDict()
         self.duplicates = 0
 
-    def first(self, key, via) -> bool:
+    def first(self, key: Hashable, via: Hashable) -> bool:
         """
         Tell whether the sample ``key`` delivered by subscription ``via`` is passed on.
 
@@ -329,8 +344,9 @@ class OnceFilter:
         return True
 
 
-def create_state_subscriptions(node, msg_type, topic: str, callback, depth: int = 10,
-                               **kwargs):
+def create_state_subscriptions(node: Any, msg_type: Any, topic: str,
+                               callback: Callable[[Any], None], depth: int = 10,
+                               **kwargs: Any) -> Tuple[Any, Any, OnceFilter]:
     """
     Subscribe to a state topic (e.g. the setpoint) so every reliable publisher reaches us.
 
@@ -358,7 +374,7 @@ def create_state_subscriptions(node, msg_type, topic: str, callback, depth: int 
 
     Returns
     -------
-    tuple
+    tuple of (rclpy.subscription.Subscription, rclpy.subscription.Subscription, OnceFilter)
         (volatile subscription, transient_local subscription, the filter).
     """
     from rclpy.serialization import serialize_message

@@ -35,6 +35,7 @@ import numbers
 import os
 import re
 import stat
+from typing import Any, Callable, Collection, Optional, Union
 
 import yaml
 
@@ -192,12 +193,27 @@ def _read_text(path, error_class):
                           % (data[err.start], err.start, line), field='', source=path) from None
 
 
-def load_yaml(path, error_class):
+def load_yaml(path: Union[str, 'os.PathLike[str]'], error_class: Callable[..., Exception]) -> Any:
     """
     Read one YAML document from ``path`` (YAML 1.2 core schema, see the module docstring).
 
-    Raises ``error_class`` (naming the file) if it cannot be read, is too large, is not UTF-8,
-    or cannot be parsed within the limits; the position is in the message where known.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    error_class : callable
+        The exception class raised, called as ``error_class(message, field=..., source=...)``.
+
+    Returns
+    -------
+    object
+        The document: a dict, list or scalar (None for an empty file).
+
+    Raises
+    ------
+    Exception
+        ``error_class`` (naming the file) if it cannot be read, is too large, is not UTF-8,
+        or cannot be parsed within the limits; the position is in the message where known.
     """
     path = os.fspath(path)
     text = _read_text(path, error_class)
@@ -212,14 +228,30 @@ def load_yaml(path, error_class):
                           field='', source=path) from None
 
 
-def parse_value(text: str):
+def parse_value(text: str) -> Any:
     """
     Type one plain value the way :func:`load_yaml` types a scalar in a file (YAML 1.2 core).
 
     ``'1e-3'`` -> 0.001, ``'3'`` -> 3, ``'true'`` -> True, ``'null'`` or ``''`` -> None,
     ``'.inf'`` -> inf, ``'yes'`` -> 'yes', ``'a: b'`` -> 'a: b' (never a mapping or list);
-    surrounding white space is ignored.  Raises :class:`ValueError` for an integer longer
-    than :data:`MAX_INT_DIGITS` digits.
+    surrounding white space is ignored.
+
+    Parameters
+    ----------
+    text : str
+        The value as typed on the command line (no unit: the value is in the SI unit of
+        the field it is assigned to).
+
+    Returns
+    -------
+    int, float, bool, str or None
+        The typed scalar.
+
+    Raises
+    ------
+    ValueError
+        For an integer longer than :data:`MAX_INT_DIGITS` digits or another value the
+        YAML 1.2 core schema refuses.
     """
     text = str(text).strip()
     loader = _Loader('')
@@ -267,19 +299,62 @@ def package_path(*parts: str, package: str = PACKAGE_NAME) -> str:
 # value checks; each raises error_class('<field>: <reason>, got <value>')
 
 
-def is_number(value):
-    """Return True for int/float (numpy scalars too), False for bool and everything else."""
+def is_number(value: Any) -> bool:
+    """
+    Return True for int/float (numpy scalars too), False for bool and everything else.
+
+    Parameters
+    ----------
+    value : object
+        Any value.
+
+    Returns
+    -------
+    bool
+        Whether ``value`` is a real number other than a bool.
+    """
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def check_number(value, field, error_class, unit='', source='', low=None, high=None,
-                 low_open=False, high_open=False, magnitude=MAX_MAGNITUDE):
+def check_number(value: Any, field: str, error_class: Callable[..., Exception],
+                 unit: str = '', source: str = '', low: Optional[float] = None,
+                 high: Optional[float] = None, low_open: bool = False,
+                 high_open: bool = False, magnitude: float = MAX_MAGNITUDE) -> float:
     """
     Check that ``value`` is a finite real number within the bounds; return it as float.
 
     ``low``/``high`` are inclusive unless ``low_open``/``high_open``; ``|value|`` must not
     exceed ``magnitude`` (default :data:`MAX_MAGNITUDE`), so that sums and products of
     checked values cannot overflow.
+
+    Parameters
+    ----------
+    value : object
+        The value to check (in the field's SI unit).
+    field : str
+        The field's dotted name, for the message.
+    error_class : callable
+        The exception class raised, called as ``error_class(message, field=..., source=...)``.
+    unit : str
+        The field's SI unit, for the message (e.g. 'Pa').
+    source : str
+        The file the value came from, for the message.
+    low, high : float, optional
+        Bounds (in the field's SI unit); None: unbounded.
+    low_open, high_open : bool
+        Whether the bound itself is excluded.
+    magnitude : float
+        Largest ``|value|`` accepted (in the field's SI unit).
+
+    Returns
+    -------
+    float
+        ``value`` as float.
+
+    Raises
+    ------
+    Exception
+        ``error_class`` for a non-number, a non-finite value or one out of bounds.
     """
     unit_text = (' ' + unit) if unit else ''
     if not is_number(value):
@@ -308,8 +383,34 @@ def check_number(value, field, error_class, unit='', source='', low=None, high=N
     return value
 
 
-def check_int(value, field, error_class, source='', low=None, high=None):
-    """Check that ``value`` is an integer (not bool) within [low, high]; return it as int."""
+def check_int(value: Any, field: str, error_class: Callable[..., Exception], source: str = '',
+              low: Optional[int] = None, high: Optional[int] = None) -> int:
+    """
+    Check that ``value`` is an integer (not bool) within [low, high]; return it as int.
+
+    Parameters
+    ----------
+    value : object
+        The value to check (a count or an index: no unit).
+    field : str
+        The field's dotted name, for the message.
+    error_class : callable
+        The exception class raised, called as ``error_class(message, field=..., source=...)``.
+    source : str
+        The file the value came from, for the message.
+    low, high : int, optional
+        Inclusive bounds; None: unbounded.
+
+    Returns
+    -------
+    int
+        ``value`` as int.
+
+    Raises
+    ------
+    Exception
+        ``error_class`` for a non-integer or a value out of bounds.
+    """
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise error_class('%s: must be an integer, got %s %r'
                           % (field, type(value).__name__, value), field=field, source=source)
@@ -323,8 +424,35 @@ def check_int(value, field, error_class, source='', low=None, high=None):
     return value
 
 
-def check_mapping(value, field, error_class, source='', required=(), optional=()):
-    """Check that ``value`` is a mapping with string keys, all required present, none unknown."""
+def check_mapping(value: Any, field: str, error_class: Callable[..., Exception],
+                  source: str = '', required: Collection[str] = (),
+                  optional: Collection[str] = ()) -> dict:
+    """
+    Check that ``value`` is a mapping with string keys, all required present, none unknown.
+
+    Parameters
+    ----------
+    value : object
+        The value to check.
+    field : str
+        The mapping's dotted name, for the message ('' for the top level).
+    error_class : callable
+        The exception class raised, called as ``error_class(message, field=..., source=...)``.
+    source : str
+        The file the value came from, for the message.
+    required, optional : collection of str
+        The keys that must / may be present.
+
+    Returns
+    -------
+    dict
+        ``value``.
+
+    Raises
+    ------
+    Exception
+        ``error_class`` for a non-mapping, an unknown key or a missing required key.
+    """
     label = field or 'top level'
     if not isinstance(value, dict):
         raise error_class('%s: must be a mapping, got %s' % (label, type(value).__name__),
@@ -342,8 +470,34 @@ def check_mapping(value, field, error_class, source='', required=(), optional=()
     return value
 
 
-def check_string(value, field, error_class, source='', allow_empty=False):
-    """Check that ``value`` is a string (non-empty unless allowed)."""
+def check_string(value: Any, field: str, error_class: Callable[..., Exception],
+                 source: str = '', allow_empty: bool = False) -> str:
+    """
+    Check that ``value`` is a string (non-empty unless allowed).
+
+    Parameters
+    ----------
+    value : object
+        The value to check.
+    field : str
+        The field's dotted name, for the message.
+    error_class : callable
+        The exception class raised, called as ``error_class(message, field=..., source=...)``.
+    source : str
+        The file the value came from, for the message.
+    allow_empty : bool
+        Whether an empty or blank string is accepted.
+
+    Returns
+    -------
+    str
+        ``value``.
+
+    Raises
+    ------
+    Exception
+        ``error_class`` for a non-string, or an empty one unless allowed.
+    """
     if not isinstance(value, str):
         raise error_class('%s: must be a string, got %s %r'
                           % (field, type(value).__name__, value), field=field, source=source)

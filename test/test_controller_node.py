@@ -14,6 +14,8 @@ from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from roofbolter_control.factory import make_controller
+from roofbolter_control.param_descriptors import param_descriptor
+from roofbolter_control.param_descriptors import ros_range
 from roofbolter_control.params import param_rule
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
@@ -133,7 +135,7 @@ def test_gains_are_validated_and_applied_while_running(probe):
         assert wait_for_text(proc, 'ready'), output(proc)
         bad = _set(probe, k4=1.2)[0]          # outside the declared range
         assert not bad.successful
-        assert 'k4' in bad.reason and 'Max: 1.0' in bad.reason
+        assert 'k4' in bad.reason and 'Max: 0.9999999999999999' in bad.reason
         bad = _set(probe, k4=1.0)[0]          # inside the range, but the open end
         assert not bad.successful
         assert bad.reason == 'k4 must be in (0, 1), got 1.0'
@@ -224,12 +226,12 @@ def test_gains_given_at_start_are_validated_and_are_what_runs(probe):
         future = client.call_async(DescribeParameters.Request(names=names))
         assert probe.spin_until(future.done)
         for name, d in zip(names, future.result().descriptors):
-            lo, hi = param_rule(name)[:2]
+            want = param_descriptor(name, 1 if d.integer_range else 1.0)   # the ROS type
             r = (d.integer_range or d.floating_point_range)[0]
-            assert (r.from_value, r.to_value) == (max(lo, -1.7976931348623157e308),
-                                                  min(hi, 1.7976931348623157e308)), name
+            w = (want.integer_range or want.floating_point_range)[0]
+            assert (r.from_value, r.to_value) == (w.from_value, w.to_value) == ros_range(name)
             assert d.read_only == (name == 'h')
-            assert '(' in d.description and param_rule(name)[4] in d.description
+            assert d.description == want.description and param_rule(name)[4] in d.description
     finally:
         assert stop(proc) == 0, output(proc)
         os.unlink(f.name)

@@ -31,7 +31,7 @@ GOALS = {'configure': 'inactive', 'activate': 'active', 'deactivate': 'inactive'
 def _call(probe, srv_type, name, request, tries=6):
     """Call a service; None if no answer came (a response can be lost while matching)."""
     client = probe.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=30.0), name
+    assert client.wait_for_service(timeout_sec=90.0), name   # a loaded machine starts slowly
     for _ in range(tries):
         future = client.call_async(request)
         if probe.spin_until(future.done, timeout=5.0):

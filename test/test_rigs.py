@@ -43,6 +43,9 @@ def test_two_rigs_run_at_once_and_each_bag_holds_only_its_own_rig(runs):
             sorted(info.topics)
         for name in PER_STEP:
             steps = _steps(rig['bag'], '%s/%s' % (ns, name))
+            if name == 'measured_speed':     # a measurement the plant re-sent (no answer
+                steps = [k for i, k in enumerate(steps)          # for 1 s, under load) is
+                         if i == 0 or k != steps[i - 1]]         # the same step again
             want = [k * h_ns for k in range(n + 1)] if name == 'clock' else list(range(n + 1))
             assert steps == want, (ns, name, len(steps))
 

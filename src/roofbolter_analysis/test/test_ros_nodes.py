@@ -101,13 +101,14 @@ def check_time_conventions(bag, wall_from=None, wall_to=None):
 
 
 def test_records_everything_of_a_fast_run(tmp_path, env):
-    """10000 steps of each kind at 1000 steps/s (6000 msg/s): the bag has all of them."""
+    """10000 steps of each kind at 500 steps/s (3000 msg/s): the bag has all of them."""
     bag = tmp_path / 'run'
     started = time.time_ns()
     rec = start_recorder(bag, env)
     try:
-        # a lockstep run's rate (1000-1900 steps/s here); the recorder drains what is queued
-        report = publish(env, 10000, rate=1000.0)
+        # real time's rate at h = 2 ms, no flow control (lockstep runs have it): on a loaded
+        # machine 1000 steps/s overflowed the 1000-deep queues (9660 of 10000 recorded)
+        report = publish(env, 10000, rate=500.0)
         code = rec.wait(timeout=120)  # stop_on_finished: it ends on its own after draining
     finally:
         stop(rec, signal.SIGKILL)

@@ -18,7 +18,15 @@
   <exec_depend>roofbolter_control</exec_depend>
   <!-- the indices, the in-process noise sweep of compare -->
   <exec_depend>roofbolter_study</exec_depend>
-  <!-- mcap, rosbags, foxglove-sdk: from PyPI (requirements.txt), no rosdep keys -->
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <!-- PyPI: rosbags (rosdistro's key python3-rosbags-pip) -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- PyPI: mcap (with zstandard and lz4 for compressed chunks); no rosdep key in
+       rosdistro: pip install -r requirements.txt -->
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <!-- PyPI: foxglove-sdk (the live view); no rosdep key in rosdistro: pip install -r
+       requirements.txt -->
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -10,6 +10,8 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <!-- the rig's message types, named in names.py and imported by name (node.message_class) -->
+  <exec_depend>roofbolter_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

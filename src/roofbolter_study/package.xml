@@ -13,9 +13,15 @@
   <exec_depend>roofbolter_ros</exec_depend>
   <exec_depend>roofbolter_plant</exec_depend>
   <exec_depend>roofbolter_control</exec_depend>
-  <!-- dask, distributed, scipy and matplotlib come pinned from PyPI (requirements.txt) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- PyPI: distributed (brings dask); no rosdep key in rosdistro: pip install -r
+       requirements.txt (pinned versions of every PyPI package: constraints.txt) -->
+  <exec_depend>python3-distributed-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -217,12 +217,16 @@ class NominalPlant:
 _cache: Dict[str, NominalPlant] = {}
 
 
+PLANT_PACKAGE = 'roofbolter_plant'
+"""The package that ships the design plant file: a data dependency (package.xml declares it)."""
+
+
 def default_path() -> str:
     """
     Return the path of the design plant file, ``roofbolter_plant/config/hydraulics.yaml``.
 
-    The source tree (``src/roofbolter_plant/config``, beside this package) first, then the
-    installed share directory of roofbolter_plant (ament index); the source-tree path if
+    Found as :func:`roofbolter_ros.yamlio.package_path` finds a package's files: the source
+    tree first, then the installed share directory (ament index); the source-tree path if
     neither exists (then loading it fails with a one-line :class:`NominalPlantError`).
 
     Returns
@@ -230,14 +234,6 @@ def default_path() -> str:
     str
         The path.
     """
-    src = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    source_tree = os.path.join(src, 'roofbolter_plant', 'config', 'hydraulics.yaml')
-    if os.path.exists(source_tree):
-        return source_tree
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = get_package_share_directory('roofbolter_plant')
-    except Exception:  # noqa: B902 - not installed, or no ament index: the source-tree path
-        return source_tree
-    installed = os.path.join(share, 'config', 'hydraulics.yaml')
-    return installed if os.path.exists(installed) else source_tree
+    from roofbolter_ros.yamlio import package_path
+
+    return package_path('config', 'hydraulics.yaml', package=PLANT_PACKAGE)

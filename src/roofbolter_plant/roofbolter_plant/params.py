@@ -30,9 +30,18 @@ from roofbolter_plant.errors import ParameterError
 from roofbolter_ros import yamlio as _yamlio
 
 
+PACKAGE = 'roofbolter_plant'
+"""This package's name: where :func:`package_file` finds its files once installed."""
+
+
+def package_file(*parts: str) -> str:
+    """Return the path of a file this package ships, e.g. ``('config', 'hydraulics.yaml')``."""
+    return _yamlio.package_path(*parts, package=PACKAGE)
+
+
 def default_params_path() -> str:
     """Path of the package's ``config/hydraulics.yaml``."""
-    return _yamlio.package_path('config', 'hydraulics.yaml')
+    return package_file('config', 'hydraulics.yaml')
 
 
 # name -> (unit, check); checks: 'pos' > 0, 'nonneg' >= 0, 'real' any finite

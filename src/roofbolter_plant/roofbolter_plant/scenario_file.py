@@ -29,6 +29,7 @@ from typing import Tuple
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.hydraulics import load_params
+from roofbolter_plant.params import package_file
 from roofbolter_plant.reduced import Constant
 from roofbolter_plant.reduced import make_profile
 from roofbolter_plant.reduced import ReducedParams
@@ -161,7 +162,7 @@ class _Parser:
     def hydraulics(self, data):
         ref = data.get('hydraulics')
         if ref is None:
-            path = _yamlio.package_path('config', 'hydraulics.yaml')
+            path = package_file('config', 'hydraulics.yaml')
         else:
             _yamlio.check_string(ref, 'hydraulics', ScenarioError, self.source)
             path = self.resolve_hydraulics(ref)
@@ -193,7 +194,7 @@ class _Parser:
                 candidates = []
                 if self.base_dir:
                     candidates.append(os.path.join(self.base_dir, name))
-                candidates.append(_yamlio.package_path('config', name))
+                candidates.append(package_file('config', name))
             for candidate in candidates:
                 tried.append(candidate)
                 if os.path.isfile(candidate):

@@ -24,7 +24,7 @@ import collections
 import dataclasses
 from typing import Optional
 
-from roofbolter_ros import yamlio as _yamlio
+from roofbolter_plant.params import package_file
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,4 +139,4 @@ REPLACEABLE = ('noise_std', 'duration', 'seed', 'hydraulics')
 
 def scenarios_dir() -> str:
     """Directory of the package's scenario files."""
-    return _yamlio.package_path('scenarios')
+    return package_file('scenarios')

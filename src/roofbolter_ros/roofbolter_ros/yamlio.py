@@ -23,8 +23,8 @@ YAML reading and value checking shared by the parameter, scenario and preset loa
   :data:`MAX_DEPTH`, more than :data:`MAX_NODES` nodes, integers longer than
   :data:`MAX_INT_DIGITS` digits.  So a bad file costs well under a second, whatever its size.
 * :func:`parse_value` types one command-line value (``--set k=v``) by the same rules.
-* :func:`package_path` finds a package's ``config/`` and ``scenarios/`` (default package
-  ``roofbolter_plant``) in the source tree or, once installed, in ``share/<package>``
+* :func:`package_path` finds a file a package ships (``config/``, ``scenarios/``; the caller
+  names the package) in the source tree or, once installed, in ``share/<package>``
   (through ament_index_python when it is there).
 
 Pure: imports no ROS and no other roofbolter package.
@@ -39,9 +39,6 @@ from typing import Any, Callable, Collection, Optional, Union
 
 import yaml
 
-
-PACKAGE_NAME = 'roofbolter_plant'
-"""The package whose files :func:`package_path` finds by default."""
 
 MAX_BYTES = 1 << 20
 """Largest YAML file read (bytes, 1 MiB); checked before the file is parsed."""
@@ -264,7 +261,7 @@ def parse_value(text: str) -> Any:
         loader.dispose()
 
 
-def package_path(*parts: str, package: str = PACKAGE_NAME) -> str:
+def package_path(*parts: str, package: str) -> str:
     """
     Return the absolute path of a file shipped with ``package``, e.g. ('config', 'x.yaml').
 
@@ -273,7 +270,7 @@ def package_path(*parts: str, package: str = PACKAGE_NAME) -> str:
     *parts : str
         Path components below the package directory.
     package : str
-        The package that ships the file (default ``roofbolter_plant``).
+        The package that ships the file (keyword-only: this module names no other package).
 
     Returns
     -------

@@ -51,10 +51,15 @@ def test_the_step_topics_are_the_per_step_ones_and_the_clock():
     assert (names.STATE_WAITING, names.STATE_RUNNING, names.STATE_FINISHED) == (0, 1, 2)
 
 
-def test_package_path_finds_the_plant_files_from_their_new_home():
-    path = yamlio.package_path('config', 'hydraulics.yaml')
+def test_package_path_finds_the_named_packages_files():
+    path = yamlio.package_path('config', 'hydraulics.yaml', package='roofbolter_plant')
     assert path.endswith('roofbolter_plant/config/hydraulics.yaml')
     with open(path, encoding='utf-8') as f:
         assert f.read(1)
     assert yamlio.package_path('scenarios', package='roofbolter_plant').endswith(
         'roofbolter_plant/scenarios')
+
+
+def test_package_path_names_no_package_by_itself():
+    with pytest.raises(TypeError):
+        yamlio.package_path('config', 'hydraulics.yaml')

@@ -1,7 +1,8 @@
 """Benchmarks of the node graph (they print figures and assert nothing).
 
     python -m roofbolter_analysis.bench_graph lockstep [--scenario default] [--pingpong 5000]
-    python -m roofbolter_analysis.bench_graph realtime [--scenario default]
+    python -m roofbolter_analysis.bench_graph realtime [--scenario default] [--load N]
+                                               [--policies off,on] [--duration T]
 
 ``lockstep``: runs the scenario through plant, controller and recorder in lockstep mode (with
 the plant's flow control: it waits for its subscribers' acknowledgements every
@@ -15,12 +16,21 @@ floor.
 ``realtime``: runs the scenario on the wall clock at its period h and reports the share of
 steps integrated without a fresh command (missing), of commands that came after their step
 (late), and the period jitter: the differences of consecutive measurement stamps (wall time
-of each tick) minus h, as median and 99th percentile of the absolute value (s).
+of each tick) minus h, as median and 99th percentile of the absolute value (s); once per
+real-time policy of ``--policies`` (in one run, one after the other): ``off``
+(``--realtime-priority 0``), ``on`` (SCHED_FIFO 50 on every thread of each node process,
+the default of ``run_scenario --realtime``), ``thread`` (SCHED_FIFO 50 on the stepping
+thread only, ``ROOFBOLTER_REALTIME_SCOPE=thread``: DDS's receive threads stay at the
+default policy). ``--load N`` runs N busy loops (``python -c 'while True: pass'``) beside
+every run, started before the first and killed after the last (also on an error or Ctrl-C).
 """
 
 import argparse
+import contextlib
 import os
 import re
+import signal
+import subprocess
 import sys
 import tempfile
 
@@ -28,6 +38,12 @@ import numpy as np
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
 from roofbolter_analysis import pingpong
+from roofbolter_analysis.launch_procs import _stop_with_parent
+from roofbolter_ros import realtime as rtpolicy
+
+POLICIES = {'off': (0, 'process'), 'on': (rtpolicy.DEFAULT_PRIORITY, 'process'),
+            'thread': (rtpolicy.DEFAULT_PRIORITY, 'thread')}
+"""Real-time policy name -> (SCHED_FIFO priority, scope) of ``bench_graph realtime``."""
 
 MEAS = '/roofbolter/measured_speed'
 
@@ -78,15 +94,43 @@ def bench_lockstep(scenario='default', controller='smc_ineso', count=5000):
             'flow_waits': waits, 'flow_every': every, 'flow_waited': waited}
 
 
-def bench_realtime(scenario='default', controller='smc_ineso'):
-    """Return a dict of the real-time figures (missing, late, jitter)."""
-    with tempfile.TemporaryDirectory(prefix='bench-realtime-') as tmp:
-        result = launcher.run(controller=controller, scenario=scenario, out=tmp, quiet=True,
-                              plots=False, realtime=True)
-        if not result['completed']:
-            raise RuntimeError('the real-time run did not complete')
-        status = result['status']
-        stamps = _measurement_stamps(result['bag'])
+@contextlib.contextmanager
+def busy_loops(count):
+    """Run ``count`` busy loops (processes) for the duration of the block; kill them after."""
+    procs = []
+    try:
+        for _ in range(count):
+            procs.append(subprocess.Popen([sys.executable, '-c', 'while True: pass'],
+                                          stdin=subprocess.DEVNULL, start_new_session=True,
+                                          preexec_fn=_stop_with_parent))
+        yield procs
+    finally:
+        for proc in procs:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def bench_realtime(scenario='default', controller='smc_ineso', policy='on', duration=None):
+    """Return a dict of the real-time figures (missing, late, jitter) under ``policy``."""
+    priority, scope = POLICIES[policy]
+    old = os.environ.get(rtpolicy.SCOPE_ENV)
+    os.environ[rtpolicy.SCOPE_ENV] = scope        # the nodes' environment (ros_env)
+    try:
+        with tempfile.TemporaryDirectory(prefix='bench-realtime-') as tmp:
+            result = launcher.run(controller=controller, scenario=scenario, out=tmp,
+                                  quiet=True, plots=False, realtime=True, duration=duration,
+                                  realtime_priority=priority)
+            status = result['status']
+            if status is None:
+                raise RuntimeError('the real-time run left no PlantStatus: %s'
+                                   % '; '.join(result['problems']))
+            stamps = _measurement_stamps(result['bag'])
+    finally:
+        if old is None:
+            os.environ.pop(rtpolicy.SCOPE_ENV, None)
+        else:
+            os.environ[rtpolicy.SCOPE_ENV] = old
     steps = int(status.step)
     period = float(status.period)
     jitter = np.abs(np.diff(stamps) - period)
@@ -94,7 +138,10 @@ def bench_realtime(scenario='default', controller='smc_ineso'):
             'late': status.late_commands / steps, 'timeouts': status.timeouts,
             'jitter_p50': float(np.percentile(jitter, 50)),
             'jitter_p99': float(np.percentile(jitter, 99)),
-            'jitter_max': float(jitter.max())}
+            'jitter_max': float(jitter.max()), 'policy': policy,
+            'longest_gap': int(status.longest_missing_run) * period,
+            'completed': result['completed'], 'problems': result['problems'],
+            'verdict': result['verdict'].word if result.get('verdict') else '?'}
 
 
 def main(argv=None):
@@ -103,7 +150,19 @@ def main(argv=None):
     ap.add_argument('--scenario', default='default')
     ap.add_argument('--controller', default='smc_ineso')
     ap.add_argument('--pingpong', type=int, default=5000, help='ping-pong round trips')
+    ap.add_argument('--load', type=int, default=0, metavar='N',
+                    help='realtime: run N busy loops beside the runs (default 0)')
+    ap.add_argument('--policies', default='off,on',
+                    help='realtime: comma-separated policies, of %s (default off,on)'
+                         % ', '.join(POLICIES))
+    ap.add_argument('--duration', type=float, metavar='T',
+                    help="realtime: run length (s; default the scenario's)")
     args = ap.parse_args(argv)
+    policies = [p for p in args.policies.split(',') if p]
+    if not policies or any(p not in POLICIES for p in policies):
+        ap.error('--policies takes a comma-separated list of %s' % ', '.join(POLICIES))
+    if not 0 <= args.load <= 64:
+        ap.error('--load must be in [0, 64], got %d' % args.load)
     if args.which in ('lockstep', 'all'):
         r = bench_lockstep(args.scenario, args.controller, args.pingpong)
         print('lockstep %s/%s with flow control: %d steps in %.2f s wall = %.0f steps/s, '
@@ -115,12 +174,20 @@ def main(argv=None):
               % (r['pingpong'], 100 * r['ratio']))
         print('whole run incl. start-up, drain and shut-down: %.1f s' % r['total_elapsed'])
     if args.which in ('realtime', 'all'):
-        r = bench_realtime(args.scenario, args.controller)
-        print('realtime %s/%s at h = %g s: %d steps; missing commands %.2f%%, late %.2f%%, '
-              'timeouts %d' % (args.scenario, args.controller, r['period'], r['steps'],
-                               100 * r['missing'], 100 * r['late'], r['timeouts']))
-        print('period jitter |dt - h|: median %.1f us, p99 %.1f us, max %.1f us'
-              % (1e6 * r['jitter_p50'], 1e6 * r['jitter_p99'], 1e6 * r['jitter_max']))
+        print('realtime %s/%s beside %d busy loop(s) on %d cores, policies %s'
+              % (args.scenario, args.controller, args.load, os.cpu_count() or 0,
+                 ', '.join(policies)), flush=True)
+        with busy_loops(args.load):
+            for policy in policies:
+                r = bench_realtime(args.scenario, args.controller, policy, args.duration)
+                print('policy %-6s h = %g s: %d steps; missing commands %.3f%%, late %.3f%%, '
+                      'timeouts %d, longest gap %.1f ms; period jitter |dt - h|: median '
+                      '%.1f us, p99 %.1f us, max %.1f us; verdict %s%s'
+                      % (policy, r['period'], r['steps'], 100 * r['missing'], 100 * r['late'],
+                         r['timeouts'], 1e3 * r['longest_gap'], 1e6 * r['jitter_p50'],
+                         1e6 * r['jitter_p99'], 1e6 * r['jitter_max'], r['verdict'],
+                         '' if r['completed'] else ' (incomplete: %s)'
+                         % '; '.join(r['problems'])), flush=True)
     return 0
 
 

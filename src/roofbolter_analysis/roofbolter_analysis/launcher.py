@@ -5,6 +5,7 @@
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
                  [--noise-std S] [--duration T] [--design-config FILE] [--force]
                  [--live [PORT]] [--rigs N | --namespace NS]
+                 [--realtime-priority N] [--lock-memory] [--max-missing F]
 
 The controller preset defaults to the scenario's (``preset`` in its file: ``paper`` for the
 reduced-model scenario ``paper``, ``hydraulic`` for the others); the paper preset is the only
@@ -64,9 +65,21 @@ as the node builds them, with ``h`` and the ``--set`` overrides) and each node's
 Ctrl-C (or SIGTERM) at any moment, from the first line of ``main`` on, stops the plant and
 the controller first and the recorder last (the signal only sets a flag that every stage
 checks), so the bag is complete and readable for what ran. An OS error on the output
-directory (disk full) is one line naming the file and the error. The exit status is 0 when
-the scenario ran to its end with nothing lost and the bag was scored, 1 when it did not
-(interrupted, a node failed, loss, time out, disk full), 2 for bad arguments.
+directory (disk full) is one line naming the file and the error.
+
+Real time: ``--realtime`` runs plant, controller and recorder under SCHED_FIFO at
+``--realtime-priority`` (default 50, 0 = off; :mod:`roofbolter_ros.realtime`: every thread
+of each node process, where the OS refuses one warning per node and the run goes on; a
+lockstep run asks for none). Every run is judged (:mod:`roofbolter_ros.verdict`, from the
+bag's last PlantStatus): the verdict line (OK or DEGRADED, the reasons, the shares of
+missing, late and stale commands, timeouts, the longest gap without a fresh command) is
+printed first and written to ``verdict.yaml`` in the run directory; a real-time run that
+integrated more than ``--max-missing`` (fraction, default 0.01) of its steps without a fresh
+command is DEGRADED.
+
+The exit status is 0 when the scenario ran to its end with nothing lost, the bag was scored
+and the verdict is OK; 1 when it did not (interrupted, a node failed, loss, time out, disk
+full); 2 for bad arguments; 3 when it is complete but DEGRADED.
 """
 
 import signal
@@ -98,6 +111,8 @@ from roofbolter_analysis.launch_procs import Child  # noqa: E402
 from roofbolter_analysis.launch_procs import GRACE  # noqa: E402, F401
 from roofbolter_analysis.launch_procs import node_command  # noqa: E402
 from roofbolter_analysis.launch_rigs import plan_rigs  # noqa: E402
+from roofbolter_ros import realtime as rtpolicy  # noqa: E402
+from roofbolter_ros import verdict  # noqa: E402
 from roofbolter_ros.node import StopFlag  # noqa: E402
 
 STEP_TOPICS = step_topics()
@@ -191,7 +206,8 @@ def _check(stop):
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
         params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
         fmt='markdown', stop=None, noise_std=None, duration=None, design_config=None,
-        force=False, live=None, rigs=1, namespace=None):
+        force=False, live=None, rigs=1, namespace=None, realtime_priority=None,
+        lock_memory=False, max_missing=verdict.DEFAULT_MAX_MISSING):
     """
     Run a scenario through the node graph and score its bag (each rig's bag).
 
@@ -202,15 +218,21 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
     there (the ``live_view`` node; rig K of several on port ``live + K - 1``).
     ``namespace``: the one rig's namespace (default ``/roofbolter``); ``rigs`` > 1: that many
     rigs at once in one domain (:func:`roofbolter_analysis.launch_rigs.plan_rigs`).
+    ``realtime_priority``: the SCHED_FIFO priority of plant, controller and recorder in a
+    real-time run (default :data:`roofbolter_ros.realtime.DEFAULT_PRIORITY`, 0 = off; a
+    lockstep run asks for none); ``lock_memory``: their ``lock_memory``; ``max_missing``:
+    the share of steps without a fresh command above which the run is DEGRADED.
 
     Return a dict with ``completed`` (bool, see the module docstring), ``bag``, ``run_dir``,
     ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s), ``steps``,
     ``domain``, ``namespace``, ``status`` (the bag's last PlantStatus), ``loss`` (the bag's
     loss account, ``loss.bag_loss``), ``lost_steps`` (steps 0..total_steps the scored bag
     lacks), ``problems`` (why it is not complete; empty when it is) and ``interrupted`` (the
-    signal's name) when stopped. With ``rigs`` > 1 the dict of the run has ``completed``
-    (every rig's), ``rigs`` (one such dict per rig), ``run_dir``, ``domain``, ``elapsed``,
-    ``problems`` (each prefixed by the rig's namespace) and ``table`` (the rigs' tables).
+    signal's name) when stopped, ``verdict`` (:class:`roofbolter_ros.verdict.Verdict`, or
+    None without a status; also written to ``<run dir>/verdict.yaml``). With ``rigs`` > 1
+    the dict of the run has ``completed`` (every rig's), ``rigs`` (one such dict per rig),
+    ``run_dir``, ``domain``, ``elapsed``, ``problems`` (each prefixed by the rig's
+    namespace), ``table`` (the rigs' tables) and ``degraded`` (any rig's verdict DEGRADED).
     ``stop`` is the flag the caller's signal handlers set (default: handlers are installed
     for the call). Raises :class:`LaunchError` when a node fails or the run times out,
     :class:`Interrupted` when stopped before any node started, ValueError for a bad
@@ -221,23 +243,37 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
         stop = StopFlag()
     old = stop.install() if own else {}
     try:
+        policy = _policy(realtime, realtime_priority, lock_memory, max_missing)
         return _run(controller, scenario, realtime, domain, out, params, preset, seed,
                     timeout, quiet, plots, fmt, stop, noise_std, duration, design_config,
-                    force, live, rigs, namespace)
+                    force, live, rigs, namespace, policy)
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
 
 
+def _policy(realtime, priority, lock_memory, max_missing):
+    """Return the nodes' ``-p`` arguments of the real-time policy and the verdict."""
+    if priority is None:
+        priority = rtpolicy.DEFAULT_PRIORITY if realtime else 0
+    rtpolicy.Request(priority, lock_memory)           # ValueError for a bad priority
+    if not 0.0 <= max_missing <= 1.0:                  # NaN too
+        raise ValueError('max_missing must be a fraction in [0, 1], got %r' % (max_missing,))
+    policy = ['-p', 'realtime_priority:=%d' % (priority if realtime else 0),
+              '-p', 'lock_memory:=%s' % ('true' if lock_memory else 'false')]
+    return {'args': policy, 'max_missing': float(max_missing)}
+
+
 def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std, duration,
-               design, force, live):
+               design, force, live, policy):
     """Return (plant args, controller args, gains) of every rig's nodes."""
     # managed nodes: configured and activated by the launcher (launch_lifecycle)
     plant_args = ['--ros-args', '-p', 'autostart:=false',
                   '-p', 'scenario:=%s' % (scen.source or scenario),
                   '-p', 'mode:=%s' % mode,
                   '-p', 'min_subscribers:=%d' % (2 if live is None else 3),
-                  '-p', 'min_recorders:=1']
+                  '-p', 'min_recorders:=1',
+                  '-p', 'max_missing:=%r' % policy['max_missing']] + policy['args']
     if seed is not None:
         plant_args += ['-p', 'seed:=%d' % seed]
     if noise_std is not None:
@@ -249,7 +285,8 @@ def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std,
     # min_subscribers: the plant and controller writers wait until the recorder matched them
     ctrl_args = ['--ros-args', '-p', 'autostart:=false',
                  '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
-                 '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1']
+                 '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1'
+                 ] + policy['args']
     if force:
         ctrl_args += ['-p', 'force_preset:=true']
     if design:
@@ -261,8 +298,10 @@ def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std,
 
 def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
          plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False,
-         live=None, rigs=1, namespace=None):
+         live=None, rigs=1, namespace=None, policy=None):
     from roofbolter_analysis.runfiles import write_parameters
+    from roofbolter_analysis.runfiles import write_verdict
+    policy = policy or _policy(realtime, None, False, verdict.DEFAULT_MAX_MISSING)
     from roofbolter_plant.scenario import Scenario
 
     scen = Scenario.load(scenario)          # validate before starting anything
@@ -282,7 +321,8 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     mode = 'realtime' if realtime else 'lockstep'
     design = design_config or scen.hydraulics
     plant_args, ctrl_args, gains = _node_args(scen, scenario, mode, controller, preset, typed,
-                                              seed, noise_std, duration, design, force, live)
+                                              seed, noise_std, duration, design, force, live,
+                                              policy)
     os.makedirs(run_dir, exist_ok=True)
     write_parameters(os.path.join(run_dir, 'parameters.yaml'), scen, scen.params,
                      [controller], preset, overrides=gains, design=design_params)
@@ -320,7 +360,8 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
                         env, rig.run_dir)
                 procs[i]['recorder'] = Child('recorder', node_command(
                     'roofbolter_analysis.recorder_node',
-                    rig.recorder_args(sim_time=not realtime)), env, rig.run_dir)
+                    rig.recorder_args(sim_time=not realtime) + policy['args']), env,
+                    rig.run_dir)
                 if stop.name is None:
                     procs[i]['controller'] = Child('controller', node_command(
                         'roofbolter_control.controller_node', ctrl_args + ros), env,
@@ -349,6 +390,9 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
         if recorder_error:
             raise LaunchError('recorder: ' + recorder_error)
         _judge(res, scen, codes[i])
+        res['verdict'] = _verdict(res, policy['max_missing'])
+        if res['verdict'] is not None:
+            write_verdict(os.path.join(res['run_dir'], 'verdict.yaml'), res['verdict'])
         if os.path.isdir(res['bag']) and res['status'] is not None and stop.name is None:
             _score(res, plots and stop.name is None, fmt, scen.total_steps + 1)
         if stop.name is not None:
@@ -356,6 +400,24 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     if len(results) == 1:
         return results[0]
     return _combine(results, run_dir)
+
+
+def _verdict(result, max_missing, checks=None):
+    """
+    Return the verdict on one rig (:func:`roofbolter_ros.verdict.judge`), None without status.
+
+    The facts are the counters of the bag's last PlantStatus; ``checks`` extends or replaces
+    :data:`roofbolter_ros.verdict.CHECKS`.
+    """
+    status = result.get('status')
+    if status is None:
+        return None
+    facts = verdict.Facts(
+        mode=result['mode'], steps=int(status.step), period=float(status.period),
+        missing=int(status.missing_commands), late=int(status.late_commands),
+        stale=int(status.stale_commands), timeouts=int(status.timeouts),
+        longest_run=int(status.longest_missing_run), max_missing=max_missing)
+    return verdict.judge(facts, checks)
 
 
 def _supervise(monitor, procs, results, progress, stop, t0, timeout):
@@ -413,7 +475,9 @@ def _combine(results, run_dir):
            'table': '\n\n'.join(tables), 'mode': results[0]['mode'],
            'controller': results[0]['controller'], 'scenario': results[0]['scenario'],
            'total_steps': results[0]['total_steps'],
-           'steps': min(r['steps'] for r in results)}
+           'steps': min(r['steps'] for r in results),
+           'degraded': any(r.get('verdict') is not None and r['verdict'].degraded
+                           for r in results)}
     if any('interrupted' in r for r in results):
         out['interrupted'] = next(r['interrupted'] for r in results if 'interrupted' in r)
     return out
@@ -429,17 +493,45 @@ def _parse_set(items):
     return out
 
 
+EXIT_STATUS = ('exit status: 0 the scenario ran to its end, nothing lost, verdict OK; '
+               '1 failed, lossy, interrupted or timed out; 2 bad arguments or files; '
+               '3 DEGRADED (complete, but a real-time run missed more than --max-missing of '
+               'its commands: see verdict.yaml in the run directory)')
+"""The exit statuses of ``run_scenario`` (its ``--help`` epilog)."""
+
+
+def _fraction(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError('not a number: %r' % text) from None
+    if not 0.0 <= value <= 1.0:          # NaN and inf too
+        raise argparse.ArgumentTypeError('must be a fraction in [0, 1], got %r' % text)
+    return value
+
+
 def build_parser():
     ap = argparse.ArgumentParser(
         prog='run_scenario',
         description='Run a drilling scenario through plant, controller and recorder nodes, '
-                    'then score the bag.')
+                    'then score the bag.', epilog=EXIT_STATUS)
     ap.add_argument('--controller', default='smc_ineso',
                     help='controller algorithm (default smc_ineso)')
     ap.add_argument('--scenario', default='default',
                     help='packaged scenario name or YAML path (default: default)')
     ap.add_argument('--realtime', action='store_true',
                     help='step on the wall clock at h instead of lockstep simulated time')
+    ap.add_argument('--realtime-priority', type=int, metavar='N',
+                    help='SCHED_FIFO priority (1-99) of plant, controller and recorder in a '
+                         '--realtime run (default %d, 0 = off; where the OS refuses, one '
+                         'warning per node and the run goes on)' % rtpolicy.DEFAULT_PRIORITY)
+    ap.add_argument('--lock-memory', action='store_true',
+                    help='--realtime: the nodes lock their memory (mlockall)')
+    ap.add_argument('--max-missing', type=_fraction, default=verdict.DEFAULT_MAX_MISSING,
+                    metavar='F',
+                    help='share of steps without a fresh command (fraction) above which a '
+                         'real-time run is DEGRADED: exit status 3 (default %g)'
+                         % verdict.DEFAULT_MAX_MISSING)
     ap.add_argument('--domain', type=int, help='ROS domain id (default: a free one)')
     ap.add_argument('--out', help='run directory (default runs/<time>-<controller>-<pid>)')
     ap.add_argument('--preset', choices=('hydraulic', 'paper'),
@@ -492,7 +584,7 @@ def main(argv=None):
     -------
     int
         0 complete, 1 not (interrupted, a node failed, loss, time out, disk full), 2 bad
-        arguments.
+        arguments, 3 complete but DEGRADED (:data:`EXIT_STATUS`).
     """
     stop = StopFlag()
     old = stop.install()       # first: a Ctrl-C at any moment stops the run
@@ -515,6 +607,14 @@ def _main(argv, stop):
         params = _parse_set(args.set)
     except argparse.ArgumentTypeError as exc:
         ap.error(str(exc))
+    if args.realtime_priority is not None:
+        if not args.realtime:
+            ap.error('--realtime-priority applies to --realtime runs only')
+        if not 0 <= args.realtime_priority <= rtpolicy.MAX_PRIORITY:
+            ap.error('--realtime-priority must be in [0, %d], got %d'
+                     % (rtpolicy.MAX_PRIORITY, args.realtime_priority))
+    if args.lock_memory and not args.realtime:
+        ap.error('--lock-memory applies to --realtime runs only')
     if args.live is not None and not 1 <= args.live <= 65535:
         ap.error('--live takes a TCP port in 1-65535, got %d' % args.live)
     try:
@@ -537,7 +637,9 @@ def _main(argv, stop):
                      quiet=args.quiet, plots=not args.no_plots, fmt=args.format, stop=stop,
                      noise_std=args.noise_std, duration=args.duration,
                      design_config=args.design_config, force=args.force,
-                     live=args.live, rigs=args.rigs, namespace=args.namespace)
+                     live=args.live, rigs=args.rigs, namespace=args.namespace,
+                     realtime_priority=args.realtime_priority, lock_memory=args.lock_memory,
+                     max_missing=args.max_missing)
     except (ScenarioError, ParameterError, ControllerError, PresetMismatchError) as exc:
         if stop.name is not None:
             print('run_scenario: interrupted (%s)' % stop.name, file=sys.stderr)
@@ -550,13 +652,17 @@ def _main(argv, stop):
     except OSError as exc:
         print('run_scenario: error: %s' % _os_error(exc), file=sys.stderr)
         return 1
+    rigs = result.get('rigs', [result])
+    for r in rigs:      # the verdict first
+        if r.get('verdict') is not None:
+            print('verdict%s: %s' % ('' if len(rigs) == 1 else ' ' + r['namespace'],
+                                     r['verdict'].summary()))
     print('run: %s on %s, %s mode, domain %s, %d of %d steps in %.1f s%s'
           % (result['controller'], result['scenario'], result['mode'], result['domain'],
              result['steps'], result['total_steps'], result['elapsed'],
              ', %d rigs' % len(result['rigs']) if 'rigs' in result else ''))
     if result['table']:
         print(result['table'])
-    rigs = result.get('rigs', [result])
     if not result['completed']:
         why = '; '.join(result['problems']) or 'the scenario did not finish'
         bags = [r['bag'] for r in rigs if os.path.isdir(r['bag'])]
@@ -567,6 +673,13 @@ def _main(argv, stop):
         print('bag: %s' % r['bag'])
         if r.get('plots'):
             print('plots: %s' % os.path.dirname(r['plots'][0]))
+    degraded = [r for r in rigs if r.get('verdict') is not None and r['verdict'].degraded]
+    if degraded:
+        print('run_scenario: DEGRADED (%s); see %s' % (
+            '; '.join('; '.join(r['verdict'].reasons) for r in degraded),
+            ', '.join(os.path.join(r['run_dir'], 'verdict.yaml') for r in degraded)),
+            file=sys.stderr)
+        return 3
     return 0
 
 

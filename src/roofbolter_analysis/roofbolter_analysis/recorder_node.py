@@ -87,6 +87,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
@@ -97,6 +98,7 @@ from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
+from roofbolter_ros import realtime as rosrealtime
 
 from . import bag as bagmod
 from . import loss as lossmod
@@ -184,6 +186,14 @@ class RecorderNode(Node):
         self.declare_parameter('executor', 'events')
         self.declare_parameter('queue_depth', names.STREAM_DEPTH)
         self.declare_parameter('keep_all', True)
+        # the real-time policy (roofbolter_ros.realtime), applied by main once built
+        try:
+            self.realtime_request = rosrealtime.Request(*(
+                self.declare_parameter(name, rosrealtime.PARAMETERS[name][0],
+                                       rosrealtime.descriptor(name)).value
+                for name in ('realtime_priority', 'lock_memory')))
+        except ParameterException as exc:       # main: one line, exit 2
+            raise ValueError(str(exc).replace('\n', ' ')) from None
         p = self.get_parameter
         self.stop_on_finished = p('stop_on_finished').value
         self.drain_quiet = float(p('drain_quiet').value)
@@ -449,6 +459,7 @@ def main(args=None):
         node = RecorderNode(bag_path=options.output, topics=options.topics,
                             compression=options.compression,
                             stop_on_finished=not options.no_stop_on_finished)
+        rosrealtime.apply_to_node(node)
         executor = rosnode.make_executor(name=node.executor_name)
         executor.add_node(node)
         rosnode.spin_until(executor, lambda: bool(stop) or node.finished(), period=0.05,

@@ -15,7 +15,9 @@
 """Files a run leaves in its run directory besides the bag (no ROS import).
 
 :func:`write_parameters` writes ``parameters.yaml``: the scenario, the plant and the
-controllers' gains as the node builds them (used by ``run_scenario`` and ``compare``).
+controllers' gains as the node builds them (used by ``run_scenario`` and ``compare``);
+:func:`write_verdict` writes ``verdict.yaml``: the run's verdict (OK or DEGRADED, the
+reasons, the missing/late/stale shares, timeouts and the longest gap).
 """
 
 import json
@@ -64,5 +66,28 @@ def write_parameters(path, scenario, plant, controllers, preset, overrides=None,
                                  plant=plant if design is None else design).params
         for k, v in sorted(params.items()):
             lines.append('    %s: %s' % (k, _yaml_value(v)))
+    with open(path, 'w') as f:
+        f.write('\n'.join(lines) + '\n')
+
+
+def write_verdict(path, verdict):
+    """
+    Write a run's verdict as YAML (``verdict.yaml`` in the run directory).
+
+    Parameters
+    ----------
+    path : str
+        The file to write.
+    verdict : roofbolter_ros.verdict.Verdict
+        The verdict; every field of its ``as_dict()`` (shares as fractions, ``period`` and
+        ``longest_gap`` in s, counts of messages or steps).
+    """
+    lines = ['# Verdict of this run (roofbolter_ros.verdict): shares are fractions of the '
+             'steps integrated, period and longest_gap in s']
+    for key, value in verdict.as_dict().items():
+        if isinstance(value, list):
+            lines.append('%s: [%s]' % (key, ', '.join(_yaml_value(v) for v in value)))
+        else:
+            lines.append('%s: %s' % (key, _yaml_value(value)))
     with open(path, 'w') as f:
         f.write('\n'.join(lines) + '\n')

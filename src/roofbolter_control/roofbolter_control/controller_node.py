@@ -80,6 +80,7 @@ from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
+from roofbolter_ros import realtime
 
 SAFE_CURRENT = 0.0
 """Valve current of the safe position (A): no flow (the plant's SAFE_CURRENT)."""
@@ -135,6 +136,11 @@ class ControllerNode(LifecycleNode):
             'force_preset', False,
             ro(description="Run preset 'paper' on the hydraulic plant anyway (true/false).",
                read_only=True))
+        # the real-time policy (roofbolter_ros.realtime), applied by run_node once built
+        self.realtime_request = realtime.Request(
+            self._declare('realtime_priority', realtime.DEFAULT_PRIORITY,
+                          realtime.descriptor('realtime_priority')),
+            self._declare('lock_memory', False, realtime.descriptor('lock_memory')))
         if design_config and plant_config and design_config != plant_config:
             raise ParameterError('design_config %r and its alias plant_config %r differ: '
                                  'give one' % (design_config, plant_config))

@@ -47,3 +47,7 @@ uint64 stale_commands
 
 # Times the command timeout closed the valve (real-time mode), count.
 uint64 timeouts
+
+# Longest run of consecutive steps integrated without a command answering them (real-time
+# mode), count of steps; times period it is the longest gap without a fresh command (s).
+uint64 longest_missing_run

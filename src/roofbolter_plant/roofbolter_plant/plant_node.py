@@ -77,6 +77,8 @@ from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
+from roofbolter_ros import realtime
+from roofbolter_ros import verdict
 from rosgraph_msgs.msg import Clock
 
 MODES = ('lockstep', 'realtime')
@@ -178,6 +180,18 @@ class PlantNode(LifecycleNode):
             _describe('Configure and activate at start (true: one command, `ros2 run`); '
                       'false: wait in unconfigured for the lifecycle services '
                       '(<node>/change_state), as the launcher does.', read_only=True))
+        # the real-time policy (roofbolter_ros.realtime), applied by run_node once built
+        self.realtime_request = realtime.Request(
+            self._declare('realtime_priority', realtime.DEFAULT_PRIORITY,
+                          realtime.descriptor('realtime_priority')),
+            self._declare('lock_memory', False, realtime.descriptor('lock_memory')),
+            off_reason='lockstep mode: simulated time, no deadline' if self.mode == 'lockstep'
+            else '')
+        self.max_missing = self._declare(
+            'max_missing', verdict.DEFAULT_MAX_MISSING,
+            _describe('Real-time mode: share of steps without a fresh command (fraction) above '
+                      'which the finish line calls the run DEGRADED (roofbolter_ros.verdict).',
+                      low=0.0, high=1.0))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.done = False
         self.configure_error = None
@@ -295,6 +309,7 @@ class PlantNode(LifecycleNode):
                       if self.lockstep else None)
         self._held_since = None
         self._stall_logged = False
+        self._gap = self._longest_gap = 0       # steps without a fresh command (count)
         self.sub_cmd = q.create_subscription(self, ValveCommand, names.VALVE_COMMAND,
                                              self._on_command, data)
         sp_subs = q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT,
@@ -349,6 +364,8 @@ class PlantNode(LifecycleNode):
                 self.min_recorders = param.value
             elif param.name == 'exit_delay':
                 self.exit_delay = param.value
+            elif param.name == 'max_missing':
+                self.max_missing = param.value
         return SetParametersResult(successful=True)
 
     # -- life cycle ----------------------------------------------------------------------------
@@ -407,6 +424,14 @@ class PlantNode(LifecycleNode):
             'saturated %d, late %d, stale %d; steps missing a command %d; timeouts %d'
             % (s.k, s.time, s.plant.speed, c.rejected, c.saturated, c.late, c.stale,
                c.missing, c.timeouts))
+        judged = verdict.judge(verdict.Facts(
+            mode=self.mode, steps=s.k, period=self.h, missing=c.missing, late=c.late,
+            stale=c.stale, timeouts=c.timeouts, longest_run=self._longest_gap,
+            max_missing=self.max_missing))
+        if judged.degraded:
+            self.get_logger().warn('verdict: %s' % judged.summary())
+        else:
+            self.get_logger().info('verdict: %s' % judged.summary())
 
     # -- stepping ------------------------------------------------------------------------------
 
@@ -423,7 +448,11 @@ class PlantNode(LifecycleNode):
     def _on_tick(self):
         if self.state != PlantStatus.STATE_RUNNING:
             return
+        missing = self.gate.counters.missing
         current = self.gate.tick()
+        # the run of consecutive steps without a fresh command (the verdict's longest gap)
+        self._gap = self._gap + 1 if self.gate.counters.missing > missing else 0
+        self._longest_gap = max(self._longest_gap, self._gap)
         self._log_notices()
         self._advance(current)
 
@@ -551,7 +580,8 @@ class PlantNode(LifecycleNode):
                           total_steps=s.total_steps, period=float(self.h),
                           late_commands=c.late, missing_commands=c.missing,
                           rejected_commands=c.rejected, saturated_commands=c.saturated,
-                          stale_commands=c.stale, timeouts=c.timeouts)
+                          stale_commands=c.stale, timeouts=c.timeouts,
+                          longest_missing_run=self._longest_gap)
         msg.header.stamp = self._stamp()
         self.pub_status.publish(msg)
 

@@ -255,8 +255,10 @@ def run_node(build: Callable[[StopFlag], Any], prog: str,
 
     In order: stop handlers (first, so a signal at any moment stops cleanly), the Fast DDS
     acknowledgement profile (``fast_acks``, before ``rclpy.init``), ``rclpy.init(args,
-    signal_handler_options=NO)``, ``build(stop)``, ``on_ready(node)``, :func:`spin` until the
-    flag, ``node.done`` or shutdown, ``on_exit(node)``, destroy, shutdown.
+    signal_handler_options=NO)``, ``build(stop)``, the node's real-time policy
+    (:func:`roofbolter_ros.realtime.apply_to_node`: its ``realtime_request``, every thread of
+    the process, DDS's included), ``on_ready(node)``, :func:`spin` until the flag,
+    ``node.done`` or shutdown, ``on_exit(node)``, destroy, shutdown.
 
     Parameters
     ----------
@@ -305,6 +307,8 @@ def run_node(build: Callable[[StopFlag], Any], prog: str,
         except errors as exc:
             print('%s: error: %s' % (prog, _one_line(exc)), file=sys.stderr)
             return 2
+        from . import realtime
+        realtime.apply_to_node(node)     # the node's real-time policy, before it spins
         if on_ready is not None:
             on_ready(node)
         spin(node, stop, period)

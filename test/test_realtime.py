@@ -67,8 +67,8 @@ def _policies(pid):
     ('roofbolter_control.controller_node', ['-p', 'realtime_priority:=30'], 30),
     ('roofbolter_analysis.recorder_node', ['-p', 'realtime_priority:=20'], 20),
 ])
-def test_a_node_runs_every_thread_under_sched_fifo_at_its_priority(tmp_path, module, args,
-                                                                    priority):
+def test_a_node_runs_every_thread_under_sched_fifo_at_its_priority(
+        tmp_path, module, args, priority):
     if module.endswith('recorder_node'):
         cmd = [sys.executable, '-m', module, '-o', str(tmp_path / 'bag'), '--ros-args'] + args
         log = open(tmp_path / 'rec.log', 'wb')

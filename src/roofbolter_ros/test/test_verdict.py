@@ -8,7 +8,7 @@ from roofbolter_ros import verdict
 
 
 def _facts(**kw):
-    base = dict(mode='realtime', steps=10000, period=0.002)
+    base = {'mode': 'realtime', 'steps': 10000, 'period': 0.002}
     base.update(kw)
     return verdict.Facts(**base)
 

@@ -30,12 +30,21 @@ from roofbolter_ros.yamlio import load_yaml
 
 PR_CAPBSET_DROP = 24
 CAP_SYS_NICE = 23
+CAP_IPC_LOCK = 14
 
 
 def _unprivileged():
-    """In the child before exec: RLIMIT_RTPRIO 0, CAP_SYS_NICE gone (even for root)."""
+    """
+    Run in the child before exec: the limits and capabilities of an unprivileged user.
+
+    RLIMIT_RTPRIO and RLIMIT_MEMLOCK 0, CAP_SYS_NICE and CAP_IPC_LOCK gone from the bounding
+    set, so even root has neither after exec.
+    """
     resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
-    ctypes.CDLL(None, use_errno=True).prctl(PR_CAPBSET_DROP, CAP_SYS_NICE, 0, 0, 0)
+    resource.setrlimit(resource.RLIMIT_MEMLOCK, (0, 0))
+    libc = ctypes.CDLL(None, use_errno=True)
+    for cap in (CAP_SYS_NICE, CAP_IPC_LOCK):
+        libc.prctl(PR_CAPBSET_DROP, cap, 0, 0, 0)
 
 
 def _can_fifo():
@@ -145,6 +154,9 @@ def test_where_the_os_refuses_each_node_warns_once_and_the_run_goes_on(tmp_path)
         assert len(refused) == 1, text
         assert 'ulimit -r' in refused[0] and 'CAP_SYS_NICE' in refused[0]
         assert 'RLIMIT_RTPRIO is 0' in refused[0]
+        unlocked = [line for line in text.splitlines() if 'lock_memory refused' in line]
+        assert len(unlocked) == 1, text
+        assert 'ulimit -l' in unlocked[0] and 'CAP_IPC_LOCK' in unlocked[0]
         assert 'Traceback' not in text
     assert 'scenario finished: 1000 steps' in _log(out, 'plant')
 

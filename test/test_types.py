@@ -29,10 +29,12 @@ TYPED_MODULES = {
     'roofbolter_ros': ('names', 'yamlio', 'node', 'qos'),
     'roofbolter_control': ('factory', 'base', 'params', 'registry', 'nominal', 'errors',
                            'presets', 'stepper', 'sliding', 'observers', 'adaptation',
-                           'transition', 'deadzone', 'si'),
+                           'transition', 'deadzone', 'si', 'paramdoc', 'bench'),
     'roofbolter_plant': ('hydraulics', 'params', 'equations', 'reduced', 'scenario',
                          'scenario_file', 'scenario_types', 'session', 'admission', 'errors'),
-    'roofbolter_analysis': ('bag', 'writer', 'recovery', 'metadata', 'loss', 'scoring'),
+    'roofbolter_analysis': ('bag', 'writer', 'recovery', 'metadata', 'loss', 'scoring',
+                            'compare', 'paper_tables', 'plots', 'msgdefs', 'topics',
+                            'live_view', 'bench_scoring'),
     'roofbolter_study': ('indices', 'spec', 'run', 'batch', 'simulate'),
 }
 

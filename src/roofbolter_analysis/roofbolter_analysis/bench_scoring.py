@@ -29,6 +29,7 @@ import math
 from pathlib import Path
 import tempfile
 import time
+from typing import Any, Iterable, List, Optional, Union
 
 from . import bag as bagmod
 
@@ -38,15 +39,31 @@ from . import topics as topics_mod
 from . import writer as writermod
 
 
-def _store(types):
+def _store(types: Iterable[str]) -> Any:
     decoder = bagmod.Decoder()
     for typ in types:
         decoder.add(typ, 'ros2msg', msgdefs.message_definition(typ))
     return decoder._store
 
 
-def write_synthetic_bag(path, steps, period=1e-3):
-    """Write a bag of `steps` lockstep steps with period `period` (s); return message count."""
+def write_synthetic_bag(path: Union[str, Path], steps: int, period: float = 1e-3) -> int:
+    """
+    Write a bag of `steps` lockstep steps with period `period` (s); return message count.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The bag directory to create (it must not exist).
+    steps : int
+        Number of steps; each writes the five topics once.
+    period : float
+        Time between steps (s).
+
+    Returns
+    -------
+    int
+        The number of messages written (5 per step).
+    """
     types = [topics_mod.CONTROLLER_STATE_TYPE, topics_mod.PLANT_TRUTH_TYPE,
              topics_mod.ROTATION_MEASUREMENT_TYPE, topics_mod.VALVE_COMMAND_TYPE,
              topics_mod.CLOCK_TYPE]
@@ -88,19 +105,32 @@ def write_synthetic_bag(path, steps, period=1e-3):
     return sum(writer.message_counts.values())
 
 
-def _rosbags_scan(path):
+def _rosbags_scan(path: Path) -> int:
     from rosbags.rosbag2 import Reader
     with Reader(path) as reader:
         return sum(1 for _ in reader.messages())
 
 
-def _mcap_scan(path):
+def _mcap_scan(path: Path) -> int:
     from mcap.reader import make_reader
     with open(path / f'{path.name}_0.mcap', 'rb') as f:
         return sum(1 for _ in make_reader(f).iter_messages(log_time_order=False))
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> int:
+    """
+    Write the synthetic bag and print the throughput of each way of reading it.
+
+    Parameters
+    ----------
+    args : list of str or None
+        Command-line arguments (None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0.
+    """
     parser = argparse.ArgumentParser(prog='bench_scoring', description=__doc__.split('\n')[0])
     parser.add_argument('--steps', type=int, default=20000)
     parser.add_argument('--repeat', type=int, default=3)

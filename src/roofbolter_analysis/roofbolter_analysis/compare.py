@@ -36,9 +36,13 @@ import json
 import os
 import sys
 import time
+from typing import Any, Dict, List, Optional, Sequence, Set, Tuple, TYPE_CHECKING
 
 from roofbolter_analysis.runfiles import write_parameters
 from roofbolter_control.registry import CONTROLLER_NAMES
+
+if TYPE_CHECKING:    # the scoring stack is imported where it is used (a fast --help)
+    from roofbolter_analysis.scoring import Run
 
 SECTION_41 = ('smc_ineso_lss', 'smc_ineso_prl', 'smc_ineso_leso', 'smc_ineso_neso',
               'smc_ineso_no_al', 'smc_ineso')
@@ -47,7 +51,7 @@ OBSERVERS = ('smc_ineso', 'smc_ineso_leso', 'smc_ineso_neso')
 ALL = CONTROLLER_NAMES     # the control registry's one list of the nine
 
 
-def _rank(runs, key, name):
+def _rank(runs: Sequence['Run'], key: str, name: str) -> int:
     """Return the rank of run ``name`` on index ``key``: 1 + the runs strictly better."""
     mine = [r for r in runs if r.name == name][0].indices[key]
     return 1 + sum(r.indices[key] < mine for r in runs)
@@ -61,16 +65,27 @@ RETRIES = 1
 lockstep runs are deterministic, so a rerun computes the same control loop (count)."""
 
 
-def diagnose(run, f_nominal):
+def diagnose(run: 'Run', f_nominal: float) -> Dict[str, float]:
     """
     Return the figures that explain a run's indices (from its scored series).
 
-    ``max_e_after``/``mean_e_after``: max and mean |e| (rad/s) after :data:`STARTUP` s;
-    ``saturated``: share of steps with u clipped at its limits; ``x4_rms``: RMS of the
-    observer's error x4_hat - gamma (rad/s^3) after start-up against the plant's true total
-    disturbance (:func:`estimation_errors`); NaN for controllers without an extended state
-    (ASMC); ``observer_gain``: the median after start-up of the observer's gain factor
-    (lambda_01 of Eq. 17 for INESO, the fal slope for NESO, 1 for a linear observer).
+    Parameters
+    ----------
+    run : scoring.Run
+        A scored run (its ``series``).
+    f_nominal : float
+        The nominal input gain ((rad/s^3)/A) standing in for f_hat where a controller has none.
+
+    Returns
+    -------
+    dict
+        ``max_e_after``/``mean_e_after``: max and mean |e| (rad/s) after :data:`STARTUP` s;
+        ``saturated``: share of steps with u clipped at its limits; ``x4_rms``: RMS of the
+        observer's error x4_hat - gamma (rad/s^3) after start-up against the plant's true
+        total disturbance (:func:`estimation_errors`); NaN for controllers without an
+        extended state (ASMC); ``observer_gain``: the median after start-up of the observer's
+        gain factor (lambda_01 of Eq. 17 for INESO, the fal slope for NESO, 1 for a linear
+        observer).
     """
     import numpy as np
     s = run.series
@@ -82,18 +97,30 @@ def diagnose(run, f_nominal):
             'observer_gain': float(np.median(s['observer_gain'][after]))}
 
 
-def estimation_errors(run, f_nominal, startup=STARTUP):
+def estimation_errors(run: 'Run', f_nominal: float,
+                      startup: float = STARTUP) -> Dict[str, float]:
     """
     RMS errors of the observer's estimates against the plant's truth (Fig. 10), from a run.
 
-    Returns a dict of RMS values over the whole run and after ``startup`` s (suffix
-    ``_after``): ``x2`` = x2_hat - x2 (rad/s), ``x3`` = x3_hat - x3 (rad/s^2), ``gamma`` =
-    x4_hat - gamma (rad/s^3, the plant's total disturbance), ``x4`` = x4_hat - x4 (rad/s^3)
-    with x4 = dx3/dt - f_hat u, the extended state of Eq. 16 when the observer is fed f_hat u
-    (the truth's jerk at t_k minus f_hat u of step k - 1, the input held over
-    [t_(k-1), t_k]; f_hat = f_nominal for controllers without one; an observer fed another
-    input, e.g. k4 f_hat u, estimates another x4, so the report shows ``gamma``).  NaN where
-    a controller has no such estimate (ASMC: no x4_hat).
+    Parameters
+    ----------
+    run : scoring.Run
+        A scored run (its ``series``).
+    f_nominal : float
+        The nominal input gain ((rad/s^3)/A), f_hat of controllers without one.
+    startup : float
+        Start-up left out of the ``_after`` values (s).
+
+    Returns
+    -------
+    dict
+        RMS values over the whole run and after ``startup`` s (suffix ``_after``): ``x2`` =
+        x2_hat - x2 (rad/s), ``x3`` = x3_hat - x3 (rad/s^2), ``gamma`` = x4_hat - gamma
+        (rad/s^3, the plant's total disturbance), ``x4`` = x4_hat - x4 (rad/s^3) with x4 =
+        dx3/dt - f_hat u, the extended state of Eq. 16 when the observer is fed f_hat u (the
+        truth's jerk at t_k minus f_hat u of step k - 1, the input held over [t_(k-1), t_k];
+        an observer fed another input, e.g. k4 f_hat u, estimates another x4, so the report
+        shows ``gamma``).  NaN where a controller has no such estimate (ASMC: no x4_hat).
     """
     import numpy as np
     s = run.series
@@ -103,7 +130,7 @@ def estimation_errors(run, f_nominal, startup=STARTUP):
     pairs = {'x2': (s['x2_hat'], s['x2']), 'x3': (s['x3_hat'], s['acceleration']),
              'gamma': (s['x4_hat'], s['disturbance']), 'x4': (s['x4_hat'], s['jerk'] - held)}
     after = t >= t[0] + startup
-    out = {}
+    out: Dict[str, float] = {}
     for key, (hat, true) in pairs.items():
         err = np.asarray(hat, dtype=float) - np.asarray(true, dtype=float)
         for suffix, mask in (('', slice(None)), ('_after', after)):
@@ -113,9 +140,23 @@ def estimation_errors(run, f_nominal, startup=STARTUP):
     return out
 
 
-def estimation_table(runs, f_nominal):
-    """Return the Markdown table of :func:`estimation_errors` for ``runs``."""
-    def cell(v):
+def estimation_table(runs: Sequence['Run'], f_nominal: float) -> str:
+    """
+    Return the Markdown table of :func:`estimation_errors` for ``runs``.
+
+    Parameters
+    ----------
+    runs : sequence of scoring.Run
+        The scored runs, one row each.
+    f_nominal : float
+        The nominal input gain ((rad/s^3)/A).
+
+    Returns
+    -------
+    str
+        The table, ending with a newline.
+    """
+    def cell(v: float) -> str:
         return '-' if v != v else '%.4g' % v
     out = ['| method | RMS x2_hat - x2 (rad/s) | after %.1f s | RMS x3_hat - x3 (rad/s^2) | '
            'after %.1f s | RMS x4_hat - gamma (rad/s^3) | after %.1f s |' % ((STARTUP,) * 3),
@@ -127,8 +168,22 @@ def estimation_table(runs, f_nominal):
     return '\n'.join(out) + '\n'
 
 
-def diagnostics_table(runs, f_nominal):
-    """Return the Markdown table of :func:`diagnose` for ``runs``."""
+def diagnostics_table(runs: Sequence['Run'], f_nominal: float) -> str:
+    """
+    Return the Markdown table of :func:`diagnose` for ``runs``.
+
+    Parameters
+    ----------
+    runs : sequence of scoring.Run
+        The scored runs, one row each.
+    f_nominal : float
+        The nominal input gain ((rad/s^3)/A).
+
+    Returns
+    -------
+    str
+        The table, ending with a newline.
+    """
     out = ['| method | max abs(e) after %.1f s | mean abs(e) after %.1f s | u clipped | '
            'RMS x4_hat - gamma | observer gain (median) |' % (STARTUP, STARTUP),
            '| --- | ---: | ---: | ---: | ---: | ---: |']
@@ -140,8 +195,24 @@ def diagnostics_table(runs, f_nominal):
     return '\n'.join(out) + '\n'
 
 
-def summarize(groups, f_nominal=None):
-    """Return the ranking text of the report (Markdown), from the measured indices only."""
+def summarize(groups: Sequence[Tuple[str, Sequence['Run']]],
+              f_nominal: Optional[float] = None) -> str:
+    """
+    Return the ranking text of the report (Markdown), from the measured indices only.
+
+    Parameters
+    ----------
+    groups : sequence of (str, sequence of scoring.Run)
+        Section title and its runs; a group without SMC-INESO is left out.
+    f_nominal : float or None
+        The nominal input gain ((rad/s^3)/A); None leaves out the diagnostics and the
+        observer estimates.
+
+    Returns
+    -------
+    str
+        The Markdown text of ``summary.md``.
+    """
     from roofbolter_analysis.scoring import INDICES
     out = ['# Ranking as measured', '']
     holds_everywhere = True
@@ -153,7 +224,7 @@ def summarize(groups, f_nominal=None):
         out.append('')
         out.append('| index | best | SMC-INESO rank | SMC-INESO | best value |')
         out.append('| --- | --- | ---: | ---: | ---: |')
-        lost = []
+        lost: List[str] = []
         for key in INDICES:
             best = min(runs, key=lambda r: r.indices[key])
             mine = [r for r in runs if r.name == 'smc_ineso'][0].indices[key]
@@ -173,9 +244,13 @@ def summarize(groups, f_nominal=None):
                % ('holds' if holds_everywhere else 'does not hold everywhere'))
     out.append('')
     if f_nominal is not None:
-        seen, every = set(), []
+        seen: Set[str] = set()
+        every: List['Run'] = []
         for _, runs in groups:
-            every += [r for r in runs if r.name not in seen and not seen.add(r.name)]
+            for r in runs:
+                if r.name not in seen:
+                    seen.add(r.name)
+                    every.append(r)
         out.append('## What the indices are made of')
         out.append('')
         out.append(diagnostics_table(every, f_nominal))
@@ -193,13 +268,13 @@ def summarize(groups, f_nominal=None):
     return '\n'.join(out)
 
 
-def _explain(runs):
+def _explain(runs: Sequence['Run']) -> str:
     """Return the paragraph under the diagnostics table, its numbers taken from ``runs``."""
     import numpy as np
     first = runs[0].series
     x_d = np.asarray(first['x_d'], dtype=float)
     x2 = np.asarray(first['x2'], dtype=float)
-    held = []
+    held: List[float] = []
     for r in runs:
         after = np.asarray(r.series['t']) >= r.series['t'][0] + STARTUP
         if after.any():
@@ -218,13 +293,47 @@ def _explain(runs):
     return ' '.join(parts)
 
 
-def build_report(out, scenario='default', controllers=ALL, preset=None, seed=None,
-                 quiet=False, duration=None, noise_std=None, force=False):
+def build_report(out: str, scenario: str = 'default', controllers: Sequence[str] = ALL,
+                 preset: Optional[str] = None, seed: Optional[int] = None,
+                 quiet: bool = False, duration: Optional[float] = None,
+                 noise_std: Optional[float] = None, force: bool = False) -> Dict[str, 'Run']:
     """
     Run the controllers, write the report into ``out``; return ``{name: scoring.Run}``.
 
-    ``preset`` None takes the scenario's; ``duration`` (s) and ``noise_std`` (rad/s) replace
-    the scenario's when given.
+    Parameters
+    ----------
+    out : str
+        The report directory (created if needed).
+    scenario : str
+        A scenario name or YAML file.
+    controllers : sequence of str
+        The controllers to run, in order.
+    preset : str or None
+        'hydraulic' or 'paper'; None takes the scenario's.
+    seed : int or None
+        Seed of the measurement noise (None: the scenario's).
+    quiet : bool
+        Print no progress.
+    duration : float or None
+        Run length (s) replacing the scenario's.
+    noise_std : float or None
+        Measurement noise standard deviation (rad/s) replacing the scenario's.
+    force : bool
+        Run preset 'paper' on a hydraulic plant anyway.
+
+    Returns
+    -------
+    dict
+        Controller name -> its scored run.
+
+    Raises
+    ------
+    ScenarioError
+        The scenario cannot be loaded.
+    PresetMismatchError
+        ``preset`` does not fit the scenario's plant (and not ``force``).
+    LaunchError
+        A run did not complete, or its bag lacked steps in every attempt.
     """
     from roofbolter_analysis import launcher
     from roofbolter_plant.scenario import Scenario
@@ -234,7 +343,7 @@ def build_report(out, scenario='default', controllers=ALL, preset=None, seed=Non
         scen = scen.replace(duration=duration, noise_std=noise_std)
     preset = launcher.resolve_preset(scen, preset, force)
     os.makedirs(out, exist_ok=True)
-    runs = {}
+    runs: Dict[str, 'Run'] = {}
     for i, name in enumerate(controllers):
         if not quiet:
             print('[%d/%d] %s ...' % (i + 1, len(controllers), name), flush=True)
@@ -266,7 +375,8 @@ def build_report(out, scenario='default', controllers=ALL, preset=None, seed=Non
     return runs
 
 
-def _write_outputs(out, scen, preset, controllers, runs):
+def _write_outputs(out: str, scen: Any, preset: str, controllers: Sequence[str],
+                   runs: Dict[str, 'Run']) -> None:
     """Write the report's files (see the module docstring) from the scored ``runs``."""
     from roofbolter_analysis import paper_tables
     from roofbolter_analysis import plots
@@ -275,7 +385,7 @@ def _write_outputs(out, scen, preset, controllers, runs):
                [runs[n] for n in SECTION_41 if n in runs]),
               ('Section 4.2: effectiveness of SMC-INESO (Tables 4-5)',
                [runs[n] for n in SECTION_42 if n in runs])]
-    tables = {'markdown': [], 'csv': [], 'json': []}
+    tables: Dict[str, List[Tuple[str, str]]] = {'markdown': [], 'csv': [], 'json': []}
     for title, group in groups:
         if not group:
             continue
@@ -313,7 +423,21 @@ def _write_outputs(out, scen, preset, controllers, runs):
                                                          preset=preset)))
 
 
-def main(argv=None):
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Run ``compare`` (see the module docstring); print the report.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Command-line arguments (None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0; 1 when a run failed; 2 (one line ``compare: error: ...``) for a bad scenario or
+        preset.
+    """
     ap = argparse.ArgumentParser(prog='compare', description=__doc__.splitlines()[0])
     ap.add_argument('--scenario', default='default')
     ap.add_argument('--out', help='report directory (default reports/<time>)')

@@ -56,11 +56,15 @@ one-line error when a parameter is invalid or the port cannot be bound.
 import ipaddress
 import sys
 import threading
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import foxglove
 from foxglove import Channel
 from foxglove import Schema
+from foxglove.websocket import ChannelView
+from foxglove.websocket import Client
 from foxglove.websocket import ServerListener
+from foxglove.websocket import WebSocketServer
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException
@@ -98,13 +102,37 @@ class LiveViewError(RuntimeError):
     """The live view cannot start (bad parameter, port in use, missing definition)."""
 
 
-def type_name(cls) -> str:
-    """Return the ROS type name 'pkg/msg/Type' of a generated message class."""
+def type_name(cls: type) -> str:
+    """
+    Return the ROS type name 'pkg/msg/Type' of a generated message class.
+
+    Parameters
+    ----------
+    cls : type
+        A rosidl-generated message class, e.g. ``roofbolter_msgs.msg.SpeedSetpoint``.
+
+    Returns
+    -------
+    str
+        Its type name.
+    """
     return '%s/msg/%s' % (cls.__module__.split('.')[0], cls.__name__)
 
 
 def is_loopback(host: str) -> bool:
-    """Tell whether ``host`` is a loopback address or 'localhost'."""
+    """
+    Tell whether ``host`` is a loopback address or 'localhost'.
+
+    Parameters
+    ----------
+    host : str
+        A host name or an IPv4/IPv6 address.
+
+    Returns
+    -------
+    bool
+        True for 'localhost' and loopback addresses; False for anything else (names too).
+    """
     if host == 'localhost':
         return True
     try:
@@ -118,12 +146,12 @@ class _Served:
 
     __slots__ = ('topic', 'channel', 'latched', 'count', 'last')
 
-    def __init__(self, topic, channel, latched):
+    def __init__(self, topic: str, channel: Channel, latched: bool) -> None:
         self.topic = topic
         self.channel = channel
         self.latched = latched
         self.count = 0
-        self.last = None
+        self.last: Optional[Tuple[bytes, int]] = None
 
 
 class _Listener(ServerListener):
@@ -134,18 +162,18 @@ class _Listener(ServerListener):
     came since (a newer one reached the new subscriber already).
     """
 
-    def __init__(self, served_by_channel):
+    def __init__(self, served_by_channel: Dict[int, _Served]) -> None:
         self.lock = threading.Lock()
-        self.pending = {}
+        self.pending: Dict[int, int] = {}
         self.served = served_by_channel
 
-    def on_subscribe(self, client, channel):
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         entry = self.served.get(channel.id)
         if entry is not None and entry.latched:
             with self.lock:
                 self.pending[channel.id] = entry.count
 
-    def take(self):
+    def take(self) -> Dict[int, int]:
         with self.lock:
             pending, self.pending = self.pending, {}
         return pending
@@ -154,7 +182,20 @@ class _Listener(ServerListener):
 class LiveViewNode(Node):
     """Forward the rig's topics, raw CDR, to a Foxglove WebSocket server."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
+        """
+        Declare the parameters, create the channels and subscriptions, start the server.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to ``rclpy.node.Node`` (``namespace`` defaults to ``/roofbolter``).
+
+        Raises
+        ------
+        LiveViewError
+            ``host`` is empty, a message definition is missing or the port cannot be bound.
+        """
         kwargs.setdefault('namespace', names.NAMESPACE)
         super().__init__('live_view', **kwargs)
         port = self.declare_parameter('port', DEFAULT_PORT, ParameterDescriptor(
@@ -172,8 +213,8 @@ class LiveViewNode(Node):
                 f'serving on {self.host}: anyone who can reach this address can watch the rig '
                 '(the Foxglove WebSocket has no authentication)')
         self.context_fx = foxglove.Context()
-        self.served = {}
-        self._by_channel = {}
+        self.served: Dict[str, _Served] = {}
+        self._by_channel: Dict[int, _Served] = {}
         # the measurement last: a plant waiting for its subscribers counts that one, and by
         # the time it matched, the endpoints announced before it have matched too
         subscribe = []
@@ -182,6 +223,7 @@ class LiveViewNode(Node):
         for make in sorted(subscribe, key=lambda make: make[0] == names.MEASURED_SPEED):
             make[1]()
         self.listener = _Listener(self._by_channel)
+        self.server: Optional[WebSocketServer]
         try:
             self.server = foxglove.start_server(
                 name='roofbolter live_view', host=self.host, port=port,
@@ -193,7 +235,8 @@ class LiveViewNode(Node):
         self.create_timer(0.1, self._resend_latched)
         self.get_logger().info(f'serving {len(self.served)} topics on {self.url}')
 
-    def _serve(self, topic, cls, latched):
+    def _serve(self, topic: str, cls: type,
+               latched: bool) -> Tuple[str, Callable[[], Any]]:
         """Add the Foxglove channel of ``topic``; return (topic, a function subscribing it)."""
         msgtype = type_name(cls)
         try:
@@ -214,11 +257,11 @@ class LiveViewNode(Node):
         return topic, lambda: rosqos.create_subscription(
             self, cls, topic, self._callback(entry), qos, raw=True)
 
-    def _callback(self, entry):
+    def _callback(self, entry: _Served) -> Callable[[bytes], None]:
         clock = self.get_clock()
         log = entry.channel.log
 
-        def callback(data):
+        def callback(data: bytes) -> None:
             stamp = clock.now().nanoseconds
             log(data, log_time=stamp)
             entry.count += 1
@@ -226,18 +269,33 @@ class LiveViewNode(Node):
                 entry.last = (data, stamp)
         return callback
 
-    def _resend_latched(self):
+    def _resend_latched(self) -> None:
         for channel_id, count in self.listener.take().items():
             entry = self._by_channel[channel_id]
             if entry.last is not None and entry.count == count:
                 data, stamp = entry.last
                 entry.channel.log(data, log_time=stamp)
 
-    def counts(self) -> dict:
-        """Return the number of messages forwarded per topic."""
+    def counts(self) -> Dict[str, int]:
+        """
+        Return the number of messages forwarded per topic.
+
+        Returns
+        -------
+        dict
+            Resolved topic name -> messages forwarded since start.
+        """
         return {name: entry.count for name, entry in self.served.items()}
 
-    def destroy_node(self):
+    def destroy_node(self) -> Any:
+        """
+        Stop the WebSocket server (once), then destroy the node.
+
+        Returns
+        -------
+        object
+            What ``rclpy.node.Node.destroy_node`` returns.
+        """
         server = getattr(self, 'server', None)
         if server is not None:
             server.stop()
@@ -245,18 +303,18 @@ class LiveViewNode(Node):
         return super().destroy_node()
 
 
-def _ready(node):
+def _ready(node: LiveViewNode) -> None:
     print(f'live_view: serving {len(node.served)} topics on {node.url}', flush=True)
 
 
-def _report(node):
+def _report(node: LiveViewNode) -> None:
     counts = node.counts()
     print('live_view: forwarded %d messages' % sum(counts.values()), flush=True)
     for name, count in counts.items():
         print(f'  {name}: {count}', flush=True)
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> int:
     """
     Run the live view (``live_view [--ros-args ...]``); return the exit status.
 

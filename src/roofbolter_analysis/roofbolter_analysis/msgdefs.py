@@ -33,6 +33,7 @@ import json
 import os
 from pathlib import Path
 import re
+from typing import List, Literal, Optional, Set, Tuple
 
 SEPARATOR = '=' * 80
 
@@ -49,22 +50,68 @@ class DefinitionNotFound(LookupError):
     """Neither an installed .msg file nor rosbags' type store knows the type."""
 
 
-def split_type(msgtype):
-    """Split 'pkg/msg/Type' or 'pkg/Type' into (pkg, 'msg', Type)."""
+def split_type(msgtype: str) -> Tuple[str, str, str]:
+    """
+    Split 'pkg/msg/Type' or 'pkg/Type' into (pkg, 'msg', Type).
+
+    Parameters
+    ----------
+    msgtype : str
+        A message type name.
+
+    Returns
+    -------
+    tuple of str
+        The package, the interface namespace ('msg' when the name has none) and the type.
+
+    Raises
+    ------
+    DefinitionNotFound
+        ``msgtype`` is not a name like pkg/msg/Type or pkg/Type.
+    """
     match = _NAME.match(msgtype)
     if not match:
         raise DefinitionNotFound(f'{msgtype!r} is not a message type name like pkg/msg/Type')
     return match.group(1), match.group(2) or 'msg', match.group(3)
 
 
-def full_name(msgtype):
-    """Normalise 'pkg/Type' to 'pkg/msg/Type'."""
+def full_name(msgtype: str) -> str:
+    """
+    Normalise 'pkg/Type' to 'pkg/msg/Type'.
+
+    Parameters
+    ----------
+    msgtype : str
+        A message type name.
+
+    Returns
+    -------
+    str
+        The name with its interface namespace.
+
+    Raises
+    ------
+    DefinitionNotFound
+        ``msgtype`` is not a message type name.
+    """
     pkg, ns, name = split_type(msgtype)
     return f'{pkg}/{ns}/{name}'
 
 
-def share_directory(package):
-    """Return `<prefix>/share/<package>` of the first prefix on AMENT_PREFIX_PATH that has it."""
+def share_directory(package: str) -> Optional[Path]:
+    """
+    Return `<prefix>/share/<package>` of the first prefix on AMENT_PREFIX_PATH that has it.
+
+    Parameters
+    ----------
+    package : str
+        A ROS package name.
+
+    Returns
+    -------
+    Path or None
+        The share directory, or None when no prefix registers the package.
+    """
     for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         if not prefix:
             continue
@@ -74,7 +121,7 @@ def share_directory(package):
     return None
 
 
-def _interface_file(msgtype, suffix):
+def _interface_file(msgtype: str, suffix: str) -> Optional[Path]:
     pkg, ns, name = split_type(msgtype)
     share = share_directory(pkg)
     if share is None:
@@ -83,8 +130,8 @@ def _interface_file(msgtype, suffix):
     return path if path.is_file() else None
 
 
-def _dependencies(text, package):
-    deps = set()
+def _dependencies(text: str, package: str) -> List[str]:
+    deps: Set[str] = set()
     for match in _FIELD_TYPE.finditer(text):
         typ = match.group(1)
         if typ in _PRIMITIVES:
@@ -93,11 +140,29 @@ def _dependencies(text, package):
     return sorted(deps)
 
 
-def installed_message_definition(msgtype):
-    """Return the rosbag2-style full definition from installed .msg files, or None."""
-    seen = set()
+def installed_message_definition(msgtype: str) -> Optional[str]:
+    """
+    Return the rosbag2-style full definition from installed .msg files, or None.
 
-    def append(typ, depth):
+    Parameters
+    ----------
+    msgtype : str
+        A message type name.
+
+    Returns
+    -------
+    str or None
+        The definition text, or None when the type or one of its dependencies has no
+        installed .msg file.
+
+    Raises
+    ------
+    DefinitionNotFound
+        ``msgtype`` is not a message type name.
+    """
+    seen: Set[str] = set()
+
+    def append(typ: str, depth: int) -> str:
         if depth <= 0:
             raise DefinitionNotFound(f'recursion too deep resolving {msgtype}')
         path = _interface_file(typ, '.msg')
@@ -123,8 +188,25 @@ def _builtin_store():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def message_definition(msgtype):
-    """Return the ros2msg full definition text of `msgtype` (see module docstring)."""
+def message_definition(msgtype: str) -> str:
+    """
+    Return the ros2msg full definition text of `msgtype` (see module docstring).
+
+    Parameters
+    ----------
+    msgtype : str
+        A message type name.
+
+    Returns
+    -------
+    str
+        The definition, from the installed .msg files or else rosbags' Jazzy type store.
+
+    Raises
+    ------
+    DefinitionNotFound
+        Neither source knows the type, or ``msgtype`` is not a message type name.
+    """
     text = installed_message_definition(msgtype)
     if text is not None:
         return text
@@ -134,12 +216,26 @@ def message_definition(msgtype):
         raise DefinitionNotFound(
             f'no definition of {msgtype}: no {msgtype}.msg under AMENT_PREFIX_PATH '
             f'(source the workspace) and rosbags does not know it')
-    text, _ = store.generate_msgdef(name, ros_version=2)
-    return text
+    generated, _ = store.generate_msgdef(name, ros_version=2)
+    return generated
 
 
-def computed_type_hash(msgtype, definition):
-    """Compute the RIHS01 hash of `msgtype` from its full definition text with rosbags."""
+def computed_type_hash(msgtype: str, definition: str) -> str:
+    """
+    Compute the RIHS01 hash of `msgtype` from its full definition text with rosbags.
+
+    Parameters
+    ----------
+    msgtype : str
+        A message type name.
+    definition : str
+        Its full ros2msg definition (:func:`message_definition`).
+
+    Returns
+    -------
+    str
+        The hash, 'RIHS01_' and 64 hexadecimal digits.
+    """
     from rosbags.typesys import get_types_from_msg
     from rosbags.typesys import get_typestore
     from rosbags.typesys import Stores
@@ -148,8 +244,20 @@ def computed_type_hash(msgtype, definition):
     return store.hash_rihs01(full_name(msgtype))
 
 
-def installed_type_hash(msgtype):
-    """Return the RIHS01 hash from the installed `<Type>.json`, or None."""
+def installed_type_hash(msgtype: str) -> Optional[str]:
+    """
+    Return the RIHS01 hash from the installed `<Type>.json`, or None.
+
+    Parameters
+    ----------
+    msgtype : str
+        A message type name.
+
+    Returns
+    -------
+    str or None
+        The hash, or None when the file is missing, unreadable or does not list the type.
+    """
     path = _interface_file(msgtype, '.json')
     if path is None:
         return None
@@ -164,19 +272,48 @@ def installed_type_hash(msgtype):
     return None
 
 
-def type_hash(msgtype, definition=None):
-    """Return the RIHS01 type hash of `msgtype` (installed JSON first, computed otherwise)."""
+def type_hash(msgtype: str, definition: Optional[str] = None) -> str:
+    """
+    Return the RIHS01 type hash of `msgtype` (installed JSON first, computed otherwise).
+
+    Parameters
+    ----------
+    msgtype : str
+        A message type name.
+    definition : str or None
+        Its full definition for the computed hash (None: :func:`message_definition`).
+
+    Returns
+    -------
+    str
+        The hash.
+
+    Raises
+    ------
+    DefinitionNotFound
+        No hash is installed and no definition is known.
+    """
     found = installed_type_hash(msgtype)
     if found:
         return found
     return computed_type_hash(msgtype, definition or message_definition(msgtype))
 
 
-def leading_stamp(definition):
+def leading_stamp(definition: str) -> bool:
     """Tell whether the first field is a std_msgs/Header or builtin_interfaces/Time.
 
     Such messages carry their stamp (int32 sec, uint32 nanosec) right after the 4-byte CDR
     encapsulation header, which the recorder reads without deserialising.
+
+    Parameters
+    ----------
+    definition : str
+        A full ros2msg definition.
+
+    Returns
+    -------
+    bool
+        True when the first field of the main section is a Header or a Time.
     """
     for raw in definition.split('\n'):
         line = raw.split('#', 1)[0].strip()
@@ -197,15 +334,25 @@ def leading_stamp(definition):
 _EIGHT_BYTE_TYPES = frozenset(('uint64', 'int64', 'float64'))
 
 
-def step_field_index(definition):
+def step_field_index(definition: str) -> Optional[int]:
     """Return how many 8-byte fields lie between the leading Header and `uint64 step`.
 
     The per-step messages start with ``std_msgs/Header header``, then optionally fixed 8-byte
     fields (RotationMeasurement and ValveCommand carry ``uint64 epoch``), then
-    ``uint64 step``.  Returns that count (0 for ``Header, step``), or None when the
-    definition (its first, main section) does not have this layout.
+    ``uint64 step``.
+
+    Parameters
+    ----------
+    definition : str
+        A full ros2msg definition.
+
+    Returns
+    -------
+    int or None
+        That count (0 for ``Header, step``), or None when the definition (its first, main
+        section) does not have this layout.
     """
-    fields = []
+    fields: List[Tuple[str, str]] = []
     for raw in definition.split('\n'):
         line = raw.split('#', 1)[0].strip()
         if not line:
@@ -226,16 +373,28 @@ def step_field_index(definition):
     return None
 
 
-def read_header_step(cdr, skip=0):
+def read_header_step(cdr: bytes, skip: int = 0) -> Optional[int]:
     """Return the uint64 `step` that follows a leading std_msgs/Header in a CDR message.
 
     Layout after the 4-byte encapsulation header: stamp (8 bytes), frame_id (uint32 length
     including the NUL, then the bytes), padding to 8, then `skip` 8-byte fields (see
-    `step_field_index`), then step.  Returns None when the bytes are too short.
+    `step_field_index`), then step.
+
+    Parameters
+    ----------
+    cdr : bytes
+        The serialised message, encapsulation header included.
+    skip : int
+        The 8-byte fields between the Header and ``step``.
+
+    Returns
+    -------
+    int or None
+        The step, or None when the bytes are too short.
     """
     if len(cdr) < 16:
         return None
-    order = 'little' if cdr[1] & 0x01 else 'big'
+    order: Literal['little', 'big'] = 'little' if cdr[1] & 0x01 else 'big'
     length = int.from_bytes(cdr[12:16], order)
     pos = ((12 + length + 7) & ~7) + 8 * skip
     if len(cdr) < 4 + pos + 8:
@@ -243,11 +402,23 @@ def read_header_step(cdr, skip=0):
     return int.from_bytes(cdr[4 + pos:12 + pos], order)
 
 
-def read_stamp_ns(cdr):
-    """Return the leading Header/Time stamp of a CDR message in ns (see `leading_stamp`)."""
+def read_stamp_ns(cdr: bytes) -> int:
+    """
+    Return the leading Header/Time stamp of a CDR message in ns (see `leading_stamp`).
+
+    Parameters
+    ----------
+    cdr : bytes
+        The serialised message, encapsulation header included.
+
+    Returns
+    -------
+    int
+        The stamp (ns), 0 when the bytes are too short.
+    """
     if len(cdr) < 12:
         return 0
-    order = 'little' if cdr[1] & 0x01 else 'big'
+    order: Literal['little', 'big'] = 'little' if cdr[1] & 0x01 else 'big'
     sec = int.from_bytes(cdr[4:8], order, signed=True)
     nanosec = int.from_bytes(cdr[8:12], order, signed=False)
     return sec * 1_000_000_000 + nanosec

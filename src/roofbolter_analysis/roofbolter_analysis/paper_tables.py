@@ -30,11 +30,25 @@ printed one, with the rank agreement per index:
 """
 
 import math
+from typing import Any, Dict, List, Mapping, Sequence, Tuple, TypedDict
 
 ERROR_INDICES = ('MAAE', 'MEAE', 'SDAE', 'ITAE')
 INPUT_INDICES = ('MAACI', 'MEACI', 'SDACI', 'ITACI')
 
-TABLES = {
+
+class TableSpec(TypedDict):
+    """One printed table: its section, title, columns and rows."""
+
+    section: str
+    indices: Tuple[str, ...]
+    title: str
+    rows: Dict[str, Tuple[str, Tuple[float, ...]]]
+
+
+#: Measured values: controller name -> index name -> value (the paper's units).
+Measured = Mapping[str, Mapping[str, float]]
+
+TABLES: Dict[int, TableSpec] = {
     2: {'section': '4.1', 'indices': ERROR_INDICES,
         'title': 'Performance index of six control methods in terms of e',
         'rows': {
@@ -100,23 +114,73 @@ INCONSISTENCIES = (
 """What the printed tables get wrong or leave open, one sentence each."""
 
 
-def printed(table, controller, index):
-    """Return the printed ``index`` of ``controller`` in Table ``table`` (KeyError if absent)."""
+def printed(table: int, controller: str, index: str) -> float:
+    """
+    Return the printed ``index`` of ``controller`` in Table ``table`` (KeyError if absent).
+
+    Parameters
+    ----------
+    table : int
+        2, 3, 4 or 5.
+    controller : str
+        A controller name of that table.
+    index : str
+        One of the table's indices (e.g. 'MAAE').
+
+    Returns
+    -------
+    float
+        The printed value, in the paper's units.
+
+    Raises
+    ------
+    KeyError
+        The table or the controller is not printed.
+    ValueError
+        The index is not a column of the table.
+    """
     spec = TABLES[table]
     return spec['rows'][controller][1][spec['indices'].index(index)]
 
 
-def ranks(values):
-    """Return the competition ranks of ``values`` (1 = smallest; ties share the best rank)."""
+def ranks(values: Sequence[float]) -> List[int]:
+    """
+    Return the competition ranks of ``values`` (1 = smallest; ties share the best rank).
+
+    Parameters
+    ----------
+    values : sequence of float
+        The values to rank.
+
+    Returns
+    -------
+    list of int
+        The rank of each value, in the order of ``values``.
+    """
     return [1 + sum(w < v for w in values) for v in values]
 
 
-def kendall_tau_b(x, y):
+def kendall_tau_b(x: Sequence[float], y: Sequence[float]) -> float:
     """
     Return Kendall's tau-b of two equally long sequences (NaN if either is constant, n < 2).
 
     ``(n_c - n_d) / sqrt((n_0 - n_x)(n_0 - n_y))`` over all pairs, n_0 = n(n-1)/2, n_x and
     n_y the pairs tied in x and in y.
+
+    Parameters
+    ----------
+    x, y : sequence of float
+        The paired values.
+
+    Returns
+    -------
+    float
+        tau-b in [-1, 1], or NaN.
+
+    Raises
+    ------
+    ValueError
+        The lengths differ.
     """
     if len(x) != len(y):
         raise ValueError('kendall_tau_b: lengths differ (%d, %d)' % (len(x), len(y)))
@@ -142,17 +206,31 @@ def kendall_tau_b(x, y):
     return (concordant - discordant) / denominator
 
 
-def agreement(table, measured):
+def agreement(table: int, measured: Measured) -> Dict[str, Dict[str, Any]]:
     """
     Return the rank agreement of measured values with Table ``table``, per index.
 
-    ``measured``: ``{controller name: {index: value}}`` (extra controllers ignored; a missing
-    one raises KeyError).  Returns ``{index: {'tau': float, 'same_best': bool, 'best':
-    [measured best labels], 'printed_best': label, 'smc_ineso_rank': (measured, printed)}}``.
+    Parameters
+    ----------
+    table : int
+        2, 3, 4 or 5.
+    measured : mapping
+        ``{controller name: {index: value}}`` in the paper's units (extra controllers ignored).
+
+    Returns
+    -------
+    dict
+        ``{index: {'tau': float, 'same_best': bool, 'best': [measured best labels],
+        'printed_best': [labels], 'smc_ineso_rank': (measured, printed) or None}}``.
+
+    Raises
+    ------
+    KeyError
+        A controller of the table or one of its indices is not in ``measured``.
     """
     spec = TABLES[table]
     names = list(spec['rows'])
-    out = {}
+    out: Dict[str, Dict[str, Any]] = {}
     for col, index in enumerate(spec['indices']):
         ours = [float(measured[name][index]) for name in names]
         theirs = [spec['rows'][name][1][col] for name in names]
@@ -170,12 +248,29 @@ def agreement(table, measured):
     return out
 
 
-def comparison_markdown(table, measured):
+def comparison_markdown(table: int, measured: Measured) -> str:
     """
     Return Table ``table`` in Markdown: per method and index the measured and printed value.
 
     The cell is ``value (rank)``; below the methods, Kendall tau-b, "same best" and the rank of
-    SMC-INESO (measured / printed) per index.  ``measured`` as for :func:`agreement`.
+    SMC-INESO (measured / printed) per index.
+
+    Parameters
+    ----------
+    table : int
+        2, 3, 4 or 5.
+    measured : mapping
+        As for :func:`agreement`.
+
+    Returns
+    -------
+    str
+        The Markdown table, ending with a newline.
+
+    Raises
+    ------
+    KeyError
+        A controller of the table or one of its indices is not in ``measured``.
     """
     spec = TABLES[table]
     names = list(spec['rows'])
@@ -208,12 +303,22 @@ def comparison_markdown(table, measured):
     return '\n'.join(lines) + '\n'
 
 
-def report_markdown(measured, scenario_name=''):
+def report_markdown(measured: Measured, scenario_name: str = '') -> str:
     """
     Return the four tables beside the printed ones, the agreement, and the inconsistencies.
 
-    ``measured``: ``{controller name: {index: value}}``; tables whose methods are not all
-    measured are left out (and named).
+    Parameters
+    ----------
+    measured : mapping
+        ``{controller name: {index: value}}`` in the paper's units; tables whose methods are
+        not all measured are left out (and named).
+    scenario_name : str
+        Named in the title when not empty.
+
+    Returns
+    -------
+    str
+        The Markdown document.
     """
     out = ['# Tables 2-5: measured beside the paper%s'
            % (' (scenario %r)' % scenario_name if scenario_name else ''), '',
@@ -221,7 +326,7 @@ def report_markdown(measured, scenario_name=''):
            'tau-b between the measured and printed values of that index over the methods (1 = '
            'the same order), whether the best method is the same, and the rank of SMC-INESO '
            '(measured / printed).', '']
-    missing = []
+    missing: List[str] = []
     for number in sorted(TABLES):
         spec = TABLES[number]
         absent = [n for n in spec['rows'] if n not in measured]

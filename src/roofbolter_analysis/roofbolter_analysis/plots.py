@@ -73,17 +73,17 @@ _STYLE = {
 }
 
 
-def _label(run, i):
+def _label(run: Any, i: int) -> str:
     if isinstance(run, dict):
         return run.get('label') or run.get('name') or f'run {i + 1}'
     return getattr(run, 'label', None) or getattr(run, 'name', None) or f'run {i + 1}'
 
 
-def _series(run):
+def _series(run: Any) -> Dict[str, Any]:
     return run['series'] if isinstance(run, dict) else run.series
 
 
-def _finite(values):
+def _finite(values: Any) -> bool:
     return bool(np.any(np.isfinite(np.asarray(values, dtype=float))))
 
 
@@ -128,8 +128,22 @@ def line_figure(lines: Iterable[Dict[str, Any]], title: str, xlabel: str,
     return fig
 
 
-def save_figure(fig, path):
-    """Write ``fig`` as ``path`` (PNG) and as the same name with ``.svg``; return ``path``."""
+def save_figure(fig: Figure, path: Union[str, Path]) -> Path:
+    """
+    Write ``fig`` as ``path`` (PNG) and as the same name with ``.svg``; return ``path``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure, e.g. from :func:`line_figure`.
+    path : str or pathlib.Path
+        The PNG file (its directory must exist); the SVG goes beside it.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     with matplotlib.style.context(_STYLE):
         fig.savefig(path, format='png', dpi=DPI)
@@ -169,13 +183,13 @@ def write_figures(runs_data: Iterable[Any], outdir: Union[str, Path],
     labels = [_label(r, i) for i, r in enumerate(runs)]
     data = [_series(r) for r in runs]
     first = data[0]
-    paths = []
+    paths: List[Path] = []
 
-    def chart(name, lines, title, ylabel):
+    def chart(name: str, lines: List[Dict[str, Any]], title: str, ylabel: str) -> None:
         fig = line_figure(lines, title, 'time t (s)', ylabel)
         paths.append(save_figure(fig, out / f'{prefix}{name}'))
 
-    def each_run(key):
+    def each_run(key: str) -> List[Dict[str, Any]]:
         return [{'x': d['t'], 'y': d[key], 'label': lab, 'color': COLORS[i % len(COLORS)]}
                 for i, (d, lab) in enumerate(zip(data, labels))]
 
@@ -216,7 +230,7 @@ def write_figures(runs_data: Iterable[Any], outdir: Union[str, Path],
             continue
         # each run against its own truth (the trajectories differ between controllers):
         # the truth dashed, the estimate solid, in the run's colour
-        lines = []
+        lines: List[Dict[str, Any]] = []
         for d, lab, c in with_hat:
             lines.append({'x': d['t'], 'y': d[true], 'label': f'{symbol} {lab} (true)',
                           'color': c, 'width': 1.0, 'dash': True})

@@ -7,17 +7,39 @@ closed loop on a first-order speed response (so every branch sees realistic sign
 
 import argparse
 import time
+from typing import Any, List, Optional
 
 from roofbolter_control.factory import make_controller
 from roofbolter_control.registry import CONTROLLERS
 
 
-def time_updates(name, steps=20000, preset='hydraulic', plant=None, dt=0.002):
-    """Wall times (s) of ``steps`` calls of ``update`` of controller ``name``, sorted."""
+def time_updates(name: str, steps: int = 20000, preset: str = 'hydraulic', plant: Any = None,
+                 dt: float = 0.002) -> List[float]:
+    """
+    Time ``steps`` calls of ``update`` of controller ``name`` in a first-order loop.
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`roofbolter_control.registry.CONTROLLER_NAMES`.
+    steps : int
+        Number of ``update`` calls.
+    preset : str
+        'hydraulic' or 'paper' (see :func:`~roofbolter_control.factory.make_controller`).
+    plant : NominalPlant, mapping, object or None
+        The nominal plant of the hydraulic preset (None: the default).
+    dt : float
+        Sample time (s).
+
+    Returns
+    -------
+    list of float
+        The wall time of each call (s), sorted ascending.
+    """
     c = make_controller(name, preset=preset, plant=plant)
     y = 0.0
     setpoint = c.params['setpoint_max'] * 0.8 if preset == 'hydraulic' else 5.0
-    times = []
+    times: List[float] = []
     clock = time.perf_counter
     for k in range(steps):
         t0 = clock()
@@ -28,7 +50,20 @@ def time_updates(name, steps=20000, preset='hydraulic', plant=None, dt=0.002):
     return times
 
 
-def main(argv=None):
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Print the median and 90th percentile of ``update`` for each controller named.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Command-line arguments (None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0.
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('names', nargs='*', default=list(CONTROLLERS))
     parser.add_argument('--steps', type=int, default=20000)

@@ -12,6 +12,7 @@ import sys
 from typing import List, Optional
 
 from roofbolter_control.params import PAPER_UNITS
+from roofbolter_control.params import Param
 from roofbolter_control.params import PARAMETERS
 from roofbolter_control.registry import CONTROLLER_NAMES
 from roofbolter_control.registry import CONTROLLERS
@@ -23,7 +24,7 @@ def _end(x: float) -> str:
     return '%g' % x
 
 
-def _range(p) -> str:
+def _range(p: Param) -> str:
     if p.kind == 'bool':
         return 'true, false'
     if p.kind == 'choice':

@@ -35,7 +35,8 @@ TYPED_MODULES = {
     'roofbolter_analysis': ('bag', 'writer', 'recovery', 'metadata', 'loss', 'scoring',
                             'compare', 'paper_tables', 'plots', 'msgdefs', 'topics',
                             'live_view', 'bench_scoring'),
-    'roofbolter_study': ('indices', 'spec', 'run', 'batch', 'simulate'),
+    'roofbolter_study': ('indices', 'spec', 'run', 'batch', 'simulate', 'study', 'report',
+                         'tune', 'margins', 'noise', 'deviations', 'cache'),
 }
 
 #: Dunder methods that are public API (the constructor and calling an instance).

@@ -27,17 +27,42 @@ middle of a write) is skipped and counted in :attr:`RunCache.skipped`.  Non-fini
 import json
 import math
 import os
+from typing import Any, Dict, Optional, Tuple, Union
 
 
-def encode_value(value):
-    """Encode a row value as strict JSON: non-finite floats become 'inf', '-inf' or 'nan'."""
+def encode_value(value: Any) -> Any:
+    """
+    Encode a row value as strict JSON: non-finite floats become 'inf', '-inf' or 'nan'.
+
+    Parameters
+    ----------
+    value : object
+        A row value (a number, a string, ...).
+
+    Returns
+    -------
+    object
+        ``value``, or its string for a non-finite float.
+    """
     if isinstance(value, float) and not math.isfinite(value):
         return 'nan' if math.isnan(value) else ('inf' if value > 0 else '-inf')
     return value
 
 
-def decode_value(value):
-    """Inverse of :func:`encode_value`."""
+def decode_value(value: Any) -> Any:
+    """
+    Inverse of :func:`encode_value`.
+
+    Parameters
+    ----------
+    value : object
+        A value read from the file.
+
+    Returns
+    -------
+    object
+        ``value``, or the float of 'inf', '-inf' and 'nan'.
+    """
     if isinstance(value, str) and value in ('inf', '-inf', 'nan'):
         return float(value)
     return value
@@ -50,13 +75,21 @@ class RunCache:
     :meth:`get` looks a row up by (key, engine); :meth:`put` appends one.
     """
 
-    def __init__(self, path):
+    def __init__(self, path: Union[str, 'os.PathLike[str]']) -> None:
+        """
+        Read the rows already in ``path`` (if it exists).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The ``.jsonl`` file; malformed lines are skipped and counted in ``skipped``.
+        """
         self.path = os.fspath(path)
         self.skipped = 0
-        self._rows = {}
+        self._rows: Dict[Tuple[str, str], Dict[str, Any]] = {}
         self._load()
 
-    def _load(self):
+    def _load(self) -> None:
         if not os.path.exists(self.path):
             return
         with open(self.path, 'r', encoding='utf-8', errors='replace') as f:
@@ -74,16 +107,46 @@ class RunCache:
                     continue
                 self._rows[(key, engine)] = row
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self._rows)
 
-    def get(self, key, engine):
-        """Return the cached row of ``key`` run by ``engine``, or None."""
+    def get(self, key: str, engine: str) -> Optional[Dict[str, Any]]:
+        """
+        Return the cached row of ``key`` run by ``engine``, or None.
+
+        Parameters
+        ----------
+        key : str
+            The run's key (``Run.key()``).
+        engine : str
+            'scalar' or 'fast'.
+
+        Returns
+        -------
+        dict or None
+            A copy of the row, or None when it is not cached.
+        """
         row = self._rows.get((key, engine))
         return None if row is None else dict(row)
 
-    def put(self, key, engine, row):
-        """Store ``row`` for (``key``, ``engine``): appended to the file and flushed."""
+    def put(self, key: str, engine: str, row: Dict[str, Any]) -> None:
+        """
+        Store ``row`` for (``key``, ``engine``): appended to the file and flushed.
+
+        Parameters
+        ----------
+        key : str
+            The run's key (``Run.key()``).
+        engine : str
+            'scalar' or 'fast'.
+        row : dict
+            The run's result row (JSON-serialisable values; non-finite floats are encoded).
+
+        Raises
+        ------
+        OSError
+            The file cannot be written.
+        """
         folder = os.path.dirname(os.path.abspath(self.path))
         os.makedirs(folder, exist_ok=True)
         line = json.dumps({'key': key, 'engine': engine,
@@ -96,7 +159,7 @@ class RunCache:
             f.flush()
         self._rows[(key, engine)] = dict(row)
 
-    def _ends_with_newline(self):
+    def _ends_with_newline(self) -> bool:
         with open(self.path, 'rb') as f:
             f.seek(-1, os.SEEK_END)
             return f.read(1) == b'\n'

@@ -23,6 +23,7 @@ the one definition that scores bags.
 
 import math
 import sys
+from typing import Any, Dict, List, Optional, Sequence, TextIO, Tuple, TYPE_CHECKING
 
 import numpy as np
 
@@ -33,19 +34,73 @@ from roofbolter_control.transition import TrackingDifferentiator
 from roofbolter_study import batch
 from roofbolter_study.simulate import run_closed_loop
 
+if TYPE_CHECKING:
+    from roofbolter_plant.scenario import Scenario
 
-def reduced_setpoint(t):
-    """Setpoint of the ``reduced`` set-up (paper units)."""
+#: What a study returns: the table's head and its rows (cells, printed with ``str``).
+Table = Tuple[Tuple[str, ...], List[Tuple[Any, ...]]]
+
+#: What a set-up run returns: (result dict of numpy arrays, indices dict), or (None, the
+#: error text) when the run failed.
+Outcome = Tuple[Any, Any]
+
+
+def reduced_setpoint(t: float) -> float:
+    """
+    Setpoint of the ``reduced`` set-up (paper units).
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+
+    Returns
+    -------
+    float
+        The setpoint (the paper's speed unit).
+    """
     return 0.0 if t < 0.5 else (5.0 if t < 8.0 else 3.0)
 
 
-def reduced_gamma(t):
-    """Total disturbance of the ``reduced`` set-up (paper units)."""
+def reduced_gamma(t: float) -> float:
+    """
+    Total disturbance of the ``reduced`` set-up (paper units).
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+
+    Returns
+    -------
+    float
+        gamma (the paper's speed unit per s^2).
+    """
     return -2.0 if t < 5.0 else -4.0
 
 
-def run_reduced(name, params=None, t_end=12.0, f=1.2):
-    """Run the ``reduced`` set-up; returns (result, indices) or (None, error text)."""
+def run_reduced(name: str, params: Optional[Dict[str, Any]] = None, t_end: float = 12.0,
+                f: float = 1.2) -> Outcome:
+    """
+    Run the ``reduced`` set-up; returns (result, indices) or (None, error text).
+
+    Parameters
+    ----------
+    name : str
+        Controller name.
+    params : dict or None
+        Parameters replacing the ``paper`` preset's.
+    t_end : float
+        Run length (s).
+    f : float
+        Input gain of Eq. 11 (paper units).
+
+    Returns
+    -------
+    tuple
+        (result of :func:`~roofbolter_study.simulate.run_closed_loop`, indices of
+        :func:`~roofbolter_study.batch.indices`), or (None, error text) when it failed.
+    """
     from roofbolter_plant.reduced import ReducedPlant
 
     c = make_controller(name, params, preset='paper')
@@ -60,11 +115,23 @@ def run_reduced(name, params=None, t_end=12.0, f=1.2):
     return r, batch.indices(r)
 
 
-_scenario_cache = {}
+_scenario_cache: Dict[str, 'Scenario'] = {}
 
 
-def default_scenario(name='default'):
-    """Return the packaged scenario ``name`` (loaded once)."""
+def default_scenario(name: str = 'default') -> 'Scenario':
+    """
+    Return the packaged scenario ``name`` (loaded once).
+
+    Parameters
+    ----------
+    name : str
+        A packaged scenario name.
+
+    Returns
+    -------
+    Scenario
+        The scenario (the same object on every call).
+    """
     from roofbolter_plant.scenario import Scenario
 
     if name not in _scenario_cache:
@@ -76,8 +143,28 @@ def default_scenario(name='default'):
 SIGNALS = ('f_hat', 'e4_hat', 'x4_hat')
 
 
-def run_scenario(name, scn, preset='hydraulic', params=None):
-    """Run ``name`` on the Scenario ``scn``; returns (result, indices) or (None, error text)."""
+def run_scenario(name: str, scn: 'Scenario', preset: str = 'hydraulic',
+                 params: Optional[Dict[str, Any]] = None) -> Outcome:
+    """
+    Run ``name`` on the Scenario ``scn``; returns (result, indices) or (None, error text).
+
+    Parameters
+    ----------
+    name : str
+        Controller name.
+    scn : Scenario
+        The scenario.
+    preset : str
+        'hydraulic' or 'paper'.
+    params : dict or None
+        Parameters replacing the preset's.
+
+    Returns
+    -------
+    tuple
+        (result of :func:`~roofbolter_study.batch.run_in_process`, its indices), or (None,
+        error text) when the run diverged.
+    """
     try:
         r = batch.run_in_process(name, scn, preset, params=params, signals=SIGNALS)
     except (ObserverDivergenceError, OverflowError) as err:
@@ -88,12 +175,29 @@ def run_scenario(name, scn, preset='hydraulic', params=None):
     return r, batch.indices(r)
 
 
-def run_hydraulic(name, params=None, scenario='default'):
-    """Run the ``hydraulic`` set-up; returns (result, indices) or (None, error text)."""
+def run_hydraulic(name: str, params: Optional[Dict[str, Any]] = None,
+                  scenario: str = 'default') -> Outcome:
+    """
+    Run the ``hydraulic`` set-up; returns (result, indices) or (None, error text).
+
+    Parameters
+    ----------
+    name : str
+        Controller name.
+    params : dict or None
+        Parameters replacing the ``hydraulic`` preset's.
+    scenario : str
+        A packaged scenario name.
+
+    Returns
+    -------
+    tuple
+        As :func:`run_scenario`.
+    """
     return run_scenario(name, default_scenario(scenario), 'hydraulic', params)
 
 
-def _row(label, r, m):
+def _row(label: str, r: Any, m: Any) -> Tuple[Any, ...]:
     if r is None:
         return (label, 'failed', m)
     sat = float(np.mean(r['saturated']))
@@ -105,9 +209,9 @@ def _row(label, r, m):
 _HEAD = ('case', 'MAAE', 'MEAE', 'saturated', 'f_hat range')
 
 
-def study_td_sign():
+def study_td_sign() -> Table:
     """Eq. 13 with and without sgn(y'): steps up and down, r = 1, h0 = 0.01, h = 2 ms."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for literal in (False, True):
         for target in (10.0, -10.0):
             td = TrackingDifferentiator(1.0, 0.01, literal=literal)
@@ -120,9 +224,9 @@ def study_td_sign():
     return ('form', 'step', 'x_d1 at 20 s', 'max |x_d1|'), rows
 
 
-def study_ineso_bound():
+def study_ineso_bound() -> Table:
     """Unbounded (literal) Eq. 17 versus the bounded default, both set-ups."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for label, p in (('bounded (default)', None), ('literal_ineso', {'literal_ineso': True})):
         r, m = run_reduced('smc_ineso', p)
         rows.append(('reduced, ' + label,) + _row('', r, m)[1:])
@@ -131,9 +235,9 @@ def study_ineso_bound():
     return _HEAD, rows
 
 
-def study_k3():
+def study_k3() -> Table:
     """k3 = 3 k1 (Remark 1, Theorem 1) versus the printed k3 = 4."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for k3 in (3.0, 4.0):
         r, m = run_hydraulic('smc_ineso', {'k3': k3})
         rows.append(_row('hydraulic, k3 = %g' % k3, r, m))
@@ -142,18 +246,18 @@ def study_k3():
     return _HEAD, rows
 
 
-def study_lambda_max():
+def study_lambda_max() -> Table:
     """INESO bound lambda_max on the hydraulic plant (default e^3; base 2200/lambda_max rad/s)."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for lam in (None, 7.389, 20.0, 100.0):
         r, m = run_hydraulic('smc_ineso', {'lambda_max': lam})
         rows.append(_row('lambda_max = %s' % ('default' if lam is None else lam), r, m))
     return _HEAD, rows
 
 
-def study_adaptation():
+def study_adaptation() -> Table:
     """Eq. 44: printed sign, Lyapunov sign, Lyapunov sign normalised (default)."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for form in ('normalized', 'lyapunov', 'literal'):
         r, m = run_reduced('smc_ineso', {'adaptation_form': form}, t_end=30.0)
         rows.append(_row('reduced 30 s, %s' % form, r, m))
@@ -165,9 +269,9 @@ def study_adaptation():
     return _HEAD, rows
 
 
-def study_observer_method():
+def study_observer_method() -> Table:
     """Semi-implicit observer step (default) versus the paper's explicit Euler at h."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for name in ('smc_ineso', 'smc_ineso_leso', 'adrc'):
         for method, n in (('implicit', 1), ('euler', 1), ('euler', 4), ('euler', 16)):
             r, m = run_hydraulic(name, {'observer_method': method, 'observer_substeps': n})
@@ -175,9 +279,9 @@ def study_observer_method():
     return _HEAD, rows
 
 
-def study_pd_gains():
+def study_pd_gains() -> Table:
     """PD-ILESO: kd = 112 (printed 'k_i') versus kd = 2 sqrt(kp); ILESO bandwidth."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for p in ({}, {'kd': 112.0}, {'w0_ileso': 25.0}):
         r, m = run_hydraulic('pd_ileso', p)
         rows.append(_row('hydraulic, %s' % (p or 'default (kd 6.32, w0 6)'), r, m))
@@ -187,12 +291,12 @@ def study_pd_gains():
     return _HEAD, rows
 
 
-def study_scaling():
+def study_scaling() -> Table:
     """Sweep the hydraulic rule's two constants: sigma = c w_h and S = c_S speed_max."""
     from roofbolter_control.presets import scales_from_plant
 
     scn = default_scenario()
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     base = scales_from_plant(scn.params)
     for frac in (0.1, 0.3, 0.5, 0.7, 1.0):
         sig = frac * base['w_h']
@@ -206,11 +310,16 @@ def study_scaling():
     return _HEAD, rows
 
 
-def saturating_scenario():
+def saturating_scenario() -> 'Scenario':
     """Windup test: an unreachable setpoint for 2 s, then 40 rad/s, 4 s, no noise.
 
     73 rad/s against a constant 250 N m (one stratum, no lag), where the fully open valve
     gives about 63 rad/s.
+
+    Returns
+    -------
+    Scenario
+        The scenario.
     """
     from roofbolter_plant.scenario import Scenario
 
@@ -226,10 +335,10 @@ def saturating_scenario():
                               {'time': 2.0, 'setpoint': 40.0}]})
 
 
-def study_anti_windup():
+def study_anti_windup() -> Table:
     """Conditional integration while u is clipped: saturate 2 s, then step down."""
     scn = saturating_scenario()
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for name in ('smc_ineso', 'asmc', 'smc_ineso_no_al'):
         for aw in (True, False):
             r, _ = run_scenario(name, scn, params={'anti_windup': aw})
@@ -244,11 +353,11 @@ def study_anti_windup():
             'time to |e| < 1 rad/s (s)'), rows
 
 
-def study_reaching_bound():
+def study_reaching_bound() -> Table:
     """exp(|s|^a) bounded (default) versus unbounded, at a large sliding variable."""
     from roofbolter_control.sliding import exponential_power_reaching
 
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for s in (10.0, 400.0, 1e6):
         try:
             lit = '%.4g' % exponential_power_reaching(s, 0.5, 0.5, 0.5, 1.0 / 3.0, 0.5, None)
@@ -259,9 +368,9 @@ def study_reaching_bound():
     return ('s', 'R(s) bounded', 'R(s) literal'), rows
 
 
-def study_all_controllers():
+def study_all_controllers() -> Table:
     """Run the nine controllers on both set-ups with their defaults."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for name in CONTROLLERS:
         r, m = run_hydraulic(name)
         rows.append(_row('hydraulic, ' + name, r, m))
@@ -277,19 +386,19 @@ PREVIOUS_DEFAULTS = {'k4_form': 'paper', 'ineso_error_scale': 1.0, 'lambda_max':
                      'ineso_bandwidth_max': 1e12}
 
 
-def _previous(name):
+def _previous(name: str) -> Dict[str, Any]:
     from roofbolter_control.registry import controller_class
     names = controller_class(name).param_names()
     return {k: v for k, v in PREVIOUS_DEFAULTS.items() if k in names}
 
 
-def _gain_pct(r):
+def _gain_pct(r: Dict[str, Any]) -> Tuple[str, str]:
     g = r['observer_gain']
     p5, p50, p95 = np.percentile(g, [5, 50, 95])
     return '%.2f / %.2f / %.2f' % (p5, p50, p95), '%.2f' % (p95 / p5)
 
 
-def _ineso_row(label, params):
+def _ineso_row(label: str, params: Optional[Dict[str, Any]]) -> Tuple[Any, ...]:
     r, m = run_hydraulic('smc_ineso', params)
     if r is None:
         return (label, 'failed', m, '', '', '')
@@ -298,7 +407,7 @@ def _ineso_row(label, params):
             pct, ratio)
 
 
-def study_ineso_adaptive():
+def study_ineso_adaptive() -> Table:
     """INESO gain lambda01 on the hydraulic plant: previous bound, new bound, sweeps."""
     rows = [_ineso_row('previous default (floor e, base 810 rad/s, E = S)',
                        PREVIOUS_DEFAULTS),
@@ -317,8 +426,25 @@ def study_ineso_adaptive():
     return ('case', 'MAAE', 'MEAE', 'saturated', 'lambda01 p5 / p50 / p95', 'p95 / p5'), rows
 
 
-def run_paper(name, params=None, noise=None):
-    """Run scenario ``paper`` (preset paper); returns (result, indices) or (None, error)."""
+def run_paper(name: str, params: Optional[Dict[str, Any]] = None,
+              noise: Optional[float] = None) -> Outcome:
+    """
+    Run scenario ``paper`` (preset paper); returns (result, indices) or (None, error).
+
+    Parameters
+    ----------
+    name : str
+        Controller name.
+    params : dict or None
+        Parameters replacing the ``paper`` preset's.
+    noise : float or None
+        Measurement noise std (the paper's speed unit) replacing the scenario's.
+
+    Returns
+    -------
+    tuple
+        As :func:`run_scenario`.
+    """
     scn = default_scenario('paper')
     if noise is not None:
         scn = scn.replace(noise_std=noise)
@@ -329,9 +455,9 @@ def run_paper(name, params=None, noise=None):
     return r, batch.indices(r)
 
 
-def study_k4_form():
+def study_k4_form() -> Table:
     """Observer input f_hat u (Eq. 16) or k4 f_hat u (consistent with Eq. 45), k4 swept."""
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for form in ('paper', 'consistent'):
         for k4 in (0.8, 0.9, 0.99):
             p = {'k4_form': form, 'k4': k4}
@@ -347,12 +473,12 @@ def study_k4_form():
             'hydraulic mean abs(du) (A)', 'paper MEAE', 'paper mean abs(du)'), rows
 
 
-def study_paper_lambda():
+def study_paper_lambda() -> Table:
     """Scenario paper: the INESO bound lambda_max (base w01 = 6) against speed noise."""
     from roofbolter_study.noise import mean_setpoint
 
     mean = mean_setpoint(default_scenario('paper'))
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for lam in (None, 500.0 / 18, 100.0 / 6, 10.0, 40.0 / 6):
         cells = ['automatic 500 / w01 = 83.3' if lam is None else '%.3g' % lam]
         for form in ('paper', 'consistent'):
@@ -366,10 +492,10 @@ def study_paper_lambda():
             '0.1 %', '1 %'), rows
 
 
-def study_defaults():
+def study_defaults() -> Table:
     """All nine on the default scenario: the eight indices, previous and new defaults."""
     scn = default_scenario()
-    rows = []
+    rows: List[Tuple[Any, ...]] = []
     for label, prev in (('previous', True), ('new', False)):
         for name in CONTROLLERS:
             m = batch.indices(batch.run_in_process(name, scn,
@@ -398,21 +524,45 @@ STUDIES = {
 }
 
 
-def _cell(x):
+def _cell(x: Any) -> str:
     """Return ``x`` as a Markdown table cell (pipes escaped)."""
     return str(x).replace('|', '\\|')
 
 
-def print_table(head, rows, out=sys.stdout):
-    """Write ``head`` and ``rows`` to ``out`` as a Markdown table."""
+def print_table(head: Sequence[Any], rows: Sequence[Sequence[Any]],
+                out: TextIO = sys.stdout) -> None:
+    """
+    Write ``head`` and ``rows`` to ``out`` as a Markdown table.
+
+    Parameters
+    ----------
+    head : sequence
+        The column titles.
+    rows : sequence of sequence
+        The rows' cells (written with ``str``, pipes escaped).
+    out : file
+        Where to write (default stdout, bound at import).
+    """
     out.write('| ' + ' | '.join(_cell(x) for x in head) + ' |\n')
     out.write('|' + '---|' * len(head) + '\n')
     for row in rows:
         out.write('| ' + ' | '.join(_cell(x) for x in row) + ' |\n')
 
 
-def main(argv=None):
-    """Run the studies named in ``argv`` (default: all); exit status 0, 2 for an unknown one."""
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Run the studies named in ``argv`` (default: all); exit status 0, 2 for an unknown one.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Study names (None: ``sys.argv[1:]``; empty: all).
+
+    Returns
+    -------
+    int
+        0, or 2 with one line ``deviations: error: ...`` for an unknown study.
+    """
     names = (argv if argv is not None else sys.argv[1:]) or list(STUDIES)
     unknown = [n for n in names if n not in STUDIES]
     if unknown:
@@ -421,7 +571,7 @@ def main(argv=None):
         return 2
     for name in names:
         study = STUDIES[name]
-        print('\n### %s\n\n%s\n' % (name, study.__doc__.strip()))
+        print('\n### %s\n\n%s\n' % (name, (study.__doc__ or '').strip()))
         head, rows = study()
         print_table(head, rows)
         sys.stdout.flush()

@@ -58,7 +58,7 @@ import json
 import math
 import os
 import sys
-from typing import Callable, Optional, Sequence
+from typing import Any, Callable, Dict, Generator, List, Optional, Sequence, Tuple
 
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.run import Run
@@ -77,33 +77,66 @@ class MarginError(ValueError):
 
 
 def acceptable(row: dict, max_meae: float, max_clipped: float) -> bool:
-    """Return True if the run did not diverge, MEAE <= max_meae (rad/s), clipped <= max_clipped."""
+    """
+    Return True if the run did not diverge, MEAE <= max_meae (rad/s), clipped <= max_clipped.
+
+    Parameters
+    ----------
+    row : dict
+        A result row (``diverged``, ``MEAE`` in rad/s, ``clipped`` a fraction of the steps).
+    max_meae : float
+        Acceptable MEAE (rad/s).
+    max_clipped : float
+        Acceptable fraction of steps with u clipped.
+
+    Returns
+    -------
+    bool
+        Whether the run is acceptable.
+    """
     return (not row['diverged'] and math.isfinite(row['MEAE']) and row['MEAE'] <= max_meae
             and row['clipped'] <= max_clipped)
 
 
-def _converged(good, bad, scale, tol):
+def _converged(good: float, bad: float, scale: str, tol: float) -> bool:
     if scale == 'integer':
         return abs(bad - good) <= 1
     return abs(math.log(bad / good)) <= math.log1p(tol)
 
 
-def _midpoint(good, bad, scale):
+def _midpoint(good: float, bad: float, scale: str) -> float:
     if scale == 'integer':
         return (good + bad) // 2
     return math.sqrt(good * bad)
 
 
-def bisect(nominal, far, scale: str, tol: float):
+def bisect(nominal: float, far: float, scale: str,
+           tol: float) -> Generator[float, bool, Dict[str, Any]]:
     """
     Bisect between ``nominal`` and ``far`` (a generator).
 
     Yields the value to probe next and receives, with ``send``, whether the run there was
-    acceptable (bool); returns (``StopIteration.value``) a dict: ``margin`` (last acceptable
-    value or None), ``bracket`` ([acceptable, unacceptable] or None), ``status`` ('ok',
-    'censored': acceptable at ``far``, or 'fails nominal'), ``range`` ([nominal, far]) and
-    ``probes`` (values probed, in order).  ``scale``: 'integer' (to a step of 1) or 'log' (to
-    the relative tolerance ``tol``).
+    acceptable (bool).
+
+    Parameters
+    ----------
+    nominal : float
+        The end probed first (must be acceptable); in the margin's unit (steps, a factor or
+        rad/s).
+    far : float
+        The other end of the range, same unit.
+    scale : str
+        'integer' (to a step of 1) or 'log' (to the relative tolerance ``tol``).
+    tol : float
+        Relative tolerance of a 'log' search.
+
+    Returns
+    -------
+    dict
+        As ``StopIteration.value``: ``margin`` (last acceptable value or None), ``bracket``
+        ([acceptable, unacceptable] or None), ``status`` ('ok', 'censored': acceptable at
+        ``far``, or 'fails nominal'), ``range`` ([nominal, far]) and ``probes`` (values
+        probed, in order).
     """
     probes = [nominal]
     span = [nominal, far]
@@ -126,7 +159,7 @@ def bisect(nominal, far, scale: str, tol: float):
             'probes': probes}
 
 
-def _probe_run(base: Run, margin: str, value) -> Run:
+def _probe_run(base: Run, margin: str, value: float) -> Run:
     import dataclasses
 
     if margin == 'delay_steps':
@@ -139,7 +172,7 @@ def _probe_run(base: Run, margin: str, value) -> Run:
     return dataclasses.replace(base, factors=tuple(sorted(factors.items())))
 
 
-def _search_ends(margin, opts):
+def _search_ends(margin: str, opts: Dict[str, Any]) -> Tuple[float, float, str]:
     if margin == 'delay_steps':
         return 0, int(opts['max_delay']), 'integer'
     if margin == 'noise_doubling':
@@ -149,7 +182,7 @@ def _search_ends(margin, opts):
     return 1.0, float(opts['range']), 'log'
 
 
-def _check_opts(opts):
+def _check_opts(opts: Dict[str, Any]) -> None:
     for key in ('max_meae', 'range', 'tol', 'noise_low', 'noise_high'):
         v = opts[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
@@ -167,7 +200,8 @@ def _check_opts(opts):
         raise MarginError('max_delay: must be an integer >= 1, got %r' % (d,))
 
 
-def compute_margins(bases: Sequence[Run], evaluate: Callable, **options) -> dict:
+def compute_margins(bases: Sequence[Run], evaluate: Callable[[List[Run]], Sequence[dict]],
+                    **options: float) -> dict:
     """
     Margins of every run in ``bases`` (one per controller: the nominal run, its gains).
 
@@ -187,8 +221,13 @@ def compute_margins(bases: Sequence[Run], evaluate: Callable, **options) -> dict
         ``{controller: {margin: result of bisect, 'nominal_meae': rad/s,
         'noise_free_meae': rad/s}}``, plus ``rounds`` and ``runs`` (counts) under the key
         ``'_counts'``.
+
+    Raises
+    ------
+    MarginError
+        An unknown or invalid option, or two base runs of one controller.
     """
-    opts = dict(DEFAULTS)
+    opts: Dict[str, Any] = dict(DEFAULTS)
     unknown = sorted(set(options) - set(opts))
     if unknown:
         raise MarginError('unknown option %s' % ', '.join(unknown))
@@ -197,10 +236,10 @@ def compute_margins(bases: Sequence[Run], evaluate: Callable, **options) -> dict
     names = [b.controller for b in bases]
     if len(set(names)) != len(names):
         raise MarginError('one base run per controller, got %s' % ', '.join(names))
-    searches = {}
-    pending = {}
-    results = {c: {} for c in names}
-    baseline = {}
+    searches: Dict[Tuple[str, str], Tuple[Generator[float, bool, Dict[str, Any]], Run]] = {}
+    pending: Dict[Tuple[str, str], float] = {}
+    results: Dict[str, Any] = {c: {} for c in names}
+    baseline: Dict[str, Run] = {}
     for base in bases:
         # the noise-free MEAE the noise margin doubles, from one run first
         baseline[base.controller] = _probe_run(base, 'noise_doubling', 0.0)
@@ -217,7 +256,7 @@ def compute_margins(bases: Sequence[Run], evaluate: Callable, **options) -> dict
             searches[key] = (gen, base)
             pending[key] = next(gen)
 
-    def ok(controller, margin, row):
+    def ok(controller: str, margin: str, row: dict) -> bool:
         if margin == 'noise_doubling':
             m0 = results[controller]['noise_free_meae']
             return (not row['diverged'] and math.isfinite(m0)
@@ -243,7 +282,8 @@ def compute_margins(bases: Sequence[Run], evaluate: Callable, **options) -> dict
     return results
 
 
-def _evaluate_unique(runs, evaluate, counts):
+def _evaluate_unique(runs: List[Run], evaluate: Callable[[List[Run]], Sequence[dict]],
+                     counts: Dict[str, int]) -> List[dict]:
     unique = list(dict.fromkeys(runs))
     rows = list(evaluate(unique))
     if len(rows) != len(unique):
@@ -257,7 +297,7 @@ def _evaluate_unique(runs, evaluate, counts):
 # ---------------------------------------------------------------------------------------------
 # output
 
-def _fmt(result, margin):
+def _fmt(result: Optional[Dict[str, Any]], margin: str) -> str:
     if result is None:
         return '-'
     status = result['status']
@@ -273,7 +313,19 @@ def _fmt(result, margin):
 
 
 def format_table(results: dict) -> str:
-    """Markdown table of :func:`compute_margins` results."""
+    """
+    Markdown table of :func:`compute_margins` results.
+
+    Parameters
+    ----------
+    results : dict
+        :func:`compute_margins` output (keys starting with '_' are left out).
+
+    Returns
+    -------
+    str
+        The table, one row per controller.
+    """
     lines = ['| controller | nominal MEAE (rad/s) | delay margin (steps) | valve gain range | '
              'inertia range | noise at 2x MEAE (rad/s) |',
              '| --- | ---: | ---: | ---: | ---: | ---: |']
@@ -290,7 +342,7 @@ def format_table(results: dict) -> str:
     return '\n'.join(lines)
 
 
-def _json_safe(value):
+def _json_safe(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
@@ -301,7 +353,24 @@ def _json_safe(value):
 
 
 def load_gains(path: Optional[str]) -> dict:
-    """Read ``{controller: {gain: value}}`` from a tune ``tuned.yaml`` (None: {})."""
+    """
+    Read ``{controller: {gain: value}}`` from a tune ``tuned.yaml`` (None: {}).
+
+    Parameters
+    ----------
+    path : str or None
+        The file written by ``tune``; None or '' reads nothing.
+
+    Returns
+    -------
+    dict
+        Controller name -> gain name -> value (the gains' units, see PARAMETERS.md).
+
+    Raises
+    ------
+    MarginError
+        The file cannot be read or is not a tune result.
+    """
     if not path:
         return {}
     from roofbolter_study.tune import load_start
@@ -313,8 +382,20 @@ def load_gains(path: Optional[str]) -> dict:
         raise MarginError(str(err).replace('--start', '--gains')) from None
 
 
-def main(argv=None) -> int:
-    """Entry point of ``margins``; returns the exit status."""
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Entry point of ``margins``; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Command-line arguments (None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0; 2 with one line ``margins: error: ...`` for bad input; 130 when interrupted.
+    """
     from roofbolter_study.study import resolve_engine
     from roofbolter_study.study import run_batch
     from roofbolter_study.study import StudyError

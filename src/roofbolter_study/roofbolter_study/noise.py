@@ -23,8 +23,12 @@ import argparse
 import json
 import math
 import sys
+from typing import Any, Dict, List, Optional, Sequence, TYPE_CHECKING, Union
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from roofbolter_plant.scenario import Scenario
 
 #: Default noise levels (fractions of the mean setpoint): 0, 0.1 %, 1 %, 3 %.
 LEVELS = (0.0, 0.001, 0.01, 0.03)
@@ -34,18 +38,56 @@ class NoiseSweepError(Exception):
     """Bad input of the sweep (one line)."""
 
 
-def mean_setpoint(scenario):
-    """Time average of the scenario's setpoint over its steps (rad/s)."""
+def mean_setpoint(scenario: 'Scenario') -> float:
+    """
+    Time average of the scenario's setpoint over its steps (rad/s).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its period and setpoint profile).
+
+    Returns
+    -------
+    float
+        The mean setpoint (rad/s).
+    """
     h = scenario.period
     return float(np.mean([scenario.setpoint_at(k * h) for k in range(scenario.total_steps)]))
 
 
-def noise_rows(scenario, levels=LEVELS, controllers=None, seed=None, preset=None):
+def noise_rows(scenario: Union['Scenario', str], levels: Sequence[float] = LEVELS,
+               controllers: Optional[Sequence[str]] = None, seed: Optional[int] = None,
+               preset: Optional[str] = None) -> List[Dict[str, Any]]:
     """Run the sweep on one scenario (a Scenario or a name); return a list of row dicts.
 
-    Row keys: ``scenario``, ``preset``, ``level`` (fraction of the mean setpoint),
-    ``noise_std`` (rad/s), ``controller``, the eight indices, ``clipped`` (fraction of
-    steps), ``error`` ('' or why the run stopped; then the indices are NaN).
+    Parameters
+    ----------
+    scenario : Scenario or str
+        The scenario, or a name or YAML path to load.
+    levels : sequence of float
+        Noise levels, fractions of the mean setpoint (finite, >= 0).
+    controllers : sequence of str or None
+        Controller names (None: all nine).
+    seed : int or None
+        Noise seed (None: the scenario's).
+    preset : str or None
+        'hydraulic' or 'paper' (None: the scenario's).
+
+    Returns
+    -------
+    list of dict
+        One row per level and controller, keys ``scenario``, ``preset``, ``level`` (fraction
+        of the mean setpoint), ``noise_std`` (rad/s), ``controller``, the eight indices,
+        ``clipped`` (fraction of steps), ``error`` ('' or why the run stopped; then the
+        indices are NaN).
+
+    Raises
+    ------
+    NoiseSweepError
+        An unknown controller or a level that is not a finite fraction >= 0.
+    ScenarioError
+        The scenario cannot be loaded.
     """
     from roofbolter_study.batch import indices
     from roofbolter_study.batch import run_in_process
@@ -64,16 +106,17 @@ def noise_rows(scenario, levels=LEVELS, controllers=None, seed=None, preset=None
         if not (isinstance(level, (int, float)) and math.isfinite(level) and level >= 0.0):
             raise NoiseSweepError('noise level must be a finite fraction >= 0, got %r'
                                   % (level,))
-    preset = preset or getattr(scenario, 'preset', 'hydraulic')
+    chosen: str = preset if preset else getattr(scenario, 'preset', 'hydraulic')
     mean = mean_setpoint(scenario)
-    rows = []
+    rows: List[Dict[str, Any]] = []
     for level in levels:
         noisy = scenario.replace(noise_std=float(level) * mean)
         for name in names:
-            row = {'scenario': scenario.name, 'preset': preset, 'level': float(level),
-                   'noise_std': noisy.noise_std, 'controller': name, 'error': ''}
+            row: Dict[str, Any] = {
+                'scenario': scenario.name, 'preset': chosen, 'level': float(level),
+                'noise_std': noisy.noise_std, 'controller': name, 'error': ''}
             try:
-                row.update(indices(run_in_process(name, noisy, preset, seed=seed)))
+                row.update(indices(run_in_process(name, noisy, chosen, seed=seed)))
             except (ObserverDivergenceError, OverflowError) as err:
                 row['error'] = '%s: %s' % (type(err).__name__, err)
                 row.update({k: math.nan for k in _KEYS})
@@ -84,10 +127,29 @@ def noise_rows(scenario, levels=LEVELS, controllers=None, seed=None, preset=None
 _KEYS = ('MAAE', 'MEAE', 'SDAE', 'ITAE', 'MAACI', 'MEACI', 'SDACI', 'ITACI', 'clipped')
 
 
-def format_noise_rows(rows, fmt='markdown'):
-    """Format :func:`noise_rows` output as 'markdown' (one table per scenario), 'csv', 'json'."""
+def format_noise_rows(rows: Sequence[Dict[str, Any]], fmt: str = 'markdown') -> str:
+    """
+    Format :func:`noise_rows` output as 'markdown' (one table per scenario), 'csv', 'json'.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows of :func:`noise_rows`.
+    fmt : str
+        'markdown', 'csv' or 'json' (non-finite values as null).
+
+    Returns
+    -------
+    str
+        The formatted text.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``fmt``.
+    """
     if fmt == 'json':
-        def clean(v):
+        def clean(v: Any) -> Any:
             return None if isinstance(v, float) and not math.isfinite(v) else v
         return json.dumps([{k: clean(v) for k, v in r.items()} for r in rows], indent=2) + '\n'
     if fmt == 'csv':
@@ -102,7 +164,7 @@ def format_noise_rows(rows, fmt='markdown'):
         return buf.getvalue()
     if fmt != 'markdown':
         raise ValueError('unknown format %r: use markdown, csv or json' % (fmt,))
-    out = []
+    out: List[str] = []
     for scn in dict.fromkeys(r['scenario'] for r in rows):
         sub = [r for r in rows if r['scenario'] == scn]
         levels = list(dict.fromkeys(r['level'] for r in sub))
@@ -113,7 +175,7 @@ def format_noise_rows(rows, fmt='markdown'):
                                                   for lv in levels) + ' |')
         out.append('| --- |' + ' ---: |' * len(levels))
         for name in dict.fromkeys(r['controller'] for r in sub):
-            cells = []
+            cells: List[str] = []
             for lv in levels:
                 r = next(x for x in sub if x['controller'] == name and x['level'] == lv)
                 cells.append('diverged' if r['error'] else
@@ -123,16 +185,55 @@ def format_noise_rows(rows, fmt='markdown'):
     return '\n'.join(out)
 
 
-def noise_table(scenario_names=('default', 'paper'), levels=LEVELS, controllers=None,
-                fmt='markdown', seed=None):
-    """Run the sweep on each named scenario and return the formatted table (str)."""
-    rows = []
+def noise_table(scenario_names: Sequence[str] = ('default', 'paper'),
+                levels: Sequence[float] = LEVELS, controllers: Optional[Sequence[str]] = None,
+                fmt: str = 'markdown', seed: Optional[int] = None) -> str:
+    """
+    Run the sweep on each named scenario and return the formatted table (str).
+
+    Parameters
+    ----------
+    scenario_names : sequence of str
+        Scenario names or YAML paths.
+    levels : sequence of float
+        Noise levels, fractions of the mean setpoint.
+    controllers : sequence of str or None
+        Controller names (None: all nine).
+    fmt : str
+        'markdown', 'csv' or 'json'.
+    seed : int or None
+        Noise seed (None: each scenario's).
+
+    Returns
+    -------
+    str
+        :func:`format_noise_rows` of all rows.
+
+    Raises
+    ------
+    NoiseSweepError
+        Bad input (see :func:`noise_rows`).
+    """
+    rows: List[Dict[str, Any]] = []
     for name in scenario_names:
         rows += noise_rows(name, levels, controllers, seed=seed)
     return format_noise_rows(rows, fmt)
 
 
-def main(argv=None):
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Run ``noise_sweep`` (see the module docstring) and print the table.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Command-line arguments (None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0; 1 when a run diverged; 2 with one line ``noise_sweep: error: ...`` for bad input.
+    """
     from roofbolter_plant.scenario import ScenarioError
 
     ap = argparse.ArgumentParser(prog='noise_sweep', description=__doc__.splitlines()[0])
@@ -156,7 +257,7 @@ def main(argv=None):
             raise NoiseSweepError('--seed must be >= 0, got %d' % args.seed)
         names = ([n.strip() for n in args.controllers.split(',') if n.strip()]
                  if args.controllers else None)
-        rows = []
+        rows: List[Dict[str, Any]] = []
         for scn in args.scenario or ['default', 'paper']:
             rows += noise_rows(scn, levels, names, seed=args.seed)
     except (NoiseSweepError, ScenarioError) as err:

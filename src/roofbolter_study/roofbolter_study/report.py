@@ -62,9 +62,10 @@ import math
 import os
 import sys
 import time
-from typing import Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
+import numpy.typing as npt
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.indices import ERROR_INDICES
 from roofbolter_study.indices import INDICES
@@ -95,8 +96,22 @@ def load_rows(folder: str) -> list:
     """
     Read the rows of a study folder: ``runs.csv`` (preferred) or ``runs.json``.
 
-    Raises :class:`ReportError` naming the file and line or field when it is missing or
-    malformed, or holds a non-finite index of a run that did not diverge.
+    Parameters
+    ----------
+    folder : str
+        The study output folder.
+
+    Returns
+    -------
+    list of dict
+        The rows (keys :data:`roofbolter_study.run.ROW_KEYS`; a diverged run's missing
+        indices as inf).
+
+    Raises
+    ------
+    ReportError
+        Naming the file and line or field when it is missing or malformed, or holds a
+        non-finite index of a run that did not diverge.
     """
     from roofbolter_study.study import read_rows
 
@@ -126,7 +141,7 @@ def load_rows(folder: str) -> list:
     return rows
 
 
-def _read_json(path):
+def _read_json(path: str) -> List[Dict[str, Any]]:
     try:
         with open(path, 'r', encoding='utf-8') as f:
             data = json.load(f)
@@ -134,7 +149,7 @@ def _read_json(path):
         raise ReportError('%s: %s' % (path, str(err).splitlines()[0])) from None
     if not isinstance(data, list):
         raise ReportError('%s: must be a JSON array of rows' % path)
-    rows = []
+    rows: List[Dict[str, Any]] = []
     for number, item in enumerate(data, start=1):
         if not isinstance(item, dict) or list(item) != list(ROW_KEYS):
             raise ReportError('%s: run %d: keys differ from a study row' % (path, number))
@@ -171,6 +186,16 @@ def holm(pvalues: Sequence[float]) -> list:
 
     The i-th smallest p (i = 0, 1, ...) of m becomes ``max over j <= i of min(1, (m - j) p_j)``;
     NaN stays NaN and does not count in m.
+
+    Parameters
+    ----------
+    pvalues : sequence of float
+        The p-values of one family of tests.
+
+    Returns
+    -------
+    list of float
+        The adjusted p-values, in the order of ``pvalues``.
     """
     p = np.asarray(pvalues, dtype=float)
     out = np.full(p.shape, math.nan)
@@ -184,15 +209,32 @@ def holm(pvalues: Sequence[float]) -> list:
     return out.tolist()
 
 
-def paired(rows: Sequence[dict], controllers: Sequence[str]):
+def paired(rows: Sequence[dict],
+           controllers: Sequence[str]) -> Tuple[List[tuple], Dict[str, np.ndarray], int]:
     """
     Paired samples of ``controllers`` in ``rows``.
 
-    Returns ``(keys, values, dropped)``: the sample keys (tuples of :data:`PAIR_KEYS`) that
-    every controller ran, ``values[index]`` an array (samples x controllers) per index (inf for
-    a diverged run), and the number of rows left out because some controller lacks the sample.
+    Parameters
+    ----------
+    rows : sequence of dict
+        Study rows.
+    controllers : sequence of str
+        The controllers to pair (the columns of the arrays).
+
+    Returns
+    -------
+    tuple
+        ``(keys, values, dropped)``: the sample keys (tuples of :data:`PAIR_KEYS`) that every
+        controller ran, ``values[index]`` an array (samples x controllers) per index (inf for
+        a diverged run; the index's unit, :data:`UNITS`), and the number of rows left out
+        because some controller lacks the sample.
+
+    Raises
+    ------
+    ReportError
+        A sample ran twice for one controller.
     """
-    table = {}
+    table: Dict[tuple, Dict[str, dict]] = {}
     for row in rows:
         key = tuple(row[k] for k in PAIR_KEYS)
         per = table.setdefault(key, {})
@@ -203,7 +245,7 @@ def paired(rows: Sequence[dict], controllers: Sequence[str]):
     keys = sorted(k for k, per in table.items() if all(c in per for c in controllers))
     dropped = sum(len(per) for k, per in table.items()
                   if not all(c in per for c in controllers))
-    values = {}
+    values: Dict[str, np.ndarray] = {}
     for index in INDICES:
         values[index] = np.array([[math.inf if table[k][c]['diverged'] else table[k][c][index]
                                    for c in controllers] for k in keys], dtype=float)
@@ -211,7 +253,19 @@ def paired(rows: Sequence[dict], controllers: Sequence[str]):
 
 
 def win_rates(values: np.ndarray) -> np.ndarray:
-    """``W[a, b]``: share of samples (rows) where column a is lower than b; ties count 1/2."""
+    """
+    ``W[a, b]``: share of samples (rows) where column a is lower than b; ties count 1/2.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        Samples x controllers, one index (inf for a diverged run).
+
+    Returns
+    -------
+    numpy.ndarray
+        Controllers x controllers win rates (diagonal and no samples: NaN).
+    """
     n, m = values.shape
     w = np.full((m, m), math.nan)
     if n == 0:
@@ -226,7 +280,7 @@ def win_rates(values: np.ndarray) -> np.ndarray:
     return w
 
 
-def _finite_substitute(x, y):
+def _finite_substitute(x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     finite = np.concatenate([x[np.isfinite(x)], y[np.isfinite(y)]])
     worst = 2.0 * float(np.max(np.abs(finite))) + 1.0 if finite.size else 1.0
     return np.where(np.isfinite(x), x, worst), np.where(np.isfinite(y), y, worst)
@@ -236,8 +290,17 @@ def wilcoxon_p(x: np.ndarray, y: np.ndarray) -> float:
     """
     Two-sided Wilcoxon signed-rank p of the paired differences x - y (scipy).
 
-    Diverged (inf) values are replaced as the module doc says; zero differences are dropped;
-    1.0 when every difference is zero, NaN without samples.
+    Diverged (inf) values are replaced as the module doc says; zero differences are dropped.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        Paired values of one index (equal lengths).
+
+    Returns
+    -------
+    float
+        The p-value; 1.0 when every difference is zero, NaN without samples.
     """
     from scipy.stats import wilcoxon
 
@@ -254,7 +317,17 @@ def hodges_lehmann(x: np.ndarray, y: np.ndarray) -> float:
     """
     Hodges-Lehmann estimate of the paired differences x - y: median of the Walsh averages.
 
-    Diverged (inf) values are replaced as for :func:`wilcoxon_p`; NaN without samples.
+    Diverged (inf) values are replaced as for :func:`wilcoxon_p`.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        Paired values of one index (equal lengths).
+
+    Returns
+    -------
+    float
+        The estimate (the index's unit); NaN without samples.
     """
     if len(x) == 0:
         return math.nan
@@ -271,12 +344,28 @@ def _hl_nonzero(x: np.ndarray, y: np.ndarray) -> float:
     return hodges_lehmann(a[keep], b[keep])
 
 
-def bootstrap_ci(values: np.ndarray, seed, resamples: int = 2000, level: float = 0.95):
+def bootstrap_ci(values: npt.ArrayLike, seed: Union[int, np.random.SeedSequence],
+                 resamples: int = 2000,
+                 level: float = 0.95) -> Tuple[float, float, float, int]:
     """
     Mean and BCa bootstrap confidence interval of ``values`` (finite ones only).
 
-    ``seed``: an int or a SeedSequence.  Returns ``(mean, low, high, n)``; NaN where there are
-    fewer than two values; a constant sample has the interval [value, value].
+    Parameters
+    ----------
+    values : array-like of float
+        The sample (non-finite values left out).
+    seed : int or numpy.random.SeedSequence
+        Seed of the resampling.
+    resamples : int
+        Bootstrap resamples.
+    level : float
+        Confidence level, in (0, 1).
+
+    Returns
+    -------
+    tuple
+        ``(mean, low, high, n)``; low and high NaN where there are fewer than two values
+        (all NaN without values); a constant sample has the interval [value, value].
     """
     from scipy.stats import bootstrap
 
@@ -305,14 +394,35 @@ def analyse(rows: Sequence[dict], seed: int = 0, resamples: int = 2000,
     (mean, low, high, n)}}, 'diverged' {controller: count}, 'win' {index: matrix},
     'tests' [{'controller', 'index', 'n', 'win', 'hl', 'p', 'p_holm', 'result'}],
     'values'}}``; ``clipped`` {controller: mean clipped fraction over all its runs}.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Study rows.
+    seed : int
+        Bootstrap seed (>= 0).
+    resamples : int
+        Bootstrap resamples.
+    alpha : float
+        Significance level of the Holm-adjusted tests.
+
+    Returns
+    -------
+    dict
+        As above, one entry per scenario.
+
+    Raises
+    ------
+    ReportError
+        A sample ran twice for one controller.
     """
-    out = {}
+    out: Dict[str, Dict[str, Any]] = {}
     for scenario in sorted({r['scenario'] for r in rows}):
         sub = [r for r in rows if r['scenario'] == scenario]
         present = {r['controller'] for r in sub}
         controllers = [c for c in CONTROLLERS if c in present]
         keys, values, dropped = paired(sub, controllers)
-        ci = {}
+        ci: Dict[str, Dict[str, Tuple[float, float, float, int]]] = {}
         for ci_index, c in enumerate(controllers):
             finished = [r for r in sub if r['controller'] == c and not r['diverged']]
             ci[c] = {}
@@ -324,7 +434,7 @@ def analyse(rows: Sequence[dict], seed: int = 0, resamples: int = 2000,
         clipped = {c: float(np.mean([r['clipped'] for r in sub if r['controller'] == c]))
                    for c in controllers}
         win = {index: win_rates(values[index]) for index in INDICES}
-        tests = []
+        tests: List[Dict[str, Any]] = []
         if REFERENCE in controllers:
             ref = controllers.index(REFERENCE)
             for j, c in enumerate(controllers):
@@ -358,7 +468,17 @@ def verdict(stats: dict, alpha: float = 0.05) -> list:
     """
     Plain-language verdict on the paper's claim for one scenario's :func:`analyse` result.
 
-    Returns a list of sentences (str), every number taken from ``stats``.
+    Parameters
+    ----------
+    stats : dict
+        One scenario's entry of :func:`analyse`.
+    alpha : float
+        The significance level (named in the sentences).
+
+    Returns
+    -------
+    list of str
+        The sentences, every number taken from ``stats``.
     """
     controllers = stats['controllers']
     if REFERENCE not in controllers:
@@ -368,8 +488,8 @@ def verdict(stats: dict, alpha: float = 0.05) -> list:
         return ['The claim is not assessed: %s is the only controller.' % REFERENCE]
     if stats['samples'] == 0:
         return ['The claim is not assessed: no sample was run by every controller.']
-    lines = []
-    held = []
+    lines: List[str] = []
+    held: List[str] = []
     for index in INDICES:
         tests = [t for t in stats['tests'] if t['index'] == index]
         better = [t for t in tests if t['result'] == 'better']
@@ -382,7 +502,7 @@ def verdict(stats: dict, alpha: float = 0.05) -> list:
                          % (index, REFERENCE, len(tests), max(t['p_holm'] for t in tests),
                             min(t['win'] for t in tests)))
             continue
-        parts = []
+        parts: List[str] = []
         if worse:
             parts.append('significantly worse than %s' % ', '.join(
                 '%s (win rate %.2f, p %.3g)' % (t['controller'], t['win'], t['p_holm'])
@@ -413,7 +533,7 @@ def verdict(stats: dict, alpha: float = 0.05) -> list:
 # ---------------------------------------------------------------------------------------------
 # figures
 
-def _pyplot():
+def _pyplot() -> Any:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -421,7 +541,18 @@ def _pyplot():
 
 
 def plot_boxes(stats: dict, path: str, title: str) -> None:
-    """Box plots of the eight indices per controller (finished runs) into PNG ``path``."""
+    """
+    Box plots of the eight indices per controller (finished runs) into PNG ``path``.
+
+    Parameters
+    ----------
+    stats : dict
+        One scenario's entry of :func:`analyse`.
+    path : str
+        The PNG file.
+    title : str
+        The figure title.
+    """
     plt = _pyplot()
     controllers = stats['controllers']
     fig, axes = plt.subplots(2, 4, figsize=(16, 7.5))
@@ -443,7 +574,18 @@ def plot_boxes(stats: dict, path: str, title: str) -> None:
 
 
 def plot_win_rates(stats: dict, path: str, title: str) -> None:
-    """Heat maps of the win-rate matrices of :data:`WIN_INDICES` into PNG ``path``."""
+    """
+    Heat maps of the win-rate matrices of :data:`WIN_INDICES` into PNG ``path``.
+
+    Parameters
+    ----------
+    stats : dict
+        One scenario's entry of :func:`analyse`.
+    path : str
+        The PNG file.
+    title : str
+        The figure title.
+    """
     plt = _pyplot()
     controllers = stats['controllers']
     m = len(controllers)
@@ -466,19 +608,28 @@ def plot_win_rates(stats: dict, path: str, title: str) -> None:
 
 
 def plot_margins(margins: dict, path: str) -> None:
-    """Chart of a ``margins --out`` document's margins per controller into PNG ``path``."""
+    """
+    Chart of a ``margins --out`` document's margins per controller into PNG ``path``.
+
+    Parameters
+    ----------
+    margins : dict
+        A ``margins --out`` document.
+    path : str
+        The PNG file.
+    """
     plt = _pyplot()
     ctrl = margins['controllers']
     names = [c for c in CONTROLLERS if c in ctrl]
     y = np.arange(len(names))
     fig, axes = plt.subplots(1, 4, figsize=(16, 0.45 * len(names) + 2.2), sharey=True)
 
-    def value(result):
+    def value(result: Optional[dict]) -> float:
         if not result or result.get('margin') is None:
             return math.nan
         return float(result['margin'])
 
-    def mark(ax, result, yy, x):
+    def mark(ax: Any, result: Optional[dict], yy: float, x: float) -> None:
         if result and result.get('status') == 'censored':
             ax.annotate('range end', (x, yy), fontsize=6, va='center')
         elif not result or result.get('margin') is None:
@@ -537,11 +688,11 @@ def plot_margins(margins: dict, path: str) -> None:
 # ---------------------------------------------------------------------------------------------
 # Markdown
 
-def _g(x, digits=4):
+def _g(x: Optional[float], digits: int = 4) -> str:
     return '-' if x is None or not math.isfinite(x) else '%.*g' % (digits, x)
 
 
-def _ci_cell(ci):
+def _ci_cell(ci: Tuple[float, float, float, int]) -> str:
     mean, low, high, n = ci
     if n == 0:
         return '-'
@@ -550,7 +701,7 @@ def _ci_cell(ci):
     return '%s [%s, %s]' % (_g(mean), _g(low), _g(high))
 
 
-def _ci_table(stats):
+def _ci_table(stats: dict) -> List[str]:
     lines = ['| controller | runs | diverged | u clipped | ' + ' | '.join(
         '%s (%s)' % (i, UNITS[i]) for i in INDICES) + ' |',
         '| --- | ---: | ---: | ---: | ' + ' | '.join('---:' for _ in INDICES) + ' |']
@@ -562,7 +713,7 @@ def _ci_table(stats):
     return lines
 
 
-def _win_table(stats, index):
+def _win_table(stats: dict, index: str) -> List[str]:
     cs = stats['controllers']
     w = stats['win'][index]
     lines = ['| %s: row beats column | %s |' % (index, ' | '.join(cs)),
@@ -573,13 +724,13 @@ def _win_table(stats, index):
     return lines
 
 
-def _test_table(stats):
+def _test_table(stats: dict) -> List[str]:
     tests = stats['tests']
     others = [c for c in stats['controllers'] if c != REFERENCE]
     lines = ['| %s vs | %s |' % (REFERENCE, ' | '.join(INDICES)),
              '| --- | ' + ' | '.join('---' for _ in INDICES) + ' |']
     for c in others:
-        cells = []
+        cells: List[str] = []
         for index in INDICES:
             t = next(t for t in tests if t['controller'] == c and t['index'] == index)
             cells.append('%s (HL %s, w %s, p %s)'
@@ -589,12 +740,12 @@ def _test_table(stats):
     return lines
 
 
-def _side_by_side(default, tuned):
+def _side_by_side(default: dict, tuned: dict) -> List[str]:
     lines = ['| controller | ' + ' | '.join('%s default | %s tuned' % (i, i)
                                             for i in ERROR_INDICES) + ' |',
              '| --- | ' + ' | '.join('---: | ---:' for _ in ERROR_INDICES) + ' |']
     for c in default['controllers']:
-        cells = []
+        cells: List[str] = []
         for index in ERROR_INDICES:
             cells.append(_ci_cell(default['ci'][c][index]))
             cells.append(_ci_cell(tuned['ci'][c][index]) if c in tuned['ci'] else '-')
@@ -602,7 +753,7 @@ def _side_by_side(default, tuned):
     return lines
 
 
-def _margins_table(margins):
+def _margins_table(margins: dict) -> List[str]:
     from roofbolter_study.margins import format_table
     return format_table(margins['controllers']).splitlines()
 
@@ -613,18 +764,47 @@ def build_report(rows: Sequence[dict], out: str, tuned: Optional[Sequence[dict]]
     """
     Write ``out/report.md`` and its figures; return the statistics and the written paths.
 
-    ``rows`` the study's rows (default rule), ``tuned`` the rows of the tuned study or None,
-    ``margins`` a ``margins --out`` document or None.
+    Parameters
+    ----------
+    rows : sequence of dict
+        The study's rows (default rule).
+    out : str
+        The report folder (created).
+    tuned : sequence of dict or None
+        The rows of the tuned study.
+    margins : dict or None
+        A ``margins --out`` document.
+    seed : int
+        Bootstrap seed (>= 0).
+    resamples : int
+        Bootstrap resamples.
+    alpha : float
+        Significance level.
+    source : str
+        Named in the title when not empty.
+
+    Returns
+    -------
+    dict
+        ``stats`` and ``tuned`` (:func:`analyse` results), ``report`` (path of report.md),
+        ``figures`` (paths of the PNG files).
+
+    Raises
+    ------
+    ReportError
+        A sample ran twice for one controller.
+    OSError
+        A file cannot be written.
     """
     os.makedirs(out, exist_ok=True)
     stats = analyse(rows, seed, resamples, alpha)
-    tstats = analyse(tuned, seed, resamples, alpha) if tuned else {}
+    tstats: Dict[str, Dict[str, Any]] = analyse(tuned, seed, resamples, alpha) if tuned else {}
     md = ['# Study report%s' % (': ' + source if source else ''), '',
           '%d runs of %d controllers on %d scenario(s); %d diverged. Bootstrap: %d resamples, '
           'seed %d; paired tests: Wilcoxon signed-rank, Holm-adjusted, alpha %g.'
           % (len(rows), len({r['controller'] for r in rows}), len(stats),
              sum(1 for r in rows if r['diverged']), resamples, seed, alpha), '']
-    figures = []
+    figures: List[str] = []
     for scenario, st in stats.items():
         slug = ''.join(ch if ch.isalnum() else '_' for ch in os.path.basename(scenario))
         md += ['## Scenario %s' % scenario, '',
@@ -682,7 +862,7 @@ def build_report(rows: Sequence[dict], out: str, tuned: Optional[Sequence[dict]]
             'figures': [os.path.join(out, f) for f in figures]}
 
 
-def _load_margins(path):
+def _load_margins(path: str) -> dict:
     try:
         with open(path, 'r', encoding='utf-8') as f:
             doc = json.load(f)
@@ -696,8 +876,21 @@ def _load_margins(path):
     return doc
 
 
-def main(argv=None) -> int:
-    """Entry point of ``study-report``; returns the exit status."""
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Entry point of ``study-report``; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Command-line arguments (None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0, or 2 with one line ``study-report: error: ...`` when the input is missing or
+        malformed.
+    """
     ap = argparse.ArgumentParser(prog='study-report',
                                  description=__doc__.strip().splitlines()[0])
     ap.add_argument('dir', help='study output folder (runs.csv or runs.json)')

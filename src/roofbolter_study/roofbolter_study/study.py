@@ -55,14 +55,21 @@ import os
 import signal
 import sys
 import time
+from types import FrameType
+from typing import Any, Callable, cast, Dict, List, Optional, Sequence, Tuple, Union
 
 from roofbolter_study.cache import RunCache
 from roofbolter_study.run import code_version
 from roofbolter_study.run import ROW_KEYS
+from roofbolter_study.run import Run
 from roofbolter_study.run import run_one
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
+from roofbolter_study.spec import Spec
 from roofbolter_study.spec import SpecError
+
+#: One result row: :data:`roofbolter_study.run.ROW_KEYS` -> value.
+Row = Dict[str, Any]
 
 ENGINES = ('auto', 'scalar', 'fast')
 DEFAULT_BATCH = {'scalar': 1, 'fast': 16}
@@ -76,7 +83,15 @@ class StudyError(Exception):
 class StudyFailed(Exception):
     """Some runs raised; ``failures`` is a list of (run, message)."""
 
-    def __init__(self, failures):
+    def __init__(self, failures: List[Tuple[Run, str]]) -> None:
+        """
+        Keep the failures; the message names their count and the first one.
+
+        Parameters
+        ----------
+        failures : list of (Run, str)
+            Each failed run and why (one line); at least one.
+        """
         run, message = failures[0]
         super().__init__('%d run(s) failed; first: run %d (%s on %s): %s'
                          % (len(failures), run.index, run.controller, run.scenario, message))
@@ -84,7 +99,14 @@ class StudyFailed(Exception):
 
 
 def fast_engine_available() -> bool:
-    """Return True when ``roofbolter_study.engine.run_many`` can be imported."""
+    """
+    Return True when ``roofbolter_study.engine.run_many`` can be imported.
+
+    Returns
+    -------
+    bool
+        Whether the fast (numba) engine is there.
+    """
     try:
         from roofbolter_study.engine import run_many  # noqa: F401
     except ImportError:
@@ -93,7 +115,24 @@ def fast_engine_available() -> bool:
 
 
 def resolve_engine(engine: str) -> str:
-    """'auto' -> 'fast' if the fast engine is there, else 'scalar'; checks the others."""
+    """
+    'auto' -> 'fast' if the fast engine is there, else 'scalar'; checks the others.
+
+    Parameters
+    ----------
+    engine : str
+        'auto', 'scalar' or 'fast'.
+
+    Returns
+    -------
+    str
+        'scalar' or 'fast'.
+
+    Raises
+    ------
+    StudyError
+        An unknown engine, or 'fast' when the fast engine cannot be imported.
+    """
     if engine not in ENGINES:
         raise StudyError('--engine: must be one of %s, got %r' % (', '.join(ENGINES), engine))
     if engine == 'auto':
@@ -103,11 +142,26 @@ def resolve_engine(engine: str) -> str:
     return engine
 
 
-def run_batch(runs, engine):
+def run_batch(runs: Sequence[Run], engine: str) -> List[Row]:
     """
     Run a batch on a worker: ``engine.run_many(runs)`` or ``[run_one(r) for r in runs]``.
 
-    Returns the rows in the order of ``runs``.
+    Parameters
+    ----------
+    runs : sequence of Run
+        The runs.
+    engine : str
+        'fast' or 'scalar' (anything but 'fast' runs the scalar loop).
+
+    Returns
+    -------
+    list of dict
+        The rows in the order of ``runs``.
+
+    Raises
+    ------
+    RuntimeError
+        The engine returned another number of rows.
     """
     if engine == 'fast':
         from roofbolter_study.engine import run_many
@@ -120,7 +174,7 @@ def run_batch(runs, engine):
     return rows
 
 
-def _check_row(run, row):
+def _check_row(run: Run, row: Row) -> None:
     if list(row) != list(ROW_KEYS):
         raise RuntimeError('row keys differ from ROW_KEYS: %s' % ', '.join(row))
     if (row['controller'], row['scenario'], row['index']) != \
@@ -131,14 +185,21 @@ def _check_row(run, row):
 
 
 def default_workers() -> int:
-    """Return the number of cores this process may use."""
+    """
+    Return the number of cores this process may use.
+
+    Returns
+    -------
+    int
+        The cores of this process's affinity mask (or of the machine), at least 1.
+    """
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:
         return os.cpu_count() or 1
 
 
-def _leave_interrupt_to_study():
+def _leave_interrupt_to_study() -> bool:
     import threading
 
     if threading.current_thread() is threading.main_thread():
@@ -150,7 +211,7 @@ def _leave_interrupt_to_study():
 try:
     from distributed.diagnostics.plugin import WorkerPlugin
 except ImportError:          # distributed is pinned in requirements.txt; imported lazily
-    WorkerPlugin = object
+    WorkerPlugin = object  # type: ignore[misc,assignment]
 
 
 class _LeaveInterruptToStudy(WorkerPlugin):
@@ -161,19 +222,26 @@ class _LeaveInterruptToStudy(WorkerPlugin):
     order, instead of every worker dying with a KeyboardInterrupt traceback.
     """
 
-    def setup(self, worker):
-        """Ignore SIGINT in this worker process (its event loop is the main thread)."""
+    def setup(self, worker: Any) -> None:
+        """
+        Ignore SIGINT in this worker process (its event loop is the main thread).
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker (unused).
+        """
         _leave_interrupt_to_study()
 
 
 class _Dask:
     """A Dask client on a new LocalCluster or on an existing scheduler; closed on exit."""
 
-    def __init__(self, workers, scheduler):
+    def __init__(self, workers: int, scheduler: Optional[str]) -> None:
         from distributed import Client
 
-        self.cluster = None
-        self.client = None
+        self.cluster: Any = None
+        self.client: Any = None
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout='15s')
@@ -196,31 +264,60 @@ class _Dask:
             self.client.register_plugin(_LeaveInterruptToStudy(), name='roofbolter-sigint')
             self.where = '%d local worker process%s' % (workers, '' if workers == 1 else 'es')
 
-    def __enter__(self):
+    def __enter__(self) -> '_Dask':
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         if self.client is not None:
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()
 
 
-def execute(runs, engine, batch, workers=None, scheduler=None, on_row=None, progress=False):
+def execute(runs: Sequence[Run], engine: str, batch: int, workers: Optional[int] = None,
+            scheduler: Optional[str] = None,
+            on_row: Optional[Callable[[Run, Row], None]] = None,
+            progress: bool = False) -> Tuple[List[Optional[Row]], str]:
     """
     Execute ``runs`` through Dask, ``batch`` runs a task; call ``on_row(run, row)`` as they end.
 
-    Returns ``(rows in the order of runs, where they ran)``.  Raises :class:`StudyFailed`
-    after the others finished when some task raised.
+    Parameters
+    ----------
+    runs : sequence of Run
+        The runs to execute.
+    engine : str
+        'fast' or 'scalar'.
+    batch : int
+        Runs per Dask task.
+    workers : int or None
+        Local worker processes (None: :func:`default_workers`); not with ``scheduler``.
+    scheduler : str or None
+        Address of an existing Dask scheduler (None: a new LocalCluster).
+    on_row : callable or None
+        Called in this process with each finished run and its row.
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    tuple
+        (rows in the order of ``runs``, a description of where they ran).
+
+    Raises
+    ------
+    StudyFailed
+        After the others finished, when some task raised.
+    StudyError
+        The scheduler cannot be reached.
     """
     from distributed import as_completed
     from tqdm import tqdm
 
-    rows = [None] * len(runs)
+    rows: List[Optional[Row]] = [None] * len(runs)
     if not runs:
         return rows, 'no workers (nothing to run)'
     chunks = [list(range(i, min(i + batch, len(runs)))) for i in range(0, len(runs), batch)]
-    failures = []
+    failures: List[Tuple[Run, str]] = []
     with _Dask(workers or default_workers(), scheduler) as dask:
         futures = {}
         for chunk in chunks:
@@ -256,18 +353,49 @@ def execute(runs, engine, batch, workers=None, scheduler=None, on_row=None, prog
     return rows, where
 
 
-def run_study(spec, out, workers=None, scheduler=None, engine='auto', batch=None,
-              progress=False, runs=None):
+def run_study(spec: Union[Spec, str, 'os.PathLike[str]'], out: str,
+              workers: Optional[int] = None, scheduler: Optional[str] = None,
+              engine: str = 'auto', batch: Optional[int] = None, progress: bool = False,
+              runs: Optional[int] = None) -> Dict[str, Any]:
     """
     Run ``spec`` (a Spec or a path) and write DIR = ``out``; return a summary dict.
 
-    ``runs`` (int >= 1) replaces the spec's number of runs per controller and scenario.
+    Parameters
+    ----------
+    spec : Spec, str or path-like
+        The study spec, or its YAML file.
+    out : str
+        The output directory (created).
+    workers : int or None
+        Local worker processes (None: the cores); not with ``scheduler``.
+    scheduler : str or None
+        Address of an existing Dask scheduler.
+    engine : str
+        'auto', 'scalar' or 'fast'.
+    batch : int or None
+        Runs per Dask task (None: :data:`DEFAULT_BATCH` of the engine).
+    progress : bool
+        Show a progress bar on stderr.
+    runs : int or None
+        Replaces the spec's number of runs per controller and scenario (>= 1).
 
-    Summary keys: ``rows`` (list of row dicts), ``total``, ``executed``, ``reused``,
-    ``engine``, ``where``, ``elapsed`` (s).
+    Returns
+    -------
+    dict
+        ``rows`` (list of row dicts), ``total``, ``executed``, ``reused``, ``engine``,
+        ``where``, ``elapsed`` (s), ``skipped_cache_lines``.
+
+    Raises
+    ------
+    SpecError
+        The spec is invalid.
+    StudyError
+        A bad option, or the scheduler cannot be reached.
+    StudyFailed
+        Some runs raised (the others are cached; no output written).
     """
     start = time.perf_counter()
-    if not hasattr(spec, 'seed'):
+    if not isinstance(spec, Spec):
         spec = load_spec(spec)
     if runs is not None:
         if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
@@ -284,29 +412,30 @@ def run_study(spec, out, workers=None, scheduler=None, engine='auto', batch=None
     if workers is not None and scheduler:
         raise StudyError('--workers: the cluster at --scheduler has its own workers; '
                          'give one of the two')
-    runs = make_runs(spec)
+    every: List[Run] = make_runs(spec)
     os.makedirs(out, exist_ok=True)
     cache = RunCache(os.path.join(out, 'cache.jsonl'))
-    keys = [run.key() for run in runs]
-    rows = [cache.get(key, engine) for key in keys]
-    todo = [i for i, row in enumerate(rows) if row is None]
-    key_of = {id(runs[i]): keys[i] for i in todo}
+    keys = [run.key() for run in every]
+    found: List[Optional[Row]] = [cache.get(key, engine) for key in keys]
+    todo = [i for i, row in enumerate(found) if row is None]
+    key_of = {id(every[i]): keys[i] for i in todo}
 
-    def store(run, row):
+    def store(run: Run, row: Row) -> None:
         cache.put(key_of[id(run)], engine, row)
 
-    done, where = execute([runs[i] for i in todo], engine, batch, workers, scheduler,
+    done, where = execute([every[i] for i in todo], engine, batch, workers, scheduler,
                           on_row=store, progress=progress)
     for i, row in zip(todo, done):
-        rows[i] = row
+        found[i] = row
+    rows = cast(List[Row], found)     # every slot is filled: execute raised otherwise
     elapsed = time.perf_counter() - start
-    summary = {'rows': rows, 'total': len(runs), 'executed': len(todo),
-               'reused': len(runs) - len(todo), 'engine': engine, 'where': where,
+    summary = {'rows': rows, 'total': len(every), 'executed': len(todo),
+               'reused': len(every) - len(todo), 'engine': engine, 'where': where,
                'elapsed': elapsed, 'skipped_cache_lines': cache.skipped}
     write_rows(rows, out)
     meta = {'spec': spec.describe(), 'source': spec.source, 'code_version': code_version(),
-            'engine': engine, 'batch': batch, 'where': where, 'total': len(runs),
-            'executed': len(todo), 'reused': len(runs) - len(todo),
+            'engine': engine, 'batch': batch, 'where': where, 'total': len(every),
+            'executed': len(todo), 'reused': len(every) - len(todo),
             'diverged': sum(bool(r['diverged']) for r in rows), 'elapsed_s': elapsed}
     _atomic_write(os.path.join(out, 'study.json'),
                   json.dumps(meta, indent=1, allow_nan=False) + '\n')
@@ -316,14 +445,14 @@ def run_study(spec, out, workers=None, scheduler=None, engine='auto', batch=None
 # ---------------------------------------------------------------------------------------------
 # output
 
-def _atomic_write(path, text):
+def _atomic_write(path: str, text: str) -> None:
     tmp = path + '.tmp'
     with open(tmp, 'w', encoding='utf-8', newline='') as f:
         f.write(text)
     os.replace(tmp, path)
 
 
-def _csv_value(value):
+def _csv_value(value: Any) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, float):
@@ -331,8 +460,22 @@ def _csv_value(value):
     return str(value)
 
 
-def write_rows(rows, out):
-    """Write ``out/runs.csv`` and ``out/runs.json`` (atomically, each replaced whole)."""
+def write_rows(rows: Sequence[Row], out: str) -> None:
+    """
+    Write ``out/runs.csv`` and ``out/runs.json`` (atomically, each replaced whole).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The rows (keys :data:`roofbolter_study.run.ROW_KEYS`).
+    out : str
+        The existing output directory.
+
+    Raises
+    ------
+    OSError
+        A file cannot be written.
+    """
     import io
 
     buf = io.StringIO()
@@ -351,12 +494,26 @@ _INT_KEYS = ('index', 'seed', 'delay_steps')
 _STR_KEYS = ('controller', 'scenario')
 
 
-def read_rows(path):
+def read_rows(path: str) -> List[Row]:
     """
     Read a ``runs.csv`` (or the DIR holding it) back into row dicts with their types.
 
-    Floats parse back bit for bit (written with repr); ``diverged`` is a bool.
-    Raises ValueError naming the line when the file is not a study's runs.csv.
+    Parameters
+    ----------
+    path : str
+        The ``runs.csv`` file or the study directory holding it.
+
+    Returns
+    -------
+    list of dict
+        The rows; floats parse back bit for bit (written with repr); ``diverged`` is a bool.
+
+    Raises
+    ------
+    ValueError
+        Naming the line, when the file is not a study's runs.csv.
+    OSError
+        The file cannot be read.
     """
     if os.path.isdir(path):
         path = os.path.join(path, 'runs.csv')
@@ -365,12 +522,12 @@ def read_rows(path):
         header = next(reader, None)
         if header != list(ROW_KEYS):
             raise ValueError('%s: line 1: not a study runs.csv header' % path)
-        rows = []
+        rows: List[Row] = []
         for number, values in enumerate(reader, start=2):
             if len(values) != len(ROW_KEYS):
                 raise ValueError('%s: line %d: %d fields, expected %d'
                                  % (path, number, len(values), len(ROW_KEYS)))
-            row = {}
+            row: Row = {}
             for key, text in zip(ROW_KEYS, values):
                 try:
                     if key in _STR_KEYS:
@@ -397,12 +554,25 @@ class _Terminated(BaseException):
     """SIGINT or SIGTERM: a BaseException, so no ``except Exception`` swallows it."""
 
 
-def _on_signal(signum, frame):
+def _on_signal(signum: int, frame: Optional[FrameType]) -> None:
     raise _Terminated()
 
 
-def main(argv=None):
-    """Entry point of ``study``; returns the exit status."""
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Entry point of ``study``; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Command-line arguments (None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0; 1 when some run failed; 2 with one line ``study: error: ...`` for a bad spec or
+        option; 130 when interrupted.
+    """
     parser = argparse.ArgumentParser(prog='study', description=__doc__.strip().splitlines()[0])
     parser.add_argument('spec', help='study spec (YAML), e.g. studies/smoke.yaml')
     parser.add_argument('--out', required=True, help='output folder (created)')

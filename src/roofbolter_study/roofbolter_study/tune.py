@@ -89,7 +89,7 @@ import json
 import math
 import os
 import sys
-from typing import Callable, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from roofbolter_control.errors import ControllerError
@@ -102,6 +102,7 @@ from roofbolter_study.run import Run
 from roofbolter_study.run import RunError
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
+from roofbolter_study.spec import Spec
 from roofbolter_study.spec import SpecError
 import yaml
 
@@ -154,6 +155,16 @@ def cost_bound(scenario: str) -> float:
 
     Twice the largest cost a finished run can have: ``2 (1 + W_CLIP) L T^2 / 2`` with ``L =
     DIVERGENCE_FACTOR speed_max`` (rad/s) the bound on |e| and T the duration (s).
+
+    Parameters
+    ----------
+    scenario : str
+        A scenario name or YAML path (its nominal plant and duration).
+
+    Returns
+    -------
+    float
+        The cost bound (rad s).
     """
     scen = nominal_scenario(scenario)
     limit = DIVERGENCE_FACTOR * scen.params.speed_max
@@ -162,14 +173,43 @@ def cost_bound(scenario: str) -> float:
 
 
 def run_cost(row: dict) -> float:
-    """Cost of one result row (rad s): ITAE (1 + W_CLIP clipped), or the bound if diverged."""
+    """
+    Cost of one result row (rad s): ITAE (1 + W_CLIP clipped), or the bound if diverged.
+
+    Parameters
+    ----------
+    row : dict
+        A result row (``diverged``, ``ITAE`` in rad s, ``clipped`` a fraction, ``scenario``).
+
+    Returns
+    -------
+    float
+        The run's cost (rad s).
+    """
     if row['diverged'] or not math.isfinite(row['ITAE']):
         return cost_bound(row['scenario'])
     return float(row['ITAE']) * (1.0 + W_CLIP * float(row['clipped']))
 
 
 def objective(rows: Sequence[dict]) -> float:
-    """Return the tuning objective J: the mean :func:`run_cost` of ``rows`` (rad s)."""
+    """
+    Return the tuning objective J: the mean :func:`run_cost` of ``rows`` (rad s).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Result rows (at least one).
+
+    Returns
+    -------
+    float
+        J (rad s).
+
+    Raises
+    ------
+    TuneError
+        ``rows`` is empty.
+    """
     if not rows:
         raise TuneError('objective: no rows')
     return float(np.mean([run_cost(r) for r in rows]))
@@ -187,7 +227,21 @@ class Gain:
     scale: str
 
     def value(self, z: float, box: float) -> float:
-        """Return the gain at normalised coordinate ``z`` in [-1, 1] for box factor ``box``."""
+        """
+        Return the gain at normalised coordinate ``z`` in [-1, 1] for box factor ``box``.
+
+        Parameters
+        ----------
+        z : float
+            Normalised coordinate, -1 .. 1 (0: the start value).
+        box : float
+            Box factor F (> 1).
+
+        Returns
+        -------
+        float
+            The gain value, in the gain's unit (PARAMETERS.md).
+        """
         step = float(z) * math.log(box)
         if self.scale == 'log':
             return self.center * math.exp(step)
@@ -195,8 +249,22 @@ class Gain:
         return 1.0 / (1.0 + math.exp(-x))
 
 
-def gain_space(controller: str, start: dict) -> tuple:
-    """Return the :class:`Gain` tuple of ``controller`` around ``start`` (its parameters)."""
+def gain_space(controller: str, start: dict) -> Tuple[Gain, ...]:
+    """
+    Return the :class:`Gain` tuple of ``controller`` around ``start`` (its parameters).
+
+    Parameters
+    ----------
+    controller : str
+        A name of :data:`TUNED_GAINS`.
+    start : dict
+        Parameter name -> start value (each tuned gain present).
+
+    Returns
+    -------
+    tuple of Gain
+        One per tuned gain, in :data:`TUNED_GAINS` order.
+    """
     space = []
     for name in TUNED_GAINS[controller]:
         center = float(start[name])
@@ -204,8 +272,24 @@ def gain_space(controller: str, start: dict) -> tuple:
     return tuple(space)
 
 
-def gains_at(space: Sequence[Gain], z, box: float) -> dict:
-    """``{gain: value}`` at normalised point ``z`` (one coordinate per gain)."""
+def gains_at(space: Sequence[Gain], z: Sequence[float], box: float) -> dict:
+    """
+    ``{gain: value}`` at normalised point ``z`` (one coordinate per gain).
+
+    Parameters
+    ----------
+    space : sequence of Gain
+        The searched gains.
+    z : sequence of float
+        One coordinate in [-1, 1] per gain (e.g. a numpy array).
+    box : float
+        Box factor F (> 1).
+
+    Returns
+    -------
+    dict
+        Gain name -> value.
+    """
     return {g.name: g.value(zi, box) for g, zi in zip(space, z)}
 
 
@@ -215,6 +299,25 @@ def start_params(controller: str, runs: Sequence[Run], start: Optional[dict] = N
 
     The preset on the nominal plant of the first run's scenario, the runs' gains (the spec's)
     and ``start`` (overrides) applied; checked by the controller core.
+
+    Parameters
+    ----------
+    controller : str
+        Controller name.
+    runs : sequence of Run
+        The training runs (the first one's scenario, preset and gains are used).
+    start : dict or None
+        Parameter overrides.
+
+    Returns
+    -------
+    dict
+        Parameter name -> value (PARAMETERS.md units).
+
+    Raises
+    ------
+    TuneError
+        The controller core refuses the parameters.
     """
     first = runs[0]
     plant = nominal_scenario(first.scenario).params
@@ -234,7 +337,7 @@ def _with_gains(run: Run, gains: dict) -> Run:
     return dataclasses.replace(run, gains=tuple(sorted(merged.items())))
 
 
-def _accepted(controller, run, gains):
+def _accepted(controller: str, run: Run, gains: dict) -> bool:
     plant = nominal_scenario(run.scenario).params
     params = dict(run.gains)
     params.update(gains)
@@ -252,7 +355,8 @@ def _rng_seed(seed: int, controller: str) -> np.random.SeedSequence:
     return np.random.SeedSequence(seed, spawn_key=(list(CONTROLLERS).index(controller),))
 
 
-def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
+def tune_controller(controller: str, train: Sequence[Run],
+                    evaluate: Callable[[List[Run]], Sequence[dict]],
                     evaluations: int = DEFAULT_EVALUATIONS, seed: int = 0,
                     box: float = DEFAULT_BOX, start: Optional[dict] = None) -> dict:
     """
@@ -284,6 +388,11 @@ def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
         core refused), ``restarts`` (optimizer rounds that converged early), ``history``
         (best J after each evaluation, rad s), ``train_start`` and
         ``train_tuned`` (J of the start and the tuned gains on the training runs, rad s).
+
+    Raises
+    ------
+    TuneError
+        An unknown controller, a bad budget, box or set of runs, or refused start gains.
     """
     from scipy.optimize import differential_evolution
     from scipy.stats import qmc
@@ -300,15 +409,16 @@ def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
     params = start_params(controller, train, start)
     space = gain_space(controller, params)
     dim = len(space)
-    state = {'history': [], 'best': math.inf, 'best_z': None, 'rejected': 0, 'runs': 0}
+    state: Dict[str, Any] = {'history': [], 'best': math.inf, 'best_z': None, 'rejected': 0,
+                             'runs': 0}
 
-    def costs(columns):
+    def costs(columns: np.ndarray) -> List[float]:
         candidates = [gains_at(space, z, box) for z in columns]
         ok = [_accepted(controller, train[0], g) for g in candidates]
         runs = [_with_gains(r, g) for g, good in zip(candidates, ok) if good for r in train]
         rows = evaluate(runs) if runs else []
         state['runs'] += len(runs)
-        out = []
+        out: List[float] = []
         position = 0
         for good in ok:
             if good:
@@ -319,7 +429,7 @@ def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
                 out.append(max(cost_bound(r.scenario) for r in train))
         return out
 
-    def func(x):
+    def func(x: np.ndarray) -> np.ndarray:
         columns = np.atleast_2d(np.asarray(x).T)      # (S, d)
         left = evaluations - len(state['history'])
         take = columns[:left]
@@ -370,8 +480,25 @@ def tune_controller(controller: str, train: Sequence[Run], evaluate: Callable,
     }
 
 
-def evaluate_gains(runs: Sequence[Run], gains: dict, evaluate: Callable) -> list:
-    """Rows of ``runs`` with ``gains`` applied (the runs' own gains overridden)."""
+def evaluate_gains(runs: Sequence[Run], gains: dict,
+                   evaluate: Callable[[List[Run]], Sequence[dict]]) -> list:
+    """
+    Rows of ``runs`` with ``gains`` applied (the runs' own gains overridden).
+
+    Parameters
+    ----------
+    runs : sequence of Run
+        The runs.
+    gains : dict
+        Gain name -> value.
+    evaluate : callable
+        ``evaluate(runs) -> rows``.
+
+    Returns
+    -------
+    list of dict
+        The rows, in the order of ``runs``.
+    """
     return list(evaluate([_with_gains(r, gains) for r in runs]))
 
 
@@ -384,6 +511,20 @@ def params_file_text(controller: str, preset: str, gains: dict) -> str:
 
     ``controller_node --ros-args --params-file FILE`` reads it: the key ``/**/controller``
     matches the node ``controller`` in any namespace (``/roofbolter`` by default, or a rig's).
+
+    Parameters
+    ----------
+    controller : str
+        Controller name (the ``algorithm`` parameter).
+    preset : str
+        'hydraulic' or 'paper'.
+    gains : dict
+        Gain name -> value (PARAMETERS.md units), written as doubles.
+
+    Returns
+    -------
+    str
+        The YAML text, with a comment header.
     """
     body = {'/**/controller': {'ros__parameters': dict(
         [('algorithm', controller), ('preset', preset)]
@@ -394,7 +535,25 @@ def params_file_text(controller: str, preset: str, gains: dict) -> str:
 
 
 def load_start(path: str) -> dict:
-    """Read a ``tuned.yaml`` ({controller: {gain: value}}) for ``--start``."""
+    """
+    Read a ``tuned.yaml`` ({controller: {gain: value}}) for ``--start``.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+
+    Returns
+    -------
+    dict
+        Controller name -> gain name -> value.
+
+    Raises
+    ------
+    TuneError
+        The file cannot be read, is not YAML of that shape, names an unknown controller or a
+        value that is not a finite number.
+    """
     try:
         with open(path, 'r', encoding='utf-8') as f:
             data = yaml.safe_load(f)
@@ -413,7 +572,7 @@ def load_start(path: str) -> dict:
     return data
 
 
-def _write(path, text):
+def _write(path: str, text: str) -> None:
     os.makedirs(os.path.dirname(path), exist_ok=True)
     tmp = path + '.tmp'
     with open(tmp, 'w', encoding='utf-8') as f:
@@ -421,7 +580,7 @@ def _write(path, text):
     os.replace(tmp, path)
 
 
-def _tuned_spec_text(spec, tuned):
+def _tuned_spec_text(spec: Spec, tuned: Dict[str, dict]) -> str:
     from roofbolter_ros import yamlio as _yamlio
 
     data = _yamlio.load_yaml(spec.source, SpecError) if spec.source else {}
@@ -438,21 +597,66 @@ def _tuned_spec_text(spec, tuned):
 # ---------------------------------------------------------------------------------------------
 # command line
 
-def split_runs(spec, controller: str, train: int, test: int):
-    """Training runs 0 .. train - 1 and held-out runs train .. train + test - 1 of the spec."""
+def split_runs(spec: Spec, controller: str, train: int,
+               test: int) -> Tuple[List[Run], List[Run]]:
+    """
+    Training runs 0 .. train - 1 and held-out runs train .. train + test - 1 of the spec.
+
+    Parameters
+    ----------
+    spec : Spec
+        The study spec.
+    controller : str
+        Controller name.
+    train : int
+        Number of training runs per scenario.
+    test : int
+        Number of held-out runs per scenario.
+
+    Returns
+    -------
+    tuple of (list of Run, list of Run)
+        The training and the held-out runs.
+    """
     sub = dataclasses.replace(spec, controllers=(controller,), runs=train + test)
     runs = make_runs(sub)
     return ([r for r in runs if r.index < train], [r for r in runs if r.index >= train])
 
 
 def tune_and_hold_out(controller: str, train_runs: Sequence[Run], test_runs: Sequence[Run],
-                      evaluate: Callable, evaluations: int, seed: int, box: float,
-                      start: Optional[dict] = None):
+                      evaluate: Callable[[List[Run]], Sequence[dict]], evaluations: int,
+                      seed: int, box: float,
+                      start: Optional[dict] = None) -> Tuple[dict, list, list]:
     """
     Tune ``controller`` on ``train_runs``, then run the start and the tuned gains held out.
 
-    Returns ``(result, rows of the start gains, rows of the tuned gains)``; ``result`` is
-    :func:`tune_controller`'s with the held-out costs and mean MEAE added.
+    Parameters
+    ----------
+    controller : str
+        Controller name.
+    train_runs, test_runs : sequence of Run
+        The training and the held-out runs.
+    evaluate : callable
+        ``evaluate(runs) -> rows``.
+    evaluations : int
+        Candidate evaluations (>= 2).
+    seed : int
+        Optimizer seed (>= 0).
+    box : float
+        Box factor F (> 1).
+    start : dict or None
+        Start gains overriding the preset.
+
+    Returns
+    -------
+    tuple
+        ``(result, rows of the start gains, rows of the tuned gains)``; ``result`` is
+        :func:`tune_controller`'s with the held-out costs (rad s) and mean MEAE (rad/s) added.
+
+    Raises
+    ------
+    TuneError
+        As :func:`tune_controller`.
     """
     res = tune_controller(controller, train_runs, evaluate, evaluations, seed, box, start)
     before = evaluate_gains(test_runs, res['start'], evaluate)
@@ -466,7 +670,7 @@ def tune_and_hold_out(controller: str, train_runs: Sequence[Run], test_runs: Seq
     return res, before, after
 
 
-def _dask_map(tasks, workers, scheduler):
+def _dask_map(tasks: List[tuple], workers: int, scheduler: Optional[str]) -> list:
     """
     Run ``tune_and_hold_out(*task)`` for every task on Dask; results in task order.
 
@@ -480,8 +684,9 @@ def _dask_map(tasks, workers, scheduler):
         return dask.client.gather(futures)
 
 
-def tune_spec(spec, out: str, controllers: Sequence[str], evaluations: int, train: int,
-              test: int, seed: int, box: float, evaluate: Callable,
+def tune_spec(spec: Spec, out: str, controllers: Sequence[str], evaluations: int, train: int,
+              test: int, seed: int, box: float,
+              evaluate: Callable[[List[Run]], Sequence[dict]],
               start: Optional[dict] = None, workers: int = 1,
               scheduler: Optional[str] = None) -> dict:
     """
@@ -490,6 +695,43 @@ def tune_spec(spec, out: str, controllers: Sequence[str], evaluations: int, trai
     ``workers`` > 1 or a ``scheduler`` address tunes the controllers as parallel Dask tasks
     (a LocalCluster of ``workers`` processes, or the cluster at ``scheduler``); the results
     are the same as in process (each tune depends only on its seed and runs).
+
+    Parameters
+    ----------
+    spec : Spec
+        The study spec (scenarios, distributions, preset).
+    out : str
+        The output directory (created; see the module docstring).
+    controllers : sequence of str
+        Controller names.
+    evaluations : int
+        Candidate evaluations per controller (>= 2).
+    train, test : int
+        Training and held-out runs per scenario (>= 1).
+    seed : int
+        Optimizer seed (>= 0).
+    box : float
+        Box factor F (> 1).
+    evaluate : callable
+        ``evaluate(runs) -> rows`` (picklable for Dask).
+    start : dict or None
+        Controller name -> start gains.
+    workers : int
+        Parallel Dask worker processes (1: in this process).
+    scheduler : str or None
+        Address of an existing Dask scheduler.
+
+    Returns
+    -------
+    dict
+        Controller name -> :func:`tune_and_hold_out` result.
+
+    Raises
+    ------
+    TuneError
+        A bad option (see :func:`tune_controller`).
+    OSError
+        An output file cannot be written.
     """
     from roofbolter_study.study import write_rows
 
@@ -497,7 +739,7 @@ def tune_spec(spec, out: str, controllers: Sequence[str], evaluations: int, trai
         raise TuneError('--train and --test: must be >= 1, got %d and %d' % (train, test))
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise TuneError('--workers: must be an integer >= 1, got %r' % (workers,))
-    tasks = []
+    tasks: List[tuple] = []
     for controller in controllers:
         train_runs, test_runs = split_runs(spec, controller, train, test)
         tasks.append((controller, train_runs, test_runs, evaluate, evaluations, seed, box,
@@ -506,9 +748,9 @@ def tune_spec(spec, out: str, controllers: Sequence[str], evaluations: int, trai
         outcomes = _dask_map(tasks, workers, scheduler)
     else:
         outcomes = [tune_and_hold_out(*task) for task in tasks]
-    results = {}
-    rows_start = []
-    rows_tuned = []
+    results: Dict[str, dict] = {}
+    rows_start: List[dict] = []
+    rows_tuned: List[dict] = []
     for controller, (res, before, after) in zip(controllers, outcomes):
         results[controller] = res
         rows_start += before
@@ -536,7 +778,19 @@ def tune_spec(spec, out: str, controllers: Sequence[str], evaluations: int, trai
 
 
 def format_table(results: dict) -> str:
-    """Markdown table of a :func:`tune_spec` result."""
+    """
+    Markdown table of a :func:`tune_spec` result.
+
+    Parameters
+    ----------
+    results : dict
+        :func:`tune_spec` output.
+
+    Returns
+    -------
+    str
+        The table, one row per controller.
+    """
     lines = ['| controller | gains | evaluations (runs) | J train start -> tuned (rad s) | '
              'J held-out start -> tuned (rad s) | MEAE held-out start -> tuned (rad/s) |',
              '| --- | ---: | ---: | ---: | ---: | ---: |']
@@ -548,8 +802,20 @@ def format_table(results: dict) -> str:
     return '\n'.join(lines)
 
 
-def main(argv=None) -> int:
-    """Entry point of ``tune``; returns the exit status."""
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Entry point of ``tune``; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Command-line arguments (None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0; 2 with one line ``tune: error: ...`` for bad input; 130 when interrupted.
+    """
     from roofbolter_study.study import resolve_engine
     from roofbolter_study.study import run_batch
     from roofbolter_study.study import StudyError

@@ -170,7 +170,10 @@ def _read_json(path: str) -> List[Dict[str, Any]]:
             else:
                 ok = isinstance(value, (int, float)) and not isinstance(value, bool)
                 if ok:
-                    row[key] = float(value)
+                    try:
+                        row[key] = float(value)
+                    except OverflowError:       # an integer beyond the float range
+                        ok = False
             if not ok:
                 raise ReportError('%s: run %d: %s: bad value %r' % (path, number, key, value))
         rows.append(row)

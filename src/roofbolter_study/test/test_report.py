@@ -211,6 +211,19 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert 'keys differ from a study row' in capsys.readouterr().err
 
 
+def test_an_integer_beyond_the_float_range_in_runs_json_is_one_line_and_exit_2(tmp_path,
+                                                                               capsys):
+    write_rows(_study(pd_ileso=False), str(tmp_path))
+    (tmp_path / 'runs.csv').unlink()
+    rows = json.loads((tmp_path / 'runs.json').read_text())
+    rows[2]['wall_time'] = 10 ** 400        # valid JSON, no float holds it
+    (tmp_path / 'runs.json').write_text(json.dumps(rows))
+    assert report.main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('study-report: error: ') and err.count('\n') == 1
+    assert 'run 3: wall_time: bad value' in err
+
+
 def test_without_smc_ineso_the_claim_is_not_assessed():
     rows = [r for r in _study() if r['controller'] != 'smc_ineso']
     stats = report.analyse(rows, seed=0, resamples=500)['step']

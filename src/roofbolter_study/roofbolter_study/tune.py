@@ -534,6 +534,14 @@ def params_file_text(controller: str, preset: str, gains: dict) -> str:
     return head + yaml.safe_dump(body, sort_keys=False, default_flow_style=False)
 
 
+def _finite(value: float) -> bool:
+    """Tell whether a number is finite; an int beyond the float range is not."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def load_start(path: str) -> dict:
     """
     Read a ``tuned.yaml`` ({controller: {gain: value}}) for ``--start``.
@@ -566,7 +574,7 @@ def load_start(path: str) -> dict:
             raise TuneError('--start %s: unknown controller %r' % (path, name))
         for key, value in gains.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
+                    or not _finite(value):
                 raise TuneError('--start %s: %s.%s must be a finite number, got %r'
                                 % (path, name, key, value))
     return data

@@ -122,11 +122,14 @@ def test_margins_command_writes_json_and_refuses_bad_options(tmp_path, capsys):
     doc = json.loads(out.read_text())
     assert doc['criteria']['max_meae'] == 5.0
     assert set(doc['controllers']['pd_ileso']) >= set(margins.MARGINS)
+    huge = tmp_path / 'huge.yaml'
+    huge.write_text('adrc: {k31: 1%s}\n' % ('0' * 400))     # a YAML int no float holds
     for argv, msg in ((['--controllers', 'nope'], "unknown 'nope'"),
                       (['--range', '1'], 'range: must be > 1'),
                       (['--max-clipped', '2'], 'max_clipped: must be in [0, 1]'),
                       (['--noise-range', '1'], '--noise-range: expected LOW,HIGH'),
-                      (['--gains', str(tmp_path / 'none.yaml')], '--gains')):
+                      (['--gains', str(tmp_path / 'none.yaml')], '--gains'),
+                      (['--gains', str(huge)], 'k31 must be a finite number')):
         assert margins.main(argv + ['--scenario', 'step']) == 2
         err = capsys.readouterr().err
         assert err.startswith('margins: error: ') and msg in err and err.count('\n') == 1, err

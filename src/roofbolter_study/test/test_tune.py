@@ -180,6 +180,17 @@ def test_bad_requests_exit_2_with_one_line(tmp_path, capsys):
     assert 'must be a finite number' in capsys.readouterr().err
 
 
+def test_a_start_gain_beyond_the_float_range_is_one_line_and_exit_2(tmp_path, capsys):
+    spec = _spec(tmp_path, ['adrc'])
+    huge = tmp_path / 'start.yaml'
+    huge.write_text('adrc: {k31: 1%s}\n' % ('0' * 400))     # a YAML int no float holds
+    assert tune.main([spec, '--out', str(tmp_path / 'o'), '--start', str(huge)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('tune: error: ') and err.count('\n') == 1, err
+    assert 'adrc.k31 must be a finite number' in err
+    assert not (tmp_path / 'o').exists()
+
+
 def test_split_runs_holds_out_other_plants_and_seeds(tmp_path):
     spec = load_spec(_spec(tmp_path, ['adrc']))
     train, test = tune.split_runs(spec, 'adrc', 2, 3)

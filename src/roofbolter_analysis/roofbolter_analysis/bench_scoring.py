@@ -130,12 +130,20 @@ def main(args: Optional[List[str]] = None) -> int:
     -------
     int
         0.
+
+    Raises
+    ------
+    SystemExit
+        Status 2 with an ``error:`` line for ``--steps`` or ``--repeat`` < 1.
     """
     parser = argparse.ArgumentParser(prog='bench_scoring', description=__doc__.split('\n')[0])
     parser.add_argument('--steps', type=int, default=20000)
     parser.add_argument('--repeat', type=int, default=3)
     parser.add_argument('--keep', metavar='DIR', help='write the bag here and keep it')
     options = parser.parse_args(args)
+    for name in ('steps', 'repeat'):
+        if getattr(options, name) < 1:
+            parser.error('--%s: must be >= 1, got %d' % (name, getattr(options, name)))
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(options.keep) if options.keep else Path(tmp, 'bench_bag')
         t0 = time.perf_counter()

@@ -63,12 +63,23 @@ def main(argv: Optional[List[str]] = None) -> int:
     -------
     int
         0.
+
+    Raises
+    ------
+    SystemExit
+        Status 2 with an ``error:`` line for ``--steps`` < 1 or an unknown controller.
     """
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='bench_update', description=__doc__.splitlines()[0])
     parser.add_argument('names', nargs='*', default=list(CONTROLLERS))
     parser.add_argument('--steps', type=int, default=20000)
     parser.add_argument('--preset', default='hydraulic', choices=('hydraulic', 'paper'))
     args = parser.parse_args(argv)
+    if args.steps < 1:
+        parser.error('--steps: must be >= 1, got %d' % args.steps)
+    unknown = [n for n in args.names if n not in CONTROLLERS]
+    if unknown:
+        parser.error('unknown controller(s) %s; valid: %s'
+                     % (', '.join(unknown), ', '.join(CONTROLLERS)))
     print('%-16s %10s %10s   (%d steps, preset %s)'
           % ('controller', 'median us', 'p90 us', args.steps, args.preset))
     for name in args.names:

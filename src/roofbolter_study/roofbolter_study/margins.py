@@ -319,7 +319,8 @@ def format_table(results: dict) -> str:
     Parameters
     ----------
     results : dict
-        :func:`compute_margins` output (keys starting with '_' are left out).
+        :func:`compute_margins` output (keys starting with '_' are left out), or the
+        ``controllers`` of a ``--out`` document (non-finite values as null).
 
     Returns
     -------
@@ -332,8 +333,11 @@ def format_table(results: dict) -> str:
     for c, r in results.items():
         if c.startswith('_'):
             continue
+        meae = r.get('nominal_meae', math.nan)
+        if meae is None:        # read from --out JSON: the inf of a diverged nominal run
+            meae = math.inf
         lines.append('| %s | %.4g | %s | %s - %s | %s - %s | %s |' % (
-            c, r.get('nominal_meae', math.nan), _fmt(r.get('delay_steps'), 'delay_steps'),
+            c, meae, _fmt(r.get('delay_steps'), 'delay_steps'),
             _fmt(r.get('valve_gain_low'), 'valve_gain_low'),
             _fmt(r.get('valve_gain_high'), 'valve_gain_high'),
             _fmt(r.get('inertia_low'), 'inertia_low'),

@@ -84,6 +84,10 @@ def test_a_range_without_failure_is_censored_and_a_failing_nominal_is_said():
                for m in margins.MARGINS)
     table = margins.format_table({'asmc': r})
     assert '| asmc | inf | fails nominal | fails nominal - fails nominal |' in table
+    # the --out JSON holds the diverged nominal's inf MEAE as null: the same table from it
+    doc = json.loads(json.dumps(margins._json_safe({'asmc': r}), allow_nan=False))
+    assert doc['asmc']['nominal_meae'] is None
+    assert margins.format_table(doc) == table
 
 
 def test_the_criteria_are_bounded_error_and_no_sustained_clipping():

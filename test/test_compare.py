@@ -108,3 +108,12 @@ def test_a_run_that_lost_steps_is_run_again_and_a_second_loss_fails(tmp_path, mo
     with pytest.raises(launcher.LaunchError, match=r'^adrc: the bag lacks 3 steps in 2 runs'):
         compare.build_report(str(tmp_path / 'r2'), scenario='step', controllers=('adrc',),
                              quiet=True)
+
+
+@pytest.mark.parametrize('names', ['', ' , '])
+def test_an_empty_controller_list_is_refused_before_anything_runs(names, tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        compare.main(['--controllers', names, '--out', str(tmp_path / 'r')])
+    assert stop.value.code == 2
+    assert 'compare: error: --controllers: no controller named' in capsys.readouterr().err
+    assert not (tmp_path / 'r').exists()

@@ -458,6 +458,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     from roofbolter_control.registry import CONTROLLERS
     from roofbolter_plant.errors import ScenarioError
     names = [n.strip() for n in args.controllers.split(',') if n.strip()]
+    if not names:
+        ap.error('--controllers: no controller named in %r' % args.controllers)
     unknown = [n for n in names if n not in CONTROLLERS]
     if unknown:
         ap.error('unknown controller(s) %s; valid: %s'

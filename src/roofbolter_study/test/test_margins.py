@@ -84,6 +84,10 @@ def test_a_range_without_failure_is_censored_and_a_failing_nominal_is_said():
                for m in margins.MARGINS)
     table = margins.format_table({'asmc': r})
     assert '| asmc | inf | fails nominal | fails nominal - fails nominal |' in table
+    # the --out JSON holds the diverged nominal's inf MEAE as null: the same table from it
+    doc = json.loads(json.dumps(margins._json_safe({'asmc': r}), allow_nan=False))
+    assert doc['asmc']['nominal_meae'] is None
+    assert margins.format_table(doc) == table
 
 
 def test_the_criteria_are_bounded_error_and_no_sustained_clipping():
@@ -122,11 +126,14 @@ def test_margins_command_writes_json_and_refuses_bad_options(tmp_path, capsys):
     doc = json.loads(out.read_text())
     assert doc['criteria']['max_meae'] == 5.0
     assert set(doc['controllers']['pd_ileso']) >= set(margins.MARGINS)
+    huge = tmp_path / 'huge.yaml'
+    huge.write_text('adrc: {k31: 1%s}\n' % ('0' * 400))     # a YAML int no float holds
     for argv, msg in ((['--controllers', 'nope'], "unknown 'nope'"),
                       (['--range', '1'], 'range: must be > 1'),
                       (['--max-clipped', '2'], 'max_clipped: must be in [0, 1]'),
                       (['--noise-range', '1'], '--noise-range: expected LOW,HIGH'),
-                      (['--gains', str(tmp_path / 'none.yaml')], '--gains')):
+                      (['--gains', str(tmp_path / 'none.yaml')], '--gains'),
+                      (['--gains', str(huge)], 'k31 must be a finite number')):
         assert margins.main(argv + ['--scenario', 'step']) == 2
         err = capsys.readouterr().err
         assert err.startswith('margins: error: ') and msg in err and err.count('\n') == 1, err

@@ -22,6 +22,9 @@
   <!-- PyPI: distributed (brings dask); no rosdep key in rosdistro: pip install -r
        requirements.txt (pinned versions of every PyPI package: constraints.txt) -->
   <exec_depend>python3-distributed-pip</exec_depend>
+  <!-- PyPI: control (python-control, the classical margins of loopgain.py); no rosdep key
+       in rosdistro: pip install -r requirements.txt -->
+  <exec_depend>python3-control-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -40,6 +40,11 @@ Margins (each on the controller designed on the nominal plant; the plant is chan
   twice the noise-free MEAE (same noise seed: the noise is std times one fixed sequence),
   searched in ``--noise-range`` on a log scale to ``--tol``.
 
+Classical margins (:mod:`roofbolter_study.loopgain`, skipped with ``--no-loop``): the loop
+gain identified at the plant input with a multisine of ``--amplitude`` A at every stratum's
+operating point; ``gain_margin_db``, ``phase_margin_deg``, ``crossover_hz`` and
+``delay_margin_s`` (PM / w_c, continuous) by python-control, the smallest over the points.
+
 Bisection: each search first runs its nominal end (must be acceptable, else the status is
 ``fails nominal``) and its far end (acceptable there: ``censored``, the margin is at least
 the range); then it halves the bracket [last acceptable, first unacceptable] until it is
@@ -275,19 +280,55 @@ def _fmt(result, margin):
 def format_table(results: dict) -> str:
     """Markdown table of :func:`compute_margins` results."""
     lines = ['| controller | nominal MEAE (rad/s) | delay margin (steps) | valve gain range | '
-             'inertia range | noise at 2x MEAE (rad/s) |',
-             '| --- | ---: | ---: | ---: | ---: | ---: |']
+             'inertia range | noise at 2x MEAE (rad/s) | GM (dB) | PM (deg) | crossover (Hz) '
+             '| delay margin (ms) |',
+             '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     for c, r in results.items():
         if c.startswith('_'):
             continue
-        lines.append('| %s | %.4g | %s | %s - %s | %s - %s | %s |' % (
+        lines.append('| %s | %.4g | %s | %s - %s | %s - %s | %s | %s |' % (
             c, r.get('nominal_meae', math.nan), _fmt(r.get('delay_steps'), 'delay_steps'),
             _fmt(r.get('valve_gain_low'), 'valve_gain_low'),
             _fmt(r.get('valve_gain_high'), 'valve_gain_high'),
             _fmt(r.get('inertia_low'), 'inertia_low'),
             _fmt(r.get('inertia_high'), 'inertia_high'),
-            _fmt(r.get('noise_doubling'), 'noise_doubling')))
+            _fmt(r.get('noise_doubling'), 'noise_doubling'), _fmt_loop(r)))
     return '\n'.join(lines)
+
+
+def _fmt_loop(r):
+    def number(key, scale=1.0):
+        value = r.get(key)
+        if value is None:
+            return '-' if key not in r else 'inf'
+        return '%.3g' % (value * scale)
+
+    return ' | '.join((number('gain_margin_db'), number('phase_margin_deg'),
+                       number('crossover_hz'), number('delay_margin_s', 1e3)))
+
+
+def add_loop_margins(results: dict, bases: Sequence[Run], amplitude: float) -> None:
+    """
+    Add each controller's classical margins (:mod:`roofbolter_study.loopgain`) to ``results``.
+
+    Fields ``gain_margin_db`` (dB), ``phase_margin_deg`` (deg), ``crossover_hz`` (Hz) and
+    ``delay_margin_s`` (s) are the smallest over the scenario's operating points (the gain
+    margin nearest 0 dB), ``loop_points`` lists every point; None where infinite or absent.
+    """
+    from roofbolter_study.loopgain import Excitation
+    from roofbolter_study.loopgain import LoopGainError
+    from roofbolter_study.loopgain import loop_margins
+
+    for base in bases:
+        try:
+            loop = loop_margins(base, Excitation(amplitude=amplitude))
+        except LoopGainError as err:
+            raise MarginError('loop margins: %s' % err) from None
+        entry = results[base.controller]
+        for key in ('gain_margin_db', 'phase_margin_deg', 'crossover_hz', 'delay_margin_s'):
+            entry[key] = loop.get(key)
+        entry['loop_points'] = loop['points']
+        entry['loop_amplitude_a'] = loop['amplitude_a']
 
 
 def _json_safe(value):
@@ -340,6 +381,11 @@ def main(argv=None) -> int:
                                                         DEFAULTS['noise_high']),
                     help='noise search range LOW,HIGH (rad/s, default %(default)s)')
     ap.add_argument('--engine', default='auto', choices=('auto', 'scalar', 'fast'))
+    ap.add_argument('--amplitude', type=float, default=0.05,
+                    help='peak of the multisine injected at the plant input for the classical '
+                         'margins (A, default %(default)s)')
+    ap.add_argument('--no-loop', action='store_true',
+                    help='skip the classical margins (loop gain identification)')
     args = ap.parse_args(argv)
     try:
         names = (list(CONTROLLERS) if args.controllers == 'all'
@@ -352,6 +398,9 @@ def main(argv=None) -> int:
             low, high = (float(x) for x in args.noise_range.split(','))
         except ValueError:
             raise MarginError('--noise-range: expected LOW,HIGH, got %r' % args.noise_range)
+        if not (args.amplitude > 0.0 and math.isfinite(args.amplitude)):
+            raise MarginError('--amplitude: must be a finite number > 0 A, got %r'
+                              % args.amplitude)
         gains = load_gains(args.gains)
         bases = [Run(c, args.scenario, 0, args.seed,
                      gains=tuple(sorted(gains.get(c, {}).items())), preset=args.preset)
@@ -361,6 +410,8 @@ def main(argv=None) -> int:
             bases, lambda runs: run_batch(runs, engine), max_meae=args.max_meae,
             max_clipped=args.max_clipped, max_delay=args.max_delay, range=args.range,
             tol=args.tol, noise_low=low, noise_high=high)
+        if not args.no_loop:
+            add_loop_margins(results, bases, args.amplitude)
     except (MarginError, RunError, StudyError) as err:
         print('margins: error: %s' % err, file=sys.stderr)
         return 2

@@ -121,12 +121,20 @@ def test_margins_command_writes_json_and_refuses_bad_options(tmp_path, capsys):
     assert text.startswith('| controller | nominal MEAE (rad/s) | delay margin')
     doc = json.loads(out.read_text())
     assert doc['criteria']['max_meae'] == 5.0
-    assert set(doc['controllers']['pd_ileso']) >= set(margins.MARGINS)
+    entry = doc['controllers']['pd_ileso']
+    assert set(entry) >= set(margins.MARGINS) | {
+        'gain_margin_db', 'phase_margin_deg', 'crossover_hz', 'delay_margin_s', 'loop_points'}
+    # PD-ILESO keeps oscillating on the step self-test: its loop is refused, not measured
+    assert 'outside the injected frequencies' in entry['loop_points'][0]['error']
+    assert entry['delay_margin_s'] is None and entry['crossover_hz'] is None
     for argv, msg in ((['--controllers', 'nope'], "unknown 'nope'"),
                       (['--range', '1'], 'range: must be > 1'),
                       (['--max-clipped', '2'], 'max_clipped: must be in [0, 1]'),
                       (['--noise-range', '1'], '--noise-range: expected LOW,HIGH'),
-                      (['--gains', str(tmp_path / 'none.yaml')], '--gains')):
+                      (['--gains', str(tmp_path / 'none.yaml')], '--gains'),
+                      (['--amplitude', '-1', '--controllers', 'asmc', '--max-delay', '1',
+                        '--range', '1.5', '--tol', '0.5', '--engine', 'scalar'],
+                       '--amplitude: must be a finite number > 0 A')):
         assert margins.main(argv + ['--scenario', 'step']) == 2
         err = capsys.readouterr().err
         assert err.startswith('margins: error: ') and msg in err and err.count('\n') == 1, err

@@ -230,7 +230,9 @@ class Run:
         nominal = _nominal(self.scenario)
         text = json.dumps({'run': self.describe(), 'code': code_version(),
                            'scenario_file': _file_hash(nominal.source),
-                           'hydraulics_file': _file_hash(nominal.hydraulics)},
+                           # the reduced model (paper) has no hydraulics file
+                           'hydraulics_file': (_file_hash(nominal.hydraulics)
+                                               if nominal.hydraulics else '')},
                           sort_keys=True, allow_nan=False)
         return hashlib.sha256(text.encode('utf-8')).hexdigest()
 
@@ -342,6 +344,10 @@ def true_scenario(name: str, factors: Iterable[Tuple[str, float]] = (),
     table = dict(factors)
     if not table and noise_std is None:
         return nominal
+    if table and getattr(nominal, 'model', 'hydraulic') == 'reduced':
+        raise RunError('factors (%s): scenario %r is the reduced model (Eq. 11), which has '
+                       'no hydraulic plant to sample: give it no plant factors'
+                       % (', '.join(sorted(table)), name))
     data = json.loads(json.dumps(_raw(nominal.source)))   # deep copy of plain YAML data
     params = nominal.params
     overrides = dict(data.get('hydraulics_overrides') or {})

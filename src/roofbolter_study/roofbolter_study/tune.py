@@ -108,13 +108,15 @@ import yaml
 _SMC = ('sigma', 'tau1', 'tau2', 'k', 'k4')
 _LESO = ('beta01', 'beta02', 'beta03')
 
+_INESO = ('w01', 'ineso_error_scale')   # the error scale E was picked by hand: searched too
+
 TUNED_GAINS = {
-    'smc_ineso': _SMC + ('w01',),
-    'smc_ineso_lss': _SMC + ('k5', 'w01'),
-    'smc_ineso_prl': ('sigma', 'tau1', 'k', 'k4', 'w01'),       # power law: no tau2
+    'smc_ineso': _SMC + _INESO,
+    'smc_ineso_lss': _SMC + ('k5',) + _INESO,
+    'smc_ineso_prl': ('sigma', 'tau1', 'k', 'k4') + _INESO,     # power law: no tau2
     'smc_ineso_leso': _SMC + _LESO,
     'smc_ineso_neso': _SMC + _LESO,
-    'smc_ineso_no_al': ('sigma', 'tau1', 'tau2', 'k4', 'w01'),  # no adaptation: no k
+    'smc_ineso_no_al': ('sigma', 'tau1', 'tau2', 'k4') + _INESO,  # no adaptation: no k
     'asmc': ('sigma', 'tau21', 'tau22', 'k21') + _LESO,
     'adrc': ('sigma', 'k31', 'k32') + _LESO,
     'pd_ileso': ('sigma', 'kp', 'kd', 'w0_ileso'),

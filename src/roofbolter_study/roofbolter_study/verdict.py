@@ -1,0 +1,539 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A verdict campaign: SMC-INESO against each rival, in every scenario x condition cell.
+
+    verdict SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT]
+                      [--engine auto|scalar|fast]
+
+The spec is a study spec (``spec.py``: seed, runs, controllers, plant, delay_steps,
+noise_std) whose ``scenarios`` entries may name a preset and their own plant distributions
+(``{name: paper, preset: paper, plant: {}}``: the reduced model has no hydraulic plant),
+plus ``conditions`` (a mapping, below) and ``failure_meae`` (rad/s, default 5.0: a run with a
+larger MEAE, or one that diverged, is a failure). Every cell scores the same held-out runs
+(indices ``train .. train + runs - 1``, ``train`` the largest training set of the tuning
+conditions), so cells are paired across conditions too.
+
+Conditions: ``untuned`` (the preset's gains); ``tuned`` (``{evaluations, train, box}``: every
+controller tuned by ``tune.tune_controller`` with the same budget on training runs 0 ..
+train - 1 of the cell's scenario, scored on the held-out runs; SMC-INESO's error scale E is
+in its tuning space); ``paper-normalisation`` (E = 1: INESO's error normalised by the speed
+scale S as in the paper, for every controller with an INESO). ``robust-tuned``, ``delay`` and
+``valve-lag`` need the plant's continuous input delay and valve lag (issue #15 item 1): a spec
+that names them is refused.
+
+For each (scenario, condition, rival, index): SMC-INESO's index minus the rival's on the same
+runs (a win = a lower index): ``n_pairs``, ``win_rate``, ``ties``, ``median_diff`` with a
+percentile bootstrap CI (``ci_low``, ``ci_high``), ``p_raw`` (paired Wilcoxon),
+``p_holm`` (Holm over the whole matrix) and ``outcome``: ``better`` when the CI of the median
+difference lies below 0 and p_holm < 0.05, ``worse`` when above 0 and p_holm < 0.05, else
+``tie``. A diverged run's indices are inf; in the differences they become twice the largest
+finite magnitude + 1, as in ``report.py``. Per (scenario, condition, controller):
+``failure_rate``, ``p95_meae`` and ``worst_meae`` (rad/s; inf when a run diverged).
+
+Output in DIR: ``runs.csv`` (scenario, condition, controller, run, seed, the eight indices,
+failed), ``verdict.json``, ``verdict.md``, ``cache.jsonl`` (every closed-loop run by key, so
+an interrupted campaign resumes). Exit status 0; 2 with one line ``verdict: error: ...`` for
+a bad spec or option, before any run; 1 when runs failed; 130 when interrupted.
+"""
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import os
+import sys
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+from roofbolter_control.presets import preset_params
+from roofbolter_control.registry import CONTROLLERS
+from roofbolter_control.registry import PAPER_LABELS
+from roofbolter_ros import yamlio
+from roofbolter_study.indices import INDICES
+from roofbolter_study.run import Run
+from roofbolter_study.run import RunError
+from roofbolter_study.spec import make_runs
+from roofbolter_study.spec import parse_spec
+from roofbolter_study.spec import SpecError
+
+CONDITIONS = ('untuned', 'tuned', 'robust-tuned', 'delay', 'valve-lag', 'paper-normalisation')
+"""Every condition a campaign may name."""
+
+NOT_YET = {'robust-tuned': 'input delay and valve lag', 'delay': 'input delay',
+           'valve-lag': 'valve lag'}
+"""Conditions that need plant features not built yet (issue #15 item 1) -> what they need."""
+
+TUNING = {'tuned': {'evaluations', 'train', 'box'}}
+"""Conditions that tune -> their options."""
+
+REFERENCE = 'smc_ineso'
+ALPHA = 0.05
+RESAMPLES = 2000
+CSV_KEYS = ('scenario', 'condition', 'controller', 'run', 'seed') + tuple(INDICES) + ('failed',)
+_VERDICT_KEYS = ('conditions', 'failure_meae', 'scenarios')
+_MAX_BYTES = 8 << 30
+
+
+class VerdictError(ValueError):
+    """A campaign spec or option is invalid; one-line message."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    """One (scenario, condition) of a campaign: its study spec and the condition's options."""
+
+    scenario: str
+    condition: str
+    options: Tuple[Tuple[str, Any], ...]
+    spec: Any
+
+
+def _number(value: Any, field: str, low: float, integer: bool = False) -> float:
+    ok = not isinstance(value, bool) and isinstance(value, int if integer else (int, float))
+    if not ok or not math.isfinite(value) or value < low:
+        raise VerdictError('%s: must be %s >= %g, got %r'
+                           % (field, 'an integer' if integer else 'a number', low, value))
+    return value
+
+
+def parse_campaign(data: Any, source: str = '') -> Tuple[List[Cell], dict]:
+    """
+    Validate a campaign spec (a mapping as read from YAML) and return its cells and settings.
+
+    Raises
+    ------
+    VerdictError
+        Any problem, with the field first; nothing has run.
+    """
+    if not isinstance(data, dict):
+        raise VerdictError('spec: must be a mapping, got %s' % type(data).__name__)
+    conditions = data.get('conditions')
+    if not isinstance(conditions, dict) or not conditions:
+        raise VerdictError('conditions: must be a non-empty mapping of %s'
+                           % ', '.join(CONDITIONS))
+    parsed = {}
+    for name, options in conditions.items():
+        if name not in CONDITIONS:
+            raise VerdictError('conditions.%s: unknown condition; valid: %s'
+                               % (name, ', '.join(CONDITIONS)))
+        if name in NOT_YET:
+            raise VerdictError("conditions.%s: needs the plant's %s (issue #15 item 1), "
+                               'not built yet' % (name, NOT_YET[name]))
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise VerdictError('conditions.%s: must be a mapping of options' % name)
+        allowed = TUNING.get(name, set())
+        for key in options:
+            if key not in allowed:
+                raise VerdictError('conditions.%s.%s: unknown option%s' % (
+                    name, key, '; valid: ' + ', '.join(sorted(allowed)) if allowed else ''))
+        if name in TUNING:
+            for key in ('evaluations', 'train'):
+                if key not in options:
+                    raise VerdictError('conditions.%s.%s: a tuning condition needs its budget '
+                                       '(evaluations and train)' % (name, key))
+            _number(options['evaluations'], 'conditions.%s.evaluations' % name, 2, True)
+            _number(options['train'], 'conditions.%s.train' % name, 1, True)
+            box = _number(options.get('box', 4.0), 'conditions.%s.box' % name, 1.0)
+            if box <= 1.0:
+                raise VerdictError('conditions.%s.box: must be > 1, got %r' % (name, box))
+        parsed[name] = tuple(sorted(options.items()))
+    failure = _number(data.get('failure_meae', 5.0), 'failure_meae', 0.0)
+    train = max([dict(o)['train'] for c, o in parsed.items() if c in TUNING] or [0])
+    entries = data.get('scenarios')
+    if not isinstance(entries, list) or not entries:
+        raise VerdictError('scenarios: must be a non-empty list of names or {name, preset}')
+    base = {k: v for k, v in data.items() if k not in _VERDICT_KEYS}
+    runs = base.get('runs')
+    cells = []
+    for k, entry in enumerate(entries):
+        if isinstance(entry, str):
+            entry = {'name': entry}
+        if not isinstance(entry, dict) or set(entry) - {'name', 'preset', 'plant'} \
+                or 'name' not in entry:
+            raise VerdictError('scenarios[%d]: a name or {name, preset, plant}, got %r'
+                               % (k, entry))
+        study = dict(base, scenarios=[entry['name']])
+        for key in ('preset', 'plant'):
+            if key in entry:
+                study[key] = entry[key]
+        if isinstance(runs, int) and not isinstance(runs, bool):
+            study['runs'] = runs + train
+        try:
+            spec = parse_spec(study, source=source)
+            make_runs(spec)         # every sampled plant is valid before anything runs
+        except (SpecError, RunError) as err:
+            raise VerdictError('scenarios[%d] (%s): %s' % (k, entry['name'], err)) from None
+        if REFERENCE not in spec.controllers or len(spec.controllers) < 2:
+            raise VerdictError('controllers: needs %s and at least one rival' % REFERENCE)
+        for name, options in parsed.items():
+            cells.append(Cell(spec.scenarios[0], name, options, spec))
+    settings = {'failure_meae': float(failure), 'train': train, 'runs': runs}
+    _check_memory(cells, settings)
+    return cells, settings
+
+
+def _check_memory(cells: Sequence[Cell], settings: dict) -> None:
+    """Refuse a campaign whose rows or per-run arrays would not fit in memory."""
+    from roofbolter_study.run import nominal_scenario
+
+    rows = 0
+    for cell in cells:
+        steps = nominal_scenario(cell.scenario).total_steps + 1
+        if steps * 16 * 4 > _MAX_BYTES // 8:
+            raise VerdictError('scenarios: %s has %d steps a run, too many to hold (at most '
+                               '%d)' % (cell.scenario, steps, _MAX_BYTES // 8 // 64))
+        rows += cell.spec.total_runs
+    if rows * 2048 > _MAX_BYTES:
+        raise VerdictError('runs: %d rows in all would exceed %d GiB' % (rows, _MAX_BYTES >> 30))
+
+
+def load_campaign(path: str) -> Tuple[List[Cell], dict]:
+    """Read and validate a campaign spec file (:func:`parse_campaign`)."""
+    if not os.path.isfile(path):
+        raise VerdictError('spec: no such file %r' % path)
+    try:
+        data = yamlio.load_yaml(path, VerdictError)
+    except UnicodeDecodeError as err:
+        raise VerdictError('spec: %s: not UTF-8 text: %s' % (path, err)) from None
+    return parse_campaign(data, source=path)
+
+
+def _paper_normalised(run: Run) -> Run:
+    params = preset_params(run.controller, run.preset)
+    if 'ineso_error_scale' not in params:
+        return run
+    gains = dict(run.gains)
+    gains['ineso_error_scale'] = 1.0
+    return dataclasses.replace(run, gains=tuple(sorted(gains.items())))
+
+
+def cell_runs(cell: Cell, settings: dict, tuned: Optional[Dict[str, dict]] = None
+              ) -> List[Run]:
+    """Return the held-out runs a cell scores, with the condition applied."""
+    runs = [r for r in make_runs(cell.spec) if r.index >= settings['train']]
+    if cell.condition == 'paper-normalisation':
+        return [_paper_normalised(r) for r in runs]
+    if cell.condition in TUNING:
+        out = []
+        for r in runs:
+            gains = dict(r.gains)
+            gains.update((tuned or {})[r.controller])
+            out.append(dataclasses.replace(r, gains=tuple(sorted(gains.items()))))
+        return out
+    return runs
+
+
+def training_runs(cell: Cell, controller: str) -> List[Run]:
+    """Return runs 0 .. train - 1 of ``controller`` in the cell's scenario."""
+    train = dict(cell.options)['train']
+    return [r for r in make_runs(cell.spec) if r.controller == controller and r.index < train]
+
+
+def _rank_values(x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    from roofbolter_study.report import _finite_substitute
+
+    return _finite_substitute(np.asarray(x, float), np.asarray(y, float))
+
+
+def median_ci(d: np.ndarray, seed: int, resamples: int = RESAMPLES,
+              level: float = 0.95) -> Tuple[float, float, float]:
+    """Return the median of ``d`` and its percentile bootstrap CI (seeded)."""
+    if d.size == 0:
+        return math.nan, math.nan, math.nan
+    med = float(np.median(d))
+    if d.size < 2 or np.all(d == d[0]):
+        return med, med, med
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, d.size, size=(resamples, d.size))
+    meds = np.median(d[picks], axis=1)
+    tail = (1.0 - level) / 2.0
+    return med, float(np.quantile(meds, tail)), float(np.quantile(meds, 1.0 - tail))
+
+
+def compare(x: Sequence[float], y: Sequence[float], seed: int) -> dict:
+    """
+    Compare paired samples: ``x`` (SMC-INESO) against ``y`` (a rival), a win = a lower value.
+
+    Returns ``n_pairs``, ``win_rate`` (wins / n_pairs, ties not counted as wins), ``ties``,
+    ``median_diff`` (of x - y), ``ci_low``, ``ci_high``, ``p_raw`` (Wilcoxon signed-rank,
+    two-sided; 1.0 when every difference is 0).
+    """
+    from roofbolter_study.report import wilcoxon_p
+
+    a, b = _rank_values(np.asarray(x, float), np.asarray(y, float))
+    d = a - b
+    n = int(d.size)
+    med, low, high = median_ci(d, seed)
+    return {'n_pairs': n, 'win_rate': float(np.sum(d < 0)) / n if n else math.nan,
+            'ties': int(np.sum(d == 0)), 'median_diff': med, 'ci_low': low, 'ci_high': high,
+            'p_raw': wilcoxon_p(np.asarray(x, float), np.asarray(y, float))}
+
+
+def outcome(entry: dict, alpha: float = ALPHA) -> str:
+    """Return 'better', 'worse' or 'tie' from the CI of the median difference and p_holm."""
+    if not entry['p_holm'] < alpha:
+        return 'tie'
+    if entry['ci_high'] < 0.0:
+        return 'better'
+    if entry['ci_low'] > 0.0:
+        return 'worse'
+    return 'tie'
+
+
+def judge(rows: Sequence[dict], failure_meae: float, seed: int = 0) -> dict:
+    """
+    Compute the verdict matrix and the failure table from campaign rows (``runs.csv`` rows).
+
+    Returns ``{'matrix': [...], 'failures': [...]}`` (see the module doc).
+    """
+    from roofbolter_study.report import holm
+
+    groups: Dict[Tuple[str, str], Dict[str, Dict[int, dict]]] = {}
+    for row in rows:
+        cell = groups.setdefault((row['scenario'], row['condition']), {})
+        cell.setdefault(row['controller'], {})[int(row['run'])] = row
+    matrix, failures = [], []
+    for (scenario, condition), per in groups.items():
+        for controller, by_run in per.items():
+            meae = np.array([r['MEAE'] for r in by_run.values()], float)
+            failed = [bool(r['failed']) for r in by_run.values()]
+            failures.append({'scenario': scenario, 'condition': condition,
+                             'controller': controller, 'runs': len(failed),
+                             'failure_rate': sum(failed) / len(failed),
+                             'p95_meae': float(np.quantile(meae, 0.95, method='inverted_cdf')),
+                             'worst_meae': float(np.max(meae))})
+        mine = per.get(REFERENCE, {})
+        for rival in (c for c in CONTROLLERS if c in per and c != REFERENCE):
+            common = sorted(set(mine) & set(per[rival]))
+            for k, index in enumerate(INDICES):
+                x = [mine[i][index] for i in common]
+                y = [per[rival][i][index] for i in common]
+                entry = {'scenario': scenario, 'condition': condition, 'rival': rival,
+                         'index': index}
+                entry.update(compare(x, y, seed + k))
+                matrix.append(entry)
+    adjusted = holm([e['p_raw'] for e in matrix])
+    for entry, p in zip(matrix, adjusted):
+        entry['p_holm'] = p
+        entry['outcome'] = outcome(entry)
+    return {'matrix': matrix, 'failures': failures}
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def format_markdown(result: dict, settings: dict) -> str:
+    """Return ``verdict.md``: per cell a rival x index table of outcomes, then the failures."""
+    out = ['# Verdict: %s against each rival' % PAPER_LABELS[REFERENCE], '',
+           'Cell entries: outcome (win rate). better/worse: the bootstrap CI of the median '
+           'paired difference excludes 0 and Holm-corrected Wilcoxon p < %g; else tie. '
+           'Failure: diverged or MEAE > %g rad/s.' % (ALPHA, settings['failure_meae']), '']
+    cells: Dict[Tuple[str, str], list] = {}
+    for e in result['matrix']:
+        cells.setdefault((e['scenario'], e['condition']), []).append(e)
+    for (scenario, condition), entries in cells.items():
+        out += ['## %s, %s' % (os.path.basename(scenario), condition), '',
+                '| rival | ' + ' | '.join(INDICES) + ' |',
+                '| --- |' + ' --- |' * len(INDICES)]
+        for rival in dict.fromkeys(e['rival'] for e in entries):
+            row = {e['index']: e for e in entries if e['rival'] == rival}
+            out.append('| %s | %s |' % (PAPER_LABELS[rival], ' | '.join(
+                '%s (%.2f)' % (row[i]['outcome'], row[i]['win_rate']) for i in INDICES)))
+        out.append('')
+    out += ['## Failures', '', '| scenario | condition | controller | failure rate | '
+            'p95 MEAE (rad/s) | worst MEAE (rad/s) |', '| --- | --- | --- | ---: | ---: | ---: |']
+    for f in result['failures']:
+        out.append('| %s | %s | %s | %.3f | %.4g | %.4g |' % (
+            os.path.basename(f['scenario']), f['condition'], PAPER_LABELS[f['controller']],
+            f['failure_rate'], f['p95_meae'], f['worst_meae']))
+    return '\n'.join(out) + '\n'
+
+
+def _csv_row(cell: Cell, row: dict, failure: float) -> dict:
+    out = {'scenario': os.path.basename(cell.scenario), 'condition': cell.condition,
+           'controller': row['controller'], 'run': row['index'], 'seed': row['seed']}
+    for index in INDICES:
+        out[index] = row[index]
+    out['failed'] = bool(row['diverged'] or not row['MEAE'] <= failure)
+    return out
+
+
+def run_campaign(cells: Sequence[Cell], settings: dict, out: str,
+                 evaluate: Callable[[Sequence[Run]], List[dict]], seed: int = 0) -> dict:
+    """
+    Run every cell (tuning first where the condition tunes), write DIR = ``out``.
+
+    ``evaluate(runs) -> rows`` runs closed loops (cached by the caller). Returns the verdict
+    (:func:`judge`).
+    """
+    from roofbolter_study.tune import tune_controller
+
+    rows = []
+    tuning = {}
+    for cell in cells:
+        tuned = None
+        if cell.condition in TUNING:
+            opts = dict(cell.options)
+            tuned = {}
+            for controller in cell.spec.controllers:
+                res = tune_controller(controller, training_runs(cell, controller), evaluate,
+                                      opts['evaluations'], cell.spec.seed,
+                                      float(opts.get('box', 4.0)))
+                tuned[controller] = res['gains']
+                tuning['%s/%s/%s' % (os.path.basename(cell.scenario), cell.condition,
+                                     controller)] = {
+                    'gains': res['gains'], 'train_start': res['train_start'],
+                    'train_tuned': res['train_tuned']}
+        runs = cell_runs(cell, settings, tuned)
+        rows += [_csv_row(cell, r, settings['failure_meae']) for r in evaluate(runs)]
+    result = judge(rows, settings['failure_meae'], seed)
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, 'runs.csv'), 'w', encoding='utf-8', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=CSV_KEYS)
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    doc = {'settings': settings, 'tuning': tuning, **result}
+    with open(os.path.join(out, 'verdict.json'), 'w', encoding='utf-8') as f:
+        json.dump(_json_safe(doc), f, indent=1, allow_nan=False)
+        f.write('\n')
+    with open(os.path.join(out, 'verdict.md'), 'w', encoding='utf-8') as f:
+        f.write(format_markdown(result, settings))
+    return result
+
+
+class CachedEvaluator:
+    """
+    ``evaluate(runs)``: rows from ``out/cache.jsonl``, the others run on one Dask cluster.
+
+    A context manager: the cluster (``study._Dask``: ``workers`` local processes or the
+    scheduler at ``scheduler``) lives as long as the campaign, so the optimizer's many small
+    batches do not each start one. Every finished run is cached at once (a campaign that is
+    interrupted resumes).
+    """
+
+    def __init__(self, out: str, engine: str, workers: Optional[int] = None,
+                 scheduler: Optional[str] = None) -> None:
+        from roofbolter_study.cache import RunCache
+        from roofbolter_study.study import default_workers
+        from roofbolter_study.study import DEFAULT_BATCH
+
+        os.makedirs(out, exist_ok=True)
+        self.cache = RunCache(os.path.join(out, 'cache.jsonl'))
+        self.engine = engine
+        self.batch = DEFAULT_BATCH[engine]
+        self.workers = workers or default_workers()
+        self.scheduler = scheduler
+        self.dask: Any = None
+        self.executed = 0
+        self.reused = 0
+
+    def __enter__(self) -> 'CachedEvaluator':
+        from roofbolter_study.study import _Dask
+
+        self.dask = _Dask(self.workers, self.scheduler)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.dask.__exit__(*exc)
+
+    def __call__(self, runs: Sequence[Run]) -> List[dict]:
+        """Return the rows of ``runs`` in their order (cached, or run now)."""
+        from roofbolter_study.study import run_batch
+        from roofbolter_study.study import StudyFailed
+
+        runs = list(runs)
+        keys = [r.key() for r in runs]
+        rows: List[Optional[dict]] = [self.cache.get(k, self.engine) for k in keys]
+        todo: Dict[str, Run] = {}
+        for i, row in enumerate(rows):
+            if row is None:
+                todo.setdefault(keys[i], runs[i])
+        self.reused += len(runs) - len(todo)
+        unique = list(todo)
+        chunks = [unique[i:i + self.batch] for i in range(0, len(unique), self.batch)]
+        futures = [self.dask.client.submit(run_batch, [todo[k] for k in chunk], self.engine,
+                                           pure=False) for chunk in chunks]
+        got = {}
+        failures = []
+        for chunk, future in zip(chunks, futures):
+            try:
+                result = future.result()
+            except Exception as err:  # noqa: B902 - a task's failure, reported per run
+                failures += [(todo[k], '%s: %s' % (type(err).__name__, err)) for k in chunk]
+                continue
+            for key, row in zip(chunk, result):
+                self.cache.put(key, self.engine, row)
+                got[key] = row
+        if failures:
+            raise StudyFailed(failures)
+        self.executed += len(unique)
+        return [row if row is not None else got[key] for row, key in zip(rows, keys)]
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of ``verdict``; returns the exit status."""
+    from roofbolter_study.study import resolve_engine
+    from roofbolter_study.study import StudyError
+    from roofbolter_study.study import StudyFailed
+    from roofbolter_study.tune import TuneError
+
+    ap = argparse.ArgumentParser(prog='verdict', description=__doc__.strip().splitlines()[0])
+    ap.add_argument('spec', help='campaign spec (YAML; studies/verdict.yaml)')
+    ap.add_argument('--out', required=True, help='output directory (resumes from its cache)')
+    ap.add_argument('--workers', type=int, default=None, help='local Dask worker processes')
+    ap.add_argument('--scheduler', default=None, help='address of a running Dask scheduler')
+    ap.add_argument('--engine', default='auto', choices=('auto', 'scalar', 'fast'))
+    args = ap.parse_args(argv)
+    try:
+        if args.workers is not None and args.workers < 1:
+            raise VerdictError('--workers: must be >= 1, got %d' % args.workers)
+        cells, settings = load_campaign(args.spec)
+        engine = resolve_engine(args.engine)
+        with CachedEvaluator(args.out, engine, args.workers, args.scheduler) as evaluate:
+            result = run_campaign(cells, settings, args.out, evaluate)
+    except (VerdictError, StudyError, TuneError, RunError) as err:
+        print('verdict: error: %s' % err, file=sys.stderr)
+        return 2
+    except StudyFailed as err:
+        print('verdict: %s' % err, file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print('verdict: interrupted (finished runs are cached in %s)' % args.out,
+              file=sys.stderr)
+        return 130
+    counts = {}
+    for e in result['matrix']:
+        counts[e['outcome']] = counts.get(e['outcome'], 0) + 1
+    print('verdict: %d closed-loop runs (%d run now, %d from the cache); %d comparisons: %s; '
+          'wrote %s' % (evaluate.executed + evaluate.reused, evaluate.executed, evaluate.reused,
+                        len(result['matrix']),
+                        ', '.join('%d %s' % (n, k) for k, n in sorted(counts.items())),
+                        os.path.join(args.out, 'verdict.md')))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

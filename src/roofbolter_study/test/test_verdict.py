@@ -1,0 +1,142 @@
+# Copyright 2025 Roofbolter control maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The verdict campaign: spec refusals, the statistics on known samples, a tiny campaign."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+from roofbolter_study import verdict
+from roofbolter_study.run import run_one
+import yaml
+
+BASE = {'seed': 3, 'runs': 3, 'controllers': ['smc_ineso', 'adrc'], 'scenarios': ['step'],
+        'noise_std': 0.0, 'conditions': {'untuned': {}, 'paper-normalisation': {}}}
+
+
+def _with(**changes):
+    data = json.loads(json.dumps(BASE))
+    data.update(changes)
+    return data
+
+
+@pytest.mark.parametrize('data, message', [
+    (_with(conditions={'windy': {}}), 'conditions.windy: unknown condition'),
+    (_with(conditions={'tuned': {'train': 2}}), 'conditions.tuned.evaluations: a tuning '
+                                                'condition needs its budget'),
+    (_with(conditions={'tuned': {'evaluations': 4, 'train': 2, 'box': 1.0}}),
+     'conditions.tuned.box: must be > 1'),
+    (_with(conditions={'tuned': {'evaluations': -4, 'train': 2}}),
+     'conditions.tuned.evaluations: must be an integer >= 2'),
+    (_with(conditions={'delay': {}}), "conditions.delay: needs the plant's input delay"),
+    (_with(conditions={'valve-lag': {}}), "conditions.valve-lag: needs the plant's valve lag"),
+    (_with(conditions={}), 'conditions: must be a non-empty mapping'),
+    (_with(failure_meae=-1.0), 'failure_meae: must be a number >= 0'),
+    (_with(controllers=['adrc', 'asmc']), 'controllers: needs smc_ineso'),
+    (_with(delay_steps=-1), 'delay_steps'),
+    (_with(scenarios=[{'name': 'paper', 'preset': 'paper'}]),
+     'reduced model (Eq. 11), which has no hydraulic plant'),
+    (_with(scenarios=[{'nam': 'step'}]), 'scenarios[0]: a name or {name, preset, plant}'),
+])
+def test_a_bad_campaign_is_refused_before_any_run(data, message):
+    if 'reduced model' in message:
+        data['plant'] = {'inertia': 1.2}
+    with pytest.raises(verdict.VerdictError, match=message.replace('(', r'\(')
+                       .replace(')', r'\)').replace('[', r'\[').replace(']', r'\]')):
+        verdict.parse_campaign(data)
+
+
+def test_the_command_says_one_line_and_exits_2(tmp_path, capsys):
+    spec = tmp_path / 'bad.yaml'
+    spec.write_text(yaml.safe_dump(_with(conditions={'robust-tuned': {}})))
+    assert verdict.main([str(spec), '--out', str(tmp_path / 'out')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('verdict: error: conditions.robust-tuned') and err.count('\n') == 1
+    assert not (tmp_path / 'out' / 'runs.csv').exists()
+
+
+def _rows(values, controller, condition='untuned'):
+    return [{'scenario': 's', 'condition': condition, 'controller': controller, 'run': i,
+             'seed': i, **{k: v for k in verdict.INDICES}, 'failed': not v <= 5.0}
+            for i, v in enumerate(values)]
+
+
+def test_a_rival_that_is_always_worse_is_beaten_and_an_equal_one_ties():
+    rng = np.random.default_rng(1)
+    mine = rng.uniform(1.0, 2.0, 30)
+    rows = (_rows(mine, 'smc_ineso') + _rows(mine + 0.5, 'adrc') + _rows(mine, 'asmc')
+            + _rows(mine - 0.5, 'pd_ileso'))
+    result = verdict.judge(rows, failure_meae=5.0)
+    by = {(e['rival'], e['index']): e for e in result['matrix']}
+    worse = by[('adrc', 'MEAE')]
+    assert worse['outcome'] == 'better' and worse['win_rate'] == 1.0
+    assert worse['median_diff'] == pytest.approx(-0.5) and worse['ci_high'] < 0.0
+    tie = by[('asmc', 'MEAE')]
+    assert tie['outcome'] == 'tie' and tie['ties'] == 30 and tie['win_rate'] == 0.0
+    assert by[('pd_ileso', 'ITAE')]['outcome'] == 'worse'
+    assert len(result['matrix']) == 3 * len(verdict.INDICES)
+    assert all(e['p_holm'] >= e['p_raw'] for e in result['matrix'])
+
+
+def test_failures_count_divergence_and_large_errors():
+    values = [0.1, 0.2, 7.0, math.inf]
+    result = verdict.judge(_rows(values, 'smc_ineso') + _rows(values, 'adrc'), 5.0)
+    f = {r['controller']: r for r in result['failures']}['smc_ineso']
+    assert f['failure_rate'] == 0.5 and f['worst_meae'] == math.inf and f['runs'] == 4
+    assert f['p95_meae'] == math.inf
+
+
+def test_a_tiny_campaign_writes_its_matrix_and_pairs_the_cells(tmp_path):
+    cells, settings = verdict.parse_campaign(BASE)
+    assert [c.condition for c in cells] == ['untuned', 'paper-normalisation']
+    seen = []
+
+    def evaluate(runs):
+        seen.extend(runs)
+        return [run_one(r) for r in runs]
+
+    verdict.run_campaign(cells, settings, str(tmp_path), evaluate)
+    with open(tmp_path / 'runs.csv', encoding='utf-8') as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == list(verdict.CSV_KEYS)
+    assert len(rows) == 2 * 2 * 3
+    # the same plants and seeds in every cell and for every controller; E = 1 only where an
+    # INESO is, in the paper-normalisation cell
+    samples = {(r.controller, bool(r.gains)): sorted((r.index, r.seed, r.factors) for r in seen
+                                                     if r.controller == c)
+               for c in ('smc_ineso', 'adrc') for r in seen if r.controller == c}
+    assert len({tuple(v) for v in samples.values()}) == 1
+    assert {r.controller for r in seen if r.gains} == {'smc_ineso'}
+    assert {dict(r.gains)['ineso_error_scale'] for r in seen if r.gains} == {1.0}
+    doc = json.loads((tmp_path / 'verdict.json').read_text())
+    assert {e['condition'] for e in doc['matrix']} == {'untuned', 'paper-normalisation'}
+    assert all(e['n_pairs'] == 3 for e in doc['matrix'])
+    assert (tmp_path / 'verdict.md').read_text().startswith('# Verdict: SMC-INESO')
+
+
+def test_a_campaign_resumes_from_its_cache(tmp_path, capsys):
+    spec = tmp_path / 'tiny.yaml'
+    data = _with(runs=2, conditions={'untuned': {}})
+    data['scenarios'] = ['step', {'name': 'paper', 'preset': 'paper', 'plant': {}}]
+    spec.write_text(yaml.safe_dump(data))
+    argv = [str(spec), '--out', str(tmp_path / 'out'), '--workers', '1', '--engine', 'scalar']
+    assert verdict.main(argv) == 0
+    assert 'verdict: 8 closed-loop runs (8 run now, 0 from the cache)' in capsys.readouterr().out
+    first = (tmp_path / 'out' / 'runs.csv').read_text()
+    assert verdict.main(argv) == 0
+    assert '(0 run now, 8 from the cache)' in capsys.readouterr().out
+    assert (tmp_path / 'out' / 'runs.csv').read_text() == first

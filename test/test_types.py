@@ -36,7 +36,8 @@ TYPED_MODULES = {
                             'compare', 'paper_tables', 'plots', 'msgdefs', 'topics',
                             'live_view', 'bench_scoring'),
     'roofbolter_study': ('indices', 'spec', 'run', 'batch', 'simulate', 'study', 'report',
-                         'tune', 'margins', 'noise', 'deviations', 'cache'),
+                         'tune', 'margins', 'noise', 'deviations', 'cache', 'loopgain',
+                         'verdict'),
 }
 
 #: Dunder methods that are public API (the constructor and calling an instance).

@@ -37,6 +37,7 @@ import json
 from pathlib import Path
 from typing import Any
 from typing import Dict
+from typing import List
 from typing import Mapping
 from typing import Optional
 from typing import Union
@@ -65,6 +66,10 @@ FINISHED_KEY = 'recorder_finished'
 UNEXPECTED_KEY = 'recorder_unexpected_steps'
 REPEATED_KEY = 'recorder_repeated_steps'
 WRITE_ERROR_KEY = 'recorder_write_error'
+RANGES_KEY = 'recorder_missing_ranges'
+INCOMPLETE_KEY = 'recorder_incomplete'
+MAX_RANGES = 100
+"""Missing step ranges stored per topic (count); more are merged into the last one."""
 
 
 class StepLedger:
@@ -115,6 +120,42 @@ class StepLedger:
             return 0
         return final + 1 - self.count_upto(final)
 
+    def missing_ranges(self, final: Optional[int],
+                       limit: int = MAX_RANGES) -> List[List[int]]:
+        """Return the steps of 0..final never received as ``[first, last]`` ranges.
+
+        At most `limit` ranges: the last one then spans everything from its first step to
+        `final` (its steps are not all missing; the count of `missing` is exact).
+        """
+        if final is None or final < 0:
+            return []
+        out: List[List[int]] = []
+        bits = self._bits
+        start: Optional[int] = None      # first step of the open range
+        step = 0
+        while step <= final:
+            byte = step >> 3
+            value = bits[byte] if byte < len(bits) else 0
+            if step & 7 == 0 and value in (0, 0xFF) and step + 7 <= final:
+                have = value == 0xFF       # eight steps at once
+                width = 8
+            else:
+                have = bool(value & (1 << (step & 7)))
+                width = 1
+            if byte >= len(bits):          # nothing received from here on
+                have, width = False, final + 1 - step
+            if have and start is not None:
+                out.append([start, step - 1])
+                start = None
+            elif not have and start is None:
+                start = step
+            step += width
+        if start is not None:
+            out.append([start, final])
+        if len(out) > limit:
+            out[limit - 1:] = [[out[limit - 1][0], final]]
+        return out
+
     def unexpected(self, final: Optional[int]) -> int:
         """Return the messages whose step is above final or is no step at all."""
         beyond = self.received - self.count_upto(final) if final is not None else 0
@@ -133,6 +174,7 @@ class Tally:
         self.kinds: Dict[str, str] = {}
         self.finished_step: Optional[int] = None
         self.period: Optional[float] = None
+        self.floor: Optional[int] = None
         self._clock_pending: Dict[str, 'array[int]'] = {}
 
     def track(self, topic: str, msgtype: str) -> bool:
@@ -180,12 +222,29 @@ class Tally:
         if state == names.STATE_FINISHED:
             self.finished_step = int(step)
 
+    def assume(self, final: Optional[int], finished: bool) -> None:
+        """Expect at least the steps 0..final of an earlier account of the same run.
+
+        What a recount from a bag's messages uses (`recover`, the recorder after a write
+        error): the run reached `final` (the plant's step; FINISHED at it when `finished`)
+        even when the messages of its last steps are not in the bag.
+        """
+        if final is None or final < 0:
+            return
+        if finished:
+            if self.finished_step is None or self.finished_step < final:
+                self.finished_step = int(final)
+        elif self.floor is None or final > self.floor:
+            self.floor = int(final)
+
     def finals(self) -> Dict[str, Optional[int]]:
         """Return topic -> the last step it should hold (None: nothing expected yet)."""
         if self.finished_step is not None:
             return dict.fromkeys(self.ledgers, self.finished_step)
         seen = [led.last for topic, led in self.ledgers.items()
                 if self.kinds[topic] == PLANT and led.last is not None]
+        if self.floor is not None:
+            seen.append(self.floor)
         top = max(seen) if seen else None
         out: Dict[str, Optional[int]] = {}
         for topic in self.ledgers:
@@ -209,6 +268,18 @@ class Tally:
         """Return the steps missing on all topics together (count)."""
         return sum(self.missing().values())
 
+    def missing_ranges(self) -> Dict[str, List[List[int]]]:
+        """Return topic -> the missing steps as ``[first, last]`` ranges (topics with gaps)."""
+        finals = self.finals()
+        out = {}
+        for topic, led in self.ledgers.items():
+            if topic in self._clock_pending and self.period is None:
+                continue
+            ranges = led.missing_ranges(finals[topic])
+            if ranges:
+                out[topic] = ranges
+        return out
+
     def complete(self) -> bool:
         """Tell whether FINISHED was seen and every tracked topic holds every step."""
         if self.finished_step is None or not self.ledgers:
@@ -229,9 +300,11 @@ class Tally:
                                         if (n := led.unexpected(finals[t]))}),
             REPEATED_KEY: json.dumps({t: led.repeated for t, led in self.ledgers.items()
                                       if led.repeated}),
+            RANGES_KEY: json.dumps(self.missing_ranges()),
         }
         if write_error:
             data[WRITE_ERROR_KEY] = str(write_error)
+            data[INCOMPLETE_KEY] = 'true'
         return data
 
 
@@ -249,6 +322,31 @@ def _json_counts(text):
     return out
 
 
+def _json_ranges(text):
+    try:
+        value = json.loads(text) if text else {}
+    except (TypeError, ValueError):
+        return {}
+    if not isinstance(value, dict):
+        return {}
+    out = {}
+    for key, ranges in value.items():
+        if isinstance(ranges, list) and all(
+                isinstance(r, list) and len(r) == 2 and all(
+                    isinstance(v, int) and not isinstance(v, bool) for v in r)
+                for r in ranges):
+            out[str(key)] = ranges
+    return out
+
+
+def format_ranges(ranges: List[List[int]], limit: int = 5) -> str:
+    """Return '10-20, 30, 40-50' for ``[[10, 20], [30, 30], [40, 50]]`` (at most `limit`)."""
+    parts = [f'{a}' if a == b else f'{a}-{b}' for a, b in ranges[:limit]]
+    if len(ranges) > limit:
+        parts.append(f'... ({len(ranges) - limit} more ranges)')
+    return ', '.join(parts)
+
+
 def bag_loss(custom_data: Optional[Mapping[str, str]]) -> Dict[str, Any]:
     """Read a bag's loss account from its custom_data (dict str -> str).
 
@@ -256,8 +354,10 @@ def bag_loss(custom_data: Optional[Mapping[str, str]]) -> Dict[str, Any]:
     reported lost), ``total`` (the steps missing, plus the messages lost on topics that are
     not per-step ones: a lost truth message is one missing truth step, not two),
     ``final`` (int or None), ``finished`` (bool),
-    ``accounted`` (whether the bag has a loss account at all; a foreign bag has none), and
-    ``write_error`` (str or '').
+    ``accounted`` (whether the bag has a loss account at all; a foreign bag has none),
+    ``write_error`` (str or ''), ``ranges`` (topic -> missing ``[first, last]`` step
+    ranges) and ``incomplete`` (True when steps are missing or the recording stopped on a
+    write error).
     """
     custom = custom_data or {}
     missing = _json_counts(custom.get(MISSING_KEY))
@@ -271,18 +371,25 @@ def bag_loss(custom_data: Optional[Mapping[str, str]]) -> Dict[str, Any]:
             'total': sum(missing.values()) + other,
             'final': final, 'finished': custom.get(FINISHED_KEY) == 'true',
             'accounted': MISSING_KEY in custom,
-            'write_error': custom.get(WRITE_ERROR_KEY, '')}
+            'write_error': custom.get(WRITE_ERROR_KEY, ''),
+            'ranges': _json_ranges(custom.get(RANGES_KEY)),
+            'incomplete': bool(sum(missing.values()) + other) or bool(
+                custom.get(WRITE_ERROR_KEY)) or custom.get(INCOMPLETE_KEY) == 'true'}
 
 
 def describe(loss: Mapping[str, Any]) -> str:
     """Return one phrase for a lossy account: '48 steps missing (/roofbolter/...: 48)'."""
-    parts = [f'{t}: {n}' for t, n in sorted(loss['missing'].items()) if n]
+    ranges = loss.get('ranges', {})
+    parts = [f'{t}: {n}' + (f' [steps {format_ranges(ranges[t])}]' if ranges.get(t) else '')
+             for t, n in sorted(loss['missing'].items()) if n]
     parts += [f'{t}: {n} messages lost' for t, n in sorted(loss['lost'].items())
               if n and t not in loss['missing']]
     text = f'{loss["total"]} steps missing ({", ".join(parts)})'
     reported = sum(n for t, n in loss['lost'].items() if t in loss['missing'])
     if reported:
         text += f'; the middleware reported {reported} of them lost'
+    if loss.get('write_error'):
+        text += f'; recording stopped: {loss["write_error"]}'
     return text
 
 

@@ -393,7 +393,8 @@ class RecorderNode(Node):
                 if entry.handle is None:     # no message came: the topic is still listed
                     self._open_channel(entry)
         missing = self.tally.missing()
-        for key, value in self.tally.custom_data(self.lost, self.write_error).items():
+        custom = self.tally.custom_data(self.lost, self.write_error)
+        for key, value in custom.items():
             self.writer.set_custom_data(key, value)
         summary = True
         try:
@@ -402,13 +403,18 @@ class RecorderNode(Node):
             self._write_failed(exc)
             self.writer.abort()
             summary = False
+        ranges = {}
+        if summary and self.write_error is not None:
+            missing, ranges = self._recount(custom, missing)
         counts = self.writer.message_counts
         _say(f'recorder: closed {self.bag_path}: {sum(counts.values())} messages')
         for name in self.recorded:
             _say(f'  {name}: {counts.get(name, 0)}')
         for name, count in missing.items():
             if count:
-                _say(f'recorder: warning: {count} steps missing on {name} (messages lost)',
+                where = (f' (steps {lossmod.format_ranges(ranges[name])}: not written)'
+                         if ranges.get(name) else ' (messages lost)')
+                _say(f'recorder: warning: {count} steps missing on {name}{where}',
                      error=True)
         for name, total in self.lost.items():
             _say(f'recorder: warning: the middleware reports {total} messages lost on {name}',
@@ -419,6 +425,23 @@ class RecorderNode(Node):
                           f'{self.bag_path}`')
             _say(f'recorder: error: {self.write_error}; {state}', error=True)
         return summary and self.write_error is None
+
+    def _recount(self, custom, missing):
+        """After a write error: the account of what the bag holds, not what was received.
+
+        The messages of the chunk that failed never reached the disk; the bag's account is
+        recounted from its messages, the run's final step still expected
+        (`recovery.recount_written`).  Returns the missing steps per topic and their ranges.
+        """
+        from . import recovery
+        try:
+            merged = recovery.recount_written(self.bag_path, custom)
+        except (bagmod.BagError, OSError) as exc:
+            _say(f'recorder: error: cannot recount the loss of {self.bag_path}: {exc}; run '
+                 f'`recover {self.bag_path}`', error=True)
+            return missing, {}
+        account = lossmod.bag_loss(merged)
+        return account['missing'], account['ranges']
 
     def destroy_node(self):
         self.close()

@@ -22,7 +22,7 @@ lacks its summary and footer and metadata.yaml is missing, so `ros2 bag info`, `
 (parameter flush_period), so the file holds everything up to the last closed chunk.
 
 `recover BAG` scans the .mcap from the start, keeps the schemas, channels and the messages of
-every complete chunk (CRC checked), stops at the first incomplete record, rewrites the file
+every intact chunk (CRC checked), rewrites the file
 with a complete summary and writes a new metadata.yaml (per-topic counts, QoS, type hashes
 from the channels).  The damaged original is kept next to it as `<file>.mcap.damaged`
 (`--no-backup` deletes it).  A complete bag is left unchanged; a complete .mcap whose
@@ -31,8 +31,14 @@ metadata.yaml is missing or wrong only gets a new metadata.yaml.
 A rebuilt metadata.yaml keeps the recorder's loss account and recounts it from the
 messages the bag holds (`loss` module): a recording cut by a hard kill never wrote one.
 
-Exit status 0 with a report of the recovered per-topic message counts and the loss; 2 with a
-one-line error when BAG is not a bag at all (no .mcap, not MCAP).
+A damaged chunk (CRC mismatch, broken framing) is skipped: the scan resynchronises on the
+next intact chunk, so every intact chunk is kept; the report names the skipped byte ranges
+and the loss account gives the missing steps of each per-step topic as ranges.
+
+Exit status: 0 when nothing was lost (the report lists the per-topic counts); 3 when the
+bag was rebuilt but something is missing (a skipped or cut record, missing steps: the
+report says what, with an INCOMPLETE line); 2 with a one-line error when BAG is not a bag at
+all (no .mcap, not MCAP).
 """
 
 import argparse
@@ -40,8 +46,10 @@ import sys
 
 from . import bag as bagmod
 
-from . import loss
 from . import recovery as recoverymod
+
+LOSSY = 3
+"""Exit status of a recovery that lost something (a damaged or cut record, missing steps)."""
 
 
 def main(args=None):
@@ -60,14 +68,7 @@ def main(args=None):
         print(f'recover: error: {exc}', file=sys.stderr)
         return 2
     print(report.to_text())
-    try:
-        account = loss.bag_loss(bagmod.bag_info(options.bag).custom_data)
-    except bagmod.BagError:
-        return 0
-    if account['accounted']:
-        print('  loss: ' + (loss.describe(account) if account['total'] else
-                            'no step missing up to step %s' % account['final']))
-    return 0
+    return LOSSY if report.lost else 0
 
 
 def info_main(args=None):

@@ -83,11 +83,16 @@ class Run:
     """Steps the bag misses (count): the recorder's loss account, or the step gaps of the
     scored topics when larger; > 0 only when scored with ``allow_gaps``."""
 
+    incomplete: bool = False
+    """Whether the bag lost data (missing steps, a write error, records `recover` skipped)."""
+
     @property
     def display_label(self) -> str:
-        """The label, with ``(INCOMPLETE: N steps missing)`` when steps are missing."""
+        """The label, with ``(INCOMPLETE: N steps missing)`` when the bag lost data."""
         if self.missing:
             return f'{self.label} (INCOMPLETE: {self.missing} steps missing)'
+        if self.incomplete:
+            return f'{self.label} (INCOMPLETE: data lost)'
         return self.label
 
 
@@ -180,14 +185,23 @@ def score_bag(path: Union[str, Path], allow_gaps: bool = False) -> 'Run':
             pt_steps.append(msg.step)
             for k in _TRUTH_FIELDS:
                 pt_cols[k].append(getattr(msg, k))
-    notes = []
+    notes: List[str] = []
     cs_steps = np.asarray(cs_steps, dtype=np.int64)
     pt_steps = np.asarray(pt_steps, dtype=np.int64)
     cs_unique, cs_first = _first_unique(cs_steps)
     pt_unique, pt_first = _first_unique(pt_steps)
     gaps = max(_span_gaps(cs_unique), _span_gaps(pt_unique))
     missing = max(account['total'], gaps)
-    if missing and not allow_gaps:
+    if account['ranges']:
+        notes.append('INCOMPLETE: steps missing: ' + '; '.join(
+            f'{t}: {lossmod.format_ranges(r)}' for t, r in sorted(account['ranges'].items())))
+    if account['write_error']:
+        notes.append(f'INCOMPLETE: the recording stopped on a write error: '
+                     f'{account["write_error"]}')
+    lost_records = info.custom_data.get('recovery_lost', '') if info.custom_data else ''
+    if lost_records:
+        notes.append(f'INCOMPLETE: recover skipped data: {lost_records}')
+    if (missing or account['incomplete']) and not allow_gaps:
         what = (lossmod.describe(account) if account['total'] >= gaps else
                 f'{gaps} steps missing between the first and the last step of {cs_topic} '
                 f'or {pt_topic}')
@@ -232,7 +246,7 @@ def score_bag(path: Union[str, Path], allow_gaps: bool = False) -> 'Run':
     return Run(name=name, label=PAPER_LABELS.get(name, name or '?'),
                path=str(path), indices=indices, current_indices=current_indices,
                n=int(steps.size), duration=float(t[-1] - t[0]), series=series, notes=notes,
-               missing=missing)
+               missing=missing, incomplete=bool(missing or account['incomplete']))
 
 
 # -- tables -------------------------------------------------------------------------------

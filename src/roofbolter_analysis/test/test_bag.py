@@ -428,7 +428,7 @@ def test_recover_complete_bag_and_metadata_only(tmp_path):
     before = (path / 'run_0.mcap').read_bytes()
     report = recoverymod.recover_bag(path)
     assert report.was_complete and report.recovered_messages == 100
-    assert 'nothing to recover' in report.to_text()
+    assert 'nothing to rebuild' in report.to_text()
     (path / 'metadata.yaml').unlink()
     report = recoverymod.recover_bag(path)
     assert report.metadata_rebuilt and not report.repaired_files

@@ -200,7 +200,7 @@ def test_sigkill_then_recover(tmp_path, env):
     assert info.custom_data['recorder_final_step'] == '1999'
     proc = subprocess.run(conftest.command('recover') + [str(bag)], env=env,
                           capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0 and 'nothing to recover' in proc.stdout
+    assert proc.returncode == 0 and 'nothing to rebuild' in proc.stdout
 
 
 def test_sigkill_mid_run_keeps_a_clean_prefix(tmp_path, env):

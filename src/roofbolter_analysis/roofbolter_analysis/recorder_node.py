@@ -15,7 +15,7 @@
 """The `recorder` node: records the topics of a run into a rosbag2 bag (MCAP).
 
     recorder [-o BAG] [--topics T [T ...]] [--compression none|lz4|zstd]
-             [--no-stop-on-finished] [--ros-args [-r __ns:=/rig2] [-p use_sim_time:=true]]
+             [--no-stop-on-finished] [--help] [--ros-args [-r __ns:=/rig2] [-p use_sim_time:=true]]
 
 The rig's topics are subscribed by their names relative to the recorder's namespace
 (default /roofbolter, so /roofbolter/measured_speed ...); /clock and /parameter_events are
@@ -52,7 +52,7 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
   for a fast run: in test_records_everything_of_a_fast_run (5 topics at 2000 steps/s) it
   had taken 6483 of 10000 steps per topic when the drain timeout ended it; 'events' takes
   all 10000.
-* `compression` ('none'), `flush_period` (s, 0.5: a chunk older than this is written, which
+* `compression` ('zstd'; 'none', 'lz4'): the MCAP chunk compression, `flush_period` (s, 0.5: a chunk older than this is written, which
   bounds what a hard kill loses), `queue_depth` (1000,
   the subscriptions' keep_last depth when `keep_all` is false), `keep_all` (true: keep_all
   subscriptions: a sample the recorder has not taken yet is never evicted on its side; when
@@ -153,6 +153,11 @@ class _Recorded:
         self.skip = 0
 
 
+COMPRESSIONS = ('none', 'lz4', 'zstd')
+"""The recorder's chunk compressions (`--compression`, parameter `compression`)."""
+DEFAULT_COMPRESSION = 'zstd'
+"""Chunk compression of a bag unless told otherwise (zstd chunks, as the README states)."""
+
 RESERVE = 256 * 1024
 """Bytes the bag keeps free for its summary and metadata.yaml (disk full: still readable)."""
 
@@ -170,7 +175,8 @@ def default_bag_path():
 class RecorderNode(Node):
     """Record raw messages of the configured topics into a `bag.BagWriter`."""
 
-    def __init__(self, bag_path=None, topics=None, compression='none', stop_on_finished=True,
+    def __init__(self, bag_path=None, topics=None, compression=DEFAULT_COMPRESSION,
+                 stop_on_finished=True,
                  namespace=NAMESPACE, **kwargs):
         super().__init__('recorder', namespace=namespace, **kwargs)
         specs = list(topics) if topics else [t[0] for t in RIG_TOPICS]
@@ -179,7 +185,7 @@ class RecorderNode(Node):
         self.declare_parameter('stop_on_finished', bool(stop_on_finished))
         self.declare_parameter('drain_quiet', 2.0)
         self.declare_parameter('drain_timeout', 10.0)
-        self.declare_parameter('compression', compression or 'none')
+        self.declare_parameter('compression', compression or DEFAULT_COMPRESSION)
         self.declare_parameter('flush_period', 0.5)
         self.declare_parameter('executor', 'events')
         self.declare_parameter('queue_depth', names.STREAM_DEPTH)
@@ -454,7 +460,8 @@ def parse_args(argv):
     parser.add_argument('-o', '--output', help='bag directory to create')
     parser.add_argument('--topics', nargs='+', metavar='T',
                         help='topics (name or name:pkg/msg/Type); default: all run topics')
-    parser.add_argument('--compression', choices=('none', 'lz4', 'zstd'), default='none')
+    parser.add_argument('--compression', choices=COMPRESSIONS, default=DEFAULT_COMPRESSION,
+                        help=f'MCAP chunk compression (default {DEFAULT_COMPRESSION})')
     parser.add_argument('--no-stop-on-finished', action='store_true',
                         help='keep recording after the plant reports FINISHED')
     return parser.parse_args(argv)

@@ -23,6 +23,7 @@ import sys
 import time
 
 import conftest
+import pytest
 from conftest import requires_ros
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import topics as tp
@@ -188,3 +189,32 @@ def test_zero_message_topic_is_listed_everywhere(tmp_path, ros_context):
             [tp.PLANT_TRUTH, tp.SETPOINT, tp.CLOCK])
     code, findings, text = doctor(info.files[0])
     assert code == 0 and not findings.get('error') and not findings.get('warning'), text
+
+
+def _chunk_compressions(mcap_file):
+    from mcap.reader import make_reader
+    with open(mcap_file, 'rb') as f:
+        return [ci.compression for ci in make_reader(f).get_summary().chunk_indexes]
+
+
+@pytest.mark.parametrize('compression', [None, 'none', 'lz4', 'zstd'])
+def test_the_recorder_writes_the_compression_it_is_told_doctor_clean(tmp_path, env,
+                                                                     compression):
+    """Default zstd chunks; `--compression none|lz4|zstd`; every bag doctor-clean."""
+    bag = tmp_path / 'run'
+    extra = ['--compression', compression] if compression else []
+    rec = nodes.start_recorder(bag, env, *extra)
+    try:
+        report = nodes.publish(env, 600, rate=500.0)
+        code = rec.wait(timeout=120)
+    finally:
+        nodes.stop(rec, signal.SIGKILL)
+    assert code == 0, nodes.recorder_output(bag)
+    info = bagmod.bag_info(bag)
+    for name, sent in report['counts'].items():
+        assert info.topics[name].message_count == sent
+    kinds = set(_chunk_compressions(info.files[0]))
+    assert kinds == {{None: 'zstd', 'none': ''}.get(compression, compression)}, kinds
+    code, findings, text = doctor(info.files[0])
+    assert code == 0, text
+    assert not findings.get('error') and not findings.get('warning'), text

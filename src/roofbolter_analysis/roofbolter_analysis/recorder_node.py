@@ -78,18 +78,30 @@ rebuilds the bag and recounts them from what it holds.
 
 Disk full (any OS error writing the bag): the recorder stops recording, cuts the file back
 to its last complete chunk, writes the summary and metadata.yaml if there is room (else the
-bag is left for `recover`), prints one line naming the file and the error and exits 1.
+bag is left for `recover`), recounts the loss account from what the bag holds (the messages
+of the chunk that failed are missing, the run's final step is still expected: the missing
+steps per topic and their ranges, `recorder_missing_ranges`; `recorder_incomplete` true),
+prints one line naming the file and the error and exits 1.
+
+Foreign types: a publisher of another type on a recorded topic (its messages never reach
+the recorder's subscription) is warned about once per type and its messages counted by a
+reliable subscription of a participant of its own (custom_data
+`recorder_foreign_messages`, printed at exit); they are not recorded.
 """
 
 import argparse
 import contextlib
+import json
 import sys
 import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
@@ -158,6 +170,11 @@ COMPRESSIONS = ('none', 'lz4', 'zstd')
 DEFAULT_COMPRESSION = 'zstd'
 """Chunk compression of a bag unless told otherwise (zstd chunks, as the README states)."""
 
+FOREIGN_PERIOD = 0.5
+"""How often the recorder looks for publishers of a foreign type on its topics (s)."""
+FOREIGN_KEY = 'recorder_foreign_messages'
+"""custom_data key: JSON topic -> {type: messages} of foreign types, not recorded."""
+
 RESERVE = 256 * 1024
 """Bytes the bag keeps free for its summary and metadata.yaml (disk full: still readable)."""
 
@@ -215,6 +232,9 @@ class RecorderNode(Node):
         self.tally = lossmod.Tally()
         self.write_error = None
         self._pending = []
+        self.foreign = {}              # topic -> {foreign type: messages}
+        self._foreign_subs = {}
+        self._foreign_checked = 0.0
         self.recorded = {}
         for spec in p('topics').value:
             name, msgtype = parse_topic_spec(spec)
@@ -267,6 +287,85 @@ class RecorderNode(Node):
             if types:
                 self._pending.remove(name)
                 self._subscribe(name, types[0])
+
+    def _watch_foreign(self):
+        """Count the messages of a foreign type on a recorded topic; warn once per type.
+
+        A publisher of another type on a recorded topic (`ros2 topic pub /roofbolter/setpoint
+        std_msgs/msg/Float64 ...`) never matches the recorder's subscription, so its messages
+        would vanish without a word: the graph is checked every `FOREIGN_PERIOD` s, and each
+        foreign (topic, type) gets one warning and a raw subscription that only counts
+        (custom_data `recorder_foreign_messages`, printed at exit).
+        """
+        now = time.monotonic()
+        if now - self._foreign_checked < FOREIGN_PERIOD:
+            return
+        self._foreign_checked = now
+        try:
+            graph = self.get_topic_names_and_types()
+        except Exception:  # graph queries can fail during shutdown
+            return
+        for name, types in graph:
+            entry = self.recorded.get(name)
+            if entry is None:
+                continue
+            for typ in types:
+                if msgdefs.full_name(typ) == entry.msgtype or (name, typ) in self._foreign_subs:
+                    continue
+                self._foreign_subs[(name, typ)] = None
+                counts = self.foreign.setdefault(name, {})
+                counts.setdefault(typ, 0)
+                self.get_logger().warn(
+                    f'{name} has a publisher of type {typ}, not {entry.msgtype}: its messages '
+                    'are not recorded (counted in recorder_foreign_messages)')
+                try:
+                    cls = rosnode.message_class(typ)
+                except LookupError:
+                    continue
+                # reliable, volatile: matches every reliable publisher (`ros2 topic pub`'s
+                # default) and loses none of its messages; a best-effort one is only warned
+                qos = QoSProfile(depth=self.queue_depth,
+                                 reliability=ReliabilityPolicy.RELIABLE)
+
+                def count(_data, name=name, typ=typ):
+                    self.foreign[name][typ] += 1
+
+                # one topic has one type per participant (Fast DDS refuses a second):
+                # the counter is a node of its own context
+                context = rclpy.Context()
+                try:
+                    rclpy.init(context=context,
+                               signal_handler_options=SignalHandlerOptions.NO)
+                    counter = rclpy.create_node('recorder_foreign_counter', context=context,
+                                                start_parameter_services=False)
+                    counter.create_subscription(cls, name, count, qos, raw=True)
+                    executor = SingleThreadedExecutor(context=context)
+                    executor.add_node(counter)
+                except Exception as exc:  # rclpy raises assorted errors here
+                    self.get_logger().warn(f'cannot count the {typ} messages on {name}: {exc}')
+                    rclpy.try_shutdown(context=context)
+                    continue
+                self._foreign_subs[(name, typ)] = (context, counter, executor)
+
+    def _spin_foreign(self):
+        """Take what the foreign-type counters received (no waiting)."""
+        for item in self._foreign_subs.values():
+            if item is not None:
+                for _ in range(1000):
+                    before = sum(sum(t.values()) for t in self.foreign.values())
+                    item[2].spin_once(timeout_sec=0.0)
+                    if sum(sum(t.values()) for t in self.foreign.values()) == before:
+                        break
+
+    def _close_foreign(self):
+        for item in self._foreign_subs.values():
+            if item is not None:
+                context, counter, executor = item
+                with contextlib.suppress(Exception):
+                    executor.shutdown()
+                    counter.destroy_node()
+                rclpy.try_shutdown(context=context)
+        self._foreign_subs = {}
 
     def _open_channel(self, entry):
         offers = []
@@ -364,6 +463,8 @@ class RecorderNode(Node):
                 return
             if self._pending:
                 self._discover()
+            self._watch_foreign()
+            self._spin_foreign()
 
     def finished(self):
         """Tell whether the recording should end (write error; FINISHED and drained)."""
@@ -400,6 +501,10 @@ class RecorderNode(Node):
                     self._open_channel(entry)
         missing = self.tally.missing()
         custom = self.tally.custom_data(self.lost, self.write_error)
+        self._spin_foreign()
+        self._close_foreign()
+        if self.foreign:
+            custom[FOREIGN_KEY] = json.dumps(self.foreign)
         for key, value in custom.items():
             self.writer.set_custom_data(key, value)
         summary = True
@@ -422,6 +527,10 @@ class RecorderNode(Node):
                          if ranges.get(name) else ' (messages lost)')
                 _say(f'recorder: warning: {count} steps missing on {name}{where}',
                      error=True)
+        for name, types in self.foreign.items():
+            for typ, count in types.items():
+                _say(f'recorder: warning: {count} messages of the foreign type {typ} on {name} '
+                     'not recorded', error=True)
         for name, total in self.lost.items():
             _say(f'recorder: warning: the middleware reports {total} messages lost on {name}',
                  error=True)

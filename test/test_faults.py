@@ -233,3 +233,65 @@ def test_missing_ranges_are_exact_for_random_ledgers():
     assert ledger.missing_ranges(999, limit=3) == [[1, 1], [3, 3], [5, 999]]
     assert json.loads(json.dumps(ledger.missing_ranges(10))) == [[1, 1], [3, 3], [5, 5],
                                                                  [7, 7], [9, 9]]
+
+
+COMMANDS = {
+    'recorder': 'roofbolter_analysis.recorder_node', 'replay': 'roofbolter_analysis.replay_node',
+    'score': 'roofbolter_analysis.scoring', 'recover': 'roofbolter_analysis.recover',
+    'run_scenario': 'roofbolter_analysis.launcher', 'compare': 'roofbolter_analysis.compare',
+    'live_view': 'roofbolter_analysis.live_view', 'bench_graph': 'roofbolter_analysis.bench_graph',
+    'controller_node': 'roofbolter_control.controller_node',
+    'plant_node': 'roofbolter_plant.plant_node', 'batch': 'roofbolter_study.batch',
+}
+
+
+@pytest.mark.parametrize('where', ['--help', '--ros-args --help', '--ros-args -p a:=1 -h'])
+@pytest.mark.parametrize('name', sorted(COMMANDS))
+def test_every_command_prints_its_help_and_exits_0(name, where):
+    ros = name.endswith('_node') or name in ('recorder', 'replay', 'live_view')
+    if '-p' in where and not ros:
+        pytest.skip('not a ROS node: no parameters after --ros-args')
+    proc = _command(COMMANDS[name], *where.split(), timeout=120)
+    assert proc.returncode == 0, (proc.stdout, proc.stderr)
+    assert proc.stdout.startswith('usage: '), proc.stdout
+    assert 'Traceback' not in proc.stderr
+    if ros:
+        assert '--ros-args' in proc.stdout and '-p NAME:=VALUE' in proc.stdout
+
+
+@pytest.mark.parametrize('name', ['plant_node', 'controller_node', 'recorder', 'replay'])
+def test_an_unknown_ros_argument_is_one_line_and_exit_2(name):
+    proc = _command(COMMANDS[name], '--ros-args', '--bogus', timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr == (f"{name}: error: unknown ROS argument(s) after --ros-args: "
+                           f"['--bogus'] (see {name} --help)\n")
+
+
+def test_the_readme_replay_recipe_feeds_every_measurement_to_a_live_controller(real_bag):
+    """`controller_node ... &` then `replay BAG --topics measured_speed setpoint --rate 1`."""
+    import signal
+    ctl = subprocess.Popen([sys.executable, '-m', 'roofbolter_control.controller_node',
+                            '--ros-args', '-p', 'algorithm:=adrc'], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+    try:
+        proc = _command('roofbolter_analysis.replay_node', str(real_bag), '--topics',
+                        '/roofbolter/measured_speed', '/roofbolter/setpoint', '--rate', '1',
+                        timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        # the setpoint reader subscribes twice (volatile + transient local)
+        assert ('replay: subscribers: /roofbolter/measured_speed: 1, /roofbolter/setpoint: '
+                in proc.stdout), proc.stdout
+        import time
+        time.sleep(3.0)   # acknowledged is received, not yet taken: let it take the last
+        ctl.send_signal(signal.SIGINT)
+        out, err = ctl.communicate(timeout=60)
+    finally:
+        if ctl.poll() is None:
+            ctl.kill()
+            ctl.communicate()
+    assert ctl.returncode == 0, err
+    line = [x for x in err.splitlines() if 'controller_node: counters: ' in x][-1]
+    import ast
+    counters = ast.literal_eval(line.split('counters: ', 1)[1])
+    assert counters['measurements'] == N + 1, counters
+    assert counters['updates'] == N + 1, counters

@@ -272,7 +272,7 @@ def main(args=None):
     """
     return rosnode.run_node(lambda stop: LiveViewNode(), 'live_view',
                             errors=(LiveViewError, ParameterException), args=args,
-                            on_ready=_ready, on_exit=_report)
+                            on_ready=_ready, on_exit=_report, description=__doc__ or '')
 
 
 if __name__ == '__main__':

@@ -104,7 +104,6 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
@@ -563,9 +562,11 @@ class RecorderNode(Node):
         return super().destroy_node()
 
 
-def parse_args(argv):
+def parse_args(argv, epilog=True):
     parser = argparse.ArgumentParser(
-        prog='recorder', description='Record the roofbolter run topics into a rosbag2 bag.')
+        prog='recorder', description='Record the roofbolter run topics into a rosbag2 bag.',
+        epilog=rosnode.ROS_ARGS_HELP if epilog else None,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('-o', '--output', help='bag directory to create')
     parser.add_argument('--topics', nargs='+', metavar='T',
                         help='topics (name or name:pkg/msg/Type); default: all run topics')
@@ -577,11 +578,17 @@ def parse_args(argv):
 
 
 def main(args=None):
-    argv = remove_ros_args(args=sys.argv if args is None else args)[1:]
+    full = list(sys.argv if args is None else args)
+    if rosnode.wants_help(full[1:]):        # also after --ros-args: usage, exit 0
+        parse_args(['--help'], epilog=True)
+    argv = rosnode.non_ros_args('recorder', full)
+    if argv is None:
+        return 2
     options = parse_args(argv)
     stop = rosnode.install_stop_handlers()
     flow.use_profile()     # acknowledge promptly: the lockstep plant waits for it
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    if not rosnode.init_or_report('recorder', args):
+        return 2
     node = None
     code = 0
     try:

@@ -27,8 +27,13 @@
   replayed.
 * QoS: reliability and durability of the recorded publishers (metadata offered_qos_profiles),
   keep_last with the recorded depth or the topic class default (see topics.py).
-* `--wait-for-subscribers N`: before the first message, wait until every publisher has N
-  subscriptions (at most --wait-timeout seconds, default 10).
+* `--wait-for-subscribers N` (default 1; 0: do not wait): before the first message, wait
+  until every publisher has N subscriptions (at most --wait-timeout seconds, default 10,
+  then one warning naming the topics short of them), and print how many each had.
+* Flow control: every `ACK_EVERY` messages the reliable publishers wait (up to 5 s) until
+  their subscribers acknowledged what was sent, so a subscriber slower than the rate is not
+  overrun by the publisher's history (the Fast DDS profile of `roofbolter_ros.flow`:
+  acknowledgements within about 10 ms).
 * Exits 0 at the end (after waiting up to 5 s for reliable subscribers to acknowledge), or
   when stopped by SIGINT/SIGTERM; 2 with a one-line error for a bag it cannot read.
   `--loop` replays until stopped.
@@ -42,13 +47,16 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
+from roofbolter_ros import flow
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
 
 from . import bag as bagmod
 from . import topics as topics_mod
+
+
+ACK_EVERY = 100
+"""Messages between two waits for the subscribers' acknowledgements (count)."""
 
 
 class ReplayNode(Node):
@@ -97,6 +105,11 @@ class ReplayNode(Node):
             time.sleep(0.02)
         return False
 
+    def subscriber_counts(self):
+        """Return topic -> the subscriptions matched to its publisher now (count)."""
+        return {name: p.get_subscription_count()
+                for name, p in self.publishers_by_topic.items()}
+
     def play(self, stop, loop=False):
         """Publish the bag once (or until stopped with loop); return True if it ran through."""
         topics = set(self.publishers_by_topic)
@@ -125,6 +138,8 @@ class ReplayNode(Node):
                     self.clock_pub.publish(self.clock_msg)
                 self.publishers_by_topic[m.topic].publish(m.data)
                 self.published += 1
+                if self.published % ACK_EVERY == 0:
+                    self.wait_acked()
             if not loop:
                 return True
 
@@ -135,7 +150,9 @@ class ReplayNode(Node):
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(prog='replay',
-                                     description='Publish a recorded bag back onto its topics.')
+                                     description='Publish a recorded bag back onto its topics.',
+                                     epilog=rosnode.ROS_ARGS_HELP,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bag', metavar='BAG')
     parser.add_argument('--rate', type=float, default=1.0,
                         help='playback rate (1.0 = recorded timing; <= 0: as fast as possible)')
@@ -143,28 +160,42 @@ def parse_args(argv):
     parser.add_argument('--topics', nargs='+', metavar='T', help='only these topics')
     parser.add_argument('--clock', action='store_true',
                         help="publish /clock with the messages' log times")
-    parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
-                        help='wait until every topic has N subscribers before starting')
-    parser.add_argument('--wait-timeout', type=float, default=10.0, metavar='S')
+    parser.add_argument('--wait-for-subscribers', type=int, default=1, metavar='N',
+                        help='wait until every topic has N subscribers before starting '
+                             '(default 1; 0: do not wait)')
+    parser.add_argument('--wait-timeout', type=float, default=10.0, metavar='S',
+                        help='at most this long (s, default 10), then replay anyway')
     return parser.parse_args(argv)
 
 
 def main(args=None):
-    argv = remove_ros_args(args=sys.argv if args is None else args)[1:]
+    full = list(sys.argv if args is None else args)
+    if rosnode.wants_help(full[1:]):        # also after --ros-args: usage, exit 0
+        parse_args(['--help'])
+    argv = rosnode.non_ros_args('replay', full)
+    if argv is None:
+        return 2
     options = parse_args(argv)
     stop = rosnode.install_stop_handlers()      # first, as in every node (roofbolter_ros)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    flow.use_profile()     # prompt acknowledgements: the flow control waits for them
+    if not rosnode.init_or_report('replay', args):
+        return 2
     node = None
     code = 0
     try:
         node = ReplayNode(options.bag, topics=options.topics, rate=options.rate,
                           clock=options.clock)
-        if options.wait_for_subscribers > 0 and not node.wait_for_subscribers(
-                options.wait_for_subscribers, options.wait_timeout, stop):
-            if not stop:
+        want = options.wait_for_subscribers
+        if want > 0:
+            matched = node.wait_for_subscribers(want, options.wait_timeout, stop)
+            counts = node.subscriber_counts()
+            print('replay: subscribers: ' + ', '.join(
+                f'{name}: {n}' for name, n in sorted(counts.items())), flush=True)
+            if not matched and not stop:
+                short = sorted(name for name, n in counts.items() if n < want)
                 node.get_logger().warn(
-                    f'not every topic has {options.wait_for_subscribers} subscriber(s) after '
-                    f'{options.wait_timeout} s; replaying anyway')
+                    f'{", ".join(short)} had fewer than {want} subscriber(s) after '
+                    f'{options.wait_timeout} s; replaying anyway (what they miss is lost)')
         done = node.play(stop, loop=options.loop) if not stop else False
         if done:
             node.wait_acked()

@@ -418,7 +418,8 @@ def main(args=None):
     """
     return rosnode.run_node(lambda stop: ControllerNode(stop=stop), 'controller_node',
                             errors=(ControllerError, ParameterError, PresetError, ValueError),
-                            args=args, fast_acks=True, on_exit=_report)
+                            args=args, fast_acks=True, on_exit=_report,
+                            description=__doc__ or '')
 
 
 if __name__ == '__main__':

@@ -571,7 +571,8 @@ def main(args=None):
         0, or 2 with one line ``plant_node: error: ...`` for a bad parameter or file.
     """
     return rosnode.run_node(lambda stop: PlantNode(), 'plant_node',
-                            errors=(ScenarioError, ParameterError), args=args, fast_acks=True)
+                            errors=(ScenarioError, ParameterError), args=args, fast_acks=True,
+                            description=__doc__ or '')
 
 
 if __name__ == '__main__':

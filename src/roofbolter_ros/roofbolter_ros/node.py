@@ -32,7 +32,7 @@ import signal
 import sys
 import time
 from types import FrameType
-from typing import Any, Callable, Optional, Sequence, Tuple, Type
+from typing import Any, Callable, List, Optional, Sequence, Tuple, Type
 
 DEFAULT_PERIOD = 0.1
 """Longest time :func:`spin` blocks in ``spin_once`` before it looks at the flag again (s)."""
@@ -243,13 +243,132 @@ def _one_line(exc: BaseException) -> str:
     return str(exc).replace('\n', ' ') or type(exc).__name__
 
 
+ROS_ARGS_HELP = """ROS arguments (after --ros-args, as `ros2 run` passes them):
+  -p NAME:=VALUE        set a parameter at start (YAML typed: 1e-3 is a float)
+  --params-file FILE    parameters from a YAML file (/node: ros__parameters: ...)
+  -r FROM:=TO           remap a name, e.g. -r __ns:=/rig2 (the whole rig)
+  --log-level LEVEL     debug, info, warn, error or fatal
+  --enclave ENCLAVE     the security enclave
+  -h, --help            this text (before or after --ros-args)"""
+"""The `--help` text of the ROS arguments every node accepts (rcl's own options)."""
+
+
+def wants_help(args: Optional[Sequence[str]] = None) -> bool:
+    """
+    Tell whether a command line asks for help: ``-h`` or ``--help``, before or after ``--ros-args``.
+
+    Parameters
+    ----------
+    args : sequence of str, optional
+        The command line without the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    bool
+        True when ``-h`` or ``--help`` is an argument (not the value of ``-p`` / ``-r``).
+    """
+    argv = list(sys.argv[1:] if args is None else args)
+    for i, arg in enumerate(argv):
+        if arg in ('-h', '--help') and (i == 0 or argv[i - 1] not in (
+                '-p', '--param', '-r', '--remap', '--params-file', '--log-level', '-e',
+                '--enclave')):
+            return True
+    return False
+
+
+def help_text(prog: str, description: str = '') -> str:
+    """
+    Return the ``--help`` text of a node: usage, its description, the ROS arguments.
+
+    Parameters
+    ----------
+    prog : str
+        The program name, e.g. 'plant_node'.
+    description : str
+        What the node does and its parameters (e.g. its module docstring).
+
+    Returns
+    -------
+    str
+        The text, ending in a newline.
+    """
+    head = f'usage: {prog} [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] ' \
+        '[-r FROM:=TO ...]]'
+    parts = [head]
+    if description.strip():
+        parts.append(description.strip('\n'))
+    parts.append(ROS_ARGS_HELP)
+    return '\n\n'.join(parts) + '\n'
+
+
+def init_or_report(prog: str, args: Optional[Sequence[str]] = None) -> bool:
+    """
+    ``rclpy.init`` without rclpy's signal handlers; a refused command line is one line.
+
+    Parameters
+    ----------
+    prog : str
+        Program name of the error line.
+    args : sequence of str, optional
+        The command line (default ``sys.argv``).
+
+    Returns
+    -------
+    bool
+        True when initialised; False after printing ``<prog>: error: <reason>`` (an
+        unreadable ``--params-file``, an unknown ROS argument): exit with status 2.
+    """
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.signals import SignalHandlerOptions
+    try:
+        rclpy.init(args=None if args is None else list(args),
+                   signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.UnknownROSArgsError as exc:
+        print('%s: error: unknown ROS argument(s) after --ros-args: %s (see %s --help)'
+              % (prog, _one_line(exc), prog), file=sys.stderr)
+        return False
+    except _rclpy.RCLError as exc:
+        # rcl's message ends in ', at <source file>:<line>': not the user's business
+        print('%s: error: %s' % (prog, _one_line(exc).split(', at ')[0]), file=sys.stderr)
+        return False
+    return True
+
+
+def non_ros_args(prog: str, args: Optional[Sequence[str]] = None) -> Optional[List[str]]:
+    """
+    Return the command line without its ROS arguments and program name (rclpy's rules).
+
+    Parameters
+    ----------
+    prog : str
+        Program name of the error line.
+    args : sequence of str, optional
+        The command line (default ``sys.argv``).
+
+    Returns
+    -------
+    list of str or None
+        The arguments for the program's own parser; None after printing one line
+        ``<prog>: error: unknown ROS argument(s) ...`` (exit with status 2).
+    """
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.utilities import remove_ros_args
+    try:
+        return list(remove_ros_args(args=list(sys.argv if args is None else args)))[1:]
+    except _rclpy.UnknownROSArgsError as exc:
+        print('%s: error: unknown ROS argument(s) after --ros-args: %s (see %s --help)'
+              % (prog, _one_line(exc), prog), file=sys.stderr)
+        return None
+
+
 def run_node(build: Callable[[StopFlag], Any], prog: str,
              errors: Tuple[Type[BaseException], ...] = (),
              args: Optional[Sequence[str]] = None,
              fast_acks: bool = False,
              on_ready: Optional[Callable[[Any], None]] = None,
              on_exit: Optional[Callable[[Any], None]] = None,
-             period: float = DEFAULT_PERIOD) -> int:
+             period: float = DEFAULT_PERIOD, description: str = '') -> int:
     """
     Run a node the one Jazzy way; the ``main`` of every roofbolter node.
 
@@ -275,27 +394,28 @@ def run_node(build: Callable[[StopFlag], Any], prog: str,
         Called with the node once built / after spinning (before destroy).
     period : float
         ``spin_once`` timeout (s).
+    description : str
+        The node's description for ``--help`` (:func:`help_text`).
 
     Returns
     -------
     int
-        The exit status: 2 for a configuration error or a command line rclpy refuses (e.g. an
-        unreadable ``--params-file``), else ``node.exit_code`` if the node has one, else 0.
+        The exit status: 0 after ``--help`` (before or after ``--ros-args``: the help is
+        printed, no node starts); 2 for a configuration error or a command line rclpy refuses
+        (e.g. an unreadable ``--params-file``, an unknown ROS argument), else
+        ``node.exit_code`` if the node has one, else 0.
     """
+    argv = list(sys.argv if args is None else args)
+    if wants_help(argv[1:]):
+        sys.stdout.write(help_text(prog, description))
+        return 0
     stop = install_stop_handlers()
     if fast_acks:
         from . import flow
         flow.use_profile()      # prompt acknowledgements for the flow control: before init
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-    from rclpy.signals import SignalHandlerOptions
-    try:
-        rclpy.init(args=None if args is None else list(args),
-                   signal_handler_options=SignalHandlerOptions.NO)
-    except _rclpy.RCLError as exc:   # e.g. an unreadable --params-file
-        # rcl's message ends in ', at <source file>:<line>': not the user's business
-        print('%s: error: %s' % (prog, _one_line(exc).split(', at ')[0]), file=sys.stderr)
+    if not init_or_report(prog, args):
         return 2
     node = None
     code = 0

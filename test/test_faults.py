@@ -263,7 +263,7 @@ def test_every_command_prints_its_help_and_exits_0(name, where):
 def test_an_unknown_ros_argument_is_one_line_and_exit_2(name):
     proc = _command(COMMANDS[name], '--ros-args', '--bogus', timeout=120)
     assert proc.returncode == 2
-    assert proc.stderr == (f"{name}: error: unknown ROS argument(s) after --ros-args: "
+    assert proc.stderr == (f'{name}: error: unknown ROS argument(s) after --ros-args: '
                            f"['--bogus'] (see {name} --help)\n")
 
 
@@ -295,3 +295,66 @@ def test_the_readme_replay_recipe_feeds_every_measurement_to_a_live_controller(r
     counters = ast.literal_eval(line.split('counters: ', 1)[1])
     assert counters['measurements'] == N + 1, counters
     assert counters['updates'] == N + 1, counters
+
+
+def _start_and_stop(module, *ros_args, ready='ready'):
+    """Start a node; return (started, exit status, output): stopped by SIGINT once ready."""
+    import graph
+    proc = graph.start_node(module, *ros_args)
+    try:
+        started = graph.wait_for_text(proc, ready, timeout=120)
+        code = graph.stop(proc) if proc.poll() is None else proc.returncode
+    finally:
+        if proc.poll() is None:
+            graph.stop(proc, timeout=30)
+    return started, code, graph.output(proc)
+
+
+NODES = {'controller_node': 'roofbolter_control.controller_node',
+         'plant_node': 'roofbolter_plant.plant_node'}
+
+
+@pytest.mark.parametrize('name', sorted(NODES))
+def test_an_unknown_parameter_on_the_command_line_is_one_line_and_exit_2(name):
+    proc = _command(NODES[name], '--ros-args', '-p', 'zzz_unknown:=1.0', timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    who = '/roofbolter/' + name.split('_')[0]
+    assert proc.stderr.endswith(f"{name}: error: unknown parameter 'zzz_unknown': {who} has "
+                                'no such parameter\n'), proc.stderr
+    assert proc.stderr.count('\n') == 1 and 'Traceback' not in proc.stderr
+
+
+def test_an_unknown_key_in_the_nodes_params_file_is_an_error_even_10000_deep(tmp_path):
+    deep = tmp_path / 'deep.yaml'
+    deep.write_text('/**/controller:\n  ros__parameters:\n    tau1: 0.6\n    zzz: '
+                    + '{a: ' * 10000 + '1' + '}' * 10000 + '\n')
+    proc = _command(NODES['controller_node'], '--ros-args', '--params-file', str(deep),
+                    timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "controller_node: error: unknown parameter 'zzz.a.a." in proc.stderr
+    assert proc.stderr.count('\n') == 1 and 'Traceback' not in proc.stderr
+
+
+def test_an_unknown_key_of_a_shared_params_file_is_one_warning(tmp_path):
+    shared = tmp_path / 'shared.yaml'
+    shared.write_text('/**:\n  ros__parameters:\n    shared_only: 1.0\n'
+                      '/**/controller:\n  ros__parameters:\n    tau1: 0.6\n')
+    started, code, text = _start_and_stop(NODES['controller_node'], '--params-file',
+                                          str(shared))
+    assert started and code == 0, text
+    assert text.count("ignoring parameter 'shared_only' of a shared parameter file") == 1
+    assert 'tau1 = 0.6' in text
+
+
+@pytest.mark.parametrize('value,shown', [('5e-324', '5e-324'), ('1', '1.0'),
+                                         ('2.5E+1', '25.0')])
+def test_every_declared_range_end_and_number_spelling_can_be_set(value, shown):
+    started, code, text = _start_and_stop(NODES['controller_node'], '-p', f'k2:={value}')
+    assert started and code == 0, text
+    assert f'set at start: k2 = {shown}' in text, text
+
+
+def test_the_plant_takes_an_integer_for_a_float_parameter():
+    started, code, text = _start_and_stop(NODES['plant_node'], '-p', 'start_delay:=1',
+                                          '-p', 'min_subscribers:=5', ready='plant ready')
+    assert started and code == 0, text

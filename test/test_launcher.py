@@ -101,7 +101,7 @@ def test_ctrl_c_stops_every_node_and_leaves_a_readable_bag(tmp_path):
     time.sleep(1.0)                       # let it record a while
     proc.send_signal(signal.SIGINT)
     text = proc.communicate(timeout=60)[0].decode()
-    assert proc.returncode == 1, text
+    assert proc.returncode == 130, text
     assert 'incomplete' in text
     # no orphans: no process is left that runs one of our nodes for this run directory
     ps = subprocess.run(['ps', '-eo', 'args'], capture_output=True, text=True).stdout
@@ -225,12 +225,16 @@ def test_ctrl_c_at_any_moment_stops_the_run(tmp_path, delay):
     # never rc 0: killed by the signal before Python ran a line (-2); Python's own
     # KeyboardInterrupt while the interpreter still starts (site, before any line of ours;
     # on a loaded machine that can take more than 0.2 s); else our one clean line
-    assert proc.returncode in (1, -signal.SIGINT), (stdout, stderr)
+    # (1: the interpreter's own start-up failed, "Fatal Python error: init_import_site")
+    assert proc.returncode in (1, 130, -signal.SIGINT), (stdout, stderr)
+    if proc.returncode == 1:
+        assert 'init_import_site' in stderr and 'roofbolter' not in stderr, stderr
     assert 'bag: ' not in stdout
     if 'Traceback' in stderr:
         assert 'KeyboardInterrupt' in stderr and 'roofbolter' not in stderr, stderr
-    elif proc.returncode == 1:
+    elif proc.returncode == 130:
         assert stderr.startswith('run_scenario: ') and 'interrupted' in stderr, stderr
+        assert stderr.count('\n') == 1, stderr
     assert _no_orphans(out)
     if (out / 'bag').is_dir():
         bagmod.bag_info(str(out / 'bag'))       # readable: summary and metadata.yaml
@@ -262,7 +266,7 @@ def test_ctrl_c_stops_a_run_started_with_sigint_ignored(tmp_path, delay):
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 1, (stdout, stderr)
+    assert proc.returncode == 130, (stdout, stderr)
     assert 'interrupted' in stderr and 'Traceback' not in stderr
     assert _no_orphans(out)
 

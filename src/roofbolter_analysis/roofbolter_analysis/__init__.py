@@ -18,3 +18,15 @@ Modules: `bag` (rosbag2/MCAP bags), `recorder_node`, `replay_node`, `recover`, `
 (the paper's eight indices), `plots` (figures with matplotlib, PNG and SVG), `live_view`
 (the rig on a Foxglove WebSocket).
 """
+
+import os as _os
+import signal as _signal
+import sys as _sys
+
+EARLY_SIGNALS: list = []
+"""Signals caught while `run_scenario` (the console script) was still importing (signums)."""
+if _os.path.basename(_sys.argv[0] if _sys.argv else '') == 'run_scenario':
+    # the launcher's command: a Ctrl-C during the imports stops the run with one line, also
+    # when the shell started it with SIGINT ignored (a background job)
+    for _sig in (_signal.SIGINT, _signal.SIGTERM):
+        _signal.signal(_sig, lambda signum, frame: EARLY_SIGNALS.append(signum))

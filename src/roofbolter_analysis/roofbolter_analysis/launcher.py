@@ -66,13 +66,15 @@ the controller first and the recorder last (the signal only sets a flag that eve
 checks), so the bag is complete and readable for what ran. An OS error on the output
 directory (disk full) is one line naming the file and the error. The exit status is 0 when
 the scenario ran to its end with nothing lost and the bag was scored, 1 when it did not
-(interrupted, a node failed, loss, time out, disk full), 2 for bad arguments.
+(a node failed, loss, time out, disk full), 2 for bad arguments, and 128 + N when stopped by
+signal N (130 for Ctrl-C, as a shell reports it), with one line and no traceback from the
+package's first import on (the console script's handlers: ``roofbolter_analysis.EARLY_SIGNALS``).
 """
 
 import signal
 
-_EARLY = []
-"""Signals caught before :func:`main` installed its handlers (``python -m`` start-up)."""
+from roofbolter_analysis import EARLY_SIGNALS as _EARLY  # noqa: E402, I100
+"""Signals caught before :func:`main` installed its handlers (start-up of the command)."""
 if __name__ == '__main__':
     # python -m roofbolter_analysis.launcher: a Ctrl-C during the imports below stops the run
     # too (also when the shell started us with SIGINT ignored, as for a background job)
@@ -125,6 +127,10 @@ def resolve_preset(scenario, preset=None, force=False):
     except PresetError as err:
         raise PresetMismatchError('scenario %r: %s' % (scenario.name, err)) from err
     return chosen
+
+
+INTERRUPTED_BASE = 128
+"""Exit status of a run stopped by signal N: 128 + N (130 for Ctrl-C), as a shell reports."""
 
 
 class Interrupted(LaunchError):
@@ -491,21 +497,24 @@ def main(argv=None):
     Returns
     -------
     int
-        0 complete, 1 not (interrupted, a node failed, loss, time out, disk full), 2 bad
-        arguments.
+        0 complete, 1 not (a node failed, loss, time out, disk full), 2 bad arguments,
+        128 + N when stopped by signal N (130: Ctrl-C, 143: SIGTERM), at any moment.
     """
     stop = StopFlag()
     old = stop.install()       # first: a Ctrl-C at any moment stops the run
     if _EARLY:
         stop.raise_flag(_EARLY[0])
     try:
-        return _main(argv, stop)
+        code = _main(argv, stop)
     except KeyboardInterrupt:  # a signal before the handlers (interpreter start-up)
-        print('run_scenario: interrupted', file=sys.stderr)
-        return 1
+        print('run_scenario: interrupted (SIGINT)', file=sys.stderr)
+        return INTERRUPTED_BASE + signal.SIGINT
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
+    if stop.signal is not None and code != 2:
+        return INTERRUPTED_BASE + int(stop.signal)    # the shell's convention: 130 for SIGINT
+    return code
 
 
 def _main(argv, stop):

@@ -52,7 +52,8 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
   for a fast run: in test_records_everything_of_a_fast_run (5 topics at 2000 steps/s) it
   had taken 6483 of 10000 steps per topic when the drain timeout ended it; 'events' takes
   all 10000.
-* `compression` ('zstd'; 'none', 'lz4'): the MCAP chunk compression, `flush_period` (s, 0.5: a chunk older than this is written, which
+* `compression` ('zstd'; 'none', 'lz4'): the MCAP chunk compression; `flush_period`
+  (s, 0.5: a chunk older than this is written, which
   bounds what a hard kill loses), `queue_depth` (1000,
   the subscriptions' keep_last depth when `keep_all` is false), `keep_all` (true: keep_all
   subscriptions: a sample the recorder has not taken yet is never evicted on its side; when

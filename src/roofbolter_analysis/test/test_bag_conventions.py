@@ -23,8 +23,8 @@ import sys
 import time
 
 import conftest
-import pytest
 from conftest import requires_ros
+import pytest
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import topics as tp
 import test_ros_nodes as nodes

@@ -148,6 +148,11 @@ class ControllerNode(LifecycleNode):
         values = {name: _core_value(name, self._declare(name, _ros_value(name, value),
                                                         _param_descriptor(name, value)))
                   for name, value in defaults.items()}
+        errors, warnings = rosnode.unknown_parameters(self, allowed=('autostart',))
+        if errors:
+            raise ControllerParameterError('; '.join(errors))
+        for text in warnings:
+            self.get_logger().warn(text)
         self.controller = make_controller(algorithm, params=values, preset=preset,
                                           plant=self.plant)
         for line in preset_banner(preset, force=force_preset):     # once the start is valid
@@ -272,6 +277,7 @@ class ControllerNode(LifecycleNode):
 
     def _declare(self, name, value, descriptor):
         """Declare ``name``; return its value (the start override, if any, else ``value``)."""
+        rosnode.coerce_start_value(self, name, value)
         try:
             return self.declare_parameter(name, value, descriptor).value
         except InvalidParameterTypeException:

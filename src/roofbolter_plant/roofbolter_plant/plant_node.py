@@ -178,6 +178,11 @@ class PlantNode(LifecycleNode):
             _describe('Configure and activate at start (true: one command, `ros2 run`); '
                       'false: wait in unconfigured for the lifecycle services '
                       '(<node>/change_state), as the launcher does.', read_only=True))
+        errors, warnings = rosnode.unknown_parameters(self)
+        if errors:
+            raise ParameterError('; '.join(errors))
+        for text in warnings:
+            self.get_logger().warn(text)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.done = False
         self.configure_error = None
@@ -327,6 +332,7 @@ class PlantNode(LifecycleNode):
 
     def _declare(self, name, default, descriptor):
         """Declare a parameter; a start value rclpy refuses raises ParameterError naming it."""
+        rosnode.coerce_start_value(self, name, default)
         try:
             return self.declare_parameter(name, default, descriptor).value
         except ParameterException as exc:

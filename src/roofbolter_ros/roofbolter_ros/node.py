@@ -255,7 +255,7 @@ ROS_ARGS_HELP = """ROS arguments (after --ros-args, as `ros2 run` passes them):
 
 def wants_help(args: Optional[Sequence[str]] = None) -> bool:
     """
-    Tell whether a command line asks for help: ``-h`` or ``--help``, before or after ``--ros-args``.
+    Tell whether a command line asks for help: ``-h``/``--help``, also after ``--ros-args``.
 
     Parameters
     ----------
@@ -360,6 +360,177 @@ def non_ros_args(prog: str, args: Optional[Sequence[str]] = None) -> Optional[Li
         print('%s: error: unknown ROS argument(s) after --ros-args: %s (see %s --help)'
               % (prog, _one_line(exc), prog), file=sys.stderr)
         return None
+
+
+_PARAM_FLAGS = ('-p', '--param')
+_FILE_FLAGS = ('--params-file',)
+PARAMS_FILE_LIMIT = 1 << 20
+"""Largest parameter file read for the unknown-name check (bytes): 1 MiB."""
+
+
+def _ros_part(argv: Sequence[str]) -> List[str]:
+    """Return the arguments inside ``--ros-args ... [--]`` sections."""
+    out: List[str] = []
+    inside = False
+    for arg in argv:
+        if arg == '--ros-args':
+            inside = True
+        elif arg == '--' and inside:
+            inside = False
+        elif inside:
+            out.append(arg)
+    return out
+
+
+def _file_sections(path: str) -> List[Tuple[str, List[str]]]:
+    """Return (node key, top-level parameter names) of a ROS 2 parameter file.
+
+    Read as a YAML event stream (no recursion: a 10000-deep map is no crash); a file that
+    is missing, too large or not YAML gives [] (rcl itself refuses it first).
+    """
+    import yaml
+    try:
+        if os.path.getsize(path) > PARAMS_FILE_LIMIT:
+            return []
+        with open(path, 'rb') as f:
+            text = f.read()
+    except OSError:
+        return []
+    sections: List[Tuple[str, List[str]]] = []
+    frames: List[List[Any]] = []    # [is a mapping, a key comes next, its key, parent key]
+    try:
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                parent = None
+                if frames and frames[-1][0]:
+                    parent = frames[-1][2]
+                    frames[-1][1] = True
+                frames.append([isinstance(event, yaml.MappingStartEvent), True, None, parent])
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                frames.pop()
+            elif isinstance(event, yaml.ScalarEvent) and frames and frames[-1][0]:
+                top = frames[-1]
+                if top[1]:                   # a key
+                    top[2] = str(event.value)
+                    top[1] = False
+                    if len(frames) == 1:
+                        sections.append((top[2], []))
+                    elif len(frames) == 3 and top[3] == 'ros__parameters' and sections:
+                        sections[-1][1].append(top[2])
+                else:                        # a value
+                    top[1] = True
+    except yaml.YAMLError:
+        return sections
+    return sections
+
+
+def _names_node(key: str, node_name: str, full_name: str) -> bool:
+    """Tell whether a parameter file's node key names this node (not only a wildcard)."""
+    key = key.strip()
+    if key in (node_name, full_name, full_name.lstrip('/')):
+        return True
+    return key.endswith('/' + node_name) and key not in ('/**', '**')
+
+
+def coerce_start_value(node: Any, name: str, default: Any) -> None:
+    """
+    Give a float parameter's start value the type of its default where it is a number.
+
+    rcl types ``-p k:=5e-324`` as a string (its ``strtod`` reports the subnormal as a range
+    error) and ``-p k:=1`` as an integer; for a parameter whose default is a float, such a
+    start value is replaced by the float it spells (YAML 1.2 number rules: exponents,
+    subnormals, integers), so every declared range end can be set.  Anything else is left
+    for ``declare_parameter`` to refuse.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, before it declares ``name``.
+    name : str
+        The parameter.
+    default : object
+        Its default value (only a float default is coerced).
+    """
+    if not isinstance(default, float):
+        return
+    overrides = getattr(node, '_parameter_overrides', None)
+    given = overrides.get(name) if overrides else None
+    if given is None:
+        return
+    from rclpy.parameter import Parameter
+    value = given.value
+    if isinstance(value, bool):
+        return
+    if isinstance(value, int):
+        number = float(value)
+    elif isinstance(value, str):
+        from .yamlio import parse_value
+        try:
+            parsed = parse_value(value.strip())
+        except ValueError:
+            return
+        if isinstance(parsed, bool) or not isinstance(parsed, (int, float)):
+            return
+        number = float(parsed)
+    else:
+        return
+    if overrides is not None:
+        overrides[name] = Parameter(name, Parameter.Type.DOUBLE, number)
+
+
+def unknown_parameters(node: Any, argv: Optional[Sequence[str]] = None,
+                       allowed: Sequence[str] = ()) -> Tuple[List[str], List[str]]:
+    """
+    Return the start values given for names the node does not declare: (errors, warnings).
+
+    An unknown name given with ``-p`` after ``--ros-args``, or in a parameter file section
+    that names this node (``/roofbolter/controller:``, ``controller:``,
+    ``/**/controller:``), is an error; one only in a wildcard section (``/**:``, shared by
+    several nodes, as ROS convention has it) is a warning.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, after it declared its parameters.
+    argv : sequence of str, optional
+        The command line (default ``sys.argv``).
+    allowed : sequence of str
+        Names the node declares later (not unknown).
+
+    Returns
+    -------
+    tuple of (list of str, list of str)
+        One-line messages: errors, warnings.
+    """
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    unknown = sorted(n for n in overrides if not node.has_parameter(n) and n not in allowed)
+    if not unknown:
+        return [], []
+    ros = _ros_part(sys.argv if argv is None else argv)
+    given = set()
+    files = []
+    for i, arg in enumerate(ros):
+        nxt = ros[i + 1] if i + 1 < len(ros) else ''
+        if arg in _PARAM_FLAGS:
+            given.add(nxt.split(':=', 1)[0])
+        elif arg in _FILE_FLAGS:
+            files.append(nxt)
+    specific = set()
+    for path in files:
+        for key, params in _file_sections(path):
+            if _names_node(key, node.get_name(), node.get_fully_qualified_name()):
+                specific.update(params)
+    errors, warnings = [], []
+    who = node.get_fully_qualified_name()
+    for name in unknown:
+        top = name.split('.', 1)[0]
+        shown = name if len(name) <= 60 else name[:57] + '...'
+        if name in given or name in specific or top in specific:
+            errors.append('unknown parameter %r: %s has no such parameter' % (shown, who))
+        else:
+            warnings.append('ignoring parameter %r of a shared parameter file: %s has no '
+                            'such parameter' % (shown, who))
+    return errors, warnings
 
 
 def run_node(build: Callable[[StopFlag], Any], prog: str,

@@ -239,7 +239,7 @@ def test_gains_given_at_start_are_validated_and_are_what_runs(probe):
 
 def test_invalid_start_values_end_the_node_with_one_line_naming_the_parameter(probe):
     cases = [('k4:=1.0', 'k4 must be in (0, 1), got 1.0'), ('k1:=0.5', 'k1'),
-             ('k4:=1.5', 'k4'), ('tau1:=-3.0', 'tau1'), ('tau1:=3', 'tau1: must be of type'),
+             ('k4:=1.5', 'k4'), ('tau1:=-3.0', 'tau1'), ('tau1:=abc', 'tau1: must be of type'),
              ('h:=0.0', 'h'), ('lambda_max:=0.5', 'lambda_max must be > 1'),
              ('observer_substeps:=5000', 'observer_substeps')]
     procs = [(start_node(CONTROLLER, '-p', arg), text) for arg, text in cases]

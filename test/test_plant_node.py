@@ -207,7 +207,7 @@ def test_an_invalid_mode_is_refused_with_the_parameter_named(probe):
     (['-p', 'seed:=1.5'], 'seed'),
     (['-p', 'min_subscribers:=1000'], 'min_subscribers'),
     (['-p', 'start_delay:=-1.0'], 'start_delay'),
-    (['-p', 'start_delay:=1'], 'start_delay'),
+    (['-p', 'start_delay:=abc'], 'start_delay'),   # (an integer is taken as a float)
     (['-p', 'command_timeout_periods:=0'], 'command_timeout_periods'),
     (['-p', 'resend_after:=.inf'], 'resend_after'),
     (['-p', 'exit_delay:=.nan'], 'exit_delay'),

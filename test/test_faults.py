@@ -16,6 +16,7 @@ import sys
 
 from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
+from mcap.records import Channel
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 import pytest
@@ -53,8 +54,17 @@ def _independent_counts(data, chunk_indexes, topics):
 
     Each chunk of the original's index is read from `data` at its offset by its own
     `StreamReader` with CRC validation; a chunk that raises is damaged and counts nothing.
+    A message counts for its topic when its channel's record survived (in an intact chunk,
+    or in the damaged file's summary when that still reads); else it is one without a
+    channel.  Returns (counts per topic, messages without a channel).
     """
     counts = dict.fromkeys(topics.values(), 0)
+    known = set()
+    try:
+        known.update(make_reader(io.BytesIO(data)).get_summary().channels)
+    except Exception:
+        pass                           # no readable summary: only the chunks' records
+    by_channel = {}
     for ci in chunk_indexes:
         piece = io.BytesIO(data[ci.chunk_start_offset:ci.chunk_start_offset + ci.chunk_length])
         found = []
@@ -62,14 +72,22 @@ def _independent_counts(data, chunk_indexes, topics):
             for r in StreamReader(piece, skip_magic=True, validate_crcs=True).records:
                 if isinstance(r, Message):
                     found.append(r)
+                elif isinstance(r, Channel):
+                    known.add(r.id)
         except EndOfFile:              # after the chunk: the piece holds nothing else
             if piece.tell() != ci.chunk_length:
                 continue
         except Exception:
             continue
         for m in found:
-            counts[topics[m.channel_id]] += 1
-    return counts
+            by_channel[m.channel_id] = by_channel.get(m.channel_id, 0) + 1
+    unknown = 0
+    for cid, n in by_channel.items():
+        if cid in known:
+            counts[topics[cid]] += n
+        else:
+            unknown += n
+    return counts, unknown
 
 
 def _damaged_copy(real_bag, dest, positions, cut=None):
@@ -91,11 +109,15 @@ def _chunk_middle(ci):
 
 def _recover_and_check(bagdir, data, chunk_indexes, topics):
     proc = _command('roofbolter_analysis.recover', str(bagdir))
-    expected = _independent_counts(data, chunk_indexes, topics)
+    expected, unknown = _independent_counts(data, chunk_indexes, topics)
     info = bagmod.bag_info(bagdir)
     got = {name: t.message_count for name, t in info.topics.items()}
     for topic, count in expected.items():
         assert got.get(topic, 0) == count, (topic, got, expected, proc.stdout)
+    if unknown:
+        assert f'{unknown} messages without a channel' in proc.stdout, proc.stdout
+    else:
+        assert 'without a channel' not in proc.stdout, proc.stdout
     return proc, info, expected
 
 
@@ -358,3 +380,23 @@ def test_the_plant_takes_an_integer_for_a_float_parameter():
     started, code, text = _start_and_stop(NODES['plant_node'], '-p', 'start_delay:=1',
                                           '-p', 'min_subscribers:=5', ready='plant ready')
     assert started and code == 0, text
+
+
+@pytest.mark.parametrize('value', ['k2=abc', 'zzz_unknown=1', 'k2=.inf', 'k2=nan',
+                                   'h=0.004', 'k4=1e-400', 'k2=true'])
+def test_run_scenario_refuses_a_bad_start_value_before_any_node_starts(tmp_path, value):
+    out = tmp_path / 'run'
+    proc = _command('roofbolter_analysis.launcher', '--quiet', '--no-plots', '--scenario',
+                    'step', '--out', str(out), '--set', value, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith('run_scenario: error: ') and proc.stderr.count('\n') == 1
+    # no node started: no bag, no node log (parameters.yaml may have been begun)
+    assert not (out / 'bag').exists() and not list(out.glob('*.log'))
+
+
+def test_run_scenario_sets_the_declared_lower_bound_of_a_gain(tmp_path):
+    out = tmp_path / 'run'
+    proc = _command('roofbolter_analysis.launcher', '--quiet', '--no-plots', '--scenario',
+                    'step', '--out', str(out), '--set', 'k2=5e-324', timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert 'set at start: k2 = 5e-324' in (out / 'controller.log').read_text()

@@ -276,6 +276,11 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
         scen = scen.replace(noise_std=noise_std, duration=duration)
     preset = resolve_preset(scen, preset, force)
     typed = typed_params(params)
+    if 'h' in typed and typed['h'] != scen.period:
+        from roofbolter_plant.errors import ParameterError
+        raise ParameterError('--set h=%r: the controller runs at the scenario\'s period '
+                             '(%g s); change the scenario\'s period instead'
+                             % (typed['h'], scen.period), field='h')
     design_params = None
     if design_config:
         from roofbolter_plant.hydraulics import load_params

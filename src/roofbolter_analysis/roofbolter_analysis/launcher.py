@@ -78,14 +78,16 @@ integrated more than ``--max-missing`` (fraction, default 0.01) of its steps wit
 command is DEGRADED.
 
 The exit status is 0 when the scenario ran to its end with nothing lost, the bag was scored
-and the verdict is OK; 1 when it did not (interrupted, a node failed, loss, time out, disk
-full); 2 for bad arguments; 3 when it is complete but DEGRADED.
+and the verdict is OK; 1 when it did not (a node failed, loss, time out, disk full); 2 for
+bad arguments; 3 when it is complete but DEGRADED; 128 + N when stopped by signal N (130
+for Ctrl-C, as a shell reports it), with one line and no traceback from the package's first
+import on (the console script's handlers: ``roofbolter_analysis.EARLY_SIGNALS``).
 """
 
 import signal
 
-_EARLY = []
-"""Signals caught before :func:`main` installed its handlers (``python -m`` start-up)."""
+from roofbolter_analysis import EARLY_SIGNALS as _EARLY  # noqa: E402, I100
+"""Signals caught before :func:`main` installed its handlers (start-up of the command)."""
 if __name__ == '__main__':
     # python -m roofbolter_analysis.launcher: a Ctrl-C during the imports below stops the run
     # too (also when the shell started us with SIGINT ignored, as for a background job)
@@ -140,6 +142,10 @@ def resolve_preset(scenario, preset=None, force=False):
     except PresetError as err:
         raise PresetMismatchError('scenario %r: %s' % (scenario.name, err)) from err
     return chosen
+
+
+INTERRUPTED_BASE = 128
+"""Exit status of a run stopped by signal N: 128 + N (130 for Ctrl-C), as a shell reports."""
 
 
 class Interrupted(LaunchError):
@@ -309,6 +315,11 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
         scen = scen.replace(noise_std=noise_std, duration=duration)
     preset = resolve_preset(scen, preset, force)
     typed = typed_params(params)
+    if 'h' in typed and typed['h'] != scen.period:
+        from roofbolter_plant.errors import ParameterError
+        raise ParameterError('--set h=%r: the controller runs at the scenario\'s period '
+                             '(%g s); change the scenario\'s period instead'
+                             % (typed['h'], scen.period), field='h')
     design_params = None
     if design_config:
         from roofbolter_plant.hydraulics import load_params
@@ -494,9 +505,10 @@ def _parse_set(items):
 
 
 EXIT_STATUS = ('exit status: 0 the scenario ran to its end, nothing lost, verdict OK; '
-               '1 failed, lossy, interrupted or timed out; 2 bad arguments or files; '
+               '1 failed, lossy or timed out; 2 bad arguments or files; '
                '3 DEGRADED (complete, but a real-time run missed more than --max-missing of '
-               'its commands: see verdict.yaml in the run directory)')
+               'its commands: see verdict.yaml in the run directory); 128 + N stopped by '
+               'signal N (130: Ctrl-C)')
 """The exit statuses of ``run_scenario`` (its ``--help`` epilog)."""
 
 
@@ -583,21 +595,25 @@ def main(argv=None):
     Returns
     -------
     int
-        0 complete, 1 not (interrupted, a node failed, loss, time out, disk full), 2 bad
-        arguments, 3 complete but DEGRADED (:data:`EXIT_STATUS`).
+        0 complete, 1 not (a node failed, loss, time out, disk full), 2 bad arguments,
+        3 complete but DEGRADED (:data:`EXIT_STATUS`), 128 + N when stopped by signal N
+        (130: Ctrl-C, 143: SIGTERM), at any moment.
     """
     stop = StopFlag()
     old = stop.install()       # first: a Ctrl-C at any moment stops the run
     if _EARLY:
         stop.raise_flag(_EARLY[0])
     try:
-        return _main(argv, stop)
+        code = _main(argv, stop)
     except KeyboardInterrupt:  # a signal before the handlers (interpreter start-up)
-        print('run_scenario: interrupted', file=sys.stderr)
-        return 1
+        print('run_scenario: interrupted (SIGINT)', file=sys.stderr)
+        return INTERRUPTED_BASE + signal.SIGINT
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
+    if stop.signal is not None and code != 2:
+        return INTERRUPTED_BASE + int(stop.signal)    # the shell's convention: 130 for SIGINT
+    return code
 
 
 def _main(argv, stop):

@@ -15,7 +15,7 @@
 """The `recorder` node: records the topics of a run into a rosbag2 bag (MCAP).
 
     recorder [-o BAG] [--topics T [T ...]] [--compression none|lz4|zstd]
-             [--no-stop-on-finished] [--ros-args [-r __ns:=/rig2] [-p use_sim_time:=true]]
+             [--no-stop-on-finished] [--help] [--ros-args [-r __ns:=/rig2] [-p use_sim_time:=true]]
 
 The rig's topics are subscribed by their names relative to the recorder's namespace
 (default /roofbolter, so /roofbolter/measured_speed ...); /clock and /parameter_events are
@@ -52,7 +52,8 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
   for a fast run: in test_records_everything_of_a_fast_run (5 topics at 2000 steps/s) it
   had taken 6483 of 10000 steps per topic when the drain timeout ended it; 'events' takes
   all 10000.
-* `compression` ('none'), `flush_period` (s, 0.5: a chunk older than this is written, which
+* `compression` ('zstd'; 'none', 'lz4'): the MCAP chunk compression; `flush_period`
+  (s, 0.5: a chunk older than this is written, which
   bounds what a hard kill loses), `queue_depth` (1000,
   the subscriptions' keep_last depth when `keep_all` is false), `keep_all` (true: keep_all
   subscriptions: a sample the recorder has not taken yet is never evicted on its side; when
@@ -78,22 +79,33 @@ rebuilds the bag and recounts them from what it holds.
 
 Disk full (any OS error writing the bag): the recorder stops recording, cuts the file back
 to its last complete chunk, writes the summary and metadata.yaml if there is room (else the
-bag is left for `recover`), prints one line naming the file and the error and exits 1.
+bag is left for `recover`), recounts the loss account from what the bag holds (the messages
+of the chunk that failed are missing, the run's final step is still expected: the missing
+steps per topic and their ranges, `recorder_missing_ranges`; `recorder_incomplete` true),
+prints one line naming the file and the error and exits 1.
+
+Foreign types: a publisher of another type on a recorded topic (its messages never reach
+the recorder's subscription) is warned about once per type and its messages counted by a
+reliable subscription of a participant of its own (custom_data
+`recorder_foreign_messages`, printed at exit); they are not recorded.
 """
 
 import argparse
 import contextlib
+import json
 import sys
 import time
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
@@ -155,6 +167,16 @@ class _Recorded:
         self.skip = 0
 
 
+COMPRESSIONS = ('none', 'lz4', 'zstd')
+"""The recorder's chunk compressions (`--compression`, parameter `compression`)."""
+DEFAULT_COMPRESSION = 'zstd'
+"""Chunk compression of a bag unless told otherwise (zstd chunks, as the README states)."""
+
+FOREIGN_PERIOD = 0.5
+"""How often the recorder looks for publishers of a foreign type on its topics (s)."""
+FOREIGN_KEY = 'recorder_foreign_messages'
+"""custom_data key: JSON topic -> {type: messages} of foreign types, not recorded."""
+
 RESERVE = 256 * 1024
 """Bytes the bag keeps free for its summary and metadata.yaml (disk full: still readable)."""
 
@@ -172,7 +194,8 @@ def default_bag_path():
 class RecorderNode(Node):
     """Record raw messages of the configured topics into a `bag.BagWriter`."""
 
-    def __init__(self, bag_path=None, topics=None, compression='none', stop_on_finished=True,
+    def __init__(self, bag_path=None, topics=None, compression=DEFAULT_COMPRESSION,
+                 stop_on_finished=True,
                  namespace=NAMESPACE, **kwargs):
         super().__init__('recorder', namespace=namespace, **kwargs)
         specs = list(topics) if topics else [t[0] for t in RIG_TOPICS]
@@ -181,7 +204,7 @@ class RecorderNode(Node):
         self.declare_parameter('stop_on_finished', bool(stop_on_finished))
         self.declare_parameter('drain_quiet', 2.0)
         self.declare_parameter('drain_timeout', 10.0)
-        self.declare_parameter('compression', compression or 'none')
+        self.declare_parameter('compression', compression or DEFAULT_COMPRESSION)
         self.declare_parameter('flush_period', 0.5)
         self.declare_parameter('executor', 'events')
         self.declare_parameter('queue_depth', names.STREAM_DEPTH)
@@ -219,6 +242,9 @@ class RecorderNode(Node):
         self.tally = lossmod.Tally()
         self.write_error = None
         self._pending = []
+        self.foreign = {}              # topic -> {foreign type: messages}
+        self._foreign_subs = {}
+        self._foreign_checked = 0.0
         self.recorded = {}
         for spec in p('topics').value:
             name, msgtype = parse_topic_spec(spec)
@@ -271,6 +297,85 @@ class RecorderNode(Node):
             if types:
                 self._pending.remove(name)
                 self._subscribe(name, types[0])
+
+    def _watch_foreign(self):
+        """Count the messages of a foreign type on a recorded topic; warn once per type.
+
+        A publisher of another type on a recorded topic (`ros2 topic pub /roofbolter/setpoint
+        std_msgs/msg/Float64 ...`) never matches the recorder's subscription, so its messages
+        would vanish without a word: the graph is checked every `FOREIGN_PERIOD` s, and each
+        foreign (topic, type) gets one warning and a raw subscription that only counts
+        (custom_data `recorder_foreign_messages`, printed at exit).
+        """
+        now = time.monotonic()
+        if now - self._foreign_checked < FOREIGN_PERIOD:
+            return
+        self._foreign_checked = now
+        try:
+            graph = self.get_topic_names_and_types()
+        except Exception:  # graph queries can fail during shutdown
+            return
+        for name, types in graph:
+            entry = self.recorded.get(name)
+            if entry is None:
+                continue
+            for typ in types:
+                if msgdefs.full_name(typ) == entry.msgtype or (name, typ) in self._foreign_subs:
+                    continue
+                self._foreign_subs[(name, typ)] = None
+                counts = self.foreign.setdefault(name, {})
+                counts.setdefault(typ, 0)
+                self.get_logger().warn(
+                    f'{name} has a publisher of type {typ}, not {entry.msgtype}: its messages '
+                    'are not recorded (counted in recorder_foreign_messages)')
+                try:
+                    cls = rosnode.message_class(typ)
+                except LookupError:
+                    continue
+                # reliable, volatile: matches every reliable publisher (`ros2 topic pub`'s
+                # default) and loses none of its messages; a best-effort one is only warned
+                qos = QoSProfile(depth=self.queue_depth,
+                                 reliability=ReliabilityPolicy.RELIABLE)
+
+                def count(_data, name=name, typ=typ):
+                    self.foreign[name][typ] += 1
+
+                # one topic has one type per participant (Fast DDS refuses a second):
+                # the counter is a node of its own context
+                context = rclpy.Context()
+                try:
+                    rclpy.init(context=context,
+                               signal_handler_options=SignalHandlerOptions.NO)
+                    counter = rclpy.create_node('recorder_foreign_counter', context=context,
+                                                start_parameter_services=False)
+                    counter.create_subscription(cls, name, count, qos, raw=True)
+                    executor = SingleThreadedExecutor(context=context)
+                    executor.add_node(counter)
+                except Exception as exc:  # rclpy raises assorted errors here
+                    self.get_logger().warn(f'cannot count the {typ} messages on {name}: {exc}')
+                    rclpy.try_shutdown(context=context)
+                    continue
+                self._foreign_subs[(name, typ)] = (context, counter, executor)
+
+    def _spin_foreign(self):
+        """Take what the foreign-type counters received (no waiting)."""
+        for item in self._foreign_subs.values():
+            if item is not None:
+                for _ in range(1000):
+                    before = sum(sum(t.values()) for t in self.foreign.values())
+                    item[2].spin_once(timeout_sec=0.0)
+                    if sum(sum(t.values()) for t in self.foreign.values()) == before:
+                        break
+
+    def _close_foreign(self):
+        for item in self._foreign_subs.values():
+            if item is not None:
+                context, counter, executor = item
+                with contextlib.suppress(Exception):
+                    executor.shutdown()
+                    counter.destroy_node()
+                rclpy.try_shutdown(context=context)
+        self._foreign_subs = {}
 
     def _open_channel(self, entry):
         offers = []
@@ -368,6 +473,8 @@ class RecorderNode(Node):
                 return
             if self._pending:
                 self._discover()
+            self._watch_foreign()
+            self._spin_foreign()
 
     def finished(self):
         """Tell whether the recording should end (write error; FINISHED and drained)."""
@@ -403,7 +510,12 @@ class RecorderNode(Node):
                 if entry.handle is None:     # no message came: the topic is still listed
                     self._open_channel(entry)
         missing = self.tally.missing()
-        for key, value in self.tally.custom_data(self.lost, self.write_error).items():
+        custom = self.tally.custom_data(self.lost, self.write_error)
+        self._spin_foreign()
+        self._close_foreign()
+        if self.foreign:
+            custom[FOREIGN_KEY] = json.dumps(self.foreign)
+        for key, value in custom.items():
             self.writer.set_custom_data(key, value)
         summary = True
         try:
@@ -412,14 +524,23 @@ class RecorderNode(Node):
             self._write_failed(exc)
             self.writer.abort()
             summary = False
+        ranges = {}
+        if summary and self.write_error is not None:
+            missing, ranges = self._recount(custom, missing)
         counts = self.writer.message_counts
         _say(f'recorder: closed {self.bag_path}: {sum(counts.values())} messages')
         for name in self.recorded:
             _say(f'  {name}: {counts.get(name, 0)}')
         for name, count in missing.items():
             if count:
-                _say(f'recorder: warning: {count} steps missing on {name} (messages lost)',
+                where = (f' (steps {lossmod.format_ranges(ranges[name])}: not written)'
+                         if ranges.get(name) else ' (messages lost)')
+                _say(f'recorder: warning: {count} steps missing on {name}{where}',
                      error=True)
+        for name, types in self.foreign.items():
+            for typ, count in types.items():
+                _say(f'recorder: warning: {count} messages of the foreign type {typ} on {name} '
+                     'not recorded', error=True)
         for name, total in self.lost.items():
             _say(f'recorder: warning: the middleware reports {total} messages lost on {name}',
                  error=True)
@@ -430,29 +551,55 @@ class RecorderNode(Node):
             _say(f'recorder: error: {self.write_error}; {state}', error=True)
         return summary and self.write_error is None
 
+    def _recount(self, custom, missing):
+        """After a write error: the account of what the bag holds, not what was received.
+
+        The messages of the chunk that failed never reached the disk; the bag's account is
+        recounted from its messages, the run's final step still expected
+        (`recovery.recount_written`).  Returns the missing steps per topic and their ranges.
+        """
+        from . import recovery
+        try:
+            merged = recovery.recount_written(self.bag_path, custom)
+        except (bagmod.BagError, OSError) as exc:
+            _say(f'recorder: error: cannot recount the loss of {self.bag_path}: {exc}; run '
+                 f'`recover {self.bag_path}`', error=True)
+            return missing, {}
+        account = lossmod.bag_loss(merged)
+        return account['missing'], account['ranges']
+
     def destroy_node(self):
         self.close()
         return super().destroy_node()
 
 
-def parse_args(argv):
+def parse_args(argv, epilog=True):
     parser = argparse.ArgumentParser(
-        prog='recorder', description='Record the roofbolter run topics into a rosbag2 bag.')
+        prog='recorder', description='Record the roofbolter run topics into a rosbag2 bag.',
+        epilog=rosnode.ROS_ARGS_HELP if epilog else None,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('-o', '--output', help='bag directory to create')
     parser.add_argument('--topics', nargs='+', metavar='T',
                         help='topics (name or name:pkg/msg/Type); default: all run topics')
-    parser.add_argument('--compression', choices=('none', 'lz4', 'zstd'), default='none')
+    parser.add_argument('--compression', choices=COMPRESSIONS, default=DEFAULT_COMPRESSION,
+                        help=f'MCAP chunk compression (default {DEFAULT_COMPRESSION})')
     parser.add_argument('--no-stop-on-finished', action='store_true',
                         help='keep recording after the plant reports FINISHED')
     return parser.parse_args(argv)
 
 
 def main(args=None):
-    argv = remove_ros_args(args=sys.argv if args is None else args)[1:]
+    full = list(sys.argv if args is None else args)
+    if rosnode.wants_help(full[1:]):        # also after --ros-args: usage, exit 0
+        parse_args(['--help'], epilog=True)
+    argv = rosnode.non_ros_args('recorder', full)
+    if argv is None:
+        return 2
     options = parse_args(argv)
     stop = rosnode.install_stop_handlers()
     flow.use_profile()     # acknowledge promptly: the lockstep plant waits for it
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    if not rosnode.init_or_report('recorder', args):
+        return 2
     node = None
     code = 0
     try:

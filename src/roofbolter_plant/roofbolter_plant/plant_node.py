@@ -192,6 +192,11 @@ class PlantNode(LifecycleNode):
             _describe('Real-time mode: share of steps without a fresh command (fraction) above '
                       'which the finish line calls the run DEGRADED (roofbolter_ros.verdict).',
                       low=0.0, high=1.0))
+        errors, warnings = rosnode.unknown_parameters(self)
+        if errors:
+            raise ParameterError('; '.join(errors))
+        for text in warnings:
+            self.get_logger().warn(text)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.done = False
         self.configure_error = None
@@ -342,6 +347,7 @@ class PlantNode(LifecycleNode):
 
     def _declare(self, name, default, descriptor):
         """Declare a parameter; a start value rclpy refuses raises ParameterError naming it."""
+        rosnode.coerce_start_value(self, name, default)
         try:
             return self.declare_parameter(name, default, descriptor).value
         except ParameterException as exc:
@@ -601,7 +607,8 @@ def main(args=None):
         0, or 2 with one line ``plant_node: error: ...`` for a bad parameter or file.
     """
     return rosnode.run_node(lambda stop: PlantNode(), 'plant_node',
-                            errors=(ScenarioError, ParameterError), args=args, fast_acks=True)
+                            errors=(ScenarioError, ParameterError), args=args, fast_acks=True,
+                            description=__doc__ or '')
 
 
 if __name__ == '__main__':

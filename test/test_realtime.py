@@ -251,6 +251,7 @@ def test_help_documents_the_exit_statuses():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0
     text = ' '.join(proc.stdout.split())
-    for words in ('0 the scenario ran to its end', '1 failed, lossy, interrupted',
-                  '2 bad arguments', '3 DEGRADED', '--realtime-priority N', '--max-missing F'):
+    for words in ('0 the scenario ran to its end', '1 failed, lossy or timed out',
+                  '2 bad arguments', '3 DEGRADED', '130: Ctrl-C', '--realtime-priority N',
+                  '--max-missing F'):
         assert words in text, text

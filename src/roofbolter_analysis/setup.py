@@ -37,6 +37,8 @@ setup(
             'bench_graph = roofbolter_analysis.bench_graph:main',
             'pingpong = roofbolter_analysis.pingpong:main',
             'live_view = roofbolter_analysis.live_view:main',
+            'netlab = roofbolter_analysis.netlab:main',
+            'bench_net = roofbolter_analysis.bench_net:main',
         ],
     },
 )

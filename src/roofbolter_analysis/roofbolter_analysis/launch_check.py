@@ -61,8 +61,8 @@ class StatusMonitor:
         ``step``, ``total``, ``finished``).
     """
 
-    def __init__(self, domain, namespaces):
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    def __init__(self, domain, namespaces, discovery='LOCALHOST'):
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery    # SUBNET: two hosts
         import rclpy
         from rclpy.context import Context
         from rclpy.node import Node

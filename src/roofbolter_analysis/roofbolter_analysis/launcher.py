@@ -5,6 +5,7 @@
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
                  [--noise-std S] [--duration T] [--design-config FILE] [--force]
                  [--live [PORT]] [--rigs N | --namespace NS]
+                 [--two-hosts [--loss P] [--rate R]]
 
 The controller preset defaults to the scenario's (``preset`` in its file: ``paper`` for the
 reduced-model scenario ``paper``, ``hydraulic`` for the others); the paper preset is the only
@@ -54,6 +55,12 @@ The parts: :mod:`~roofbolter_analysis.launch_domain` (domain reservation, enviro
 :mod:`~roofbolter_analysis.launch_check` (status monitor, completeness, scoring); this module
 runs them (:func:`run`) and is the command line.
 
+``--two-hosts`` runs the plant, the recorder and the launcher's monitor on one host and the
+controller on another: two network namespaces joined by a veth pair
+(:mod:`roofbolter_analysis.netlab`, root only), with ``--loss P`` % of the UDP datagrams
+arriving at the controller's host dropped (nftables) and ``--rate R`` bit/s (tc tbf) on the
+link; the bed is removed when the run ends, however it ends.
+
 ``--live`` also starts the ``live_view`` node (a Foxglove WebSocket on ws://localhost:8765,
 or PORT) beside the run; the plant then waits for its measurement subscription too, so the
 view has the run from step 0.
@@ -80,11 +87,13 @@ if __name__ == '__main__':
         signal.signal(_sig, lambda signum, frame: _EARLY.append(signum))
 
 import argparse  # noqa: E402, I100 (the early handlers come first)
+import contextlib  # noqa: E402
 import os  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 
 from roofbolter_analysis import launch_lifecycle  # noqa: E402
+from roofbolter_analysis import netlab  # noqa: E402
 from roofbolter_analysis.launch_check import DRAIN_LIMIT  # noqa: E402
 from roofbolter_analysis.launch_check import judge as _judge  # noqa: E402
 from roofbolter_analysis.launch_check import score as _score  # noqa: E402
@@ -94,7 +103,7 @@ from roofbolter_analysis.launch_domain import DOMAIN_RANGE  # noqa: E402, F401
 from roofbolter_analysis.launch_domain import LaunchError  # noqa: E402
 from roofbolter_analysis.launch_domain import reserve_domain  # noqa: E402
 from roofbolter_analysis.launch_domain import ros_env  # noqa: E402
-from roofbolter_analysis.launch_procs import Child  # noqa: E402
+from roofbolter_analysis.launch_procs import Child as _Child  # noqa: E402
 from roofbolter_analysis.launch_procs import GRACE  # noqa: E402, F401
 from roofbolter_analysis.launch_procs import node_command  # noqa: E402
 from roofbolter_analysis.launch_rigs import plan_rigs  # noqa: E402
@@ -191,9 +200,14 @@ def _check(stop):
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
         params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
         fmt='markdown', stop=None, noise_std=None, duration=None, design_config=None,
-        force=False, live=None, rigs=1, namespace=None):
+        force=False, live=None, rigs=1, namespace=None, two_hosts=False, loss=0.0,
+        rate=None):
     """
     Run a scenario through the node graph and score its bag (each rig's bag).
+
+    ``two_hosts``: the controller on a host of its own over a veth with ``loss`` % UDP loss
+    and ``rate`` bit/s (:func:`roofbolter_analysis.netlab.placement`; ``dropped`` in the
+    result counts the datagrams the loss rule dropped).
 
     ``preset`` None takes the scenario's (:func:`resolve_preset`, ``force`` as there);
     ``noise_std`` (rad/s) and ``duration`` (s) replace the scenario's when given;
@@ -223,7 +237,7 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
     try:
         return _run(controller, scenario, realtime, domain, out, params, preset, seed,
                     timeout, quiet, plots, fmt, stop, noise_std, duration, design_config,
-                    force, live, rigs, namespace)
+                    force, live, rigs, namespace, two_hosts, loss, rate)
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
@@ -249,7 +263,8 @@ def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std,
     # min_subscribers: the plant and controller writers wait until the recorder matched them
     ctrl_args = ['--ros-args', '-p', 'autostart:=false',
                  '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
-                 '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1']
+                 '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1',
+                 '-p', 'mode:=%s' % mode]
     if force:
         ctrl_args += ['-p', 'force_preset:=true']
     if design:
@@ -261,7 +276,7 @@ def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std,
 
 def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
          plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False,
-         live=None, rigs=1, namespace=None):
+         live=None, rigs=1, namespace=None, two_hosts=False, loss=0.0, rate=None):
     from roofbolter_analysis.runfiles import write_parameters
     from roofbolter_plant.scenario import Scenario
 
@@ -303,6 +318,14 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     procs = [{} for _ in plan]          # per rig: node name -> Child
     monitor = None
     progress = Progress(not quiet)
+    placed = contextlib.ExitStack()         # the hosts (netlab), removed after the nodes
+    hosts = placed.enter_context(netlab.placement(two_hosts, loss, rate))
+    if two_hosts and not quiet:
+        print(hosts.describe(), file=sys.stderr)
+
+    def Child(name, cmd, env, logdir):      # noqa: N802 (the node on its host)
+        role = netlab.HOST_OF[name]
+        return _Child(name, hosts.command(role, cmd), hosts.env(role, env), logdir)
     try:
         with reserve_domain(domain) as dom:
             env = ros_env(dom)
@@ -329,7 +352,10 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
                     procs[i]['plant'] = Child('plant', node_command(
                         'roofbolter_plant.plant_node', plant_args + ros), env, rig.run_dir)
             if stop.name is None:
-                monitor = StatusMonitor(dom, [rig.namespace for rig in plan])
+                with hosts.environ('plant'):
+                    monitor = StatusMonitor(dom, [rig.namespace for rig in plan],
+                                            discovery=hosts.discovery)
+                netlab.note_ros_context('run_scenario monitor')
                 for rig, nodes in zip(plan, procs):
                     launch_lifecycle.bring_up(monitor, rig.namespace, nodes, stop)
             t0 = time.monotonic()
@@ -341,7 +367,10 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
         codes = _stop_all(procs)
         if monitor is not None:
             monitor.close()
+        dropped = hosts.dropped()
+        placed.close()
     for i, res in enumerate(results):
+        res['dropped'] = dropped
         if stop.name is not None:
             res['interrupted'] = stop.name
         recorder = procs[i].get('recorder')
@@ -469,6 +498,14 @@ def build_parser():
                     help='run N rigs at once in one domain, in /rig1 .. /rigN (default 1)')
     ap.add_argument('--namespace', metavar='NS',
                     help='namespace of the rig (default /roofbolter)')
+    ap.add_argument('--two-hosts', action='store_true',
+                    help='controller on a second host: two network namespaces joined by a '
+                         'veth pair (root; roofbolter_analysis.netlab)')
+    ap.add_argument('--loss', type=float, default=0.0, metavar='P',
+                    help='with --two-hosts: UDP datagrams dropped at the controller host '
+                         '(%%, nftables; default 0)')
+    ap.add_argument('--rate', metavar='R',
+                    help='with --two-hosts: rate limit of the link (bit/s, e.g. 10M; tc tbf)')
     return ap
 
 
@@ -515,6 +552,13 @@ def _main(argv, stop):
         params = _parse_set(args.set)
     except argparse.ArgumentTypeError as exc:
         ap.error(str(exc))
+    if not args.two_hosts and (args.loss or args.rate is not None):
+        ap.error('--loss and --rate need --two-hosts')
+    try:
+        netlab.check_loss(args.loss)
+        rate = None if args.rate is None else netlab.parse_rate(args.rate)
+    except netlab.NetlabError as exc:
+        ap.error(str(exc))
     if args.live is not None and not 1 <= args.live <= 65535:
         ap.error('--live takes a TCP port in 1-65535, got %d' % args.live)
     try:
@@ -537,8 +581,10 @@ def _main(argv, stop):
                      quiet=args.quiet, plots=not args.no_plots, fmt=args.format, stop=stop,
                      noise_std=args.noise_std, duration=args.duration,
                      design_config=args.design_config, force=args.force,
-                     live=args.live, rigs=args.rigs, namespace=args.namespace)
-    except (ScenarioError, ParameterError, ControllerError, PresetMismatchError) as exc:
+                     live=args.live, rigs=args.rigs, namespace=args.namespace,
+                     two_hosts=args.two_hosts, loss=args.loss, rate=rate)
+    except (ScenarioError, ParameterError, ControllerError, PresetMismatchError,
+            netlab.NetlabError) as exc:
         if stop.name is not None:
             print('run_scenario: interrupted (%s)' % stop.name, file=sys.stderr)
             return 1
@@ -554,6 +600,8 @@ def _main(argv, stop):
           % (result['controller'], result['scenario'], result['mode'], result['domain'],
              result['steps'], result['total_steps'], result['elapsed'],
              ', %d rigs' % len(result['rigs']) if 'rigs' in result else ''))
+    if result.get('dropped') is not None:
+        print('netlab: the loss rule dropped %d UDP datagrams' % result['dropped'])
     if result['table']:
         print(result['table'])
     rigs = result.get('rigs', [result])

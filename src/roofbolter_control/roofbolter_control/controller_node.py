@@ -135,6 +135,15 @@ class ControllerNode(LifecycleNode):
             'force_preset', False,
             ro(description="Run preset 'paper' on the hydraulic plant anyway (true/false).",
                read_only=True))
+        self.mode = self._declare(
+            'mode', 'lockstep',
+            ro(description="The plant's mode, 'lockstep' or 'realtime': selects the QoS of "
+                           'the measurement subscription (roofbolter_ros.qos.'
+                           'stream_reader_qos: realtime = best effort, latest value).',
+               read_only=True))
+        if self.mode not in rosqos.MODES:
+            raise ParameterError('mode: must be one of %s, got %r'
+                                 % (rosqos.MODES, self.mode), field='mode')
         if design_config and plant_config and design_config != plant_config:
             raise ParameterError('design_config %r and its alias plant_config %r differ: '
                                  'give one' % (design_config, plant_config))
@@ -164,7 +173,8 @@ class ControllerNode(LifecycleNode):
         self.pub_cmd = q.create_publisher(self, ValveCommand, names.VALVE_COMMAND, data)
         self.pub_state = q.create_publisher(self, ControllerState, names.CONTROLLER_STATE, data)
         q.create_subscription(self, RotationMeasurement, names.MEASURED_SPEED,
-                              self._on_measurement, data)
+                              self._on_measurement, q.stream_reader_qos(self.mode))
+        self._mode_warned = False
         q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT, self._on_setpoint)
         q.create_subscription(self, PlantStatus, names.PLANT_STATUS, self._on_status,
                               q.latched_qos())
@@ -317,6 +327,12 @@ class ControllerNode(LifecycleNode):
         self._status = (msg.epoch, msg.period)
         self.stepper.plant_status(msg.epoch, msg.period)
         self._lockstep = msg.mode == 'lockstep'
+        if msg.mode != self.mode and msg.mode in rosqos.MODES and not self._mode_warned:
+            self._mode_warned = True
+            self.get_logger().warning(
+                'the plant runs %s, this controller was started with mode %s: its measurement '
+                'subscription has the %s QoS (start it with -p mode:=%s)'
+                % (msg.mode, self.mode, self.mode, msg.mode))
 
     def _hold(self, step):
         """

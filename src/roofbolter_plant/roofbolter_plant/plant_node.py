@@ -295,8 +295,12 @@ class PlantNode(LifecycleNode):
                       if self.lockstep else None)
         self._held_since = None
         self._stall_logged = False
+        try:        # the control path's reader: real time best effort, latest value
+            cmd_qos = q.stream_reader_qos(self.mode)
+        except ValueError as exc:       # a bad ROOFBOLTER_REALTIME_QOS
+            raise ParameterError(str(exc), field='mode') from None
         self.sub_cmd = q.create_subscription(self, ValveCommand, names.VALVE_COMMAND,
-                                             self._on_command, data)
+                                             self._on_command, cmd_qos)
         sp_subs = q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT,
                                                self._on_setpoint)
 

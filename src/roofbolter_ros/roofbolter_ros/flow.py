@@ -54,14 +54,37 @@ PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 """
 
 
-def profile_path():
-    """Write the Fast DDS profile (once, content-addressed, under the temp dir); return it."""
-    digest = hashlib.sha256(PROFILE.encode()).hexdigest()[:12]
+TUNED_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<!-- roofbolter: real-time option reliable_tuned (roofbolter_ros.qos.stream_reader_qos):
+     repair a lost sample within about one 2 ms step -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="roofbolter_writer_rt" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>2000000</nanosec></heartbeatPeriod>
+      <nackResponseDelay><sec>0</sec><nanosec>0</nanosec></nackResponseDelay>
+      <nackSupressionDuration><sec>0</sec><nanosec>0</nanosec></nackSupressionDuration>
+    </times>
+  </data_writer>
+  <data_reader profile_name="roofbolter_reader_rt" is_default_profile="true">
+    <times>
+      <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
+    </times>
+  </data_reader>
+</profiles>
+"""
+"""Fast DDS profile of the real-time option ``reliable_tuned``: heartbeats every 2 ms (one
+step of the default scenario), NACKs answered and heartbeats responded to at once. Only the
+benchmark (``roofbolter_analysis.bench_net``) points ``FASTRTPS_DEFAULT_PROFILES_FILE`` at it."""
+
+
+def profile_path(text=PROFILE):
+    """Write a Fast DDS profile (once, content-addressed, under the temp dir); return it."""
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
     path = os.path.join(tempfile.gettempdir(), 'roofbolter-fastdds-%s.xml' % digest)
     if not os.path.isfile(path):
         tmp = '%s.%d.tmp' % (path, os.getpid())
         with open(tmp, 'w', encoding='utf-8') as f:
-            f.write(PROFILE)
+            f.write(text)
         os.replace(tmp, path)
     return path
 

@@ -22,6 +22,9 @@ One definition of each profile (the classes of :mod:`roofbolter_ros.names`):
   rclpy/rclcpp default publisher offer. A subscription with it matches any reliable
   publisher, volatile or transient_local (the controller's setpoint input, see there).
 * :func:`qos_from_recorded`: what replay offers for a topic recorded with given profiles.
+* :func:`stream_reader_qos`: the readers of the control path (the controller's measurement,
+  the plant's valve command) by mode: lockstep reliable as the writers; real time best
+  effort latest-value (:data:`REALTIME_CHOICE`, chosen by measurement over a lossy link).
 
 :func:`create_publisher` / :func:`create_subscription` replace rclpy's two default event
 handlers by one that logs an incompatible QoS naming the topic and the policy.
@@ -394,3 +397,98 @@ def create_state_subscriptions(node: Any, msg_type: Any, topic: str,
     first = create_subscription(node, msg_type, topic, deliver('volatile'), volatile, **kwargs)
     second = create_subscription(node, msg_type, topic, deliver('latched'), latched, **kwargs)
     return first, second, gate
+
+
+# -- real-time streams (issue 19) ---------------------------------------------------------------
+
+REALTIME_QOS_ENV = 'ROOFBOLTER_REALTIME_QOS'
+"""Environment variable that selects a real-time reader profile other than the chosen one
+(for the benchmark that compares them, ``roofbolter_analysis.bench_net``)."""
+
+REALTIME_OPTIONS = ('best_effort', 'reliable_tuned', 'reliable')
+"""The real-time reader profiles measured over the two-host bed (see :func:`stream_reader_qos`)."""
+
+REALTIME_CHOICE = 'best_effort'
+"""The profile chosen by measurement (``bench_net``, README "Two hosts"): best effort,
+keep_last 1 on the control path; a lost sample costs one step, never a cascade."""
+
+MODES = ('lockstep', 'realtime')
+"""The plant's modes, which select the profile of the control path's readers (s. below)."""
+
+
+def realtime_option(env: Optional[Mapping[str, str]] = None) -> str:
+    """
+    Return the real-time reader profile in force: ``$ROOFBOLTER_REALTIME_QOS`` or the choice.
+
+    Parameters
+    ----------
+    env : mapping, optional
+        The environment (default ``os.environ``).
+
+    Returns
+    -------
+    str
+        One of :data:`REALTIME_OPTIONS`.
+
+    Raises
+    ------
+    ValueError
+        For another value of the variable (one line naming it and the options).
+    """
+    import os
+    value = (os.environ if env is None else env).get(REALTIME_QOS_ENV, '') or REALTIME_CHOICE
+    if value not in REALTIME_OPTIONS:
+        raise ValueError('%s=%r: one of %s' % (REALTIME_QOS_ENV, value,
+                                               ', '.join(REALTIME_OPTIONS)))
+    return value
+
+
+def stream_reader_qos(mode: str, option: Optional[str] = None) -> QoSProfile:
+    """
+    Return the QoS of a node's reader of the control path: measurement or valve command.
+
+    The control path is what the loop needs on time: the controller's subscription to
+    ``measured_speed`` and the plant's to ``valve_command``. Every writer keeps
+    :func:`data_qos` (reliable, keep_last 1000) in every mode, so a reliable reader (the
+    recorder) still gets every sample, repaired, and a best-effort reader matches too.
+
+    * ``lockstep``: :func:`data_qos`; lossless, in order (lockstep waits for each step).
+    * ``realtime`` with ``best_effort`` (the choice, :data:`REALTIME_CHOICE`): best effort,
+      keep_last 1, volatile: the latest value; a lost datagram loses that one sample, and
+      the next one is delivered as soon as it arrives. Measured over the two-host bed
+      (README "Two hosts"), 20 s default scenario at 1 % / 5 % loss.
+    * ``realtime`` with ``reliable_tuned``: reliable, keep_last 1, volatile (for use with a
+      Fast DDS profile of short heartbeat and NACK delays, ``flow.TUNED_PROFILE``): a lost
+      sample is repaired, and the later ones wait for the repair.
+    * ``realtime`` with ``reliable``: :func:`data_qos`, as before issue 19.
+
+    Parameters
+    ----------
+    mode : str
+        'lockstep' or 'realtime'.
+    option : str, optional
+        One of :data:`REALTIME_OPTIONS` (default :func:`realtime_option`).
+
+    Returns
+    -------
+    QoSProfile
+        A new profile.
+
+    Raises
+    ------
+    ValueError
+        For an unknown mode or option.
+    """
+    if mode not in MODES:
+        raise ValueError('mode %r: one of %s' % (mode, ', '.join(MODES)))
+    if mode == 'lockstep':
+        return data_qos()
+    option = realtime_option() if option is None else option
+    if option not in REALTIME_OPTIONS:
+        raise ValueError('real-time QoS %r: one of %s' % (option, ', '.join(REALTIME_OPTIONS)))
+    if option == 'reliable':
+        return data_qos()
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=(ReliabilityPolicy.BEST_EFFORT if option == 'best_effort'
+                                   else ReliabilityPolicy.RELIABLE),
+                      durability=DurabilityPolicy.VOLATILE)

@@ -1,0 +1,211 @@
+"""The two-host test bed (issue 19): namespaces, loss, clean-up, and runs over a lossy link.
+
+Root is needed (CI runs as root); a missing capability fails the test with the bed's one-line
+reason (NetlabError names it), it never passes silently.
+"""
+
+import dataclasses
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+from rclpy.qos import ReliabilityPolicy
+from roofbolter_analysis import bag as bagmod
+from roofbolter_analysis import bench_net
+from roofbolter_analysis import netlab
+from roofbolter_analysis.launch_check import step_topics
+from roofbolter_plant.scenario import Scenario
+from roofbolter_ros import qos
+
+STEP_TOPICS = step_topics()
+
+
+def _tc(bed, role):
+    return subprocess.run(['ip', 'netns', 'exec', bed.ns[role], 'tc', 'qdisc', 'show', 'dev',
+                           bed.link[role]], capture_output=True, text=True, check=True).stdout
+
+
+def _nft(bed):
+    return subprocess.run(['ip', 'netns', 'exec', bed.ns['controller'], 'nft', 'list',
+                           'ruleset'], capture_output=True, text=True, check=True).stdout
+
+
+def _everything(prefix):
+    """Every namespace, link (in the root namespace) and process name that has ``prefix``."""
+    left = [n for n in netlab.namespaces() if n.startswith(prefix)]
+    left += [n for n in netlab.links() if n.startswith(prefix)]
+    return left
+
+
+def test_the_bed_builds_what_it_names_and_removes_it_even_after_an_error():
+    with pytest.raises(RuntimeError, match='inside the bed'):
+        with netlab.Bed(loss=5.0, rate=10e6) as bed:
+            assert sorted(_everything(bed.prefix)) == sorted(bed.ns.values())
+            assert 'udp numgen random mod 1000000 < 50000' in _nft(bed)
+            for role in netlab.ROLES:
+                assert 'tbf' in _tc(bed, role) and 'rate 10Mbit' in _tc(bed, role)
+                addr = subprocess.run(['ip', '-n', bed.ns[role], '-o', 'addr', 'show',
+                                       bed.link[role]], capture_output=True, text=True,
+                                      check=True).stdout
+                assert '%s/30' % bed.address[role] in addr
+            assert bed.describe().count(bed.prefix) >= 4
+            raise RuntimeError('inside the bed')
+    assert _everything(bed.prefix) == []
+    assert bed.leftovers() == []
+
+
+def test_a_bed_whose_owner_is_killed_is_removed_by_its_guardian():
+    code = ('import sys, time\n'
+            'from roofbolter_analysis import netlab\n'
+            'bed = netlab.Bed(loss=1.0)\n'
+            'bed.open()\n'
+            'print(bed.prefix, flush=True)\n'
+            'time.sleep(120)\n')
+    proc = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    try:
+        prefix = proc.stdout.readline().strip()
+        assert prefix.startswith(netlab.PREFIX), prefix
+        assert len(_everything(prefix)) == 2
+        proc.send_signal(signal.SIGKILL)            # no clean-up code of the owner runs
+        proc.wait(30)
+        deadline = time.monotonic() + 30
+        while _everything(prefix) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _everything(prefix) == []
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stdout.close()
+
+
+def test_ctrl_c_of_netlab_up_removes_the_bed():
+    proc = subprocess.Popen([sys.executable, '-m', 'roofbolter_analysis.netlab', 'up',
+                             '--loss', '2', '--rate', '5M'], stdout=subprocess.PIPE, text=True)
+    try:
+        first = proc.stdout.readline()
+        assert first.startswith('netlab: namespaces '), first
+        prefix = first.split()[2][:-1]
+        assert len(_everything(prefix)) == 2
+        proc.send_signal(signal.SIGINT)
+        rest = proc.communicate(timeout=30)[0]
+        assert proc.returncode == 0, rest
+        assert 'removed %s' % prefix in rest
+        assert _everything(prefix) == []
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_the_loss_rule_drops_udp_at_the_controller_host_and_counts_each_drop():
+    sent = 3000
+    with netlab.Bed(loss=5.0) as bed:
+        with bed.inside('controller'):
+            rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            rx.bind((netlab.CONTROLLER_ADDRESS, 0))
+        port = rx.getsockname()[1]
+        with bed.inside('plant'):
+            tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        received = 0
+        try:
+            for i in range(sent):
+                tx.sendto(b'%d' % i, (netlab.CONTROLLER_ADDRESS, port))
+                while select.select([rx], [], [], 0)[0]:
+                    rx.recv(64)
+                    received += 1
+            while select.select([rx], [], [], 0.5)[0]:
+                rx.recv(64)
+                received += 1
+            dropped = bed.dropped()
+        finally:
+            rx.close()
+            tx.close()
+    # every datagram is received or counted by the rule; 5 % of 3000 is 150 +- 12 (1 sd)
+    assert received + dropped == sent
+    assert 75 <= dropped <= 225, dropped
+
+
+def test_bad_bed_arguments_are_one_line_errors():
+    for kwargs, text in (({'loss': float('nan')}, 'loss'), ({'loss': 101}, 'loss'),
+                         ({'rate': 'fast'}, 'rate'), ({'rate': '1'}, 'rate'),
+                         ({'direction': 'sideways'}, 'direction'), ({'delay': -1}, 'delay')):
+        with pytest.raises(netlab.NetlabError, match=text):
+            netlab.Bed(**kwargs)
+    assert netlab.parse_rate('10M') == 10e6 and netlab.parse_rate('2.5e6') == 2.5e6
+    for argv in (['--loss', '5'], ['--two-hosts', '--loss', '150'],
+                 ['--two-hosts', '--rate', 'abc']):
+        done = subprocess.run([sys.executable, '-m', 'roofbolter_analysis.launcher'] + argv,
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 2, (argv, done.stderr)
+        assert 'Traceback' not in done.stderr and 'error:' in done.stderr
+
+
+def test_the_control_path_readers_are_best_effort_latest_value_in_real_time_only():
+    lock = qos.stream_reader_qos('lockstep')
+    assert (lock.reliability, lock.depth) == (ReliabilityPolicy.RELIABLE, 1000)
+    rt = qos.stream_reader_qos('realtime')
+    assert (rt.reliability, rt.depth) == (ReliabilityPolicy.BEST_EFFORT, 1)
+    assert qos.stream_reader_qos('realtime', 'reliable_tuned').reliability == \
+        ReliabilityPolicy.RELIABLE
+    with pytest.raises(ValueError, match='ROOFBOLTER_REALTIME_QOS'):
+        qos.realtime_option({qos.REALTIME_QOS_ENV: 'fastest'})
+    with pytest.raises(ValueError):
+        qos.stream_reader_qos('sometimes')
+
+
+def _messages(path):
+    out = {}
+    for topic, _, _, msg in bagmod.read_bag(path, topics=STEP_TOPICS):
+        if hasattr(msg, 'epoch'):
+            assert msg.epoch > 0
+            msg.epoch = 0                   # the wall time the plant started
+        if topic.endswith('controller_state'):
+            msg.compute_time = 0.0          # the wall time an update took
+        out.setdefault(topic, []).append(dataclasses.astuple(msg))
+    return out
+
+
+def test_lockstep_over_two_hosts_at_5_percent_loss_equals_the_one_host_run(tmp_path):
+    # each run in a process of its own, as a user starts run_scenario (netlab.placement)
+    one = bench_net.run_cli(str(tmp_path / 'one'), scenario='step')
+    two = bench_net.run_cli(str(tmp_path / 'two'), scenario='step', two_hosts=True, loss=5.0)
+    assert one['code'] == 0, one['output'][-2000:]
+    assert two['code'] == 0, two['output'][-2000:]
+    assert two['dropped'] > 0                       # the link really lost datagrams
+    a, b = _messages(one['bag']), _messages(two['bag'])
+    n = Scenario.load('step').total_steps + 1
+    for topic in STEP_TOPICS:
+        assert len(a[topic]) == n, topic
+        assert a[topic] == b[topic], topic
+    assert bench_net._scores(one['bag']).indices == bench_net._scores(two['bag']).indices
+
+
+@pytest.mark.parametrize('loss', [1.0, 5.0])
+def test_real_time_over_a_lossy_link_loses_one_step_per_lost_sample_not_a_cascade(tmp_path,
+                                                                                  loss):
+    # 3 s of the default scenario (1500 steps of 2 ms) with the controller on the other host.
+    # A cascade (a lost sample holding back the later ones until it is repaired) shows as
+    # commands that arrive N = 5 steps too late: stale. Measured (README "Two hosts"):
+    # best effort 0-2 stale of 2000 steps at load 2-10; the reliable keep_last 1000 readers
+    # before issue 19: 341 stale of 2000 at 5 % loss.
+    res = bench_net.run_cli(str(tmp_path), realtime=True, duration=3.0, two_hosts=True,
+                            loss=loss)
+    st = res['status']
+    total = res['total_steps']
+    assert st is not None and st.step == total, res['output'][-2000:]
+    assert res['code'] in (0, 1), res['output'][-2000:]     # 1: the bag lacks steps
+    assert res['dropped'] > 0
+    assert st.stale_commands <= 0.02 * total, st
+    assert st.missing_commands <= 0.5 * total, st
+    # the recorder records what arrives and counts what did not: per topic, messages +
+    # missing steps = every step 0..N
+    for topic in STEP_TOPICS:
+        if topic == '/clock':
+            continue
+        held = res['counts'].get(topic, 0)
+        assert held + res['loss']['missing'].get(topic, 0) == total + 1, (topic, res['loss'])

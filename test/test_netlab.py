@@ -150,8 +150,10 @@ def test_the_control_path_readers_are_best_effort_latest_value_in_real_time_only
     assert (lock.reliability, lock.depth) == (ReliabilityPolicy.RELIABLE, 1000)
     rt = qos.stream_reader_qos('realtime')
     assert (rt.reliability, rt.depth) == (ReliabilityPolicy.BEST_EFFORT, 1)
+    assert qos.stream_reader_qos('realtime', depth=1000).depth == 1000
     assert qos.stream_reader_qos('realtime', 'reliable_tuned').reliability == \
         ReliabilityPolicy.RELIABLE
+    assert qos.stream_reader_qos('realtime', 'reliable').depth == 1000
     with pytest.raises(ValueError, match='ROOFBOLTER_REALTIME_QOS'):
         qos.realtime_option({qos.REALTIME_QOS_ENV: 'fastest'})
     with pytest.raises(ValueError):
@@ -209,3 +211,13 @@ def test_real_time_over_a_lossy_link_loses_one_step_per_lost_sample_not_a_cascad
             continue
         held = res['counts'].get(topic, 0)
         assert held + res['loss']['missing'].get(topic, 0) == total + 1, (topic, res['loss'])
+
+
+def test_the_controller_refuses_an_unknown_mode_with_one_line():
+    done = subprocess.run([sys.executable, '-m', 'roofbolter_control.controller_node',
+                           '--ros-args', '-p', 'mode:=fast'], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2, done.stderr
+    lines = (done.stdout + done.stderr).strip().splitlines()
+    assert lines[-1].startswith('controller_node: error: mode: must be one of'), lines
+    assert 'Traceback' not in done.stderr

@@ -295,8 +295,8 @@ class PlantNode(LifecycleNode):
                       if self.lockstep else None)
         self._held_since = None
         self._stall_logged = False
-        try:        # the control path's reader: real time best effort, latest value
-            cmd_qos = q.stream_reader_qos(self.mode)
+        try:        # the control path's reader: real time best effort, every command seen
+            cmd_qos = q.stream_reader_qos(self.mode, depth=names.STREAM_DEPTH)
         except ValueError as exc:       # a bad ROOFBOLTER_REALTIME_QOS
             raise ParameterError(str(exc), field='mode') from None
         self.sub_cmd = q.create_subscription(self, ValveCommand, names.VALVE_COMMAND,

@@ -443,7 +443,7 @@ def realtime_option(env: Optional[Mapping[str, str]] = None) -> str:
     return value
 
 
-def stream_reader_qos(mode: str, option: Optional[str] = None) -> QoSProfile:
+def stream_reader_qos(mode: str, option: Optional[str] = None, depth: int = 1) -> QoSProfile:
     """
     Return the QoS of a node's reader of the control path: measurement or valve command.
 
@@ -454,10 +454,13 @@ def stream_reader_qos(mode: str, option: Optional[str] = None) -> QoSProfile:
 
     * ``lockstep``: :func:`data_qos`; lossless, in order (lockstep waits for each step).
     * ``realtime`` with ``best_effort`` (the choice, :data:`REALTIME_CHOICE`): best effort,
-      keep_last 1, volatile: the latest value; a lost datagram loses that one sample, and
-      the next one is delivered as soon as it arrives. Measured over the two-host bed
+      keep_last ``depth``, volatile: a lost datagram loses that one sample, and the next one
+      is delivered as soon as it arrives. The controller reads the latest value (depth 1: a
+      controller that fell behind answers the newest measurement, not a backlog); the plant
+      keeps every command that arrived (depth 1000: each is admitted or counted, the
+      latest admitted one is applied). Measured over the two-host bed
       (README "Two hosts"), 20 s default scenario at 1 % / 5 % loss.
-    * ``realtime`` with ``reliable_tuned``: reliable, keep_last 1, volatile (for use with a
+    * ``realtime`` with ``reliable_tuned``: reliable, keep_last ``depth``, volatile (with a
       Fast DDS profile of short heartbeat and NACK delays, ``flow.TUNED_PROFILE``): a lost
       sample is repaired, and the later ones wait for the repair.
     * ``realtime`` with ``reliable``: :func:`data_qos`, as before issue 19.
@@ -468,6 +471,8 @@ def stream_reader_qos(mode: str, option: Optional[str] = None) -> QoSProfile:
         'lockstep' or 'realtime'.
     option : str, optional
         One of :data:`REALTIME_OPTIONS` (default :func:`realtime_option`).
+    depth : int
+        Queue depth of a real-time best effort or tuned reader (messages).
 
     Returns
     -------
@@ -488,7 +493,7 @@ def stream_reader_qos(mode: str, option: Optional[str] = None) -> QoSProfile:
         raise ValueError('real-time QoS %r: one of %s' % (option, ', '.join(REALTIME_OPTIONS)))
     if option == 'reliable':
         return data_qos()
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
                       reliability=(ReliabilityPolicy.BEST_EFFORT if option == 'best_effort'
                                    else ReliabilityPolicy.RELIABLE),
                       durability=DurabilityPolicy.VOLATILE)

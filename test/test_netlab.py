@@ -18,7 +18,6 @@ from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import bench_net
 from roofbolter_analysis import netlab
 from roofbolter_analysis.launch_check import step_topics
-from roofbolter_plant.scenario import Scenario
 from roofbolter_ros import qos
 
 STEP_TOPICS = step_topics()
@@ -174,13 +173,14 @@ def _messages(path):
 
 def test_lockstep_over_two_hosts_at_5_percent_loss_equals_the_one_host_run(tmp_path):
     # each run in a process of its own, as a user starts run_scenario (netlab.placement)
-    one = bench_net.run_cli(str(tmp_path / 'one'), scenario='step')
-    two = bench_net.run_cli(str(tmp_path / 'two'), scenario='step', two_hosts=True, loss=5.0)
+    # 3 s of the default scenario: the setpoint of step 0 and a change at step 1446
+    one = bench_net.run_cli(str(tmp_path / 'one'), duration=3.0)
+    two = bench_net.run_cli(str(tmp_path / 'two'), duration=3.0, two_hosts=True, loss=5.0)
     assert one['code'] == 0, one['output'][-2000:]
     assert two['code'] == 0, two['output'][-2000:]
     assert two['dropped'] > 0                       # the link really lost datagrams
     a, b = _messages(one['bag']), _messages(two['bag'])
-    n = Scenario.load('step').total_steps + 1
+    n = one['total_steps'] + 1
     for topic in STEP_TOPICS:
         assert len(a[topic]) == n, topic
         assert a[topic] == b[topic], topic

@@ -141,18 +141,32 @@ def main(argv=None):
                     help='loss of the lockstep comparison (%%; negative: skip it)')
     args = ap.parse_args(argv)
     tmp = tempfile.mkdtemp(prefix='bench_net-')
-    print('real time over two hosts, %s scenario%s; chosen profile: %s'
-          % (args.scenario, '' if args.duration is None else ', %g s' % args.duration,
-             qos.REALTIME_CHOICE))
+    print('real time over two hosts, %s scenario%s; chosen profile: %s; %d cores, load '
+          'average %.1f at start' % (args.scenario, '' if args.duration is None else
+                                     ', %g s' % args.duration, qos.REALTIME_CHOICE,
+                                     os.cpu_count() or 0, os.getloadavg()[0]))
     print('| real-time reader QoS | UDP loss | steps without a command | late | stale | '
-          'valve timeouts | final speed (rad/s) | datagrams dropped | steps the bag lacks |')
-    print('|---|---|---|---|---|---|---|---|---|')
+          'valve timeouts | final speed (rad/s) | datagrams dropped | steps the bag lacks | '
+          'load average (1 min) |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    one = run_cli(os.path.join(tmp, 'rt0'), True, 0.0, False, args.scenario, args.duration)
+    st = one['status']
+    if st is not None:
+        print('| one host (%s, shared memory) | - | %d of %d (%.2f %%) | %d | %d | %d | %.3f | '
+              '- | %d | %.1f |' % (qos.REALTIME_CHOICE, st.missing_commands,
+                                   one['total_steps'],
+                                   100.0 * st.missing_commands / max(one['total_steps'], 1),
+                                   st.late_commands, st.stale_commands, st.timeouts,
+                                   final_speed(one['bag']),
+                                   one['loss']['total'] if one['loss'] else 0,
+                                   os.getloadavg()[0]), flush=True)
     n = 0
     for option in args.options:
         for loss in args.loss:
             n += 1
-            print(realtime_row(option, loss, os.path.join(tmp, 'rt%d' % n), args.scenario,
-                               args.duration), flush=True)
+            row = realtime_row(option, loss, os.path.join(tmp, 'rt%d' % n), args.scenario,
+                               args.duration)
+            print('%s load %.1f |' % (row, os.getloadavg()[0]), flush=True)
     if args.lockstep_loss >= 0:
         one = run_cli(os.path.join(tmp, 'one'), False, 0.0, False, args.scenario,
                       args.duration)

@@ -81,6 +81,8 @@ from rosgraph_msgs.msg import Clock
 
 MODES = ('lockstep', 'realtime')
 STATUS_EVERY = 500
+SETPOINT_WAIT = 2.0
+"""Lockstep: how long a measurement waits for the setpoint readers' acknowledgements (s)."""
 """Steps between two periodic PlantStatus messages (count)."""
 
 _TRUTH_FIELDS = ('time', 'angle', 'speed', 'acceleration', 'jerk', 'load_pressure',
@@ -499,8 +501,8 @@ class PlantNode(LifecycleNode):
         # publishes /clock and the truth (the setpoint schedule is sent ahead of its step).
         s = self.session
         stamp = self._stamp()
-        if not resend:
-            self._publish_schedule(stamp)
+        if not resend and self._publish_schedule(stamp) and self.lockstep:
+            self._await_setpoints()
         meas = self._meas
         meas.header.stamp = stamp
         meas.step = s.k
@@ -523,9 +525,24 @@ class PlantNode(LifecycleNode):
         truth.event = values['event']
         self.pub_truth.publish(truth)
 
+    def _await_setpoints(self):
+        """
+        Lockstep: wait until every reader acknowledged the setpoints just published.
+
+        So the controller holds each setpoint before the measurement that follows, also
+        over a lossy link that repairs it (a setpoint for step 0 lost once and repaired
+        after measurement 0 made a two-host run differ from a one-host run).
+        """
+        from rclpy.duration import Duration
+        if not self.pub_setpoint.wait_for_all_acked(Duration(seconds=SETPOINT_WAIT)):
+            self.get_logger().warn('a setpoint reader has not acknowledged the setpoint for '
+                                   '%.1f s: stepping on' % SETPOINT_WAIT,
+                                   throttle_duration_sec=10.0)
+
     def _publish_schedule(self, stamp):
         if self.session.override is not None:
-            return
+            return 0
+        sent = 0
         k = self.session.k
         horizon = k + (self._lookahead if self.lockstep else 0)
         while self._next_sp < len(self._schedule) and self._schedule[self._next_sp][0] <= horizon:
@@ -534,6 +551,8 @@ class PlantNode(LifecycleNode):
             msg.header.stamp = stamp
             self.pub_setpoint.publish(msg)
             self._next_sp += 1
+            sent += 1
+        return sent
 
     def _on_setpoint(self, msg):
         if msg.source == 'scenario':

@@ -34,6 +34,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any, Dict, Mapping, Optional, Sequence
 
 from roofbolter_analysis import bag as bagmod
 from roofbolter_ros import flow
@@ -41,7 +42,7 @@ from roofbolter_ros import names
 from roofbolter_ros import qos
 
 
-def option_env(option, base=None):
+def option_env(option: str, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
     """Return the environment that selects real-time reader profile ``option``."""
     env = dict(os.environ if base is None else base)
     env[qos.REALTIME_QOS_ENV] = option
@@ -50,7 +51,7 @@ def option_env(option, base=None):
     return env
 
 
-def final_speed(bag):
+def final_speed(bag: str) -> float:
     """Return the last true speed (rad/s) in a bag's PlantTruth, or NaN."""
     speed = float('nan')
     topic = names.qualify(names.PLANT_TRUTH, names.NAMESPACE)
@@ -59,8 +60,9 @@ def final_speed(bag):
     return speed
 
 
-def run_cli(out, realtime=False, loss=0.0, two_hosts=False, scenario='default', duration=None,
-            env=None, timeout=900.0):
+def run_cli(out: str, realtime: bool = False, loss: float = 0.0, two_hosts: bool = False,
+            scenario: str = 'default', duration: Optional[float] = None,
+            env: Optional[Mapping[str, str]] = None, timeout: float = 900.0) -> Dict[str, Any]:
     """
     Run ``run_scenario`` in a fresh process (as a user does); return what its bag says.
 
@@ -86,14 +88,15 @@ def run_cli(out, realtime=False, loss=0.0, two_hosts=False, scenario='default', 
         cmd += ['--two-hosts', '--loss', repr(float(loss))]
     t0 = time.monotonic()
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                          env=env, stdin=subprocess.DEVNULL)
+                          env=None if env is None else dict(env), stdin=subprocess.DEVNULL)
     wall = time.monotonic() - t0
     scen = Scenario.load(scenario)
     if duration is not None:
         scen = scen.replace(duration=duration)
-    res = {'code': done.returncode, 'output': done.stdout + done.stderr, 'wall': wall,
-           'bag': os.path.join(out, 'bag'), 'status': None, 'loss': None, 'counts': {},
-           'dropped': None, 'total_steps': scen.total_steps}
+    res: Dict[str, Any] = {
+        'code': done.returncode, 'output': done.stdout + done.stderr, 'wall': wall,
+        'bag': os.path.join(out, 'bag'), 'status': None, 'loss': None, 'counts': {},
+        'dropped': None, 'total_steps': scen.total_steps}
     m = re.search(r'the loss rule dropped (\d+)', done.stdout)
     if m:
         res['dropped'] = int(m.group(1))
@@ -107,7 +110,8 @@ def run_cli(out, realtime=False, loss=0.0, two_hosts=False, scenario='default', 
     return res
 
 
-def realtime_row(option, loss, out, scenario='default', duration=None):
+def realtime_row(option: str, loss: float, out: str, scenario: str = 'default',
+                 duration: Optional[float] = None) -> str:
     """Run real time over the bed with ``option`` at ``loss`` %; return the table row."""
     res = run_cli(out, True, loss, True, scenario, duration, env=option_env(option))
     st = res['status']
@@ -123,12 +127,12 @@ def realtime_row(option, loss, out, scenario='default', duration=None):
                res['dropped'], lost))
 
 
-def _scores(bag):
+def _scores(bag: str) -> Any:
     from roofbolter_analysis import scoring
     return scoring.score_bag(bag, allow_gaps=False)
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the benchmark; print the figures. Returns 0 (2: bad arguments)."""
     ap = argparse.ArgumentParser(prog='bench_net', description=__doc__.split('\n')[0])
     ap.add_argument('--scenario', default='default')
@@ -166,7 +170,7 @@ def main(argv=None):
             n += 1
             row = realtime_row(option, loss, os.path.join(tmp, 'rt%d' % n), args.scenario,
                                args.duration)
-            print('%s load %.1f |' % (row, os.getloadavg()[0]), flush=True)
+            print('%s %.1f |' % (row, os.getloadavg()[0]), flush=True)
     if args.lockstep_loss >= 0:
         one = run_cli(os.path.join(tmp, 'one'), False, 0.0, False, args.scenario,
                       args.duration)

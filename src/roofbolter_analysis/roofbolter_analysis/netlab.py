@@ -60,7 +60,7 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Dict, Iterator, List, Mapping, Optional, Sequence
+from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple
 
 PREFIX = 'rbn'
 """Start of every namespace and link name a bed creates (then the owner's pid in hex)."""
@@ -167,7 +167,7 @@ def ensure_nft(install: bool = True) -> str:
     NetlabError
         nft is missing and cannot be installed (not root, no apt-get, the install failed).
     """
-    path = shutil.which('nft') or (os.path.exists('/usr/sbin/nft') and '/usr/sbin/nft')
+    path = shutil.which('nft') or ('/usr/sbin/nft' if os.path.exists('/usr/sbin/nft') else None)
     if path:
         return path
     if not install or os.geteuid() != 0 or not shutil.which('apt-get'):
@@ -219,7 +219,7 @@ def clean_stale() -> List[str]:
 
     The owner's pid is in the name (hex after :data:`PREFIX`).
     """
-    removed = []
+    removed: List[str] = []
     try:
         found = namespaces()
     except NetlabError:
@@ -303,7 +303,7 @@ class Bed:
         self.created: List[str] = []
         self._guardian: Optional[subprocess.Popen] = None
         self._guard_fd: Optional[int] = None
-        self.nft = None
+        self.nft: Optional[str] = None
 
     # -- building ------------------------------------------------------------------------------
 
@@ -548,7 +548,7 @@ class OneHost:
         return ''
 
 
-_ROS_CONTEXTS = []
+_ROS_CONTEXTS: List[str] = []
 """Where this process made a ROS context (:func:`note_ros_context`)."""
 
 
@@ -598,8 +598,10 @@ def check() -> List[str]:
     Lines start with 'ok' or 'missing'.
     """
     lines = []
-    for what, kwargs in (('netns + veth', {}), ('nftables loss', {'loss': 1.0}),
-                         ('tbf rate', {'rate': 1e7}), ('netem delay', {'delay': 0.001})):
+    cases: List[Tuple[str, Dict[str, Any]]] = [
+        ('netns + veth', {}), ('nftables loss', {'loss': 1.0}), ('tbf rate', {'rate': 1e7}),
+        ('netem delay', {'delay': 0.001})]
+    for what, kwargs in cases:
         try:
             with Bed(**kwargs):
                 pass

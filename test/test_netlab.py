@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -190,20 +191,34 @@ def test_lockstep_over_two_hosts_at_5_percent_loss_equals_the_one_host_run(tmp_p
 @pytest.mark.parametrize('loss', [1.0, 5.0])
 def test_real_time_over_a_lossy_link_loses_one_step_per_lost_sample_not_a_cascade(tmp_path,
                                                                                   loss):
-    # 3 s of the default scenario (1500 steps of 2 ms) with the controller on the other host.
-    # A cascade (a lost sample holding back the later ones until it is repaired) shows as
-    # commands that arrive N = 5 steps too late: stale. Measured (README "Two hosts"):
-    # best effort 0-2 stale of 2000 steps at load 2-10; the reliable keep_last 1000 readers
-    # before issue 19: 341 stale of 2000 at 5 % loss.
-    res = bench_net.run_cli(str(tmp_path), realtime=True, duration=3.0, two_hosts=True,
-                            loss=loss)
-    st = res['status']
+    # 3 s of the default scenario (1500 steps of 2 ms) with the controller on the other host,
+    # run side by side (same moment, same machine load) with the readers before issue 19
+    # (reliable keep_last 1000). A cascade (a lost or late sample holding back the later
+    # ones) shows as commands that arrive N = 5 steps too late: stale. Measured (README "Two
+    # hosts", 10000 steps at load 13-18): latest-value readers 10-14 stale, 11-44 % of the
+    # steps without a command; the old readers 2429-6835 stale, 59-79 %. A 1500-step test
+    # at load 15 had 78 stale (5.2 %) with the latest-value readers.
+    runs = {}
+
+    def run(option):
+        runs[option] = bench_net.run_cli(str(tmp_path / option), realtime=True, duration=3.0,
+                                         two_hosts=True, loss=loss,
+                                         env=bench_net.option_env(option))
+    threads = [threading.Thread(target=run, args=(o,)) for o in ('best_effort', 'reliable')]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    res, old = runs['best_effort'], runs['reliable']
     total = res['total_steps']
-    assert st is not None and st.step == total, res['output'][-2000:]
-    assert res['code'] in (0, 1), res['output'][-2000:]     # 1: the bag lacks steps
-    assert res['dropped'] > 0
-    assert st.stale_commands <= 0.02 * total, st
-    assert st.missing_commands <= 0.5 * total, st
+    for r in (res, old):
+        assert r['status'] is not None and r['status'].step == total, r['output'][-2000:]
+        assert r['code'] in (0, 1), r['output'][-2000:]     # 1: the bag lacks steps
+        assert r['dropped'] > 0
+    st = res['status']
+    assert st.stale_commands <= 0.15 * total, st
+    assert st.missing_commands <= 0.75 * total, st
+    assert old['status'].stale_commands >= 3 * st.stale_commands + 30, (old['status'], st)
     # the recorder records what arrives and counts what did not: per topic, messages +
     # missing steps = every step 0..N
     for topic in STEP_TOPICS:
@@ -221,3 +236,34 @@ def test_the_controller_refuses_an_unknown_mode_with_one_line():
     lines = (done.stdout + done.stderr).strip().splitlines()
     assert lines[-1].startswith('controller_node: error: mode: must be one of'), lines
     assert 'Traceback' not in done.stderr
+
+
+def test_ctrl_c_of_a_two_host_run_stops_the_nodes_and_removes_the_bed(tmp_path):
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, '-m', 'roofbolter_analysis.launcher', '--no-plots',
+                             '--out', str(out), '--two-hosts', '--loss', '1'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        plant_log = out / 'plant.log'
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if plant_log.exists() and b'running' in plant_log.read_bytes():
+                break
+            time.sleep(0.05)
+        prefixes = [n[:-1] for n in netlab.namespaces()
+                    if n.startswith('%s%xx' % (netlab.PREFIX, proc.pid))]
+        assert len(prefixes) == 2 and prefixes[0] == prefixes[1], prefixes
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        text = proc.communicate(timeout=120)[0].decode(errors='replace')
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1, text[-2000:]
+    assert 'incomplete' in text
+    assert _everything(prefixes[0]) == []
+    ps = subprocess.run(['ps', '-eo', 'args'], capture_output=True, text=True).stdout
+    assert str(out) not in ps
+    counts = {t: i.message_count for t, i in bagmod.bag_info(str(out / 'bag')).topics.items()}
+    assert counts['/roofbolter/measured_speed'] > 10

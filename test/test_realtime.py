@@ -73,7 +73,8 @@ def _policies(pid):
 @needs_fifo
 @pytest.mark.parametrize('module,args,priority', [
     ('roofbolter_plant.plant_node', ['-p', 'mode:=realtime'], realtime.DEFAULT_PRIORITY),
-    ('roofbolter_control.controller_node', ['-p', 'realtime_priority:=30'], 30),
+    ('roofbolter_control.controller_node',
+     ['-p', 'realtime_priority:=30', '-p', 'mode:=realtime'], 30),
     ('roofbolter_analysis.recorder_node', ['-p', 'realtime_priority:=20'], 20),
 ])
 def test_a_node_runs_every_thread_under_sched_fifo_at_its_priority(
@@ -100,17 +101,23 @@ def test_a_node_runs_every_thread_under_sched_fifo_at_its_priority(
 
 def test_a_lockstep_plant_and_priority_0_leave_the_policy_alone():
     plant = start_node('roofbolter_plant.plant_node')                  # lockstep
-    ctrl = start_node('roofbolter_control.controller_node', '-p', 'realtime_priority:=0')
+    ctrl = start_node('roofbolter_control.controller_node', '-p', 'realtime_priority:=0',
+                      '-p', 'mode:=realtime')
+    lockstep_ctrl = start_node('roofbolter_control.controller_node', '-r', '__ns:=/other')
     try:
         assert wait_for_text(plant, 'real-time policy: off (lockstep mode', timeout=120), \
             output(plant)
+        assert wait_for_text(lockstep_ctrl, 'real-time policy: off (lockstep mode',
+                             timeout=120), output(lockstep_ctrl)
         assert wait_for_text(ctrl, 'ready', timeout=120), output(ctrl)
         assert _policies(plant.pid) == {('SCHED_OTHER', 0)}
         assert _policies(ctrl.pid) == {('SCHED_OTHER', 0)}
+        assert _policies(lockstep_ctrl.pid) == {('SCHED_OTHER', 0)}
         assert 'real-time policy' not in output(ctrl)
     finally:
         assert stop(plant, timeout=60) == 0, output(plant)
         assert stop(ctrl, timeout=60) == 0, output(ctrl)
+        assert stop(lockstep_ctrl, timeout=60) == 0, output(lockstep_ctrl)
 
 
 def test_a_priority_outside_0_99_ends_the_node_with_one_line():

@@ -6,6 +6,42 @@ update would push the unclipped ``u`` further into the limit that clipped it.
 """
 
 
+def error_adaptation(e4_hat: float, gain: float, s: float, h: float,
+                     saturation: int = 0) -> float:
+    """One explicit-Euler step of Eq. 43 (the one definition): the new ``e4_hat`` (rad/s^3).
+
+    ``e4_hat' = gain s`` (``gain`` in rad/s^3 per (rad/s) per second, ``s`` in rad/s, ``h``
+    in s), frozen when ``saturation * rate > 0`` (the update would deepen the clipping).
+    """
+    rate = gain * s
+    if saturation * rate > 0.0:
+        return e4_hat
+    return e4_hat + h * rate
+
+
+def gain_adaptation(f_hat: float, gain: float, u: float, s: float, h: float, saturation: int,
+                    literal: bool, normalization: float, f_min: float, f_max: float) -> float:
+    """One explicit-Euler step of Eq. 44 (the one definition): the new ``f_hat``.
+
+    ``f_hat`` in (rad/s^3)/A, ``u`` (A), ``s`` (rad/s), ``h`` (s); the law, the projection
+    onto ``[f_min, f_max]`` and the anti-windup of :class:`GainAdaptation`.
+    """
+    rate = gain * u * s
+    if not literal:
+        rate = -rate
+        if normalization:
+            un = normalization * u
+            rate /= 1.0 + un * un
+    if saturation != 0 and rate < 0.0:
+        return f_hat
+    f = f_hat + h * rate
+    if f < f_min:
+        f = f_min
+    elif f > f_max:
+        f = f_max
+    return f
+
+
 class ErrorAdaptation:
     """Estimate ``e4_hat`` of the observer error ``x4_hat - x4``, Eq. 43: ``e4_hat' = k s``.
 
@@ -22,10 +58,8 @@ class ErrorAdaptation:
         self.e4_hat = float(e4_hat)
 
     def update(self, s: float, h: float, saturation: int = 0) -> float:
-        rate = self.gain * s
-        if saturation * rate > 0.0:
-            return self.e4_hat
-        self.e4_hat += h * rate
+        """Advance by ``h`` (s) with the sliding variable ``s`` (rad/s); return e4_hat."""
+        self.e4_hat = error_adaptation(self.e4_hat, self.gain, s, h, saturation)
         return self.e4_hat
 
 
@@ -73,18 +107,7 @@ class GainAdaptation:
                                                        self.f_max)
 
     def update(self, u: float, s: float, h: float, saturation: int = 0) -> float:
-        rate = self.gain * u * s
-        if not self.literal:
-            rate = -rate
-            if self.normalization:
-                un = self.normalization * u
-                rate /= 1.0 + un * un
-        if saturation != 0 and rate < 0.0:
-            return self.f_hat
-        f = self.f_hat + h * rate
-        if f < self.f_min:
-            f = self.f_min
-        elif f > self.f_max:
-            f = self.f_max
-        self.f_hat = f
-        return f
+        """Advance by ``h`` (s) with ``u`` (A) and ``s`` (rad/s); return f_hat."""
+        self.f_hat = gain_adaptation(self.f_hat, self.gain, u, s, h, saturation, self.literal,
+                                     self.normalization, self.f_min, self.f_max)
+        return self.f_hat

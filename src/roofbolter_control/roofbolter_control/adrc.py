@@ -6,6 +6,8 @@ observer's errors; they differ in the observer and in the names of the two gains
 
 from roofbolter_control import si
 from roofbolter_control.base import Controller
+from roofbolter_control.laws import law_constants
+from roofbolter_control.laws import LINEAR
 
 
 class ActiveDisturbanceRejection(Controller):
@@ -33,15 +35,10 @@ class ActiveDisturbanceRejection(Controller):
     def _law_gains(self):
         return [self.kp_si, self.kd_si, self.f0]
 
-    def _step_states(self, y, dt):
-        self.observer.update(y, self.f0 * self.u, dt)
-        o = self.observer
-        self.e = self.x_d1 - o.x2_hat
-        self.e_dot = self.x_d2 - o.x3_hat
-
-    def _output(self):
-        u0 = self.kp_si * self.e + self.kd_si * self.e_dot + self.bias
-        return (u0 - self.observer.x4_hat) / self.f0, u0
+    def _law_constants(self):
+        c = self._common_constants()
+        c.update(kind=LINEAR, kp=self.kp_si, kd=self.kd_si, f0=self.f0)
+        return law_constants(**c)
 
     def _denominator(self):
         return self.f0

@@ -14,7 +14,13 @@ from typing import Any, cast, Dict, List, Optional, Tuple
 from roofbolter_control import si
 from roofbolter_control.deadzone import DeadZoneCompensator
 from roofbolter_control.errors import ControllerParameterError
+from roofbolter_control.laws import control_step
+from roofbolter_control.laws import law_output
+from roofbolter_control.laws import LawRecord
+from roofbolter_control.laws import state_finite
 from roofbolter_control.observers import ExtendedStateObserver
+from roofbolter_control.observers import ILESO
+from roofbolter_control.observers import OK
 from roofbolter_control.observers import ImprovedLinearESO
 from roofbolter_control.observers import ImprovedNESO
 from roofbolter_control.observers import LinearESO
@@ -145,6 +151,10 @@ class Controller:
     name: str = 'controller'
     observer_kind: Optional[str] = None
     own_params: Tuple[str, ...] = ()
+    #: The disturbance and gain estimates (rad/s^3, (rad/s^3)/A) of the laws that adapt
+    #: them; a law without them keeps these (unused) values.
+    _d = 0.0
+    _f = 0.0
     # instance attributes set by _build and reset (declarations only, for the type checker)
     observer: Optional[ExtendedStateObserver]
     u_unclipped: float
@@ -284,17 +294,14 @@ class Controller:
         Return True when the state carried over to the next step is finite (one cheap sum).
 
         The transition process, the observer states, the integrators and the unclipped u
-        (which every derived term of the step, e, e', s, u0, feeds) cover all of it.
+        (which every derived term of the step, e, e', s, u0, feeds) cover all of it
+        (:func:`roofbolter_control.laws.state_finite`).
         """
         o = self.observer
         td = self.td
-        t = td.x_d1 + td.x_d2 + self.e_int + self.u_unclipped + self.bias + self._law_sum()
-        if o is not None:
-            t += o.x2_hat + o.x3_hat + o.x4_hat + o.x5_hat
-        return t - t == 0.0
-
-    def _law_sum(self):
-        return 0.0
+        return state_finite(self._law, td.x_d1, td.x_d2, self.e_int, self.u_unclipped,
+                            self.bias, self._d, self._f, o.x2_hat, o.x3_hat, o.x4_hat,
+                            o.x5_hat)
 
     # ------------------------------------------------------------------ structure
     def _build(self):
@@ -315,9 +322,23 @@ class Controller:
         self.measurement_max = MEASUREMENT_BOUND * p['setpoint_max']
         self.anti_windup = p['anti_windup']
         self._build_law()
+        #: The constants of :func:`roofbolter_control.laws.control_step` (one record type).
+        self._law = self._law_constants()
 
     def _build_law(self):
         pass
+
+    def _law_constants(self) -> LawRecord:
+        """Return this controller's :class:`~roofbolter_control.laws.LawRecord`."""
+        raise NotImplementedError
+
+    def _common_constants(self) -> Dict[str, Any]:
+        """The fields of :data:`~roofbolter_control.laws.LawConstants` every law has."""
+        td = self.td
+        return {'anti_windup': self.anti_windup, 'setpoint_max': self.setpoint_max,
+                'measurement_max': self.measurement_max, 'td_r': td.r, 'td_h0': td.h0,
+                'td_literal': td.literal, 'u_min': self.u_min, 'u_max': self.u_max,
+                'sigma': self.sigma, 'speed_scale': self.S, 'scale_u0': self.scale_u0}
 
     def _save_state(self):
         st = {k: getattr(self, k) for k in self._state_names()}
@@ -438,16 +459,14 @@ class Controller:
         if self._start_pending:
             self._start_pending = False
             self._start_at(y)
-        sm = self.setpoint_max
-        x_d, self.setpoint_clamped = clamp_setpoint(x_d, -sm, sm)
         held = self.current
         try:
-            current = self._step(x_d, y, dt)
+            status = self._step(x_d, y, dt)
         except ArithmeticError as err:      # ObserverDivergenceError, OverflowError, ...
             return self._diverged(held, '%s: %s' % (type(err).__name__, err))
-        if not self._state_finite():
+        if status != OK:
             return self._diverged(held, 'the state is not finite after the step')
-        return current
+        return self.current
 
     def _diverged(self, held, reason):
         """Reset after a failed step, hold the last current, count it; return the current."""
@@ -459,41 +478,52 @@ class Controller:
         return held
 
     def _step(self, x_d, y, dt):
+        """One step (:func:`roofbolter_control.laws.control_step`); return its status."""
+        td = self.td
+        o = self.observer
+        (x_d, clamped, x_d1, x_d2, x_d1_ddot, z2, z3, z4, z5, e2, gain, e, e_dot, e_int, s, u0,
+         u_unclipped, u, sat_side, saturated, d, f, bias, current, status) = control_step(
+            self._law, o.constants, self.dz, x_d, y, dt, dt ** 3 if o.kind == ILESO else 0.0,
+            td.x_d1, td.x_d2, o.x2_hat, o.x3_hat, o.x4_hat, o.x5_hat, self.e_int, self.u,
+            self.sat_side, self._d, self._f, self.bias)
+        if status != OK:
+            if status < 4:                  # the observer's (raises, as its update does)
+                raise o._error(status, e2, z2, z3, z4)
+            return status
+        self.setpoint_clamped = clamped
         self.x_d = x_d
         self.y = y
-        self.x_d1, self.x_d2, self.x_d1_ddot = self.td.update(x_d, dt)
-        self._step_states(y, dt)
-        u, u0 = self._output()
+        td.x_d1 = self.x_d1 = x_d1
+        td.x_d2 = self.x_d2 = x_d2
+        td.u1 = self.x_d1_ddot = x_d1_ddot
+        o.x2_hat = z2
+        o.x3_hat = z3
+        o.x4_hat = z4
+        o.x5_hat = z5
+        o.e2 = e2
+        o.gain = gain
+        self.e = e
+        self.e_dot = e_dot
+        self.e_int = e_int
+        self.s = s
         self.u0 = u0
-        self.u_unclipped = u
-        if u > self.u_max:
-            u = self.u_max
-            self.sat_side = 1
-        elif u < self.u_min:
-            u = self.u_min
-            self.sat_side = -1
-        else:
-            self.sat_side = 0
-        self.saturated = self.sat_side != 0
-        if not self.anti_windup:
-            self.sat_side = 0
+        self.u_unclipped = u_unclipped
         self.u = u
+        self.sat_side = sat_side
+        self.saturated = saturated
         self._has_output = True
-        self._adapt(u, dt)
-        if self.bias != 0.0:
-            self.bias *= math.exp(-self.sigma * dt)
-        self.current = self.dz.current(u)
-        return self.current
-
-    def _step_states(self, y, dt):
-        raise NotImplementedError
+        self._d = d
+        self._f = f
+        self.bias = bias
+        self.current = current
+        return status
 
     def _output(self):
         """(u unclipped (A), u0 (rad/s^3)) from the present state, without stepping."""
-        raise NotImplementedError
-
-    def _adapt(self, u, dt):
-        pass
+        u, u0, s, _ = law_output(self._law, self.e, self.e_dot, self.e_int, self.x_d1_ddot,
+                                 self.observer.x4_hat, self._d, self._f, self.bias)
+        self.s = s
+        return u, u0
 
     def _denominator(self):
         """Return the denominator D of ``u = (u0 - ...) / D`` (so du/du0 = 1/D)."""

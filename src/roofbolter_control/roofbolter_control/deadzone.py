@@ -4,6 +4,36 @@ The dead zone itself (Eq. 5-6) is the plant's (``roofbolter_plant.hydraulics.spo
 the control core only inverts it.
 """
 
+from typing import Any
+
+
+def dead_zone_current(dz: Any, u: float) -> float:
+    """
+    Return the valve current (A) for the effective input ``u`` (A): Eq. 7-9 (one definition).
+
+    ``dz`` is a :class:`DeadZoneCompensator` (or any object with its fields ``delta_l``,
+    ``delta_r``, ``i_max``, ``smoothing``: the compiled loop passes a named tuple).
+    """
+    sm = dz.smoothing
+    if u > 0.0:
+        if u < sm:
+            i = u * (1.0 + dz.delta_r / sm)
+        else:
+            i = u + dz.delta_r
+    elif u < 0.0:
+        if -u < sm:
+            i = u * (1.0 - dz.delta_l / sm)
+        else:
+            i = u + dz.delta_l
+    else:
+        i = 0.0
+    im = dz.i_max
+    if i > im:
+        return im
+    if i < -im:
+        return -im
+    return i
+
 
 class DeadZoneCompensator:
     """Dead-zone inverse, Eq. 7-9: the current for a desired effective input ``u`` (A).
@@ -40,22 +70,4 @@ class DeadZoneCompensator:
 
     def current(self, u: float) -> float:
         """Return the valve current, in A, for the effective input ``u`` (A)."""
-        sm = self.smoothing
-        if u > 0.0:
-            if u < sm:
-                i = u * (1.0 + self.delta_r / sm)
-            else:
-                i = u + self.delta_r
-        elif u < 0.0:
-            if -u < sm:
-                i = u * (1.0 - self.delta_l / sm)
-            else:
-                i = u + self.delta_l
-        else:
-            i = 0.0
-        im = self.i_max
-        if i > im:
-            return im
-        if i < -im:
-            return -im
-        return i
+        return dead_zone_current(self, u)

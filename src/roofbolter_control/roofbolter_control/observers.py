@@ -21,7 +21,12 @@ Euler), which is unconditionally stable for any frozen Hurwitz gain and costs on
 ``method='euler'`` keeps the paper's explicit scheme (optionally with ``substeps``).
 """
 
+import collections
 import math
+from typing import Any
+from typing import Tuple
+
+from roofbolter_control.records import Constants
 
 
 class ObserverDivergenceError(ArithmeticError):
@@ -95,6 +100,194 @@ def implicit_step3(z2: float, z3: float, z4: float, y: float, bu: float, h: floa
     return y + d, z3n, z4n
 
 
+#: Observer kinds (:attr:`ExtendedStateObserver.kind`), the switch of :func:`observer_step`.
+LESO, NESO, INESO, ILESO = 1, 2, 3, 4
+
+#: Status codes of :func:`observer_step` (0: the step is valid).
+OK = 0
+#: The new state is not finite (the scalar observer raises ObserverDivergenceError).
+NOT_FINITE = 1
+#: The literal INESO gain overflows (ObserverDivergenceError).
+LITERAL_GAIN = 2
+#: ``**`` or ``exp`` overflowed: only compiled code gets here (Python raised OverflowError).
+OVERFLOW = 3
+
+#: The constants of an observer step, one record type for every kind (unused fields 0): SI
+#: gains ``l1..l4`` (1/s .. 1/s^4) and ``b1..b3`` (1/s .. 1/s^3), the fal exponents
+#: ``alphas`` and linear zone ``delta``, ``inv_s`` (s/rad, 1 / normalising speed), the INESO
+#: ``k``, ``alpha1``, ``alpha2``, ``literal`` and ``exponent_max`` (dimensionless).
+ObserverConstants = collections.namedtuple('ObserverConstants', (
+    'kind', 'implicit', 'substeps', 'l1', 'l2', 'l3', 'l4', 'b1', 'b2', 'b3', 'alphas',
+    'delta', 'inv_s', 'k', 'alpha1', 'alpha2', 'literal', 'exponent_max'))
+
+
+class ObserverRecord(Constants):
+    """The fields of :data:`ObserverConstants`, slotted (see records.Constants)."""
+
+    __slots__ = ObserverConstants._fields
+    tuple_type = ObserverConstants
+
+
+def observer_constants(o: Any) -> ObserverRecord:
+    """
+    Return the constants of the observer ``o`` (its attributes, 0 if absent).
+
+    Floats as floats, flags as bools, so the record has one type for every observer (the
+    compiled loop is compiled once).
+    """
+    f = float
+    return ObserverRecord(
+        kind=int(o.kind), implicit=o.method == 'implicit', substeps=int(o.substeps),
+        l1=f(getattr(o, 'l1', 0.0)), l2=f(getattr(o, 'l2', 0.0)), l3=f(getattr(o, 'l3', 0.0)),
+        l4=f(getattr(o, 'l4', 0.0)), b1=f(getattr(o, 'b1', 0.0)), b2=f(getattr(o, 'b2', 0.0)),
+        b3=f(getattr(o, 'b3', 0.0)),
+        alphas=tuple(f(a) for a in getattr(o, 'alphas', (0.0, 0.0, 0.0))),
+        delta=f(getattr(o, 'delta', 0.0)), inv_s=f(getattr(o, 'inv_s', 1.0)),
+        k=tuple(f(a) for a in getattr(o, 'k', (0.0, 0.0, 0.0))),
+        alpha1=f(getattr(o, 'alpha1', 0.0)), alpha2=f(getattr(o, 'alpha2', 0.0)),
+        literal=bool(getattr(o, 'literal', False)),
+        exponent_max=f(getattr(o, 'exponent_max', 0.0)))
+
+
+def neso_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
+    """NESO gains (Eq. 18-19): ``(l1, l2, l3, lambda_3, status)`` for the error ``e2`` (rad/s)."""
+    en = abs(e2) * o.inv_s
+    a1, a2, a3 = o.alphas
+    dl = o.delta
+    if en > dl:
+        lam1 = en ** (a1 - 1.0)
+        lam2 = en ** (a2 - 1.0)
+        lam3 = en ** (a3 - 1.0)
+    else:
+        lam1 = dl ** (a1 - 1.0)
+        lam2 = dl ** (a2 - 1.0)
+        lam3 = dl ** (a3 - 1.0)
+    return o.b1 * lam1, o.b2 * lam2, o.b3 * lam3, lam3, OK
+
+
+def ineso_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
+    """
+    INESO gains (Eq. 17): ``(l1, l2, l3, lambda_01, status)`` for the error ``e2`` (rad/s).
+
+    ``status`` is :data:`LITERAL_GAIN` when the literal form's ``exp(k3 |e2|^alpha)`` would
+    overflow, :data:`OVERFLOW` when ``**`` or ``exp`` overflowed (compiled code only: Python
+    raises OverflowError there itself).
+    """
+    en = abs(e2) * o.inv_s
+    if en < 1.0:
+        g = en ** o.alpha1 if en > 0.0 else math.inf
+    else:
+        g = en ** o.alpha2
+    if g == math.inf and 0.0 < en < math.inf:      # Python's ** raised OverflowError
+        return 0.0, 0.0, 0.0, 0.0, OVERFLOW
+    k1, k2, k3 = o.k
+    if o.literal:
+        if not k3 * g < 709.0:
+            return 0.0, 0.0, 0.0, 0.0, LITERAL_GAIN
+    elif g > o.exponent_max:
+        g = o.exponent_max
+    x1 = k1 * g
+    x2 = k2 * g
+    x3 = k3 * g
+    lam1 = math.exp(x1)
+    lam2 = math.exp(x2)
+    lam3 = math.exp(x3)
+    if ((lam1 == math.inf and x1 < math.inf) or (lam2 == math.inf and x2 < math.inf)
+            or (lam3 == math.inf and x3 < math.inf)):
+        return 0.0, 0.0, 0.0, 0.0, OVERFLOW
+    return o.b1 * lam1, o.b2 * lam2, o.b3 * lam3, lam1, OK
+
+
+def observer_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
+    """
+    Return the SI injection gains ``(l1, l2, l3)``, the reported gain factor and a status.
+
+    The gains of the observer of constants ``o`` (:class:`ObserverRecord`) for the error
+    ``e2`` (rad/s): 1/s, 1/s^2, 1/s^3, dimensionless; status as :func:`ineso_gains`.
+    """
+    if o.kind == NESO:
+        return neso_gains(o, e2)
+    if o.kind == INESO:
+        return ineso_gains(o, e2)
+    return o.l1, o.l2, o.l3, 1.0, OK
+
+
+def observer_step(o: Any, z2: float, z3: float, z4: float, z5: float, y: float, bu: float,
+                  h: float, h3: float) -> Tuple[float, float, float, float, float, float, int]:
+    """
+    One step of ``h`` seconds of the observer of constants ``o`` (the one definition).
+
+    ``z2..z5`` are the estimates x2_hat (rad/s), x3_hat (rad/s^2), x4_hat (rad/s^3) and the
+    ILESO's x5_hat (rad/s^4); ``y`` the measured speed (rad/s), ``bu = f_hat u`` (rad/s^3)
+    the input held over the step, ``h3 = h ** 3`` (s^3, computed by the caller: used by the
+    ILESO only).  The scalar observers and the study engine's compiled loop both call it.
+
+    Returns
+    -------
+    tuple
+        ``(z2, z3, z4, z5, e2, gain, status)``: the new estimates, the error ``e2`` (rad/s)
+        the gains were evaluated at, the reported gain factor and :data:`OK`,
+        :data:`NOT_FINITE` (the non-finite new estimates), :data:`LITERAL_GAIN` or
+        :data:`OVERFLOW` (the old estimates).
+    """
+    kind = o.kind
+    if kind == ILESO:
+        l1 = o.l1
+        l2 = o.l2
+        l3 = o.l3
+        l4 = o.l4
+        if o.implicit:
+            d0 = z2 - y + h * z3 + h * h * (bu + z4) + h3 * z5
+            d = d0 / (1.0 + h * (l1 + h * (l2 + h * (l3 + h * l4))))
+            z5n = z5 - h * l4 * d
+            z4n = z4 + h * (z5n - l3 * d)
+            z3n = z3 + h * (bu + z4n - l2 * d)
+            z2n = y + d
+            e2 = d0
+        else:
+            n = o.substeps
+            hs = h / n
+            e2 = 0.0
+            z2n, z3n, z4n, z5n = z2, z3, z4, z5
+            for _ in range(n):
+                e2 = z2n - y
+                z2n, z3n, z4n, z5n = (z2n + hs * (z3n - l1 * e2),
+                                      z3n + hs * (bu + z4n - l2 * e2),
+                                      z4n + hs * (z5n - l3 * e2),
+                                      z5n - hs * l4 * e2)
+        if not z4n - z4n == 0.0:
+            return z2n, z3n, z4n, z5n, e2, 1.0, NOT_FINITE
+        return z2n, z3n, z4n, z5n, e2, 1.0, OK
+    if o.implicit and kind == LESO:
+        z2n, z3n, z4n = implicit_step3(z2, z3, z4, y, bu, h, o.l1, o.l2, o.l3)
+        if not z4n - z4n == 0.0:
+            return z2n, z3n, z4n, z5, z2n - y, 1.0, NOT_FINITE
+        return z2n, z3n, z4n, z5, z2n - y, 1.0, OK
+    if o.implicit:
+        e2 = z2 - y + h * z3 + h * h * (bu + z4)
+        l1, l2, l3, g, status = observer_gains(o, e2)
+        if status != OK:
+            return z2, z3, z4, z5, e2, g, status
+        z2n, z3n, z4n = implicit_step3(z2, z3, z4, y, bu, h, l1, l2, l3)
+    else:
+        n = o.substeps
+        hs = h / n
+        e2 = 0.0
+        g = 1.0
+        z2n, z3n, z4n = z2, z3, z4
+        for _ in range(n):
+            e2 = z2n - y
+            l1, l2, l3, g, status = observer_gains(o, e2)
+            if status != OK:
+                return z2, z3, z4, z5, e2, g, status
+            z2n, z3n, z4n = (z2n + hs * (z3n - l1 * e2),
+                             z3n + hs * (bu + z4n - l2 * e2),
+                             z4n - hs * l3 * e2)
+    if not (z4n - z4n == 0.0 and z2n - z2n == 0.0 and z3n - z3n == 0.0):
+        return z2n, z3n, z4n, z5, e2, g, NOT_FINITE
+    return z2n, z3n, z4n, z5, e2, g, OK
+
+
 class ExtendedStateObserver:
     """Base class of the third-order observers (x2_hat, x3_hat, x4_hat).
 
@@ -103,6 +296,8 @@ class ExtendedStateObserver:
     """
 
     order = 3
+    #: The kind the shared step :func:`observer_step` switches on (a subclass sets it).
+    kind = 0
 
     def __init__(self, method: str = 'implicit', substeps: int = 1) -> None:
         if method not in ('implicit', 'euler'):
@@ -111,6 +306,8 @@ class ExtendedStateObserver:
             raise ValueError('substeps must be >= 1, got %r' % (substeps,))
         self.method = method
         self.substeps = int(substeps)
+        #: The constants of :func:`observer_step` (:class:`ObserverRecord`).
+        self.constants = observer_constants(self)
         self.reset()
 
     def reset(self, y0: float = 0.0) -> None:
@@ -124,7 +321,20 @@ class ExtendedStateObserver:
 
     def gains(self, e2: float) -> tuple[float, float, float, float]:
         """Return the SI gains ``(l1, l2, l3)`` (1/s, 1/s^2, 1/s^3) and the gain factor."""
-        raise NotImplementedError
+        l1, l2, l3, g, status = observer_gains(self.constants, e2)
+        if status != OK:
+            raise self._error(status, e2, math.nan, math.nan, math.nan)
+        return l1, l2, l3, g
+
+    def _error(self, status, e2, z2, z3, z4):
+        """The exception of a failed step (``status`` of :func:`observer_step`)."""
+        if status == LITERAL_GAIN:
+            return ObserverDivergenceError(
+                'literal INESO gain exp(k3 |e2|^alpha) overflows at e2 = %r' % (e2,))
+        if status == OVERFLOW:
+            return OverflowError('%s gain overflows at e2 = %r' % (type(self).__name__, e2))
+        return ObserverDivergenceError('%s state is not finite: x2=%r x3=%r x4=%r'
+                                       % (type(self).__name__, z2, z3, z4))
 
     #: Attributes holding the SI gains (see :meth:`gain_values`).
     gain_names: tuple[str, ...] = ('l1', 'l2', 'l3')
@@ -134,36 +344,28 @@ class ExtendedStateObserver:
         return [getattr(self, n) for n in self.gain_names]
 
     def update(self, y: float, bu: float, h: float) -> None:
-        """Advance the observer by ``h`` seconds.
+        """Advance the observer by ``h`` seconds (:func:`observer_step`).
 
         ``y`` is the measured speed (rad/s), ``bu = f_hat * u`` (rad/s^3) the input held over
         the step.
+
+        Raises
+        ------
+        ObserverDivergenceError
+            The new state is not finite, or the literal INESO gain overflows; the state is
+            then unchanged.
         """
-        z2 = self.x2_hat
-        z3 = self.x3_hat
-        z4 = self.x4_hat
-        if self.method == 'implicit':
-            e2 = z2 - y + h * z3 + h * h * (bu + z4)
-            l1, l2, l3, g = self.gains(e2)
-            z2, z3, z4 = implicit_step3(z2, z3, z4, y, bu, h, l1, l2, l3)
-        else:
-            n = self.substeps
-            hs = h / n
-            for _ in range(n):
-                e2 = z2 - y
-                l1, l2, l3, g = self.gains(e2)
-                z2, z3, z4 = (z2 + hs * (z3 - l1 * e2),
-                              z3 + hs * (bu + z4 - l2 * e2),
-                              z4 - hs * l3 * e2)
-        if not (z4 - z4 == 0.0 and z2 - z2 == 0.0 and z3 - z3 == 0.0):
-            raise ObserverDivergenceError(
-                '%s state is not finite: x2=%r x3=%r x4=%r'
-                % (type(self).__name__, z2, z3, z4))
+        z2, z3, z4, z5, e2, g, status = observer_step(
+            self.constants, self.x2_hat, self.x3_hat, self.x4_hat, self.x5_hat, y, bu, h,
+            h ** 3 if self.kind == ILESO else 0.0)
+        if status != OK:
+            raise self._error(status, e2, z2, z3, z4)
         self.e2 = e2
         self.gain = g
         self.x2_hat = z2
         self.x3_hat = z3
         self.x4_hat = z4
+        self.x5_hat = z5
 
 
 class LinearESO(ExtendedStateObserver):
@@ -175,29 +377,14 @@ class LinearESO(ExtendedStateObserver):
     unknown and omitted (standard ESO). Reported gain factor: 1.
     """
 
+    kind = LESO
+
     def __init__(self, beta1: float, beta2: float, beta3: float, sigma: float = 1.0,
                  method: str = 'implicit', substeps: int = 1) -> None:
         self.l1 = beta1 * sigma
         self.l2 = beta2 * sigma ** 2
         self.l3 = beta3 * sigma ** 3
         super().__init__(method, substeps)
-
-    def gains(self, e2: float) -> tuple[float, float, float, float]:
-        return self.l1, self.l2, self.l3, 1.0
-
-    def update(self, y: float, bu: float, h: float) -> None:
-        if self.method != 'implicit':
-            ExtendedStateObserver.update(self, y, bu, h)
-            return
-        z2, z3, z4 = implicit_step3(self.x2_hat, self.x3_hat, self.x4_hat, y, bu, h,
-                                    self.l1, self.l2, self.l3)
-        if not z4 - z4 == 0.0:
-            raise ObserverDivergenceError('LinearESO state is not finite')
-        self.e2 = z2 - y
-        self.gain = 1.0
-        self.x2_hat = z2
-        self.x3_hat = z3
-        self.x4_hat = z4
 
 
 class NonlinearESO(ExtendedStateObserver):
@@ -209,6 +396,8 @@ class NonlinearESO(ExtendedStateObserver):
     In SI: ``phi_j = S fal(e2 / S, alpha_j, delta)`` and gains ``beta_j sigma^j``. Reported gain
     factor: the slope ``lambda_3`` of the disturbance channel (Eq. 19).
     """
+
+    kind = NESO
 
     def __init__(self, beta1: float, beta2: float, beta3: float, alpha1: float = 1.0,
                  alpha2: float = 0.75, alpha3: float = 0.5, delta: float = 0.1,
@@ -223,20 +412,6 @@ class NonlinearESO(ExtendedStateObserver):
         super().__init__(method, substeps)
 
     gain_names = ('b1', 'b2', 'b3', 'inv_s', 'delta')
-
-    def gains(self, e2: float) -> tuple[float, float, float, float]:
-        en = abs(e2) * self.inv_s
-        a1, a2, a3 = self.alphas
-        dl = self.delta
-        if en > dl:
-            lam1 = en ** (a1 - 1.0)
-            lam2 = en ** (a2 - 1.0)
-            lam3 = en ** (a3 - 1.0)
-        else:
-            lam1 = dl ** (a1 - 1.0)
-            lam2 = dl ** (a2 - 1.0)
-            lam3 = dl ** (a3 - 1.0)
-        return self.b1 * lam1, self.b2 * lam2, self.b3 * lam3, lam3
 
 
 #: Smallest dynamic range of the automatic INESO bound: lambda_max >= exp(3 k1), i.e. the
@@ -338,6 +513,8 @@ class ImprovedNESO(ExtendedStateObserver):
     Reported gain: lambda01.
     """
 
+    kind = INESO
+
     def __init__(self, w01: float, k1: float = 1.0, k2: float = 2.0, k3: float = 3.0,
                  alpha1: float = -0.75, alpha2: float = 0.5,
                  lambda_max: float | None = None, literal: bool = False, sigma: float = 1.0,
@@ -377,22 +554,6 @@ class ImprovedNESO(ExtendedStateObserver):
         names = self.gain_names[:5] if self.literal else self.gain_names
         return [getattr(self, n) for n in names]
 
-    def gains(self, e2: float) -> tuple[float, float, float, float]:
-        en = abs(e2) * self.inv_s
-        if en < 1.0:
-            g = en ** self.alpha1 if en > 0.0 else math.inf
-        else:
-            g = en ** self.alpha2
-        k1, k2, k3 = self.k
-        if self.literal:
-            if not k3 * g < 709.0:
-                raise ObserverDivergenceError(
-                    'literal INESO gain exp(k3 |e2|^alpha) overflows at e2 = %r' % (e2,))
-        elif g > self.exponent_max:
-            g = self.exponent_max
-        lam1 = math.exp(k1 * g)
-        return (self.b1 * lam1, self.b2 * math.exp(k2 * g), self.b3 * math.exp(k3 * g), lam1)
-
 
 class ImprovedLinearESO(ExtendedStateObserver):
     """Improved linear ESO of PD-ILESO (paper ref. 10), as implemented here.
@@ -414,6 +575,7 @@ class ImprovedLinearESO(ExtendedStateObserver):
     """
 
     order = 4
+    kind = ILESO
 
     def __init__(self, w0: float = 25.0, sigma: float = 1.0, method: str = 'implicit',
                  substeps: int = 1) -> None:
@@ -425,42 +587,3 @@ class ImprovedLinearESO(ExtendedStateObserver):
         super().__init__(method, substeps)
 
     gain_names = ('l1', 'l2', 'l3', 'l4')
-
-    def gains(self, e2: float) -> tuple[float, float, float, float]:
-        return self.l1, self.l2, self.l3, 1.0
-
-    def update(self, y: float, bu: float, h: float) -> None:
-        z2 = self.x2_hat
-        z3 = self.x3_hat
-        z4 = self.x4_hat
-        z5 = self.x5_hat
-        l1 = self.l1
-        l2 = self.l2
-        l3 = self.l3
-        l4 = self.l4
-        if self.method == 'implicit':
-            d0 = z2 - y + h * z3 + h * h * (bu + z4) + h ** 3 * z5
-            d = d0 / (1.0 + h * (l1 + h * (l2 + h * (l3 + h * l4))))
-            z5n = z5 - h * l4 * d
-            z4n = z4 + h * (z5n - l3 * d)
-            z3n = z3 + h * (bu + z4n - l2 * d)
-            z2n = y + d
-            e2 = d0
-        else:
-            n = self.substeps
-            hs = h / n
-            for _ in range(n):
-                e2 = z2 - y
-                z2, z3, z4, z5 = (z2 + hs * (z3 - l1 * e2),
-                                  z3 + hs * (bu + z4 - l2 * e2),
-                                  z4 + hs * (z5 - l3 * e2),
-                                  z5 - hs * l4 * e2)
-            z2n, z3n, z4n, z5n = z2, z3, z4, z5
-        if not z4n - z4n == 0.0:
-            raise ObserverDivergenceError('ImprovedLinearESO state is not finite')
-        self.e2 = e2
-        self.gain = 1.0
-        self.x2_hat = z2n
-        self.x3_hat = z3n
-        self.x4_hat = z4n
-        self.x5_hat = z5n

@@ -7,6 +7,7 @@ input gain f_hat of Eq. 44/55 projected onto [f_min, f_max]) with conditional in
 while u is clipped, and the bumpless transfer into the disturbance estimate.
 """
 
+import math
 from typing import Tuple
 
 from roofbolter_control import si
@@ -14,11 +15,9 @@ from roofbolter_control.adaptation import ErrorAdaptation
 from roofbolter_control.adaptation import GainAdaptation
 from roofbolter_control.base import Controller
 from roofbolter_control.base import NAN
-from roofbolter_control.sliding import asmc_reaching
-from roofbolter_control.sliding import exponential_power_reaching
-from roofbolter_control.sliding import integral_surface
-from roofbolter_control.sliding import linear_surface
-from roofbolter_control.sliding import power_reaching
+from roofbolter_control.laws import ASMC
+from roofbolter_control.laws import law_constants
+from roofbolter_control.laws import SMC
 
 
 class AdaptiveSlidingMode(Controller):
@@ -29,8 +28,9 @@ class AdaptiveSlidingMode(Controller):
     e4_hat of Eq. 42; -1: it is subtracted from ``u0``, as gamma_hat of Eq. 52) and builds,
     in ``_build_law``, :attr:`d_adapt` (an :class:`~roofbolter_control.adaptation.
     ErrorAdaptation`) and :attr:`f_adapt` (a :class:`~roofbolter_control.adaptation.
-    GainAdaptation`) with :meth:`_build_adaptation`. ``_d`` (rad/s^3) and ``_f``
-    ((rad/s^3)/A) are their present values.
+    GainAdaptation`) with :meth:`_build_adaptation`: they hold the laws' gains and bounds;
+    ``_d`` (rad/s^3) and ``_f`` ((rad/s^3)/A) are the present estimates, which the step
+    (:func:`roofbolter_control.laws.control_step`) advances.
     """
 
     surface = 'integral'
@@ -51,13 +51,6 @@ class AdaptiveSlidingMode(Controller):
     def _state_names(self):
         return Controller._state_names(self) + ('_d', '_f')
 
-    def _after_restore(self):
-        self.d_adapt.e4_hat = self._d
-        self.f_adapt.f_hat = self._f
-
-    def _law_sum(self):
-        return self._d + self._f
-
     def _law_gains(self):
         fa = self.f_adapt
         return [self.d_adapt.gain, fa.gain, fa.normalization, fa.f0]
@@ -68,41 +61,22 @@ class AdaptiveSlidingMode(Controller):
         self._d = 0.0
         self._f = self.f_adapt.f_hat
 
-    def _step_states(self, y, dt):
-        self.observer.update(y, self.obs_gain * self._f * self.u, dt)
-        o = self.observer
-        e = self.x_d1 - o.x2_hat
-        self.e = e
-        self.e_dot = self.x_d2 - o.x3_hat
-        if self.surface == 'integral' and not self.sat_side * e > 0.0:
-            self.e_int += dt * e
-
-    def _surface(self):
-        """Return (and keep in ``s``) the sliding variable s (rad/s), Eq. 29 or Eq. 49."""
-        if self.surface == 'integral':
-            s = integral_surface(self.e, self.e_int, self.e_dot, self.sigma)
-        else:
-            s = linear_surface(self.e, self.e_dot, self.k5, self.sigma)
-        self.s = s
-        return s
+    def _adaptive_constants(self):
+        """The LawConstants fields of the two estimates (Eq. 43-44 or 54-55)."""
+        fa = self.f_adapt
+        c = self._common_constants()
+        c.update(adaptation=self.adaptation, d_sign=self.d_sign, e_gain=self.d_adapt.gain,
+                 f_gain=fa.gain, f_min=fa.f_min, f_max=fa.f_max, f_literal=fa.literal,
+                 f_norm=fa.normalization)
+        return c
 
     def _absorb(self, delta_u0):
         if not self.adaptation:
             self.bias += delta_u0
         elif self.d_sign > 0:
             self._d += delta_u0
-            self.d_adapt.e4_hat = self._d
         else:
             self._d -= delta_u0
-            self.d_adapt.e4_hat = self._d
-
-    def _adapt(self, u, dt):
-        if not self.adaptation:
-            return
-        side = self.sat_side
-        # d_hat deepens saturation when it moves with u (d_sign +1) or against it (-1)
-        self._d = self.d_adapt.update(self.s, dt, side if self.d_sign > 0 else -side)
-        self._f = self.f_adapt.update(u, self.s, dt, side * (1 if u * side > 0 else 0))
 
     def _component_values(self):
         c = Controller._component_values(self)
@@ -179,24 +153,14 @@ class SlidingModeINESO(AdaptiveSlidingMode):
         if old_gain != self.obs_gain:
             self.observer.x4_hat += (old_gain - self.obs_gain) * self._f * self.u
 
-    def _output(self):
-        sig = self.sigma
-        e = self.e
-        ed = self.e_dot
-        s = self._surface()
-        if self.surface == 'integral':
-            lin = sig * ed + sig * sig * e
-        else:
-            lin = self.k5 * sig * ed
-        S = self.S
-        if self.reaching == 'exponential_power':
-            r = exponential_power_reaching(s / S, self.tau1, self.tau2, self.a, self.b_pow,
-                                           self.phi, self.exp_max)
-        else:
-            r = power_reaching(s / S, self.tau1, self.a)
-        u0 = self.x_d1_ddot + lin + self.scale_u0 * r + self._d + self.bias
-        u = (u0 - self.observer.x4_hat) / (self.k4 * self._f)
-        return u, u0
+    def _law_constants(self):
+        c = self._adaptive_constants()
+        c.update(kind=SMC, integral_surface=self.surface == 'integral',
+                 exp_reaching=self.reaching == 'exponential_power', tau1=self.tau1,
+                 tau2=self.tau2, a=self.a, b=self.b_pow, phi=self.phi,
+                 exp_max=math.inf if self.exp_max is None else self.exp_max, k4=self.k4,
+                 k5=self.k5, obs_gain=self.obs_gain)
+        return law_constants(**c)
 
     def _denominator(self):
         return self.k4 * self._f
@@ -288,12 +252,12 @@ class AdaptiveSMC(AdaptiveSlidingMode):
         self.g_adapt = self.d_adapt
         self.law = (p['tau21'], p['tau22'], p['a21'], p['b21'], p['phi'])
 
-    def _output(self):
-        s = self._surface()
+    def _law_constants(self):
         t21, t22, a21, b21, phi = self.law
-        u0 = (self.x_d1_ddot + self.scale_u0 * asmc_reaching(s / self.S, t21, t22, a21, b21,
-                                                             phi) + self.bias)
-        return (u0 - self._d) / self._f, u0
+        c = self._adaptive_constants()
+        c.update(kind=ASMC, integral_surface=True, tau1=t21, tau2=t22, a=a21, b=b21, phi=phi,
+                 obs_gain=self.obs_gain)
+        return law_constants(**c)
 
     def _denominator(self):
         return self._f

@@ -31,6 +31,19 @@ def fhan(y_prime: float, x_d2: float, r: float, h0: float, literal: bool = False
     return -r * a1 / d
 
 
+def td_step(x_d1: float, x_d2: float, x_d: float, h: float, r: float, h0: float,
+            literal: bool = False) -> tuple[float, float, float]:
+    """One step of ``h`` seconds of the transition process, Eq. 12-13 (the one definition).
+
+    From ``x_d1`` (rad/s), ``x_d2`` (rad/s^2) toward the setpoint ``x_d`` (rad/s), with
+    ``r`` (rad/s^3) and ``h0`` (s) as :func:`fhan`; returns ``(x_d1, x_d2, u1)`` after the
+    step (u1 in rad/s^3).  :class:`TrackingDifferentiator` and the study engine's compiled
+    loop both call it.
+    """
+    u1 = fhan(x_d1 - x_d + h0 * x_d2, x_d2, r, h0, literal)
+    return x_d1 + h * x_d2, x_d2 + h * u1, u1
+
+
 class TrackingDifferentiator:
     """Second-order discrete transition process, Eq. 12-13 (Han's fhan).
 
@@ -80,10 +93,8 @@ class TrackingDifferentiator:
 
         Returns ``(x_d1, x_d2, u1)`` after the step.
         """
-        x_d1 = self.x_d1
-        x_d2 = self.x_d2
-        u1 = fhan(x_d1 - x_d + self.h0 * x_d2, x_d2, self.r, self.h0, self.literal)
-        self.x_d1 = x_d1 + h * x_d2
-        self.x_d2 = x_d2 + h * u1
+        x_d1, x_d2, u1 = td_step(self.x_d1, self.x_d2, x_d, h, self.r, self.h0, self.literal)
+        self.x_d1 = x_d1
+        self.x_d2 = x_d2
         self.u1 = u1
-        return self.x_d1, self.x_d2, u1
+        return x_d1, x_d2, u1

@@ -89,13 +89,14 @@ def test_asmc_reaching_is_continuous_at_one_and_vanishes_at_zero():
                                   'smc_ineso_neso', 'smc_ineso_no_al', 'asmc'])
 def test_the_controllers_compute_s_with_these_functions(name, monkeypatch):
     # what runs is what is tested here: every s of a run is the surface function's value
-    from roofbolter_control import smc
+    # (the control step of roofbolter_control.laws calls them)
+    from roofbolter_control import laws
     from roofbolter_control.factory import make_controller
 
     calls = []
     for fn in ('integral_surface', 'linear_surface'):
-        real = getattr(smc, fn)
-        monkeypatch.setattr(smc, fn, lambda *a, _r=real, _n=fn: calls.append(_n) or _r(*a))
+        real = getattr(laws, fn)
+        monkeypatch.setattr(laws, fn, lambda *a, _r=real, _n=fn: calls.append(_n) or _r(*a))
     c = make_controller(name, preset='paper')
     linear = name == 'smc_ineso_lss'
     for k in range(200):

@@ -197,28 +197,17 @@ def plant_constants(p: HydraulicParams) -> Tuple[float, float, float, float]:
     return c_valve, inv_j, k_p, inv_eps
 
 
-def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: float,
-                    d_r0: float, d_r_rate: float, q: float, k_p: float, c_valve: float,
-                    inv_j: float, inv_eps: float) -> Callable[[float, float, float, float],
-                                                              Tuple[float, float]]:
+def step_constants(p: Any, x_v: float, load0: float, load_rate: float, d_r0: float,
+                   d_r_rate: float, q: float, k_p: float, c_valve: float, inv_j: float,
+                   inv_eps: float) -> Tuple[Any, ...]:
     """
-    Return the right-hand side of Eq. 1-3 for one control step: ``rates(th, w, pl, s)``.
-
-    ``rates`` returns ``(domega/dt, dp_L/dt)`` (rad/s^2, Pa/s) at angle ``th`` (rad), speed
-    ``w`` (rad/s), load pressure ``pl`` (Pa) and ``s`` (s) into the step::
-
-        domega/dt = (D_m p_L - B_t w - G_t th - T(s) tanh(w / eps) - Delta_r(s)) / J_t  (Eq. 2)
-        dp_L/dt   = k_p (Q_L(x_v, p_L) + q - C_tm p_L - D_m w)                        (Eq. 1)
-        Q_L       = C_d W x_v sqrt(max(0, P_s - sgn(x_v) p_L) / rho)                  (Eq. 3)
-
-    with ``T(s) = load0 + load_rate s``, ``Delta_r(s) = d_r0 + d_r_rate s`` (``d_r0``
-    includes ``p.Delta_r``), tanh replaced by 1 when ``inv_eps`` is 0, and dp_L/dt projected
-    to 0 at the relief bounds ``+-P_s``.  dtheta/dt is ``w``.
+    Return the constants of the right-hand side over one control step (for :func:`rates`).
 
     Parameters
     ----------
     p : HydraulicParams
-        The plant.
+        The plant (or any object with its fields ``D_m``, ``B_t``, ``G_t``, ``C_tm``, ``P_s``:
+        the compiled loop passes a named tuple).
     x_v : float
         Spool position (m), held over the step (Eq. 5-6).
     load0, load_rate : float
@@ -234,46 +223,136 @@ def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: flo
 
     Returns
     -------
-    callable
-        ``rates(th, w, pl, s) -> (domega/dt, dp_L/dt)``.
+    tuple
+        The constants, in the order :func:`rates` unpacks them.
     """
     d_m = p.D_m
-    b_t = p.B_t
-    g_t = p.G_t
-    c_tm = p.C_tm
-    p_s = p.P_s
-    tanh = math.tanh
-    sqrt = math.sqrt
     if x_v > 0.0:
-        a_v, sg = c_valve * x_v, 1.0
+        a_v = c_valve * x_v
+        sg = 1.0
     elif x_v < 0.0:
-        a_v, sg = c_valve * x_v, -1.0
+        a_v = c_valve * x_v
+        sg = -1.0
     else:
-        a_v, sg = 0.0, 0.0
-    k_q = k_p * q
-    k_c = k_p * c_tm
-    k_d = k_p * d_m
-    resist = inv_eps > 0.0
+        a_v = 0.0
+        sg = 0.0
+    return (load0, load_rate, inv_eps > 0.0, inv_eps, d_m, p.B_t, p.G_t, d_r0, d_r_rate,
+            inv_j, sg, k_p * q, k_p * p.C_tm, k_p * d_m, p.P_s, a_v, k_p)
 
-    def rates(th, w, pl, s):
-        load = load0 + load_rate * s
-        if resist:
-            load *= tanh(w * inv_eps)
-        dw = (d_m * pl - b_t * w - g_t * th - load - d_r0 - d_r_rate * s) * inv_j
-        if sg == 0.0:
-            dp = k_q - k_c * pl - k_d * w
-        else:
-            arg = p_s - sg * pl
-            flow = a_v * sqrt(arg) if arg > 0.0 else 0.0
-            dp = k_p * flow + k_q - k_c * pl - k_d * w
-        if pl >= p_s:
-            if dp > 0.0:
-                dp = 0.0
-        elif pl <= -p_s and dp < 0.0:
+
+def rates(th: float, w: float, pl: float, s: float,
+          c: Tuple[Any, ...]) -> Tuple[float, float]:
+    """
+    Right-hand side of Eq. 1-3: ``(domega/dt, dp_L/dt)`` (rad/s^2, Pa/s); dtheta/dt is ``w``.
+
+    At angle ``th`` (rad), speed ``w`` (rad/s), load pressure ``pl`` (Pa) and ``s`` (s) into
+    the step, with the step's constants ``c`` (:func:`step_constants`)::
+
+        domega/dt = (D_m p_L - B_t w - G_t th - T(s) tanh(w / eps) - Delta_r(s)) / J_t  (Eq. 2)
+        dp_L/dt   = k_p (Q_L(x_v, p_L) + q - C_tm p_L - D_m w)                        (Eq. 1)
+        Q_L       = C_d W x_v sqrt(max(0, P_s - sgn(x_v) p_L) / rho)                  (Eq. 3)
+
+    with ``T(s) = load0 + load_rate s``, ``Delta_r(s) = d_r0 + d_r_rate s``, tanh replaced by
+    1 when ``inv_eps`` is 0, and dp_L/dt projected to 0 at the relief bounds ``+-P_s``.
+    Plain floats and ``math`` only: the study engine compiles this same function (numba).
+    """
+    (load0, load_rate, resist, inv_eps, d_m, b_t, g_t, d_r0, d_r_rate, inv_j, sg, k_q, k_c,
+     k_d, p_s, a_v, k_p) = c
+    load = load0 + load_rate * s
+    if resist:
+        load *= math.tanh(w * inv_eps)
+    dw = (d_m * pl - b_t * w - g_t * th - load - d_r0 - d_r_rate * s) * inv_j
+    if sg == 0.0:
+        dp = k_q - k_c * pl - k_d * w
+    else:
+        arg = p_s - sg * pl
+        flow = a_v * math.sqrt(arg) if arg > 0.0 else 0.0
+        dp = k_p * flow + k_q - k_c * pl - k_d * w
+    if pl >= p_s:
+        if dp > 0.0:
             dp = 0.0
-        return dw, dp
+    elif pl <= -p_s and dp < 0.0:
+        dp = 0.0
+    return dw, dp
 
-    return rates
+
+def rk4(th: float, w: float, pl: float, dt: float, n: int, p_s: float,
+        c: Tuple[Any, ...]) -> Tuple[float, float, float]:
+    """
+    Integrate Eq. 1-3 over ``dt`` (s): classic RK4, ``n`` sub-steps, ``p_L`` kept in ``+-p_s``.
+
+    ``th`` (rad), ``w`` (rad/s), ``pl`` (Pa) is the state at the start, ``c`` the step's
+    constants (:func:`step_constants`); returns the state at the end.
+    """
+    h = dt / n
+    half = 0.5 * h
+    sixth = h / 6.0
+    s = 0.0
+    for _ in range(n):
+        dw1, dp1 = rates(th, w, pl, s, c)
+        w1 = w + half * dw1
+        dw2, dp2 = rates(th + half * w, w1, pl + half * dp1, s + half, c)
+        w2 = w + half * dw2
+        dw3, dp3 = rates(th + half * w1, w2, pl + half * dp2, s + half, c)
+        w3 = w + h * dw3
+        dw4, dp4 = rates(th + h * w2, w3, pl + h * dp3, s + h, c)
+        th += sixth * (w + 2.0 * (w1 + w2) + w3)
+        w += sixth * (dw1 + 2.0 * (dw2 + dw3) + dw4)
+        pl += sixth * (dp1 + 2.0 * (dp2 + dp3) + dp4)
+        if pl > p_s:
+            pl = p_s
+        elif pl < -p_s:
+            pl = -p_s
+        s += h
+    return th, w, pl
+
+
+def plant_step(p: Any, current: float, dt: float, th: float, w: float, pl: float,
+               load0: float, load_rate: float, q: float, d_r0: float, d_r_rate: float,
+               k_p: float, c_valve: float, inv_j: float,
+               inv_eps: float) -> Tuple[float, float, Tuple[Any, ...], float, float, float]:
+    """
+    One step of the plant (the one definition): hold ``current`` (A) over ``dt`` (s).
+
+    :class:`~roofbolter_plant.hydraulics.HydraulicPlant` and the study engine's compiled loop
+    both call it.  ``p`` is the plant (a HydraulicParams, or a named tuple with its fields
+    ``i_min``, ``i_max``, ``delta_l``, ``delta_r``, ``k_v``, ``x_vmax``, ``D_m``, ``B_t``,
+    ``G_t``, ``C_tm``, ``P_s``, ``substeps``); ``th`` (rad), ``w`` (rad/s), ``pl`` (Pa) the
+    state; the inputs as in :func:`step_constants`.  ``dt = 0`` applies the current only.
+
+    Returns
+    -------
+    tuple
+        ``(applied current (A), spool position x_v (m), the step's rate constants,
+        theta (rad), omega (rad/s), p_L (Pa))`` at the end of the step.
+    """
+    applied = min(max(current, p.i_min), p.i_max)
+    x_v = spool_position(applied, p)
+    c = step_constants(p, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j,
+                       inv_eps)
+    if dt > 0.0:
+        th, w, pl = rk4(th, w, pl, dt, p.substeps, p.P_s, c)
+    return applied, x_v, c, th, w, pl
+
+
+def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: float,
+                    d_r0: float, d_r_rate: float, q: float, k_p: float, c_valve: float,
+                    inv_j: float, inv_eps: float) -> Callable[[float, float, float, float],
+                                                              Tuple[float, float]]:
+    """
+    Return the right-hand side of Eq. 1-3 for one control step: ``rates(th, w, pl, s)``.
+
+    :func:`rates` with the constants :func:`step_constants` makes of these arguments (see
+    there for their units); ``rates(th, w, pl, s)`` returns ``(domega/dt, dp_L/dt)``
+    (rad/s^2, Pa/s).
+    """
+    c = step_constants(p, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j,
+                       inv_eps)
+
+    def bound(th, w, pl, s):
+        return rates(th, w, pl, s, c)
+
+    return bound
 
 
 # ---------------------------------------------------------------------------------------------

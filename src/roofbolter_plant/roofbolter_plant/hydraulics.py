@@ -64,12 +64,15 @@ from roofbolter_plant.equations import gain_factor
 from roofbolter_plant.equations import load_flow
 from roofbolter_plant.equations import load_pressure_for
 from roofbolter_plant.equations import plant_constants
+from roofbolter_plant.equations import plant_step
+from roofbolter_plant.equations import rates
 from roofbolter_plant.equations import right_hand_side
 from roofbolter_plant.equations import rotation_dynamics
 from roofbolter_plant.equations import saturate_current
 from roofbolter_plant.equations import spool_position
 from roofbolter_plant.equations import stall_torque
 from roofbolter_plant.equations import steady_state
+from roofbolter_plant.equations import step_constants
 from roofbolter_plant.params import default_params_path
 from roofbolter_plant.params import field_names
 from roofbolter_plant.params import HydraulicParams
@@ -162,7 +165,9 @@ class HydraulicPlant:
         self._d_r_rate = 0.0
         self._q = 0.0
         self._beta_scale = 1.0
-        self._rhs = self._rates(0.0, 0.0, 0.0, self._params.Delta_r, 0.0, 0.0, self._k_p)
+        self._rhs = step_constants(self._params, 0.0, 0.0, 0.0, self._params.Delta_r, 0.0,
+                                   0.0, self._k_p, self._c_valve, self._inv_j,
+                                   self._inv_eps)
         self._rhs_s = 0.0
         self._update_outputs()
 
@@ -214,62 +219,29 @@ class HydraulicPlant:
                              % beta_scale)
         p = self._params
         current = float(current)
-        applied = min(max(current, p.i_min), p.i_max)
-        self._saturated = applied != current
-        self._current = applied
-        x_v = spool_position(applied, p)
-        self._x_v = x_v
-        self._q = q = float(flow_disturbance)
-        self._beta_scale = float(beta_scale)
+        q = float(flow_disturbance)
         t0_load = float(load_torque)
         t0_d_r = float(torque_disturbance) + p.Delta_r
-        self._load_rate = load_rate = float(load_torque_rate)
-        self._d_r_rate = d_r_rate = float(torque_disturbance_rate)
-
-        rates = self._rates(x_v, t0_load, load_rate, t0_d_r, d_r_rate, q,
-                            self._k_p * beta_scale)
-        self._rhs = rates
+        load_rate = float(load_torque_rate)
+        d_r_rate = float(torque_disturbance_rate)
+        applied, x_v, self._rhs, self._theta, self._omega, self._p = plant_step(
+            p, current, float(dt), self._theta, self._omega, self._p, t0_load, load_rate, q,
+            t0_d_r, d_r_rate, self._k_p * beta_scale, self._c_valve, self._inv_j,
+            self._inv_eps)
+        self._saturated = applied != current
+        self._current = applied
+        self._x_v = x_v
+        self._q = q
+        self._beta_scale = float(beta_scale)
+        self._load_rate = load_rate
+        self._d_r_rate = d_r_rate
         self._rhs_s = float(dt)
         if dt > 0.0:
-            self._integrate(rates, float(dt))
             self._time += dt
             self._steps += 1
         self._load = t0_load + load_rate * dt
         self._d_r = t0_d_r + d_r_rate * dt - p.Delta_r
         self._update_outputs()
-
-    def _rates(self, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p):
-        # the one right-hand side of Eq. 1-3 (equations.right_hand_side) for this step
-        return right_hand_side(self._params, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p,
-                               self._c_valve, self._inv_j, self._inv_eps)
-
-    def _integrate(self, rates, dt):
-        # Plain-float RK4 of ``rates`` over [0, dt], params.substeps sub-steps.
-        p = self._params
-        n = p.substeps
-        h = dt / n
-        half = 0.5 * h
-        sixth = h / 6.0
-        p_s = p.P_s
-        th, w, pl = self._theta, self._omega, self._p
-        s = 0.0
-        for _ in range(n):
-            dw1, dp1 = rates(th, w, pl, s)
-            w1 = w + half * dw1
-            dw2, dp2 = rates(th + half * w, w1, pl + half * dp1, s + half)
-            w2 = w + half * dw2
-            dw3, dp3 = rates(th + half * w1, w2, pl + half * dp2, s + half)
-            w3 = w + h * dw3
-            dw4, dp4 = rates(th + h * w2, w3, pl + h * dp3, s + h)
-            th += sixth * (w + 2.0 * (w1 + w2) + w3)
-            w += sixth * (dw1 + 2.0 * (dw2 + dw3) + dw4)
-            pl += sixth * (dp1 + 2.0 * (dp2 + dp3) + dp4)
-            if pl > p_s:
-                pl = p_s
-            elif pl < -p_s:
-                pl = -p_s
-            s += h
-        self._theta, self._omega, self._p = th, w, pl
 
     def _update_outputs(self):
         p = self._params
@@ -278,7 +250,7 @@ class HydraulicPlant:
         load = self._load
         sat = math.tanh(w * self._inv_eps) if self._inv_eps > 0.0 else 1.0
         # Eq. 1-2 at the end of the step: the right-hand side the RK4 integrated, at s = dt
-        acc, dp = self._rhs(th, w, pl, self._rhs_s)
+        acc, dp = rates(th, w, pl, self._rhs_s, self._rhs)
         load_dot = self._load_rate * sat
         if self._inv_eps > 0.0:
             load_dot += load * (1.0 - sat * sat) * self._inv_eps * acc

@@ -47,6 +47,26 @@ Profile = Callable[[float], float]
 ErrorClass = Callable[..., Exception]
 
 
+def chain_rk4(x1: float, x2: float, x3: float, c1: float, c2: float, c4: float,
+              h: float) -> Tuple[float, float, float]:
+    """
+    One RK4 sub-step of ``h`` (s) of the chain Eq. 11 (the one definition).
+
+    ``x1' = x2, x2' = x3, x3' = c``: ``c1``, ``c2``, ``c4`` (rad/s^3) are ``f u + gamma`` at the
+    start, the middle and the end of the sub-step (the stage values of c do not depend on the
+    state).  :class:`ReducedPlant` and the study engine's compiled loop both call it.
+    Returns ``(x1 rad, x2 rad/s, x3 rad/s^2)``.
+    """
+    k10, k11, k12 = x2, x3, c1
+    k20, k21, k22 = x2 + 0.5 * h * k11, x3 + 0.5 * h * k12, c2
+    k30, k31, k32 = x2 + 0.5 * h * k21, x3 + 0.5 * h * k22, c2
+    k40, k41, k42 = x2 + h * k31, x3 + h * k32, c4
+    x1 += h / 6.0 * (k10 + 2.0 * (k20 + k30) + k40)
+    x2 += h / 6.0 * (k11 + 2.0 * (k21 + k31) + k41)
+    x3 += h / 6.0 * (k12 + 2.0 * (k22 + k32) + k42)
+    return x1, x2, x3
+
+
 class ReducedPlant:
     """
     Triple integrator of Eq. 11: ``x1' = x2, x2' = x3, x3' = f(t) u + gamma(t)``.
@@ -112,17 +132,9 @@ class ReducedPlant:
             t = self._time
             x1, x2, x3 = self._x1, self._x2, self._x3
             for _ in range(self._substeps):
-                c1 = f(t) * u + g(t)
-                c2 = f(t + 0.5 * h) * u + g(t + 0.5 * h)
-                c4 = f(t + h) * u + g(t + h)
-                # RK4 of the chain; the stage values of c do not depend on the state.
-                k1 = (x2, x3, c1)
-                k2 = (x2 + 0.5 * h * k1[1], x3 + 0.5 * h * k1[2], c2)
-                k3 = (x2 + 0.5 * h * k2[1], x3 + 0.5 * h * k2[2], c2)
-                k4 = (x2 + h * k3[1], x3 + h * k3[2], c4)
-                x1 += h / 6.0 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
-                x2 += h / 6.0 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
-                x3 += h / 6.0 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
+                x1, x2, x3 = chain_rk4(x1, x2, x3, f(t) * u + g(t),
+                                       f(t + 0.5 * h) * u + g(t + 0.5 * h),
+                                       f(t + h) * u + g(t + h), h)
                 t += h
             self._x1, self._x2, self._x3 = x1, x2, x3
         self._time += dt

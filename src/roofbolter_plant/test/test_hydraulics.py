@@ -320,26 +320,29 @@ def test_rotation_dynamics_agrees_with_the_plant(simple):
 
 
 def test_the_rk4_right_hand_side_is_rotation_dynamics(simple, monkeypatch):
-    # the closure the plant's RK4 evaluates, captured, against rotation_dynamics: exactly
+    # the constants the plant's RK4 evaluates (plant_step's, captured) against
+    # rotation_dynamics: exactly
+    from roofbolter_plant import equations
     from roofbolter_plant import hydraulics
     built = []
-    real = hydraulics.right_hand_side
+    real = hydraulics.plant_step
 
     def spy(*args):
         built.append(real(*args))
         return built[-1]
-    monkeypatch.setattr(hydraulics, 'right_hand_side', spy)
+    monkeypatch.setattr(hydraulics, 'plant_step', spy)
     p = simple.replace(load_speed_epsilon=0.5)
     plant = HydraulicPlant(p, x0=(0.5, 12.0, 2e6))
     for current in (0.7, -0.6, 0.0):
         plant.step(current, 0.002, load_torque=15.0, flow_disturbance=1e-5,
                    torque_disturbance=1.5, beta_scale=0.9)
-        rates = built[-1]
+        constants = built[-1][2]
         for x in ((0.5, 12.0, 2e6), (-1.0, -3.0, -5e6), (2.0, 40.0, p.P_s)):
             rhs = rotation_dynamics(0.0, x, current,
                                     {'hydraulics': p, 'T_t': 15.0, 'q': 1e-5, 'Delta_r': 1.5,
                                      'beta_scale': 0.9})
-            assert rhs.tolist() == [x[1], *rates(*x, 0.0)]
+            assert rhs.tolist() == [x[1], *equations.rates(*x, 0.0, constants)]
+    assert len(built) == 3
 
 
 def test_one_plant_step_is_classic_rk4_of_rotation_dynamics(simple):

@@ -16,76 +16,22 @@
 The fast engine: the closed loop of :func:`roofbolter_study.run.run_one`, compiled with numba.
 
 :func:`run_many` returns exactly the rows ``run_one`` returns (same keys and values; only
-``wall_time`` differs) and :func:`trace` the per-step signals of one run.
+``wall_time`` differs), :func:`trace` the per-step signals of one run.  This module is only
+the orchestration of a compiled run: every law it runs is the scalar code's own function,
+compiled from the same source (``numba.extending.register_jitable`` on every function of the
+law modules): the plant step (``roofbolter_plant.equations.plant_step``, the reduced model's
+``reduced.chain_rk4``), the controller step (``roofbolter_control.laws.control_step``: the
+transition process, observers, gains, laws, adaptation, dead zone) on the constants the
+scalar objects built (their records' named tuples).  Same operations in the same order,
+the same libm, no fast-math: ``test/test_engine.py`` pins rows and per-step signals to
+``run_one`` with exact equality.  The scenario's inputs are evaluated by the scenario's own
+code (cached per scenario) or, for the load torque, compiled here.
 
-Why numba, one run at a time (measured on this 2-core machine)
---------------------------------------------------------------
-* The scalar loop costs 0.47 s a 20 s default run on a quiet core (0.9 s with the machine
-  shared); under cProfile the plant step is 61 % of it (RK4: 400 000 calls of its rate
-  function), the scenario's per-step inputs 17 %, ``Controller.update`` 8 %.
-* numpy vectorised across N runs of one controller and scenario: the plant's RK4 alone, at
-  N = 1000, cost 16.5 ms a run before any controller (whose branches would all become
-  ``np.where`` over every element); it pays off only for large batches of one controller
-  and scenario, and numpy's SIMD functions are not libm's: on 200 000 random arguments
-  ``np.exp`` differs from ``math.exp`` in 4.6 %, ``np.tanh`` in 27 %, ``np.power`` from
-  ``**`` in 5 % of the results, so it could not reproduce the scalar loop bit for bit.
-* numba, the same RK4 compiled: 16 ms a run for any batch size, bit-identical to
-  ``HydraulicPlant`` (the same operations in the same order, the same libm ``exp``,
-  ``tanh`` and ``pow``, no fast-math, no FMA contraction).  The whole loop (plant, session,
-  controller) compiled this way is this module: about 9 ms of loop and 5 ms of preparation
-  (``run.prepare``) a default run, 25-30 times faster than the scalar loop in the same
-  process (``python -m roofbolter_study.bench_engine``, run by ``scripts/bench.sh``).
-
-One source for each equation
-----------------------------
-The compiled loop calls the scalar modules' own functions wherever they are pure, compiled
-by numba from the same source (``numba.extending.register_jitable``): Han's ``fhan``
-(transition), ``implicit_step3`` and ``NonlinearESO.gains`` (observers), ``sat`` and the
-three reaching laws (sliding), ``DeadZoneCompensator.current`` (deadzone) and
-``spool_position`` (hydraulics).  Every constant comes from the objects ``run.prepare``
-built (controller, observer, adaptation laws, plant, session); only ``h ** 3`` of the ILESO
-step is computed here.  What is written a second time, because the scalar code keeps it in
-stateful methods or closures, is pinned to ``run_one`` by ``test/test_engine.py``: the RK4
-loop of ``HydraulicPlant._integrate`` with ``equations.right_hand_side``, the session's command
-validation and the delay line,
-the step updates of the tracking differentiator, the observers (the SMC family's observer
-input ``obs_gain f_hat u``, k4_form), the INESO gain (Eq. 17), the adaptation laws and
-``Controller.update``, the lagged load torque of ``Scenario.load_torque_at``, and the RK4 of
-``ReducedPlant.step`` (the reduced model Eq. 11 of ``model: reduced`` scenarios such as
-``paper``) with the smoothed load torque and the two formulas of ``Scenario.reduced_gain_at``
-and ``reduced_disturbance_at`` at its stage times (the torque disturbance and drift profiles
-there by the scenario's own code, cached per scenario).  The tests ask for more than the
-contract's 1e-9 relative: the per-step applied current and true speed and every row value
-(wall_time aside) equal to run_one's, for all nine controllers on all packaged scenarios
-(``paper`` with its preset), sampled plants, delay, noise and the gain variants that take the
-other branches.  The flow and torque disturbances, the
-bulk-modulus drift and the setpoint schedule are evaluated by the scenario's and the
-session's own code (cached per scenario); the noise is drawn by the session's generator.
-
-The core's guards (issue 7)
----------------------------
-A measurement outside ``[-measurement_max, measurement_max]`` (NaN, inf, or beyond 10 x
-setpoint_max) is rejected by the core: the compiled loop holds the last current and keeps
-x_d1, u and the saturation flag, as ``Controller.update`` does, and the first *accepted*
-measurement starts the transition process and the observer.  A step after which the state
-``Controller._state_finite`` sums is not finite ends the run as diverged, where run_one
-stops on the core's ``divergences`` counter.
-
-Fallback
---------
-Wherever the core's step would raise inside ``Controller.update`` (an observer state that is
-not finite, ``exp`` or ``**`` overflowing; the core then resets itself and run_one stops
-with a diverged row), where the plant or the scenario would raise (a division by zero, a
-drift profile <= 0, a non-finite scenario input), or for a controller or observer class this
-module does not know, the run is handed to ``run_one``: its row (or its exception) is the
-engine's.  :data:`FALLBACKS` counts them.
-
-Compilation
------------
-The first call in a process compiles the loop (about 3 s on a quiet core, 10 s on a loaded
-one) or loads it from the on-disk cache of this code version (:func:`cache_dir`, under
-0.5 s).  The loop is single-threaded and releases the GIL while it runs (``nogil``); the
-parallelism is the study's (Dask worker processes).
+Where the scalar core would raise (a status other than OK from the step), where the plant or
+the scenario would raise, or for a controller without the law records, the run is handed to
+``run_one`` (:data:`FALLBACKS` counts them).  The first call in a process compiles the loop or
+loads it from the on-disk cache of this code version (:func:`cache_dir`); the loop releases
+the GIL (``nogil``), the parallelism is the study's.  Figures: ``bench_engine``.
 """
 
 import collections
@@ -93,22 +39,29 @@ import math
 import os
 import threading
 import time
+import types
 from typing import Sequence
 
 import numba
 from numba.extending import register_jitable
 import numpy as np
-from roofbolter_control import adrc
-from roofbolter_control import observers as obs
-from roofbolter_control import smc
-from roofbolter_control.deadzone import DeadZoneCompensator
-from roofbolter_control.sliding import asmc_reaching
-from roofbolter_control.sliding import exponential_power_reaching
-from roofbolter_control.sliding import power_reaching
-from roofbolter_control.sliding import sat
-from roofbolter_control.transition import fhan
+from roofbolter_control import adaptation
+from roofbolter_control import deadzone
+from roofbolter_control import laws
+from roofbolter_control import observers
+from roofbolter_control import sliding
+from roofbolter_control import transition
+from roofbolter_control.laws import accepts
+from roofbolter_control.laws import control_step
+from roofbolter_control.laws import LawRecord
+from roofbolter_control.laws import start_state
+from roofbolter_control.laws import STATE_NOT_FINITE
+from roofbolter_control.observers import OK
+from roofbolter_plant import equations
+from roofbolter_plant import reduced as reduced_model
+from roofbolter_plant.equations import plant_step
 from roofbolter_plant.errors import ScenarioError
-from roofbolter_plant.hydraulics import spool_position
+from roofbolter_plant.reduced import chain_rk4
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
 from roofbolter_study.indices import compute_indices
@@ -118,46 +71,33 @@ from roofbolter_study.run import prepare
 from roofbolter_study.run import Run
 from roofbolter_study.run import run_one
 
-# The scalar modules' pure functions, compiled from their own source when the loop calls them.
-for _fn in (fhan, obs.implicit_step3, obs.NonlinearESO.gains, sat, power_reaching,
-            exponential_power_reaching, asmc_reaching, DeadZoneCompensator.current,
-            spool_position):
-    register_jitable(_fn)
-_implicit_step3 = obs.implicit_step3
-_neso_gains = obs.NonlinearESO.gains
-_dz_current = DeadZoneCompensator.current
+#: The modules whose functions the compiled loop calls (registered below, compiled on use).
+LAW_MODULES = (transition, observers, adaptation, sliding, deadzone, laws, equations,
+               reduced_model)
+#: Inlined in numba's IR: the glue of a control step, whose arguments are the law's records
+#: (as fast as one hand-written loop; the leaves, e.g. the gains, stay calls).
+_INLINE = (laws.control_step, laws.law_output, laws.state_finite, laws.accepts,
+           laws.start_state, observers.observer_step, observers.observer_gains,
+           transition.td_step, adaptation.error_adaptation, adaptation.gain_adaptation,
+           deadzone.dead_zone_current)
+for _module in LAW_MODULES:
+    for _fn in list(vars(_module).values()):
+        if isinstance(_fn, types.FunctionType) and _fn.__module__ == _module.__name__:
+            if _fn in _INLINE:
+                register_jitable(inline='always')(_fn)
+            else:
+                register_jitable(_fn)
 
-FALLBACKS = collections.Counter()
+FALLBACKS: collections.Counter = collections.Counter()
 """Runs handed to ``run_one`` in this process, by reason (count)."""
 
-# law kinds
-_SMC, _ASMC, _LINEAR = 0, 1, 2
-# observer kinds
-_LESO, _NESO, _INESO, _ILESO = 1, 2, 3, 4
-
-_OBSERVER_KIND = {obs.LinearESO: _LESO, obs.NonlinearESO: _NESO, obs.ImprovedNESO: _INESO,
-                  obs.ImprovedLinearESO: _ILESO}
-_LAW_KIND = {smc.SlidingModeINESO: _SMC, smc.SlidingModeINESOLinearSurface: _SMC,
-             smc.SlidingModeINESOPowerReaching: _SMC, smc.SlidingModeLESO: _SMC,
-             smc.SlidingModeNESO: _SMC, smc.SlidingModeINESONoAdaptation: _SMC,
-             smc.AdaptiveSMC: _ASMC, adrc.ActiveDisturbanceRejection: _LINEAR,
-             adrc.PDImprovedLESO: _LINEAR}
-
 # Attribute holders handed to the compiled loop (numba reads namedtuple fields by name, so
-# the scalar methods compiled above see the attributes they read on ``self``).
+# the scalar functions compiled above see the attributes they read on the plant or the
+# dead-zone compensator).
 _Plant = collections.namedtuple('_Plant', (
     'i_min', 'i_max', 'delta_l', 'delta_r', 'k_v', 'x_vmax', 'c_valve', 'D_m', 'B_t', 'G_t',
     'C_tm', 'P_s', 'inv_j', 'k_p', 'inv_eps', 'Delta_r', 'substeps'))
-_Observer = collections.namedtuple('_Observer', (
-    'kind', 'implicit', 'substeps', 'l1', 'l2', 'l3', 'l4', 'b1', 'b2', 'b3', 'alphas',
-    'delta', 'inv_s', 'k', 'alpha1', 'alpha2', 'literal', 'exponent_max'))
 _DeadZone = collections.namedtuple('_DeadZone', ('delta_l', 'delta_r', 'i_max', 'smoothing'))
-_Law = collections.namedtuple('_Law', (
-    'kind', 'integral_surface', 'exp_reaching', 'adaptation', 'anti_windup', 'setpoint_max',
-    'measurement_max',
-    'td_r', 'td_h0', 'td_literal', 'u_min', 'u_max', 'sigma', 'speed_scale', 'scale_u0',
-    'tau1', 'tau2', 'a', 'b', 'phi', 'k4', 'k5', 'exp_max', 'e_gain', 'f_gain', 'f_min',
-    'f_max', 'f_literal', 'f_norm', 'kp', 'kd', 'f0', 'bias', 'obs_gain'))
 
 
 def cache_dir() -> str:
@@ -202,6 +142,10 @@ class _Fallback(Exception):
     """Raised by the compiled loop where the scalar loop would raise: run it with run_one."""
 
 
+class _Fallback(Exception):
+    """Raised by the compiled loop where the scalar loop would raise: run it with run_one."""
+
+
 # ---------------------------------------------------------------------------------------------
 # compiled parts
 
@@ -229,184 +173,9 @@ def load_torque_grid(n, h, points, values, targets, inv_tau):
     return out
 
 
-@_jit(inline='always')
-def _rates(th, w, pl, s, load0, load_rate, resist, inv_eps, d_m, b_t, g_t, d_r0, d_r_rate,
-           inv_j, sg, k_q, k_c, k_d, p_s, a_v, k_p):
-    load = load0 + load_rate * s
-    if resist:
-        load *= math.tanh(w * inv_eps)
-    dw = (d_m * pl - b_t * w - g_t * th - load - d_r0 - d_r_rate * s) * inv_j
-    if sg == 0.0:
-        dp = k_q - k_c * pl - k_d * w
-    else:
-        arg = p_s - sg * pl
-        flow = a_v * math.sqrt(arg) if arg > 0.0 else 0.0
-        dp = k_p * flow + k_q - k_c * pl - k_d * w
-    if pl >= p_s:
-        if dp > 0.0:
-            dp = 0.0
-    elif pl <= -p_s and dp < 0.0:
-        dp = 0.0
-    return dw, dp
-
-
-@_jit()
-def _plant_step(pp, current, dt, th, w, pl, load0, load_rate, q, d_r0, d_r_rate, beta):
-    # HydraulicPlant.step + _integrate; returns the new (theta, omega, p_L).
-    applied = min(max(current, pp.i_min), pp.i_max)
-    x_v = spool_position(applied, pp)
-    k_p = pp.k_p * beta
-    n = pp.substeps
-    h = dt / n
-    half = 0.5 * h
-    sixth = h / 6.0
-    d_m = pp.D_m
-    b_t = pp.B_t
-    g_t = pp.G_t
-    p_s = pp.P_s
-    inv_j = pp.inv_j
-    inv_eps = pp.inv_eps
-    if x_v > 0.0:
-        a_v = pp.c_valve * x_v
-        sg = 1.0
-    elif x_v < 0.0:
-        a_v = pp.c_valve * x_v
-        sg = -1.0
-    else:
-        a_v = 0.0
-        sg = 0.0
-    k_q = k_p * q
-    k_c = k_p * pp.C_tm
-    k_d = k_p * d_m
-    resist = inv_eps > 0.0
-    s = 0.0
-    for _ in range(n):
-        dw1, dp1 = _rates(th, w, pl, s, load0, load_rate, resist, inv_eps, d_m, b_t, g_t,
-                          d_r0, d_r_rate, inv_j, sg, k_q, k_c, k_d, p_s, a_v, k_p)
-        w1 = w + half * dw1
-        dw2, dp2 = _rates(th + half * w, w1, pl + half * dp1, s + half, load0, load_rate,
-                          resist, inv_eps, d_m, b_t, g_t, d_r0, d_r_rate, inv_j, sg, k_q,
-                          k_c, k_d, p_s, a_v, k_p)
-        w2 = w + half * dw2
-        dw3, dp3 = _rates(th + half * w1, w2, pl + half * dp2, s + half, load0, load_rate,
-                          resist, inv_eps, d_m, b_t, g_t, d_r0, d_r_rate, inv_j, sg, k_q,
-                          k_c, k_d, p_s, a_v, k_p)
-        w3 = w + h * dw3
-        dw4, dp4 = _rates(th + h * w2, w3, pl + h * dp3, s + h, load0, load_rate, resist,
-                          inv_eps, d_m, b_t, g_t, d_r0, d_r_rate, inv_j, sg, k_q, k_c, k_d,
-                          p_s, a_v, k_p)
-        th += sixth * (w + 2.0 * (w1 + w2) + w3)
-        w += sixth * (dw1 + 2.0 * (dw2 + dw3) + dw4)
-        pl += sixth * (dp1 + 2.0 * (dp2 + dp3) + dp4)
-        if pl > p_s:
-            pl = p_s
-        elif pl < -p_s:
-            pl = -p_s
-        s += h
-    return th, w, pl
-
-
-@_jit()
-def _reduced_step(u, x1, x2, x3, fk, gk, h):
-    # ReducedPlant.step (time-varying branch), f and gamma at the stage times precomputed:
-    # fk[j, 0..2], gk[j, 0..2] at t, t + h/2, t + h of sub-step j; returns (x1, x2, x3).
-    for j in range(fk.shape[0]):
-        c1 = fk[j, 0] * u + gk[j, 0]
-        c2 = fk[j, 1] * u + gk[j, 1]
-        c4 = fk[j, 2] * u + gk[j, 2]
-        k10, k11, k12 = x2, x3, c1
-        k20, k21, k22 = x2 + 0.5 * h * k11, x3 + 0.5 * h * k12, c2
-        k30, k31, k32 = x2 + 0.5 * h * k21, x3 + 0.5 * h * k22, c2
-        k40, k41, k42 = x2 + h * k31, x3 + h * k32, c4
-        x1 += h / 6.0 * (k10 + 2.0 * (k20 + k30) + k40)
-        x2 += h / 6.0 * (k11 + 2.0 * (k21 + k31) + k41)
-        x3 += h / 6.0 * (k12 + 2.0 * (k22 + k32) + k42)
-    return x1, x2, x3
-
-
-@_jit()
-def _ineso_gains(o, e2):
-    # ImprovedNESO.gains (Eq. 17); raises _Fallback where the scalar raises or overflows.
-    en = abs(e2) * o.inv_s
-    if en < 1.0:
-        g = en ** o.alpha1 if en > 0.0 else math.inf
-    else:
-        g = en ** o.alpha2
-    if g == math.inf and en > 0.0:
-        raise _Fallback()                     # the scalar ** overflows (OverflowError)
-    k1, k2, k3 = o.k
-    if o.literal:
-        if not k3 * g < 709.0:
-            raise _Fallback()                 # ObserverDivergenceError in the scalar
-    elif g > o.exponent_max:
-        g = o.exponent_max
-    if k1 * g > 709.0 or k2 * g > 709.0 or k3 * g > 709.0:
-        raise _Fallback()                     # math.exp may overflow
-    lam1 = math.exp(k1 * g)
-    return o.b1 * lam1, o.b2 * math.exp(k2 * g), o.b3 * math.exp(k3 * g), lam1
-
-
-@_jit()
-def _observer_gains(o, e2):
-    if o.kind == _NESO:
-        return _neso_gains(o, e2)
-    if o.kind == _INESO:
-        return _ineso_gains(o, e2)
-    return o.l1, o.l2, o.l3, 1.0
-
-
-@_jit()
-def _observer_update(o, z2, z3, z4, z5, y, bu, h, h3):
-    # ExtendedStateObserver.update and the LESO / ILESO overrides; returns (z2, z3, z4, z5).
-    if o.kind == _ILESO:
-        l1 = o.l1
-        l2 = o.l2
-        l3 = o.l3
-        l4 = o.l4
-        if o.implicit:
-            d0 = z2 - y + h * z3 + h * h * (bu + z4) + h3 * z5
-            d = d0 / (1.0 + h * (l1 + h * (l2 + h * (l3 + h * l4))))
-            z5n = z5 - h * l4 * d
-            z4n = z4 + h * (z5n - l3 * d)
-            z3n = z3 + h * (bu + z4n - l2 * d)
-            z2n = y + d
-        else:
-            n = o.substeps
-            hs = h / n
-            for _ in range(n):
-                e2 = z2 - y
-                z2, z3, z4, z5 = (z2 + hs * (z3 - l1 * e2),
-                                  z3 + hs * (bu + z4 - l2 * e2),
-                                  z4 + hs * (z5 - l3 * e2),
-                                  z5 - hs * l4 * e2)
-            z2n, z3n, z4n, z5n = z2, z3, z4, z5
-    elif o.implicit:
-        if o.kind == _LESO:
-            l1, l2, l3 = o.l1, o.l2, o.l3
-        else:
-            e2 = z2 - y + h * z3 + h * h * (bu + z4)
-            l1, l2, l3, g = _observer_gains(o, e2)
-        z2n, z3n, z4n = _implicit_step3(z2, z3, z4, y, bu, h, l1, l2, l3)
-        z5n = z5
-    else:
-        n = o.substeps
-        hs = h / n
-        for _ in range(n):
-            e2 = z2 - y
-            l1, l2, l3, g = _observer_gains(o, e2)
-            z2, z3, z4 = (z2 + hs * (z3 - l1 * e2),
-                          z3 + hs * (bu + z4 - l2 * e2),
-                          z4 - hs * l3 * e2)
-        z2n, z3n, z4n, z5n = z2, z3, z4, z5
-    if not (z2n - z2n == 0.0 and z3n - z3n == 0.0 and z4n - z4n == 0.0
-            and z5n - z5n == 0.0):
-        raise _Fallback()                     # ObserverDivergenceError in the scalar
-    return z2n, z3n, z4n, z5n
-
-
 @_jit(nogil=True)
 def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, z,
-          measured0, state0, f_init, g_init, delay0, safe_current, limit,
+          measured0, state0, d_init, f_init, bias0, delay0, safe_current, limit,
           reduced, red_f, red_g, red_h, e_out, u_out, current_out, speed_out):
     """
     Run the loop; fill e, u, applied current, speed; return (steps, clipped, diverged).
@@ -417,145 +186,37 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
     n = setpoint.shape[0] - 1
     th, w, pl = state0
     measured = measured0
-    # controller state after Controller.reset (the start is pending: first measurement)
-    x_d1 = 0.0
-    x_d2 = 0.0
-    z2 = 0.0
-    z3 = 0.0
-    z4 = 0.0
-    z5 = 0.0
-    e_int = 0.0
-    u = 0.0
+    # the controller after Controller.reset (its start pending: the first measurement)
+    x_d1 = x_d2 = z2 = z3 = z4 = z5 = e_int = u = 0.0
     sat_side = 0
-    e4 = 0.0
+    d = d_init
     f = f_init
-    g_hat = g_init
-    bias = law.bias
-    sig = law.sigma
-    S = law.speed_scale
+    bias = bias0
     delay_steps = delay0.shape[0]
     buf = delay0.copy()                       # the FIFO run.prepare filled, as a ring
     steps = 0
     clipped = 0
     diverged = False
-    pending = True                    # Controller._start_pending
+    pending = True
     saturated = False
-    held = 0.0                        # Controller.current after reset (A)
-    mm = law.measurement_max
+    held = 0.0                                # Controller.current after reset (A)
     for k in range(n + 1):
         y = measured
-        if not (-mm <= y <= mm):      # Controller.update rejects it (NaN, inf, implausible):
-            current = held            # the last current held; x_d1, u, saturated unchanged
+        if not accepts(law, setpoint[k], y):  # Controller.update rejects it: the last
+            current = held                    # current held, the state unchanged
         else:
-            if pending:           # Controller._start_at(y), the first valid measurement
+            if pending:                       # Controller._start_at(y)
                 pending = False
-                x_d1 = y
-                x_d2 = 0.0
-                z2 = y
-                z3 = 0.0
-                z4 = 0.0
-                z5 = 0.0
-            x_d = setpoint[k]
-            sm = law.setpoint_max
-            if x_d > sm:
-                x_d = sm
-            elif x_d < -sm:
-                x_d = -sm
-            # TrackingDifferentiator.update
-            u1 = fhan(x_d1 - x_d + law.td_h0 * x_d2, x_d2, law.td_r, law.td_h0, law.td_literal)
-            x_d1, x_d2 = x_d1 + h * x_d2, x_d2 + h * u1
-            x_d1_ddot = u1
-            # _step_states
-            if law.kind == _LINEAR:
-                bu = law.f0 * u
-            else:
-                bu = law.obs_gain * f * u     # SlidingModeINESO: obs_gain f_hat u (k4_form)
-            z2, z3, z4, z5 = _observer_update(o, z2, z3, z4, z5, y, bu, h, h3)
-            e = x_d1 - z2
-            e_dot = x_d2 - z3
-            if law.kind == _ASMC or (law.kind == _SMC and law.integral_surface):
-                if not sat_side * e > 0.0:
-                    e_int += h * e
-            # _output
-            s = 0.0
-            if law.kind == _SMC:
-                if law.integral_surface:
-                    s = e + sig * e_int + e_dot / sig
-                    lin = sig * e_dot + sig * sig * e
-                else:
-                    s = law.k5 * e + e_dot / sig
-                    lin = law.k5 * sig * e_dot
-                if law.exp_reaching:
-                    r = exponential_power_reaching(s / S, law.tau1, law.tau2, law.a, law.b,
-                                                   law.phi, law.exp_max)
-                else:
-                    r = power_reaching(s / S, law.tau1, law.a)
-                if not r - r == 0.0:
-                    raise _Fallback()         # exp overflow (OverflowError) or inf in the scalar
-                u0 = x_d1_ddot + lin + law.scale_u0 * r + e4 + bias
-                u_new = (u0 - z4) / (law.k4 * f)
-            elif law.kind == _ASMC:
-                s = e + sig * e_int + e_dot / sig
-                u0 = (x_d1_ddot + law.scale_u0 * asmc_reaching(s / S, law.tau1, law.tau2, law.a,
-                                                               law.b, law.phi) + bias)
-                u_new = (u0 - g_hat) / f
-            else:
-                u0 = law.kp * e + law.kd * e_dot + bias
-                u_new = (u0 - z4) / law.f0
-            # limits and anti-windup
-            u_new0 = u_new
-            if u_new > law.u_max:
-                u_new = law.u_max
-                sat_side = 1
-            elif u_new < law.u_min:
-                u_new = law.u_min
-                sat_side = -1
-            else:
-                sat_side = 0
-            saturated = sat_side != 0
-            if not law.anti_windup:
-                sat_side = 0
-            u_unclipped = u_new0
-            u = u_new
-            # _adapt: ErrorAdaptation.update and GainAdaptation.update
-            if law.kind == _ASMC or (law.kind == _SMC and law.adaptation):
-                side = sat_side
-                e_side = side if law.kind == _SMC else -side
-                rate = law.e_gain * s
-                if not e_side * rate > 0.0:
-                    if law.kind == _SMC:
-                        e4 += h * rate
-                    else:
-                        g_hat += h * rate
-                f_side = side * (1 if u * side > 0 else 0)
-                rate = law.f_gain * u * s
-                if not law.f_literal:
-                    rate = -rate
-                    if law.f_norm != 0.0:
-                        un = law.f_norm * u
-                        rate /= 1.0 + un * un
-                if not (f_side != 0 and rate < 0.0):
-                    fn = f + h * rate
-                    if fn < law.f_min:
-                        fn = law.f_min
-                    elif fn > law.f_max:
-                        fn = law.f_max
-                    f = fn
-            if bias != 0.0:
-                bias *= math.exp(-sig * h)
-            current = _dz_current(dz, u)
-            # Controller._state_finite: a failed step resets the core; run_one stops there
-            if law.kind == _LINEAR:
-                law_sum = 0.0
-            elif law.kind == _ASMC:
-                law_sum = g_hat + f
-            else:
-                law_sum = e4 + f
-            t = x_d1 + x_d2 + e_int + u_unclipped + bias + law_sum
-            t += z2 + z3 + z4 + z5
-            if not t - t == 0.0:
+                x_d1, x_d2, z2, z3, z4, z5 = start_state(y)
+            (_, _, x_d1, x_d2, _, z2, z3, z4, z5, _, _, _, _, e_int, _, _, _, u, sat_side,
+             saturated, d, f, bias, current, status) = control_step(
+                law, o, dz, setpoint[k], y, h, h3, x_d1, x_d2, z2, z3, z4, z5, e_int, u,
+                sat_side, d, f, bias)
+            if status == STATE_NOT_FINITE:    # the core resets itself; run_one stops there
                 diverged = True
                 break
+            if status != OK:
+                raise _Fallback()             # the scalar core raises here
             held = current
         # run_one: divergence check and recording
         error = x_d1 - w
@@ -568,7 +229,7 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
         if saturated:
             clipped += 1
         steps = k + 1
-        if k == n:                    # PlantSession.run: step N is not integrated
+        if k == n:                            # PlantSession.run: step N is not integrated
             break
         if delay_steps > 0:
             slot = k % delay_steps
@@ -582,11 +243,17 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
             current = min(max(current, pp.i_min), pp.i_max)
         current_out[k] = current
         if reduced:
-            th, w, pl = _reduced_step(current, th, w, pl, red_f[k], red_g[k], red_h)
+            fk = red_f[k]                     # ReducedPlant.step: f and gamma at the stage
+            gk = red_g[k]                     # times of each sub-step, precomputed
+            for j in range(fk.shape[0]):
+                th, w, pl = chain_rk4(th, w, pl, fk[j, 0] * current + gk[j, 0],
+                                      fk[j, 1] * current + gk[j, 1],
+                                      fk[j, 2] * current + gk[j, 2], red_h)
         else:
-            th, w, pl = _plant_step(pp, current, h, th, w, pl, load[k],
-                                    (load[k + 1] - load[k]) / h, flow[k], torque[k] + pp.Delta_r,
-                                    (torque[k + 1] - torque[k]) / h, beta[k])
+            _, _, _, th, w, pl = plant_step(
+                pp, current, h, th, w, pl, load[k], (load[k + 1] - load[k]) / h, flow[k],
+                torque[k] + pp.Delta_r, (torque[k + 1] - torque[k]) / h, pp.k_p * beta[k],
+                pp.c_valve, pp.inv_j, pp.inv_eps)
         measured = w + noise_std * z[k]
     return steps, clipped, diverged
 
@@ -646,57 +313,16 @@ def _setpoints(session, n):
     return out
 
 
-def _observer(o):
-    kind = _OBSERVER_KIND.get(type(o))
-    if kind is None:
-        raise _Unsupported('observer %s' % type(o).__name__)
-    f = float
-    return _Observer(
-        kind=kind, implicit=o.method == 'implicit', substeps=int(o.substeps),
-        l1=f(getattr(o, 'l1', 0.0)), l2=f(getattr(o, 'l2', 0.0)), l3=f(getattr(o, 'l3', 0.0)),
-        l4=f(getattr(o, 'l4', 0.0)), b1=f(getattr(o, 'b1', 0.0)), b2=f(getattr(o, 'b2', 0.0)),
-        b3=f(getattr(o, 'b3', 0.0)),
-        alphas=tuple(f(a) for a in getattr(o, 'alphas', (0.0, 0.0, 0.0))),
-        delta=f(getattr(o, 'delta', 0.0)), inv_s=f(getattr(o, 'inv_s', 1.0)),
-        k=tuple(f(a) for a in getattr(o, 'k', (0.0, 0.0, 0.0))),
-        alpha1=f(getattr(o, 'alpha1', 0.0)), alpha2=f(getattr(o, 'alpha2', 0.0)),
-        literal=bool(getattr(o, 'literal', False)),
-        exponent_max=f(getattr(o, 'exponent_max', 0.0)))
-
-
-def _law(c):
-    kind = _LAW_KIND.get(type(c))
-    if kind is None:
+def _constants(c):
+    """The law's and the observer's constants of the fresh controller ``c``, as named tuples."""
+    law = getattr(c, '_law', None)
+    o = c.observer
+    if not isinstance(law, LawRecord) or o is None or o.kind not in (
+            observers.LESO, observers.NESO, observers.INESO, observers.ILESO):
         raise _Unsupported('controller %s' % type(c).__name__)
     if not c._start_pending or c._has_output:
         raise _Unsupported('controller not fresh')
-    f = float
-    v = dict.fromkeys(_Law._fields, 0.0)
-    v.update(integral_surface=False, exp_reaching=False, adaptation=False, f_literal=False)
-    if kind == _SMC:
-        v.update(integral_surface=c.surface == 'integral',
-                 exp_reaching=c.reaching == 'exponential_power', adaptation=bool(c.adaptation),
-                 tau1=f(c.tau1), tau2=f(c.tau2), a=f(c.a), b=f(c.b_pow), phi=f(c.phi),
-                 k4=f(c.k4), k5=f(c.k5), obs_gain=f(getattr(c, 'obs_gain', 1.0)),
-                 exp_max=math.inf if c.exp_max is None else f(c.exp_max),
-                 e_gain=f(c.e4_adapt.gain))
-    elif kind == _ASMC:
-        t21, t22, a21, b21, phi = c.law
-        v.update(tau1=f(t21), tau2=f(t22), a=f(a21), b=f(b21), phi=f(phi),
-                 e_gain=f(c.g_adapt.gain), obs_gain=1.0)
-    else:
-        v.update(kp=f(c.kp_si), kd=f(c.kd_si), f0=f(c.f0))
-    if kind != _LINEAR:
-        fa = c.f_adapt
-        v.update(f_gain=f(fa.gain), f_min=f(fa.f_min), f_max=f(fa.f_max),
-                 f_literal=bool(fa.literal), f_norm=f(fa.normalization))
-    td = c.td
-    v.update(kind=kind, anti_windup=bool(c.anti_windup), setpoint_max=f(c.setpoint_max),
-             measurement_max=f(c.measurement_max),
-             td_r=f(td.r), td_h0=f(td.h0), td_literal=bool(td.literal), u_min=f(c.u_min),
-             u_max=f(c.u_max), sigma=f(c.sigma), speed_scale=f(c.S), scale_u0=f(c.scale_u0),
-             bias=f(c.bias))
-    return _Law(**v)
+    return law.as_tuple(), o.constants.as_tuple()
 
 
 def _plant(plant):
@@ -839,8 +465,7 @@ def _simulate(run):
     prep = prepare(run)
     scenario = prep.scenario
     c = prep.controller
-    law = _law(c)
-    o = _observer(c.observer)
+    law, o = _constants(c)
     d = c.dz
     dz = _DeadZone(float(d.delta_l), float(d.delta_r), float(d.i_max), float(d.smoothing))
     session = PlantSession(scenario, seed=run.seed)
@@ -874,12 +499,10 @@ def _simulate(run):
     u = np.zeros(n + 1)
     current = np.zeros(n + 1)
     speed = np.zeros(n + 1)
-    f_init = float(getattr(c, '_f', 0.0))
-    g_init = float(getattr(c, '_g', 0.0))
     steps, clipped, diverged = _loop(
         law, o, dz, pp, h, h ** 3, setpoint, load, flow, torque, beta,
         float(scenario.noise_std), z, float(session.measured),
-        tuple(float(x) for x in plant.state), f_init, g_init,
+        tuple(float(x) for x in plant.state), float(c._d), float(c._f), float(c.bias),
         np.array(prep.delay, dtype=float).reshape(-1), float(SAFE_CURRENT), float(prep.limit),
         reduced, red_f, red_g, red_h, e, u, current, speed)
     arrays = {'e': e, 'u': u, 'current': current, 'speed': speed}

@@ -20,11 +20,11 @@ from roofbolter_control.laws import LawRecord
 from roofbolter_control.laws import state_finite
 from roofbolter_control.observers import ExtendedStateObserver
 from roofbolter_control.observers import ILESO
-from roofbolter_control.observers import OK
 from roofbolter_control.observers import ImprovedLinearESO
 from roofbolter_control.observers import ImprovedNESO
 from roofbolter_control.observers import LinearESO
 from roofbolter_control.observers import NonlinearESO
+from roofbolter_control.observers import OK
 from roofbolter_control.params import check_relations
 from roofbolter_control.params import check_value
 from roofbolter_control.params import COMMON_PARAMS
@@ -333,7 +333,7 @@ class Controller:
         raise NotImplementedError
 
     def _common_constants(self) -> Dict[str, Any]:
-        """The fields of :data:`~roofbolter_control.laws.LawConstants` every law has."""
+        """Return the fields of :data:`~roofbolter_control.laws.LawConstants` every law has."""
         td = self.td
         return {'anti_windup': self.anti_windup, 'setpoint_max': self.setpoint_max,
                 'measurement_max': self.measurement_max, 'td_r': td.r, 'td_h0': td.h0,

@@ -58,7 +58,6 @@ LawConstants = collections.namedtuple('LawConstants', (
     'kd'))
 
 
-
 class LawRecord(Constants):
     """The fields of :data:`LawConstants`, slotted (see records.Constants)."""
 
@@ -98,7 +97,9 @@ def accepts(k: Any, x_d: float, y: float) -> bool:
 
 def start_state(y: float) -> Tuple[float, float, float, float, float, float]:
     """
-    The state a controller starts from at the measurement ``y`` (rad/s), as ``_start_at``.
+    Return the state a controller starts from at the measurement ``y`` (rad/s).
+
+    As ``Controller._start_at``:
 
     ``(x_d1, x_d2, x2_hat, x3_hat, x4_hat, x5_hat)``: the transition process and the observer
     at rest at ``y`` (rad/s, rad/s^2, rad/s, rad/s^2, rad/s^3, rad/s^4).
@@ -109,7 +110,7 @@ def start_state(y: float) -> Tuple[float, float, float, float, float, float]:
 def law_output(k: Any, e: float, e_dot: float, e_int: float, x_d1_ddot: float, z4: float,
                d: float, f: float, bias: float) -> Tuple[float, float, float, int]:
     """
-    The control law of ``k.kind`` on the present errors, without stepping (Eq. 42, 45, 50-53, 57).
+    Evaluate the law of ``k.kind`` on the present errors, without stepping (Eq. 42-57).
 
     ``e`` (rad/s), ``e_dot`` (rad/s^2), ``e_int`` (rad), ``x_d1_ddot`` (rad/s^3), ``z4`` the
     observer's x4_hat (rad/s^3), ``d`` the disturbance estimate (e4_hat or gamma_hat,

@@ -327,7 +327,7 @@ class ExtendedStateObserver:
         return l1, l2, l3, g
 
     def _error(self, status, e2, z2, z3, z4):
-        """The exception of a failed step (``status`` of :func:`observer_step`)."""
+        """Return the exception of a failed step (``status`` of :func:`observer_step`)."""
         if status == LITERAL_GAIN:
             return ObserverDivergenceError(
                 'literal INESO gain exp(k3 |e2|^alpha) overflows at e2 = %r' % (e2,))

@@ -62,7 +62,7 @@ class AdaptiveSlidingMode(Controller):
         self._f = self.f_adapt.f_hat
 
     def _adaptive_constants(self):
-        """The LawConstants fields of the two estimates (Eq. 43-44 or 54-55)."""
+        """Return the LawConstants fields of the two estimates (Eq. 43-44 or 54-55)."""
         fa = self.f_adapt
         c = self._common_constants()
         c.update(adaptation=self.adaptation, d_sign=self.d_sign, e_gain=self.d_adapt.gain,

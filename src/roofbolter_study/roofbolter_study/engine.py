@@ -35,14 +35,10 @@ the GIL (``nogil``), the parallelism is the study's.  Figures: ``bench_engine``.
 """
 
 import collections
-import math
-import os
-import threading
 import time
 import types
 from typing import Sequence
 
-import numba
 from numba.extending import register_jitable
 import numpy as np
 from roofbolter_control import adaptation
@@ -64,8 +60,14 @@ from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.reduced import chain_rk4
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
+from roofbolter_study.compiled import cache_dir  # noqa: F401 (engine.cache_dir: the API)
+from roofbolter_study.compiled import disturbances
+from roofbolter_study.compiled import jit
+from roofbolter_study.compiled import load_torque_grid
+from roofbolter_study.compiled import reduced_inputs_of
+from roofbolter_study.compiled import setpoints
+from roofbolter_study.compiled import Unsupported
 from roofbolter_study.indices import compute_indices
-from roofbolter_study.run import code_version
 from roofbolter_study.run import make_row
 from roofbolter_study.run import prepare
 from roofbolter_study.run import Run
@@ -100,48 +102,6 @@ _Plant = collections.namedtuple('_Plant', (
 _DeadZone = collections.namedtuple('_DeadZone', ('delta_l', 'delta_r', 'i_max', 'smoothing'))
 
 
-def cache_dir() -> str:
-    """
-    Directory of the compiled loop's on-disk cache, one per :func:`run.code_version`.
-
-    numba checks a cached function against its own source file only, not against the
-    functions it calls in other files (fhan, the reaching laws, ...); keying the directory by
-    the hash of every plant, controller and run source makes a change anywhere compile
-    afresh.  ``$ROOFBOLTER_NUMBA_CACHE`` or ``$XDG_CACHE_HOME/roofbolter_study/numba``
-    (default ``~/.cache/...``) holds one subdirectory per code version.
-    """
-    base = os.environ.get('ROOFBOLTER_NUMBA_CACHE')
-    if not base:
-        home = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'),
-                                                                '.cache')
-        base = os.path.join(home, 'roofbolter_study', 'numba')
-    return os.path.join(base, code_version())
-
-
-def _jit(**options):
-    """numba.njit, cached in :func:`cache_dir` when it is writable (no fast-math: IEEE)."""
-    def wrap(fn):
-        folder = cache_dir()
-        try:
-            os.makedirs(folder, exist_ok=True)
-            writable = os.access(folder, os.W_OK | os.X_OK)
-        except OSError:
-            writable = False
-        if not writable:    # never numba's other cache places (beside this file, unversioned)
-            return numba.njit(cache=False, **options)(fn)
-        saved = numba.config.CACHE_DIR
-        numba.config.CACHE_DIR = folder       # read once, when the cache locator is made
-        try:
-            return numba.njit(cache=True, **options)(fn)
-        finally:
-            numba.config.CACHE_DIR = saved
-    return wrap
-
-
-class _Fallback(Exception):
-    """Raised by the compiled loop where the scalar loop would raise: run it with run_one."""
-
-
 class _Fallback(Exception):
     """Raised by the compiled loop where the scalar loop would raise: run it with run_one."""
 
@@ -150,30 +110,7 @@ class _Fallback(Exception):
 # compiled parts
 
 
-@_jit(nogil=True)
-def load_torque_grid(n, h, points, values, targets, inv_tau):
-    """
-    ``Scenario.load_torque_at(k h)`` (N m) for k = 0 .. n, from the scenario's segments.
-
-    ``points`` (s), ``values`` and ``targets`` (N m) are the scenario's breakpoints, lagged
-    values and targets there, ``inv_tau`` (1/s) the inverse lag time constant.
-    """
-    out = np.empty(n + 1)
-    m = points.shape[0]
-    j = 0
-    for k in range(n + 1):
-        t = k * h
-        while j + 1 < m and points[j + 1] <= t:     # bisect_right(points, t) - 1, t rising
-            j += 1
-        if t <= points[j]:
-            out[k] = values[j]
-        else:
-            out[k] = targets[j] + (values[j] - targets[j]) * \
-                math.exp(-(t - points[j]) * inv_tau)
-    return out
-
-
-@_jit(nogil=True)
+@jit(nogil=True)
 def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, z,
           measured0, state0, d_init, f_init, bias0, delay0, safe_current, limit,
           reduced, red_f, red_g, red_h, e_out, u_out, current_out, speed_out):
@@ -262,66 +199,15 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
 # preparation (Python): constants from the objects run.prepare built
 
 
-class _Unsupported(Exception):
-    """A run this module does not compile (handed to run_one)."""
-
-
-_DISTURBANCES = collections.OrderedDict()
-_DISTURBANCES_LOCK = threading.Lock()
-
-
-def _disturbances(scenario):
-    """Flow (m^3/s), torque disturbance (N m, k = 0..n) and beta multiplier per step, cached.
-
-    Evaluated by the scenario's own methods (as ``step_inputs``); they do not depend on the
-    plant factors, so runs of one scenario share them.
-    """
-    h = scenario.period
-    n = scenario.total_steps
-    key = (h, n, repr(scenario.flow_profile), repr(scenario.torque_profile),
-           repr(scenario.beta_profile), tuple((e.start, e.duration, e.flow)
-                                              for e in scenario.events))
-    with _DISTURBANCES_LOCK:
-        hit = _DISTURBANCES.get(key)
-        if hit is not None:
-            _DISTURBANCES.move_to_end(key)
-            return hit
-    flow = np.empty(n)
-    torque = np.empty(n + 1)
-    beta = np.empty(n)
-    for k in range(n):
-        t0 = k * h
-        flow[k], torque[k] = scenario.disturbances_at(t0)
-        beta[k] = scenario.beta_scale_at(t0)
-    torque[n] = scenario.torque_profile(n * h)
-    for a in (flow, torque, beta):
-        a.flags.writeable = False
-    with _DISTURBANCES_LOCK:
-        _DISTURBANCES[key] = (flow, torque, beta)
-        while len(_DISTURBANCES) > 8:
-            _DISTURBANCES.popitem(last=False)
-    return flow, torque, beta
-
-
-def _setpoints(session, n):
-    """Return the session's step-indexed setpoint schedule as n values (rad/s)."""
-    out = np.empty(n)
-    changes = session.setpoint_changes()
-    for j, (k, value) in enumerate(changes):
-        end = changes[j + 1][0] if j + 1 < len(changes) else n
-        out[max(k, 0):max(min(end, n), 0)] = value
-    return out
-
-
 def _constants(c):
-    """The law's and the observer's constants of the fresh controller ``c``, as named tuples."""
+    """Return the law's and the observer's constants of the fresh controller ``c`` (tuples)."""
     law = getattr(c, '_law', None)
     o = c.observer
     if not isinstance(law, LawRecord) or o is None or o.kind not in (
             observers.LESO, observers.NESO, observers.INESO, observers.ILESO):
-        raise _Unsupported('controller %s' % type(c).__name__)
+        raise Unsupported('controller %s' % type(c).__name__)
     if not c._start_pending or c._has_output:
-        raise _Unsupported('controller not fresh')
+        raise Unsupported('controller not fresh')
     return law.as_tuple(), o.constants.as_tuple()
 
 
@@ -346,120 +232,6 @@ def _reduced_plant(p):
     return _Plant(**v)
 
 
-_REDUCED = collections.OrderedDict()
-
-
-@_jit(nogil=True)
-def reduced_stage_times(n, period, m, hs):
-    """
-    Return the times (s) at which ``ReducedPlant.step`` evaluates f and gamma, (n, m, 3).
-
-    Step k starts at ``t = k period``; sub-step j evaluates ``t``, ``t + hs/2``, ``t + hs``
-    and then ``t += hs`` (the scalar's own expressions, in its order).
-    """
-    out = np.empty((n, m, 3))
-    for k in range(n):
-        t = k * period
-        for j in range(m):
-            out[k, j, 0] = t
-            out[k, j, 1] = t + 0.5 * hs
-            out[k, j, 2] = t + hs
-            t += hs
-    return out
-
-
-@_jit(nogil=True)
-def reduced_inputs(times, points, values, targets, inv_tau, torque, beta, gain, stall,
-                   per_torque, offset):
-    """
-    Return ``Scenario.reduced_gain_at`` and ``reduced_disturbance_at`` at ``times``.
-
-    The smoothed load torque T_t is ``Scenario._load_segment`` (bisect per time);
-    ``torque`` (N m, the torque disturbance) and ``beta`` (the drift multiplier) are given at
-    the same times; ``stall`` <= 0 means no stall torque.  Returns (f, gamma) like times.
-    """
-    flat = times.reshape(-1)
-    tq = torque.reshape(-1)
-    bt = beta.reshape(-1)
-    f = np.empty(flat.shape[0])
-    g = np.empty(flat.shape[0])
-    m = points.shape[0]
-    for i in range(flat.shape[0]):
-        t = flat[i]
-        lo = 0                            # bisect_right(points, t)
-        hi = m
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if t < points[mid]:
-                hi = mid
-            else:
-                lo = mid + 1
-        j = lo - 1
-        if j < 0:
-            j = 0
-        if t <= points[j]:
-            load = values[j]
-        else:
-            load = targets[j] + (values[j] - targets[j]) * math.exp(-(t - points[j]) * inv_tau)
-        value = gain * bt[i]
-        if stall > 0.0:
-            x = 1.0 - (load + tq[i]) / stall
-            value *= math.sqrt(x if x > 0.0 else 0.0)    # max(0.0, x)
-        f[i] = value
-        g[i] = offset - per_torque * (load + tq[i])
-    return f.reshape(times.shape), g.reshape(times.shape)
-
-
-def _reduced_profiles(scenario, times):
-    """Torque disturbance (N m) and drift multiplier at ``times``, by the scenario (cached)."""
-    key = (times.shape, float(times[0, 0, 1]), float(times[-1, -1, -1]),
-           repr(scenario.torque_profile),
-           repr(scenario.beta_profile))
-    with _DISTURBANCES_LOCK:
-        hit = _REDUCED.get(key)
-        if hit is not None:
-            _REDUCED.move_to_end(key)
-            return hit
-    flat = times.reshape(-1)
-    torque = np.array([scenario.torque_profile(t) for t in flat.tolist()]).reshape(times.shape)
-    beta = np.array([scenario.beta_scale_at(t) for t in flat.tolist()]).reshape(times.shape)
-    for a in (torque, beta):
-        a.flags.writeable = False
-    with _DISTURBANCES_LOCK:
-        _REDUCED[key] = (torque, beta)
-        while len(_REDUCED) > 4:
-            _REDUCED.popitem(last=False)
-    return torque, beta
-
-
-def _reduced_inputs(scenario, plant):
-    """
-    Return f ((rad/s^3)/A) and gamma (rad/s^3) of the reduced plant at its RK4 stage times.
-
-    The times ``ReducedPlant.step`` evaluates them at (:func:`reduced_stage_times`); the
-    torque disturbance and the drift come from the scenario's own profiles (cached per
-    scenario: they do not depend on the plant factors), T_t and the two formulas of
-    ``reduced_gain_at`` / ``reduced_disturbance_at`` compiled (:func:`reduced_inputs`).
-    Returns ``(f, gamma, hs)`` with f and gamma of shape (n, substeps, 3).
-    """
-    if getattr(plant, '_constant', True) or plant._f != scenario.reduced_gain_at \
-            or plant._gamma != scenario.reduced_disturbance_at:
-        raise _Unsupported('reduced plant not built by make_plant')
-    period = float(scenario.period)
-    m = int(plant._substeps)
-    hs = period / m
-    times = reduced_stage_times(scenario.total_steps, period, m, hs)
-    torque, beta = _reduced_profiles(scenario, times)
-    p = scenario.params
-    f, g = reduced_inputs(times, np.asarray(scenario._load_points, dtype=float),
-                          np.asarray(scenario._load_values, dtype=float),
-                          np.asarray(scenario._load_targets, dtype=float),
-                          float(scenario._inv_tau), torque, beta, float(p.gain),
-                          -1.0 if p.stall_torque is None else float(p.stall_torque),
-                          float(p.disturbance_per_torque), float(p.disturbance_offset))
-    return f, g, hs
-
-
 def _simulate(run):
     """Prepare ``run``, run the compiled loop; return (prep, arrays, steps, clipped, diverged)."""
     prep = prepare(run)
@@ -474,11 +246,11 @@ def _simulate(run):
     n = scenario.total_steps
     reduced = getattr(scenario, 'model', 'hydraulic') == 'reduced'
     try:
-        flow, torque, beta = _disturbances(scenario)
+        flow, torque, beta = disturbances(scenario)
         if reduced:
-            red_f, red_g, red_h = _reduced_inputs(scenario, plant)
+            red_f, red_g, red_h = reduced_inputs_of(scenario, plant)
     except ScenarioError as err:          # drift <= 0: session.apply raises, run_one handles it
-        raise _Unsupported('scenario input: %s' % err) from None
+        raise Unsupported('scenario input: %s' % err) from None
     if reduced:
         pp = _reduced_plant(scenario.params)
     else:
@@ -492,8 +264,8 @@ def _simulate(run):
     if not (np.isfinite(load).all() and np.isfinite(flow).all() and np.isfinite(torque).all()
             and np.isfinite(beta).all()
             and (not reduced or (np.isfinite(red_f).all() and np.isfinite(red_g).all()))):
-        raise _Unsupported('non-finite scenario input')
-    setpoint = _setpoints(session, n + 1)     # steps 0..n
+        raise Unsupported('non-finite scenario input')
+    setpoint = setpoints(session, n + 1)     # steps 0..n
     z = session._rng.standard_normal(n)       # the draws of measurements 1..n, in order
     e = np.zeros(n + 1)
     u = np.zeros(n + 1)
@@ -530,7 +302,7 @@ def trace(run: Run) -> dict:
     """
     try:
         _, arrays, steps, clipped, diverged = _simulate(run)
-    except (_Unsupported, _Fallback, ArithmeticError) as err:
+    except (Unsupported, _Fallback, ArithmeticError) as err:
         raise ValueError('engine.trace: not compiled for this run (%s: %s)'
                          % (type(err).__name__, err)) from None
     out = {key: value[:steps] for key, value in arrays.items()}
@@ -544,7 +316,7 @@ def run_fast(run: Run) -> dict:
     start = time.perf_counter()
     try:
         prep, arrays, steps, clipped, diverged = _simulate(run)
-    except (_Unsupported, _Fallback, ArithmeticError) as err:
+    except (Unsupported, _Fallback, ArithmeticError) as err:
         FALLBACKS[type(err).__name__] += 1
         return run_one(run)
     indices = None

@@ -266,7 +266,7 @@ def code_version() -> str:
 
     Every ``.py`` file of roofbolter_plant and roofbolter_control, the presets file,
     roofbolter_study/indices.py (the indices) and this package's ``run.py`` and
-    ``engine.py``: a change to any of them invalidates cached runs.
+    ``engine.py`` and ``compiled.py``: a change to any of them invalidates cached runs.
     """
     import roofbolter_study.indices
     import roofbolter_control
@@ -283,7 +283,7 @@ def code_version() -> str:
     files.append(('roofbolter_study/indices.py',
                   os.path.abspath(roofbolter_study.indices.__file__)))
     here = os.path.dirname(os.path.abspath(__file__))
-    for name in ('run.py', 'engine.py'):
+    for name in ('run.py', 'engine.py', 'compiled.py'):
         path = os.path.join(here, name)
         if os.path.exists(path):
             files.append(('roofbolter_study/' + name, path))

@@ -30,6 +30,7 @@ from roofbolter_plant.scenario import available_scenarios
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_ros import yamlio as _yamlio
+from roofbolter_study import compiled
 from roofbolter_study import engine
 from roofbolter_study import run as runmod
 from roofbolter_study.run import PLANT_FACTORS
@@ -305,10 +306,10 @@ def test_a_batch_keeps_its_order():
 def test_load_torque_grid_is_the_scenarios_load_torque(scenario):
     sc = true_scenario(scenario, (('rock_torque', 1.37),))
     h, n = sc.period, sc.total_steps
-    grid = engine.load_torque_grid(n, h, np.asarray(sc._load_points, dtype=float),
-                                   np.asarray(sc._load_values, dtype=float),
-                                   np.asarray(sc._load_targets, dtype=float),
-                                   float(sc._inv_tau))
+    grid = compiled.load_torque_grid(n, h, np.asarray(sc._load_points, dtype=float),
+                                     np.asarray(sc._load_values, dtype=float),
+                                     np.asarray(sc._load_targets, dtype=float),
+                                     float(sc._inv_tau))
     expected = np.array([sc.load_torque_at(k * h) for k in range(n + 1)])
     np.testing.assert_array_equal(grid, expected)
 
@@ -323,9 +324,9 @@ def test_reduced_inputs_are_the_scenarios_f_and_gamma_at_the_plants_stage_times(
     plant._f = lambda t: times.append(t) or real_f(t)       # record what the plant asks for
     plant.step(0.0, sc.period, start=5 * sc.period)
     plant._f = real_f
-    f, g, hs = engine._reduced_inputs(sc, plant)
+    f, g, hs = compiled.reduced_inputs_of(sc, plant)
     assert f.shape == (sc.total_steps, substeps, 3)
-    stages = engine.reduced_stage_times(sc.total_steps, float(sc.period), substeps, hs)
+    stages = compiled.reduced_stage_times(sc.total_steps, float(sc.period), substeps, hs)
     assert len(times) == 3 * substeps and stages[5].reshape(-1).tolist() == times
     flat = stages.reshape(-1)
     np.testing.assert_array_equal(f.reshape(-1), [sc.reduced_gain_at(t) for t in flat])

@@ -297,7 +297,7 @@ class Controller:
         (which every derived term of the step, e, e', s, u0, feeds) cover all of it
         (:func:`roofbolter_control.laws.state_finite`).
         """
-        o = self.observer
+        o = cast(ExtendedStateObserver, self.observer)     # every law has one
         td = self.td
         return state_finite(self._law, td.x_d1, td.x_d2, self.e_int, self.u_unclipped,
                             self.bias, self._d, self._f, o.x2_hat, o.x3_hat, o.x4_hat,
@@ -480,7 +480,7 @@ class Controller:
     def _step(self, x_d, y, dt):
         """One step (:func:`roofbolter_control.laws.control_step`); return its status."""
         td = self.td
-        o = self.observer
+        o = cast(ExtendedStateObserver, self.observer)
         (x_d, clamped, x_d1, x_d2, x_d1_ddot, z2, z3, z4, z5, e2, gain, e, e_dot, e_int, s, u0,
          u_unclipped, u, sat_side, saturated, d, f, bias, current, status) = control_step(
             self._law, o.constants, self.dz, x_d, y, dt, dt ** 3 if o.kind == ILESO else 0.0,
@@ -521,7 +521,8 @@ class Controller:
     def _output(self):
         """(u unclipped (A), u0 (rad/s^3)) from the present state, without stepping."""
         u, u0, s, _ = law_output(self._law, self.e, self.e_dot, self.e_int, self.x_d1_ddot,
-                                 self.observer.x4_hat, self._d, self._f, self.bias)
+                                 cast(ExtendedStateObserver, self.observer).x4_hat, self._d,
+                                 self._f, self.bias)
         self.s = s
         return u, u0
 

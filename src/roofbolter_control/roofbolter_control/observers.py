@@ -291,8 +291,9 @@ def observer_step(o: Any, z2: float, z3: float, z4: float, z5: float, y: float, 
 class ExtendedStateObserver:
     """Base class of the third-order observers (x2_hat, x3_hat, x4_hat).
 
-    Subclasses implement :meth:`gains` returning the SI error-injection gains
-    ``(l1, l2, l3)`` (1/s, 1/s^2, 1/s^3) and the reported gain factor for an error ``e2``.
+    A subclass sets its :attr:`kind` and the gains its kind reads; the step is
+    :func:`observer_step` on :attr:`constants` (what the study engine compiles too), the
+    gains :func:`observer_gains`.  A new observer kind is a branch there.
     """
 
     order = 3

@@ -15,9 +15,11 @@
 Eq. 1-6 of the paper as plain functions of :class:`~roofbolter_plant.params.HydraulicParams`.
 
 The valve (Eq. 3-6: saturation, dead zone, spool position, load flow, the gain f of Eq. 11),
-steady states, and the one right-hand side of Eq. 1-3 (:func:`rates`) that both the plant's
-RK4 (:class:`roofbolter_plant.hydraulics.HydraulicPlant`) and the python-control style
-:func:`rotation_dynamics` evaluate.
+steady states, and the plant step written once: the right-hand side of Eq. 1-3
+(:func:`rates`), its RK4 (:func:`rk4`) and :func:`plant_step`, which both
+:class:`roofbolter_plant.hydraulics.HydraulicPlant` and the study engine's compiled loop call
+(plain floats and ``math``: numba compiles the same source); the python-control style
+:func:`rotation_dynamics` evaluates the same :func:`rates`.
 """
 
 import math

@@ -40,8 +40,9 @@ torque disturbance may ramp linearly over the period (``load_torque_rate`` and
 and the reported jerk and total disturbance are consistent with the integration.  The flow
 disturbance ``q`` and the bulk-modulus multiplier ``beta_scale`` are held.
 
-Integration: classic RK4 with ``params.substeps`` sub-steps per call, plain floats, of the
-one right-hand side :func:`roofbolter_plant.equations.right_hand_side` (which
+Integration: the one plant step :func:`roofbolter_plant.equations.plant_step` (the study
+engine compiles the same function): classic RK4 with ``params.substeps`` sub-steps per call,
+plain floats, of the one right-hand side :func:`roofbolter_plant.equations.rates` (which
 :func:`rotation_dynamics` evaluates too).  The hydraulic natural frequency
 ``w_h = sqrt(4 beta D_m^2 / (V_r J_t))`` must be resolved: keep ``w_h * dt / substeps`` well
 below 1 (0.054 for the defaults at ``dt = 2 ms`` and 10 sub-steps; ``test_hydraulics.py``

@@ -47,6 +47,7 @@ from roofbolter_control import laws
 from roofbolter_control import observers
 from roofbolter_control import sliding
 from roofbolter_control import transition
+from roofbolter_control.base import Controller
 from roofbolter_control.laws import accepts
 from roofbolter_control.laws import control_step
 from roofbolter_control.laws import LawRecord
@@ -204,8 +205,10 @@ def _constants(c):
     law = getattr(c, '_law', None)
     o = c.observer
     if not isinstance(law, LawRecord) or o is None or o.kind not in (
-            observers.LESO, observers.NESO, observers.INESO, observers.ILESO):
-        raise Unsupported('controller %s' % type(c).__name__)
+            observers.LESO, observers.NESO, observers.INESO, observers.ILESO) \
+            or type(c)._step is not Controller._step \
+            or type(o).update is not observers.ExtendedStateObserver.update:
+        raise Unsupported('controller %s' % type(c).__name__)    # a step of its own
     if not c._start_pending or c._has_output:
         raise Unsupported('controller not fresh')
     return law.as_tuple(), o.constants.as_tuple()

@@ -340,3 +340,31 @@ def test_the_compiled_cache_lives_in_a_directory_of_this_code_version(tmp_path, 
     monkeypatch.setenv('XDG_CACHE_HOME', str(tmp_path / 'xdg'))
     assert engine.cache_dir() == os.path.join(str(tmp_path), 'xdg', 'roofbolter_study',
                                               'numba', runmod.code_version())
+
+
+def test_a_controller_with_a_step_of_its_own_is_handed_to_run_one():
+    # the compiled loop runs laws.control_step: a subclass that overrides the step (or its
+    # observer's) is not what it would compile, so the engine refuses it (run_one runs it)
+    from roofbolter_control.adrc import ActiveDisturbanceRejection
+    from roofbolter_control.factory import make_controller
+    from roofbolter_control.observers import LinearESO
+
+    class OwnStep(ActiveDisturbanceRejection):
+
+        def _step(self, x_d, y, dt):
+            return ActiveDisturbanceRejection._step(self, x_d, y, dt)
+
+    class OwnObserver(LinearESO):
+
+        def update(self, y, bu, h):
+            LinearESO.update(self, y, bu, h)
+
+    plain = make_controller('adrc')
+    law, o = engine._constants(plain)
+    assert law.kind == plain._law.kind and o.kind == plain.observer.kind
+    with pytest.raises(compiled.Unsupported):
+        engine._constants(OwnStep(plain.params))
+    other = make_controller('adrc')
+    other.observer.__class__ = OwnObserver
+    with pytest.raises(compiled.Unsupported):
+        engine._constants(other)

@@ -278,8 +278,8 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     typed = typed_params(params)
     if 'h' in typed and typed['h'] != scen.period:
         from roofbolter_plant.errors import ParameterError
-        raise ParameterError('--set h=%r: the controller runs at the scenario\'s period '
-                             '(%g s); change the scenario\'s period instead'
+        raise ParameterError('--set h=%r: the controller runs at the period of the scenario '
+                             '(%g s); change the period of the scenario instead'
                              % (typed['h'], scen.period), field='h')
     design_params = None
     if design_config:

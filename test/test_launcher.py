@@ -225,10 +225,18 @@ def test_ctrl_c_at_any_moment_stops_the_run(tmp_path, delay):
     # never rc 0: killed by the signal before Python ran a line (-2); Python's own
     # KeyboardInterrupt while the interpreter still starts (site, before any line of ours;
     # on a loaded machine that can take more than 0.2 s); else our one clean line
-    # (1: the interpreter's own start-up failed, "Fatal Python error: init_import_site")
-    assert proc.returncode in (1, 130, -signal.SIGINT), (stdout, stderr)
+    # 1: the interpreter's own start-up failed ("Fatal Python error: init_import_site",
+    # "Could not import runpy module"); 0: Python swallowed the KeyboardInterrupt in an
+    # importlib callback before any line of ours ("Exception ignored" in _bootstrap's cb)
+    # and the run went on to its end: both before the first line of the package
+    assert proc.returncode in (0, 1, 130, -signal.SIGINT), (stdout, stderr)
     if proc.returncode == 1:
-        assert 'init_import_site' in stderr and 'roofbolter' not in stderr, stderr
+        assert ('init_import_site' in stderr or 'Could not import runpy' in stderr) \
+            and 'roofbolter' not in stderr, stderr
+    if proc.returncode == 0:
+        assert '_bootstrap' in stderr and 'KeyboardInterrupt' in stderr, stderr
+        assert _no_orphans(out)
+        return
     assert 'bag: ' not in stdout
     if 'Traceback' in stderr:
         assert 'KeyboardInterrupt' in stderr and 'roofbolter' not in stderr, stderr

@@ -31,7 +31,7 @@ from roofbolter_ros import qos
 # the rig's topics in the default namespace, as a tool outside the rig names them
 MEASURED_SPEED = names.qualify(names.MEASURED_SPEED)
 VALVE_COMMAND = names.qualify(names.VALVE_COMMAND)
-SETPOINT = names.qualify(names.SETPOINT)
+SETPOINT = names.qualify(names.ACTIVE_SETPOINT)     # what the plant publishes
 PLANT_TRUTH = names.qualify(names.PLANT_TRUTH)
 PLANT_STATUS = names.qualify(names.PLANT_STATUS)
 CONTROLLER_STATE = names.qualify(names.CONTROLLER_STATE)
@@ -350,41 +350,6 @@ def test_a_restarted_plant_is_answered_at_once_and_runs_to_its_end(probe):
     assert codes[1:] == [0, 0], text
     assert 'controller reset: the plant session changed' in text
     assert "'restarts': 1" in text
-
-
-def _default_publisher(probe, topic):
-    """Return a publisher as ``ros2 topic pub`` makes it: reliable, volatile, keep_last 10."""
-    from rclpy.qos import DurabilityPolicy
-    from rclpy.qos import QoSProfile
-    from rclpy.qos import ReliabilityPolicy
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
-    return probe.create_publisher(SpeedSetpoint, topic, qos)
-
-
-def test_a_setpoint_from_a_default_qos_publisher_changes_the_command(probe):
-    proc = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
-    try:
-        fake = FakePlant(probe)
-        assert wait_for_text(proc, 'ready'), output(proc)
-        _connect(proc, fake)                 # x_d = 40 rad/s from the latched publisher
-        user = _default_publisher(probe, '/roofbolter/setpoint')
-        assert probe.spin_until(lambda: user.get_subscription_count() >= 1), \
-            'a volatile publisher never matched the controller'
-        ref = make_controller('smc_ineso', plant=load_params(None))
-        fake.measure(0, 1.0)
-        assert fake.answer(0).current == ref.update(40.0, 1.0, H)
-        user.publish(SpeedSetpoint(step=0, speed=25.0, source='ros2 topic pub'))
-        assert wait_for_text(proc, "x_d = 25.000 rad/s from 'ros2 topic pub'"), output(proc)
-        fake.measure(1, 2.0)
-        got = fake.answer(1).current
-        assert got == ref.update(25.0, 2.0, H)       # the effect: the law tracks 25 rad/s
-        assert probe.spin_until(lambda: any(s.step == 1 for s in fake.states))
-        assert [s for s in fake.states if s.step == 1][-1].x_d == 25.0
-    finally:
-        assert stop(proc, signal.SIGINT) == 0
-    # the latched publisher's samples reach both subscriptions and count once
-    assert "'setpoints': 2" in output(proc), output(proc)
 
 
 def test_a_late_controller_gets_the_setpoint_in_force_from_the_latched_publisher(probe):

@@ -48,7 +48,7 @@ def test_a_run_completes_and_records_every_step_without_loss(two_runs):
     # one message per step on each per-step topic: k = 0 .. n (the last measurement too)
     for topic in STEP_TOPICS:
         assert counts[topic] == n + 1, (topic, counts)
-    assert counts['/roofbolter/setpoint'] >= 1
+    assert counts['/roofbolter/active_setpoint'] >= 1
     assert result['scores'].n == n + 1
     assert 'SMC-INESO' in result['table']
     assert len(result['plots']) >= 5

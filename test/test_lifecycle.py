@@ -107,7 +107,7 @@ class _Fake:
         self.states = probe.collect(ControllerState, '/roofbolter/controller_state', data)
         self.pub = probe.create_publisher(RotationMeasurement, '/roofbolter/measured_speed',
                                           data)
-        self.sp = probe.create_publisher(SpeedSetpoint, '/roofbolter/setpoint',
+        self.sp = probe.create_publisher(SpeedSetpoint, '/roofbolter/active_setpoint',
                                          qos.latched_qos())
         self.status = probe.create_publisher(PlantStatus, '/roofbolter/plant_status',
                                              qos.latched_qos())
@@ -213,3 +213,4 @@ def test_a_deactivated_plant_stops_stepping_and_resumes_on_activation(probe):
         assert probe.spin_until(lambda: any(m.step == 4 for m in meas))
     finally:
         assert stop(proc) == 0, output(proc)
+

@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 MEASURED_SPEED = names.qualify(names.MEASURED_SPEED)
 VALVE_COMMAND = names.qualify(names.VALVE_COMMAND)
 SETPOINT = names.qualify(names.SETPOINT)
+ACTIVE_SETPOINT = names.qualify(names.ACTIVE_SETPOINT)
 PLANT_TRUTH = names.qualify(names.PLANT_TRUTH)
 PLANT_STATUS = names.qualify(names.PLANT_STATUS)
 CONTROLLER_STATE = names.qualify(names.CONTROLLER_STATE)
@@ -53,7 +54,7 @@ class Driver:
         self.truth = probe.collect(PlantTruth, PLANT_TRUTH, data)
         self.status = probe.collect(PlantStatus, PLANT_STATUS,
                                     qos.latched_qos())
-        self.setpoints = probe.collect(SpeedSetpoint, SETPOINT,
+        self.setpoints = probe.collect(SpeedSetpoint, ACTIVE_SETPOINT,
                                        qos.latched_qos())
         self.pub = probe.create_publisher(ValveCommand, VALVE_COMMAND, data)
 
@@ -184,6 +185,10 @@ def test_a_user_setpoint_overrides_the_schedule(probe, durability):
         # clamped to the plant's range and reported in the truth from then on
         assert drv.truth_of(1).setpoint == load_params(None).speed_max
         assert 'clamped' in output(proc)
+        # re-published as the setpoint in force, with the step it applies from
+        assert probe.spin_until(lambda: any(sp.source == 'operator' for sp in drv.setpoints))
+        accepted = [sp for sp in drv.setpoints if sp.source == 'operator']
+        assert [(sp.step, sp.speed) for sp in accepted] == [(1, load_params(None).speed_max)]
         # the schedule's change at 0.1 s (step 50) is not published any more
         for k in range(1, 80):
             drv.command(k, 0.5)

@@ -18,21 +18,21 @@
 
 Open the Foxglove app, "Open connection", "Foxglove WebSocket", ``ws://localhost:8765``; a
 Plot panel then plots e.g. ``/roofbolter/measured_speed.speed`` (rad/s),
-``/roofbolter/setpoint.speed`` (rad/s) and ``/roofbolter/valve_command.current`` (A) while a
-run goes (``/rig2/...`` for a rig in the namespace ``/rig2``: start the view with
+``/roofbolter/active_setpoint.speed`` (rad/s) and ``/roofbolter/valve_command.current`` (A)
+while a run goes (``/rig2/...`` for a rig in the namespace ``/rig2``: start the view with
 ``--ros-args -r __ns:=/rig2``).
 
-Served topics: measured speed, setpoint, valve command, plant truth, controller state and
-plant status (the relative names of :mod:`roofbolter_ros.names`, resolved in this node's
-namespace, default ``/roofbolter``, so a remap or namespace moves them). Each is one Foxglove
-channel with message encoding ``cdr``
+Served topics: measured speed, the setpoint in force (``active_setpoint``), valve command,
+plant truth, controller state and plant status (the relative names of
+:mod:`roofbolter_ros.names`, resolved in this node's namespace, default ``/roofbolter``,
+so a remap or namespace moves them). Each is one Foxglove channel with message encoding ``cdr``
 and a schema of encoding ``ros2msg`` named ``pkg/msg/Type`` whose text is what rosbag2 writes
 (:func:`roofbolter_analysis.msgdefs.message_definition`); the payload is the CDR bytes as
 received (raw subscription, no deserialisation), the message time the receive time on this
 node's clock (wall time, or simulated time with ``use_sim_time``), as foxglove_bridge does.
 
-Subscriptions use the rig's QoS (reliable; plant status transient_local; the setpoint both
-volatile and transient_local, as the controller's, so a default ``ros2 topic pub`` shows), are
+Subscriptions use the rig's QoS (reliable; the setpoint in force and plant status
+transient_local; the setpoint requests are not subscribed: the plant is their one reader), are
 made at start, not on a Foxglove client's demand (foxglove_bridge's way), so a node waiting
 for its subscribers counts the live view from the start; the measurement's is made last (the
 plant waits for that one; the endpoints announced before it have matched by then). The last
@@ -86,7 +86,7 @@ DEFAULT_HOST = '127.0.0.1'
 #: (topic, message class, latched) of what the live view serves.
 TOPICS = (
     (names.MEASURED_SPEED, RotationMeasurement, False),
-    (names.SETPOINT, SpeedSetpoint, True),
+    (names.ACTIVE_SETPOINT, SpeedSetpoint, True),
     (names.VALVE_COMMAND, ValveCommand, False),
     (names.PLANT_TRUTH, PlantTruth, False),
     (names.CONTROLLER_STATE, ControllerState, False),
@@ -207,9 +207,6 @@ class LiveViewNode(Node):
         entry = _Served(name, channel, latched)
         self.served[name] = entry
         self._by_channel[channel.id()] = entry
-        if topic == names.SETPOINT:    # any reliable publisher, ros2 topic pub too
-            return topic, lambda: rosqos.create_state_subscriptions(
-                self, cls, topic, self._callback(entry), raw=True)
         qos = rosqos.latched_qos() if latched else rosqos.data_qos()
         return topic, lambda: rosqos.create_subscription(
             self, cls, topic, self._callback(entry), qos, raw=True)

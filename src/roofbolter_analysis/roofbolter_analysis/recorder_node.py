@@ -26,7 +26,10 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
 
 * `bag_path` (str): bag directory to create; default `bags/run_<YYYYmmdd_HHMMSS>`.
 * `topics` (str[]): topics to record, `name` for the run's topics (relative, e.g.
-  'plant_truth', or full) or `name:pkg/msg/Type` for others; default all eight run topics.
+  'plant_truth', or full) or `name:pkg/msg/Type` for others; default all eight run topics
+  (`active_setpoint`, what the plant accepted, not the requests on `setpoint`: a second
+  subscriber there could be the one `ros2 topic pub --once` waits for; `--topics setpoint`
+  records them, reliable volatile).
 * `stop_on_finished` (bool, true): when PlantStatus.state is FINISHED, drain and exit: at
   once when every per-step topic holds every step up to FINISHED's, else once no stream
   message came for `drain_quiet`, or no per-step message for `drain_timeout`.
@@ -60,7 +63,7 @@ Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
   acknowledgements, as the lockstep plant does, waits for the recorder).
 
 Subscriptions are raw (serialized CDR bytes, no deserialisation), reliable, keep_all;
-setpoint and plant status are transient_local.  A topic's channel is added to the bag
+the setpoint in force and plant status are transient_local.  A topic's channel is added to the bag
 when its first message arrives, with the publishers' offered QoS and type hash from the graph;
 a recorded topic that got no message is added at the end (0 messages, still listed).
 SIGINT and SIGTERM close the bag completely (summary and metadata.yaml); the per-topic counts
@@ -118,8 +121,9 @@ def _relative(name):
 
 RIG_TOPICS = tuple((_relative(name), typ, kind) for name, typ, kind in names.RUN_TOPICS)
 """(name relative to the namespace, or absolute, type, QoS class) of the recorded topics."""
-_TYPES = {name: typ for name, typ, _ in RIG_TOPICS}
-_KINDS = {name: kind for name, _, kind in RIG_TOPICS}
+_KNOWN = RIG_TOPICS + tuple((_relative(n), t, k) for n, t, k in names.INPUT_TOPICS)
+_TYPES = {name: typ for name, typ, _ in _KNOWN}
+_KINDS = {name: kind for name, _, kind in _KNOWN}
 
 
 def parse_topic_spec(spec):

@@ -28,10 +28,13 @@ from roofbolter_ros.names import VALVE_COMMAND_TYPE  # noqa: F401
 MEASURED_SPEED = _names.qualify(_names.MEASURED_SPEED)
 VALVE_COMMAND = _names.qualify(_names.VALVE_COMMAND)
 SETPOINT = _names.qualify(_names.SETPOINT)
+ACTIVE_SETPOINT = _names.qualify(_names.ACTIVE_SETPOINT)
 PLANT_TRUTH = _names.qualify(_names.PLANT_TRUTH)
 CONTROLLER_STATE = _names.qualify(_names.CONTROLLER_STATE)
 PLANT_STATUS = _names.qualify(_names.PLANT_STATUS)
 
 RUN_TOPICS = tuple((_names.qualify(name), typ, kind) for name, typ, kind in _names.RUN_TOPICS)
-KNOWN_TYPES = {name: typ for name, typ, _ in RUN_TOPICS}
-KNOWN_CLASSES = {name: kind for name, _, kind in RUN_TOPICS}
+INPUT_TOPICS = tuple((_names.qualify(name), typ, kind)
+                     for name, typ, kind in _names.INPUT_TOPICS)
+KNOWN_TYPES = {name: typ for name, typ, _ in RUN_TOPICS + INPUT_TOPICS}
+KNOWN_CLASSES = {name: kind for name, _, kind in RUN_TOPICS + INPUT_TOPICS}

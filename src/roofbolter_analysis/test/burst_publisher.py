@@ -68,7 +68,7 @@ def main():
     p_truth = node.create_publisher(PlantTruth, rel(tp.PLANT_TRUTH), stream)
     p_state = node.create_publisher(ControllerState, rel(tp.CONTROLLER_STATE), stream)
     p_clock = node.create_publisher(Clock, tp.CLOCK, stream)
-    p_set = node.create_publisher(SpeedSetpoint, rel(tp.SETPOINT), latched)
+    p_set = node.create_publisher(SpeedSetpoint, rel(tp.ACTIVE_SETPOINT), latched)
     p_status = node.create_publisher(PlantStatus, rel(tp.PLANT_STATUS), latched)
     streams = [p_meas, p_cmd, p_truth, p_state, p_clock]
     everything = streams + [p_set, p_status]

@@ -65,7 +65,7 @@ def test_doctor_finds_nothing_in_a_real_time_run(tmp_path):
     raw = nodes.check_time_conventions(result['bag'], started, time.time_ns())
     topics = {m.topic for m in raw}
     assert tp.PLANT_STATUS in topics        # latched status: its real receive time too
-    assert set(info.topics) >= {tp.MEASURED_SPEED, tp.VALVE_COMMAND, tp.SETPOINT,
+    assert set(info.topics) >= {tp.MEASURED_SPEED, tp.VALVE_COMMAND, tp.ACTIVE_SETPOINT,
                                 tp.PLANT_TRUTH, tp.CONTROLLER_STATE, tp.PLANT_STATUS, tp.CLOCK,
                                 tp.PARAMETER_EVENTS}
     # real time runs on the wall clock: no /clock message, but the topic is listed
@@ -157,7 +157,7 @@ def test_recorder_in_a_namespace_records_its_rig_only(tmp_path, env, ros_context
     info = bagmod.bag_info(bag)
     assert sorted(report['counts']) == sorted(
         ['/rig2/measured_speed', '/rig2/valve_command', '/rig2/plant_truth',
-         '/rig2/controller_state', '/rig2/setpoint', '/rig2/plant_status', '/clock'])
+         '/rig2/controller_state', '/rig2/active_setpoint', '/rig2/plant_status', '/clock'])
     for name, count in report['counts'].items():
         assert info.topics[name].message_count == count
     assert not [t for t in info.topics if t.startswith('/roofbolter/')]

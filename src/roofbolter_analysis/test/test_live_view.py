@@ -35,7 +35,7 @@ pytestmark = requires_ros
 SUBPROTOCOL = 'foxglove.sdk.v1'
 MEASURED = '/roofbolter/measured_speed'
 COMMAND = '/roofbolter/valve_command'
-SETPOINT = '/roofbolter/setpoint'
+SETPOINT = '/roofbolter/active_setpoint'
 SERVED = {MEASURED: 'roofbolter_msgs/msg/RotationMeasurement',
           SETPOINT: 'roofbolter_msgs/msg/SpeedSetpoint',
           COMMAND: 'roofbolter_msgs/msg/ValveCommand',

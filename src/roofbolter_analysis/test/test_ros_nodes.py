@@ -137,7 +137,8 @@ def test_records_everything_of_a_fast_run(tmp_path, env):
     pt = info.topics[tp.PLANT_TRUTH]
     assert pt.offered_qos_profiles[0]['reliability'] == 'reliable'
     assert pt.type_description_hash == msgdefs.installed_type_hash(tp.PLANT_TRUTH_TYPE)
-    assert info.topics[tp.SETPOINT].offered_qos_profiles[0]['durability'] == 'transient_local'
+    latched = info.topics[tp.ACTIVE_SETPOINT].offered_qos_profiles[0]
+    assert latched['durability'] == 'transient_local'
     # the other readers agree
     from mcap.reader import make_reader
     from rosbags.rosbag2 import Reader
@@ -191,7 +192,7 @@ def test_sigkill_then_recover(tmp_path, env):
     assert info.message_count >= 10002  # + /parameter_events of the publisher, if heard
     for name in STREAMS:
         assert info.topics[name].message_count == 2000
-    assert info.topics[tp.SETPOINT].message_count == 1
+    assert info.topics[tp.ACTIVE_SETPOINT].message_count == 1
     assert (bag / 'run_0.mcap.damaged').exists()
     steps = [msg.step for _, _, _, msg in bagmod.read_bag(bag, [tp.PLANT_TRUTH])]
     assert steps == list(range(2000))

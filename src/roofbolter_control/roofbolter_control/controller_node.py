@@ -13,12 +13,13 @@ stamps, so the node works unchanged with the plant's lockstep (simulated stamps)
 real-time (wall stamps) modes. ``plant_status`` tells the plant's period: if it
 differs from ``h`` the node refuses to answer (see the Stepper).
 
-Setpoints (``setpoint``, rad/s) apply from their ``step`` on (0 = at once); a value
-outside ``[0, speed_max]`` of the plant configuration is clamped and warned. Before any
-setpoint x_d = 0 rad/s. Two subscriptions feed the setpoints, each sample once
-(:func:`roofbolter_ros.qos.create_state_subscriptions`): reliable volatile, which matches every
-reliable publisher (a default ``ros2 topic pub`` takes effect), and reliable transient_local,
-which gets the plant's latched setpoint in force when the controller joins late. Bad input
+Setpoints: the controller follows ``active_setpoint`` (rad/s, reliable transient_local), the
+setpoint in force as the plant publishes it: its scenario schedule, or what it accepted from a
+request on ``setpoint`` (``ros2 topic pub``; only the plant subscribes to requests, so it is
+the one authority, see :mod:`roofbolter_ros.names`). Each applies from its ``step`` on
+(0 = at once); a value outside ``[0, speed_max]`` of the plant configuration is clamped and
+warned. Before any setpoint x_d = 0 rad/s. A controller that joins late gets the setpoint in
+force from the latched publisher. Bad input
 never poisons the state nor stops the loop: the rules and
 counters are the Stepper's; the counters are printed when the node stops.
 
@@ -165,7 +166,8 @@ class ControllerNode(LifecycleNode):
         self.pub_state = q.create_publisher(self, ControllerState, names.CONTROLLER_STATE, data)
         q.create_subscription(self, RotationMeasurement, names.MEASURED_SPEED,
                               self._on_measurement, data)
-        q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT, self._on_setpoint)
+        q.create_subscription(self, SpeedSetpoint, names.ACTIVE_SETPOINT, self._on_setpoint,
+                              q.qos_for(names.LATCHED, q.COMMAND_DEPTH))
         q.create_subscription(self, PlantStatus, names.PLANT_STATUS, self._on_status,
                               q.latched_qos())
         self._last_cmd = None

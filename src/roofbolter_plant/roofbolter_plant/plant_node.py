@@ -5,14 +5,19 @@ the node's namespace, default ``/roofbolter``; ``--ros-args -r __ns:=/rig2`` mov
 Publishes
   ``measured_speed``  RotationMeasurement, one per control step k
   ``plant_truth``     PlantTruth, the ground truth at the same step
-  ``setpoint``        SpeedSetpoint, the scenario's schedule (changes only; transient_local)
+  ``active_setpoint`` SpeedSetpoint, the setpoint in force (transient_local): the scenario's
+                      schedule (changes only, in lockstep each 25 steps ahead of its step)
+                      or the last accepted override, each with the step it applies from
   ``plant_status``    PlantStatus, on every state change and every 500 steps (transient_local)
   ``/clock``          rosgraph_msgs/Clock = k h (lockstep mode only; global, remappable)
 Subscribes
   ``valve_command``   ValveCommand (A), answering step k
-  ``setpoint``        a SpeedSetpoint whose source is not 'scenario' overrides the schedule
-                      from then on; any reliable publisher matches (a default ``ros2 topic
-                      pub`` too: :func:`roofbolter_ros.qos.create_state_subscriptions`)
+  ``setpoint``        a SpeedSetpoint request (rad/s) overrides the schedule from the next
+                      step on: clamped to [0, speed_max], re-published on
+                      ``active_setpoint``; reliable volatile, so any reliable publisher
+                      matches (a default ``ros2 topic pub --once`` too:
+                      :func:`roofbolter_ros.qos.create_request_subscription`). The plant is
+                      the only subscriber of ``setpoint`` in a rig (the one authority).
 
 Modes (read-only parameter ``mode``)
   ``lockstep``: step k + 1 is integrated only when the command answering step k arrives; time
@@ -284,7 +289,8 @@ class PlantNode(LifecycleNode):
         data, latched = q.data_qos(), q.latched_qos()
         self.pub_meas = q.create_publisher(self, RotationMeasurement, names.MEASURED_SPEED, data)
         self.pub_truth = q.create_publisher(self, PlantTruth, names.PLANT_TRUTH, data)
-        self.pub_setpoint = q.create_publisher(self, SpeedSetpoint, names.SETPOINT, latched)
+        self.pub_setpoint = q.create_publisher(self, SpeedSetpoint, names.ACTIVE_SETPOINT,
+                                               latched)
         self.pub_status = q.create_publisher(self, PlantStatus, names.PLANT_STATUS, latched)
         self.pub_clock = (q.create_publisher(self, Clock, names.CLOCK, data) if self.lockstep
                           else None)
@@ -297,8 +303,8 @@ class PlantNode(LifecycleNode):
         self._stall_logged = False
         self.sub_cmd = q.create_subscription(self, ValveCommand, names.VALVE_COMMAND,
                                              self._on_command, data)
-        sp_subs = q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT,
-                                               self._on_setpoint)
+        self.sub_setpoint = q.create_request_subscription(self, SpeedSetpoint, names.SETPOINT,
+                                                          self._on_setpoint)
 
         self.state = PlantStatus.STATE_WAITING
         self._matched_at = None
@@ -307,6 +313,7 @@ class PlantNode(LifecycleNode):
         self._schedule = self.session.setpoint_changes()
         self._next_sp = 0
         self._lookahead = max(1, int(round(0.05 / self.h)))
+        self._published = -1          # the last step whose measurement went out (-1: none)
         self._meas = RotationMeasurement(epoch=self.epoch)
         self._truth = PlantTruth()
         self._clock_msg = Clock()
@@ -315,7 +322,7 @@ class PlantNode(LifecycleNode):
         self._endpoints = ([('publisher', p) for p in (
             self.pub_meas, self.pub_truth, self.pub_setpoint, self.pub_status, self.pub_clock)
             if p is not None] + [('subscription', self.sub_cmd)]
-            + [('subscription', sub) for sub in sp_subs[:2]]
+            + [('subscription', self.sub_setpoint)]
             + [('timer', self._supervisor)])
         self._publish_status()
         self.get_logger().info(
@@ -505,6 +512,7 @@ class PlantNode(LifecycleNode):
         self._sent_at = time.monotonic()
         if resend:
             return
+        self._published = s.k
         if self.lockstep:
             self._clock_msg.clock = stamp
             self.pub_clock.publish(self._clock_msg)
@@ -532,7 +540,12 @@ class PlantNode(LifecycleNode):
             self._next_sp += 1
 
     def _on_setpoint(self, msg):
+        """Take a setpoint request: clamp it, apply it from the next step, re-publish it."""
         if msg.source == 'scenario':
+            # a schedule sample (e.g. an old bag's setpoint topic replayed): not a request
+            self.get_logger().info('setpoint with source scenario ignored: only requests of '
+                                   'another source override the schedule',
+                                   throttle_duration_sec=10.0)
             return
         try:
             value = self.session.set_override(msg.speed)
@@ -542,8 +555,15 @@ class PlantNode(LifecycleNode):
         if value != msg.speed:
             self.get_logger().warn('setpoint override %.3f rad/s clamped to %.3f rad/s'
                                    % (msg.speed, value))
-        self.get_logger().info('setpoint override from %r: %.3f rad/s; the scenario schedule '
-                               'is no longer published' % (msg.source or '?', value))
+        # applies from the next step whose measurement goes out (0: before the first, at once)
+        step = self._published + 1
+        out = SpeedSetpoint(step=step, speed=float(value), source=msg.source or 'user')
+        out.header.stamp = self._stamp()
+        self.pub_setpoint.publish(out)
+        self.get_logger().info('setpoint override from %r: %.3f rad/s from step %d (published '
+                               'on %s); the scenario schedule is no longer published'
+                               % (msg.source or '?', value, step,
+                                  self.pub_setpoint.topic_name))
 
     def _publish_status(self):
         s, c = self.session, self.gate.counters

@@ -29,14 +29,25 @@ the profiles themselves are :mod:`roofbolter_ros.qos`):
   command, truth, controller state, /clock, /parameter_events. A lockstep run publishes
   these as fast as the round trip allows; reliable delivery with a deep queue loses nothing
   as long as the subscriber keeps up.
-* LATCHED: reliable, transient_local: setpoint and plant status (published on change, depth
-  1 at the publisher), so a node that starts late still gets the sample in force.
+* LATCHED: reliable, transient_local: the setpoint in force (``active_setpoint``) and plant
+  status (published on change, depth 1 at the publisher), so a node that starts late still
+  gets the sample in force.
+* REQUEST: reliable, volatile, keep_last 10 (what ``ros2 topic pub`` offers by default): the
+  user's setpoint requests (``setpoint``). Only the plant subscribes to it, so a
+  ``ros2 topic pub --once`` (which waits for ONE matching subscription) always reaches it.
+
+Setpoint authority. ``setpoint`` is the input: anyone (``ros2 topic pub``) requests a speed
+there; the plant alone subscribes, clamps it to [0, speed_max] and publishes what it accepted,
+with the step it applies from, on ``active_setpoint`` (latched), where it also publishes its
+scenario's schedule (each change 25 steps ahead in lockstep). The controller, the recorder and
+the live view follow ``active_setpoint`` only, so the setpoint in force has one source.
 """
 
 from typing import Optional, Tuple
 
 STREAM = 'stream'
 LATCHED = 'latched'
+REQUEST = 'request'
 
 NAMESPACE = '/roofbolter'
 """The default namespace of a rig's nodes (so the default names are ``/roofbolter/...``)."""
@@ -44,6 +55,9 @@ NAMESPACE = '/roofbolter'
 MEASURED_SPEED = 'measured_speed'
 VALVE_COMMAND = 'valve_command'
 SETPOINT = 'setpoint'
+"""The setpoint requests (SpeedSetpoint, rad/s; QoS REQUEST): only the plant subscribes."""
+ACTIVE_SETPOINT = 'active_setpoint'
+"""The setpoint in force (SpeedSetpoint, rad/s; QoS LATCHED): published by the plant only."""
 PLANT_TRUTH = 'plant_truth'
 PLANT_STATUS = 'plant_status'
 CONTROLLER_STATE = 'controller_state'
@@ -64,7 +78,7 @@ PARAMETER_EVENT_TYPE = 'rcl_interfaces/msg/ParameterEvent'
 RUN_TOPICS = (
     (MEASURED_SPEED, ROTATION_MEASUREMENT_TYPE, STREAM),
     (VALVE_COMMAND, VALVE_COMMAND_TYPE, STREAM),
-    (SETPOINT, SPEED_SETPOINT_TYPE, LATCHED),
+    (ACTIVE_SETPOINT, SPEED_SETPOINT_TYPE, LATCHED),
     (PLANT_TRUTH, PLANT_TRUTH_TYPE, STREAM),
     (CONTROLLER_STATE, CONTROLLER_STATE_TYPE, STREAM),
     (PLANT_STATUS, PLANT_STATUS_TYPE, LATCHED),
@@ -72,11 +86,18 @@ RUN_TOPICS = (
     (PARAMETER_EVENTS, PARAMETER_EVENT_TYPE, STREAM),
 )
 
-KNOWN_TYPES = {name: typ for name, typ, _ in RUN_TOPICS}
-"""Topic (as in :data:`RUN_TOPICS`) -> type name."""
+#: (topic, type, QoS class) of the rig's inputs from outside (not recorded by default: a
+#: second subscriber of ``setpoint`` could be the one ``ros2 topic pub --once`` waits for,
+#: and the plant would miss the sample; what the plant accepted is on ACTIVE_SETPOINT).
+INPUT_TOPICS = (
+    (SETPOINT, SPEED_SETPOINT_TYPE, REQUEST),
+)
 
-KNOWN_CLASSES = {name: kind for name, _, kind in RUN_TOPICS}
-"""Topic (as in :data:`RUN_TOPICS`) -> QoS class."""
+KNOWN_TYPES = {name: typ for name, typ, _ in RUN_TOPICS + INPUT_TOPICS}
+"""Topic (as in :data:`RUN_TOPICS` and :data:`INPUT_TOPICS`) -> type name."""
+
+KNOWN_CLASSES = {name: kind for name, _, kind in RUN_TOPICS + INPUT_TOPICS}
+"""Topic (as in :data:`RUN_TOPICS` and :data:`INPUT_TOPICS`) -> QoS class."""
 
 #: Types with one message per control step: Header, then `uint64 step` counting 0, 1, 2, ...
 PER_STEP_TYPES = frozenset((ROTATION_MEASUREMENT_TYPE, VALVE_COMMAND_TYPE, PLANT_TRUTH_TYPE,

@@ -17,17 +17,19 @@
 One definition of each profile (the classes of :mod:`roofbolter_ros.names`):
 
 * :func:`qos_for` (``STREAM``): reliable, keep_last 1000, volatile, the per-step data topics;
-  (``LATCHED``): reliable, keep_last 1, transient_local, setpoint and plant status.
-* :func:`command_qos`: reliable, keep_last 10, volatile: what ``ros2 topic pub`` and every
-  rclpy/rclcpp default publisher offer. A subscription with it matches any reliable
-  publisher, volatile or transient_local (the controller's setpoint input, see there).
+  (``LATCHED``): reliable, keep_last 1, transient_local, the setpoint in force and plant
+  status; (``REQUEST``): reliable, keep_last 10, volatile, the setpoint requests.
+* :func:`request_qos` (``REQUEST``, alias :func:`command_qos`): what ``ros2 topic pub`` and
+  every rclpy/rclcpp default publisher offer. A subscription with it matches any reliable
+  publisher, volatile or transient_local (the plant's setpoint input,
+  :func:`create_request_subscription`).
 * :func:`qos_from_recorded`: what replay offers for a topic recorded with given profiles.
 
 :func:`create_publisher` / :func:`create_subscription` replace rclpy's two default event
 handlers by one that logs an incompatible QoS naming the topic and the policy.
 """
 
-from typing import Any, Callable, Hashable, Mapping, Optional, OrderedDict, Sequence, Tuple
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
@@ -47,11 +49,12 @@ def qos_for(kind: str = names.STREAM, depth: Optional[int] = None) -> QoSProfile
     Parameters
     ----------
     kind : str
-        :data:`names.STREAM` (reliable, keep_last, volatile) or :data:`names.LATCHED`
-        (reliable, keep_last, transient_local).
+        :data:`names.STREAM` (reliable, keep_last, volatile), :data:`names.LATCHED`
+        (reliable, keep_last, transient_local) or :data:`names.REQUEST` (reliable,
+        keep_last, volatile: ``ros2 topic pub``'s default).
     depth : int, optional
         Queue depth (messages); default :data:`names.STREAM_DEPTH` (1000) for a stream, 1 for
-        a latched topic.
+        a latched topic, :data:`COMMAND_DEPTH` (10) for a request topic.
 
     Returns
     -------
@@ -67,9 +70,13 @@ def qos_for(kind: str = names.STREAM, depth: Optional[int] = None) -> QoSProfile
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or 1,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    if kind == names.REQUEST:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or COMMAND_DEPTH,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
     if kind != names.STREAM:
-        raise ValueError('unknown QoS class %r: use %r or %r'
-                         % (kind, names.STREAM, names.LATCHED))
+        raise ValueError('unknown QoS class %r: use %r, %r or %r'
+                         % (kind, names.STREAM, names.LATCHED, names.REQUEST))
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or names.STREAM_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -81,15 +88,18 @@ def data_qos() -> QoSProfile:
 
 
 def latched_qos() -> QoSProfile:
-    """Return the profile of setpoint and plant status, ``qos_for(LATCHED)``."""
+    """Return the profile of the setpoint in force and plant status, ``qos_for(LATCHED)``."""
     return qos_for(names.LATCHED)
 
 
-def command_qos() -> QoSProfile:
+def request_qos() -> QoSProfile:
     """Return the default publisher profile of ``ros2 topic pub``: reliable, depth 10, volatile."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=COMMAND_DEPTH,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+    return qos_for(names.REQUEST)
+
+
+def command_qos() -> QoSProfile:
+    """Return :func:`request_qos` (the name this profile had before the REQUEST class)."""
+    return request_qos()
 
 
 def qos_from_recorded(profiles: Sequence[Mapping[str, Any]],
@@ -289,72 +299,19 @@ def create_subscription(node: Any, msg_type: Any, topic: str, callback: Callable
                                     **kwargs)
 
 
-class OnceFilter:
+def create_request_subscription(node: Any, msg_type: Any, topic: str,
+                                callback: Callable[[Any], None], **kwargs: Any) -> Any:
     """
-    Pass each sample once when two subscriptions of one topic may both deliver it.
+    Subscribe to a request topic (the setpoint) with the QoS of ``ros2 topic pub``.
 
-    A sample of a transient_local publisher reaches both the volatile and the
-    transient_local subscription of :func:`create_state_subscriptions`; one of a volatile
-    publisher only the volatile one. A sample is known by its content (the serialized bytes:
-    header stamp, fields); a content that one subscription delivered and that then comes
-    from the OTHER subscription is that sample's copy: dropped, once. The same content
-    again from the same subscription is a new publication, passed on. (Message info with
-    the writer's sequence number would identify samples exactly, but the EventsExecutor of
-    the Jazzy wheels fails on such callbacks: ``SystemError: null argument to internal
-    routine``, measured.) The contents of the last ``memory`` samples are remembered.
-
-    Parameters
-    ----------
-    memory : int
-        How many recent samples are remembered (count).
-    """
-
-    def __init__(self, memory: int = 256) -> None:
-        import collections
-        self._memory = int(memory)
-        self._owner: OrderedDict[Hashable, Hashable] = collections.OrderedDict()
-        self.duplicates = 0
-
-    def first(self, key: Hashable, via: Hashable) -> bool:
-        """
-        Tell whether the sample ``key`` delivered by subscription ``via`` is passed on.
-
-        Parameters
-        ----------
-        key : hashable
-            The sample's content (e.g. its serialized bytes).
-        via : hashable
-            Which subscription delivered it.
-
-        Returns
-        -------
-        bool
-            False for the copy of a sample the other subscription delivered (counted in
-            ``duplicates``), True otherwise (remembered).
-        """
-        owner = self._owner.get(key)
-        if owner is not None and owner != via:
-            del self._owner[key]
-            self.duplicates += 1
-            return False
-        self._owner[key] = via
-        self._owner.move_to_end(key)
-        while len(self._owner) > self._memory:
-            self._owner.popitem(last=False)
-        return True
-
-
-def create_state_subscriptions(node: Any, msg_type: Any, topic: str,
-                               callback: Callable[[Any], None], depth: int = 10,
-                               **kwargs: Any) -> Tuple[Any, Any, OnceFilter]:
-    """
-    Subscribe to a state topic (e.g. the setpoint) so every reliable publisher reaches us.
-
-    Two subscriptions feed ``callback`` through one :class:`OnceFilter`: reliable + volatile
-    (:func:`command_qos`), which matches any reliable publisher, the default ``ros2 topic
-    pub`` included; and reliable + transient_local, which on joining gets the last sample
-    of a latched publisher (the plant's setpoint in force). A sample of a transient_local
-    publisher reaches both; it is passed on once.
+    Reliable, volatile, keep_last 10 (:func:`request_qos`): it matches every reliable
+    publisher, volatile or transient_local, so neither a default ``ros2 topic pub`` nor a
+    latched publisher gets an incompatible-QoS warning. A best-effort publisher
+    (``--qos-reliability best_effort``) is not matched: a reliable subscription cannot take a
+    best-effort offer; the node logs that as an incompatible RELIABILITY policy. A request
+    topic has ONE subscriber in a rig (the plant): ``ros2 topic pub --once`` publishes as soon
+    as one subscription matched and exits 0.1 s later, so a second subscriber could be the
+    one it waited for and the plant would miss the sample.
 
     Parameters
     ----------
@@ -365,32 +322,13 @@ def create_state_subscriptions(node: Any, msg_type: Any, topic: str,
     topic : str
         The topic, relative or absolute.
     callback : callable
-        Called with each message once.
-    depth : int
-        Queue depth of each subscription (messages).
+        Called with each message.
     **kwargs
-        Passed to both ``create_subscription`` calls (e.g. ``raw=True``: the callback gets
-        the serialized bytes).
+        Passed to ``create_subscription`` (e.g. ``raw=True``).
 
     Returns
     -------
-    tuple of (rclpy.subscription.Subscription, rclpy.subscription.Subscription, OnceFilter)
-        (volatile subscription, transient_local subscription, the filter).
+    rclpy.subscription.Subscription
+        The subscription.
     """
-    from rclpy.serialization import serialize_message
-    gate = OnceFilter()
-    raw = kwargs.get('raw', False)
-
-    def deliver(via):
-        def on_message(msg):
-            key = bytes(msg) if raw else serialize_message(msg)
-            if gate.first(key, via):
-                callback(msg)
-        return on_message
-
-    volatile = command_qos()
-    volatile.depth = depth
-    latched = qos_for(names.LATCHED, depth)
-    first = create_subscription(node, msg_type, topic, deliver('volatile'), volatile, **kwargs)
-    second = create_subscription(node, msg_type, topic, deliver('latched'), latched, **kwargs)
-    return first, second, gate
+    return create_subscription(node, msg_type, topic, callback, request_qos(), **kwargs)

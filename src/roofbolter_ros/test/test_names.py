@@ -7,11 +7,14 @@ from roofbolter_ros import yamlio
 
 def test_the_rig_topics_are_relative_and_clock_and_events_absolute():
     rig = [t for t, _, _ in names.RUN_TOPICS if not t.startswith('/')]
-    assert rig == ['measured_speed', 'valve_command', 'setpoint', 'plant_truth',
+    assert rig == ['measured_speed', 'valve_command', 'active_setpoint', 'plant_truth',
                    'controller_state', 'plant_status']
     absolute = [t for t, _, _ in names.RUN_TOPICS if t.startswith('/')]
     assert absolute == ['/clock', '/parameter_events']
-    assert names.KNOWN_CLASSES['setpoint'] == names.LATCHED
+    assert names.KNOWN_CLASSES['active_setpoint'] == names.LATCHED
+    # the setpoint requests: known, volatile (ros2 topic pub's default), not recorded
+    assert names.KNOWN_CLASSES['setpoint'] == names.REQUEST
+    assert 'setpoint' not in [t for t, _, _ in names.RUN_TOPICS]
     assert names.KNOWN_CLASSES['plant_status'] == names.LATCHED
     assert names.KNOWN_CLASSES['measured_speed'] == names.STREAM
     assert names.PER_STEP_TYPES == {names.ROTATION_MEASUREMENT_TYPE, names.VALVE_COMMAND_TYPE,

@@ -47,6 +47,7 @@ def test_one_definition_of_each_profile():
     assert command.depth == 10 and command.durability == DurabilityPolicy.VOLATILE
     assert {p.reliability for p in (stream, latched, command)} == {ReliabilityPolicy.RELIABLE}
     assert qos.qos_for(names.LATCHED, 1000).depth == 1000
+    assert qos.qos_for(names.REQUEST) == command == qos.request_qos()
     with pytest.raises(ValueError, match='unknown QoS class'):
         qos.qos_for('bursty')
 
@@ -59,21 +60,6 @@ def test_replay_offers_what_was_recorded():
                                   'history': 'keep_all', 'depth': 0}], names.LATCHED)
     assert got.durability == DurabilityPolicy.TRANSIENT_LOCAL and got.depth == 1
     assert qos.qos_from_recorded([]) == qos.data_qos()
-
-
-def test_the_once_filter_drops_the_copy_from_the_other_subscription_only():
-    gate = qos.OnceFilter(memory=3)
-    # a latched publisher's samples a, b arrive on both subscriptions, interleaved
-    seen = [gate.first(k, via) for k, via in (('a', 'L'), ('b', 'L'), ('a', 'V'), ('b', 'V'))]
-    assert seen == [True, True, False, False] and gate.duplicates == 2
-    # a volatile publisher's samples come once; the same content again is a new sample
-    assert [gate.first(k, 'V') for k in ('a', 'b', 'a')] == [True, True, True]
-    # its late copy (the history a transient_local reader gets on matching) is dropped once
-    assert not gate.first('a', 'L') and gate.first('a', 'L')
-    # only the last `memory` samples are remembered
-    for k in ('c', 'd', 'e'):
-        gate.first(k, 'V')
-    assert gate.first('a', 'V') and gate.first('b', 'L')
 
 
 def test_policy_names_are_the_short_ones():

@@ -214,3 +214,78 @@ def test_a_deactivated_plant_stops_stepping_and_resumes_on_activation(probe):
     finally:
         assert stop(proc) == 0, output(proc)
 
+
+def _change_by_id(probe, node, transition_id):
+    """Send change_state with an id only (as a raw service client does); return success."""
+    request = ChangeState.Request(transition=Transition(id=transition_id))
+    for _ in range(6):
+        response = _call(probe, ChangeState, node + '/change_state', request)
+        if response is not None:
+            return response.success
+    raise AssertionError('no answer from %s/change_state' % node)
+
+
+def test_invalid_transitions_are_refused_and_the_node_keeps_its_state(probe):
+    proc = start_node(PLANT, '-p', 'scenario:=step', '-p', 'autostart:=false')
+    try:
+        node = '/roofbolter/plant'
+        assert _state(probe, node) == 'unconfigured'
+        assert not _change_by_id(probe, node, Transition.TRANSITION_ACTIVATE)
+        assert not _change_by_id(probe, node, Transition.TRANSITION_DEACTIVATE)
+        assert _change(probe, node, 'configure') and _state(probe, node) == 'inactive'
+        # configure twice: by id and by label
+        assert not _change_by_id(probe, node, Transition.TRANSITION_CONFIGURE)
+        assert not _change(probe, node, 'configure')
+        assert _state(probe, node) == 'inactive'
+        assert _change(probe, node, 'activate') and _state(probe, node) == 'active'
+        # activate when active; a shutdown id of another state
+        assert not _change_by_id(probe, node, Transition.TRANSITION_ACTIVATE)
+        assert not _change_by_id(probe, node, Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+        assert not _change_by_id(probe, node, 99)
+        assert _state(probe, node) == 'active' and proc.poll() is None
+        # the node still works: valid transitions go on
+        assert _change(probe, node, 'deactivate') and _state(probe, node) == 'inactive'
+        assert _change(probe, node, 'shutdown')
+        assert proc.wait(30) == 0
+    finally:
+        stop(proc)
+    text = output(proc)
+    assert 'Traceback' not in text and 'RCLError' not in text, text
+    assert ("unable to start transition 'configure' (id 1) from current state 'inactive': "
+            'refused') in text, text
+    assert "unable to start transition 'activate' (id 3) from current state 'active'" in text
+
+
+def test_invalid_transitions_mid_run_leave_the_lockstep_run_intact(probe):
+    from roofbolter_msgs.msg import PlantTruth
+    from rclpy.qos import HistoryPolicy
+    keep_all = qos.data_qos()
+    keep_all.history = HistoryPolicy.KEEP_ALL      # as the recorder: nothing evicted untaken
+    truth = probe.collect(PlantTruth, '/roofbolter/plant_truth', keep_all)
+    status = probe.collect(PlantStatus, '/roofbolter/plant_status', qos.latched_qos())
+    from rosgraph_msgs.msg import Clock
+    probe.collect(Clock, '/clock', qos.data_qos())
+    ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    # the probe is the recorder: the plant starts once its truth writer matched it
+    plant = start_node(PLANT, '-p', 'scenario:=default', '-p', 'min_subscribers:=1',
+                       '-p', 'min_recorders:=1')
+    try:
+        assert probe.spin_until(lambda: len(truth) > 100, 120.0), output(plant)
+        for node in ('/roofbolter/plant', '/roofbolter/controller'):
+            assert not _change_by_id(probe, node, Transition.TRANSITION_CONFIGURE)
+            assert not _change_by_id(probe, node, Transition.TRANSITION_ACTIVATE)
+            assert not _change(probe, node, 'activate')
+            assert _state(probe, node) == 'active'
+        assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_FINISHED
+                                            for s in status), 180.0), output(plant)
+        done = [s for s in status if s.state == PlantStatus.STATE_FINISHED][-1]
+        assert done.step == done.total_steps == 10000
+        assert probe.spin_until(lambda: len(truth) >= 10001, 30.0), (
+            len(truth), sorted(set(range(10001)) - {t.step for t in truth})[:20])
+        assert [t.step for t in truth] == list(range(10001))
+    finally:
+        codes = [stop(plant), stop(ctrl)]
+    assert codes == [0, 0], (output(plant), output(ctrl))
+    for text in (output(plant), output(ctrl)):
+        assert 'Traceback' not in text, text
+        assert text.count('unable to start transition') == 3, text

@@ -78,6 +78,7 @@ from roofbolter_msgs.msg import ValveCommand
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.hydraulics import load_params
 from roofbolter_ros import flow
+from roofbolter_ros import lifecycle as roslifecycle
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
@@ -194,6 +195,8 @@ class ControllerNode(LifecycleNode):
                         'false: wait in unconfigured for the lifecycle services '
                         '(<node>/change_state), as the launcher does.',
             read_only=True)).value
+        # an invalid change_state request: success false, the node goes on (rclcpp's way)
+        roslifecycle.refuse_invalid_transitions(self)
         self.done = False
         self.configure_error = None
         self._active = False

@@ -79,6 +79,7 @@ from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
 from roofbolter_ros import flow
+from roofbolter_ros import lifecycle as roslifecycle
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
@@ -184,6 +185,8 @@ class PlantNode(LifecycleNode):
                       'false: wait in unconfigured for the lifecycle services '
                       '(<node>/change_state), as the launcher does.', read_only=True))
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        # an invalid change_state request: success false, the node goes on (rclcpp's way)
+        roslifecycle.refuse_invalid_transitions(self)
         self.done = False
         self.configure_error = None
         self.state = PlantStatus.STATE_WAITING

@@ -132,6 +132,26 @@ def test_plant_node_stops_on_signal_while_waiting(probe, sig):
     assert stop(proc, sig) == 0
 
 
+@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
+def test_a_plant_waiting_for_no_subscriber_starts_without_a_controller(probe, mode):
+    proc = start_node(PLANT, '-p', 'scenario:=step', '-p', 'mode:=%s' % mode,
+                      '-p', 'min_subscribers:=0')
+    status = probe.collect(PlantStatus, PLANT_STATUS, qos.latched_qos())
+    truth = probe.collect(PlantTruth, PLANT_TRUTH, qos.data_qos())
+    try:
+        assert wait_for_text(proc, 'running', 60.0), output(proc)
+        assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_RUNNING
+                                            for s in status), 60.0), output(proc)
+        if mode == 'realtime':      # steps on the wall clock with the valve safe
+            assert probe.spin_until(lambda: truth and truth[-1].step >= 100, 60.0)
+            assert all(t.current == 0.0 for t in truth)
+        else:                       # waits for a command, re-sending measurement 0
+            assert wait_for_text(proc, 'publishing the measurement again', 60.0)
+    finally:
+        assert stop(proc) == 0, output(proc)
+    assert 'waiting for 0 subscriber(s)' in output(proc)
+
+
 def test_realtime_plant_closes_the_valve_without_commands(probe):
     proc = start_node(PLANT, '-p', 'scenario:=step', '-p', 'mode:=realtime',
                       '-p', 'start_delay:=0.0', '-p', 'command_timeout_periods:=5')

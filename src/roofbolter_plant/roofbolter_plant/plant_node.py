@@ -48,8 +48,9 @@ and activates at start, so ``ros2 run`` stays one command; a configuration error
 node with exit 2 and one line, as before.
 
 Start and end: the plant waits in WAITING until ``min_subscribers`` subscribe to the
-measurement and a publisher of commands matched its own command subscription, then
-``start_delay`` s more, then RUNNING. After
+measurement and (with ``min_subscribers`` >= 1) a publisher of commands matched its own
+command subscription, then ``start_delay`` s more, then RUNNING; ``min_subscribers:=0``
+starts at once. After
 the last step it publishes FINISHED and idles until stopped (SIGINT/SIGTERM), or exits by
 itself after ``exit_delay`` s when that is >= 0.
 """
@@ -154,7 +155,9 @@ class PlantNode(LifecycleNode):
         self.min_subscribers = self._declare(
             'min_subscribers', 1,
             _describe('Subscribers of the measurement to wait for before stepping (count); '
-                      'the launcher sets 2 (controller and recorder).',
+                      'the launcher sets 2 (controller and recorder); with >= 1 the plant '
+                      'also waits for a publisher of valve commands; 0 = start at once '
+                      '(after start_delay), without a controller.',
                       low=0, high=100, integer=True))
         self.min_recorders = self._declare(
             'min_recorders', 0,
@@ -375,7 +378,8 @@ class PlantNode(LifecycleNode):
                      and self.pub_truth.get_subscription_count() >= others
                      and (self.pub_clock is None
                           or self.pub_clock.get_subscription_count() >= others)
-                     and self.sub_cmd.get_publisher_count() >= 1)
+                     and (self.min_subscribers == 0
+                          or self.sub_cmd.get_publisher_count() >= 1))
             if not ready:
                 self._matched_at = None
                 return

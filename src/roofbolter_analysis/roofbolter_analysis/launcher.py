@@ -188,6 +188,47 @@ def _check(stop):
         raise Interrupted('interrupted (%s) before the run started' % stop.name)
 
 
+class NamespaceTaken(LaunchError):
+    """A rig's namespace already has nodes in the run's ROS domain (exit status 2)."""
+
+
+TAKEN_WAIT = 2.0
+"""How long the launcher listens to the domain's graph before it starts a rig (s)."""
+
+
+def refuse_taken_namespaces(monitor, namespaces, domain, stop, wait=TAKEN_WAIT):
+    """
+    Raise :class:`NamespaceTaken` when a node already runs in one of ``namespaces``.
+
+    Parameters
+    ----------
+    monitor : roofbolter_analysis.launch_check.StatusMonitor
+        The run's monitor node in ``domain`` (it listens for ``wait`` s, so the graph's
+        discovery has reached it).
+    namespaces : list of str
+        The rigs' namespaces.
+    domain : int
+        The ROS domain id (for the message).
+    stop : StopFlag
+        Ends the wait early.
+    wait : float
+        Listening time (s).
+    """
+    wanted = set(namespaces)
+    deadline = time.monotonic() + wait
+    taken = []
+    while not taken and time.monotonic() < deadline and stop.name is None:
+        monitor.spin_once(0.05)
+        taken = sorted('%s/%s' % (ns.rstrip('/'), name)
+                       for name, ns in monitor.node.get_node_names_and_namespaces()
+                       if ns in wanted)
+    if taken:
+        raise NamespaceTaken('namespace %s is taken in ROS domain %d: %s already running; '
+                             'stop it, or use --namespace or --domain'
+                             % (', '.join(sorted({t.rsplit('/', 1)[0] for t in taken})),
+                                domain, ', '.join(taken)))
+
+
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
         params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
         fmt='markdown', stop=None, noise_std=None, duration=None, design_config=None,
@@ -309,6 +350,8 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
             for res in results:
                 res['domain'] = dom
             _check(stop)
+            monitor = StatusMonitor(dom, [rig.namespace for rig in plan])
+            refuse_taken_namespaces(monitor, [rig.namespace for rig in plan], dom, stop)
             for i, rig in enumerate(plan):
                 if stop.name is not None:
                     break
@@ -329,7 +372,6 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
                     procs[i]['plant'] = Child('plant', node_command(
                         'roofbolter_plant.plant_node', plant_args + ros), env, rig.run_dir)
             if stop.name is None:
-                monitor = StatusMonitor(dom, [rig.namespace for rig in plan])
                 for rig, nodes in zip(plan, procs):
                     launch_lifecycle.bring_up(monitor, rig.namespace, nodes, stop)
             t0 = time.monotonic()
@@ -542,6 +584,9 @@ def _main(argv, stop):
         if stop.name is not None:
             print('run_scenario: interrupted (%s)' % stop.name, file=sys.stderr)
             return 1
+        print('run_scenario: error: %s' % exc, file=sys.stderr)
+        return 2
+    except NamespaceTaken as exc:
         print('run_scenario: error: %s' % exc, file=sys.stderr)
         return 2
     except LaunchError as exc:

@@ -86,6 +86,10 @@ from roofbolter_ros import qos as rosqos
 SAFE_CURRENT = 0.0
 """Valve current of the safe position (A): no flow (the plant's SAFE_CURRENT)."""
 
+SESSION_QUIET = 1.0
+"""Wall time without a measurement of the followed plant session before a measurement of
+another session (epoch) counts as a new plant, not a second one (s)."""
+
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
 _READ_ONLY = ('algorithm', 'preset', 'design_config', 'plant_config', 'plant_model',
@@ -203,6 +207,9 @@ class ControllerNode(LifecycleNode):
         self._fresh = True          # the core has not run since it was built or reset
         self._status = None         # (epoch, period s) of the last PlantStatus
         self._last_seen = None      # the last measurement received
+        self._session = None        # (epoch, monotonic s) of the followed plant's last one
+        self.foreign = 0            # measurements of a second live plant, dropped (count)
+        self._foreign_epochs = set()
         if autostart:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 raise self.configure_error
@@ -363,7 +370,34 @@ class ControllerNode(LifecycleNode):
         msg, self._deferred = self._deferred, None
         self._on_measurement(msg)
 
+    def _second_plant(self, epoch):
+        """
+        Tell whether a measurement of ``epoch`` comes from a second live plant (drop it).
+
+        The controller follows one plant session. A measurement of another epoch while the
+        followed session was heard less than ``SESSION_QUIET`` s ago is a second plant in
+        this namespace: dropped (``foreign``), one ERROR per epoch, no reset (before, two
+        plants made the controller reset on every message). After ``SESSION_QUIET`` s of
+        silence, another epoch is a restarted plant: followed, and the Stepper restarts.
+        """
+        now = time.monotonic()
+        session = self._session
+        if session is None or epoch == session[0] or now - session[1] >= SESSION_QUIET:
+            self._session = (epoch, now)
+            return False
+        self.foreign += 1
+        if epoch not in self._foreign_epochs:
+            self._foreign_epochs.add(epoch)
+            self.get_logger().error(
+                'measurements of a second plant session (epoch %d) while plant epoch %d is '
+                'running: two plants in one namespace? following epoch %d, dropping the '
+                'other\'s measurements (counted in foreign); logged once per epoch'
+                % (epoch, session[0], session[0]))
+        return True
+
     def _on_measurement(self, msg):
+        if self._second_plant(msg.epoch):
+            return
         self._last_seen = msg
         if not self._active:
             return                                     # unconfigured or inactive: no answer
@@ -402,6 +436,9 @@ class ControllerNode(LifecycleNode):
 
 def _report(node):
     print('controller_node: counters: %s' % node.counters, file=sys.stderr)
+    if node.foreign:
+        print('controller_node: %d measurements of a second plant dropped' % node.foreign,
+              file=sys.stderr)
     if node._flow.waits:
         print('controller_node: flow control: %d waits (every %d steps), %.2f s in total'
               % (node._flow.waits, node._flow.every, node._flow.waited), file=sys.stderr)

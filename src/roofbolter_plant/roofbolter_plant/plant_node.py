@@ -311,6 +311,10 @@ class PlantNode(LifecycleNode):
                                              self._on_command, data)
         self.sub_setpoint = q.create_request_subscription(self, SpeedSetpoint, names.SETPOINT,
                                                           self._on_setpoint)
+        # another plant in this namespace: its status (another epoch) reaches us
+        self.sub_status = q.create_subscription(self, PlantStatus, names.PLANT_STATUS,
+                                                self._on_other_status, latched)
+        self._others = set()
 
         self.state = PlantStatus.STATE_WAITING
         self._matched_at = None
@@ -328,7 +332,7 @@ class PlantNode(LifecycleNode):
         self._endpoints = ([('publisher', p) for p in (
             self.pub_meas, self.pub_truth, self.pub_setpoint, self.pub_status, self.pub_clock)
             if p is not None] + [('subscription', self.sub_cmd)]
-            + [('subscription', self.sub_setpoint)]
+            + [('subscription', self.sub_setpoint), ('subscription', self.sub_status)]
             + [('timer', self._supervisor)])
         self._publish_status()
         self.get_logger().info(
@@ -571,6 +575,18 @@ class PlantNode(LifecycleNode):
                                'on %s); the scenario schedule is no longer published'
                                % (msg.source or '?', value, step,
                                   self.pub_setpoint.topic_name))
+
+    def _on_other_status(self, msg):
+        """A status of another plant session on our topic: two plants here, one ERROR each."""
+        if msg.epoch == self.epoch or msg.epoch in self._others:
+            return
+        self._others.add(msg.epoch)
+        if len(self._others) == 1:
+            self.get_logger().error(
+                'another plant publishes on %s (epoch %d, this one %d): two plants in one '
+                'namespace; a controller follows one of them and drops the other\'s '
+                'measurements. Stop one, or start it in another namespace (-r __ns:=/rig2); '
+                'logged once' % (self.pub_status.topic_name, msg.epoch, self.epoch))
 
     def _publish_status(self):
         s, c = self.session, self.gate.counters

@@ -391,7 +391,7 @@ class ControllerNode(LifecycleNode):
             self.get_logger().error(
                 'measurements of a second plant session (epoch %d) while plant epoch %d is '
                 'running: two plants in one namespace? following epoch %d, dropping the '
-                'other\'s measurements (counted in foreign); logged once per epoch'
+                'measurements of the other (counted in foreign); logged once per epoch'
                 % (epoch, session[0], session[0]))
         return True
 

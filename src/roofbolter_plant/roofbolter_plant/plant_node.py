@@ -577,15 +577,15 @@ class PlantNode(LifecycleNode):
                                   self.pub_setpoint.topic_name))
 
     def _on_other_status(self, msg):
-        """A status of another plant session on our topic: two plants here, one ERROR each."""
+        """Report a status of another plant session on our topic (two plants here), once."""
         if msg.epoch == self.epoch or msg.epoch in self._others:
             return
         self._others.add(msg.epoch)
         if len(self._others) == 1:
             self.get_logger().error(
                 'another plant publishes on %s (epoch %d, this one %d): two plants in one '
-                'namespace; a controller follows one of them and drops the other\'s '
-                'measurements. Stop one, or start it in another namespace (-r __ns:=/rig2); '
+                'namespace; a controller follows one of them and drops the measurements '
+                'of the other. Stop one, or start it in another namespace (-r __ns:=/rig2); '
                 'logged once' % (self.pub_status.topic_name, msg.epoch, self.epoch))
 
     def _publish_status(self):

@@ -4,6 +4,7 @@ import math
 import os
 import signal
 import tempfile
+import time
 
 from graph import output
 from graph import start_node
@@ -13,6 +14,7 @@ from rcl_interfaces.srv import DescribeParameters
 from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
+from roofbolter_control import controller_node
 from roofbolter_control.factory import make_controller
 from roofbolter_control.param_descriptors import param_descriptor
 from roofbolter_control.param_descriptors import ros_range
@@ -289,7 +291,9 @@ def test_restarts_corrupted_and_huge_measurements_do_not_stop_the_loop(probe):
         assert fake.answer(4).current == ref.current
         fake.measure(5, 1e6, epoch=11)                        # implausible: held
         assert fake.answer(5).current == ref.current
-        # a new plant session: the controller starts afresh at once
+        # a new plant session: the controller starts afresh at once (once the old session
+        # has been quiet for SESSION_QUIET: before, the new epoch is a second plant)
+        time.sleep(controller_node.SESSION_QUIET + 0.1)
         fake.measure(0, 7.0, epoch=12)
         cmd = fake.answer(0, count=2)
         assert cmd.epoch == 12

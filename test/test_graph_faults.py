@@ -81,3 +81,69 @@ def test_the_launcher_refuses_a_rig_whose_namespace_is_taken(tmp_path):
         assert proc.returncode == 0, (proc.stdout, proc.stderr)
     finally:
         assert stop(plant) == 0, output(plant)
+
+
+def test_a_restarted_lockstep_plant_resumes_at_once_in_a_bag_of_its_own(probe, tmp_path):
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+    from roofbolter_analysis import bag as bagmod
+    from roofbolter_msgs.msg import RotationMeasurement
+    arrivals = []           # (monotonic s, epoch, step) of every measurement
+    probe.create_subscription(
+        RotationMeasurement, names.qualify(names.MEASURED_SPEED),
+        lambda m: arrivals.append((time.monotonic(), m.epoch, m.step)), qos.data_qos())
+    status = probe.collect(PlantStatus, PLANT_STATUS, qos.latched_qos())
+    bag = tmp_path / 'bag'
+    rec = start_node('roofbolter_analysis.recorder_node', '-p', 'bag_path:=%s' % bag)
+    ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
+    args = ('-p', 'scenario:=default', '-p', 'min_subscribers:=3', '-p', 'min_recorders:=1')
+    plants = [start_node(PLANT, *args)]
+    try:
+        assert probe.spin_until(lambda: arrivals and arrivals[-1][2] >= 1000, 120.0), (
+            output(plants[0]))
+        first = arrivals[-1][1]
+        stop(plants[0], signal.SIGKILL)
+        plants.append(start_node(PLANT, *args))
+
+        def again():
+            return [a for a in arrivals if a[1] != first]
+        assert probe.spin_until(lambda: again() and again()[-1][2] >= 2000, 180.0), (
+            output(plants[1])[-3000:], output(ctrl)[-3000:])
+        times = [t for t, _, _ in again()]
+        gaps = [b - a for a, b in zip(times, times[1:])]
+        worst = max(gaps)
+        at = again()[gaps.index(worst) + 1][2]
+        print('restart: longest gap %.3f s before step %d, steps 0..2000 in %.2f s'
+              % (worst, at, times[-1] - times[0]))
+        assert worst < 1.0, (worst, at, output(plants[1])[-3000:], output(ctrl)[-3000:])
+        assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_FINISHED
+                                            for s in status), 180.0), output(plants[1])
+        assert rec.wait(120) == 0, output(rec)        # stops by itself after FINISHED
+    finally:
+        codes = [stop(p) for p in plants[1:]] + [stop(ctrl), stop(rec)]
+    assert codes == [0, 0, 0], (output(plants[-1])[-2000:], output(ctrl)[-2000:])
+    second = again()[0][1]
+    # each session in its own bag: the cut one up to where it got, the second whole
+    measured = names.qualify(names.MEASURED_SPEED)
+    old = [m for _, _, _, m in bagmod.read_bag(bag, [measured])]
+    new_bag = tmp_path / 'bag-session2'
+    new = [m for _, _, _, m in bagmod.read_bag(new_bag, [measured])]
+    assert {m.epoch for m in old} == {first} and {m.epoch for m in new} == {second}
+    info = bagmod.bag_info(new_bag)
+    missing = json.loads(info.custom_data['recorder_missing_steps'])
+    assert set(missing.values()) == {0}, missing
+    cut = bagmod.bag_info(bag).custom_data
+    assert cut['recorder_finished'] == 'false'          # the killed session never finished
+    assert [m.step for m in old] == list(range(int(cut['recorder_final_step']) + 1))
+    # no step twice (a measurement the plant re-sent after 1 s without an answer aside)
+    assert sorted({m.step for m in new}) == list(range(10001))
+    truth = [m.step for _, _, _, m in bagmod.read_bag(new_bag, [PLANT_TRUTH])]
+    assert truth == list(range(10001))
+    for topic in missing:
+        assert info.topics[topic].message_count == 10001, (topic, info.topics[topic])
+    score = subprocess.run([sys.executable, '-m', 'roofbolter_analysis.scoring', str(new_bag)],
+                           capture_output=True, text=True, timeout=300)
+    assert score.returncode == 0, score.stderr

@@ -83,6 +83,7 @@ import argparse  # noqa: E402, I100 (the early handlers come first)
 import os  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from typing import List  # noqa: E402
 
 from roofbolter_analysis import launch_lifecycle  # noqa: E402
 from roofbolter_analysis.launch_check import DRAIN_LIMIT  # noqa: E402
@@ -196,7 +197,8 @@ TAKEN_WAIT = 2.0
 """How long the launcher listens to the domain's graph before it starts a rig (s)."""
 
 
-def refuse_taken_namespaces(monitor, namespaces, domain, stop, wait=TAKEN_WAIT):
+def refuse_taken_namespaces(monitor: StatusMonitor, namespaces: List[str], domain: int,
+                            stop: StopFlag, wait: float = TAKEN_WAIT) -> None:
     """
     Raise :class:`NamespaceTaken` when a node already runs in one of ``namespaces``.
 

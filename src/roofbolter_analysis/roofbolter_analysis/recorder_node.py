@@ -200,10 +200,15 @@ class RecorderNode(Node):
         self.keep_all = bool(p('keep_all').value)
         path = p('bag_path').value or default_bag_path()
         compression = p('compression').value
-        self.writer = writermod.BagWriter(path, None if compression == 'none' else compression,
-                                          flush_interval=float(p('flush_period').value),
+        self._writer_args = (None if compression == 'none' else compression,
+                             float(p('flush_period').value))
+        self.writer = writermod.BagWriter(path, self._writer_args[0],
+                                          flush_interval=self._writer_args[1],
                                           reserve=RESERVE)
         self.bag_path = self.writer.path
+        self.first_bag = self.bag_path
+        self.session = 1            # plant sessions recorded: bag N > 1 is <bag>-session<N>
+        self._epochs = set()        # the plant sessions (PlantStatus.epoch) seen
         self.finished_at = None
         self.last_stream_rx = time.monotonic()
         self.last_step_rx = self.last_stream_rx
@@ -285,18 +290,19 @@ class RecorderNode(Node):
 
     def _callback(self, entry):
         """Return the subscription callback of `entry` (see the `executor` parameter)."""
-        writer = self.writer
         read_stamp = msgdefs.read_stamp_ns
         read_step = msgdefs.read_header_step
         wall = time.time_ns
         monotonic = time.monotonic
         clock = self.get_clock()
         sim = self.sim_time
-        tally = self.tally
 
         def record(data, info):
+            if entry.status:
+                self._check_session(data, entry.cls)    # a new plant: a new bag first
             if self._closed:
                 return
+            writer, tally = self.writer, self.tally
             if sim:
                 log = clock.now().nanoseconds
             elif info is not None:
@@ -328,6 +334,46 @@ class RecorderNode(Node):
         if self.executor_name == 'events':
             return lambda data: record(data, None)
         return record
+
+    def _check_session(self, data, cls):
+        """
+        Start a new bag when a new plant session (epoch) begins after one was recorded.
+
+        A plant restarted (by hand, after SIGKILL, or a lifecycle cleanup + configure)
+        publishes its status with a new epoch before its first step; its steps start again
+        at 0. They go into a bag of their own, ``<bag>-session<N>``, so no bag mixes two
+        sessions (each bag's loss account is its session's; the cut one shows its missing
+        tail). Two live plants in one namespace (an error both plants log) start one new
+        bag, not one per message.
+        """
+        try:
+            epoch = deserialize_message(data, cls).epoch
+        except Exception:  # noqa: B902 - a foreign PlantStatus: _on_status reports it
+            return
+        if epoch in self._epochs:
+            return
+        self._epochs.add(epoch)
+        if len(self._epochs) == 1 or self._closed or not any(
+                self.writer.message_counts.get(e.name, 0)
+                for e in self.recorded.values() if e.per_step):
+            return                  # the first session, or nothing of the last one recorded
+        old = self.bag_path
+        self.close()
+        self.session += 1
+        self.writer = writermod.BagWriter('%s-session%d' % (self.first_bag, self.session),
+                                          self._writer_args[0],
+                                          flush_interval=self._writer_args[1],
+                                          reserve=RESERVE)
+        self.bag_path = self.writer.path
+        self.tally = lossmod.Tally()
+        for entry in self.recorded.values():
+            entry.handle = None
+            self.tally.track(entry.name, entry.msgtype)
+        self._closed = False
+        self._last_log = 0
+        self.finished_at = None
+        self.get_logger().warn(f'a new plant session (epoch {epoch}) began: {old} closed, '
+                               f'recording it into {self.bag_path}')
 
     def _on_status(self, data, cls):
         try:

@@ -179,7 +179,8 @@ class ControllerNode(LifecycleNode):
         self._state = ControllerState(algorithm=algorithm)
         # lockstep flow control of the controller's own per-step writers (see _hold)
         self._lockstep = False
-        self._flow = flow.AckGate([self.pub_cmd, self.pub_state])
+        self._flow = flow.AckGate([self.pub_cmd, self.pub_state], lame=self._stale_plant)
+        self._stale_logged = False
         self._stall_logged = False
         # a measurement held until the writers matched their subscribers (min_subscribers)
         self._matched = self.min_subscribers == 0
@@ -353,6 +354,18 @@ class ControllerNode(LifecycleNode):
                 self.get_logger().warning(
                     'a subscriber of %s has not acknowledged for %.1f s: holding step %d '
                     '(logged once)' % (self._flow.pending, time.monotonic() - start, step))
+
+    def _stale_plant(self):
+        """Flow control: the command writer while two plants read it (one is a dead one)."""
+        if flow.peer_readers(self, self.pub_cmd.topic_name, names.PLANT_NODE) > 1:
+            if not self._stale_logged:
+                self._stale_logged = True
+                self.get_logger().warning(
+                    'two plant readers of %s (a plant restarted; the old one stays in the '
+                    'graph until its lease expires): not waiting for their acknowledgements '
+                    'meanwhile (logged once)' % self.pub_cmd.topic_name)
+            return (self.pub_cmd,)
+        return ()
 
     def _on_setpoint(self, msg):
         self.stepper.setpoint(msg.step, msg.speed, msg.source)

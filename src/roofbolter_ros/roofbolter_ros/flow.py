@@ -15,12 +15,23 @@ a 10 ms heartbeat period for writers and a 1 ms heartbeat response delay for rea
 it before ``rclpy.init``; the launcher sets it for every node it starts; a profile the user
 set is kept). Measured here: a wait for 100 samples took up to 3.0 s without it; with it a
 default run (10000 steps) waited 100 times (every 100 steps) 0.70 s in total, 7 ms a wait.
+
+A dead reader never acknowledges: a plant killed with SIGKILL stays matched (its
+participant's lease, 20 s in Fast DDS) to the controller's command writer, and, through its
+own status subscription, to the new plant's status writer; the wait held a restarted
+lockstep rig for ~16 s at step 250. So a gate may be given ``lame``: a function returning
+the publishers whose readers include a stale peer right now (:func:`peer_readers` counts
+the graph's readers of a topic by node name: two readers named ``plant`` of the command
+while the controller follows one plant session); a publisher that did not acknowledge and
+is lame is not waited for (counted in ``skipped``); once the stale reader has left the graph
+the publisher is waited for again.
 """
 
 import hashlib
 import os
 import tempfile
 import time
+from typing import Any
 
 FLOW_EVERY = 250
 """Steps between two waits for the subscribers' acknowledgements (count); depth is 1000."""
@@ -90,14 +101,18 @@ class AckGate:
 
     ``due(k)`` tells whether step k waits; ``acked(timeout)`` waits up to ``timeout`` s per
     publisher and returns True when all acknowledged (False: check again later, the node
-    keeps spinning). ``waits`` and ``waited`` (s) count what the gate cost.
+    keeps spinning). ``waits`` and ``waited`` (s) count what the gate cost. ``lame``
+    (optional): a function returning the publishers not to wait for now (a stale reader,
+    see the module docstring); ``skipped`` counts those skipped waits.
     """
 
-    def __init__(self, publishers, every=FLOW_EVERY):
+    def __init__(self, publishers, every=FLOW_EVERY, lame=None):
         self.publishers = list(publishers)
         self.every = int(every)
+        self.lame = lame
         self.waits = 0
         self.waited = 0.0
+        self.skipped = 0
         self.pending = None
 
     def due(self, step):
@@ -112,6 +127,9 @@ class AckGate:
         try:
             for pub in self.publishers:
                 if not pub.wait_for_all_acked(wait):
+                    if self.lame is not None and pub in self.lame():
+                        self.skipped += 1        # a stale peer never acknowledges
+                        continue
                     self.pending = pub.topic_name
                     return False
         finally:
@@ -119,3 +137,28 @@ class AckGate:
         self.pending = None
         self.waits += 1
         return True
+
+
+def peer_readers(node: Any, topic: str, peer: str) -> int:
+    """
+    Count the subscriptions of ``topic`` in the graph made by nodes named ``peer``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node whose graph cache is read.
+    topic : str
+        The fully qualified topic (e.g. a publisher's ``topic_name``).
+    peer : str
+        The node name, e.g. ``'plant'``.
+
+    Returns
+    -------
+    int
+        How many; a reader of a process killed with SIGKILL counts until its lease expires.
+    """
+    try:
+        infos = node.get_subscriptions_info_by_topic(topic)
+    except Exception:  # noqa: B902 - graph queries can fail during shutdown: no stale reader
+        return 0
+    return sum(1 for info in infos if info.node_name == peer)

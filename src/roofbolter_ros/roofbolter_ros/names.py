@@ -52,6 +52,9 @@ REQUEST = 'request'
 NAMESPACE = '/roofbolter'
 """The default namespace of a rig's nodes (so the default names are ``/roofbolter/...``)."""
 
+PLANT_NODE = 'plant'
+"""The plant node's name (``/roofbolter/plant``)."""
+
 MEASURED_SPEED = 'measured_speed'
 VALVE_COMMAND = 'valve_command'
 SETPOINT = 'setpoint'

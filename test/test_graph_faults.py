@@ -45,6 +45,8 @@ def test_a_second_plant_in_the_namespace_is_reported_and_the_controller_does_not
     text = output(ctrl)
     assert text.count('measurements of a second plant session') == 1, text
     assert text.count('controller reset') <= 1, text      # at most: to the second, after
+    print('duplicate plant: controller log %d bytes, %d reset(s)'
+          % (len(text), text.count('controller reset')))
     assert len(text) < 20000, len(text)
     assert 'measurements of a second plant dropped' in text, text
 

@@ -43,10 +43,13 @@ def test_ten_once_setpoints_from_fresh_processes_all_reach_the_controller(probe)
         assert probe.spin_until(lambda: len(states) > 10, 60.0)
         # one authority: the plant is the only reader of the requests; the controller
         # follows what the plant publishes on active_setpoint
-        readers = probe.get_subscriptions_info_by_topic(SETPOINT)
-        assert [(r.node_name, r.node_namespace) for r in readers] == [('plant', '/roofbolter')]
-        followers = {r.node_name for r in probe.get_subscriptions_info_by_topic(ACTIVE_SETPOINT)}
-        assert 'controller' in followers
+
+        def readers(topic):
+            return sorted((r.node_name, r.node_namespace)
+                          for r in probe.get_subscriptions_info_by_topic(topic))
+        assert probe.spin_until(lambda: readers(SETPOINT) == [('plant', '/roofbolter')]
+                                and ('controller', '/roofbolter') in readers(ACTIVE_SETPOINT),
+                                60.0), (readers(SETPOINT), readers(ACTIVE_SETPOINT))
         wanted = [20.0 + 3.5 * i for i in range(10)]
         for i, speed in enumerate(wanted):
             rc, text = _tool('pub-once', SETPOINT, speed, 'cli%d' % i)

@@ -198,7 +198,8 @@ TAKEN_WAIT = 2.0
 
 
 def refuse_taken_namespaces(monitor: StatusMonitor, namespaces: List[str], domain: int,
-                            stop: StopFlag, wait: float = TAKEN_WAIT) -> None:
+                            stop: StopFlag, wait: float = TAKEN_WAIT,
+                            twice: bool = False) -> None:
     """
     Raise :class:`NamespaceTaken` when a node already runs in one of ``namespaces``.
 
@@ -214,16 +215,21 @@ def refuse_taken_namespaces(monitor: StatusMonitor, namespaces: List[str], domai
     stop : StopFlag
         Ends the wait early.
     wait : float
-        Listening time (s).
+        Listening time (s); 0: look once.
+    twice : bool
+        Our nodes run already: only a node name present twice in a namespace counts.
     """
     wanted = set(namespaces)
     deadline = time.monotonic() + wait
-    taken = []
-    while not taken and time.monotonic() < deadline and stop.name is None:
+    taken: List[str] = []
+    while not taken and stop.name is None:
         monitor.spin_once(0.05)
-        taken = sorted('%s/%s' % (ns.rstrip('/'), name)
-                       for name, ns in monitor.node.get_node_names_and_namespaces()
-                       if ns in wanted)
+        found = ['%s/%s' % (ns.rstrip('/'), name)
+                 for name, ns in monitor.node.get_node_names_and_namespaces()
+                 if ns in wanted]
+        taken = sorted({t for t in found if not twice or found.count(t) > 1})
+        if time.monotonic() >= deadline:
+            break
     if taken:
         raise NamespaceTaken('namespace %s is taken in ROS domain %d: %s already running; '
                              'stop it, or use --namespace or --domain'
@@ -375,7 +381,13 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
                         'roofbolter_plant.plant_node', plant_args + ros), env, rig.run_dir)
             if stop.name is None:
                 for rig, nodes in zip(plan, procs):
-                    launch_lifecycle.bring_up(monitor, rig.namespace, nodes, stop)
+                    try:
+                        launch_lifecycle.bring_up(monitor, rig.namespace, nodes, stop)
+                    except LaunchError:
+                        # discovery slower than TAKEN_WAIT: a node name twice is a taken ns
+                        refuse_taken_namespaces(monitor, [rig.namespace], dom, stop,
+                                                wait=0.0, twice=True)
+                        raise
             t0 = time.monotonic()
             _supervise(monitor, procs, results, progress, stop, t0, timeout)
             for res in results:

@@ -346,6 +346,14 @@ class ControllerNode(LifecycleNode):
         if not (self._lockstep and self._flow.due(step + 1)):
             return
         start = time.monotonic()
+        try:
+            self._wait_acked(start, step)
+        finally:
+            # the time this callback held is not silence of the followed plant
+            if self._session is not None:
+                self._session = (self._session[0], time.monotonic())
+
+    def _wait_acked(self, start, step):
         while not self._flow.acked(flow.FIRST_WAIT):
             if self._stop or not rclpy.ok():
                 return

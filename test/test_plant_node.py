@@ -134,7 +134,8 @@ def test_plant_node_stops_on_signal_while_waiting(probe, sig):
 
 @pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
 def test_a_plant_waiting_for_no_subscriber_starts_without_a_controller(probe, mode):
-    proc = start_node(PLANT, '-p', 'scenario:=step', '-p', 'mode:=%s' % mode,
+    # a long scenario: the probe, which the plant does not wait for, matches while it runs
+    proc = start_node(PLANT, '-p', 'scenario:=realistic', '-p', 'mode:=%s' % mode,
                       '-p', 'min_subscribers:=0')
     status = probe.collect(PlantStatus, PLANT_STATUS, qos.latched_qos())
     truth = probe.collect(PlantTruth, PLANT_TRUTH, qos.data_qos())

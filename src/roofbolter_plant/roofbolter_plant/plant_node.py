@@ -303,10 +303,8 @@ class PlantNode(LifecycleNode):
         # lockstep flow control (flow.AckGate): never more than FLOW_EVERY steps ahead of a
         # reliable subscriber of what the plant publishes
         self._flow = (flow.AckGate([self.pub_meas, self.pub_clock, self.pub_truth,
-                                    self.pub_setpoint, self.pub_status],
-                                   lame=self._stale_plant)
+                                    self.pub_setpoint, self.pub_status])
                       if self.lockstep else None)
-        self._stale_logged = False
         self._held_since = None
         self._stall_logged = False
         self.sub_cmd = q.create_subscription(self, ValveCommand, names.VALVE_COMMAND,
@@ -577,19 +575,6 @@ class PlantNode(LifecycleNode):
                                'on %s); the scenario schedule is no longer published'
                                % (msg.source or '?', value, step,
                                   self.pub_setpoint.topic_name))
-
-    def _stale_plant(self):
-        """Flow control: the status writer while another plant reads it (a dead one)."""
-        # this plant's own status subscription is one reader named plant
-        if flow.peer_readers(self, self.pub_status.topic_name, names.PLANT_NODE) > 1:
-            if not self._stale_logged:
-                self._stale_logged = True
-                self.get_logger().warning(
-                    'another plant reads %s (a plant killed before this one stays in the '
-                    'graph until its lease expires): not waiting for its acknowledgements '
-                    'meanwhile (logged once)' % self.pub_status.topic_name)
-            return (self.pub_status,)
-        return ()
 
     def _on_other_status(self, msg):
         """Report a status of another plant session on our topic (two plants here), once."""

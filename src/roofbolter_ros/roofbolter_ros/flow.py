@@ -17,9 +17,9 @@ set is kept). Measured here: a wait for 100 samples took up to 3.0 s without it;
 default run (10000 steps) waited 100 times (every 100 steps) 0.70 s in total, 7 ms a wait.
 
 A dead reader never acknowledges: a plant killed with SIGKILL stays matched (its
-participant's lease, 20 s in Fast DDS) to the controller's command writer, and, through its
-own status subscription, to the new plant's status writer; the wait held a restarted
-lockstep rig for ~16 s at step 250. So a gate may be given ``lame``: a function returning
+participant's lease, 20 s in Fast DDS) to the controller's command writer (a new plant's
+participant never learns of the dead one); the wait held a restarted lockstep rig for
+~16 s at step 250. So a gate may be given ``lame``: a function returning
 the publishers whose readers include a stale peer right now (:func:`peer_readers` counts
 the graph's readers of a topic by node name: two readers named ``plant`` of the command
 while the controller follows one plant session); a publisher that did not acknowledge and

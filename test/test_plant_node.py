@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 MEASURED_SPEED = names.qualify(names.MEASURED_SPEED)
 VALVE_COMMAND = names.qualify(names.VALVE_COMMAND)
 SETPOINT = names.qualify(names.SETPOINT)
+ACTIVE_SETPOINT = names.qualify(names.ACTIVE_SETPOINT)
 PLANT_TRUTH = names.qualify(names.PLANT_TRUTH)
 PLANT_STATUS = names.qualify(names.PLANT_STATUS)
 CONTROLLER_STATE = names.qualify(names.CONTROLLER_STATE)
@@ -53,7 +54,7 @@ class Driver:
         self.truth = probe.collect(PlantTruth, PLANT_TRUTH, data)
         self.status = probe.collect(PlantStatus, PLANT_STATUS,
                                     qos.latched_qos())
-        self.setpoints = probe.collect(SpeedSetpoint, SETPOINT,
+        self.setpoints = probe.collect(SpeedSetpoint, ACTIVE_SETPOINT,
                                        qos.latched_qos())
         self.pub = probe.create_publisher(ValveCommand, VALVE_COMMAND, data)
 
@@ -131,6 +132,27 @@ def test_plant_node_stops_on_signal_while_waiting(probe, sig):
     assert stop(proc, sig) == 0
 
 
+@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
+def test_a_plant_waiting_for_no_subscriber_starts_without_a_controller(probe, mode):
+    # a long scenario: the probe, which the plant does not wait for, matches while it runs
+    proc = start_node(PLANT, '-p', 'scenario:=realistic', '-p', 'mode:=%s' % mode,
+                      '-p', 'min_subscribers:=0')
+    status = probe.collect(PlantStatus, PLANT_STATUS, qos.latched_qos())
+    truth = probe.collect(PlantTruth, PLANT_TRUTH, qos.data_qos())
+    try:
+        assert wait_for_text(proc, 'running', 60.0), output(proc)
+        assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_RUNNING
+                                            for s in status), 60.0), output(proc)
+        if mode == 'realtime':      # steps on the wall clock with the valve safe
+            assert probe.spin_until(lambda: truth and truth[-1].step >= 100, 60.0)
+            assert all(t.current == 0.0 for t in truth)
+        else:                       # waits for a command, re-sending measurement 0
+            assert wait_for_text(proc, 'publishing the measurement again', 60.0)
+    finally:
+        assert stop(proc) == 0, output(proc)
+    assert 'waiting for 0 subscriber(s)' in output(proc)
+
+
 def test_realtime_plant_closes_the_valve_without_commands(probe):
     proc = start_node(PLANT, '-p', 'scenario:=step', '-p', 'mode:=realtime',
                       '-p', 'start_delay:=0.0', '-p', 'command_timeout_periods:=5')
@@ -184,6 +206,10 @@ def test_a_user_setpoint_overrides_the_schedule(probe, durability):
         # clamped to the plant's range and reported in the truth from then on
         assert drv.truth_of(1).setpoint == load_params(None).speed_max
         assert 'clamped' in output(proc)
+        # re-published as the setpoint in force, with the step it applies from
+        assert probe.spin_until(lambda: any(sp.source == 'operator' for sp in drv.setpoints))
+        accepted = [sp for sp in drv.setpoints if sp.source == 'operator']
+        assert [(sp.step, sp.speed) for sp in accepted] == [(1, load_params(None).speed_max)]
         # the schedule's change at 0.1 s (step 50) is not published any more
         for k in range(1, 80):
             drv.command(k, 0.5)

@@ -13,6 +13,7 @@
   <!-- the rig's message types, named in names.py and imported by name (node.message_class) -->
   <exec_depend>roofbolter_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -106,6 +106,7 @@ import contextlib  # noqa: E402
 import os  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from typing import List  # noqa: E402
 
 from roofbolter_analysis import launch_lifecycle  # noqa: E402
 from roofbolter_analysis import netlab  # noqa: E402
@@ -216,6 +217,54 @@ def typed_params(params):
 def _check(stop):
     if stop.name is not None:
         raise Interrupted('interrupted (%s) before the run started' % stop.name)
+
+
+class NamespaceTaken(LaunchError):
+    """A rig's namespace already has nodes in the run's ROS domain (exit status 2)."""
+
+
+TAKEN_WAIT = 2.0
+"""How long the launcher listens to the domain's graph before it starts a rig (s)."""
+
+
+def refuse_taken_namespaces(monitor: StatusMonitor, namespaces: List[str], domain: int,
+                            stop: StopFlag, wait: float = TAKEN_WAIT,
+                            twice: bool = False) -> None:
+    """
+    Raise :class:`NamespaceTaken` when a node already runs in one of ``namespaces``.
+
+    Parameters
+    ----------
+    monitor : roofbolter_analysis.launch_check.StatusMonitor
+        The run's monitor node in ``domain`` (it listens for ``wait`` s, so the graph's
+        discovery has reached it).
+    namespaces : list of str
+        The rigs' namespaces.
+    domain : int
+        The ROS domain id (for the message).
+    stop : StopFlag
+        Ends the wait early.
+    wait : float
+        Listening time (s); 0: look once.
+    twice : bool
+        Our nodes run already: only a node name present twice in a namespace counts.
+    """
+    wanted = set(namespaces)
+    deadline = time.monotonic() + wait
+    taken: List[str] = []
+    while not taken and stop.name is None:
+        monitor.spin_once(0.05)
+        found = ['%s/%s' % (ns.rstrip('/'), name)
+                 for name, ns in monitor.node.get_node_names_and_namespaces()
+                 if ns in wanted]
+        taken = sorted({t for t in found if not twice or found.count(t) > 1})
+        if time.monotonic() >= deadline:
+            break
+    if taken:
+        raise NamespaceTaken('namespace %s is taken in ROS domain %d: %s already running; '
+                             'stop it, or use --namespace or --domain'
+                             % (', '.join(sorted({t.rsplit('/', 1)[0] for t in taken})),
+                                domain, ', '.join(taken)))
 
 
 def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
@@ -383,6 +432,11 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
             for res in results:
                 res['domain'] = dom
             _check(stop)
+            with hosts.environ('plant'):
+                monitor = StatusMonitor(dom, [rig.namespace for rig in plan],
+                                        discovery=hosts.discovery)
+            netlab.note_ros_context('run_scenario monitor')
+            refuse_taken_namespaces(monitor, [rig.namespace for rig in plan], dom, stop)
             for i, rig in enumerate(plan):
                 if stop.name is not None:
                     break
@@ -404,12 +458,14 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
                     procs[i]['plant'] = Child('plant', node_command(
                         'roofbolter_plant.plant_node', plant_args + ros), env, rig.run_dir)
             if stop.name is None:
-                with hosts.environ('plant'):
-                    monitor = StatusMonitor(dom, [rig.namespace for rig in plan],
-                                            discovery=hosts.discovery)
-                netlab.note_ros_context('run_scenario monitor')
                 for rig, nodes in zip(plan, procs):
-                    launch_lifecycle.bring_up(monitor, rig.namespace, nodes, stop)
+                    try:
+                        launch_lifecycle.bring_up(monitor, rig.namespace, nodes, stop)
+                    except LaunchError:
+                        # discovery slower than TAKEN_WAIT: a node name twice is a taken ns
+                        refuse_taken_namespaces(monitor, [rig.namespace], dom, stop,
+                                                wait=0.0, twice=True)
+                        raise
             t0 = time.monotonic()
             _supervise(monitor, procs, results, progress, stop, t0, timeout)
             for res in results:
@@ -706,6 +762,9 @@ def _main(argv, stop):
         if stop.name is not None:
             print('run_scenario: interrupted (%s)' % stop.name, file=sys.stderr)
             return 1
+        print('run_scenario: error: %s' % exc, file=sys.stderr)
+        return 2
+    except NamespaceTaken as exc:
         print('run_scenario: error: %s' % exc, file=sys.stderr)
         return 2
     except LaunchError as exc:

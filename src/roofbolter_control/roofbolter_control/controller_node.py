@@ -13,12 +13,13 @@ stamps, so the node works unchanged with the plant's lockstep (simulated stamps)
 real-time (wall stamps) modes. ``plant_status`` tells the plant's period: if it
 differs from ``h`` the node refuses to answer (see the Stepper).
 
-Setpoints (``setpoint``, rad/s) apply from their ``step`` on (0 = at once); a value
-outside ``[0, speed_max]`` of the plant configuration is clamped and warned. Before any
-setpoint x_d = 0 rad/s. Two subscriptions feed the setpoints, each sample once
-(:func:`roofbolter_ros.qos.create_state_subscriptions`): reliable volatile, which matches every
-reliable publisher (a default ``ros2 topic pub`` takes effect), and reliable transient_local,
-which gets the plant's latched setpoint in force when the controller joins late. Bad input
+Setpoints: the controller follows ``active_setpoint`` (rad/s, reliable transient_local), the
+setpoint in force as the plant publishes it: its scenario schedule, or what it accepted from a
+request on ``setpoint`` (``ros2 topic pub``; only the plant subscribes to requests, so it is
+the one authority, see :mod:`roofbolter_ros.names`). Each applies from its ``step`` on
+(0 = at once); a value outside ``[0, speed_max]`` of the plant configuration is clamped and
+warned. Before any setpoint x_d = 0 rad/s. A controller that joins late gets the setpoint in
+force from the latched publisher. Bad input
 never poisons the state nor stops the loop: the rules and
 counters are the Stepper's; the counters are printed when the node stops.
 
@@ -77,6 +78,7 @@ from roofbolter_msgs.msg import ValveCommand
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.hydraulics import load_params
 from roofbolter_ros import flow
+from roofbolter_ros import lifecycle as roslifecycle
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
@@ -84,6 +86,10 @@ from roofbolter_ros import realtime
 
 SAFE_CURRENT = 0.0
 """Valve current of the safe position (A): no flow (the plant's SAFE_CURRENT)."""
+
+SESSION_QUIET = 1.0
+"""Wall time without a measurement of the followed plant session before a measurement of
+another session (epoch) counts as a new plant, not a second one (s)."""
 
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
@@ -188,14 +194,16 @@ class ControllerNode(LifecycleNode):
         q.create_subscription(self, RotationMeasurement, names.MEASURED_SPEED,
                               self._on_measurement, q.stream_reader_qos(self.mode))
         self._mode_warned = False
-        q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT, self._on_setpoint)
+        q.create_subscription(self, SpeedSetpoint, names.ACTIVE_SETPOINT, self._on_setpoint,
+                              q.qos_for(names.LATCHED, q.COMMAND_DEPTH))
         q.create_subscription(self, PlantStatus, names.PLANT_STATUS, self._on_status,
                               q.latched_qos())
         self._last_cmd = None
         self._state = ControllerState(algorithm=algorithm)
         # lockstep flow control of the controller's own per-step writers (see _hold)
         self._lockstep = False
-        self._flow = flow.AckGate([self.pub_cmd, self.pub_state])
+        self._flow = flow.AckGate([self.pub_cmd, self.pub_state], lame=self._stale_plant)
+        self._stale_logged = False
         self._stall_logged = False
         # a measurement held until the writers matched their subscribers (min_subscribers)
         self._matched = self.min_subscribers == 0
@@ -215,12 +223,17 @@ class ControllerNode(LifecycleNode):
                         'false: wait in unconfigured for the lifecycle services '
                         '(<node>/change_state), as the launcher does.',
             read_only=True)).value
+        # an invalid change_state request: success false, the node goes on (rclcpp's way)
+        roslifecycle.refuse_invalid_transitions(self)
         self.done = False
         self.configure_error = None
         self._active = False
         self._fresh = True          # the core has not run since it was built or reset
         self._status = None         # (epoch, period s) of the last PlantStatus
         self._last_seen = None      # the last measurement received
+        self._session = None        # (epoch, monotonic s) of the followed plant's last one
+        self.foreign = 0            # measurements of a second live plant, dropped (count)
+        self._foreign_epochs = set()
         if autostart:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 raise self.configure_error
@@ -363,6 +376,14 @@ class ControllerNode(LifecycleNode):
         if not (self._lockstep and self._flow.due(step + 1)):
             return
         start = time.monotonic()
+        try:
+            self._wait_acked(start, step)
+        finally:
+            # the time this callback held is not silence of the followed plant
+            if self._session is not None:
+                self._session = (self._session[0], time.monotonic())
+
+    def _wait_acked(self, start, step):
         while not self._flow.acked(flow.FIRST_WAIT):
             if self._stop or not rclpy.ok():
                 return
@@ -371,6 +392,18 @@ class ControllerNode(LifecycleNode):
                 self.get_logger().warning(
                     'a subscriber of %s has not acknowledged for %.1f s: holding step %d '
                     '(logged once)' % (self._flow.pending, time.monotonic() - start, step))
+
+    def _stale_plant(self):
+        """Flow control: the command writer while two plants read it (one is a dead one)."""
+        if flow.peer_readers(self, self.pub_cmd.topic_name, names.PLANT_NODE) > 1:
+            if not self._stale_logged:
+                self._stale_logged = True
+                self.get_logger().warning(
+                    'two plant readers of %s (a plant restarted; the old one stays in the '
+                    'graph until its lease expires): not waiting for their acknowledgements '
+                    'meanwhile (logged once)' % self.pub_cmd.topic_name)
+            return (self.pub_cmd,)
+        return ()
 
     def _on_setpoint(self, msg):
         self.stepper.setpoint(msg.step, msg.speed, msg.source)
@@ -388,7 +421,34 @@ class ControllerNode(LifecycleNode):
         msg, self._deferred = self._deferred, None
         self._on_measurement(msg)
 
+    def _second_plant(self, epoch):
+        """
+        Tell whether a measurement of ``epoch`` comes from a second live plant (drop it).
+
+        The controller follows one plant session. A measurement of another epoch while the
+        followed session was heard less than ``SESSION_QUIET`` s ago is a second plant in
+        this namespace: dropped (``foreign``), one ERROR per epoch, no reset (before, two
+        plants made the controller reset on every message). After ``SESSION_QUIET`` s of
+        silence, another epoch is a restarted plant: followed, and the Stepper restarts.
+        """
+        now = time.monotonic()
+        session = self._session
+        if session is None or epoch == session[0] or now - session[1] >= SESSION_QUIET:
+            self._session = (epoch, now)
+            return False
+        self.foreign += 1
+        if epoch not in self._foreign_epochs:
+            self._foreign_epochs.add(epoch)
+            self.get_logger().error(
+                'measurements of a second plant session (epoch %d) while plant epoch %d is '
+                'running: two plants in one namespace? following epoch %d, dropping the '
+                'measurements of the other (counted in foreign); logged once per epoch'
+                % (epoch, session[0], session[0]))
+        return True
+
     def _on_measurement(self, msg):
+        if self._second_plant(msg.epoch):
+            return
         self._last_seen = msg
         if not self._active:
             return                                     # unconfigured or inactive: no answer
@@ -427,6 +487,9 @@ class ControllerNode(LifecycleNode):
 
 def _report(node):
     print('controller_node: counters: %s' % node.counters, file=sys.stderr)
+    if node.foreign:
+        print('controller_node: %d measurements of a second plant dropped' % node.foreign,
+              file=sys.stderr)
     if node._flow.waits:
         print('controller_node: flow control: %d waits (every %d steps), %.2f s in total'
               % (node._flow.waits, node._flow.every, node._flow.waited), file=sys.stderr)

@@ -5,14 +5,19 @@ the node's namespace, default ``/roofbolter``; ``--ros-args -r __ns:=/rig2`` mov
 Publishes
   ``measured_speed``  RotationMeasurement, one per control step k
   ``plant_truth``     PlantTruth, the ground truth at the same step
-  ``setpoint``        SpeedSetpoint, the scenario's schedule (changes only; transient_local)
+  ``active_setpoint`` SpeedSetpoint, the setpoint in force (transient_local): the scenario's
+                      schedule (changes only, in lockstep each 25 steps ahead of its step)
+                      or the last accepted override, each with the step it applies from
   ``plant_status``    PlantStatus, on every state change and every 500 steps (transient_local)
   ``/clock``          rosgraph_msgs/Clock = k h (lockstep mode only; global, remappable)
 Subscribes
   ``valve_command``   ValveCommand (A), answering step k
-  ``setpoint``        a SpeedSetpoint whose source is not 'scenario' overrides the schedule
-                      from then on; any reliable publisher matches (a default ``ros2 topic
-                      pub`` too: :func:`roofbolter_ros.qos.create_state_subscriptions`)
+  ``setpoint``        a SpeedSetpoint request (rad/s) overrides the schedule from the next
+                      step on: clamped to [0, speed_max], re-published on
+                      ``active_setpoint``; reliable volatile, so any reliable publisher
+                      matches (a default ``ros2 topic pub --once`` too:
+                      :func:`roofbolter_ros.qos.create_request_subscription`). The plant is
+                      the only subscriber of ``setpoint`` in a rig (the one authority).
 
 Modes (read-only parameter ``mode``)
   ``lockstep``: step k + 1 is integrated only when the command answering step k arrives; time
@@ -43,8 +48,9 @@ and activates at start, so ``ros2 run`` stays one command; a configuration error
 node with exit 2 and one line, as before.
 
 Start and end: the plant waits in WAITING until ``min_subscribers`` subscribe to the
-measurement and a publisher of commands matched its own command subscription, then
-``start_delay`` s more, then RUNNING. After
+measurement and (with ``min_subscribers`` >= 1) a publisher of commands matched its own
+command subscription, then ``start_delay`` s more, then RUNNING; ``min_subscribers:=0``
+starts at once. After
 the last step it publishes FINISHED and idles until stopped (SIGINT/SIGTERM), or exits by
 itself after ``exit_delay`` s when that is >= 0.
 """
@@ -74,6 +80,7 @@ from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
 from roofbolter_ros import flow
+from roofbolter_ros import lifecycle as roslifecycle
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos as rosqos
@@ -128,7 +135,7 @@ class PlantNode(LifecycleNode):
 
     def __init__(self, **kwargs):
         kwargs.setdefault('namespace', names.NAMESPACE)
-        super().__init__('plant', **kwargs)
+        super().__init__(names.PLANT_NODE, **kwargs)
         self._scenario_name = self._declare(
             'scenario', 'default',
             _describe('Scenario: a packaged name (default, realistic, step, paper) or a YAML '
@@ -152,7 +159,9 @@ class PlantNode(LifecycleNode):
         self.min_subscribers = self._declare(
             'min_subscribers', 1,
             _describe('Subscribers of the measurement to wait for before stepping (count); '
-                      'the launcher sets 2 (controller and recorder).',
+                      'the launcher sets 2 (controller and recorder); with >= 1 the plant '
+                      'also waits for a publisher of valve commands; 0 = start at once '
+                      '(after start_delay), without a controller.',
                       low=0, high=100, integer=True))
         self.min_recorders = self._declare(
             'min_recorders', 0,
@@ -200,6 +209,8 @@ class PlantNode(LifecycleNode):
         for text in warnings:
             self.get_logger().warn(text)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        # an invalid change_state request: success false, the node goes on (rclcpp's way)
+        roslifecycle.refuse_invalid_transitions(self)
         self.done = False
         self.configure_error = None
         self.state = PlantStatus.STATE_WAITING
@@ -305,7 +316,8 @@ class PlantNode(LifecycleNode):
         data, latched = q.data_qos(), q.latched_qos()
         self.pub_meas = q.create_publisher(self, RotationMeasurement, names.MEASURED_SPEED, data)
         self.pub_truth = q.create_publisher(self, PlantTruth, names.PLANT_TRUTH, data)
-        self.pub_setpoint = q.create_publisher(self, SpeedSetpoint, names.SETPOINT, latched)
+        self.pub_setpoint = q.create_publisher(self, SpeedSetpoint, names.ACTIVE_SETPOINT,
+                                               latched)
         self.pub_status = q.create_publisher(self, PlantStatus, names.PLANT_STATUS, latched)
         self.pub_clock = (q.create_publisher(self, Clock, names.CLOCK, data) if self.lockstep
                           else None)
@@ -323,8 +335,12 @@ class PlantNode(LifecycleNode):
             raise ParameterError(str(exc), field='mode') from None
         self.sub_cmd = q.create_subscription(self, ValveCommand, names.VALVE_COMMAND,
                                              self._on_command, cmd_qos)
-        sp_subs = q.create_state_subscriptions(self, SpeedSetpoint, names.SETPOINT,
-                                               self._on_setpoint)
+        self.sub_setpoint = q.create_request_subscription(self, SpeedSetpoint, names.SETPOINT,
+                                                          self._on_setpoint)
+        # another plant in this namespace: its status (another epoch) reaches us
+        self.sub_status = q.create_subscription(self, PlantStatus, names.PLANT_STATUS,
+                                                self._on_other_status, latched)
+        self._others = set()
 
         self.state = PlantStatus.STATE_WAITING
         self._matched_at = None
@@ -333,6 +349,7 @@ class PlantNode(LifecycleNode):
         self._schedule = self.session.setpoint_changes()
         self._next_sp = 0
         self._lookahead = max(1, int(round(0.05 / self.h)))
+        self._published = -1          # the last step whose measurement went out (-1: none)
         self._meas = RotationMeasurement(epoch=self.epoch)
         self._truth = PlantTruth()
         self._clock_msg = Clock()
@@ -341,7 +358,7 @@ class PlantNode(LifecycleNode):
         self._endpoints = ([('publisher', p) for p in (
             self.pub_meas, self.pub_truth, self.pub_setpoint, self.pub_status, self.pub_clock)
             if p is not None] + [('subscription', self.sub_cmd)]
-            + [('subscription', sub) for sub in sp_subs[:2]]
+            + [('subscription', self.sub_setpoint), ('subscription', self.sub_status)]
             + [('timer', self._supervisor)])
         self._publish_status()
         self.get_logger().info(
@@ -394,7 +411,8 @@ class PlantNode(LifecycleNode):
                      and self.pub_truth.get_subscription_count() >= others
                      and (self.pub_clock is None
                           or self.pub_clock.get_subscription_count() >= others)
-                     and self.sub_cmd.get_publisher_count() >= 1)
+                     and (self.min_subscribers == 0
+                          or self.sub_cmd.get_publisher_count() >= 1))
             if not ready:
                 self._matched_at = None
                 return
@@ -546,6 +564,7 @@ class PlantNode(LifecycleNode):
         self._sent_at = time.monotonic()
         if resend:
             return
+        self._published = s.k
         if self.lockstep:
             self._clock_msg.clock = stamp
             self.pub_clock.publish(self._clock_msg)
@@ -590,7 +609,12 @@ class PlantNode(LifecycleNode):
         return sent
 
     def _on_setpoint(self, msg):
+        """Take a setpoint request: clamp it, apply it from the next step, re-publish it."""
         if msg.source == 'scenario':
+            # a schedule sample (e.g. an old bag's setpoint topic replayed): not a request
+            self.get_logger().info('setpoint with source scenario ignored: only requests of '
+                                   'another source override the schedule',
+                                   throttle_duration_sec=10.0)
             return
         try:
             value = self.session.set_override(msg.speed)
@@ -600,8 +624,27 @@ class PlantNode(LifecycleNode):
         if value != msg.speed:
             self.get_logger().warn('setpoint override %.3f rad/s clamped to %.3f rad/s'
                                    % (msg.speed, value))
-        self.get_logger().info('setpoint override from %r: %.3f rad/s; the scenario schedule '
-                               'is no longer published' % (msg.source or '?', value))
+        # applies from the next step whose measurement goes out (0: before the first, at once)
+        step = self._published + 1
+        out = SpeedSetpoint(step=step, speed=float(value), source=msg.source or 'user')
+        out.header.stamp = self._stamp()
+        self.pub_setpoint.publish(out)
+        self.get_logger().info('setpoint override from %r: %.3f rad/s from step %d (published '
+                               'on %s); the scenario schedule is no longer published'
+                               % (msg.source or '?', value, step,
+                                  self.pub_setpoint.topic_name))
+
+    def _on_other_status(self, msg):
+        """Report a status of another plant session on our topic (two plants here), once."""
+        if msg.epoch == self.epoch or msg.epoch in self._others:
+            return
+        self._others.add(msg.epoch)
+        if len(self._others) == 1:
+            self.get_logger().error(
+                'another plant publishes on %s (epoch %d, this one %d): two plants in one '
+                'namespace; a controller follows one of them and drops the measurements '
+                'of the other. Stop one, or start it in another namespace (-r __ns:=/rig2); '
+                'logged once' % (self.pub_status.topic_name, msg.epoch, self.epoch))
 
     def _publish_status(self):
         s, c = self.session, self.gate.counters

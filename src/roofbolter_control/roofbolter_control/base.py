@@ -14,6 +14,7 @@ from typing import Any, cast, Dict, List, Optional, Tuple
 from roofbolter_control import si
 from roofbolter_control.deadzone import DeadZoneCompensator
 from roofbolter_control.errors import ControllerParameterError
+from roofbolter_control.health import check_design
 from roofbolter_control.observers import ExtendedStateObserver
 from roofbolter_control.observers import ImprovedLinearESO
 from roofbolter_control.observers import ImprovedNESO
@@ -196,6 +197,7 @@ class Controller:
         for n, v in kw.items():
             p[n] = check_value(n, v)
         check_relations(p, self.observer_kind)
+        check_design(p, self.observer_kind)
         return p
 
     @property
@@ -449,6 +451,24 @@ class Controller:
             return self._diverged(held, 'the state is not finite after the step')
         return current
 
+    def abandon(self, held: float, reason: str) -> float:
+        """
+        Abandon the step just run (a loss of control): reset, hold ``held``, count it.
+
+        Parameters
+        ----------
+        held : float
+            The current (A) to hold: the one before the abandoned step.
+        reason : str
+            Why (kept in :attr:`divergence` if it is the first).
+
+        Returns
+        -------
+        float
+            ``held`` (A).
+        """
+        return self._diverged(held, reason)
+
     def _diverged(self, held, reason):
         """Reset after a failed step, hold the last current, count it; return the current."""
         self.divergences += 1
@@ -509,7 +529,9 @@ class Controller:
             'x2_hat': o.x2_hat if o is not None else NAN,
             'x3_hat': o.x3_hat if o is not None else NAN,
             'x4_hat': o.x4_hat if o is not None else NAN,
-            'observer_gain': o.gain if o is not None else NAN,
+            # 0 until the observer's first step after a (re)start: never NaN for a term it has
+            'observer_gain': (o.gain if o.gain - o.gain == 0.0 else 0.0) if o is not None
+            else NAN,
             'e4_hat': NAN,
             'f_hat': NAN,
             's': NAN,

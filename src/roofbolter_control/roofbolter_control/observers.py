@@ -379,10 +379,13 @@ class ImprovedNESO(ExtendedStateObserver):
 
     def gains(self, e2: float) -> tuple[float, float, float, float]:
         en = abs(e2) * self.inv_s
-        if en < 1.0:
-            g = en ** self.alpha1 if en > 0.0 else math.inf
-        else:
-            g = en ** self.alpha2
+        try:
+            if en < 1.0:
+                g = en ** self.alpha1 if en > 0.0 else math.inf
+            else:
+                g = en ** self.alpha2
+        except OverflowError:             # e.g. alpha2 = 1e12: |e2|^alpha beyond any cap
+            g = math.inf
         k1, k2, k3 = self.k
         if self.literal:
             if not k3 * g < 709.0:

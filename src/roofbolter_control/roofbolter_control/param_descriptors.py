@@ -14,15 +14,23 @@ inside it (``math.nextafter``: ``(0, 1)`` is declared ``[5e-324, 0.9999999999999
 set-parameters callback), so the core stays the final check. ``lambda_max`` and
 ``ineso_bandwidth_max`` also take 0, the core's None (the automatic bound): their declared
 range starts at 0 and the core rejects values between 0 and the rule's lower end.
+
+Design limits. Given the controller's start parameters, a range also reflects what the
+discrete-time design tolerates at the configured h where that is computed
+(:mod:`roofbolter_control.health`): ``k1`` of an INESO controller ends at
+:func:`~roofbolter_control.health.ineso_k1_limit` (2.485 on the hydraulic preset at h = 2 ms),
+so ``ros2 param set`` refuses a larger k1 with the range; the core checks the same limit for
+every later change of the parameters it depends on.
 """
 
 import math
 import sys
-from typing import Any, Tuple
+from typing import Any, Mapping, Optional, Tuple
 
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
+from roofbolter_control.health import ineso_k1_limit
 from roofbolter_control.params import AUTOMATIC_PARAMS
 from roofbolter_control.params import describe
 from roofbolter_control.params import INTEGER_PARAMS
@@ -41,7 +49,14 @@ _H_TEXT = ('Control period h (s) the controller is designed for: the dt of the f
            'another); the update itself uses the measurement stamps. Read-only.')
 
 
-def ros_range(name: str) -> Tuple[float, float]:
+def _design_limit(name, params):
+    """Return the design's upper limit of ``name`` at ``params`` (inf: none computed)."""
+    if name == 'k1' and params is not None and 'w01' in params:
+        return ineso_k1_limit(params, param_rule('k1')[1])
+    return math.inf
+
+
+def ros_range(name: str, params: Optional[Mapping[str, Any]] = None) -> Tuple[float, float]:
     """
     Return the closed interval declared for numeric parameter ``name``.
 
@@ -49,6 +64,9 @@ def ros_range(name: str) -> Tuple[float, float]:
     ----------
     name : str
         A numeric parameter of :data:`roofbolter_control.params.PARAMETERS`.
+    params : mapping, optional
+        The controller's parameters: the upper end is then also the design limit (see the
+        module docstring), e.g. ``k1 <= ineso_k1_limit(params)``.
 
     Returns
     -------
@@ -71,13 +89,13 @@ def ros_range(name: str) -> Tuple[float, float]:
     if hi_open:
         hi = math.nextafter(hi, -math.inf)
     lo = max(float(lo), -DBL_MAX)
-    hi = min(float(hi), DBL_MAX)
+    hi = min(float(hi), DBL_MAX, _design_limit(name, params))
     if name in AUTOMATIC_PARAMS:
         lo = AUTO
     return lo, hi
 
 
-def param_description(name: str) -> str:
+def param_description(name: str, params: Optional[Mapping[str, Any]] = None) -> str:
     """
     Return the ROS description of controller parameter ``name``.
 
@@ -85,6 +103,8 @@ def param_description(name: str) -> str:
     ----------
     name : str
         A parameter of :data:`roofbolter_control.params.PARAMETERS`.
+    params : mapping, optional
+        The controller's parameters: a design limit at them is stated.
 
     Returns
     -------
@@ -97,10 +117,16 @@ def param_description(name: str) -> str:
         text = '%s %s' % (_H_TEXT, text.split('. ', 1)[1])
     if name in AUTOMATIC_PARAMS:
         text += ' ROS: 0 = automatic bound (observers.ineso_bounds).'
+    limit = _design_limit(name, params)
+    if limit < math.inf:
+        text += (' Design limit at the start parameters (h = %r s): <= %.6g (the INESO '
+                 'bandwidth at its smallest gain >= sigma / 2, health.ineso_k1_limit).'
+                 % (params['h'], limit))
     return text
 
 
-def param_descriptor(name: str, value: Any) -> ParameterDescriptor:
+def param_descriptor(name: str, value: Any,
+                     params: Optional[Mapping[str, Any]] = None) -> ParameterDescriptor:
     """
     Return the descriptor of controller parameter ``name`` (declared with ``value``).
 
@@ -110,6 +136,9 @@ def param_descriptor(name: str, value: Any) -> ParameterDescriptor:
         A parameter of :data:`roofbolter_control.params.PARAMETERS`.
     value : bool, int, float or str
         The value it is declared with (its ROS type).
+    params : mapping, optional
+        The controller's parameters: the range and description then state the design
+        limit (:func:`ros_range`).
 
     Returns
     -------
@@ -117,10 +146,11 @@ def param_descriptor(name: str, value: Any) -> ParameterDescriptor:
         Description (:func:`param_description`), ``read_only`` for h, and for a number the
         range of :func:`ros_range` (an ``IntegerRange`` with step 1 for an integer).
     """
-    d = ParameterDescriptor(description=param_description(name), read_only=name == 'h')
+    d = ParameterDescriptor(description=param_description(name, params),
+                            read_only=name == 'h')
     if not param(name).numeric or isinstance(value, bool):
         return d
-    lo, hi = ros_range(name)
+    lo, hi = ros_range(name, params)
     if isinstance(value, int):
         d.integer_range = [IntegerRange(from_value=int(max(math.ceil(lo), -INT64_MAX)),
                                         to_value=int(min(math.floor(hi), INT64_MAX)), step=1)]

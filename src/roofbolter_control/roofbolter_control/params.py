@@ -278,9 +278,11 @@ OBSERVER_PARAMS = {
     'ileso': ('w0_ileso',),
 }
 
-#: Parameters also bound by a relation to another (:func:`check_relations`).
+#: Parameters also bound by a relation to another (:func:`check_relations`; ``k1``: the
+#: design limit of :func:`roofbolter_control.health.check_design`, which depends on w01, k2,
+#: k3, sigma, h and the INESO bounds).
 RELATED_PARAMS = ('h', 'h0', 'f_min', 'f_nominal', 'f_max', 'u_min', 'u_max', 'neso_alpha1',
-                  'neso_alpha2', 'neso_alpha3')
+                  'neso_alpha2', 'neso_alpha3', 'k1')
 
 
 def param(name: str) -> Param:

@@ -30,6 +30,11 @@ Rules, in the order they are applied to a measurement ``(epoch, step, stamp, spe
    (``diverged``: it reset itself) is answered with the last current too.
 6. **Update.** Pending setpoints whose step has come apply, the core runs with dt since its
    last update (``updates``).
+7. **Health.** After the update the :class:`~roofbolter_control.health.LossOfControlMonitor`
+   (:attr:`Stepper.monitor`) checks the observer states and gain against their bounds and
+   the saturation episode; a loss of control abandons the step: the core is reset, the last
+   current held, and the measurement counts as ``diverged`` (and ``lost_control``), logged
+   as an error once per episode.
 
 Setpoints: ``step`` 0 applies at once; a later one applies from the measurement of that step
 (a setpoint for a step already answered is ``late_setpoints`` and applies at the next one).
@@ -53,6 +58,9 @@ from typing import Tuple
 
 from roofbolter_control.base import clamp_setpoint
 from roofbolter_control.base import Controller
+from roofbolter_control.health import HealthBounds
+from roofbolter_control.health import LossOfControlMonitor
+from roofbolter_control.health import observer_gain_bound
 
 RESYNC = 3
 """Consecutive plausibly ordered dropped measurements that restart the controller (count)."""
@@ -121,7 +129,9 @@ class Stepper:
         self.counters = dict.fromkeys(
             ('measurements',) + _MEASUREMENT_OUTCOMES
             + ('restarts', 'setpoints', 'late_setpoints', 'clamped_setpoints',
-               'rejected_setpoints'), 0)
+               'rejected_setpoints', 'lost_control'), 0)
+        self.monitor = LossOfControlMonitor(self._bounds())
+        self._monitored = controller._params
         # [(step, speed rad/s, accepted count at arrival)]
         self._pending: List[Tuple[int, float, int]] = []
         # _Seen of the last measurement answered in sequence
@@ -135,6 +145,24 @@ class Stepper:
         self._refusing: Optional[Tuple[int, float]] = None
         self._episode: Dict[str, int] = {}   # warning key -> count in this episode (measurements)
         self._sp_episode: Set[str] = set()   # the same for setpoints
+
+    # -- health ----------------------------------------------------------------------------
+
+    def _bounds(self):
+        ctrl = self.controller
+        return HealthBounds.from_params(ctrl.params, observer_gain_bound(ctrl.observer))
+
+    def _watch(self, dt):
+        """Feed the monitor the core's last step (bounds follow a change of the core)."""
+        ctrl = self.controller
+        if ctrl._params is not self._monitored:
+            self._monitored = ctrl._params
+            self.monitor.bounds = self._bounds()
+        o = ctrl.observer
+        if o is None:
+            return self.monitor.update(dt, ctrl.x_d1 - ctrl.y, ctrl.saturated)
+        return self.monitor.update(dt, ctrl.x_d1 - ctrl.y, ctrl.saturated, o.x2_hat,
+                                   o.x3_hat, o.x4_hat, o.gain)
 
     # -- logging ---------------------------------------------------------------------------
 
@@ -287,6 +315,7 @@ class Stepper:
         self.counters['restarts'] += 1
         self._warn('restart', 'controller reset: ' + reason)
         self.controller.reset()
+        self.monitor.reset()
         keep = self._accepted
         self._pending = [p for p in self._pending if p[2] >= keep]
         self._last = None
@@ -305,10 +334,12 @@ class Stepper:
         dt = self.h if self._t_update is None else (stamp - self._t_update) * 1e-9
         rejected = ctrl.rejected_inputs
         diverged = ctrl.divergences
+        held = ctrl.current
         current = ctrl.update(self.x_d, speed, dt)
         if ctrl.divergences != diverged:
             c['diverged'] += 1
             self._t_update = None
+            self.monitor.failed('the controller could not complete a step')
             self._warn('diverged', 'the controller could not complete step %d (%s): reset, '
                                    'last command held' % (step, ctrl.divergence))
             return Answer(ctrl.current, 'held')
@@ -318,6 +349,18 @@ class Stepper:
                     'beyond the plausibility bound +-%.6g rad/s' % ctrl.measurement_max)
             self._warn('rejected', 'measurement %r rad/s at step %d is %s: last command held'
                        % (speed, step, what))
+            return Answer(ctrl.current, 'held')
+        verdict = self._watch(dt)
+        if verdict.lost:
+            ctrl.abandon(held, verdict.reason)
+            c['diverged'] += 1
+            c['lost_control'] += 1
+            self._t_update = None
+            if 'lost_control' not in self._episode:
+                self.log('error', 'loss of control at step %d: %s: controller reset, last '
+                                  'command held (logged once until normal input resumes)'
+                         % (step, verdict.reason))
+            self._episode['lost_control'] = self._episode.get('lost_control', 0) + 1
             return Answer(ctrl.current, 'held')
         c['updates'] += 1
         self._t_update = stamp

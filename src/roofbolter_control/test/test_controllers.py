@@ -121,7 +121,10 @@ def message_fields():
             m = re.match(r'^(\w+(?:/\w+)?)\s+(\w+)$', line)
             if m:
                 fields.append(m.group(2))
-    return [x for x in fields if x not in ('header', 'step', 'algorithm', 'compute_time')]
+    # besides the signals: what the node adds (the step logic's health: health, diverged,
+    # lost_control)
+    return [x for x in fields if x not in ('header', 'step', 'algorithm', 'compute_time',
+                                           'health', 'diverged', 'lost_control')]
 
 
 @pytest.mark.parametrize('name', NAMES)
@@ -367,7 +370,8 @@ def test_set_params_rejects_with_a_reason_and_changes_nothing(name, change, reas
     assert c.update(60.0, 10.0, 0.002) == twin.update(60.0, 10.0, 0.002)
 
 
-_RELATED = ('h', 'h0', 'f_min', 'f_max', 'neso_alpha1', 'neso_alpha2', 'neso_alpha3')
+_RELATED = ('h', 'h0', 'f_min', 'f_max', 'neso_alpha1', 'neso_alpha2', 'neso_alpha3',
+            'k1')     # k1: the design limit (roofbolter_control.health.check_design)
 """Parameters also bound by a relation to another (Controller._check_relations)."""
 
 

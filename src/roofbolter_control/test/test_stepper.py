@@ -123,7 +123,10 @@ def test_the_plausibility_bound_is_ten_times_the_speed_range_inclusive():
     st, _ = stepper()
     assert st.controller.measurement_max == 10 * SPEED_MAX
     assert run(st, [(0, 10 * SPEED_MAX)])[0].kind == 'update'
-    assert run(st, [(1, -10 * SPEED_MAX)])[0].kind == 'update'
+    # each end on its own (from +10 to -10 x the range in one step the observer's
+    # acceleration estimate leaves its bound: a loss of control, health.py)
+    st, _ = stepper()
+    assert run(st, [(0, -10 * SPEED_MAX)])[0].kind == 'update'
 
 
 def test_a_run_of_bad_measurements_is_one_episode_logged_once():

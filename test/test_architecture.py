@@ -45,7 +45,8 @@ CORE_LIMITS = {
 
 #: Modules that import no ROS package at all (rclpy, rosidl messages) in any package.
 ROS_MODULES = ('rclpy', 'rosidl_runtime_py', 'roofbolter_msgs', 'rosgraph_msgs',
-               'builtin_interfaces', 'rcl_interfaces', 'lifecycle_msgs', 'std_msgs')
+               'builtin_interfaces', 'rcl_interfaces', 'lifecycle_msgs', 'std_msgs',
+               'diagnostic_msgs')
 
 
 def _modules(package):

@@ -225,11 +225,15 @@ def test_gains_given_at_start_are_validated_and_are_what_runs(probe):
         names = ['k4', 'tau1', 'alpha1', 'k1', 'observer_substeps', 'h']
         future = client.call_async(DescribeParameters.Request(names=names))
         assert probe.spin_until(future.done)
+        start = mine.params          # k1's range ends at the design limit of the start values
         for name, d in zip(names, future.result().descriptors):
-            want = param_descriptor(name, 1 if d.integer_range else 1.0)   # the ROS type
+            want = param_descriptor(name, 1 if d.integer_range else 1.0, start)   # ROS type
             r = (d.integer_range or d.floating_point_range)[0]
             w = (want.integer_range or want.floating_point_range)[0]
-            assert (r.from_value, r.to_value) == (w.from_value, w.to_value) == ros_range(name)
+            assert ((r.from_value, r.to_value) == (w.from_value, w.to_value)
+                    == ros_range(name, start))
+            if name == 'k1':
+                assert r.to_value < 100.0 and 'Design limit' in d.description
             assert d.read_only == (name == 'h')
             assert d.description == want.description and param_rule(name)[4] in d.description
     finally:

@@ -157,6 +157,17 @@ def judge(result, scen, codes):
                         % (status.step, scen.total_steps))
     if account['total']:
         problems.append('INCOMPLETE: ' + lossmod.describe(account))
+    # the controller's own account of its health: the last ControllerState's counts
+    state_topic = names.qualify(names.CONTROLLER_STATE, namespace)
+    last_state = None
+    if state_topic in info.topics:
+        for _, _, _, msg in bagmod.read_bag(result['bag'], topics=[state_topic]):
+            last_state = msg
+    if last_state is not None and (getattr(last_state, 'diverged', 0)
+                                   or getattr(last_state, 'lost_control', 0)):
+        problems.append('LOST CONTROL: the controller abandoned %d step(s), %d loss(es) of '
+                        'control (last ControllerState, step %d)'
+                        % (last_state.diverged, last_state.lost_control, last_state.step))
     for topic in step_topics(namespace, result.get('clock_topic', names.CLOCK)):
         if topic == result.get('clock_topic', names.CLOCK) and result['mode'] == 'realtime':
             continue                       # real time runs on the wall clock: no /clock

@@ -79,6 +79,7 @@ from roofbolter_plant.hydraulics import load_params
 from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
+from roofbolter_ros import diagnostics as rosdiag
 from roofbolter_ros import qos as rosqos
 
 SAFE_CURRENT = 0.0
@@ -144,10 +145,16 @@ class ControllerNode(LifecycleNode):
             raise PresetError('%s (force_preset:=true runs it anyway)' % err) from None
         self.plant = load_params(design_config or plant_config or None)
         defaults = make_controller(algorithm, preset=preset, plant=self.plant).params
-        # every value given at start, validated together by the core and built into it
-        values = {name: _core_value(name, self._declare(name, _ros_value(name, value),
-                                                        _param_descriptor(name, value)))
-                  for name, value in defaults.items()}
+        # every value given at start, validated together by the core and built into it; k1
+        # last: its declared range ends at the design limit of the other start values
+        given = {name: _core_value(name, self._declare(name, _ros_value(name, value),
+                                                       _param_descriptor(name, value)))
+                 for name, value in defaults.items() if name != 'k1'}
+        if 'k1' in defaults:
+            k1 = defaults['k1']
+            given['k1'] = self._declare('k1', k1, _param_descriptor('k1', k1,
+                                                                    dict(defaults, **given)))
+        values = {name: given[name] for name in defaults}
         self.controller = make_controller(algorithm, params=values, preset=preset,
                                           plant=self.plant)
         for line in preset_banner(preset, force=force_preset):     # once the start is valid
@@ -178,6 +185,9 @@ class ControllerNode(LifecycleNode):
         self._matched = self.min_subscribers == 0
         self._deferred = None
         self._match_timer = None if self._matched else self.create_timer(0.01, self._on_match)
+        self._diag_mark = (time.monotonic(), 0)     # (s, measurements) at the last report
+        self.diagnostics = rosdiag.Diagnostics(self, rosdiag.hardware_id(self),
+                                               self._diagnostic_report)
         changed = sorted(k for k in defaults if values[k] != defaults[k])
         self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
             algorithm, preset, self.h, '; set at start: ' + ', '.join(
@@ -301,6 +311,54 @@ class ControllerNode(LifecycleNode):
             '%s = %r' % kv for kv in sorted(changes.items())))
         return SetParametersResult(successful=True)
 
+    # -- health (/diagnostics) -----------------------------------------------------------------
+
+    def _health_level(self):
+        if self.stepper.refusing:
+            return rosdiag.ERROR
+        return self.stepper.monitor.last.level
+
+    def _diagnostic_report(self):
+        """The controller's /diagnostics report: level, message, key-values with units."""
+        st = self.stepper
+        c = self.counters
+        mon = st.monitor
+        now = time.monotonic()
+        then, seen = self._diag_mark
+        self._diag_mark = (now, c['measurements'])
+        rate = (c['measurements'] - seen) / (now - then) if now > then else 0.0
+        level = self._health_level()
+        if st.refusing:
+            message = 'refusing: the plant period differs from h = %g s' % self.h
+        elif not self._active:
+            message = 'inactive: not answering measurements'
+        else:
+            message = mon.last.reason or 'tracking'
+        ctrl = self.controller
+        o = ctrl.observer
+        b = mon.bounds
+        observer = 'none' if o is None else mon.observer_health
+        values = [('rate (Hz)', rate), ('measurements (count)', c['measurements']),
+                  ('updates (count)', c['updates']), ('rejected (count)', c['rejected']),
+                  ('stale (count)', c['stale']), ('jumps (count)', c['jumps']),
+                  ('repeats (count)', c['repeats']), ('refused (count)', c['refused']),
+                  ('restarts (count)', c['restarts']),
+                  ('late setpoints (count)', c['late_setpoints']),
+                  ('rejected setpoints (count)', c['rejected_setpoints']),
+                  ('diverged (count)', c['diverged']),
+                  ('lost control (count)', c['lost_control']),
+                  ('saturation share (fraction)', mon.saturation_share),
+                  ('tracking error (rad/s)', mon.error),
+                  ('tracking error band (rad/s)', b.error_band),
+                  ('observer health', observer)]
+        if o is not None:
+            values += [('observer gain (dimensionless)', ctrl.components['observer_gain']),
+                       ('x3_hat (rad/s^2)', o.x3_hat),
+                       ('x3_hat bound (rad/s^2)', b.acceleration),
+                       ('x4_hat (rad/s^3)', o.x4_hat),
+                       ('x4_hat bound (rad/s^3)', b.disturbance)]
+        return level, message, values
+
     # -- callbacks -----------------------------------------------------------------------------
 
     def _log(self, level, text):
@@ -374,6 +432,7 @@ class ControllerNode(LifecycleNode):
         t0 = time.perf_counter()
         answer = self.stepper.measurement(msg.epoch, msg.step, stamp, msg.speed)
         elapsed = time.perf_counter() - t0
+        self.diagnostics.level_is(self._health_level())
         if answer is None:
             return
         if answer.kind == 'repeat' and self._last_cmd is not None:
@@ -391,6 +450,9 @@ class ControllerNode(LifecycleNode):
             setattr(state, name, float(comps[name]))
         state.saturated = bool(comps['saturated'])
         state.compute_time = elapsed
+        state.health = self._health_level()
+        state.diverged = self.counters['diverged']
+        state.lost_control = self.counters['lost_control']
         self.pub_state.publish(state)
         self._hold(msg.step)
 

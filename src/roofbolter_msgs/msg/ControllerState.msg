@@ -1,5 +1,6 @@
 # Internal signals of the speed controller at step k, for analysis and tuning.
-# A term a controller does not have is NaN (e.g. s for ADRC, f_hat for PD-ILESO).
+# A term a controller does not have is NaN (e.g. s for ADRC, f_hat for PD-ILESO); a term it
+# has is always finite (observer_gain is 0 before the observer's first step after a restart).
 
 std_msgs/Header header
 
@@ -68,3 +69,18 @@ bool saturated
 
 # Wall time the controller update took (s).
 float64 compute_time
+
+# Health of the controller, a level of diagnostic_msgs/DiagnosticStatus (dimensionless):
+# 0 OK, 1 WARN (u saturated in over half of the last 1 s, or the averaged tracking error
+# beyond the speed scale), 2 ERROR (a loss of control or a failed step within the last 1 s,
+# or the plant's period differs from h).
+uint8 health
+
+# Steps the controller could not complete or abandoned since it was configured (count): a
+# failed step or a loss of control; each reset the core and held the last current.
+uint32 diverged
+
+# Losses of control detected since it was configured (count): sustained saturation with a
+# growing error, or an observer state or gain not finite or beyond its bound (see
+# roofbolter_control.health); each is also counted in diverged.
+uint32 lost_control

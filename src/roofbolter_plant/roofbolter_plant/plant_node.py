@@ -76,6 +76,7 @@ from roofbolter_plant.session import SAFE_CURRENT
 from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
+from roofbolter_ros import diagnostics as rosdiag
 from roofbolter_ros import qos as rosqos
 from rosgraph_msgs.msg import Clock
 
@@ -187,6 +188,11 @@ class PlantNode(LifecycleNode):
         self._endpoints = []
         self._step_timer = None
         self._supervisor = None
+        self._diag_mark = (time.monotonic(), 0, (0,) * 6)   # (s, step, counts) at the report
+        self._diag_seen = (0,) * 6                          # counts at the last level check
+        self._diag_trouble = [-1e9, -1e9]   # monotonic s of the last lost command, trip
+        self.diagnostics = rosdiag.Diagnostics(self, rosdiag.hardware_id(self),
+                                               self._diagnostic_report)
         if autostart:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 raise self.configure_error
@@ -427,7 +433,62 @@ class PlantNode(LifecycleNode):
         self._log_notices()
         self._advance(current)
 
+    # -- health (/diagnostics) -----------------------------------------------------------------
+
+    def _counts(self):
+        c = self.gate.counters
+        return (c.missing, c.late, c.stale, c.rejected, c.timeouts, c.saturated)
+
+    def _health_level(self, counts=None):
+        """ERROR within 1 s of a watchdog trip, WARN within 1 s of a lost command, else OK."""
+        if getattr(self, 'gate', None) is None:
+            return rosdiag.OK
+        counts = self._counts() if counts is None else counts
+        now = time.monotonic()
+        seen = self._diag_seen
+        if counts != seen:
+            if counts[4] > seen[4]:
+                self._diag_trouble[1] = now
+            if any(a > b for a, b in zip(counts[:4], seen[:4])):
+                self._diag_trouble[0] = now
+            self._diag_seen = counts
+        if now - self._diag_trouble[1] < rosdiag.PERIOD:
+            return rosdiag.ERROR
+        if now - self._diag_trouble[0] < rosdiag.PERIOD:
+            return rosdiag.WARN
+        return rosdiag.OK
+
+    def _diagnostic_report(self):
+        """The plant's /diagnostics report: level, message, key-values with units."""
+        if getattr(self, 'gate', None) is None:
+            return rosdiag.OK, 'unconfigured', []
+        s = self.session
+        counts = self._counts()
+        now = time.monotonic()
+        then, k0, prev = self._diag_mark
+        level = self._health_level(counts)
+        self._diag_mark = (now, s.k, counts)
+        rate = (s.k - k0) / (now - then) if now > then and s.k >= k0 else 0.0
+        state = {PlantStatus.STATE_WAITING: 'waiting', PlantStatus.STATE_RUNNING: 'running',
+                 PlantStatus.STATE_FINISHED: 'finished'}.get(self.state, str(self.state))
+        names_ = ('missing', 'late', 'stale', 'rejected', 'watchdog trips')
+        news = ['%d %s' % (a - b, n) for n, a, b in zip(names_, counts, prev) if a > b]
+        message = '%s, step %d of %d (%s)%s' % (
+            state, s.k, s.total_steps, self.mode,
+            '; since the last report: ' + ', '.join(news) if news else '')
+        values = [('rate (Hz)', rate), ('period (s)', float(self.h)),
+                  ('step (count)', s.k), ('total steps (count)', s.total_steps),
+                  ('missing commands (count)', counts[0]),
+                  ('late commands (count)', counts[1]),
+                  ('stale commands (count)', counts[2]),
+                  ('rejected commands (count)', counts[3]),
+                  ('watchdog trips (count)', counts[4]),
+                  ('saturated commands (count)', counts[5]),
+                  ('speed (rad/s)', float(s.plant.speed))]
+        return level, message, values
+
     def _log_notices(self):
+        self.diagnostics.level_is(self._health_level())
         log = self.get_logger()
         for n in self.gate.notices():
             if n.kind == 'stale':

@@ -49,6 +49,8 @@ PLANT_STATUS = 'plant_status'
 CONTROLLER_STATE = 'controller_state'
 CLOCK = '/clock'
 PARAMETER_EVENTS = '/parameter_events'
+DIAGNOSTICS = '/diagnostics'
+"""Absolute, like diagnostic_updater's: every node's health (roofbolter_ros.diagnostics)."""
 
 ROTATION_MEASUREMENT_TYPE = 'roofbolter_msgs/msg/RotationMeasurement'
 VALVE_COMMAND_TYPE = 'roofbolter_msgs/msg/ValveCommand'

@@ -26,10 +26,10 @@ PACKAGES = ('roofbolter_ros', 'roofbolter_plant', 'roofbolter_control', 'roofbol
 
 #: Package -> the modules whose public API is typed and checked by mypy.
 TYPED_MODULES = {
-    'roofbolter_ros': ('names', 'yamlio', 'node', 'qos'),
+    'roofbolter_ros': ('names', 'yamlio', 'node', 'qos', 'diagnostics'),
     'roofbolter_control': ('factory', 'base', 'params', 'registry', 'nominal', 'errors',
                            'presets', 'stepper', 'sliding', 'observers', 'adaptation',
-                           'transition', 'deadzone', 'si'),
+                           'transition', 'deadzone', 'si', 'health'),
     'roofbolter_plant': ('hydraulics', 'params', 'equations', 'reduced', 'scenario',
                          'scenario_file', 'scenario_types', 'session', 'admission', 'errors'),
     'roofbolter_analysis': ('bag', 'writer', 'recovery', 'metadata', 'loss', 'scoring'),

@@ -76,10 +76,10 @@ from roofbolter_msgs.msg import SpeedSetpoint
 from roofbolter_msgs.msg import ValveCommand
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.hydraulics import load_params
+from roofbolter_ros import diagnostics as rosdiag
 from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
-from roofbolter_ros import diagnostics as rosdiag
 from roofbolter_ros import qos as rosqos
 
 SAFE_CURRENT = 0.0
@@ -319,7 +319,7 @@ class ControllerNode(LifecycleNode):
         return self.stepper.monitor.last.level
 
     def _diagnostic_report(self):
-        """The controller's /diagnostics report: level, message, key-values with units."""
+        """Return the controller's /diagnostics report: level, message, key-values (units)."""
         st = self.stepper
         c = self.counters
         mon = st.monitor

@@ -275,8 +275,8 @@ class LossOfControlMonitor:
             if not _finite(value):
                 return '%s is not finite (%r)' % (name, value)
             if abs(value) > bound:
-                return '%s = %.4g %s beyond its bound %.4g %s' % (name, value, unit, bound,
-                                                                 unit)
+                return '%s = %.4g %s beyond its bound %.4g %s' % (
+                    name, value, unit, bound, unit)
         return None
 
 
@@ -391,4 +391,3 @@ def observer_gain_bound(observer: Any) -> float:
     """
     lam = getattr(observer, 'lambda_max', math.inf)
     return lam * (1.0 + 1e-9) if _finite(lam) else math.inf
-

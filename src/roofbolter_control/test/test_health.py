@@ -52,7 +52,8 @@ def test_healthy_steps_are_ok_and_count_nothing():
 def test_an_observer_state_or_gain_beyond_its_bound_or_not_finite_is_a_loss_of_control(
         field, value):
     mon = LossOfControlMonitor(BOUNDS)
-    kw = dict(error=0.0, saturated=False, x2_hat=0.0, x3_hat=0.0, x4_hat=0.0, gain=1.0)
+    kw = {'error': 0.0, 'saturated': False, 'x2_hat': 0.0, 'x3_hat': 0.0, 'x4_hat': 0.0,
+          'gain': 1.0}
     assert mon.update(H, **kw).level == OK
     kw[field] = value
     v = mon.update(H, **kw)

@@ -73,10 +73,10 @@ from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
+from roofbolter_ros import diagnostics as rosdiag
 from roofbolter_ros import flow
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
-from roofbolter_ros import diagnostics as rosdiag
 from roofbolter_ros import qos as rosqos
 from rosgraph_msgs.msg import Clock
 
@@ -459,7 +459,7 @@ class PlantNode(LifecycleNode):
         return rosdiag.OK
 
     def _diagnostic_report(self):
-        """The plant's /diagnostics report: level, message, key-values with units."""
+        """Return the plant's /diagnostics report: level, message, key-values (units)."""
         if getattr(self, 'gate', None) is None:
             return rosdiag.OK, 'unconfigured', []
         s = self.session

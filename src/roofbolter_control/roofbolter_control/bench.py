@@ -2,7 +2,9 @@
 
 ``bench_update [--steps N] [--preset hydraulic|paper] [NAME ...]``: median and 90th
 percentile of the wall time of ``Controller.update`` over N steps (default 20000) of a
-closed loop on a first-order speed response (so every branch sees realistic signals).
+closed loop on a first-order speed response (so every branch sees realistic signals), and
+the same for a whole step of the node's step logic (``Stepper.measurement``: the update plus
+the rules and the loss-of-control monitor, :mod:`roofbolter_control.health`).
 """
 
 import argparse
@@ -10,6 +12,7 @@ import time
 
 from roofbolter_control.factory import make_controller
 from roofbolter_control.registry import CONTROLLERS
+from roofbolter_control.stepper import Stepper
 
 
 def time_updates(name, steps=20000, preset='hydraulic', plant=None, dt=0.002):
@@ -28,17 +31,40 @@ def time_updates(name, steps=20000, preset='hydraulic', plant=None, dt=0.002):
     return times
 
 
+def time_steps(name, steps=20000, preset='hydraulic', plant=None, dt=0.002):
+    """Wall times (s) of ``steps`` calls of ``Stepper.measurement`` (core + monitor), sorted."""
+    c = make_controller(name, preset=preset, plant=plant)
+    setpoint = c.params['setpoint_max'] * 0.8 if preset == 'hydraulic' else 5.0
+    st = Stepper(c, c.params['setpoint_max'])
+    st.setpoint(0, setpoint)
+    h_ns = int(round(dt * 1e9))
+    y = 0.0
+    times = []
+    clock = time.perf_counter
+    for k in range(steps):
+        t0 = clock()
+        st.measurement(1, k, k * h_ns, y)
+        times.append(clock() - t0)
+        y += dt * 20.0 * (setpoint - y)
+    times.sort()
+    return times
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('names', nargs='*', default=list(CONTROLLERS))
     parser.add_argument('--steps', type=int, default=20000)
     parser.add_argument('--preset', default='hydraulic', choices=('hydraulic', 'paper'))
     args = parser.parse_args(argv)
-    print('%-16s %10s %10s   (%d steps, preset %s)'
-          % ('controller', 'median us', 'p90 us', args.steps, args.preset))
+    print('%-16s %10s %10s %14s %10s   (%d steps, preset %s)'
+          % ('controller', 'median us', 'p90 us', 'step median us', 'step p90', args.steps,
+             args.preset))
     for name in args.names:
         t = time_updates(name, args.steps, args.preset)
-        print('%-16s %10.2f %10.2f' % (name, 1e6 * t[len(t) // 2], 1e6 * t[int(0.9 * len(t))]))
+        s = time_steps(name, args.steps, args.preset)
+        print('%-16s %10.2f %10.2f %14.2f %10.2f' % (
+            name, 1e6 * t[len(t) // 2], 1e6 * t[int(0.9 * len(t))], 1e6 * s[len(s) // 2],
+            1e6 * s[int(0.9 * len(s))]))
     return 0
 
 

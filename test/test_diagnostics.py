@@ -10,6 +10,8 @@ from graph import output
 from graph import start_node
 from graph import stop
 from graph import wait_for_text
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from roofbolter_analysis import bag as bagmod
 from roofbolter_msgs.msg import ControllerState
@@ -112,6 +114,31 @@ def test_a_loss_of_control_is_an_error_diagnostic_and_in_controller_state(probe)
                if s.level == DiagnosticStatus.ERROR][0]
         assert 'x3_hat' in err.message and 'bound' in err.message
         assert 'loss of control at step' in output(ctrl)
+    finally:
+        assert stop(ctrl) == 0, output(ctrl)
+
+
+def _set(probe, **values):
+    client = probe.create_client(SetParameters, '/roofbolter/controller/set_parameters')
+    assert client.wait_for_service(timeout_sec=60.0)
+    req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                            for k, v in values.items()])
+    future = client.call_async(req)
+    assert probe.spin_until(future.done, 60.0)
+    return future.result().results
+
+
+def test_ros2_param_set_k1_5_is_refused_with_the_design_limit(probe):
+    ctrl = start_node(CONTROLLER)
+    try:
+        assert wait_for_text(ctrl, 'active', 60.0), output(ctrl)
+        bad = _set(probe, k1=5.0)[0]                 # the declared range ends at the limit
+        assert not bad.successful and 'Max: 2.48' in bad.reason, bad.reason
+        ok = _set(probe, k1=2.0)[0]
+        assert ok.successful, ok.reason
+        # w01 = 3 would put k1 = 2 beyond the limit of the new design: the core refuses it
+        bad = _set(probe, w01=3.0)[0]
+        assert not bad.successful and 'design limit' in bad.reason, bad.reason
     finally:
         assert stop(ctrl) == 0, output(ctrl)
 

@@ -17,6 +17,7 @@ from roofbolter_analysis import bag as bagmod
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_msgs.msg import SpeedSetpoint
+from roofbolter_msgs.msg import ValveCommand
 from roofbolter_ros import names
 from roofbolter_ros import node as rosnode
 from roofbolter_ros import qos
@@ -73,6 +74,32 @@ def test_plant_and_controller_publish_diagnostics_with_names_levels_and_unit_key
         assert c['observer health'] == 'ok'
     finally:
         assert stop(ctrl) == 0, output(ctrl)
+        assert stop(plant) == 0, output(plant)
+
+
+def test_a_watchdog_trip_of_the_plant_is_an_error_diagnostic(probe):
+    box = _collect_diagnostics(probe)
+    meas = probe.collect(RotationMeasurement, names.qualify(names.MEASURED_SPEED),
+                         qos.data_qos())
+    pub = probe.create_publisher(ValveCommand, names.qualify(names.VALVE_COMMAND),
+                                 qos.data_qos())
+    plant = start_node(PLANT, '-p', 'scenario:=step', '-p', 'mode:=realtime',
+                       '-p', 'start_delay:=0.0', '-p', 'command_timeout_periods:=5')
+    try:
+        assert probe.spin_until(lambda: meas, 60.0), output(plant)
+        # one command, then silence: the watchdog closes the valve after 5 periods
+        pub.publish(ValveCommand(epoch=meas[-1].epoch, step=meas[-1].step, current=0.9))
+
+        def tripped():
+            return [s for s in _statuses(box, '/roofbolter/plant')
+                    if s.level == DiagnosticStatus.ERROR
+                    and int({kv.key: kv.value for kv in s.values}['watchdog trips (count)'])]
+        assert probe.spin_until(tripped, 60.0), output(plant)
+        err = tripped()[0]
+        got = {kv.key: kv.value for kv in err.values}
+        assert int(got['missing commands (count)']) >= 1
+        assert 'watchdog trips' in err.message and err.hardware_id == 'roofbolter/rotation'
+    finally:
         assert stop(plant) == 0, output(plant)
 
 

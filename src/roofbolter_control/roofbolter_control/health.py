@@ -365,6 +365,11 @@ def check_design(p: Mapping[str, Any], observer_kind: Optional[str] = None) -> N
     """
     if observer_kind != 'ineso':
         return
+    try:        # the bandwidth falls with k1: k1 itself passing is k1 <= the limit
+        if ineso_min_bandwidth(p) >= MIN_BANDWIDTH_RATIO * float(p['sigma']):
+            return
+    except (ArithmeticError, ValueError):
+        pass
     limit = ineso_k1_limit(p)
     if p['k1'] > limit * (1.0 + K1_TOL):
         raise ControllerParameterError(

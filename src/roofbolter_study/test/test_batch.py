@@ -101,11 +101,14 @@ def test_paper_preset_on_the_hydraulic_plant_is_refused_unless_forced(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("batch: error: preset 'paper'")
     assert '--force' in err[0]
+    # forced, it runs, and loses the reference (u clipped, MEAE 25-42 rad/s): the
+    # loss-of-control monitor (roofbolter_control.health) says so, exit 1
     assert batch.main(['--scenario', 'step', '--preset', 'paper', '--force',
-                       '--controllers', 'adrc', '--format', 'json']) == 0
+                       '--controllers', 'adrc', '--format', 'json']) == 1
     out = capsys.readouterr()
-    assert json.loads(out.out)['adrc']['clipped'] > 0.5
+    assert json.loads(out.out)['adrc']['MEAE'] is None
     assert 'forced onto the hydraulic plant' in out.err
+    assert 'adrc diverged' in out.err and 'u saturated for 0.5 s' in out.err
 
 
 def test_scenario_paper_takes_preset_paper_by_itself(capsys):

@@ -15,7 +15,9 @@ Loss of control, each a reason to abandon the step (the core is reset):
   times what the valve can oppose at the largest input gain), the INESO gain factor
   ``<= lambda_max``;
 * sustained saturation with a growing error: u clipped for ``saturation_time`` (s) without a
-  break while ``|e|`` (rad/s, x_d1 - y) grew beyond ``error_band`` (rad/s).
+  break while ``|e|`` (rad/s, x_d1 - y) grew beyond ``error_band`` (rad/s);
+* a tracking error that stays large: the averaged ``|e|`` (over ``window`` s) beyond
+  ``error_band`` for ``error_time`` (s) without a break, saturated or not.
 
 Levels are those of diagnostic_msgs/DiagnosticStatus (:data:`OK`, :data:`WARN`,
 :data:`ERROR`): ERROR for ``hold`` (s) after a loss of control, WARN while the saturation share
@@ -74,6 +76,8 @@ class HealthBounds:
         A tracking error ``|e|`` beyond it is large (rad/s).
     saturation_time : float
         Saturation that lasts this long with a growing large error is a loss of control (s).
+    error_time : float
+        An averaged error beyond the band for this long is a loss of control (s).
     window : float
         Time constant of the averaged saturation share and error (s).
     hold : float
@@ -86,6 +90,7 @@ class HealthBounds:
     gain: float = math.inf
     error_band: float = 1.0
     saturation_time: float = 0.5
+    error_time: float = 2.0
     window: float = 1.0
     hold: float = 1.0
 
@@ -159,7 +164,8 @@ class LossOfControlMonitor:
         The last step's verdict.
     cause : str
         What the last loss of control or failure was: 'observer' (a state or gain not finite
-        or beyond its bound), 'saturation', 'failure' (:meth:`failed`), '' (none yet).
+        or beyond its bound), 'saturation', 'tracking' (a lasting large error), 'failure'
+        (:meth:`failed`), '' (none yet).
     """
 
     def __init__(self, bounds: HealthBounds) -> None:
@@ -176,6 +182,7 @@ class LossOfControlMonitor:
         self.error = 0.0
         self._sat_time = 0.0          # s of saturation without a break
         self._sat_error = 0.0         # |e| when the saturation began (rad/s)
+        self._err_time = 0.0          # s of the averaged |e| beyond the band without a break
         self._since_lost = math.inf   # s since the last loss of control
 
     def failed(self, reason: str) -> None:
@@ -238,6 +245,14 @@ class LossOfControlMonitor:
                        % (self._sat_time, self._sat_error, ae))
         elif not saturated:
             self._sat_time = 0.0
+        if self.error > b.error_band:
+            self._err_time += dt
+            if why is None and self._err_time >= b.error_time:
+                why = ('the averaged |e| stayed beyond %.4g rad/s for %.3g s (%.4g rad/s)'
+                       % (b.error_band, self._err_time, self.error))
+                cause = 'tracking'
+        else:
+            self._err_time = 0.0
         if why is not None:
             self.lost_control += 1
             self.reason = why

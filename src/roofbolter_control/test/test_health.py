@@ -105,9 +105,20 @@ def test_a_break_in_the_saturation_restarts_its_timer():
 
 def test_a_large_averaged_error_warns():
     mon = LossOfControlMonitor(BOUNDS)
-    out = steps(mon, 2000, error=-6.0, saturated=False)
+    out = steps(mon, 1000, error=-6.0, saturated=False)
     assert out[0].level == OK and out[-1].level == WARN and 'tracking error' in out[-1].reason
-    assert mon.error == pytest.approx(6.0 * (1.0 - math.exp(-2000 * H)), rel=1e-9)
+    assert mon.error == pytest.approx(6.0 * (1.0 - math.exp(-1000 * H)), rel=1e-9)
+    assert mon.lost_control == 0
+
+
+def test_an_error_that_stays_large_for_error_time_is_a_loss_of_control():
+    mon = LossOfControlMonitor(BOUNDS)
+    out = steps(mon, 2500, error=6.0, saturated=False)
+    # the average 6 (1 - exp(-t / 1 s)) passes 5 rad/s at t = ln 6 = 1.792 s (step 895), then
+    # 2 s = 1000 steps beyond it
+    lost = [k for k, v in enumerate(out) if v.lost]
+    assert len(lost) == 1 and 1890 <= lost[0] <= 1900, lost
+    assert 'averaged |e|' in out[lost[0]].reason and mon.cause == 'tracking'
 
 
 def test_a_failed_step_is_an_error_for_hold_seconds_without_a_loss_count():

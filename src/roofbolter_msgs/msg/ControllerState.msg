@@ -81,6 +81,6 @@ uint8 health
 uint32 diverged
 
 # Losses of control detected since it was configured (count): sustained saturation with a
-# growing error, or an observer state or gain not finite or beyond its bound (see
-# roofbolter_control.health); each is also counted in diverged.
+# growing error, a tracking error that stays large, or an observer state or gain not finite or
+# beyond its bound (see roofbolter_control.health); each is also counted in diverged.
 uint32 lost_control

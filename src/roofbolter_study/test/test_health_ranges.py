@@ -62,6 +62,17 @@ def test_a_run_that_loses_the_reference_is_caught_and_counted(scenario):
         assert np.all(np.isfinite(r[key])), key
 
 
+@pytest.mark.parametrize('change, why', [
+    ({'observer_method': 'euler'}, 'x3_hat'),                 # explicit observer, w h = 4.4
+    ({'observer_method': 'euler', 'observer_substeps': 5}, 'averaged |e|')])
+def test_an_explicit_observer_that_loses_the_plant_is_caught(scenario, change, why):
+    r = run_in_process('smc_ineso', scenario, params=change, signals=SIGNALS)
+    c = r['counters']
+    assert c['lost_control'] >= 1 and why in r['divergence']
+    for key in SIGNALS + ('observer_gain', 'u', 'current'):
+        assert np.all(np.isfinite(r[key])), key
+
+
 @pytest.mark.parametrize('k1', [5.0, 'above'])
 def test_k1_beyond_the_design_limit_never_runs(scenario, k1):
     k1 = _limit() * (1 + 1e-6) if k1 == 'above' else k1

@@ -2,7 +2,9 @@
 
 ``bench_update [--steps N] [--preset hydraulic|paper] [NAME ...]``: median and 90th
 percentile of the wall time of ``Controller.update`` over N steps (default 20000) of a
-closed loop on a first-order speed response (so every branch sees realistic signals).
+closed loop on a first-order speed response (so every branch sees realistic signals), and
+the same for a whole step of the node's step logic (``Stepper.measurement``: the update plus
+the rules and the loss-of-control monitor, :mod:`roofbolter_control.health`).
 """
 
 import argparse
@@ -11,6 +13,7 @@ from typing import Any, List, Optional
 
 from roofbolter_control.factory import make_controller
 from roofbolter_control.registry import CONTROLLERS
+from roofbolter_control.stepper import Stepper
 
 
 def time_updates(name: str, steps: int = 20000, preset: str = 'hydraulic', plant: Any = None,
@@ -50,9 +53,49 @@ def time_updates(name: str, steps: int = 20000, preset: str = 'hydraulic', plant
     return times
 
 
+def time_steps(name: str, steps: int = 20000, preset: str = 'hydraulic', plant: Any = None,
+               dt: float = 0.002) -> List[float]:
+    """
+    Time ``steps`` calls of ``Stepper.measurement`` (the node's step: core + monitor).
+
+    Parameters
+    ----------
+    name : str
+        A controller name.
+    steps : int
+        Number of calls.
+    preset : str
+        'hydraulic' or 'paper'.
+    plant : NominalPlant or None
+        The design plant (None: the default).
+    dt : float
+        Control period (s).
+
+    Returns
+    -------
+    list of float
+        The wall time of each call (s), sorted ascending.
+    """
+    c = make_controller(name, preset=preset, plant=plant)
+    setpoint = c.params['setpoint_max'] * 0.8 if preset == 'hydraulic' else 5.0
+    st = Stepper(c, c.params['setpoint_max'])
+    st.setpoint(0, setpoint)
+    h_ns = int(round(dt * 1e9))
+    y = 0.0
+    times: List[float] = []
+    clock = time.perf_counter
+    for k in range(steps):
+        t0 = clock()
+        st.measurement(1, k, k * h_ns, y)
+        times.append(clock() - t0)
+        y += dt * 20.0 * (setpoint - y)
+    times.sort()
+    return times
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """
-    Print the median and 90th percentile of ``update`` for each controller named.
+    Print the median and 90th percentile of ``update`` and of a Stepper step per controller.
 
     Parameters
     ----------
@@ -80,11 +123,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     if unknown:
         parser.error('unknown controller(s) %s; valid: %s'
                      % (', '.join(unknown), ', '.join(CONTROLLERS)))
-    print('%-16s %10s %10s   (%d steps, preset %s)'
-          % ('controller', 'median us', 'p90 us', args.steps, args.preset))
+    print('%-16s %10s %10s %14s %10s   (%d steps, preset %s)'
+          % ('controller', 'median us', 'p90 us', 'step median us', 'step p90', args.steps,
+             args.preset))
     for name in args.names:
         t = time_updates(name, args.steps, args.preset)
-        print('%-16s %10.2f %10.2f' % (name, 1e6 * t[len(t) // 2], 1e6 * t[int(0.9 * len(t))]))
+        s = time_steps(name, args.steps, args.preset)
+        print('%-16s %10.2f %10.2f %14.2f %10.2f' % (
+            name, 1e6 * t[len(t) // 2], 1e6 * t[int(0.9 * len(t))], 1e6 * s[len(s) // 2],
+            1e6 * s[int(0.9 * len(s))]))
     return 0
 
 

@@ -170,16 +170,19 @@ def ineso_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
     INESO gains (Eq. 17): ``(l1, l2, l3, lambda_01, status)`` for the error ``e2`` (rad/s).
 
     ``status`` is :data:`LITERAL_GAIN` when the literal form's ``exp(k3 |e2|^alpha)`` would
-    overflow, :data:`OVERFLOW` when ``**`` or ``exp`` overflowed (compiled code only: Python
-    raises OverflowError there itself).
+    overflow (so does a ``|e2|^alpha`` beyond e^709: the bounded form caps it at its
+    ``exponent_max``), :data:`OVERFLOW` when ``exp`` overflowed.
     """
     en = abs(e2) * o.inv_s
-    if en < 1.0:
-        g = en ** o.alpha1 if en > 0.0 else math.inf
+    alpha = o.alpha1 if en < 1.0 else o.alpha2
+    if en == 0.0:
+        g = math.inf
+    elif alpha * math.log(en) > 709.0:
+        # |e2|^alpha beyond e^709 (e.g. alpha2 = 1e12): beyond any cap, without the
+        # OverflowError Python's ** raises (compiled code: inf); capped or refused below
+        g = math.inf
     else:
-        g = en ** o.alpha2
-    if g == math.inf and 0.0 < en < math.inf:      # Python's ** raised OverflowError
-        return 0.0, 0.0, 0.0, 0.0, OVERFLOW
+        g = en ** alpha
     k1, k2, k3 = o.k
     if o.literal:
         if not k3 * g < 709.0:

@@ -16,6 +16,7 @@ import os
 from typing import Any, Dict, Mapping, Optional
 
 from roofbolter_control._yaml import load_yaml
+from roofbolter_control._yaml import package_file
 from roofbolter_control.errors import NominalPlantError
 
 _REQUIRED = ('f_nominal', 'f_min', 'f_max', 'i_max', 'delta_l', 'delta_r', 'speed_max')
@@ -225,7 +226,8 @@ def default_path() -> str:
     """
     Return the path of the design plant file, ``roofbolter_plant/config/hydraulics.yaml``.
 
-    Found as :func:`roofbolter_ros.yamlio.package_path` finds a package's files: the source
+    Found as :func:`roofbolter_ros.yamlio.package_path` finds a package's files (through
+    :func:`roofbolter_control._yaml.package_file`): the source
     tree first, then the installed share directory (ament index); the source-tree path if
     neither exists (then loading it fails with a one-line :class:`NominalPlantError`).
 
@@ -234,6 +236,4 @@ def default_path() -> str:
     str
         The path.
     """
-    from roofbolter_ros.yamlio import package_path
-
-    return package_path('config', 'hydraulics.yaml', package=PLANT_PACKAGE)
+    return package_file(PLANT_PACKAGE, 'config', 'hydraulics.yaml')

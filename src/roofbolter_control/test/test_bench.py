@@ -4,14 +4,20 @@ import pytest
 from roofbolter_control import bench
 
 
-def test_bench_prints_one_row_of_two_positive_figures_per_controller(capsys):
+def test_bench_prints_one_row_of_four_positive_figures_per_controller(capsys):
     assert bench.main(['--steps', '50', 'adrc', 'pd_ileso']) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split()[:3] == ['controller', 'median', 'us']
     rows = [line.split() for line in lines[1:]]
     assert [r[0] for r in rows] == ['adrc', 'pd_ileso']
-    for _, median, p90 in rows:
+    for _, median, p90, step_median, step_p90 in rows:
         assert 0.0 < float(median) <= float(p90)
+        assert 0.0 < float(step_median) <= float(step_p90)
+
+
+def test_time_steps_returns_one_sorted_time_per_stepper_step():
+    times = bench.time_steps('adrc', steps=30)
+    assert len(times) == 30 and times == sorted(times) and times[0] >= 0.0
 
 
 def test_time_updates_returns_one_sorted_time_per_step():

@@ -3,7 +3,7 @@
 # budget, not a tuning).
 #   verdict studies/verdict-smoke.yaml --out /tmp/verdict-smoke
 # Keys: a study spec (src/roofbolter_study/roofbolter_study/spec.py) plus conditions and
-# failure_meae (src/roofbolter_study/roofbolter_study/verdict.py).
+# failure_meae (src/roofbolter_study/roofbolter_study/campaign.py).
 name: verdict-smoke
 description: Nine controllers on step and paper, untuned, tuned and paper-normalised.
 seed: 20261221

@@ -37,7 +37,7 @@ TYPED_MODULES = {
                             'live_view', 'bench_scoring'),
     'roofbolter_study': ('indices', 'spec', 'run', 'batch', 'simulate', 'study', 'report',
                          'tune', 'margins', 'noise', 'deviations', 'cache', 'loopgain',
-                         'verdict'),
+                         'campaign'),
 }
 
 #: Dunder methods that are public API (the constructor and calling an instance).

@@ -32,7 +32,7 @@ setup(
             'study = roofbolter_study.study:main',
             'tune = roofbolter_study.tune:main',
             'margins = roofbolter_study.margins:main',
-            'verdict = roofbolter_study.verdict:main',
+            'verdict = roofbolter_study.campaign:main',
             'study-report = roofbolter_study.report:main',
         ],
     },

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 import pytest
-from roofbolter_study import verdict
+from roofbolter_study import campaign as verdict
 from roofbolter_study.run import run_one
 import yaml
 

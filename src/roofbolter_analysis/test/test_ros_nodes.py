@@ -528,7 +528,7 @@ def test_a_foreign_type_on_a_rig_topic_is_counted_and_warned_once(tmp_path, env)
         for _ in range(2):             # two fresh publishers: still one warning
             proc = subprocess.run([sys.executable, str(conftest.TEST_DIR /
                                                        'foreign_publisher.py'),
-                                   tp.SETPOINT, '--times', '5'], env=env,
+                                   tp.ACTIVE_SETPOINT, '--times', '5'], env=env,
                                   capture_output=True, text=True, timeout=120)
             assert proc.returncode == 0, proc.stderr
         assert stop(rec, signal.SIGINT) == 0
@@ -537,8 +537,8 @@ def test_a_foreign_type_on_a_rig_topic_is_counted_and_warned_once(tmp_path, env)
     out, err = recorder_output(bag)
     assert err.count('has a publisher of type std_msgs/msg/String') == 1, err
     assert 'recorder: warning: 10 messages of the foreign type std_msgs/msg/String on ' \
-        f'{tp.SETPOINT} not recorded' in err, err
+        f'{tp.ACTIVE_SETPOINT} not recorded' in err, err
     info = bagmod.bag_info(bag)
     assert json.loads(info.custom_data['recorder_foreign_messages']) == {
-        tp.SETPOINT: {'std_msgs/msg/String': 10}}
-    assert info.topics[tp.SETPOINT].message_count == 0
+        tp.ACTIVE_SETPOINT: {'std_msgs/msg/String': 10}}
+    assert info.topics[tp.ACTIVE_SETPOINT].message_count == 0

@@ -20,7 +20,7 @@ A verdict campaign: SMC-INESO against each rival, in every scenario x condition 
 
 The spec is a study spec (``spec.py``: seed, runs, controllers, plant, delay_steps,
 noise_std) whose ``scenarios`` entries may name a preset and their own plant distributions
-(``{name: paper, preset: paper, plant: {}}``: the reduced model has no hydraulic plant),
+(``{name: paper, preset: paper, plant: {}}``: the reduced model has no hydraulic parameters),
 plus ``conditions`` (a mapping, below) and ``failure_meae`` (rad/s, default 5.0: a run with a
 larger MEAE, or one that diverged, is a failure). Every cell scores the same held-out runs
 (indices ``train .. train + runs - 1``, ``train`` the largest training set of the tuning

@@ -344,10 +344,11 @@ def true_scenario(name: str, factors: Iterable[Tuple[str, float]] = (),
     table = dict(factors)
     if not table and noise_std is None:
         return nominal
-    if table and getattr(nominal, 'model', 'hydraulic') == 'reduced':
+    hydraulic = sorted(f for f in table if f in _PARAMS_OF_FACTOR and table[f] != 1.0)
+    if hydraulic and getattr(nominal, 'model', 'hydraulic') == 'reduced':
         raise RunError('factors (%s): scenario %r is the reduced model (Eq. 11), which has '
-                       'no hydraulic plant to sample: give it no plant factors'
-                       % (', '.join(sorted(table)), name))
+                       'no hydraulic parameters to sample (rock_torque applies)'
+                       % (', '.join(hydraulic), name))
     data = json.loads(json.dumps(_raw(nominal.source)))   # deep copy of plain YAML data
     params = nominal.params
     overrides = dict(data.get('hydraulics_overrides') or {})

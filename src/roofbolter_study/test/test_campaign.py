@@ -49,7 +49,7 @@ def _with(**changes):
     (_with(controllers=['adrc', 'asmc']), 'controllers: needs smc_ineso'),
     (_with(delay_steps=-1), 'delay_steps'),
     (_with(scenarios=[{'name': 'paper', 'preset': 'paper'}]),
-     'reduced model (Eq. 11), which has no hydraulic plant'),
+     'reduced model (Eq. 11), which has no hydraulic parameters'),
     (_with(scenarios=[{'nam': 'step'}]), 'scenarios[0]: a name or {name, preset, plant}'),
 ])
 def test_a_bad_campaign_is_refused_before_any_run(data, message):

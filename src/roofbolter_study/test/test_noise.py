@@ -47,9 +47,11 @@ def test_paper_preset_does_not_collapse_at_a_tenth_of_a_percent_noise():
     m = batch.indices(batch.run_in_process('smc_ineso', noisy, 'paper'))
     assert m['clipped'] <= 0.001 and m['MEAE'] < 0.1   # measured: 1 step of 10000, 0.0757
     # the automatic bound 500 / w01 = 83: the collapse the departure lambda_max = 10 avoids
+    # (measured: clipped 0.935, MEAE 5.60 = 74 x; 12.8 before the loss-of-control monitor,
+    # which now resets the collapsed core and so shortens each episode)
     bad = batch.indices(batch.run_in_process('smc_ineso', noisy, 'paper',
                                              params={'lambda_max': None}))
-    assert bad['clipped'] > 0.5 and bad['MEAE'] > 100 * m['MEAE']
+    assert bad['clipped'] > 0.5 and bad['MEAE'] > 50 * m['MEAE']
 
 
 def test_rows_scale_the_noise_by_the_mean_setpoint_and_table_lists_every_cell():

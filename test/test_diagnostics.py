@@ -109,7 +109,7 @@ def test_a_loss_of_control_is_an_error_diagnostic_and_in_controller_state(probe)
                            qos.data_qos())
     pub = probe.create_publisher(RotationMeasurement, names.qualify(names.MEASURED_SPEED),
                                  qos.data_qos())
-    sp = probe.create_publisher(SpeedSetpoint, names.qualify(names.SETPOINT),
+    sp = probe.create_publisher(SpeedSetpoint, names.qualify(names.ACTIVE_SETPOINT),
                                 qos.latched_qos())
     ctrl = start_node(CONTROLLER)
     try:

@@ -290,19 +290,20 @@ def test_an_unknown_ros_argument_is_one_line_and_exit_2(name):
 
 
 def test_the_readme_replay_recipe_feeds_every_measurement_to_a_live_controller(real_bag):
-    """`controller_node ... &` then `replay BAG --topics measured_speed setpoint --rate 1`."""
+    """`controller_node ... &` then `replay BAG --topics measured_speed active_setpoint ...`."""
     import signal
     ctl = subprocess.Popen([sys.executable, '-m', 'roofbolter_control.controller_node',
                             '--ros-args', '-p', 'algorithm:=adrc'], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
     try:
         proc = _command('roofbolter_analysis.replay_node', str(real_bag), '--topics',
-                        '/roofbolter/measured_speed', '/roofbolter/setpoint', '--rate', '1',
+                        '/roofbolter/measured_speed', '/roofbolter/active_setpoint', '--rate',
+                        '1',
                         timeout=600)
         assert proc.returncode == 0, proc.stderr
-        # the setpoint reader subscribes twice (volatile + transient local)
-        assert ('replay: subscribers: /roofbolter/measured_speed: 1, /roofbolter/setpoint: '
-                in proc.stdout), proc.stdout
+        # one reader each: the controller follows active_setpoint only
+        assert ('replay: subscribers: /roofbolter/active_setpoint: 1, '
+                '/roofbolter/measured_speed: 1' in proc.stdout), proc.stdout
         import time
         time.sleep(3.0)   # acknowledged is received, not yet taken: let it take the last
         ctl.send_signal(signal.SIGINT)

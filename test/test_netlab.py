@@ -213,7 +213,9 @@ def test_real_time_over_a_lossy_link_loses_one_step_per_lost_sample_not_a_cascad
     total = res['total_steps']
     for r in (res, old):
         assert r['status'] is not None and r['status'].step == total, r['output'][-2000:]
-        assert r['code'] in (0, 1), r['output'][-2000:]     # 1: the bag lacks steps
+        # 3: DEGRADED (more than --max-missing of the steps without a command); the gaps of
+        # the controller's topics are its unanswered steps, not losses (not 1)
+        assert r['code'] in (0, 3), r['output'][-2000:]
         assert r['dropped'] > 0
     st = res['status']
     assert st.stale_commands <= 0.15 * total, st
@@ -260,7 +262,7 @@ def test_ctrl_c_of_a_two_host_run_stops_the_nodes_and_removes_the_bed(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 1, text[-2000:]
+    assert proc.returncode == 130, text[-2000:]          # 128 + SIGINT, one line
     assert 'incomplete' in text
     assert _everything(prefixes[0]) == []
     ps = subprocess.run(['ps', '-eo', 'args'], capture_output=True, text=True).stdout

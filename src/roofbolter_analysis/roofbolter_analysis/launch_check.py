@@ -107,6 +107,45 @@ class StatusMonitor:
         self.context.try_shutdown()
 
 
+def unanswered_steps(mode, account, status, namespace=names.NAMESPACE):
+    """
+    Return {topic: steps} of the controller's topics whose gaps are steps it never answered.
+
+    In real time the controller reads the latest measurement (best effort,
+    ``roofbolter_ros.qos.stream_reader_qos``): a measurement it never read has no command and
+    no state, and the plant counts that step as missing. Gaps of at most the plant's
+    ``missing_commands`` on ``valve_command`` and ``controller_state`` are those steps: the
+    run's (its verdict judges them), not the recorder's. Larger gaps, and every gap in
+    lockstep, stay losses.
+
+    Parameters
+    ----------
+    mode : str
+        'lockstep' or 'realtime'.
+    account : dict
+        The bag's loss account (``loss.bag_loss``).
+    status : PlantStatus or None
+        The bag's last PlantStatus.
+    namespace : str
+        The rig's namespace.
+
+    Returns
+    -------
+    dict
+        Topic -> unanswered steps (count); empty in lockstep or without a status.
+    """
+    if mode != 'realtime' or status is None:
+        return {}
+    allowed = int(status.missing_commands)
+    out = {}
+    for name in (names.VALVE_COMMAND, names.CONTROLLER_STATE):
+        topic = names.qualify(name, namespace)
+        gap = int(account['missing'].get(topic, 0))
+        if 0 < gap <= allowed:
+            out[topic] = gap
+    return out
+
+
 def judge(result, scen, codes):
     """
     Decide ``result['completed']`` from the facts: exit codes, the bag's last status, counts.
@@ -155,8 +194,13 @@ def judge(result, scen, codes):
     elif status.step != scen.total_steps:
         problems.append('FINISHED at step %d, the scenario has %d'
                         % (status.step, scen.total_steps))
-    if account['total']:
-        problems.append('INCOMPLETE: ' + lossmod.describe(account))
+    unanswered = unanswered_steps(result['mode'], account, status, namespace)
+    result['unanswered'] = unanswered
+    recorder_loss = dict(account, missing={t: n for t, n in account['missing'].items()
+                                           if t not in unanswered})
+    recorder_loss['total'] = account['total'] - sum(unanswered.values())
+    if recorder_loss['total']:
+        problems.append('INCOMPLETE: ' + lossmod.describe(recorder_loss))
     # the controller's own account of its health: the last ControllerState's counts
     state_topic = names.qualify(names.CONTROLLER_STATE, namespace)
     last_state = None
@@ -172,7 +216,7 @@ def judge(result, scen, codes):
         if topic == result.get('clock_topic', names.CLOCK) and result['mode'] == 'realtime':
             continue                       # real time runs on the wall clock: no /clock
         count = info.topics[topic].message_count if topic in info.topics else 0
-        if count < scen.total_steps + 1:
+        if count + unanswered.get(topic, 0) < scen.total_steps + 1:
             problems.append('%s holds %d of %d messages' % (topic, count,
                                                             scen.total_steps + 1))
     result['completed'] = not problems

@@ -186,7 +186,7 @@ def _find(pattern, timeout=120.0):
     return None
 
 
-def test_a_real_time_run_whose_controller_stops_for_0_4_s_is_degraded_exit_3(tmp_path):
+def test_a_real_time_run_whose_controller_stops_for_0_15_s_is_degraded_exit_3(tmp_path):
     ns = '/degrade%d' % os.getpid()
     out = tmp_path / 'run'
     cmd = [sys.executable, '-m', 'roofbolter_analysis.launcher', '--out', str(out), '--quiet',
@@ -207,7 +207,7 @@ def test_a_real_time_run_whose_controller_stops_for_0_4_s_is_degraded_exit_3(tmp
         time.sleep(0.5)
         os.kill(pid, signal.SIGSTOP)
         stopped = True
-        time.sleep(0.4)         # 200 steps: far from the queues' 1000, nothing is lost
+        time.sleep(0.15)        # 75 steps: far from the queues' 1000, nothing is lost
         os.kill(pid, signal.SIGCONT)
         stopped = False
         stdout, stderr = launcher.communicate(timeout=400)
@@ -223,9 +223,10 @@ def test_a_real_time_run_whose_controller_stops_for_0_4_s_is_degraded_exit_3(tmp
     v = load_yaml(out / 'verdict.yaml', ValueError)
     assert v['verdict'] == 'DEGRADED' and v['mode'] == 'realtime'
     assert v['steps'] == 3000
-    # 0.4 s without the controller at h = 2 ms: 200 steps in one gap (6.7 % of 3000)
+    # 0.15 s without the controller at h = 2 ms: 75 steps in one gap (2.5 % of 3000; 0.4 s let
+    # the drill slow so far that the loss-of-control monitor rightly failed the run, exit 1)
     assert v['missing_share'] > 0.01 and v['missing_commands'] >= v['longest_missing_run']
-    assert v['longest_missing_run'] >= 150
+    assert v['longest_missing_run'] >= 50
     assert v['longest_gap'] == pytest.approx(v['longest_missing_run'] * 0.002)
     assert v['timeouts'] >= 1
     assert 'verdict: DEGRADED' in _log(out, 'plant')

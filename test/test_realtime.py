@@ -5,7 +5,7 @@
 * where the OS refuses (RLIMIT_RTPRIO 0 and no CAP_SYS_NICE: the capability dropped from
   the bounding set before exec, so even root is refused), one warning per node and the run
   goes on to a complete, scored bag;
-* a real-time run whose controller is stopped (SIGSTOP) for 0.4 s is DEGRADED: verdict
+* a real-time run whose controller is stopped (SIGSTOP) for 0.15 s is DEGRADED: verdict
   printed first, ``verdict.yaml`` in the run directory, exit status 3;
 * a lockstep run is never degraded, even with ``--max-missing 0``.
 

@@ -148,8 +148,12 @@ def test_a_restarted_lockstep_plant_resumes_at_once_in_a_bag_of_its_own(probe, t
     assert sorted({m.step for m in new}) == list(range(10001))
     truth = [m.step for _, _, _, m in bagmod.read_bag(new_bag, [PLANT_TRUTH])]
     assert truth == list(range(10001))
+    # every step once, plus the measurements the plant re-sent after 1 s without an answer
+    # (documented: the same step again; measured once in CI: 10002) and their answers
+    resent = len(new) - len({m.step for m in new})
     for topic in missing:
-        assert info.topics[topic].message_count == 10001, (topic, info.topics[topic])
+        count = info.topics[topic].message_count
+        assert 10001 <= count <= 10001 + resent, (topic, info.topics[topic], resent)
     score = subprocess.run([sys.executable, '-m', 'roofbolter_analysis.scoring', str(new_bag)],
                            capture_output=True, text=True, timeout=300)
     if score.returncode != 0:

@@ -308,29 +308,26 @@ class Tally:
         return data
 
 
-def _json_counts(text):
+def _json_mapping(text):
+    """Return the JSON object ``text`` holds, or {} for nothing, bad JSON or a non-object."""
     try:
         value = json.loads(text) if text else {}
     except (TypeError, ValueError):
         return {}
-    if not isinstance(value, dict):
-        return {}
+    return value if isinstance(value, dict) else {}
+
+
+def _json_counts(text):
     out = {}
-    for key, count in value.items():
+    for key, count in _json_mapping(text).items():
         if isinstance(count, int) and not isinstance(count, bool) and count >= 0:
             out[str(key)] = count
     return out
 
 
 def _json_ranges(text):
-    try:
-        value = json.loads(text) if text else {}
-    except (TypeError, ValueError):
-        return {}
-    if not isinstance(value, dict):
-        return {}
     out = {}
-    for key, ranges in value.items():
+    for key, ranges in _json_mapping(text).items():
         if isinstance(ranges, list) and all(
                 isinstance(r, list) and len(r) == 2 and all(
                     isinstance(v, int) and not isinstance(v, bool) for v in r)

@@ -4,8 +4,10 @@ from graph import output
 from graph import start_node
 from graph import stop
 from graph import wait_for_text
+from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import PlantTruth
+from roofbolter_msgs.msg import RotationMeasurement
 from roofbolter_ros import names
 from roofbolter_ros import qos
 
@@ -13,31 +15,66 @@ PLANT = 'roofbolter_plant.plant_node'
 CONTROLLER = 'roofbolter_control.controller_node'
 PLANT_STATUS = names.qualify(names.PLANT_STATUS)
 PLANT_TRUTH = names.qualify(names.PLANT_TRUTH)
+CONTROLLER_STATE = names.qualify(names.CONTROLLER_STATE)
+MEASURED = names.qualify(names.MEASURED_SPEED)
 DUPLICATE = 'another plant publishes on /roofbolter/plant_status'
 
 
 def test_a_second_plant_in_the_namespace_is_reported_and_the_controller_does_not_thrash(probe):
+    """
+    Two lockstep plants wait for a controller; it follows one, to its end, on its setpoints.
+
+    Both plants start before the controller, so they overlap whatever the machine's speed
+    (before, the second started while the first ran: on a quiet machine the first had
+    finished by then, and once in CI the controller took the second plant's latched setpoint
+    of 67 rad/s and drove the first to it, 3.6 rad/s off its 63.4).
+    """
+    # readers deep enough for a whole run: the probe, one Python callback per spin, takes
+    # more slowly than lockstep publishes (at depth 1000 it lost truth samples)
+    whole = qos.qos_for(names.STREAM, 30000)
     status = probe.collect(PlantStatus, PLANT_STATUS, qos.latched_qos())
-    truth = probe.collect(PlantTruth, PLANT_TRUTH, qos.data_qos())
-    ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso')
-    first = start_node(PLANT, '-p', 'scenario:=default', '-p', 'min_subscribers:=1')
-    plants = [first]
+    truth = probe.collect(PlantTruth, PLANT_TRUTH, whole)
+    state = probe.collect(ControllerState, CONTROLLER_STATE, whole)
+    # last: the plants wait for this reader (min_subscribers 2: it and the controller), so
+    # its truth reader, announced before it by this participant, has matched them by then
+    probe.collect(RotationMeasurement, MEASURED, whole)
+    # 6 s each (3001 steps): the probe must take three topics of the whole run
+    plants = [start_node(PLANT, '-p', 'scenario:=default', '-p', 'duration:=6.0',
+                         '-p', 'min_subscribers:=2')]
+    ctrl = None
     try:
-        assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_RUNNING
-                                            for s in status), 120.0), output(first)
-        epoch = [s for s in status if s.state == PlantStatus.STATE_RUNNING][0].epoch
-        plants.append(start_node(PLANT, '-p', 'scenario:=default', '-p', 'min_subscribers:=1'))
+        assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_WAITING
+                                            for s in status), 120.0), output(plants[0])
+        # the second plant's setpoints differ (55 rad/s from 0.1 s on), its length does not
+        plants.append(start_node(PLANT, '-p', 'scenario:=step', '-p', 'duration:=6.0',
+                                 '-p', 'min_subscribers:=2'))
         assert wait_for_text(plants[1], DUPLICATE, 60.0), output(plants[1])
-        assert wait_for_text(first, DUPLICATE, 60.0), output(first)
+        assert wait_for_text(plants[0], DUPLICATE, 60.0), output(plants[0])
+        # min_subscribers 1: its state writer waits for this probe's reader
+        ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso', '-p', 'min_subscribers:=1')
         assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_FINISHED
-                                            and s.epoch == epoch for s in status), 180.0), (
-            output(first)[-3000:], output(ctrl)[-3000:])
-        # the first plant ran to its end under control: the speed tracks its setpoint
-        assert probe.spin_until(lambda: any(t.step == 10000 for t in truth), 30.0)
-        last = [t for t in truth if t.step == 10000][0]
-        assert abs(last.speed - last.setpoint) < 2.0, (last.speed, last.setpoint)
+                                            for s in status), 180.0), (
+            output(plants[0])[-3000:], output(plants[1])[-3000:], output(ctrl)[-3000:])
+        done = [s for s in status if s.state == PlantStatus.STATE_FINISHED][0]
+        last = done.step
+        # the followed plant ran to its end on its own setpoints: at every step the
+        # controller's x_d is that plant's setpoint (the other plant, unanswered, is still at
+        # its first step), and over its last second the speed kept within 5 % of it (a
+        # controller reset on every message never leaves 0)
+        assert probe.spin_until(lambda: any(t.step == last for t in truth)
+                                and any(c.step == last for c in state), 120.0)
+        end = next(i for i, t in enumerate(truth) if t.step == last)
+        followed = {t.step: t for t in truth[:end + 1] if t.step >= 1}
+        assert sorted(followed) == list(range(1, last + 1))
+        x_d = {c.step: c.x_d for c in state if 1 <= c.step <= last}
+        wrong = [(k, x_d.get(k), followed[k].setpoint) for k in followed
+                 if x_d.get(k) != followed[k].setpoint]
+        assert not wrong, (len(wrong), wrong[:5])
+        tail = [followed[k] for k in range(last - 500, last + 1)]
+        error = sum(abs(t.speed - t.setpoint) for t in tail) / len(tail)
+        assert error < 0.05 * tail[-1].setpoint, (error, tail[-1].setpoint)
     finally:
-        codes = [stop(p) for p in plants] + [stop(ctrl)]
+        codes = [stop(p) for p in plants] + ([stop(ctrl)] if ctrl is not None else [])
     assert codes == [0, 0, 0], [output(p)[-2000:] for p in plants + [ctrl]]
     for plant in plants:
         errors = [ln for ln in output(plant).splitlines() if DUPLICATE in ln]

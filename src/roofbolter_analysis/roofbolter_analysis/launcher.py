@@ -351,10 +351,12 @@ def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std,
         plant_args += ['-p', 'duration:=%r' % float(duration)]
     # the controller's step size is the scenario's: one source for h
     gains = dict(typed, h=float(scen.period))
-    # min_subscribers: the plant and controller writers wait until the recorder matched them
+    # min_subscribers: the plant and controller writers wait until the recorder (and the
+    # live view, with --live) matched them, so both see every step from step 0
     ctrl_args = ['--ros-args', '-p', 'autostart:=false',
                  '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
-                 '-p', 'plant_model:=%s' % scen.model, '-p', 'min_subscribers:=1',
+                 '-p', 'plant_model:=%s' % scen.model,
+                 '-p', 'min_subscribers:=%d' % (1 if live is None else 2),
                  '-p', 'mode:=%s' % mode] + policy['args']
     if force:
         ctrl_args += ['-p', 'force_preset:=true']

@@ -34,8 +34,9 @@ node's clock (wall time, or simulated time with ``use_sim_time``), as foxglove_b
 Subscriptions use the rig's QoS (reliable; the setpoint in force and plant status
 transient_local; the setpoint requests are not subscribed: the plant is their one reader), are
 made at start, not on a Foxglove client's demand (foxglove_bridge's way), so a node waiting
-for its subscribers counts the live view from the start; the measurement's is made last (the
-plant waits for that one; the endpoints announced before it have matched by then). The last
+for its subscribers counts the live view from the start (``run_scenario --live`` makes the
+plant wait for it on the measurement and the controller on its command and state: each
+writer's match is its own discovery, so one cannot stand for the other under load). The last
 setpoint and plant status are sent again when a client subscribes to them later (they are
 published only on change; the bridge does the same for transient_local topics); the SDK
 cannot address one client, so clients subscribed already get that copy too. A client that

@@ -69,6 +69,7 @@ from roofbolter_control.param_descriptors import ros_value as _ros_value
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import preset_banner
 from roofbolter_control.presets import PresetError
+from roofbolter_control.session import SessionFollower
 from roofbolter_control.stepper import Stepper
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
@@ -87,10 +88,6 @@ from roofbolter_ros import realtime
 
 SAFE_CURRENT = 0.0
 """Valve current of the safe position (A): no flow (the plant's SAFE_CURRENT)."""
-
-SESSION_QUIET = 1.0
-"""Wall time without a measurement of the followed plant session before a measurement of
-another session (epoch) counts as a new plant, not a second one (s)."""
 
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
                  'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
@@ -241,8 +238,8 @@ class ControllerNode(LifecycleNode):
         self._fresh = True          # the core has not run since it was built or reset
         self._status = None         # (epoch, period s) of the last PlantStatus
         self._last_seen = None      # the last measurement received
-        self._session = None        # (epoch, monotonic s) of the followed plant's last one
-        self.foreign = 0            # measurements of a second live plant, dropped (count)
+        # the plant session followed; the others' measurements dropped, inputs held
+        self._sessions = SessionFollower()
         self._foreign_epochs = set()
         if autostart:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
@@ -408,7 +405,16 @@ class ControllerNode(LifecycleNode):
         else:
             logger.info(text)
 
+    @property
+    def foreign(self):
+        """Measurements of a second live plant session, dropped (count)."""
+        return self._sessions.foreign
+
     def _on_status(self, msg):
+        if self._sessions.other_input(msg.epoch, msg):
+            self._apply_status(msg)
+
+    def _apply_status(self, msg):
         self._status = (msg.epoch, msg.period)
         self.stepper.plant_status(msg.epoch, msg.period)
         self._lockstep = msg.mode == 'lockstep'
@@ -438,8 +444,7 @@ class ControllerNode(LifecycleNode):
             self._wait_acked(start, step)
         finally:
             # the time this callback held is not silence of the followed plant
-            if self._session is not None:
-                self._session = (self._session[0], time.monotonic())
+            self._sessions.heard(time.monotonic())
 
     def _wait_acked(self, start, step):
         while not self._flow.acked(flow.FIRST_WAIT):
@@ -464,7 +469,8 @@ class ControllerNode(LifecycleNode):
         return ()
 
     def _on_setpoint(self, msg):
-        self.stepper.setpoint(msg.step, msg.speed, msg.source)
+        if self._sessions.other_input(msg.epoch, msg):
+            self.stepper.setpoint(msg.step, msg.speed, msg.source)
 
     def _writers_matched(self):
         n = self.min_subscribers
@@ -483,26 +489,31 @@ class ControllerNode(LifecycleNode):
         """
         Tell whether a measurement of ``epoch`` comes from a second live plant (drop it).
 
-        The controller follows one plant session. A measurement of another epoch while the
-        followed session was heard less than ``SESSION_QUIET`` s ago is a second plant in
-        this namespace: dropped (``foreign``), one ERROR per epoch, no reset (before, two
-        plants made the controller reset on every message). After ``SESSION_QUIET`` s of
-        silence, another epoch is a restarted plant: followed, and the Stepper restarts.
+        The controller follows one plant session (:class:`~roofbolter_control.session.
+        SessionFollower`). A measurement of another epoch while the followed session was heard
+        less than ``session.SESSION_QUIET`` s ago is a second plant in this namespace:
+        dropped (``foreign``), one ERROR per epoch, no reset (before, two plants made the
+        controller reset on every message); its setpoints and statuses are held, not applied.
+        After ``SESSION_QUIET`` s of silence, another epoch is a restarted plant: followed,
+        what it published meanwhile applied, and the Stepper restarts.
         """
-        now = time.monotonic()
-        session = self._session
-        if session is None or epoch == session[0] or now - session[1] >= SESSION_QUIET:
-            self._session = (epoch, now)
-            return False
-        self.foreign += 1
-        if epoch not in self._foreign_epochs:
-            self._foreign_epochs.add(epoch)
-            self.get_logger().error(
-                'measurements of a second plant session (epoch %d) while plant epoch %d is '
-                'running: two plants in one namespace? following epoch %d, dropping the '
-                'measurements of the other (counted in foreign); logged once per epoch'
-                % (epoch, session[0], session[0]))
-        return True
+        followed = self._sessions.epoch
+        foreign, released = self._sessions.measurement(epoch, time.monotonic())
+        if foreign:
+            if epoch not in self._foreign_epochs:
+                self._foreign_epochs.add(epoch)
+                self.get_logger().error(
+                    'measurements of a second plant session (epoch %d) while plant epoch %d '
+                    'is running: two plants in one namespace? following epoch %d, dropping '
+                    'the measurements of the other (counted in foreign) and holding its '
+                    'setpoints and statuses; logged once per epoch' % (epoch, followed, followed))
+            return True
+        for item in released:
+            if isinstance(item, PlantStatus):
+                self._apply_status(item)
+            else:
+                self.stepper.setpoint(item.step, item.speed, item.source)
+        return False
 
     def _on_measurement(self, msg):
         if self._second_plant(msg.epoch):

@@ -12,3 +12,9 @@ float64 speed
 
 # Who set it: 'scenario' for the plant's schedule, anything else for a user override.
 string source
+
+# Plant session that put this setpoint in force (RotationMeasurement.epoch, dimensionless): set
+# by the plant on active_setpoint, so a controller follows only its own plant's setpoints when
+# two plants share a namespace. 0 (a request on setpoint, or any other publisher): no session,
+# applied by every controller.
+uint64 epoch

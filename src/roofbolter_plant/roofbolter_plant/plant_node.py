@@ -662,7 +662,8 @@ class PlantNode(LifecycleNode):
         horizon = k + (self._lookahead if self.lockstep else 0)
         while self._next_sp < len(self._schedule) and self._schedule[self._next_sp][0] <= horizon:
             step, speed = self._schedule[self._next_sp]
-            msg = SpeedSetpoint(step=step, speed=float(speed), source='scenario')
+            msg = SpeedSetpoint(step=step, speed=float(speed), source='scenario',
+                                epoch=self.epoch)
             msg.header.stamp = stamp
             self.pub_setpoint.publish(msg)
             self._next_sp += 1
@@ -687,7 +688,8 @@ class PlantNode(LifecycleNode):
                                    % (msg.speed, value))
         # applies from the next step whose measurement goes out (0: before the first, at once)
         step = self._published + 1
-        out = SpeedSetpoint(step=step, speed=float(value), source=msg.source or 'user')
+        out = SpeedSetpoint(step=step, speed=float(value), source=msg.source or 'user',
+                            epoch=self.epoch)
         out.header.stamp = self._stamp()
         self.pub_setpoint.publish(out)
         self.get_logger().info('setpoint override from %r: %.3f rad/s from step %d (published '

@@ -1,0 +1,131 @@
+"""
+Which plant session a controller follows, when two plants speak in one namespace.
+
+A plant session is an ``epoch`` (RotationMeasurement.epoch, new each time a plant starts).
+The controller follows one: the first it hears, then, after ``quiet`` s without a measurement
+of it, another (a restarted plant). A measurement of another epoch while the followed one was
+heard less than ``quiet`` s ago comes from a second plant: :meth:`SessionFollower.measurement`
+says drop it. The second plant's setpoints and statuses (``active_setpoint`` and
+``plant_status`` carry the epoch too) are held, not applied: before, the second plant's
+latched setpoint of step 0 (67 rad/s) replaced the followed plant's 63.4 rad/s and the
+controller drove the followed plant to the other plant's setpoint (seen in CI). Inputs of an
+epoch not followed are held until it is; then they are released, in arrival order, to be
+applied before its first measurement. Before the first measurement every input applies at
+once (a period that does not match h is reported before the plant starts) and is kept too:
+if the last one applied came from another plant, the followed plant's are released again.
+
+Epoch 0 means "no session" (a setpoint from ``ros2 topic pub`` or an older plant): it is
+always applied. Times are the caller's (monotonic s): no hidden clock.
+"""
+
+from typing import Any
+from typing import Dict
+from typing import List
+from typing import Optional
+from typing import Tuple
+
+SESSION_QUIET = 1.0
+"""Wall time without a measurement of the followed plant session before a measurement of
+another session (epoch) counts as a new plant, not a second one (s)."""
+
+HELD_PER_EPOCH = 64
+"""Inputs (setpoints, statuses) held per other epoch; the oldest go first (count)."""
+
+HELD_EPOCHS = 4
+"""Other epochs whose inputs are held; the least recently heard goes first (count)."""
+
+
+class SessionFollower:
+    """
+    Follow one plant session; hold what the others publish.
+
+    Parameters
+    ----------
+    quiet : float
+        Silence of the followed session (s) after which another epoch is a restarted plant.
+    per_epoch : int
+        Inputs held per other epoch (count).
+    epochs : int
+        Other epochs held at once (count).
+    """
+
+    def __init__(self, quiet: float = SESSION_QUIET, per_epoch: int = HELD_PER_EPOCH,
+                 epochs: int = HELD_EPOCHS) -> None:
+        if not quiet > 0.0:
+            raise ValueError('quiet must be > 0 s, got %r' % (quiet,))
+        if per_epoch < 1 or epochs < 1:
+            raise ValueError('per_epoch and epochs must be >= 1, got %r, %r'
+                             % (per_epoch, epochs))
+        self.quiet = float(quiet)
+        self.per_epoch = int(per_epoch)
+        self.epochs = int(epochs)
+        self.epoch: Optional[int] = None      # the followed session
+        self.heard_at: Optional[float] = None  # monotonic s of its last measurement
+        self.foreign = 0                      # measurements of another live session (count)
+        self.held = 0                         # inputs of unfollowed sessions held (count)
+        self._held: Dict[int, List[Any]] = {}
+        self._applied_last: Optional[int] = None  # epoch of the last input before a session
+
+    def _live_other(self, epoch: int, now: float) -> bool:
+        """Tell whether ``epoch`` is not followed while the followed session is live."""
+        return (self.epoch is not None and epoch != self.epoch and self.heard_at is not None
+                and now - self.heard_at < self.quiet)
+
+    def measurement(self, epoch: int, now: float) -> Tuple[bool, List[Any]]:
+        """
+        Take a measurement of ``epoch`` at ``now`` (s).
+
+        Returns
+        -------
+        (foreign, released) : (bool, list)
+            ``foreign``: True = a second plant's measurement, drop it. ``released``: the
+            inputs held for ``epoch`` when it becomes the followed session (apply them, in
+            order, before the measurement), else empty.
+        """
+        if self._live_other(epoch, now):
+            self.foreign += 1
+            return True, []
+        released: List[Any] = []
+        if epoch != self.epoch:
+            released = self._held.pop(epoch, [])
+            if self.epoch is None and self._applied_last in (0, None, epoch):
+                released = []                  # what this plant published is in force
+        self.epoch = epoch
+        self.heard_at = now
+        return False, released
+
+    def heard(self, now: float) -> None:
+        """Count the followed session as heard at ``now`` (s): the caller held it meanwhile."""
+        if self.epoch is not None:
+            self.heard_at = now
+
+    def other_input(self, epoch: int, item: Any) -> bool:
+        """
+        Take a setpoint or status ``item`` published by plant session ``epoch``.
+
+        Returns True if it applies now (epoch 0, the followed session, or none followed yet);
+        False if it is held for ``epoch`` (released by :meth:`measurement` when that epoch is
+        followed: a restarted plant's first measurement after ``quiet`` s of silence).
+        """
+        if self.epoch is None:
+            self._applied_last = epoch
+            if epoch:
+                self._keep(epoch, item)
+            return True
+        if epoch == 0 or epoch == self.epoch:
+            return True
+        self.held += 1
+        self._keep(epoch, item)
+        return False
+
+    def _keep(self, epoch, item):
+        queue = self._held.pop(epoch, [])
+        queue.append(item)
+        del queue[:-self.per_epoch]
+        self._held[epoch] = queue                  # most recently heard last
+        while len(self._held) > self.epochs:
+            del self._held[next(iter(self._held))]
+
+    def holding(self, epoch: int) -> int:
+        """Return how many inputs are held for ``epoch`` (count)."""
+        return len(self._held.get(epoch, []))

@@ -62,7 +62,9 @@ def _series_run(name, label, n=11, **overrides):
     s = {'t': t, 'x2': np.sin(t), 'x2_hat': np.sin(t) + 0.1,
          'acceleration': np.cos(t), 'x3_hat': np.cos(t) + 0.2 * (-1.0) ** np.arange(n),
          'disturbance': -2.0 + 0 * t, 'x4_hat': -1.0 + 0 * t,
-         'u': 1.0 + t, 'f_hat': np.full(n, np.nan), 'jerk': 3.0 + 0 * t}
+         'u': 1.0 + t, 'f_hat': np.full(n, np.nan), 'jerk': 3.0 + 0 * t,
+         # b0 u of the step before (u(-1) = 0): what a linear observer is fed, b0 = 2
+         'observer_input': 2.0 * np.concatenate(([0.0], 1.0 + t[:-1]))}
     s.update(overrides)
     run = _run(name, label)
     run.series = s
@@ -72,21 +74,28 @@ def _series_run(name, label, n=11, **overrides):
 def test_estimation_errors_are_the_rms_against_the_truth():
     import numpy as np
     run = _series_run('adrc', 'ADRC')
-    d = compare.estimation_errors(run, f_nominal=2.0, startup=0.45)
+    d = compare.estimation_errors(run, startup=0.45)
     assert d['x2'] == pytest.approx(0.1, rel=1e-12)
     assert d['x3'] == pytest.approx(0.2, rel=1e-12)
     assert d['gamma'] == 1.0 and d['gamma_after'] == 1.0
-    # x4 = jerk - f_nominal u(k-1), u(-1) = 0: x4 = 3 at k = 0, 3 - 2 (1 + 0.1 (k - 1)) after
+    # x4 = jerk - observer_input: 3 at k = 0, 3 - 2 (1 + 0.1 (k - 1)) after
     u_prev = np.concatenate(([0.0], 1.0 + np.arange(10) * 0.1))
     err = -1.0 - (3.0 - 2.0 * u_prev)
     assert d['x4'] == pytest.approx(float(np.sqrt(np.mean(err ** 2))), rel=1e-12)
     assert d['x4_after'] == pytest.approx(float(np.sqrt(np.mean(err[5:] ** 2))), rel=1e-12)
-    asmc = _series_run('asmc', 'ASMC', x4_hat=np.full(11, np.nan))
-    d = compare.estimation_errors(asmc, f_nominal=2.0)
+    asmc = _series_run('asmc', 'ASMC', x4_hat=np.full(11, np.nan),
+                       observer_input=np.full(11, np.nan))
+    d = compare.estimation_errors(asmc)
     assert np.isnan(d['gamma']) and np.isnan(d['x4']) and d['x2'] == pytest.approx(0.1)
-    table = compare.estimation_table([run, asmc], 2.0)
-    assert '| ASMC | 0.1 | 0.1 | 0.2 | 0.2 | - | - |' in table
-    assert '| ADRC | 0.1 | 0.1 | 0.2 | 0.2 | 1 | 1 |' in table
+    # a bag of the older ControllerState (no observer_input): x4 unknown, gamma still there
+    old = _series_run('adrc', 'ADRC', observer_input=np.full(11, np.nan))
+    d = compare.estimation_errors(old)
+    assert np.isnan(d['x4']) and d['gamma'] == 1.0
+    table = compare.estimation_table([run, asmc])
+    x4 = '%.4g | %.4g' % (float(np.sqrt(np.mean(err ** 2))),
+                          float(np.sqrt(np.mean(err[int(compare.STARTUP / 0.1):] ** 2))))
+    assert '| ASMC | 0.1 | 0.1 | 0.2 | 0.2 | - | - | - | - |' in table
+    assert '| ADRC | 0.1 | 0.1 | 0.2 | 0.2 | %s | 1 | 1 |' % x4 in table
 
 
 def test_a_run_that_lost_steps_is_run_again_and_a_second_loss_fails(tmp_path, monkeypatch):

@@ -14,7 +14,7 @@ from rcl_interfaces.srv import DescribeParameters
 from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
-from roofbolter_control import session
+from roofbolter_control import sessions
 from roofbolter_control.factory import make_controller
 from roofbolter_control.param_descriptors import param_descriptor
 from roofbolter_control.param_descriptors import ros_range
@@ -297,7 +297,7 @@ def test_restarts_corrupted_and_huge_measurements_do_not_stop_the_loop(probe):
         assert fake.answer(5).current == ref.current
         # a new plant session: the controller starts afresh at once (once the old session
         # has been quiet for SESSION_QUIET: before, the new epoch is a second plant)
-        time.sleep(session.SESSION_QUIET + 0.1)
+        time.sleep(sessions.SESSION_QUIET + 0.1)
         fake.measure(0, 7.0, epoch=12)
         cmd = fake.answer(0, count=2)
         assert cmd.epoch == 12

@@ -28,7 +28,7 @@ PACKAGES = ('roofbolter_ros', 'roofbolter_plant', 'roofbolter_control', 'roofbol
 TYPED_MODULES = {
     'roofbolter_ros': ('names', 'yamlio', 'node', 'qos', 'diagnostics'),
     'roofbolter_control': ('factory', 'base', 'params', 'registry', 'nominal', 'errors',
-                           'presets', 'stepper', 'session', 'sliding', 'observers', 'adaptation',
+                           'presets', 'stepper', 'sessions', 'sliding', 'observers', 'adaptation',
                            'transition', 'deadzone', 'si', 'paramdoc', 'bench', 'health'),
     'roofbolter_plant': ('hydraulics', 'params', 'equations', 'reduced', 'scenario',
                          'scenario_file', 'scenario_types', 'session', 'admission', 'errors'),

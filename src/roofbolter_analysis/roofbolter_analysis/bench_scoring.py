@@ -86,8 +86,8 @@ def write_synthetic_bag(path: Union[str, Path], steps: int, period: float = 1e-3
         u = 1.0 + 0.5 * math.cos(k * period * 2.0)
         cs = t[types[0]](header=header, step=k, algorithm='smc_ineso', x_d=20.0, x_d1=x_d1,
                          x_d2=0.0, x_d1_ddot=0.0, y=x2, e=x_d1 - x2, e_dot=0.0, e_int=0.0,
-                         s=0.0, x2_hat=x2, x3_hat=0.0, x4_hat=1.0, observer_gain=1.0,
-                         e4_hat=0.0, f_hat=1.0, u0=0.0, u=u, current=u + 0.1,
+                         s=0.0, x2_hat=x2, x3_hat=0.0, x4_hat=1.0, observer_input=2.0,
+                         observer_gain=1.0, e4_hat=0.0, f_hat=1.0, u0=0.0, u=u, current=u + 0.1,
                          saturated=False, compute_time=1e-5, health=0, diverged=0,
                          lost_control=0)
         pt = t[types[1]](header=header, step=k, time=k * period, angle=0.0, speed=x2,

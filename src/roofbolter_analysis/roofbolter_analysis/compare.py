@@ -65,7 +65,7 @@ RETRIES = 1
 lockstep runs are deterministic, so a rerun computes the same control loop (count)."""
 
 
-def diagnose(run: 'Run', f_nominal: float) -> Dict[str, float]:
+def diagnose(run: 'Run') -> Dict[str, float]:
     """
     Return the figures that explain a run's indices (from its scored series).
 
@@ -73,19 +73,17 @@ def diagnose(run: 'Run', f_nominal: float) -> Dict[str, float]:
     ----------
     run : scoring.Run
         A scored run (its ``series``).
-    f_nominal : float
-        The nominal input gain ((rad/s^3)/A) standing in for f_hat where a controller has none.
 
     Returns
     -------
     dict
         ``max_e_after``/``mean_e_after``: max and mean |e| (rad/s) after :data:`STARTUP` s;
         ``saturated``: share of steps with u clipped at its limits; ``x4_rms``: RMS of the
-        observer's error x4_hat - gamma (rad/s^3) after start-up against the plant's true
-        total disturbance (:func:`estimation_errors`); NaN for controllers without an
-        extended state (ASMC); ``observer_gain``: the median after start-up of the observer's
-        gain factor (lambda_01 of Eq. 17 for INESO, the fal slope for NESO, 1 for a linear
-        observer).
+        observer's error x4_hat - x4 (rad/s^3) after start-up against the extended state of
+        its own model, x4 = jerk - observer_input (:func:`estimation_errors`); NaN for
+        controllers without an extended state (ASMC); ``observer_gain``: the median after
+        start-up of the observer's gain factor (lambda_01 of Eq. 17 for INESO, the fal slope
+        for NESO, 1 for a linear observer).
     """
     import numpy as np
     s = run.series
@@ -93,12 +91,11 @@ def diagnose(run: 'Run', f_nominal: float) -> Dict[str, float]:
     e = np.abs(s['e'][after])
     return {'max_e_after': float(e.max()), 'mean_e_after': float(e.mean()),
             'saturated': float(np.mean(s['saturated'] > 0.5)),
-            'x4_rms': estimation_errors(run, f_nominal)['gamma_after'],
+            'x4_rms': estimation_errors(run)['x4_after'],
             'observer_gain': float(np.median(s['observer_gain'][after]))}
 
 
-def estimation_errors(run: 'Run', f_nominal: float,
-                      startup: float = STARTUP) -> Dict[str, float]:
+def estimation_errors(run: 'Run', startup: float = STARTUP) -> Dict[str, float]:
     """
     RMS errors of the observer's estimates against the plant's truth (Fig. 10), from a run.
 
@@ -106,8 +103,6 @@ def estimation_errors(run: 'Run', f_nominal: float,
     ----------
     run : scoring.Run
         A scored run (its ``series``).
-    f_nominal : float
-        The nominal input gain ((rad/s^3)/A), f_hat of controllers without one.
     startup : float
         Start-up left out of the ``_after`` values (s).
 
@@ -115,20 +110,21 @@ def estimation_errors(run: 'Run', f_nominal: float,
     -------
     dict
         RMS values over the whole run and after ``startup`` s (suffix ``_after``): ``x2`` =
-        x2_hat - x2 (rad/s), ``x3`` = x3_hat - x3 (rad/s^2), ``gamma`` = x4_hat - gamma
-        (rad/s^3, the plant's total disturbance), ``x4`` = x4_hat - x4 (rad/s^3) with x4 =
-        dx3/dt - f_hat u, the extended state of Eq. 16 when the observer is fed f_hat u (the
-        truth's jerk at t_k minus f_hat u of step k - 1, the input held over [t_(k-1), t_k];
-        an observer fed another input, e.g. k4 f_hat u, estimates another x4, so the report
-        shows ``gamma``).  NaN where a controller has no such estimate (ASMC: no x4_hat).
+        x2_hat - x2 (rad/s), ``x3`` = x3_hat - x3 (rad/s^2), ``x4`` = x4_hat - x4 (rad/s^3)
+        with x4 = jerk - observer_input, the extended state of the observer's own model (the
+        truth's jerk at t_k minus the input term it was fed over [t_(k-1), t_k]:
+        ControllerState.observer_input, k4 f_hat u for the SMC family with the consistent
+        k4 form, b0 u for ADRC), and ``gamma`` = x4_hat - gamma (rad/s^3, the plant's total
+        disturbance jerk - f x_v / k_v: another quantity, off x4 by f x_v / k_v -
+        observer_input).  NaN where a controller has no such estimate (ASMC: no x4_hat), and
+        ``x4`` NaN for a bag recorded before ControllerState had observer_input.
     """
     import numpy as np
     s = run.series
     t = np.asarray(s['t'], dtype=float)
-    f_hat = np.where(np.isnan(s['f_hat']), f_nominal, s['f_hat'])
-    held = np.concatenate(([0.0], (f_hat * s['u'])[:-1]))
     pairs = {'x2': (s['x2_hat'], s['x2']), 'x3': (s['x3_hat'], s['acceleration']),
-             'gamma': (s['x4_hat'], s['disturbance']), 'x4': (s['x4_hat'], s['jerk'] - held)}
+             'x4': (s['x4_hat'], s['jerk'] - s['observer_input']),
+             'gamma': (s['x4_hat'], s['disturbance'])}
     after = t >= t[0] + startup
     out: Dict[str, float] = {}
     for key, (hat, true) in pairs.items():
@@ -140,7 +136,7 @@ def estimation_errors(run: 'Run', f_nominal: float,
     return out
 
 
-def estimation_table(runs: Sequence['Run'], f_nominal: float) -> str:
+def estimation_table(runs: Sequence['Run']) -> str:
     """
     Return the Markdown table of :func:`estimation_errors` for ``runs``.
 
@@ -148,8 +144,6 @@ def estimation_table(runs: Sequence['Run'], f_nominal: float) -> str:
     ----------
     runs : sequence of scoring.Run
         The scored runs, one row each.
-    f_nominal : float
-        The nominal input gain ((rad/s^3)/A).
 
     Returns
     -------
@@ -159,16 +153,17 @@ def estimation_table(runs: Sequence['Run'], f_nominal: float) -> str:
     def cell(v: float) -> str:
         return '-' if v != v else '%.4g' % v
     out = ['| method | RMS x2_hat - x2 (rad/s) | after %.1f s | RMS x3_hat - x3 (rad/s^2) | '
-           'after %.1f s | RMS x4_hat - gamma (rad/s^3) | after %.1f s |' % ((STARTUP,) * 3),
-           '| --- |' + ' ---: |' * 6]
+           'after %.1f s | RMS x4_hat - x4 (rad/s^3) | after %.1f s | '
+           "RMS x4_hat - plant's gamma (rad/s^3) | after %.1f s |" % ((STARTUP,) * 4),
+           '| --- |' + ' ---: |' * 8]
     for r in runs:
-        d = estimation_errors(r, f_nominal)
+        d = estimation_errors(r)
         out.append('| %s | %s |' % (r.label, ' | '.join(
-            cell(d[k + sfx]) for k in ('x2', 'x3', 'gamma') for sfx in ('', '_after'))))
+            cell(d[k + sfx]) for k in ('x2', 'x3', 'x4', 'gamma') for sfx in ('', '_after'))))
     return '\n'.join(out) + '\n'
 
 
-def diagnostics_table(runs: Sequence['Run'], f_nominal: float) -> str:
+def diagnostics_table(runs: Sequence['Run']) -> str:
     """
     Return the Markdown table of :func:`diagnose` for ``runs``.
 
@@ -176,8 +171,6 @@ def diagnostics_table(runs: Sequence['Run'], f_nominal: float) -> str:
     ----------
     runs : sequence of scoring.Run
         The scored runs, one row each.
-    f_nominal : float
-        The nominal input gain ((rad/s^3)/A).
 
     Returns
     -------
@@ -185,10 +178,10 @@ def diagnostics_table(runs: Sequence['Run'], f_nominal: float) -> str:
         The table, ending with a newline.
     """
     out = ['| method | max abs(e) after %.1f s | mean abs(e) after %.1f s | u clipped | '
-           'RMS x4_hat - gamma | observer gain (median) |' % (STARTUP, STARTUP),
+           'RMS x4_hat - x4 | observer gain (median) |' % (STARTUP, STARTUP),
            '| --- | ---: | ---: | ---: | ---: | ---: |']
     for r in runs:
-        d = diagnose(r, f_nominal)
+        d = diagnose(r)
         out.append('| %s | %.3f rad/s | %.4f rad/s | %.1f %% | %.3g rad/s^3 | %.3g |'
                    % (r.label, d['max_e_after'], d['mean_e_after'], 100 * d['saturated'],
                       d['x4_rms'], d['observer_gain']))
@@ -253,17 +246,20 @@ def summarize(groups: Sequence[Tuple[str, Sequence['Run']]],
                     every.append(r)
         out.append('## What the indices are made of')
         out.append('')
-        out.append(diagnostics_table(every, f_nominal))
+        out.append(diagnostics_table(every))
         out.append(_explain(every))
         out.append('')
         out.append('## Observer estimates against the truth (Fig. 10)')
         out.append('')
-        out.append(estimation_table(every, f_nominal))
-        out.append("x2, x3 and gamma are the plant's true speed, acceleration and total "
-                   'disturbance (PlantTruth), at the step the estimate belongs to; x4_hat '
-                   'estimates gamma plus the gain error of the input the observer is fed '
-                   '(x4 = gamma + (f - f_hat) u for f_hat u), so part of its RMS error is '
-                   'that term. "-": the controller has no such estimate.')
+        out.append(estimation_table(every))
+        out.append("x2 and x3 are the plant's true speed and acceleration (PlantTruth), at the "
+                   'step the estimate belongs to. x4 is what each x4_hat estimates on its own '
+                   "model: the plant's jerk minus the input term the observer was fed "
+                   '(ControllerState.observer_input: k4 f_hat u for the SMC family, b0 u for '
+                   "ADRC and PD-ILESO). The plant's gamma (total disturbance, jerk - f x_v / "
+                   'k_v) is another quantity, off x4 by f x_v / k_v - observer_input; its '
+                   'column is kept for reference only. "-": the controller has no such '
+                   'estimate.')
         out.append('')
     return '\n'.join(out)
 

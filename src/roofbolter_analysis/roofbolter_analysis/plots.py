@@ -21,7 +21,7 @@
 | fig07_outputs.png                 | Figs. 7/11 | true speed x2 of every run, x_d1 dashed      |
 | fig08_errors.png                  | Figs. 8/12 | tracking error e = x_d1 - x2 (rad/s)         |
 | fig09_inputs.png                  | Figs. 9/13 | control input u (A) of every run             |
-| fig10_disturbance_estimates.png   | Fig. 10    | observers' x4_hat vs the true disturbance    |
+| fig10_disturbance_estimates.png   | Fig. 10    | each x4_hat vs its own x4 (dashed), and γ    |
 | fig10_speed_estimates.png         | Fig. 10    | each x2_hat vs its run's true speed (dashed) |
 | fig10_acceleration_estimates.png  | Fig. 10    | each x3_hat vs its run's true x3 (dashed)    |
 
@@ -164,7 +164,8 @@ def write_figures(runs_data: Iterable[Any], outdir: Union[str, Path],
         `scoring.Run` objects, or dicts with 'label' and 'series' (numpy arrays t (s), x_d,
         x_d1, x2, e (rad/s), u (A), x4_hat, disturbance (rad/s^3) as in
         `scoring.Run.series`, and for Fig. 10's speed and acceleration figures x2_hat
-        (rad/s), x3_hat, acceleration (rad/s^2)).
+        (rad/s), x3_hat, acceleration (rad/s^2); for its disturbance figure jerk and
+        observer_input (rad/s^3), when present, give each x4_hat's own truth).
     outdir : str or pathlib.Path
         Directory (created if needed).
     prefix : str, optional
@@ -212,14 +213,22 @@ def write_figures(runs_data: Iterable[Any], outdir: Union[str, Path],
     colored = [(d, lab, COLORS[i % len(COLORS)]) for i, (d, lab) in enumerate(zip(data, labels))]
     observed = [(d, lab, c) for d, lab, c in colored if _finite(d['x4_hat'])]
     if observed:
+        # each x4_hat against what it estimates on its own model, x4 = jerk - observer_input
+        # (dashed, the run's colour); the plant's γ, another quantity, as its own black curve
         truth = observed[0][0]
-        chart('fig10_disturbance_estimates.png', [
-            {'x': truth['t'], 'y': truth['disturbance'], 'label': 'γ (true)', 'color': BLACK,
-             'width': 2.5},
-        ] + [
-            {'x': d['t'], 'y': d['x4_hat'], 'label': f'x4_hat {lab}', 'color': c}
-            for d, lab, c in observed
-        ], 'Estimation of disturbances', 'γ, x4_hat (rad/s³)')
+        lines4: List[Dict[str, Any]] = [
+            {'x': truth['t'], 'y': truth['disturbance'],
+             'label': f"plant's γ, {observed[0][1]} (another quantity)", 'color': BLACK,
+             'width': 1.2}]
+        for d, lab, c in observed:
+            if 'observer_input' in d and 'jerk' in d and _finite(d['observer_input']):
+                lines4.append({'x': d['t'], 'y': d['jerk'] - d['observer_input'],
+                               'label': f'x4 {lab} (true, its model)', 'color': c,
+                               'width': 1.0, 'dash': True})
+            lines4.append({'x': d['t'], 'y': d['x4_hat'], 'label': f'x4_hat {lab}',
+                           'color': c, 'width': 1.8})
+        chart('fig10_disturbance_estimates.png', lines4, 'Estimation of disturbances',
+              'x4, x4_hat, γ (rad/s³)')
     for hat, true, symbol, name, title, ylabel in (
             ('x2_hat', 'x2', 'x2', 'speed', 'Estimation of the speed', 'x2, x2_hat (rad/s)'),
             ('x3_hat', 'acceleration', 'x3', 'acceleration', 'Estimation of the acceleration',

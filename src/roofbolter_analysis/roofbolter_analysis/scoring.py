@@ -108,7 +108,9 @@ def _span_gaps(steps):
 
 
 _STATE_FIELDS = ('x_d', 'x_d1', 'y', 'u', 'current', 'x2_hat', 'x3_hat', 'x4_hat', 'f_hat',
-                 'saturated', 'observer_gain')
+                 'saturated', 'observer_gain', 'observer_input')
+#: ControllerState fields a bag of an older message definition may lack: NaN there.
+_NEWER_STATE_FIELDS = ('observer_input',)
 _TRUTH_FIELDS = ('time', 'speed', 'acceleration', 'total_disturbance', 'setpoint', 'jerk')
 
 
@@ -179,7 +181,8 @@ def score_bag(path: Union[str, Path], allow_gaps: bool = False) -> 'Run':
         if topic == cs_topic:
             cs_steps.append(msg.step)
             for k in _STATE_FIELDS:
-                cs_cols[k].append(getattr(msg, k))
+                cs_cols[k].append(getattr(msg, k) if k not in _NEWER_STATE_FIELDS
+                                  else getattr(msg, k, math.nan))
             algorithms[msg.algorithm] += 1
         else:
             pt_steps.append(msg.step)

@@ -31,7 +31,8 @@ def _series(estimates=False):
     t = np.linspace(0, 8, 8001)
     series = {'t': t, 'x_d': np.where(t < 4, 10.0, 20.0), 'x_d1': np.minimum(10 + t, 20),
               'x2': np.minimum(10 + t, 20) - 0.1, 'e': 0.1 + 0 * t, 'u': np.sin(t),
-              'x4_hat': np.cos(t), 'disturbance': np.cos(t) + 0.05}
+              'x4_hat': np.cos(t), 'disturbance': np.cos(t) + 0.05,
+              'jerk': np.cos(t) + 1.0, 'observer_input': 1.0 + 0 * t}
     if estimates:
         series.update(x2_hat=series['x2'] + 0.01, x3_hat=np.gradient(series['x2'], t),
                       acceleration=np.gradient(series['x2'], t) + 0.02)
@@ -80,9 +81,12 @@ def test_titles_axis_labels_with_units_and_legend_entries_are_in_the_svg(tmp_pat
     assert 'valve current u (A)' in inputs
     disturbance = _svg_texts(tmp_path / 'fig06_disturbance.svg')
     assert 'γ (rad/s³)' in disturbance
-    # the run without a finite x4_hat has no estimate curve in Fig. 10
+    # the run without a finite x4_hat has no estimate curve in Fig. 10; each estimate has
+    # its own model's x4 beside it, the plant's gamma is labelled as another quantity
     estimates = _svg_texts(tmp_path / 'fig10_disturbance_estimates.svg')
-    assert 'x4_hat SMC-INESO' in estimates and 'γ (true)' in estimates
+    assert 'x4_hat SMC-INESO' in estimates and 'x4_hat ASMC' not in estimates
+    assert 'x4 SMC-INESO (true, its model)' in estimates
+    assert "plant's γ, SMC-INESO (another quantity)" in estimates
     assert 'x4_hat ASMC' not in estimates
 
 

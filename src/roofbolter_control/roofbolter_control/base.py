@@ -18,6 +18,7 @@ from roofbolter_control.health import check_design
 from roofbolter_control.laws import control_step
 from roofbolter_control.laws import law_output
 from roofbolter_control.laws import LawRecord
+from roofbolter_control.laws import observer_input
 from roofbolter_control.laws import state_finite
 from roofbolter_control.observers import ExtendedStateObserver
 from roofbolter_control.observers import ILESO
@@ -36,8 +37,8 @@ NAN = math.nan
 
 #: Keys of :attr:`Controller.components`, exactly the ControllerState signal fields.
 COMPONENT_KEYS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's',
-                  'x2_hat', 'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u',
-                  'current', 'saturated')
+                  'x2_hat', 'x3_hat', 'x4_hat', 'observer_input', 'observer_gain', 'e4_hat',
+                  'f_hat', 'u0', 'u', 'current', 'saturated')
 
 #: A measurement beyond ``MEASUREMENT_BOUND * setpoint_max`` (rad/s) is implausible and rejected
 #: like NaN (with the hydraulic preset setpoint_max is the plant's speed_max).
@@ -396,6 +397,7 @@ class Controller:
         self.e_int = 0.0
         self.u0 = 0.0
         self.u = 0.0
+        self.observer_input = 0.0
         self.u_unclipped = 0.0
         self.current = 0.0
         self.saturated = False
@@ -501,6 +503,7 @@ class Controller:
         """One step (:func:`roofbolter_control.laws.control_step`); return its status."""
         td = self.td
         o = cast(ExtendedStateObserver, self.observer)
+        bu = observer_input(self._law, self._f, self.u)     # what control_step feeds it
         (x_d, clamped, x_d1, x_d2, x_d1_ddot, z2, z3, z4, z5, e2, gain, e, e_dot, e_int, s, u0,
          u_unclipped, u, sat_side, saturated, d, f, bias, current, status) = control_step(
             self._law, o.constants, self.dz, x_d, y, dt, dt ** 3 if o.kind == ILESO else 0.0,
@@ -529,6 +532,7 @@ class Controller:
         self.u0 = u0
         self.u_unclipped = u_unclipped
         self.u = u
+        self.observer_input = bu
         self.sat_side = sat_side
         self.saturated = saturated
         self._has_output = True
@@ -560,6 +564,7 @@ class Controller:
             'x2_hat': o.x2_hat if o is not None else NAN,
             'x3_hat': o.x3_hat if o is not None else NAN,
             'x4_hat': o.x4_hat if o is not None else NAN,
+            'observer_input': self.observer_input if o is not None else NAN,
             # 0 until the observer's first step after a (re)start: never NaN for a term it has
             'observer_gain': (o.gain if o.gain - o.gain == 0.0 else 0.0) if o is not None
             else NAN,
@@ -577,9 +582,9 @@ class Controller:
         -------
         dict
             Keys exactly :data:`COMPONENT_KEYS` (the ControllerState fields): speeds in
-            rad/s, accelerations x_d2, x3_hat in rad/s^2, x_d1_ddot, x4_hat, e4_hat, u0 in
-            rad/s^3, f_hat in (rad/s^3)/A, u and current in A, saturated a bool; NaN for terms
-            this controller lacks.
+            rad/s, accelerations x_d2, x3_hat in rad/s^2, x_d1_ddot, x4_hat, observer_input,
+            e4_hat, u0 in rad/s^3, f_hat in (rad/s^3)/A, u and current in A, saturated a
+            bool; NaN for terms this controller lacks.
         """
         c = {'x_d': self.x_d, 'x_d1': self.x_d1, 'x_d2': self.x_d2,
              'x_d1_ddot': self.x_d1_ddot, 'y': self.y, 'e': self.e, 'e_dot': self.e_dot,

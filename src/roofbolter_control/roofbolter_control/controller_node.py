@@ -69,7 +69,7 @@ from roofbolter_control.param_descriptors import ros_value as _ros_value
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import preset_banner
 from roofbolter_control.presets import PresetError
-from roofbolter_control.session import SessionFollower
+from roofbolter_control.sessions import SessionFollower
 from roofbolter_control.stepper import Stepper
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
@@ -90,7 +90,8 @@ SAFE_CURRENT = 0.0
 """Valve current of the safe position (A): no flow (the plant's SAFE_CURRENT)."""
 
 _STATE_FLOATS = ('x_d', 'x_d1', 'x_d2', 'x_d1_ddot', 'y', 'e', 'e_dot', 'e_int', 's', 'x2_hat',
-                 'x3_hat', 'x4_hat', 'observer_gain', 'e4_hat', 'f_hat', 'u0', 'u', 'current')
+                 'x3_hat', 'x4_hat', 'observer_input', 'observer_gain', 'e4_hat', 'f_hat', 'u0',
+                 'u', 'current')
 _READ_ONLY = ('algorithm', 'preset', 'design_config', 'plant_config', 'plant_model',
               'force_preset', 'h')
 
@@ -489,9 +490,9 @@ class ControllerNode(LifecycleNode):
         """
         Tell whether a measurement of ``epoch`` comes from a second live plant (drop it).
 
-        The controller follows one plant session (:class:`~roofbolter_control.session.
+        The controller follows one plant session (:class:`~roofbolter_control.sessions.
         SessionFollower`). A measurement of another epoch while the followed session was heard
-        less than ``session.SESSION_QUIET`` s ago is a second plant in this namespace:
+        less than ``sessions.SESSION_QUIET`` s ago is a second plant in this namespace:
         dropped (``foreign``), one ERROR per epoch, no reset (before, two plants made the
         controller reset on every message); its setpoints and statuses are held, not applied.
         After ``SESSION_QUIET`` s of silence, another epoch is a restarted plant: followed,

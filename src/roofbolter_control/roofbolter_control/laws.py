@@ -159,6 +159,20 @@ def state_finite(k: Any, x_d1: float, x_d2: float, e_int: float, u_unclipped: fl
     return t - t == 0.0
 
 
+def observer_input(k: Any, f: float, u: float) -> float:
+    """
+    Return the input term b u (rad/s^3) the extended-state observer is fed over a step.
+
+    ``f`` is the gain estimate ((rad/s^3)/A) and ``u`` the clipped control (A) of the
+    previous step (held over this one). A linear observer (ADRC, PD-ILESO) is fed ``f0 u``,
+    the SMC family ``obs_gain f u`` (obs_gain = k4 with ``k4_form`` consistent, else 1), so
+    its x4_hat estimates ``jerk - observer_input``: Fig. 10 compares it with that.
+    """
+    if k.kind == LINEAR:
+        return k.f0 * u
+    return k.obs_gain * f * u
+
+
 def control_step(k: Any, o: Any, dz: Any, x_d: float, y: float, h: float, h3: float,
                  x_d1: float, x_d2: float, z2: float, z3: float, z4: float, z5: float,
                  e_int: float, u: float, sat_side: int, d: float, f: float,
@@ -204,10 +218,7 @@ def control_step(k: Any, o: Any, dz: Any, x_d: float, y: float, h: float, h3: fl
         clamped = False
     x_d1, x_d2, x_d1_ddot = td_step(x_d1, x_d2, x_d, h, k.td_r, k.td_h0, k.td_literal)
     kind = k.kind
-    if kind == LINEAR:
-        bu = k.f0 * u
-    else:
-        bu = k.obs_gain * f * u
+    bu = observer_input(k, f, u)
     z2, z3, z4, z5, e2, gain, status = observer_step(o, z2, z3, z4, z5, y, bu, h, h3)
     if status != OK:
         return (x_d, clamped, x_d1, x_d2, x_d1_ddot, z2, z3, z4, z5, e2, gain, 0.0, 0.0, e_int,

@@ -265,5 +265,6 @@ class AdaptiveSMC(AdaptiveSlidingMode):
     def _component_values(self):
         c = AdaptiveSlidingMode._component_values(self)
         c['x4_hat'] = NAN
+        c['observer_input'] = NAN
         c['e4_hat'] = NAN
         return c

@@ -46,6 +46,12 @@ float64 x3_hat
 # Observer estimate of the extended state x4, the total disturbance (rad/s^3).
 float64 x4_hat
 
+# Input term b u the observer was fed over this step (rad/s^3): k4 f_hat u (or f_hat u) of the
+# previous step for the SMC family, b0 u for ADRC and PD-ILESO; NaN without an extended state.
+# x4_hat estimates PlantTruth.jerk - observer_input (its own model's x4), which differs from
+# PlantTruth.total_disturbance by (f x_v / k_v - observer_input).
+float64 observer_input
+
 # Observer gain factor lambda_01 (Eq. 17) or fal slope used this step (dimensionless).
 float64 observer_gain
 

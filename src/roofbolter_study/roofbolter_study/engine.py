@@ -79,8 +79,8 @@ LAW_MODULES = (transition, observers, adaptation, sliding, deadzone, laws, equat
                reduced_model)
 #: Inlined in numba's IR: the glue of a control step, whose arguments are the law's records
 #: (as fast as one hand-written loop; the leaves, e.g. the gains, stay calls).
-_INLINE = (laws.control_step, laws.law_output, laws.state_finite, laws.accepts,
-           laws.start_state, observers.observer_step, observers.observer_gains,
+_INLINE = (laws.control_step, laws.observer_input, laws.law_output, laws.state_finite,
+           laws.accepts, laws.start_state, observers.observer_step, observers.observer_gains,
            transition.td_step, adaptation.error_adaptation, adaptation.gain_adaptation,
            deadzone.dead_zone_current)
 for _module in LAW_MODULES:

@@ -1,7 +1,7 @@
 """SessionFollower: one plant session followed, the others' inputs held (no ROS)."""
 
 import pytest
-from roofbolter_control.session import SessionFollower
+from roofbolter_control.sessions import SessionFollower
 
 A, B = 1_000, 2_000            # two plant epochs
 

@@ -57,14 +57,94 @@ def spool_position(i: float, p: HydraulicParams) -> float:
     ``x_v = k_v (i - d(i))`` for ``i_min <= i <= i_max``, ``-+x_vmax`` beyond, and never more
     than ``x_vmax`` in magnitude.  Exactly 0 for ``delta_l <= i <= delta_r``.
     """
-    i = min(max(i, p.i_min), p.i_max)
-    if i > p.delta_r:
-        x_v = p.k_v * (i - p.delta_r)
-    elif i < p.delta_l:
-        x_v = p.k_v * (i - p.delta_l)
+    return spool_of(i, p.i_min, p.i_max, p.delta_l, p.delta_r, p.k_v, p.x_vmax)
+
+
+def spool_of(i: float, i_min: float, i_max: float, delta_l: float, delta_r: float,
+             k_v: float, x_vmax: float) -> float:
+    """
+    :func:`spool_position` of the valve's numbers: ``x_v`` (m) for the current ``i`` (A).
+
+    ``i_min``, ``i_max``, ``delta_l``, ``delta_r`` in A, ``k_v`` in m/A, ``x_vmax`` in m (the
+    fields of :class:`HydraulicParams`); the lagged valve's right-hand side calls it with the
+    numbers it carries (:func:`step_constants`).
+    """
+    i = min(max(i, i_min), i_max)
+    if i > delta_r:
+        x_v = k_v * (i - delta_r)
+    elif i < delta_l:
+        x_v = k_v * (i - delta_l)
     else:
         return 0.0
-    return min(max(x_v, -p.x_vmax), p.x_vmax)
+    return min(max(x_v, -x_vmax), x_vmax)
+
+
+def spool_lag(target: float, start: float, t: float, inv_tau: float) -> float:
+    """
+    Spool stroke (A) ``t`` seconds (s) after it was ``start`` (A), ``target`` (A) held.
+
+    The first-order spool lag ``d stroke/dt = (target - stroke) / tau`` solved exactly:
+    ``target + (start - target) exp(-t / tau)``, ``inv_tau = 1 / tau`` (1/s).  The stroke
+    is the spool's travel expressed as the steady current that holds it, so the dead zone
+    of Eq. 6 (the spool's overlap) acts on the moving spool: ``x_v = spool_position(stroke)``.
+    """
+    return target + (start - target) * math.exp(-t * inv_tau)
+
+
+DELAY_TOLERANCE = 1e-12
+"""A delay's rest within this of 0 or of h is a whole number of periods (s)."""
+
+
+def delay_split(input_delay: float, h: float) -> Tuple[int, float]:
+    """
+    Split an input delay (s) into whole control periods and a rest: ``D = m h + r``.
+
+    Parameters
+    ----------
+    input_delay : float
+        The delay D (s), >= 0.
+    h : float
+        The control period (s), > 0.
+
+    Returns
+    -------
+    tuple
+        ``(m, r)``: m (count) and r (s) with ``0 <= r < h``; a rest within
+        :data:`DELAY_TOLERANCE` of h counts as the next whole period and one within it of 0
+        as 0, so ``D = 3 h`` computed in floating point gives ``(3, 0.0)``.
+    """
+    m = int(math.floor(input_delay / h))
+    r = input_delay - m * h
+    if r >= h - DELAY_TOLERANCE:
+        m += 1
+        r = 0.0
+    elif r < DELAY_TOLERANCE:
+        r = 0.0
+    return m, r
+
+
+def delayed_commands(history: Any, k: int, current: float, m: int,
+                     initial: float) -> Tuple[float, float]:
+    """
+    Store command ``k`` in the ring ``history`` and return what the valve applies over step k.
+
+    With the input delay ``D = m h + r`` (:func:`delay_split`) the valve applies over step k
+    the command of step ``k - m - 1`` for ``s`` in ``[0, r)`` and the command of step
+    ``k - m`` over ``[r, h)``; before step 0 it had ``initial`` (A).  ``history`` is a
+    mutable sequence of ``m + 2`` currents (A; a list, or a numpy array in the compiled
+    loop), owned by the caller; ``current`` is command k (A).  Calling it again for the same
+    k (a ``dt = 0`` step) replaces command k.
+
+    Returns
+    -------
+    tuple
+        ``(early, late)``: the currents (A) of steps ``k - m - 1`` and ``k - m``.
+    """
+    size = len(history)
+    history[k % size] = current
+    late = history[(k - m) % size] if k >= m else initial
+    early = history[(k - m - 1) % size] if k > m else initial
+    return early, late
 
 
 def load_flow(x_v: float, p_L: float, p: HydraulicParams) -> float:
@@ -201,27 +281,40 @@ def plant_constants(p: HydraulicParams) -> Tuple[float, float, float, float]:
 
 def step_constants(p: Any, x_v: float, load0: float, load_rate: float, d_r0: float,
                    d_r_rate: float, q: float, k_p: float, c_valve: float, inv_j: float,
-                   inv_eps: float) -> Tuple[Any, ...]:
+                   inv_eps: float, target: float, stroke0: float, s0: float,
+                   inv_tau: float) -> Tuple[Any, ...]:
     """
-    Return the constants of the right-hand side over one control step (for :func:`rates`).
+    Return the constants of the right-hand side over one segment of a step (for :func:`rates`).
 
     Parameters
     ----------
     p : HydraulicParams
-        The plant (or any object with its fields ``D_m``, ``B_t``, ``G_t``, ``C_tm``, ``P_s``:
-        the compiled loop passes a named tuple).
+        The plant (or any object with its fields ``D_m``, ``B_t``, ``G_t``, ``C_tm``, ``P_s``,
+        ``i_min``, ``i_max``, ``delta_l``, ``delta_r``, ``k_v``, ``x_vmax``: the compiled loop
+        passes a named tuple).
     x_v : float
-        Spool position (m), held over the step (Eq. 5-6).
+        Spool position (m) at the start of the segment (Eq. 5-6); held over it when
+        ``inv_tau`` is 0 (the static valve).
     load0, load_rate : float
-        Load torque at the start of the step (N m) and its rate (N m/s).
+        Load torque at the start of the step, s = 0 (N m), and its rate (N m/s).
     d_r0, d_r_rate : float
-        Torque disturbance plus ``p.Delta_r`` at the start (N m) and its rate (N m/s).
+        Torque disturbance plus ``p.Delta_r`` at the start of the step (N m) and its rate
+        (N m/s).
     q : float
         Flow disturbance (m^3/s).
     k_p : float
         4 beta beta_scale / V_r (Pa/m^3).
     c_valve, inv_j, inv_eps : float
         :func:`plant_constants` of ``p``.
+    target : float
+        The current the valve applies over the segment (A), the spool lag's target.
+    stroke0 : float
+        The spool stroke (A, :func:`spool_lag`) at the start of the segment.
+    s0 : float
+        Time into the step where the segment starts (s).
+    inv_tau : float
+        1 / valve_time_constant (1/s); 0 is the static valve of Eq. 5-6: ``x_v`` held and
+        ``target``, ``stroke0``, ``s0`` unused.
 
     Returns
     -------
@@ -238,8 +331,22 @@ def step_constants(p: Any, x_v: float, load0: float, load_rate: float, d_r0: flo
     else:
         a_v = 0.0
         sg = 0.0
+    valve = (p.i_min, p.i_max, p.delta_l, p.delta_r, p.k_v, p.x_vmax)
     return (load0, load_rate, inv_eps > 0.0, inv_eps, d_m, p.B_t, p.G_t, d_r0, d_r_rate,
-            inv_j, sg, k_p * q, k_p * p.C_tm, k_p * d_m, p.P_s, a_v, k_p)
+            inv_j, sg, k_p * q, k_p * p.C_tm, k_p * d_m, p.P_s, a_v, k_p,
+            inv_tau > 0.0, target, stroke0, s0, inv_tau, c_valve, valve)
+
+
+def lagged_spool(s: float, c: Tuple[Any, ...]) -> float:
+    """
+    Spool position ``x_v`` (m) at ``s`` (s) into the step of a lagged valve's segment ``c``.
+
+    ``spool_position(spool_lag(target, stroke0, s - s0, inv_tau))`` with the segment's
+    constants (:func:`step_constants`).
+    """
+    target, stroke0, s0, inv_tau, valve = c[18], c[19], c[20], c[21], c[23]
+    return spool_of(spool_lag(target, stroke0, s - s0, inv_tau), valve[0], valve[1],
+                    valve[2], valve[3], valve[4], valve[5])
 
 
 def rates(th: float, w: float, pl: float, s: float,
@@ -248,7 +355,7 @@ def rates(th: float, w: float, pl: float, s: float,
     Right-hand side of Eq. 1-3: ``(domega/dt, dp_L/dt)`` (rad/s^2, Pa/s); dtheta/dt is ``w``.
 
     At angle ``th`` (rad), speed ``w`` (rad/s), load pressure ``pl`` (Pa) and ``s`` (s) into
-    the step, with the step's constants ``c`` (:func:`step_constants`)::
+    the step, with the segment's constants ``c`` (:func:`step_constants`)::
 
         domega/dt = (D_m p_L - B_t w - G_t th - T(s) tanh(w / eps) - Delta_r(s)) / J_t  (Eq. 2)
         dp_L/dt   = k_p (Q_L(x_v, p_L) + q - C_tm p_L - D_m w)                        (Eq. 1)
@@ -256,10 +363,16 @@ def rates(th: float, w: float, pl: float, s: float,
 
     with ``T(s) = load0 + load_rate s``, ``Delta_r(s) = d_r0 + d_r_rate s``, tanh replaced by
     1 when ``inv_eps`` is 0, and dp_L/dt projected to 0 at the relief bounds ``+-P_s``.
+    ``x_v`` is held over the segment (the static valve), or with a valve time constant
+    :func:`lagged_spool` at ``s``.
     Plain floats and ``math`` only: the study engine compiles this same function (numba).
     """
     (load0, load_rate, resist, inv_eps, d_m, b_t, g_t, d_r0, d_r_rate, inv_j, sg, k_q, k_c,
-     k_d, p_s, a_v, k_p) = c
+     k_d, p_s, a_v, k_p, lag, _, _, _, _, c_valve, _) = c
+    if lag:
+        x_v = lagged_spool(s, c)
+        a_v = c_valve * x_v
+        sg = 1.0 if x_v > 0.0 else (-1.0 if x_v < 0.0 else 0.0)
     load = load0 + load_rate * s
     if resist:
         load *= math.tanh(w * inv_eps)
@@ -278,18 +391,19 @@ def rates(th: float, w: float, pl: float, s: float,
     return dw, dp
 
 
-def rk4(th: float, w: float, pl: float, dt: float, n: int, p_s: float,
+def rk4(th: float, w: float, pl: float, s0: float, dt: float, n: int, p_s: float,
         c: Tuple[Any, ...]) -> Tuple[float, float, float]:
     """
-    Integrate Eq. 1-3 over ``dt`` (s): classic RK4, ``n`` sub-steps, ``p_L`` kept in ``+-p_s``.
+    Integrate Eq. 1-3 over ``[s0, s0 + dt]`` (s into the step): classic RK4, ``n`` sub-steps.
 
-    ``th`` (rad), ``w`` (rad/s), ``pl`` (Pa) is the state at the start, ``c`` the step's
-    constants (:func:`step_constants`); returns the state at the end.
+    ``th`` (rad), ``w`` (rad/s), ``pl`` (Pa) is the state at ``s0``, ``c`` the segment's
+    constants (:func:`step_constants`); ``p_L`` is kept in ``+-p_s`` (Pa); returns the state
+    at the end.
     """
     h = dt / n
     half = 0.5 * h
     sixth = h / 6.0
-    s = 0.0
+    s = s0
     for _ in range(n):
         dw1, dp1 = rates(th, w, pl, s, c)
         w1 = w + half * dw1
@@ -309,32 +423,86 @@ def rk4(th: float, w: float, pl: float, dt: float, n: int, p_s: float,
     return th, w, pl
 
 
-def plant_step(p: Any, current: float, dt: float, th: float, w: float, pl: float,
-               load0: float, load_rate: float, q: float, d_r0: float, d_r_rate: float,
-               k_p: float, c_valve: float, inv_j: float,
-               inv_eps: float) -> Tuple[float, float, Tuple[Any, ...], float, float, float]:
+def segment_substeps(n: int, split: float, dt: float) -> Tuple[int, int]:
     """
-    One step of the plant (the one definition): hold ``current`` (A) over ``dt`` (s).
+    RK4 sub-steps ``(n1, n2)`` (count) of the segments ``[0, split)`` and ``[split, dt)`` (s).
+
+    ``n`` (count) split in proportion to the lengths, rounded, at least one each (so a
+    plant of one sub-step takes two when the delay switches inside the step).
+    """
+    n1 = int(n * split / dt + 0.5)
+    if n1 < 1:
+        n1 = 1
+    n2 = n - n1
+    if n2 < 1:
+        n2 = 1
+    return n1, n2
+
+
+def plant_step(p: Any, current: float, early: float, split: float, dt: float, th: float,
+               w: float, pl: float, stroke: float, load0: float, load_rate: float, q: float,
+               d_r0: float, d_r_rate: float, k_p: float, c_valve: float, inv_j: float,
+               inv_eps: float,
+               inv_tau: float) -> Tuple[float, float, Tuple[Any, ...], float, float, float,
+                                        float]:
+    """
+    One step of the plant (the one definition): the valve applies ``current`` (A) over ``dt``.
 
     :class:`~roofbolter_plant.hydraulics.HydraulicPlant` and the study engine's compiled loop
     both call it.  ``p`` is the plant (a HydraulicParams, or a named tuple with its fields
     ``i_min``, ``i_max``, ``delta_l``, ``delta_r``, ``k_v``, ``x_vmax``, ``D_m``, ``B_t``,
     ``G_t``, ``C_tm``, ``P_s``, ``substeps``); ``th`` (rad), ``w`` (rad/s), ``pl`` (Pa) the
-    state; the inputs as in :func:`step_constants`.  ``dt = 0`` applies the current only.
+    state; the other inputs as in :func:`step_constants`.  ``dt = 0`` applies the current
+    only.
+
+    With an input delay whose rest ``split`` (s, :func:`delay_split`) is not 0, the valve
+    applies ``early`` (A) over ``[0, split)`` and ``current`` over ``[split, dt)``
+    (:func:`delayed_commands`): two segments one after the other, the sub-steps split in
+    proportion (:func:`segment_substeps`); ``split = 0`` is one segment and ``early`` unused.
+    With ``inv_tau = 1 / valve_time_constant`` (1/s) > 0 the spool follows the applied
+    current through a first-order lag (:func:`spool_lag`) from ``stroke`` (A, the spool
+    stroke at the start of the step); ``inv_tau = 0`` is the static valve of Eq. 5-6 (the
+    spool at ``spool_position(current)`` at once, ``stroke`` unused).
 
     Returns
     -------
     tuple
-        ``(applied current (A), spool position x_v (m), the step's rate constants,
-        theta (rad), omega (rad/s), p_L (Pa))`` at the end of the step.
+        ``(applied current (A), spool position x_v (m), the last segment's rate constants,
+        theta (rad), omega (rad/s), p_L (Pa), spool stroke (A))`` at the end of the step.
     """
     applied = min(max(current, p.i_min), p.i_max)
-    x_v = spool_position(applied, p)
-    c = step_constants(p, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j,
-                       inv_eps)
-    if dt > 0.0:
-        th, w, pl = rk4(th, w, pl, dt, p.substeps, p.P_s, c)
-    return applied, x_v, c, th, w, pl
+    n = p.substeps
+    s0 = 0.0
+    if split > 0.0 and dt > 0.0:
+        first = min(max(early, p.i_min), p.i_max)
+        n1, n = segment_substeps(n, split, dt)
+        if inv_tau > 0.0:
+            c = step_constants(p, spool_position(stroke, p), load0, load_rate, d_r0,
+                               d_r_rate, q, k_p, c_valve, inv_j, inv_eps, first, stroke, 0.0,
+                               inv_tau)
+            th, w, pl = rk4(th, w, pl, 0.0, split, n1, p.P_s, c)
+            stroke = spool_lag(first, stroke, split, inv_tau)
+        else:
+            c = step_constants(p, spool_position(first, p), load0, load_rate, d_r0,
+                               d_r_rate, q, k_p, c_valve, inv_j, inv_eps, first, first, 0.0,
+                               0.0)
+            th, w, pl = rk4(th, w, pl, 0.0, split, n1, p.P_s, c)
+        s0 = split
+    if inv_tau > 0.0:
+        c = step_constants(p, spool_position(stroke, p), load0, load_rate, d_r0, d_r_rate, q,
+                           k_p, c_valve, inv_j, inv_eps, applied, stroke, s0, inv_tau)
+        if dt > 0.0:
+            th, w, pl = rk4(th, w, pl, s0, dt - s0, n, p.P_s, c)
+            stroke = spool_lag(applied, stroke, dt - s0, inv_tau)
+        x_v = spool_position(stroke, p)
+    else:
+        x_v = spool_position(applied, p)
+        c = step_constants(p, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j,
+                           inv_eps, applied, applied, s0, 0.0)
+        if dt > 0.0:
+            th, w, pl = rk4(th, w, pl, s0, dt - s0, n, p.P_s, c)
+        stroke = applied
+    return applied, x_v, c, th, w, pl, stroke
 
 
 def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: float,
@@ -349,7 +517,7 @@ def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: flo
     (rad/s^2, Pa/s).
     """
     c = step_constants(p, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j,
-                       inv_eps)
+                       inv_eps, 0.0, 0.0, 0.0, 0.0)
 
     def bound(th, w, pl, s):
         return rates(th, w, pl, s, c)

@@ -34,6 +34,15 @@ Deviations from the paper, all documented in ``config/hydraulics.yaml`` too:
   not drive the bit backwards at standstill).  ``eps = 0`` is Eq. 2 literally.
 * ``G_t`` (shaft stiffness) defaults to 0 for a continuously rotating drill.
 
+Actuator and delay (both off by default, so Eq. 5-6 hold as printed):
+``params.valve_time_constant`` tau (s) > 0 puts a first-order lag between the applied
+current and the spool (its stroke, the current that would hold it, A, is a state carried
+from step to step; the dead zone and saturation act on it), solved exactly within a step;
+``input_delay`` D (s) >= 0 makes the valve apply at time t the command given at t - D
+(``D = m h + r``: over step k the command of step k - m - 1 on ``[0, r)`` and that of step
+k - m on ``[r, h)``, 0 A before the first command; the step is then integrated as two
+segments, the RK4 sub-steps split in proportion).
+
 Within one control period the current is held (zero-order hold).  The load torque and the
 torque disturbance may ramp linearly over the period (``load_torque_rate`` and
 ``torque_disturbance_rate``), so a smooth load (see ``scenario.py``) has a defined derivative
@@ -59,6 +68,8 @@ from typing import Sequence
 from typing import Tuple
 
 from roofbolter_plant.equations import dead_zone
+from roofbolter_plant.equations import delay_split
+from roofbolter_plant.equations import delayed_commands
 from roofbolter_plant.equations import gain_bounds
 from roofbolter_plant.equations import gain_f
 from roofbolter_plant.equations import gain_factor
@@ -86,6 +97,9 @@ __all__ = ('HydraulicParams', 'HydraulicPlant', 'dead_zone', 'default_params_pat
 
 # ---------------------------------------------------------------------------------------------
 # the plant
+
+MAX_INPUT_DELAY = 10.0
+"""Longest input delay of the valve (s)."""
 
 
 class HydraulicPlant:
@@ -117,26 +131,58 @@ class HydraulicPlant:
         The plant's parameters.
     x0 : sequence of 3 floats, optional
         Initial state ``[theta (rad), omega (rad/s), p_L (Pa)]``; default at rest.
+    input_delay : float, optional
+        Input delay D of the valve (s), >= 0 (default 0: none): the valve applies at t the
+        command given at t - D.  Needs ``period``.
+    period : float, optional
+        The control period h (s) the plant is stepped with, > 0; with an input delay every
+        :meth:`step` must have ``dt = period`` (or 0).
 
     Raises
     ------
     TypeError
         ``params`` is not a HydraulicParams.
     ValueError
-        ``x0`` is not 3 finite numbers.
+        ``x0`` is not 3 finite numbers, ``input_delay`` is negative, not finite or beyond
+        :data:`MAX_INPUT_DELAY`, or given without a positive ``period``.
     """
 
     def __init__(self, params: HydraulicParams,
-                 x0: Optional[Sequence[float]] = None) -> None:
+                 x0: Optional[Sequence[float]] = None, input_delay: float = 0.0,
+                 period: Optional[float] = None) -> None:
         if not isinstance(params, HydraulicParams):
             raise TypeError('HydraulicPlant: params must be HydraulicParams, got %s'
                             % type(params).__name__)
         self._params = params
         p = params
         self._c_valve, self._inv_j, self._k_p, self._inv_eps = plant_constants(p)
+        tau = p.valve_time_constant
+        self._inv_tau = 1.0 / tau if tau > 0.0 else 0.0
         self._gain_factor = gain_factor(p)
         self._x0 = self._check_state(x0)
+        self._input_delay, self._period, self._delay_steps, self._delay_rest = \
+            self._check_delay(input_delay, period)
         self.reset()
+
+    @staticmethod
+    def _check_delay(input_delay, period):
+        if isinstance(input_delay, bool) or not isinstance(input_delay, (int, float)) \
+                or not math.isfinite(input_delay) or not 0.0 <= input_delay <= MAX_INPUT_DELAY:
+            raise ValueError('input_delay must be a number of seconds in [0, %g], got %r'
+                             % (MAX_INPUT_DELAY, input_delay))
+        input_delay = float(input_delay)
+        if period is not None:
+            if isinstance(period, bool) or not isinstance(period, (int, float)) \
+                    or not math.isfinite(period) or not period > 0.0:
+                raise ValueError('period must be a number of seconds > 0, got %r' % (period,))
+            period = float(period)
+        if input_delay == 0.0:
+            return 0.0, period, 0, 0.0
+        if period is None:
+            raise ValueError('input_delay = %r s needs the control period (period, s)'
+                             % input_delay)
+        m, r = delay_split(input_delay, period)
+        return input_delay, period, m, r
 
     @staticmethod
     def _check_state(x0):
@@ -160,6 +206,8 @@ class HydraulicPlant:
         self._current = 0.0
         self._saturated = False
         self._x_v = 0.0
+        self._stroke = 0.0
+        self._history = [0.0] * (self._delay_steps + 2)
         self._load = 0.0
         self._load_rate = 0.0
         self._d_r = 0.0
@@ -168,7 +216,7 @@ class HydraulicPlant:
         self._beta_scale = 1.0
         self._rhs = step_constants(self._params, 0.0, 0.0, 0.0, self._params.Delta_r, 0.0,
                                    0.0, self._k_p, self._c_valve, self._inv_j,
-                                   self._inv_eps)
+                                   self._inv_eps, 0.0, 0.0, 0.0, self._inv_tau)
         self._rhs_s = 0.0
         self._update_outputs()
 
@@ -182,7 +230,9 @@ class HydraulicPlant:
         Advance by ``dt`` (s) holding ``current`` (A).
 
         A current outside ``[i_min, i_max]`` is saturated (see :attr:`saturated`); ``dt = 0``
-        only applies the current.
+        only applies the current.  With an input delay the valve applies the delayed
+        commands instead (see the module doc) and ``dt`` must be the plant's ``period``
+        (or 0).
 
         Parameters
         ----------
@@ -204,7 +254,8 @@ class HydraulicPlant:
         Raises
         ------
         ValueError
-            ``dt < 0``, a non-finite input or ``beta_scale <= 0``.
+            ``dt < 0``, a non-finite input, ``beta_scale <= 0``, or with an input delay a
+            ``dt`` other than ``period`` and 0.
         """
         values = (current, dt, load_torque, flow_disturbance, torque_disturbance,
                   load_torque_rate, torque_disturbance_rate, beta_scale)
@@ -218,6 +269,10 @@ class HydraulicPlant:
         if beta_scale <= 0.0:
             raise ValueError('HydraulicPlant.step: beta_scale must be > 0, got %r'
                              % beta_scale)
+        if self._input_delay > 0.0 and dt != 0.0 and dt != self._period:
+            raise ValueError('HydraulicPlant.step: with input_delay = %r s, dt must be the '
+                             'period %r s (or 0), got %r'
+                             % (self._input_delay, self._period, dt))
         p = self._params
         current = float(current)
         q = float(flow_disturbance)
@@ -225,11 +280,16 @@ class HydraulicPlant:
         t0_d_r = float(torque_disturbance) + p.Delta_r
         load_rate = float(load_torque_rate)
         d_r_rate = float(torque_disturbance_rate)
-        applied, x_v, self._rhs, self._theta, self._omega, self._p = plant_step(
-            p, current, float(dt), self._theta, self._omega, self._p, t0_load, load_rate, q,
-            t0_d_r, d_r_rate, self._k_p * beta_scale, self._c_valve, self._inv_j,
-            self._inv_eps)
-        self._saturated = applied != current
+        early = late = current
+        if self._input_delay > 0.0:
+            early, late = delayed_commands(self._history, self._steps, current,
+                                           self._delay_steps, 0.0)
+        (applied, x_v, self._rhs, self._theta, self._omega, self._p,
+         self._stroke) = plant_step(
+            p, late, early, self._delay_rest, float(dt), self._theta, self._omega, self._p,
+            self._stroke, t0_load, load_rate, q, t0_d_r, d_r_rate, self._k_p * beta_scale,
+            self._c_valve, self._inv_j, self._inv_eps, self._inv_tau)
+        self._saturated = saturate_current(current, p) != current
         self._current = applied
         self._x_v = x_v
         self._q = q
@@ -329,8 +389,24 @@ class HydraulicPlant:
 
     @property
     def current(self) -> float:
-        """Valve current applied over the last step, after saturation (A)."""
+        """Valve current applied over (the end of) the last step, after saturation (A).
+
+        With an input delay, the delayed command the valve applied at the end of the step.
+        """
         return self._current
+
+    @property
+    def spool_stroke(self) -> float:
+        """Spool stroke at the end of the step, as the current that would hold it (A).
+
+        The applied current itself for the static valve (``valve_time_constant`` 0).
+        """
+        return self._stroke
+
+    @property
+    def input_delay(self) -> float:
+        """Input delay of the valve (s); 0 when none."""
+        return self._input_delay
 
     @property
     def saturated(self) -> bool:

@@ -71,8 +71,13 @@ _FIELDS = {
     'Delta_r': ('N m', 'real'),
     'load_speed_epsilon': ('rad/s', 'nonneg'),
     'p_nominal': ('Pa', 'nonneg'),
+    'valve_time_constant': ('s', 'nonneg'),
 }
-_OPTIONAL = ('i_min', 'Delta_r', 'load_speed_epsilon', 'p_nominal')
+_OPTIONAL = ('i_min', 'Delta_r', 'load_speed_epsilon', 'p_nominal', 'valve_time_constant')
+
+MAX_VALVE_TIME_CONSTANT = 10.0
+"""Longest valve time constant a plant file may set (s): a spool slower than this is no
+proportional valve."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,6 +108,11 @@ class HydraulicParams:
     * ``x_vmax``  maximum spool displacement (m)
     * ``i_max``   largest current (A); ``i_min`` the smallest (A, default ``-i_max``)
     * ``delta_l``, ``delta_r`` dead-zone boundaries (A), ``i_min < delta_l < 0 < delta_r < i_max``
+    * ``valve_time_constant`` time constant of the spool's first-order lag (s), in
+      [0, 10]; 0 (default) is the static valve of Eq. 5-6, the spool at the applied current's
+      position at once.  With tau > 0 the spool stroke (the current that would hold it, A)
+      follows the applied current, ``d stroke/dt = (i - stroke) / tau``, and the dead zone
+      and saturation act on the stroke: ``x_v = spool_position(stroke)``.
 
     Simulation and controller-facing numbers:
 
@@ -140,6 +150,7 @@ class HydraulicParams:
     Delta_r: float = 0.0
     load_speed_epsilon: float = 0.0
     p_nominal: float = 0.0
+    valve_time_constant: float = 0.0
 
     def __post_init__(self) -> None:
         if self.i_min is None and _yamlio.is_number(self.i_max):
@@ -167,6 +178,8 @@ class HydraulicParams:
                'must be <= f_nominal = %g (rad/s^3)/A' % self.f_nominal, self.f_min)
         _check(self.f_nominal <= self.f_max, 'f_max',
                'must be >= f_nominal = %g (rad/s^3)/A' % self.f_nominal, self.f_max)
+        _check(self.valve_time_constant <= MAX_VALVE_TIME_CONSTANT, 'valve_time_constant',
+               'must be <= %g s' % MAX_VALVE_TIME_CONSTANT, self.valve_time_constant)
         _check(self.p_nominal < self.P_s, 'p_nominal',
                'must be < P_s = %g Pa' % self.P_s, self.p_nominal)
 

@@ -121,7 +121,8 @@ class Scenario:
     ``params`` (its :class:`~roofbolter_plant.hydraulics.HydraulicParams`, overrides applied;
     :class:`~roofbolter_plant.reduced.ReducedParams` for ``model`` 'reduced', and
     ``hydraulics`` is then ''), ``model`` ('hydraulic' or 'reduced'), ``preset`` (the
-    controller preset it is meant for).
+    controller preset it is meant for), ``input_delay`` (s, the valve's input delay: it
+    applies at t the command given at t - input_delay; 0 = none).
 
     Parameters
     ----------
@@ -141,6 +142,7 @@ class Scenario:
     feed_rate: float
     model: str
     preset: str
+    input_delay: float
     hydraulics: str
     params: Any
     load_model: LoadModel
@@ -256,6 +258,8 @@ class Scenario:
         ``noise_std`` (rad/s, >= 0), ``duration`` (s, a whole number of periods; events that
         would start at or after the new end are dropped), ``seed`` (int >= 0), ``hydraulics``
         (a hydraulic parameter file, path or name, for the true plant; hydraulic scenarios
+        only), ``input_delay`` (s, >= 0), ``valve_time_constant`` (s, >= 0: the plant's
+        ``valve_time_constant``, written into ``hydraulics_overrides``; hydraulic scenarios
         only); a value of None keeps the field.  Errors raise :class:`ScenarioError` naming
         the field.
         """
@@ -269,7 +273,18 @@ class Scenario:
                                 field='replace', source=self.source)
         data = copy.deepcopy(self._data)
         for key, value in changes.items():
-            if value is not None:
+            if value is None:
+                continue
+            if key == 'valve_time_constant':
+                if data.get('model', 'hydraulic') == 'reduced' and value == 0.0:
+                    continue                    # off: nothing to change on Eq. 11
+                if data.get('model', 'hydraulic') == 'reduced':
+                    raise ScenarioError('valve_time_constant: only for the hydraulic plant '
+                                        "(model 'reduced' has no valve), got %r s" % (value,),
+                                        field=key, source=self.source)
+                overrides = data.get('hydraulics_overrides')
+                data['hydraulics_overrides'] = dict(overrides or {}, valve_time_constant=value)
+            else:
                 data[key] = os.fspath(value) if key == 'hydraulics' else value
         duration = data['duration']
         if changes.get('duration') is not None and isinstance(data.get('events'), list) \
@@ -541,7 +556,8 @@ def make_plant(scenario: Scenario) -> Union[HydraulicPlant, ReducedPlant]:
         return ReducedPlant(f=scenario.reduced_gain_at, gamma=scenario.reduced_disturbance_at,
                             x0=scenario.initial_state(), substeps=scenario.params.substeps,
                             load_torque=scenario.load_torque_at)
-    return HydraulicPlant(scenario.params, scenario.initial_state())
+    return HydraulicPlant(scenario.params, scenario.initial_state(),
+                          input_delay=scenario.input_delay, period=scenario.period)
 
 
 def step_inputs(scenario: Scenario, k: int) -> StepInputs:

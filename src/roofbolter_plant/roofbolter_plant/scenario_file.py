@@ -29,6 +29,7 @@ from typing import Tuple
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.hydraulics import load_params
+from roofbolter_plant.hydraulics import MAX_INPUT_DELAY
 from roofbolter_plant.params import package_file
 from roofbolter_plant.reduced import Constant
 from roofbolter_plant.reduced import make_profile
@@ -121,6 +122,11 @@ class _Parser:
             raise self.error('model: must be one of %s, got %r' % (', '.join(MODELS), model),
                              'model')
         out['model'] = model
+        out['input_delay'] = self.number(data.get('input_delay', 0.0), 'input_delay', 's',
+                                         low=0.0, high=MAX_INPUT_DELAY)
+        if model == 'reduced' and out['input_delay'] > 0.0:
+            raise self.error("input_delay: only for the hydraulic plant (model 'reduced' has "
+                             'no valve), got %r s' % out['input_delay'], 'input_delay')
         preset = data.get('preset', 'paper' if model == 'reduced' else 'hydraulic')
         if preset not in PRESETS:
             raise self.error('preset: must be one of %s, got %r'

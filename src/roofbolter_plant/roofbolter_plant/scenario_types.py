@@ -128,12 +128,13 @@ MAX_STEPS = 10**9
 _TOP_REQUIRED = ('period', 'duration', 'seed', 'noise_std', 'feed_rate', 'load_model', 'strata')
 _TOP_OPTIONAL = ('name', 'description', 'hydraulics', 'hydraulics_overrides', 'initial',
                  'events', 'setpoint_schedule', 'disturbances', 'drift', 'model', 'preset',
-                 'reduced')
+                 'reduced', 'input_delay')
 MODELS = ('hydraulic', 'reduced')
 """Plant models a scenario can drive: Eq. 1-6 or Eq. 11."""
 PRESETS = ('hydraulic', 'paper')
 """Controller presets a scenario can name (roofbolter_control.presets)."""
-REPLACEABLE = ('noise_std', 'duration', 'seed', 'hydraulics')
+REPLACEABLE = ('noise_std', 'duration', 'seed', 'hydraulics', 'input_delay',
+               'valve_time_constant')
 """Fields :meth:`Scenario.replace` can change."""
 
 

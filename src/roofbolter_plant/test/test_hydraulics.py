@@ -529,3 +529,170 @@ def test_params_are_frozen_and_validated_on_construction():
         p.beta = 2.0
     with pytest.raises(ParameterError, match='x_vmax'):
         HydraulicParams(**dict(SIMPLE, x_vmax=0.0))
+
+
+# ---------------------------------------------------------------------------------------------
+# issue 15: the valve's spool lag (valve_time_constant) and the input delay (input_delay)
+
+H = 0.002
+
+
+def _currents(seed, count=200, low=-1.2, high=1.2):
+    return [float(c) for c in np.random.default_rng(seed).uniform(low, high, count)]
+
+
+def _drive(plant, currents, load=40.0, rate=300.0):
+    states = []
+    for k, c in enumerate(currents):
+        plant.step(c, H, load_torque=load + rate * k * H, load_torque_rate=rate,
+                   torque_disturbance=2.0, torque_disturbance_rate=-5.0)
+        states.append(plant.state + (plant.spool_position, plant.jerk))
+    return states
+
+
+def test_with_both_off_the_plant_is_the_plant_of_before_issue_15():
+    # the last state of 500 steps of the default plant on seeded random currents, printed
+    # (float.hex) by the code of main before the valve lag and the input delay existed
+    from roofbolter_plant.scenario import Scenario
+    from roofbolter_plant.session import PlantSession
+    session = PlantSession(Scenario.load('default').replace(duration=1.0), seed=3)
+    rng = np.random.default_rng(5)
+    while not session.finished:
+        session.apply(float(rng.uniform(-1.2, 1.2)))
+    p = session.plant
+    assert [p.angle.hex(), p.speed.hex(), p.load_pressure.hex(), p.jerk.hex(),
+            p.total_disturbance.hex()] == [
+        '-0x1.d4e49a3ae67d9p+1', '-0x1.2d09b89378426p+0', '0x1.9bcffff193f21p+23',
+        '-0x1.38c5d45e09dcep+23', '-0x1.39220d5fb657ap+23']
+
+
+@pytest.mark.parametrize('m, delay', [(1, H), (3, 0.006), (2, 2 * H + 5e-13)])
+def test_a_delay_of_whole_periods_is_the_command_sequence_shifted(simple, m, delay):
+    currents = _currents(1)
+    delayed = HydraulicPlant(simple, input_delay=delay, period=H)
+    plain = HydraulicPlant(simple)
+    assert _drive(delayed, currents) == _drive(plain, [0.0] * m + currents[:-m])
+    assert delayed.current == plain.current == saturate_current(currents[-m - 1], simple)
+
+
+def test_a_delay_inside_a_step_integrates_the_two_segments_one_after_the_other(simple):
+    from roofbolter_plant.equations import plant_constants
+    from roofbolter_plant.equations import rk4
+    from roofbolter_plant.equations import step_constants
+    delay = 0.0026                               # D = h + r: 10 sub-steps -> 3 + 7
+    r = delay - H                                # the rest in floating point, 5.999...e-4 s
+    currents = _currents(2, 50)
+    plant = HydraulicPlant(simple, input_delay=delay, period=H)
+    c_valve, inv_j, k_p, inv_eps = plant_constants(simple)
+    th = w = pl = 0.0
+    for k, c in enumerate(currents):
+        plant.step(c, H, load_torque=30.0, load_torque_rate=100.0)
+        early = saturate_current(currents[k - 2], simple) if k >= 2 else 0.0
+        late = saturate_current(currents[k - 1], simple) if k >= 1 else 0.0
+        for current, s0, length, n in ((early, 0.0, r, 3), (late, r, H - r, 7)):
+            const = step_constants(simple, spool_position(current, simple), 30.0, 100.0,
+                                   0.0, 0.0, 0.0, k_p, c_valve, inv_j, inv_eps, current,
+                                   current, s0, 0.0)
+            th, w, pl = rk4(th, w, pl, s0, length, n, simple.P_s, const)
+        assert plant.state == (th, w, pl), k
+    # the switch is inside the step: neither the early nor the late command over the step
+    whole = [HydraulicPlant(simple, input_delay=d, period=H) for d in (H, 2 * H)]
+    ends = [_drive(p, currents)[-1][:3] for p in whole]
+    assert plant.state not in ends
+
+
+def test_the_spool_stroke_follows_one_minus_exp_on_a_current_step(simple):
+    tau = 0.01
+    plant = HydraulicPlant(simple.replace(valve_time_constant=tau))
+    for k in range(1, 51):
+        plant.step(1.0, H)
+        expected = 1.0 - math.exp(-k * H / tau)
+        assert plant.spool_stroke == pytest.approx(expected, rel=0.0, abs=4e-16 * k)
+        assert plant.spool_position == spool_position(plant.spool_stroke, simple)
+    # after 50 steps (10 tau... no: 0.1 s = 10 tau) the spool is open within exp(-10)
+    assert plant.spool_stroke == pytest.approx(1.0 - math.exp(-10.0), abs=1e-14)
+
+
+def test_the_lagged_spool_crosses_the_dead_zone_before_any_flow(simple):
+    # the overlap (dead zone, delta_r = 0.2 A) acts on the moving spool: no flow until
+    # the stroke 1 - exp(-t / tau) passes 0.2 A, at t = -tau ln(0.8) = 2.23 ms for 10 ms
+    plant = HydraulicPlant(simple.replace(valve_time_constant=0.01))
+    plant.step(1.0, H)
+    assert plant.spool_position == 0.0 and plant.speed == 0.0 and plant.load_pressure == 0.0
+    plant.step(1.0, H)
+    assert plant.spool_position > 0.0 and plant.load_pressure > 0.0
+
+
+def test_a_tiny_valve_time_constant_tends_to_the_static_valve_as_the_steps_are_refined():
+    # tau far below the RK4 sub-step: the first stage of a sub-step still sees the spool
+    # where it was (the exact lag at s0), an O(h / substeps) error that halves with twice
+    # the sub-steps; tau = 0 is the static valve exactly
+    currents = _currents(1, 200, 0.3, 0.9)
+    gaps = []
+    for n in (10, 20, 40):
+        p = load_params().replace(substeps=n)
+        static = _drive(HydraulicPlant(p), currents, load=100.0, rate=0.0)[-1][1]
+        lagged = [_drive(HydraulicPlant(p.replace(valve_time_constant=tau)), currents,
+                         load=100.0, rate=0.0)[-1][1] for tau in (1e-3, 1e-4, 1e-9)]
+        gap = [abs(v - static) for v in lagged]
+        assert gap[0] > gap[1] > gap[2] > 0.0
+        gaps.append(gap[2])
+    assert 1.9 < gaps[0] / gaps[1] < 2.1 and 1.9 < gaps[1] / gaps[2] < 2.1
+    assert gaps[2] < 0.01                       # rad/s after 200 steps at 40 sub-steps
+
+
+def test_lag_and_delay_together_are_repeatable_and_differ_from_the_static_plant(simple):
+    p = simple.replace(valve_time_constant=0.004)
+    currents = _currents(4)
+    runs = [_drive(HydraulicPlant(p, input_delay=0.0031, period=H), currents)
+            for _ in range(2)]
+    assert runs[0] == runs[1]
+    assert runs[0] != _drive(HydraulicPlant(simple), currents)
+    assert all(math.isfinite(v) for v in runs[0][-1])
+
+
+@pytest.mark.parametrize('kwargs, text', [
+    ({'input_delay': -0.001, 'period': H}, r'input_delay must be a number of seconds in '
+                                           r'\[0, 10\], got -0.001'),
+    ({'input_delay': math.nan, 'period': H}, 'input_delay must be'),
+    ({'input_delay': math.inf, 'period': H}, 'input_delay must be'),
+    ({'input_delay': 1e9, 'period': H}, 'input_delay must be'),
+    ({'input_delay': '0.1', 'period': H}, 'input_delay must be'),
+    ({'input_delay': True, 'period': H}, 'input_delay must be'),
+    ({'input_delay': 0.003}, r'input_delay = 0.003 s needs the control period'),
+    ({'input_delay': 0.003, 'period': 0.0}, 'period must be a number of seconds > 0'),
+    ({'input_delay': 0.003, 'period': math.nan}, 'period must be'),
+])
+def test_a_bad_input_delay_is_refused(simple, kwargs, text):
+    with pytest.raises(ValueError, match=text):
+        HydraulicPlant(simple, **kwargs)
+
+
+@pytest.mark.parametrize('value, text', [
+    (-0.01, 'valve_time_constant: must be >= 0 s'), (math.nan, 'valve_time_constant: must be'),
+    (math.inf, 'valve_time_constant: must be'), (11.0, 'valve_time_constant: must be <= 10 s'),
+    ('0.01', 'valve_time_constant: must be a number')])
+def test_a_bad_valve_time_constant_is_refused(value, text):
+    with pytest.raises(ParameterError, match=text):
+        load_params(None, {'valve_time_constant': value})
+
+
+def test_a_delayed_plant_refuses_a_step_of_another_length(simple):
+    plant = HydraulicPlant(simple, input_delay=0.003, period=H)
+    with pytest.raises(ValueError, match=r'dt must be the period 0.002 s \(or 0\), got 0.001'):
+        plant.step(0.5, 0.001)
+    assert plant.steps == 0
+    plant.step(0.5, 0.0)
+    plant.step(0.5, H)
+    assert plant.steps == 1
+
+
+def test_the_delay_split_counts_a_rest_within_1e_12_s_as_a_whole_period():
+    from roofbolter_plant.equations import delay_split
+    assert delay_split(0.006, H) == (3, 0.0)
+    assert delay_split(0.006 - 5e-13, H) == (3, 0.0)
+    assert delay_split(0.006 + 5e-13, H) == (3, 0.0)
+    assert delay_split(0.0, H) == (0, 0.0)
+    m, r = delay_split(0.0031, H)
+    assert m == 1 and r == pytest.approx(0.0011, abs=1e-15) and 0.0 < r < H
+    assert delay_split(0.0019999, H)[0] == 0

@@ -647,3 +647,51 @@ def test_replace_swaps_the_hydraulics_file_of_a_hydraulic_scenario(tmp_path):
     assert Scenario.load('default').params.J_t == 0.03
     with pytest.raises(ScenarioError, match=r"^hydraulics: not used by model 'reduced'"):
         Scenario.load('paper').replace(hydraulics=path)
+
+
+def test_input_delay_and_valve_time_constant_are_off_unless_set():
+    for name in available_scenarios():
+        scn = Scenario.load(name)
+        assert scn.input_delay == 0.0
+        if scn.model == 'hydraulic':
+            assert scn.params.valve_time_constant == 0.0
+            assert make_plant(scn).input_delay == 0.0
+
+
+def test_the_scenario_key_input_delay_and_replace_reach_the_plant():
+    scn = Scenario.from_dict(good(input_delay=0.0031))
+    assert scn.input_delay == 0.0031
+    plant = make_plant(scn)
+    assert plant.input_delay == 0.0031
+    changed = Scenario.load('default').replace(input_delay=0.005, valve_time_constant=0.004)
+    assert (changed.input_delay, changed.params.valve_time_constant) == (0.005, 0.004)
+    assert Scenario.load('default').params.valve_time_constant == 0.0  # the original
+    # a session of the delayed scenario applies 0 A until the first command arrives
+    session = PlantSession(Scenario.load('default').replace(duration=0.02, input_delay=0.006))
+    for _ in range(3):
+        session.apply(0.8)
+        assert session.plant.current == 0.0
+    session.apply(0.8)
+    assert session.plant.current == 0.8
+
+
+@pytest.mark.parametrize('changes, text', [
+    ({'input_delay': -0.001}, r'^input_delay: must be >= 0 s, got -0.001'),
+    ({'input_delay': math.nan}, r'^input_delay: must be finite'),
+    ({'input_delay': 11.0}, r'^input_delay: must be <= 10 s'),
+    ({'input_delay': 'soon'}, r'^input_delay: must be a number \(s\)'),
+    ({'valve_time_constant': -0.5},
+     r'^hydraulics_overrides.valve_time_constant: must be >= 0 s, got -0.5'),
+    ({'valve_time_constant': math.inf}, r'^hydraulics_overrides.valve_time_constant: must be'),
+])
+def test_bad_input_delay_or_valve_time_constant_is_one_scenario_error(changes, text):
+    with pytest.raises(ScenarioError, match=text):
+        Scenario.load('default').replace(**changes)
+
+
+def test_the_reduced_model_refuses_an_input_delay_and_a_valve_lag():
+    with pytest.raises(ScenarioError, match=r'^input_delay: only for the hydraulic plant'):
+        Scenario.from_dict(reduced(input_delay=0.002))
+    with pytest.raises(ScenarioError, match=r'^valve_time_constant: only for the hydraulic'):
+        Scenario.load('paper').replace(valve_time_constant=0.002)
+    assert Scenario.from_dict(reduced(input_delay=0.0)).input_delay == 0.0

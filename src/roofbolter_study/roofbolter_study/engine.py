@@ -99,7 +99,8 @@ FALLBACKS: collections.Counter = collections.Counter()
 # dead-zone compensator).
 _Plant = collections.namedtuple('_Plant', (
     'i_min', 'i_max', 'delta_l', 'delta_r', 'k_v', 'x_vmax', 'c_valve', 'D_m', 'B_t', 'G_t',
-    'C_tm', 'P_s', 'inv_j', 'k_p', 'inv_eps', 'Delta_r', 'substeps'))
+    'C_tm', 'P_s', 'inv_j', 'k_p', 'inv_eps', 'Delta_r', 'substeps', 'inv_tau', 'delay_steps',
+    'delay_rest'))
 _DeadZone = collections.namedtuple('_DeadZone', ('delta_l', 'delta_r', 'i_max', 'smoothing'))
 
 
@@ -138,6 +139,10 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
     pending = True
     saturated = False
     held = 0.0                                # Controller.current after reset (A)
+    # the plant's own input delay (HydraulicPlant: ring of m + 2 commands, 0 A before)
+    history = np.zeros(pp.delay_steps + 2)
+    delayed = pp.delay_rest > 0.0 or pp.delay_steps > 0
+    stroke = 0.0                              # the spool stroke (A), HydraulicPlant.reset
     for k in range(n + 1):
         y = measured
         if not accepts(law, setpoint[k], y):  # Controller.update rejects it: the last
@@ -188,10 +193,15 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
                                       fk[j, 1] * current + gk[j, 1],
                                       fk[j, 2] * current + gk[j, 2], red_h)
         else:
-            _, _, _, th, w, pl = plant_step(
-                pp, current, h, th, w, pl, load[k], (load[k + 1] - load[k]) / h, flow[k],
-                torque[k] + pp.Delta_r, (torque[k + 1] - torque[k]) / h, pp.k_p * beta[k],
-                pp.c_valve, pp.inv_j, pp.inv_eps)
+            early = current
+            if delayed:
+                early, current = equations.delayed_commands(history, k, current,
+                                                            pp.delay_steps, 0.0)
+            _, _, _, th, w, pl, stroke = plant_step(
+                pp, current, early, pp.delay_rest, h, th, w, pl, stroke, load[k],
+                (load[k + 1] - load[k]) / h, flow[k], torque[k] + pp.Delta_r,
+                (torque[k + 1] - torque[k]) / h, pp.k_p * beta[k], pp.c_valve, pp.inv_j,
+                pp.inv_eps, pp.inv_tau)
         measured = w + noise_std * z[k]
     return steps, clipped, diverged
 
@@ -221,7 +231,9 @@ def _plant(plant):
                   delta_r=f(p.delta_r), k_v=f(p.k_v), x_vmax=f(p.x_vmax),
                   c_valve=f(plant._c_valve), D_m=f(p.D_m), B_t=f(p.B_t), G_t=f(p.G_t),
                   C_tm=f(p.C_tm), P_s=f(p.P_s), inv_j=f(plant._inv_j), k_p=f(plant._k_p),
-                  inv_eps=f(plant._inv_eps), Delta_r=f(p.Delta_r), substeps=int(p.substeps))
+                  inv_eps=f(plant._inv_eps), Delta_r=f(p.Delta_r), substeps=int(p.substeps),
+                  inv_tau=f(plant._inv_tau), delay_steps=int(plant._delay_steps),
+                  delay_rest=f(plant._delay_rest))
 
 
 _NO_REDUCED = np.zeros((1, 1, 3))
@@ -231,7 +243,8 @@ _NO_REDUCED.flags.writeable = False
 def _reduced_plant(p):
     # the reduced plant's input range (PlantSession.validate); the hydraulic fields unused
     v = dict.fromkeys(_Plant._fields, 0.0)
-    v.update(i_min=float(p.i_min), i_max=float(p.i_max), substeps=int(p.substeps))
+    v.update(i_min=float(p.i_min), i_max=float(p.i_max), substeps=int(p.substeps),
+             delay_steps=0)
     return _Plant(**v)
 
 

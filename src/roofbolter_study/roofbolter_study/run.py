@@ -16,7 +16,8 @@
 One closed-loop run of a study: a sampled plant, a controller designed on the nominal one.
 
 A :class:`Run` describes the run completely (controller, scenario, plant multipliers, input
-delay, noise, seed, gains); :func:`prepare` builds what it needs and :func:`run_one` is the
+delay in steps, the plant's own input delay and valve time constant in seconds, noise, seed,
+gains); :func:`prepare` builds what it needs and :func:`run_one` is the
 scalar reference loop (the code every faster engine is pinned to).
 
 The true/design split
@@ -37,6 +38,13 @@ factors applied (:func:`true_scenario`).  Factor -> what it multiplies (1.0 = no
   binds first on the positive side (k_v (i_max - delta_r) = x_vmax nominally).
 * ``dead_zone``        both boundaries ``delta_l`` and ``delta_r`` (A)
 * ``valve_gain``       ``k_v`` (m/A)
+
+Two more plant quantities are values, not multipliers (their nominal is 0, off):
+``input_delay`` (s, the scenario key: the valve applies at t the command given at
+t - input_delay, a continuous delay inside the plant) and ``valve_time_constant`` (s, the
+plant's spool lag, ``HydraulicParams.valve_time_constant``); None keeps the scenario's.
+``delay_steps`` is the study's own whole-step delay line in front of the plant (below);
+both delays add up.
 
 Loop (lockstep: ``PlantSession.run``, as ``batch.run_in_process``)
 ------------------------------------------------------------------
@@ -111,7 +119,8 @@ _PARAMS_OF_FACTOR = {
 }
 
 ROW_KEYS = (('controller', 'scenario', 'index', 'seed') + PLANT_FACTORS
-            + ('delay_steps', 'noise_std') + INDICES + ('clipped', 'diverged', 'wall_time'))
+            + ('delay_steps', 'noise_std', 'input_delay', 'valve_time_constant') + INDICES
+            + ('clipped', 'diverged', 'wall_time'))
 """Keys of a result row, in order (see :func:`make_row`)."""
 
 DIVERGENCE_FACTOR = 10.0
@@ -150,6 +159,12 @@ class Run:
         Controller preset, 'hydraulic' or 'paper'.  A reduced-model scenario (``paper``)
         needs 'paper' (:func:`prepare` raises RunError otherwise); 'paper' on a hydraulic
         scenario is allowed (an explicit choice, like the batch's ``--force``).
+    input_delay : float or None
+        The plant's input delay (s, >= 0; the scenario key ``input_delay``); None keeps the
+        scenario's.
+    valve_time_constant : float or None
+        The plant's valve time constant (s, >= 0; ``HydraulicParams.valve_time_constant``);
+        None keeps the scenario's plant file's.
     """
 
     controller: str
@@ -161,6 +176,8 @@ class Run:
     noise_std: Optional[float] = None
     gains: tuple = ()
     preset: str = 'hydraulic'
+    input_delay: Optional[float] = None
+    valve_time_constant: Optional[float] = None
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -192,6 +209,12 @@ class Run:
             if value < 0.0:
                 raise RunError('noise_std: must be >= 0 rad/s, got %r' % value)
             object.__setattr__(self, 'noise_std', value)
+        for name in ('input_delay', 'valve_time_constant'):
+            if getattr(self, name) is not None:
+                value = _number(getattr(self, name), name)
+                if value < 0.0:
+                    raise RunError('%s: must be >= 0 s, got %r' % (name, value))
+                object.__setattr__(self, name, value)
         gains = {}
         for item in self.gains:
             try:
@@ -317,7 +340,8 @@ def nominal_scenario(name: str) -> Scenario:
 
 
 def true_scenario(name: str, factors: Iterable[Tuple[str, float]] = (),
-                  noise_std: Optional[float] = None) -> Scenario:
+                  noise_std: Optional[float] = None, input_delay: Optional[float] = None,
+                  valve_time_constant: Optional[float] = None) -> Scenario:
     """
     Scenario ``name`` with the plant factors applied and optionally another noise std.
 
@@ -329,6 +353,8 @@ def true_scenario(name: str, factors: Iterable[Tuple[str, float]] = (),
         ``(plant factor, multiplier)``; see the module doc for what each multiplies.
     noise_std : float or None
         Measurement noise std (rad/s); None keeps the scenario's.
+    input_delay, valve_time_constant : float or None
+        The plant's input delay and valve time constant (s); None keeps the scenario's.
 
     Returns
     -------
@@ -342,7 +368,8 @@ def true_scenario(name: str, factors: Iterable[Tuple[str, float]] = (),
     """
     nominal = _nominal(name)
     table = dict(factors)
-    if not table and noise_std is None:
+    if not table and noise_std is None and input_delay is None \
+            and valve_time_constant is None:
         return nominal
     hydraulic = sorted(f for f in table if f in _PARAMS_OF_FACTOR and table[f] != 1.0)
     if hydraulic and getattr(nominal, 'model', 'hydraulic') == 'reduced':
@@ -356,8 +383,12 @@ def true_scenario(name: str, factors: Iterable[Tuple[str, float]] = (),
         if factor in table:
             for field in fields:
                 overrides[field] = getattr(params, field) * table[factor]
+    if valve_time_constant is not None:
+        overrides['valve_time_constant'] = float(valve_time_constant)
     if overrides:
         data['hydraulics_overrides'] = overrides
+    if input_delay is not None:
+        data['input_delay'] = float(input_delay)
     rock = table.get('rock_torque', 1.0)
     if rock != 1.0:
         model = data['load_model']
@@ -374,7 +405,9 @@ def true_scenario(name: str, factors: Iterable[Tuple[str, float]] = (),
     try:
         return Scenario.from_dict(data, source=nominal.source)
     except ScenarioError as err:
-        applied = ', '.join('%s=%r' % kv for kv in sorted(table.items()))
+        applied = ', '.join('%s=%r' % kv for kv in sorted(table.items()) + [
+            ('input_delay', input_delay), ('valve_time_constant', valve_time_constant)]
+            if kv[1] is not None)
         raise RunError('factors (%s): the sampled plant is invalid: %s'
                        % (applied or 'none', err.reason)) from None
 
@@ -410,7 +443,8 @@ def prepare(run: Run) -> Prepared:
         check_preset_for_model(run.preset, getattr(nominal, 'model', 'hydraulic'), force=True)
     except PresetError as err:
         raise RunError('preset: %s (scenario %r)' % (err, run.scenario)) from None
-    scenario = true_scenario(run.scenario, run.factors, run.noise_std)
+    scenario = true_scenario(run.scenario, run.factors, run.noise_std, run.input_delay,
+                             run.valve_time_constant)
     try:
         controller = make_controller(run.controller, params=dict(run.gains) or None,
                                      preset=run.preset, plant=nominal.params)
@@ -426,7 +460,8 @@ def make_row(run: Run, scenario: Scenario, indices: Optional[dict], clipped: flo
     """
     One result row, keys :data:`ROW_KEYS` in order.
 
-    ``noise_std`` is the std the run used (rad/s); ``clipped`` the fraction of steps with u
+    ``noise_std`` is the std the run used (rad/s), ``input_delay`` and
+    ``valve_time_constant`` the plant's (s); ``clipped`` the fraction of steps with u
     clipped (dimensionless); ``diverged`` makes every index ``inf``; ``wall_time`` in s.
     """
     row = {'controller': run.controller, 'scenario': run.scenario, 'index': run.index,
@@ -435,6 +470,8 @@ def make_row(run: Run, scenario: Scenario, indices: Optional[dict], clipped: flo
         row[name] = run.factor(name)
     row['delay_steps'] = run.delay_steps
     row['noise_std'] = float(scenario.noise_std)
+    row['input_delay'] = float(scenario.input_delay)
+    row['valve_time_constant'] = float(getattr(scenario.params, 'valve_time_constant', 0.0))
     for name in INDICES:
         row[name] = math.inf if diverged else float(cast(dict, indices)[name])
     row['clipped'] = float(clipped)

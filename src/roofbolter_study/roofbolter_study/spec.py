@@ -32,12 +32,17 @@ A spec (see ``studies/smoke.yaml`` and ``studies/default.yaml``)::
       valve_gain: 1.0            # a number: fixed
     delay_steps: {dist: choice, values: [0, 0, 1]}   # int, choice of ints, or uniform ints
     noise_std: {dist: uniform, low: 0.0, high: 0.1}  # rad/s; omitted: the scenario's
+    input_delay: {dist: uniform, low: 0.0, high: 0.005}  # s, the plant's own continuous
+                                 # input delay (any value >= 0); omitted: the scenario's
+    valve_time_constant: {dist: choice, values: [0.0, 0.005]}  # s, the spool lag; omitted:
+                                 # the scenario's plant file's (0: the static valve)
     gains:                       # optional: controller parameter overrides (a tuned preset)
       smc_ineso: {k1: 2.0}
 
 Distributions: ``uniform`` (low, high), ``log-uniform`` (low, high > 0; uniform in log),
 ``normal`` (mean, std > 0; optional low/high bounds, drawn again until inside, 1000 tries at
-most; plant multipliers are bounded to > 0 and noise_std to >= 0 by default), ``choice``
+most; plant multipliers are bounded to > 0 and noise_std, input_delay and valve_time_constant
+to >= 0 by default; a negative bound or value is refused), ``choice``
 (values, optional weights summing to 1).  ``uniform`` for delay_steps draws integers in
 [low, high] inclusive.
 
@@ -70,14 +75,14 @@ from roofbolter_study.run import PLANT_FACTORS
 from roofbolter_study.run import Run
 from roofbolter_study.run import RunError
 
-QUANTITIES = PLANT_FACTORS + ('delay_steps', 'noise_std')
+QUANTITIES = PLANT_FACTORS + ('delay_steps', 'noise_std', 'input_delay', 'valve_time_constant')
 """Sampled quantities, in the order that numbers their random streams."""
 
 DISTRIBUTIONS = ('uniform', 'log-uniform', 'normal', 'choice')
 
 _TOP_REQUIRED = ('seed', 'runs', 'controllers', 'scenarios')
 _TOP_OPTIONAL = ('name', 'description', 'preset', 'plant', 'delay_steps', 'noise_std',
-                 'gains')
+                 'gains', 'input_delay', 'valve_time_constant')
 _MAX_RUNS = 1000000
 _TRIES = 1000
 
@@ -257,6 +262,9 @@ def parse_spec(data: Any, source: str = '', base_dir: Optional[str] = None) -> S
                                                   integer=True)
     if data.get('noise_std') is not None:
         dists['noise_std'] = parse_distribution(data['noise_std'], 'noise_std', low=0.0)
+    for key in ('input_delay', 'valve_time_constant'):         # s
+        if data.get(key) is not None:
+            dists[key] = parse_distribution(data[key], key, low=0.0)
     gains = _gains(data.get('gains'), controllers)
     spec = Spec(name=name, description=description, source=os.fspath(source), seed=seed,
                 runs=runs, controllers=controllers, scenarios=scenarios, preset=preset,
@@ -517,11 +525,13 @@ def make_runs(spec: Spec) -> list:
                 run = Run(controller=controller, scenario=scenario, index=i, seed=seeds[i],
                           factors=factors, delay_steps=s.get('delay_steps', 0),
                           noise_std=s.get('noise_std'), gains=gains.get(controller, ()),
-                          preset=spec.preset)
-                probe = (scenario, factors, run.noise_std)
+                          preset=spec.preset, input_delay=s.get('input_delay'),
+                          valve_time_constant=s.get('valve_time_constant'))
+                probe = (scenario, factors, run.noise_std, run.input_delay,
+                         run.valve_time_constant)
                 if probe not in checked:
                     try:
-                        true_scenario(scenario, factors, run.noise_std)
+                        true_scenario(*probe)
                     except RunError as err:
                         raise SpecError('plant: run %d on %s: %s' % (i, scenario, err)) \
                             from None

@@ -144,6 +144,24 @@ def test_sampled_plant_delay_and_noise_equal_run_one(name, monkeypatch):
 
 
 @pytest.mark.parametrize('name', NAMES)
+def test_the_plants_input_delay_and_valve_lag_equal_run_one(name, monkeypatch):
+    # issue 15: D = 3.1 ms = 1 h + 1.1 ms (the switch inside the RK4 interval), a 4 ms spool
+    # lag, and the study's own whole-step delay line in front of them
+    ref = check(Run(name, 'step', 1, 5, delay_steps=1, noise_std=0.05, input_delay=0.0031,
+                    valve_time_constant=0.004), monkeypatch)
+    assert (ref['input_delay'], ref['valve_time_constant']) == (0.0031, 0.004)
+    assert not ref['diverged']
+
+
+@pytest.mark.parametrize('delay, tau', [(0.004, 0.0), (0.0007, 0.0), (0.0, 0.01)])
+def test_each_of_input_delay_and_valve_lag_alone_equals_run_one(delay, tau, monkeypatch):
+    ref = check(Run('smc_ineso', 'step', 0, 3, input_delay=delay, valve_time_constant=tau),
+                monkeypatch)
+    off = run_one(Run('smc_ineso', 'step', 0, 3))
+    assert ref['MEAE'] != off['MEAE']         # the plant changed
+
+
+@pytest.mark.parametrize('name', NAMES)
 def test_the_reduced_model_with_load_delay_and_noise_equals_run_one(name, monkeypatch):
     # scenario paper (Eq. 11, preset paper): a heavier rock load moves f(t) and gamma(t)
     ref = check(Run(name, 'paper', 2, 13, factors=(('rock_torque', 1.3),), delay_steps=1,

@@ -30,6 +30,7 @@ from roofbolter_control import laws
 from roofbolter_control.factory import make_controller
 from roofbolter_control.observers import OK
 from roofbolter_control.registry import CONTROLLERS
+from roofbolter_plant.equations import delayed_commands
 from roofbolter_plant.equations import plant_step
 from roofbolter_plant.hydraulics import HydraulicPlant
 from roofbolter_plant.hydraulics import load_params
@@ -54,10 +55,15 @@ def _control_step(k, o, dz, x_d, y, h, h3, x_d1, x_d2, z2, z3, z4, z5, e_int, u,
 
 
 @numba.njit
-def _plant_step(p, current, dt, th, w, pl, load0, load_rate, q, d_r0, d_r_rate, k_p, c_valve,
-                inv_j, inv_eps):
-    return plant_step(p, current, dt, th, w, pl, load0, load_rate, q, d_r0, d_r_rate, k_p,
-                      c_valve, inv_j, inv_eps)
+def _plant_step(p, current, early, split, dt, th, w, pl, stroke, load0, load_rate, q, d_r0,
+                d_r_rate, k_p, c_valve, inv_j, inv_eps, inv_tau):
+    return plant_step(p, current, early, split, dt, th, w, pl, stroke, load0, load_rate, q,
+                      d_r0, d_r_rate, k_p, c_valve, inv_j, inv_eps, inv_tau)
+
+
+@numba.njit
+def _delayed_commands(history, k, current, m, initial):
+    return delayed_commands(history, k, current, m, initial)
 
 
 def _same(a, b):
@@ -119,20 +125,42 @@ def test_the_compiled_control_step_is_the_python_control_step(name, params):
     assert len(set(statuses)) >= 2               # and some are not
 
 
-def test_the_compiled_plant_step_is_the_python_plant_step():
-    p = load_params()
+def _plant_step_args(rng, p, plant, split, inv_tau):
+    i_lo, i_hi = 1.5 * p.i_min, 1.5 * p.i_max
+    return (float(rng.uniform(i_lo, i_hi)), float(rng.uniform(i_lo, i_hi)), split, 0.002,
+            float(rng.normal() * 0.5), float(rng.normal() * 30.0),
+            float(rng.uniform(-1.0, 1.0) * p.P_s), float(rng.uniform(p.i_min, p.i_max)),
+            float(rng.uniform(0.0, 400.0)), float(rng.normal() * 100.0),
+            float(rng.normal() * 1e-5), float(rng.normal() * 5.0 + p.Delta_r),
+            float(rng.normal() * 10.0), plant._k_p * float(rng.uniform(0.8, 1.2)),
+            plant._c_valve, plant._inv_j, plant._inv_eps, inv_tau)
+
+
+@pytest.mark.parametrize('split, tau', [(0.0, 0.0), (0.0007, 0.0), (0.0, 0.004),
+                                        (0.0013, 0.004)],
+                         ids=['static', 'delay-rest', 'spool-lag', 'both'])
+def test_the_compiled_plant_step_is_the_python_plant_step(split, tau):
+    p = load_params().replace(valve_time_constant=tau)
     plant = HydraulicPlant(p)
     pp = engine._plant(plant)
     rng = np.random.default_rng(7)
     for _ in range(300):
-        args = (float(rng.uniform(1.5 * p.i_min, 1.5 * p.i_max)), 0.002,
-                float(rng.normal() * 0.5), float(rng.normal() * 30.0),
-                float(rng.uniform(-1.0, 1.0) * p.P_s), float(rng.uniform(0.0, 400.0)),
-                float(rng.normal() * 100.0), float(rng.normal() * 1e-5),
-                float(rng.normal() * 5.0 + p.Delta_r), float(rng.normal() * 10.0),
-                plant._k_p * float(rng.uniform(0.8, 1.2)), plant._c_valve, plant._inv_j,
-                plant._inv_eps)
-        applied, x_v, constants, th, w, pl = plant_step(p, *args)
+        args = _plant_step_args(rng, p, plant, split, plant._inv_tau)
+        applied, x_v, constants, th, w, pl, stroke = plant_step(p, *args)
         got = _plant_step(pp, *args)
-        assert (got[0], got[1], got[3], got[4], got[5]) == (applied, x_v, th, w, pl), args
+        assert (got[0], got[1], got[3], got[4], got[5], got[6]) == (
+            applied, x_v, th, w, pl, stroke), args
         assert _same(tuple(got[2]), tuple(constants))
+
+
+def test_the_compiled_delay_line_is_the_python_delay_line():
+    rng = np.random.default_rng(11)
+    for m in (0, 1, 3):
+        ring = [0.0] * (m + 2)
+        compiled_ring = np.zeros(m + 2)
+        for k in range(20):
+            current = float(rng.uniform(-1.0, 1.0))
+            expected = delayed_commands(ring, k, current, m, 0.25)
+            got = _delayed_commands(compiled_ring, k, current, m, 0.25)
+            assert tuple(got) == expected
+            assert compiled_ring.tolist() == ring

@@ -33,6 +33,8 @@ def _row(controller, index, value, diverged=False):
         row[name] = 1.0 + 0.01 * index if name == 'inertia' else 1.0
     row['delay_steps'] = index % 2
     row['noise_std'] = 0.0
+    row['input_delay'] = 0.0
+    row['valve_time_constant'] = 0.0
     for k, name in enumerate(INDICES):
         row[name] = math.inf if diverged else value * (k + 1)
     row['clipped'] = 0.0

@@ -205,6 +205,10 @@ def test_factors_are_stored_sorted_and_missing_ones_are_nominal():
     ({'factors': (('inertia', math.nan),)}, 'factors.inertia'),
     ({'factors': (('inertia', 1.0), ('inertia', 2.0))}, 'factors.inertia'),
     ({'noise_std': -0.1}, 'noise_std'),
+    ({'input_delay': -0.002}, 'input_delay'),
+    ({'input_delay': math.inf}, 'input_delay'),
+    ({'valve_time_constant': -1.0}, 'valve_time_constant'),
+    ({'valve_time_constant': '0.01'}, 'valve_time_constant'),
     ({'gains': (('k1', math.inf),)}, 'gains.k1'),
     ({'preset': 'fast'}, 'preset'),
 ])
@@ -248,3 +252,20 @@ def test_an_observer_that_blows_up_is_a_diverged_run_not_a_crash(monkeypatch):
     row = run_one(Run('smc_ineso', 'step', 0, 1))
     assert row['diverged'] is True
     assert all(row[k] == math.inf for k in INDICES)
+
+
+def test_the_plants_input_delay_and_valve_time_constant_reach_the_true_plant_only():
+    prep = prepare(Run('adrc', 'step', 0, 1, input_delay=0.0031, valve_time_constant=0.004))
+    assert prep.scenario.input_delay == 0.0031
+    assert prep.scenario.params.valve_time_constant == 0.004
+    assert prep.design.valve_time_constant == 0.0           # designed on the nominal plant
+    row = run_one(Run('adrc', 'step', 0, 1, input_delay=0.0031, valve_time_constant=0.004))
+    assert (row['input_delay'], row['valve_time_constant']) == (0.0031, 0.004)
+    off = run_one(Run('adrc', 'step', 0, 1))
+    assert (off['input_delay'], off['valve_time_constant']) == (0.0, 0.0)
+    assert row['MEAE'] > off['MEAE']                    # a slower valve tracks worse
+
+
+def test_the_reduced_model_refuses_an_input_delay():
+    with pytest.raises(RunError, match=r'input_delay: only for the hydraulic plant'):
+        prepare(Run('adrc', 'paper', 0, 1, preset='paper', input_delay=0.002))

@@ -171,6 +171,12 @@ def test_scenario_paths_are_resolved_from_the_spec_folder(tmp_path):
     ({'delay_steps': -1}, 'delay_steps'),
     ({'delay_steps': {'dist': 'normal', 'mean': 1, 'std': 1}}, 'delay_steps.dist'),
     ({'noise_std': -0.1}, 'noise_std'),
+    ({'input_delay': -0.001}, 'input_delay'),
+    ({'input_delay': {'dist': 'uniform', 'low': -0.001, 'high': 0.002}}, 'input_delay.low'),
+    ({'input_delay': math.nan}, 'input_delay'),
+    ({'valve_time_constant': {'dist': 'choice', 'values': [0.0, -0.004]}},
+     'valve_time_constant.values[1]'),
+    ({'valve_time_constant': 'slow'}, 'valve_time_constant'),
     ({'gains': {'asmc': {'k1': 1.0}}}, 'gains.asmc'),
     ({'gains': {'adrc': {'nope': 1.0}}}, 'gains.adrc.nope'),
     ({'gains': {'adrc': {'k31': math.nan}}}, 'gains.adrc.k31'),
@@ -206,3 +212,29 @@ def test_malformed_spec_files_give_one_line(tmp_path, text, start):
 def test_missing_spec_file_is_a_spec_error(tmp_path):
     with pytest.raises(SpecError, match='^spec: no such file'):
         load_spec(tmp_path / 'none.yaml')
+
+
+def test_input_delay_and_valve_time_constant_are_sampled_in_seconds_on_their_own_streams():
+    spec = spec_with(input_delay={'dist': 'uniform', 'low': 0.0, 'high': 0.005},
+                     valve_time_constant={'dist': 'choice', 'values': [0.0, 0.004]},
+                     runs=40)
+    plain = spec_with(runs=40)
+    delays, taus = [], []
+    for i in range(spec.runs):
+        a, b = sample(spec, i), sample(plain, i)
+        assert {k: v for k, v in a.items()
+                if k not in ('input_delay', 'valve_time_constant')} == b   # streams apart
+        delays.append(a['input_delay'])
+        taus.append(a['valve_time_constant'])
+    assert 0.0 <= min(delays) and max(delays) <= 0.005 and len(set(delays)) == 40
+    assert set(taus) == {0.0, 0.004}
+    runs = make_runs(spec)
+    assert [r.input_delay for r in runs[:40]] == delays == [r.input_delay for r in runs[40:]]
+    assert [r.valve_time_constant for r in runs[:40]] == taus
+    assert all(r.input_delay is None for r in make_runs(plain))   # omitted: the scenario's
+
+
+def test_an_input_delay_beyond_the_plants_range_is_a_spec_error_naming_the_run():
+    with pytest.raises(SpecError, match=r'^plant: run 0 on step: factors \(.*input_delay=20.0'
+                                        r'.*input_delay: must be <= 10 s'):
+        make_runs(spec_with(input_delay=20.0))

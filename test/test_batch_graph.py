@@ -14,3 +14,36 @@ def test_batch_indices_equal_the_scores_of_the_graph_run(tmp_path):
     assert graph['scores'].n == Scenario.load('step').total_steps + 1
     for key in batch.INDEX_KEYS:
         assert scored[key] == ref[key], key
+
+
+def test_the_graph_with_input_delay_and_valve_lag_equals_the_in_process_loop(tmp_path):
+    # issue 15: D = 3.1 ms (1 h + 1.1 ms, the switch inside the RK4 interval) and a 4 ms
+    # spool lag, given to run_scenario; the plant node applies them, the bag holds every
+    # step, and the commands, true speeds and spool positions equal the in-process loop's
+    from roofbolter_analysis import bag as bagmod
+    graph = launcher.run(scenario='step', controller='smc_ineso', out=str(tmp_path / 'run'),
+                         quiet=True, plots=False, input_delay=0.0031,
+                         valve_time_constant=0.004)
+    assert graph['completed'], graph['problems']
+    scenario = Scenario.load('step').replace(input_delay=0.0031, valve_time_constant=0.004)
+    ref = batch.run_in_process('smc_ineso', scenario)
+    msgs = {}
+    for topic, _, _, msg in bagmod.read_bag(graph['bag'], topics=(
+            '/roofbolter/valve_command', '/roofbolter/plant_truth')):
+        msgs.setdefault(topic, []).append(msg)
+    commands = [m.current for m in msgs['/roofbolter/valve_command']]
+    truth = msgs['/roofbolter/plant_truth']
+    n = scenario.total_steps
+    assert len(commands) == len(truth) == n + 1
+    assert commands[:-1] == list(ref['current'])
+    assert [m.speed for m in truth[:-1]] == list(ref['speed'])
+    assert truth[-1].speed == ref['final_speed']
+    # the valve applies the delayed command: 0 A over all of step 0 (D > h), command 0 at
+    # the end of step 1 (truth k reports the current at the end of step k - 1)
+    assert truth[1].current == 0.0 and truth[2].current == commands[0]
+    off = batch.run_in_process('smc_ineso', Scenario.load('step'))
+    assert ref['final_speed'] != off['final_speed']
+    scored = graph['scores'].indices
+    expected = batch.indices(ref)
+    for key in batch.INDEX_KEYS:
+        assert scored[key] == expected[key], key

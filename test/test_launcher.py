@@ -132,6 +132,24 @@ def test_a_bad_scenario_is_refused_before_anything_starts(tmp_path):
     assert 'Traceback' not in proc.stderr
 
 
+@pytest.mark.parametrize('args, line', [
+    (['--input-delay', '-0.001'], 'input_delay: must be >= 0 s, got -0.001'),
+    (['--valve-time-constant', '-0.5'], 'valve_time_constant: must be >= 0 s, got -0.5'),
+    (['--valve-time-constant', 'nan'], 'valve_time_constant: must be finite, got nan'),
+    (['--scenario', 'paper', '--input-delay', '0.002'],
+     "input_delay: only for the hydraulic plant (model 'reduced' has no valve), got 0.002 s"),
+])
+def test_a_bad_input_delay_or_valve_time_constant_is_refused_before_anything_starts(
+        tmp_path, args, line):
+    proc = subprocess.run([sys.executable, '-m', 'roofbolter_analysis.launcher', *args,
+                           '--out', str(tmp_path / 'r')], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith('run_scenario: error: ' + line), proc.stderr
+    assert proc.stderr.count('\n') == 1 and 'Traceback' not in proc.stderr
+    assert not (tmp_path / 'r').exists()
+
+
 MARK = 'ROOFBOLTER_TEST_RUN'
 """Environment variable marking the processes of one launch (its nodes inherit it)."""
 

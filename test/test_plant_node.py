@@ -240,6 +240,13 @@ def test_an_invalid_mode_is_refused_with_the_parameter_named(probe):
     (['-p', 'mode:=5'], 'mode'),
     (['-p', 'mode:=fast'], 'mode'),
     (['-p', 'scenario:=/nonexistent/x.yaml'], 'scenario'),
+    (['-p', 'input_delay:=-0.5'], 'input_delay'),            # in the range, below 0: core
+    (['-p', 'input_delay:=-2.0'], 'input_delay'),            # below the declared range
+    (['-p', 'input_delay:=.nan'], 'input_delay'),
+    (['-p', 'input_delay:=abc'], 'input_delay'),
+    (['-p', 'valve_time_constant:=-0.25'], 'valve_time_constant'),
+    (['-p', 'valve_time_constant:=1e9'], 'valve_time_constant'),
+    (['-p', 'scenario:=paper', '-p', 'input_delay:=0.002'], 'input_delay'),
     (['params-file', '/**/plant:\n  ros__parameters:\n    seed: -7\n'], 'seed'),
     (['params-file', '/**/plant:\n  ros__parameters:\n    seed: [1\n'], 'params file'),
 ])

@@ -4,6 +4,7 @@
                  [--out DIR] [--plots | --no-plots] [--format markdown|csv|json]
                  [--set NAME=VALUE ...] [--preset hydraulic|paper] [--seed N] [--quiet]
                  [--noise-std S] [--duration T] [--design-config FILE] [--force]
+                 [--input-delay S] [--valve-time-constant S]
                  [--live [PORT]] [--rigs N | --namespace NS]
                  [--realtime-priority N] [--lock-memory] [--max-missing F]
                  [--two-hosts [--loss P] [--rate R]]
@@ -12,8 +13,10 @@ The controller preset defaults to the scenario's (``preset`` in its file: ``pape
 reduced-model scenario ``paper``, ``hydraulic`` for the others); the paper preset is the only
 one a reduced (Eq. 11, paper units) scenario runs with, and it is refused on the hydraulic
 plant unless ``--force`` (roofbolter_control.presets.check_preset_for_model).
-``--noise-std`` (rad/s) and ``--duration`` (s) replace the scenario's values (the plant
-node's parameters of the same names); ``--design-config`` is the nominal hydraulic parameter
+``--noise-std`` (rad/s), ``--duration`` (s), ``--input-delay`` (s, the valve applies at t the
+command given at t - S) and ``--valve-time-constant`` (s, the spool's first-order lag)
+replace the scenario's values (the plant node's parameters of the same names; ``--set``
+stays the controller's gains); ``--design-config`` is the nominal hydraulic parameter
 file the controller's gains are designed from (default: the scenario's, the true plant).
 
 What it does, in order:
@@ -272,7 +275,7 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
         fmt='markdown', stop=None, noise_std=None, duration=None, design_config=None,
         force=False, live=None, rigs=1, namespace=None, realtime_priority=None,
         lock_memory=False, max_missing=verdict.DEFAULT_MAX_MISSING, two_hosts=False, loss=0.0,
-        rate=None):
+        rate=None, input_delay=None, valve_time_constant=None):
     """
     Run a scenario through the node graph and score its bag (each rig's bag).
 
@@ -281,7 +284,8 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
     result counts the datagrams the loss rule dropped).
 
     ``preset`` None takes the scenario's (:func:`resolve_preset`, ``force`` as there);
-    ``noise_std`` (rad/s) and ``duration`` (s) replace the scenario's when given;
+    ``noise_std`` (rad/s), ``duration`` (s), ``input_delay`` (s) and
+    ``valve_time_constant`` (s) replace the scenario's when given;
     ``design_config`` is the hydraulic parameter file the controller is designed from
     (default the scenario's). ``live``: a TCP port: serve the run on a Foxglove WebSocket
     there (the ``live_view`` node; rig K of several on port ``live + K - 1``).
@@ -315,7 +319,8 @@ def run(controller='smc_ineso', scenario='default', realtime=False, domain=None,
         policy = _policy(realtime, realtime_priority, lock_memory, max_missing)
         return _run(controller, scenario, realtime, domain, out, params, preset, seed,
                     timeout, quiet, plots, fmt, stop, noise_std, duration, design_config,
-                    force, live, rigs, namespace, policy, two_hosts, loss, rate)
+                    force, live, rigs, namespace, policy, two_hosts, loss, rate,
+                    input_delay=input_delay, valve_time_constant=valve_time_constant)
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
@@ -334,7 +339,7 @@ def _policy(realtime, priority, lock_memory, max_missing):
 
 
 def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std, duration,
-               design, force, live, policy):
+               design, force, live, policy, input_delay=None, valve_time_constant=None):
     """Return (plant args, controller args, gains) of every rig's nodes."""
     # managed nodes: configured and activated by the launcher (launch_lifecycle)
     plant_args = ['--ros-args', '-p', 'autostart:=false',
@@ -349,6 +354,10 @@ def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std,
         plant_args += ['-p', 'noise_std:=%r' % float(noise_std)]
     if duration is not None:
         plant_args += ['-p', 'duration:=%r' % float(duration)]
+    if input_delay is not None:
+        plant_args += ['-p', 'input_delay:=%r' % float(input_delay)]
+    if valve_time_constant is not None:
+        plant_args += ['-p', 'valve_time_constant:=%r' % float(valve_time_constant)]
     # the controller's step size is the scenario's: one source for h
     gains = dict(typed, h=float(scen.period))
     # min_subscribers: the plant and controller writers wait until the recorder (and the
@@ -370,15 +379,17 @@ def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std,
 def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
          plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False,
          live=None, rigs=1, namespace=None, policy=None, two_hosts=False, loss=0.0,
-         rate=None):
+         rate=None, input_delay=None, valve_time_constant=None):
     from roofbolter_analysis.runfiles import write_parameters
     from roofbolter_analysis.runfiles import write_verdict
     policy = policy or _policy(realtime, None, False, verdict.DEFAULT_MAX_MISSING)
     from roofbolter_plant.scenario import Scenario
 
     scen = Scenario.load(scenario)          # validate before starting anything
-    if noise_std is not None or duration is not None:
-        scen = scen.replace(noise_std=noise_std, duration=duration)
+    if noise_std is not None or duration is not None or input_delay is not None \
+            or valve_time_constant is not None:
+        scen = scen.replace(noise_std=noise_std, duration=duration, input_delay=input_delay,
+                            valve_time_constant=valve_time_constant)
     preset = resolve_preset(scen, preset, force)
     typed = typed_params(params)
     if 'h' in typed and typed['h'] != scen.period:
@@ -399,7 +410,7 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     design = design_config or scen.hydraulics
     plant_args, ctrl_args, gains = _node_args(scen, scenario, mode, controller, preset, typed,
                                               seed, noise_std, duration, design, force, live,
-                                              policy)
+                                              policy, input_delay, valve_time_constant)
     os.makedirs(run_dir, exist_ok=True)
     write_parameters(os.path.join(run_dir, 'parameters.yaml'), scen, scen.params,
                      [controller], preset, overrides=gains, design=design_params)
@@ -641,6 +652,12 @@ def build_parser():
                          "scenario's)")
     ap.add_argument('--duration', type=float, metavar='T',
                     help="run length (s, a whole number of periods; default the scenario's)")
+    ap.add_argument('--input-delay', type=float, metavar='S',
+                    help='input delay of the valve (s, >= 0, any value; the plant applies at t '
+                         "the command given at t - S; default the scenario's, 0 = none)")
+    ap.add_argument('--valve-time-constant', type=float, metavar='S',
+                    help='time constant of the spool first-order lag (s, >= 0; default the '
+                         "plant file's, 0 = the static valve)")
     ap.add_argument('--design-config', metavar='FILE',
                     help='hydraulic parameter file the controller is designed from (default '
                          "the scenario's)")
@@ -758,7 +775,8 @@ def _main(argv, stop):
                      live=args.live, rigs=args.rigs, namespace=args.namespace,
                      realtime_priority=args.realtime_priority, lock_memory=args.lock_memory,
                      max_missing=args.max_missing, two_hosts=args.two_hosts, loss=args.loss,
-                     rate=rate)
+                     rate=rate, input_delay=args.input_delay,
+                     valve_time_constant=args.valve_time_constant)
     except (ScenarioError, ParameterError, ControllerError, PresetMismatchError,
             netlab.NetlabError) as exc:
         if stop.name is not None:

@@ -51,7 +51,8 @@ def write_parameters(path, scenario, plant, controllers, preset, overrides=None,
              '  model: %s' % _yaml_value(scenario.model),
              '  period: %r' % scenario.period, '  total_steps: %d' % scenario.total_steps,
              '  duration: %r' % scenario.duration, '  noise_std: %r' % scenario.noise_std,
-             '  seed: %d' % scenario.seed, 'plant:']
+             '  seed: %d' % scenario.seed,
+             '  input_delay: %r' % getattr(scenario, 'input_delay', 0.0), 'plant:']
     for k, v in sorted(plant.as_dict().items()):
         lines.append('  %s: %s' % (k, _yaml_value(v)))
     if design is not None:

@@ -76,6 +76,8 @@ from roofbolter_msgs.msg import ValveCommand
 from roofbolter_plant.admission import CommandGate
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
+from roofbolter_plant.hydraulics import MAX_INPUT_DELAY
+from roofbolter_plant.params import MAX_VALVE_TIME_CONSTANT
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
@@ -157,6 +159,17 @@ class PlantNode(LifecycleNode):
             'duration', -1.0,
             _describe('Length of the run (s), a whole number of periods; -1 keeps the '
                       "scenario's.", read_only=True, low=-1.0, high=1.0e6))
+        self._input_delay = self._declare(
+            'input_delay', -1.0,
+            _describe('Input delay of the valve (s, >= 0): it applies at t the command given '
+                      'at t - input_delay, any value (not only whole periods); -1 keeps the '
+                      "scenario's (0 = none).", read_only=True, low=-1.0,
+                      high=MAX_INPUT_DELAY))
+        self._valve_time_constant = self._declare(
+            'valve_time_constant', -1.0,
+            _describe('Time constant of the spool first-order lag (s, >= 0; 0 = the static '
+                      "valve of Eq. 5-6); -1 keeps the plant file's.", read_only=True,
+                      low=-1.0, high=MAX_VALVE_TIME_CONSTANT))
         self.min_subscribers = self._declare(
             'min_subscribers', 1,
             _describe('Subscribers of the measurement to wait for before stepping (count); '
@@ -309,10 +322,12 @@ class PlantNode(LifecycleNode):
             raise ParameterError('mode: must be one of %s, got %r' % (MODES, self.mode),
                                  field='mode')
         self.scenario = Scenario.load(self._scenario_name)
-        if noise_std != -1.0 or duration != -1.0:   # -1: keep the scenario's value
-            self.scenario = self.scenario.replace(
-                noise_std=None if noise_std == -1.0 else noise_std,
-                duration=None if duration == -1.0 else duration)
+        replaced = {name: None if value == -1.0 else value     # -1: keep the scenario's
+                    for name, value in (('noise_std', noise_std), ('duration', duration),
+                                        ('input_delay', self._input_delay),
+                                        ('valve_time_constant', self._valve_time_constant))}
+        if any(value is not None for value in replaced.values()):
+            self.scenario = self.scenario.replace(**replaced)
         self.session = PlantSession(self.scenario, seed=None if seed < 0 else seed)
         self.h = self.scenario.period
         self.lockstep = self.mode == 'lockstep'
@@ -367,9 +382,14 @@ class PlantNode(LifecycleNode):
             + [('subscription', self.sub_setpoint), ('subscription', self.sub_status)]
             + [('timer', self._supervisor)])
         self._publish_status()
+        tau = getattr(self.scenario.params, 'valve_time_constant', 0.0)
+        actuator = ''
+        if self.scenario.input_delay > 0.0 or tau > 0.0:
+            actuator = '; input delay %r s, valve time constant %r s' % (
+                self.scenario.input_delay, tau)
         self.get_logger().info(
-            'plant ready: scenario %r (%d steps of %g s, %s), waiting for %d subscriber(s)'
-            % (self.scenario.name, self.session.total_steps, self.h, self.mode,
+            'plant ready: scenario %r (%d steps of %g s, %s%s), waiting for %d subscriber(s)'
+            % (self.scenario.name, self.session.total_steps, self.h, self.mode, actuator,
                self.min_subscribers))
 
     # -- parameters ----------------------------------------------------------------------------

@@ -86,6 +86,7 @@ import numpy as np
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.hydraulics import HydraulicPlant
 from roofbolter_plant.hydraulics import load_pressure_for
+from roofbolter_plant.params import MAX_VALVE_TIME_CONSTANT
 from roofbolter_plant.reduced import ReducedPlant
 from roofbolter_plant.scenario_file import parse
 from roofbolter_plant.scenario_types import Event
@@ -276,6 +277,8 @@ class Scenario:
             if value is None:
                 continue
             if key == 'valve_time_constant':
+                value = _yamlio.check_number(value, key, ScenarioError, 's', self.source,
+                                             low=0.0, high=MAX_VALVE_TIME_CONSTANT)
                 if data.get('model', 'hydraulic') == 'reduced' and value == 0.0:
                     continue                    # off: nothing to change on Eq. 11
                 if data.get('model', 'hydraulic') == 'reduced':

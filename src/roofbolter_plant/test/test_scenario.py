@@ -680,9 +680,9 @@ def test_the_scenario_key_input_delay_and_replace_reach_the_plant():
     ({'input_delay': math.nan}, r'^input_delay: must be finite'),
     ({'input_delay': 11.0}, r'^input_delay: must be <= 10 s'),
     ({'input_delay': 'soon'}, r'^input_delay: must be a number \(s\)'),
-    ({'valve_time_constant': -0.5},
-     r'^hydraulics_overrides.valve_time_constant: must be >= 0 s, got -0.5'),
-    ({'valve_time_constant': math.inf}, r'^hydraulics_overrides.valve_time_constant: must be'),
+    ({'valve_time_constant': -0.5}, r'^valve_time_constant: must be >= 0 s, got -0.5'),
+    ({'valve_time_constant': math.inf}, r'^valve_time_constant: must be finite'),
+    ({'valve_time_constant': 10.5}, r'^valve_time_constant: must be <= 10 s'),
 ])
 def test_bad_input_delay_or_valve_time_constant_is_one_scenario_error(changes, text):
     with pytest.raises(ScenarioError, match=text):

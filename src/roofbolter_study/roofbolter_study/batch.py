@@ -2,7 +2,8 @@
 
     python -m roofbolter_study.batch [--scenario default] [--controllers a,b]
         [--preset hydraulic|paper] [--force] [--seed N] [--design-config YAML]
-        [--plant-config YAML] [--format markdown|csv|json]
+        [--plant-config YAML] [--input-delay S] [--valve-time-constant S]
+        [--format markdown|csv|json]
 
 :func:`run_in_process` is the lockstep loop of the node graph in a plain loop: the same
 :class:`roofbolter_plant.session.PlantSession` (seeded noise, step-indexed setpoints, command
@@ -21,6 +22,9 @@ Design plant and true plant: the controller is designed (hydraulic preset: sigma
 f_min, f_max, dead zone, limits) from ``--design-config`` and the plant simulates
 ``--plant-config``; both default to the scenario's hydraulic file. The preset in force and
 every departure of it from the paper's printed values is printed to stderr at start.
+``--input-delay S`` (s, >= 0: the valve applies at t the command given at t - S, any value)
+and ``--valve-time-constant S`` (s, >= 0: the spool's first-order lag) change the true plant
+only (after ``--plant-config``); both default to the scenario's (0: off).
 ``--preset paper`` on a hydraulic-model scenario is refused (exit 2) unless ``--force``.
 Exit status 0; 1 when a run diverged (the core reset itself after a failed step, or a
 measurement was not answered by an update: one line on stderr naming the counts, its row NaN
@@ -296,6 +300,12 @@ def _parser():
     ap.add_argument('--plant-config', default=None, metavar='YAML',
                     help='hydraulic parameter file the plant simulates (default: the '
                          "scenario's)")
+    ap.add_argument('--input-delay', type=float, default=None, metavar='S',
+                    help='input delay of the valve (s, >= 0; any value, not only whole '
+                         "periods; default: the scenario's, 0 = none)")
+    ap.add_argument('--valve-time-constant', type=float, default=None, metavar='S',
+                    help='time constant of the spool first-order lag (s, >= 0; default: the '
+                         "plant file's, 0 = the static valve)")
     ap.add_argument('--format', choices=('markdown', 'csv', 'json'), default='markdown')
     return ap
 
@@ -343,6 +353,9 @@ def prepare(args: argparse.Namespace) -> Tuple[Scenario, str, Any, List[str]]:
                              '%r is the %s model' % (args.scenario, model))
         if args.plant_config:
             scenario = with_plant_config(scenario, args.plant_config)
+        if args.input_delay is not None or args.valve_time_constant is not None:
+            scenario = scenario.replace(input_delay=args.input_delay,
+                                        valve_time_constant=args.valve_time_constant)
         design = load_params(args.design_config) if args.design_config else None
     except (ScenarioError, ParameterError, OSError) as err:
         raise BatchError(str(err).splitlines()[0] if str(err) else type(err).__name__)

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from roofbolter_plant.scenario import Scenario
 
 from roofbolter_study import batch
 from roofbolter_study import indices as scoring
@@ -126,6 +127,13 @@ def test_scenario_paper_takes_preset_paper_by_itself(capsys):
     (['--design-config', '/nonexistent/plant.yaml'], 'plant.yaml'),
     (['--scenario', 'paper', '--plant-config', '/x.yaml'], 'hydraulic-model scenario'),
     (['--scenario', 'paper', '--preset', 'hydraulic'], "preset 'hydraulic' cannot drive"),
+    (['--input-delay', '-0.001'], 'input_delay: must be >= 0 s, got -0.001'),
+    (['--input-delay', 'nan'], 'input_delay: must be finite'),
+    (['--input-delay', '11'], 'input_delay: must be <= 10 s'),
+    (['--input-delay', '1e300'], 'input_delay: must be within +-1e+12 s'),
+    (['--valve-time-constant', '-0.004'], 'valve_time_constant: must be >= 0 s, got -0.004'),
+    (['--valve-time-constant', 'inf'], 'valve_time_constant: must be finite'),
+    (['--scenario', 'paper', '--input-delay', '0.002'], 'input_delay: only for the hydraulic'),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, text):
     assert batch.main(argv) == 2
@@ -209,3 +217,17 @@ def test_the_closed_loop_runner_refuses_a_dt_the_controller_is_not_designed_for(
     with pytest.raises(ValueError) as info:
         run_closed_loop(c, ReducedPlant(), lambda t: 1.0, 10, 0.001)
     assert 'h = 0.002 s' in str(info.value)
+
+
+def test_input_delay_and_valve_time_constant_change_the_true_plant_as_the_scenario_would(
+        capsys):
+    args = ['--scenario', 'step', '--controllers', 'smc_ineso', '--format', 'json']
+    assert batch.main(args + ['--input-delay', '0.0031', '--valve-time-constant',
+                              '0.004']) == 0
+    got = json.loads(capsys.readouterr().out)['smc_ineso']
+    scenario = Scenario.load('step').replace(input_delay=0.0031, valve_time_constant=0.004)
+    expected = batch.indices(batch.run_in_process('smc_ineso', scenario))
+    assert got == pytest.approx(expected, rel=0.0, abs=0.0)
+    assert batch.main(args) == 0
+    off = json.loads(capsys.readouterr().out)['smc_ineso']
+    assert got['MEAE'] > off['MEAE']                    # the lagged, delayed valve

@@ -75,6 +75,16 @@ i_min: -1.0
 # deliberately asymmetric (unknown to the controller, estimated by its dead-zone law).
 delta_l: -0.10
 delta_r: 0.12
+# Spool time constant (s), optional, in [0, 10]: 0 (default) is the static valve of Eq. 5-6,
+# the spool at the applied current's position at once (the paper's model).  tau > 0 puts a
+# first-order lag between the applied current and the spool: its stroke s (the current that
+# would hold it, A) follows ds/dt = (i - s) / tau, solved exactly within each step, and the
+# dead zone (the spool's overlap) and saturation act on the moving spool, x_v =
+# spool_position(s).  Proportional valves: ~3-20 ms.  Resolve it: tau far below the RK4
+# sub-step (0.2 ms here) acts as a lag of a fraction of a sub-step (an O(h / substeps)
+# error, measured in test_hydraulics.py).  The plant's input delay (s) is the scenario's
+# key input_delay (the rig's: driver, bus, network), not this file's.
+valve_time_constant: 0.0
 
 # --- simulation ---------------------------------------------------------------------------
 # RK4 sub-steps per control period (count): at h = 2 ms the sub-step is 0.2 ms and

@@ -122,11 +122,12 @@ class _Parser:
             raise self.error('model: must be one of %s, got %r' % (', '.join(MODELS), model),
                              'model')
         out['model'] = model
-        out['input_delay'] = self.number(data.get('input_delay', 0.0), 'input_delay', 's',
-                                         low=0.0, high=MAX_INPUT_DELAY)
-        if model == 'reduced' and out['input_delay'] > 0.0:
+        input_delay = self.number(data.get('input_delay', 0.0), 'input_delay', 's', low=0.0,
+                                  high=MAX_INPUT_DELAY)
+        if model == 'reduced' and input_delay > 0.0:
             raise self.error("input_delay: only for the hydraulic plant (model 'reduced' has "
-                             'no valve), got %r s' % out['input_delay'], 'input_delay')
+                             'no valve), got %r s' % input_delay, 'input_delay')
+        out['input_delay'] = input_delay
         preset = data.get('preset', 'paper' if model == 'reduced' else 'hydraulic')
         if preset not in PRESETS:
             raise self.error('preset: must be one of %s, got %r'

@@ -13,6 +13,11 @@
 #   hydraulics        optional: parameter file, by path (relative to this file first) or by
 #                     name in the package's config/ (default config/hydraulics.yaml)
 #   hydraulics_overrides  optional: mapping of HydraulicParams fields replacing the file's
+#                     (e.g. valve_time_constant, s: the spool's first-order lag)
+#   input_delay       optional: input delay of the valve (s, >= 0, at most 10, any value,
+#                     not only whole periods): the plant applies at t the command given at
+#                     t - input_delay (0 A before the first); default 0 = none.  Hydraulic
+#                     model only.
 #   load_model        T = base_torque + strength_coefficient * strength
 #                         + pressure_coefficient * pressure  (N m), smoothed by a first-order
 #                     lag with time_constant (s)

@@ -31,7 +31,9 @@ controller tuned by ``tune.tune_controller`` with the same budget on training ru
 train - 1 of the cell's scenario, scored on the held-out runs; SMC-INESO's error scale E is
 in its tuning space); ``paper-normalisation`` (E = 1: INESO's error normalised by the speed
 scale S as in the paper, for every controller with an INESO). ``robust-tuned``, ``delay`` and
-``valve-lag`` need the plant's continuous input delay and valve lag (issue #15 item 1): a spec
+``valve-lag`` need the plant's continuous input delay and valve lag in the campaign: the plant
+has them (issue #15 item 1: ``Run.input_delay``, ``Run.valve_time_constant``, study spec keys
+``input_delay`` and ``valve_time_constant``), the campaign does not wire them yet, so a spec
 that names them is refused.
 
 For each (scenario, condition, rival, index): SMC-INESO's index minus the rival's on the same
@@ -75,7 +77,7 @@ CONDITIONS = ('untuned', 'tuned', 'robust-tuned', 'delay', 'valve-lag', 'paper-n
 
 NOT_YET = {'robust-tuned': 'input delay and valve lag', 'delay': 'input delay',
            'valve-lag': 'valve lag'}
-"""Conditions that need plant features not built yet (issue #15 item 1) -> what they need."""
+"""Conditions not wired yet (the plant's features exist, issue #15 item 1) -> what they need."""
 
 TUNING = {'tuned': {'evaluations', 'train', 'box'}}
 """Conditions that tune -> their options."""
@@ -131,8 +133,8 @@ def parse_campaign(data: Any, source: str = '') -> Tuple[List[Cell], dict]:
             raise VerdictError('conditions.%s: unknown condition; valid: %s'
                                % (name, ', '.join(CONDITIONS)))
         if name in NOT_YET:
-            raise VerdictError("conditions.%s: needs the plant's %s (issue #15 item 1), "
-                               'not built yet' % (name, NOT_YET[name]))
+            raise VerdictError("conditions.%s: needs the plant's %s in the campaign (issue "
+                               '#15), not wired yet' % (name, NOT_YET[name]))
         options = {} if options is None else options
         if not isinstance(options, dict):
             raise VerdictError('conditions.%s: must be a mapping of options' % name)

@@ -140,3 +140,16 @@ def test_a_campaign_resumes_from_its_cache(tmp_path, capsys):
     assert verdict.main(argv) == 0
     assert '(0 run now, 8 from the cache)' in capsys.readouterr().out
     assert (tmp_path / 'out' / 'runs.csv').read_text() == first
+
+
+def test_a_campaign_spec_samples_the_plants_input_delay_and_valve_lag_for_every_cell():
+    cells, settings = verdict.parse_campaign(_with(
+        input_delay={'dist': 'uniform', 'low': 0.0, 'high': 0.001}, valve_time_constant=0.004))
+    runs = verdict.cell_runs(cells[0], settings)
+    assert {r.valve_time_constant for r in runs} == {0.004}
+    delays = [r.input_delay for r in runs]
+    # one sampled delay per held-out run index, the same for every controller (paired)
+    assert all(0.0 <= d <= 0.001 for d in delays)
+    assert len(set(delays)) == len({r.index for r in runs}) > 1
+    with pytest.raises(verdict.VerdictError, match=r'input_delay'):
+        verdict.parse_campaign(_with(input_delay=-0.001))

@@ -85,6 +85,14 @@ delta_r: 0.12
 # error, measured in test_hydraulics.py).  The plant's input delay (s) is the scenario's
 # key input_delay (the rig's: driver, bus, network), not this file's.
 valve_time_constant: 0.0
+# Second-order valve instead (optional): natural frequency (rad/s, in [0, 1e5]; 0 = none, the
+# default) and damping ratio (dimensionless, in (0, 100], default 1) of
+# s'' + 2 zeta w s' + w^2 s = w^2 i, solved exactly within each step (the stroke and its
+# rate are plant states).  Proportional valves: 2 pi (20..100 Hz), zeta 0.5..1.  At most one
+# of valve_time_constant and valve_natural_frequency may be > 0.  Set it in a plant file or a
+# scenario's hydraulics_overrides (no command-line flag).
+valve_natural_frequency: 0.0
+valve_damping: 1.0
 
 # --- simulation ---------------------------------------------------------------------------
 # RK4 sub-steps per control period (count): at h = 2 ms the sub-step is 0.2 ms and

@@ -91,6 +91,44 @@ def spool_lag(target: float, start: float, t: float, inv_tau: float) -> float:
     return target + (start - target) * math.exp(-t * inv_tau)
 
 
+def spool_motion(target: float, start: float, rate: float, t: float,
+                 lag: Tuple[float, float, float]) -> Tuple[float, float]:
+    """
+    Spool stroke (A) and its rate (A/s) ``t`` (s) after ``(start, rate)``, ``target`` (A) held.
+
+    ``lag = (inv_tau, omega, zeta)``: with ``omega`` (rad/s) > 0 the second-order valve
+    ``s'' + 2 zeta omega s' + omega^2 s = omega^2 target`` (``zeta`` the damping,
+    dimensionless, > 0), solved exactly (under-, critically or over-damped); otherwise the
+    first-order lag of :func:`spool_lag` with ``inv_tau`` (1/s), its rate
+    ``(target - stroke) inv_tau``.
+    """
+    inv_tau, omega, zeta = lag
+    if omega > 0.0:
+        e0 = start - target
+        a = zeta * omega
+        ex = math.exp(-a * t)
+        if zeta < 1.0:
+            wd = omega * math.sqrt(1.0 - zeta * zeta)
+            c = (rate + a * e0) / wd
+            cs = math.cos(wd * t)
+            sn = math.sin(wd * t)
+            return (target + ex * (e0 * cs + c * sn),
+                    ex * (rate * cs - (e0 * wd + a * c) * sn))
+        if zeta == 1.0:
+            c = rate + a * e0
+            return target + ex * (e0 + c * t), ex * (rate - a * c * t)
+        q = omega * math.sqrt(zeta * zeta - 1.0)
+        r1 = q - a
+        r2 = -a - q
+        c1 = (rate - r2 * e0) / (2.0 * q)
+        c2 = e0 - c1
+        e1 = math.exp(r1 * t)
+        e2 = math.exp(r2 * t)
+        return target + c1 * e1 + c2 * e2, r1 * c1 * e1 + r2 * c2 * e2
+    stroke = spool_lag(target, start, t, inv_tau)
+    return stroke, (target - stroke) * inv_tau
+
+
 DELAY_TOLERANCE = 1e-12
 """A delay's rest within this of 0 or of h is a whole number of periods (s)."""
 
@@ -281,8 +319,8 @@ def plant_constants(p: HydraulicParams) -> Tuple[float, float, float, float]:
 
 def step_constants(p: Any, x_v: float, load0: float, load_rate: float, d_r0: float,
                    d_r_rate: float, q: float, k_p: float, c_valve: float, inv_j: float,
-                   inv_eps: float, target: float, stroke0: float, s0: float,
-                   inv_tau: float) -> Tuple[Any, ...]:
+                   inv_eps: float, target: float, stroke0: float, rate0: float, s0: float,
+                   lag: Tuple[float, float, float]) -> Tuple[Any, ...]:
     """
     Return the constants of the right-hand side over one segment of a step (for :func:`rates`).
 
@@ -293,8 +331,8 @@ def step_constants(p: Any, x_v: float, load0: float, load_rate: float, d_r0: flo
         ``i_min``, ``i_max``, ``delta_l``, ``delta_r``, ``k_v``, ``x_vmax``: the compiled loop
         passes a named tuple).
     x_v : float
-        Spool position (m) at the start of the segment (Eq. 5-6); held over it when
-        ``inv_tau`` is 0 (the static valve).
+        Spool position (m) at the start of the segment (Eq. 5-6); held over it for the
+        static valve (``lag`` all 0).
     load0, load_rate : float
         Load torque at the start of the step, s = 0 (N m), and its rate (N m/s).
     d_r0, d_r_rate : float
@@ -308,13 +346,15 @@ def step_constants(p: Any, x_v: float, load0: float, load_rate: float, d_r0: flo
         :func:`plant_constants` of ``p``.
     target : float
         The current the valve applies over the segment (A), the spool lag's target.
-    stroke0 : float
-        The spool stroke (A, :func:`spool_lag`) at the start of the segment.
+    stroke0, rate0 : float
+        The spool stroke (A, :func:`spool_motion`) and its rate (A/s) at the start of the
+        segment.
     s0 : float
         Time into the step where the segment starts (s).
-    inv_tau : float
-        1 / valve_time_constant (1/s); 0 is the static valve of Eq. 5-6: ``x_v`` held and
-        ``target``, ``stroke0``, ``s0`` unused.
+    lag : tuple of 3 floats
+        The valve's dynamics ``(1 / valve_time_constant (1/s), valve_natural_frequency
+        (rad/s), valve_damping)``; ``inv_tau`` and ``omega`` both 0 is the static valve of
+        Eq. 5-6: ``x_v`` held and ``target``, ``stroke0``, ``rate0``, ``s0`` unused.
 
     Returns
     -------
@@ -334,19 +374,19 @@ def step_constants(p: Any, x_v: float, load0: float, load_rate: float, d_r0: flo
     valve = (p.i_min, p.i_max, p.delta_l, p.delta_r, p.k_v, p.x_vmax)
     return (load0, load_rate, inv_eps > 0.0, inv_eps, d_m, p.B_t, p.G_t, d_r0, d_r_rate,
             inv_j, sg, k_p * q, k_p * p.C_tm, k_p * d_m, p.P_s, a_v, k_p,
-            inv_tau > 0.0, target, stroke0, s0, inv_tau, c_valve, valve)
+            lag[0] > 0.0 or lag[1] > 0.0, target, stroke0, s0, lag, c_valve, valve, rate0)
 
 
 def lagged_spool(s: float, c: Tuple[Any, ...]) -> float:
     """
     Spool position ``x_v`` (m) at ``s`` (s) into the step of a lagged valve's segment ``c``.
 
-    ``spool_position(spool_lag(target, stroke0, s - s0, inv_tau))`` with the segment's
+    ``spool_position`` of :func:`spool_motion`'s stroke at ``s - s0`` with the segment's
     constants (:func:`step_constants`).
     """
-    target, stroke0, s0, inv_tau, valve = c[18], c[19], c[20], c[21], c[23]
-    return spool_of(spool_lag(target, stroke0, s - s0, inv_tau), valve[0], valve[1],
-                    valve[2], valve[3], valve[4], valve[5])
+    target, stroke0, s0, lag, valve, rate0 = c[18], c[19], c[20], c[21], c[23], c[24]
+    stroke, _ = spool_motion(target, stroke0, rate0, s - s0, lag)
+    return spool_of(stroke, valve[0], valve[1], valve[2], valve[3], valve[4], valve[5])
 
 
 def rates(th: float, w: float, pl: float, s: float,
@@ -368,7 +408,7 @@ def rates(th: float, w: float, pl: float, s: float,
     Plain floats and ``math`` only: the study engine compiles this same function (numba).
     """
     (load0, load_rate, resist, inv_eps, d_m, b_t, g_t, d_r0, d_r_rate, inv_j, sg, k_q, k_c,
-     k_d, p_s, a_v, k_p, lag, _, _, _, _, c_valve, _) = c
+     k_d, p_s, a_v, k_p, lag, _, _, _, _, c_valve, _, _) = c
     if lag:
         x_v = lagged_spool(s, c)
         a_v = c_valve * x_v
@@ -440,11 +480,10 @@ def segment_substeps(n: int, split: float, dt: float) -> Tuple[int, int]:
 
 
 def plant_step(p: Any, current: float, early: float, split: float, dt: float, th: float,
-               w: float, pl: float, stroke: float, load0: float, load_rate: float, q: float,
-               d_r0: float, d_r_rate: float, k_p: float, c_valve: float, inv_j: float,
-               inv_eps: float,
-               inv_tau: float) -> Tuple[float, float, Tuple[Any, ...], float, float, float,
-                                        float]:
+               w: float, pl: float, stroke: float, stroke_rate: float, load0: float,
+               load_rate: float, q: float, d_r0: float, d_r_rate: float, k_p: float,
+               c_valve: float, inv_j: float, inv_eps: float,
+               lag: Tuple[float, float, float]) -> Tuple[Any, ...]:
     """
     One step of the plant (the one definition): the valve applies ``current`` (A) over ``dt``.
 
@@ -459,50 +498,55 @@ def plant_step(p: Any, current: float, early: float, split: float, dt: float, th
     applies ``early`` (A) over ``[0, split)`` and ``current`` over ``[split, dt)``
     (:func:`delayed_commands`): two segments one after the other, the sub-steps split in
     proportion (:func:`segment_substeps`); ``split = 0`` is one segment and ``early`` unused.
-    With ``inv_tau = 1 / valve_time_constant`` (1/s) > 0 the spool follows the applied
-    current through a first-order lag (:func:`spool_lag`) from ``stroke`` (A, the spool
-    stroke at the start of the step); ``inv_tau = 0`` is the static valve of Eq. 5-6 (the
-    spool at ``spool_position(current)`` at once, ``stroke`` unused).
+    With a valve lag (``lag = (1 / valve_time_constant (1/s), valve_natural_frequency
+    (rad/s), valve_damping)``, not both of the first two 0) the spool follows the applied
+    current (:func:`spool_motion`) from ``stroke`` (A) and ``stroke_rate`` (A/s), the
+    spool's state at the start of the step; both 0 is the static valve of Eq. 5-6 (the
+    spool at ``spool_position(current)`` at once, ``stroke`` and ``stroke_rate`` unused).
 
     Returns
     -------
     tuple
         ``(applied current (A), spool position x_v (m), the last segment's rate constants,
-        theta (rad), omega (rad/s), p_L (Pa), spool stroke (A))`` at the end of the step.
+        theta (rad), omega (rad/s), p_L (Pa), spool stroke (A), its rate (A/s))`` at the end
+        of the step.
     """
     applied = min(max(current, p.i_min), p.i_max)
     n = p.substeps
     s0 = 0.0
+    dynamic = lag[0] > 0.0 or lag[1] > 0.0
     if split > 0.0 and dt > 0.0:
         first = min(max(early, p.i_min), p.i_max)
         n1, n = segment_substeps(n, split, dt)
-        if inv_tau > 0.0:
+        if dynamic:
             c = step_constants(p, spool_position(stroke, p), load0, load_rate, d_r0,
-                               d_r_rate, q, k_p, c_valve, inv_j, inv_eps, first, stroke, 0.0,
-                               inv_tau)
+                               d_r_rate, q, k_p, c_valve, inv_j, inv_eps, first, stroke,
+                               stroke_rate, 0.0, lag)
             th, w, pl = rk4(th, w, pl, 0.0, split, n1, p.P_s, c)
-            stroke = spool_lag(first, stroke, split, inv_tau)
+            stroke, stroke_rate = spool_motion(first, stroke, stroke_rate, split, lag)
         else:
             c = step_constants(p, spool_position(first, p), load0, load_rate, d_r0,
                                d_r_rate, q, k_p, c_valve, inv_j, inv_eps, first, first, 0.0,
-                               0.0)
+                               0.0, lag)
             th, w, pl = rk4(th, w, pl, 0.0, split, n1, p.P_s, c)
         s0 = split
-    if inv_tau > 0.0:
+    if dynamic:
         c = step_constants(p, spool_position(stroke, p), load0, load_rate, d_r0, d_r_rate, q,
-                           k_p, c_valve, inv_j, inv_eps, applied, stroke, s0, inv_tau)
+                           k_p, c_valve, inv_j, inv_eps, applied, stroke, stroke_rate, s0,
+                           lag)
         if dt > 0.0:
             th, w, pl = rk4(th, w, pl, s0, dt - s0, n, p.P_s, c)
-            stroke = spool_lag(applied, stroke, dt - s0, inv_tau)
+            stroke, stroke_rate = spool_motion(applied, stroke, stroke_rate, dt - s0, lag)
         x_v = spool_position(stroke, p)
     else:
         x_v = spool_position(applied, p)
         c = step_constants(p, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j,
-                           inv_eps, applied, applied, s0, 0.0)
+                           inv_eps, applied, applied, 0.0, s0, lag)
         if dt > 0.0:
             th, w, pl = rk4(th, w, pl, s0, dt - s0, n, p.P_s, c)
         stroke = applied
-    return applied, x_v, c, th, w, pl, stroke
+        stroke_rate = 0.0
+    return applied, x_v, c, th, w, pl, stroke, stroke_rate
 
 
 def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: float,
@@ -517,7 +561,7 @@ def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: flo
     (rad/s^2, Pa/s).
     """
     c = step_constants(p, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j,
-                       inv_eps, 0.0, 0.0, 0.0, 0.0)
+                       inv_eps, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0))
 
     def bound(th, w, pl, s):
         return rates(th, w, pl, s, c)

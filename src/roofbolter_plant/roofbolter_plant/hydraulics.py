@@ -38,6 +38,8 @@ Actuator and delay (both off by default, so Eq. 5-6 hold as printed):
 ``params.valve_time_constant`` tau (s) > 0 puts a first-order lag between the applied
 current and the spool (its stroke, the current that would hold it, A, is a state carried
 from step to step; the dead zone and saturation act on it), solved exactly within a step;
+``params.valve_natural_frequency`` (rad/s) > 0 a second-order one instead (damping
+``params.valve_damping``; the stroke and its rate are the states);
 ``input_delay`` D (s) >= 0 makes the valve apply at time t the command given at t - D
 (``D = m h + r``: over step k the command of step k - m - 1 on ``[0, r)`` and that of step
 k - m on ``[r, h)``, 0 A before the first command; the step is then integrated as two
@@ -158,6 +160,7 @@ class HydraulicPlant:
         self._c_valve, self._inv_j, self._k_p, self._inv_eps = plant_constants(p)
         tau = p.valve_time_constant
         self._inv_tau = 1.0 / tau if tau > 0.0 else 0.0
+        self._lag = (self._inv_tau, float(p.valve_natural_frequency), float(p.valve_damping))
         self._gain_factor = gain_factor(p)
         self._x0 = self._check_state(x0)
         self._input_delay, self._period, self._delay_steps, self._delay_rest = \
@@ -207,6 +210,7 @@ class HydraulicPlant:
         self._saturated = False
         self._x_v = 0.0
         self._stroke = 0.0
+        self._stroke_rate = 0.0
         self._history = [0.0] * (self._delay_steps + 2)
         self._load = 0.0
         self._load_rate = 0.0
@@ -216,7 +220,7 @@ class HydraulicPlant:
         self._beta_scale = 1.0
         self._rhs = step_constants(self._params, 0.0, 0.0, 0.0, self._params.Delta_r, 0.0,
                                    0.0, self._k_p, self._c_valve, self._inv_j,
-                                   self._inv_eps, 0.0, 0.0, 0.0, self._inv_tau)
+                                   self._inv_eps, 0.0, 0.0, 0.0, 0.0, self._lag)
         self._rhs_s = 0.0
         self._update_outputs()
 
@@ -284,11 +288,11 @@ class HydraulicPlant:
         if self._input_delay > 0.0:
             early, late = delayed_commands(self._history, self._steps, current,
                                            self._delay_steps, 0.0)
-        (applied, x_v, self._rhs, self._theta, self._omega, self._p,
-         self._stroke) = plant_step(
+        (applied, x_v, self._rhs, self._theta, self._omega, self._p, self._stroke,
+         self._stroke_rate) = plant_step(
             p, late, early, self._delay_rest, float(dt), self._theta, self._omega, self._p,
-            self._stroke, t0_load, load_rate, q, t0_d_r, d_r_rate, self._k_p * beta_scale,
-            self._c_valve, self._inv_j, self._inv_eps, self._inv_tau)
+            self._stroke, self._stroke_rate, t0_load, load_rate, q, t0_d_r, d_r_rate,
+            self._k_p * beta_scale, self._c_valve, self._inv_j, self._inv_eps, self._lag)
         self._saturated = saturate_current(current, p) != current
         self._current = applied
         self._x_v = x_v
@@ -402,6 +406,11 @@ class HydraulicPlant:
         The applied current itself for the static valve (``valve_time_constant`` 0).
         """
         return self._stroke
+
+    @property
+    def spool_stroke_rate(self) -> float:
+        """Rate of the spool stroke at the end of the step (A/s); 0 for the static valve."""
+        return self._stroke_rate
 
     @property
     def input_delay(self) -> float:

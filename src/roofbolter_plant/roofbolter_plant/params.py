@@ -72,8 +72,17 @@ _FIELDS = {
     'load_speed_epsilon': ('rad/s', 'nonneg'),
     'p_nominal': ('Pa', 'nonneg'),
     'valve_time_constant': ('s', 'nonneg'),
+    'valve_natural_frequency': ('rad/s', 'nonneg'),
+    'valve_damping': ('dimensionless', 'pos'),
 }
-_OPTIONAL = ('i_min', 'Delta_r', 'load_speed_epsilon', 'p_nominal', 'valve_time_constant')
+_OPTIONAL = ('i_min', 'Delta_r', 'load_speed_epsilon', 'p_nominal', 'valve_time_constant',
+             'valve_natural_frequency', 'valve_damping')
+
+MAX_VALVE_NATURAL_FREQUENCY = 1.0e5
+"""Highest valve natural frequency a plant file may set (rad/s, 16 kHz)."""
+
+MAX_VALVE_DAMPING = 100.0
+"""Largest valve damping ratio a plant file may set (dimensionless)."""
 
 MAX_VALVE_TIME_CONSTANT = 10.0
 """Longest valve time constant a plant file may set (s): a spool slower than this is no
@@ -113,6 +122,10 @@ class HydraulicParams:
       position at once.  With tau > 0 the spool stroke (the current that would hold it, A)
       follows the applied current, ``d stroke/dt = (i - stroke) / tau``, and the dead zone
       and saturation act on the stroke: ``x_v = spool_position(stroke)``.
+    * ``valve_natural_frequency`` (rad/s, in [0, 1e5]) and ``valve_damping`` (dimensionless,
+      in (0, 100], default 1): the second-order valve instead, ``stroke'' + 2 zeta omega
+      stroke' + omega^2 stroke = omega^2 i``; 0 (default) is no second-order valve.  At most
+      one of ``valve_time_constant`` and ``valve_natural_frequency`` may be > 0.
 
     Simulation and controller-facing numbers:
 
@@ -151,6 +164,8 @@ class HydraulicParams:
     load_speed_epsilon: float = 0.0
     p_nominal: float = 0.0
     valve_time_constant: float = 0.0
+    valve_natural_frequency: float = 0.0
+    valve_damping: float = 1.0
 
     def __post_init__(self) -> None:
         if self.i_min is None and _yamlio.is_number(self.i_max):
@@ -180,6 +195,15 @@ class HydraulicParams:
                'must be >= f_nominal = %g (rad/s^3)/A' % self.f_nominal, self.f_max)
         _check(self.valve_time_constant <= MAX_VALVE_TIME_CONSTANT, 'valve_time_constant',
                'must be <= %g s' % MAX_VALVE_TIME_CONSTANT, self.valve_time_constant)
+        _check(self.valve_natural_frequency <= MAX_VALVE_NATURAL_FREQUENCY,
+               'valve_natural_frequency', 'must be <= %g rad/s' % MAX_VALVE_NATURAL_FREQUENCY,
+               self.valve_natural_frequency)
+        _check(self.valve_damping <= MAX_VALVE_DAMPING, 'valve_damping',
+               'must be <= %g' % MAX_VALVE_DAMPING, self.valve_damping)
+        _check(not (self.valve_time_constant > 0.0 and self.valve_natural_frequency > 0.0),
+               'valve_natural_frequency', 'must be 0 when valve_time_constant = %g s > 0 (a '
+               'first- or a second-order valve, not both)' % self.valve_time_constant,
+               self.valve_natural_frequency)
         _check(self.p_nominal < self.P_s, 'p_nominal',
                'must be < P_s = %g Pa' % self.P_s, self.p_nominal)
 

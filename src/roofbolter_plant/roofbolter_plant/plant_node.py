@@ -383,10 +383,14 @@ class PlantNode(LifecycleNode):
             + [('timer', self._supervisor)])
         self._publish_status()
         tau = getattr(self.scenario.params, 'valve_time_constant', 0.0)
+        omega = getattr(self.scenario.params, 'valve_natural_frequency', 0.0)
         actuator = ''
-        if self.scenario.input_delay > 0.0 or tau > 0.0:
+        if self.scenario.input_delay > 0.0 or tau > 0.0 or omega > 0.0:
             actuator = '; input delay %r s, valve time constant %r s' % (
                 self.scenario.input_delay, tau)
+            if omega > 0.0:
+                actuator += ', second-order valve %r rad/s, damping %r' % (
+                    omega, self.scenario.params.valve_damping)
         self.get_logger().info(
             'plant ready: scenario %r (%d steps of %g s, %s%s), waiting for %d subscriber(s)'
             % (self.scenario.name, self.session.total_steps, self.h, self.mode, actuator,

@@ -592,7 +592,7 @@ def test_a_delay_inside_a_step_integrates_the_two_segments_one_after_the_other(s
         for current, s0, length, n in ((early, 0.0, r, 3), (late, r, H - r, 7)):
             const = step_constants(simple, spool_position(current, simple), 30.0, 100.0,
                                    0.0, 0.0, 0.0, k_p, c_valve, inv_j, inv_eps, current,
-                                   current, s0, 0.0)
+                                   current, 0.0, s0, (0.0, 0.0, 0.0))
             th, w, pl = rk4(th, w, pl, s0, length, n, simple.P_s, const)
         assert plant.state == (th, w, pl), k
     # the switch is inside the step: neither the early nor the late command over the step
@@ -696,3 +696,60 @@ def test_the_delay_split_counts_a_rest_within_1e_12_s_as_a_whole_period():
     m, r = delay_split(0.0031, H)
     assert m == 1 and r == pytest.approx(0.0011, abs=1e-15) and 0.0 < r < H
     assert delay_split(0.0019999, H)[0] == 0
+
+
+@pytest.mark.parametrize('zeta', [0.3, 1.0, 2.0])
+def test_the_second_order_spool_follows_its_step_response(simple, zeta):
+    # stroke'' + 2 zeta w stroke' + w^2 stroke = w^2 i from rest, i = 1 A held: the textbook
+    # step response at every step end (the state carried from step to step)
+    w = 300.0
+    plant = HydraulicPlant(simple.replace(valve_natural_frequency=w, valve_damping=zeta))
+    for k in range(1, 101):
+        plant.step(1.0, H)
+        t = k * H
+        if zeta < 1.0:
+            wd = w * math.sqrt(1.0 - zeta ** 2)
+            expected = 1.0 - math.exp(-zeta * w * t) * (
+                math.cos(wd * t) + zeta / math.sqrt(1.0 - zeta ** 2) * math.sin(wd * t))
+            rate = w / math.sqrt(1.0 - zeta ** 2) * math.exp(-zeta * w * t) * math.sin(wd * t)
+        elif zeta == 1.0:
+            expected = 1.0 - math.exp(-w * t) * (1.0 + w * t)
+            rate = w * w * t * math.exp(-w * t)
+        else:
+            q = w * math.sqrt(zeta ** 2 - 1.0)
+            r1, r2 = -zeta * w + q, -zeta * w - q
+            expected = 1.0 + (r2 * math.exp(r1 * t) - r1 * math.exp(r2 * t)) / (r1 - r2)
+            rate = r1 * r2 * (math.exp(r1 * t) - math.exp(r2 * t)) / (r1 - r2)
+        assert plant.spool_stroke == pytest.approx(expected, rel=0.0, abs=1e-13 * k), k
+        assert plant.spool_stroke_rate == pytest.approx(rate, rel=1e-11, abs=1e-10), k
+        assert plant.spool_position == spool_position(plant.spool_stroke, simple)
+    if zeta < 1.0:                  # overshoot of exp(-pi zeta / sqrt(1 - zeta^2)) = 37 %
+        assert plant.spool_stroke == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_second_order_valve_delays_and_overshoots_the_flow(simple):
+    currents = [0.8] * 60
+    static = _drive(HydraulicPlant(simple), currents)
+    under = _drive(HydraulicPlant(simple.replace(valve_natural_frequency=300.0,
+                                                 valve_damping=0.3)), currents)
+    assert under[1][2] < static[1][2]                     # less pressure after 2 steps
+    strokes = []
+    plant = HydraulicPlant(simple.replace(valve_natural_frequency=300.0, valve_damping=0.3))
+    for _ in range(20):
+        plant.step(0.8, H)
+        strokes.append(plant.spool_stroke)
+    assert max(strokes) > 0.8 * 1.3                        # the under-damped spool overshoots
+
+
+@pytest.mark.parametrize('changes, text', [
+    ({'valve_natural_frequency': -1.0}, 'valve_natural_frequency: must be >= 0 rad/s'),
+    ({'valve_natural_frequency': 2e5}, 'valve_natural_frequency: must be <= 100000 rad/s'),
+    ({'valve_natural_frequency': math.nan}, 'valve_natural_frequency: must be finite'),
+    ({'valve_damping': 0.0}, 'valve_damping: must be > 0'),
+    ({'valve_damping': 101.0}, 'valve_damping: must be <= 100'),
+    ({'valve_natural_frequency': 300.0, 'valve_time_constant': 0.004},
+     r'valve_natural_frequency: must be 0 when valve_time_constant = 0.004 s > 0'),
+])
+def test_a_bad_second_order_valve_is_refused(changes, text):
+    with pytest.raises(ParameterError, match=text):
+        load_params(None, changes)

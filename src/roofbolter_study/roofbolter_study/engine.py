@@ -99,8 +99,8 @@ FALLBACKS: collections.Counter = collections.Counter()
 # dead-zone compensator).
 _Plant = collections.namedtuple('_Plant', (
     'i_min', 'i_max', 'delta_l', 'delta_r', 'k_v', 'x_vmax', 'c_valve', 'D_m', 'B_t', 'G_t',
-    'C_tm', 'P_s', 'inv_j', 'k_p', 'inv_eps', 'Delta_r', 'substeps', 'inv_tau', 'delay_steps',
-    'delay_rest'))
+    'C_tm', 'P_s', 'inv_j', 'k_p', 'inv_eps', 'Delta_r', 'substeps', 'inv_tau', 'omega_v',
+    'zeta_v', 'delay_steps', 'delay_rest'))
 _DeadZone = collections.namedtuple('_DeadZone', ('delta_l', 'delta_r', 'i_max', 'smoothing'))
 
 
@@ -143,6 +143,8 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
     history = np.zeros(pp.delay_steps + 2)
     delayed = pp.delay_rest > 0.0 or pp.delay_steps > 0
     stroke = 0.0                              # the spool stroke (A), HydraulicPlant.reset
+    stroke_rate = 0.0                         # and its rate (A/s)
+    lag = (pp.inv_tau, pp.omega_v, pp.zeta_v)
     for k in range(n + 1):
         y = measured
         if not accepts(law, setpoint[k], y):  # Controller.update rejects it: the last
@@ -197,11 +199,11 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
             if delayed:
                 early, current = equations.delayed_commands(history, k, current,
                                                             pp.delay_steps, 0.0)
-            _, _, _, th, w, pl, stroke = plant_step(
-                pp, current, early, pp.delay_rest, h, th, w, pl, stroke, load[k],
+            _, _, _, th, w, pl, stroke, stroke_rate = plant_step(
+                pp, current, early, pp.delay_rest, h, th, w, pl, stroke, stroke_rate, load[k],
                 (load[k + 1] - load[k]) / h, flow[k], torque[k] + pp.Delta_r,
                 (torque[k + 1] - torque[k]) / h, pp.k_p * beta[k], pp.c_valve, pp.inv_j,
-                pp.inv_eps, pp.inv_tau)
+                pp.inv_eps, lag)
         measured = w + noise_std * z[k]
     return steps, clipped, diverged
 
@@ -232,7 +234,8 @@ def _plant(plant):
                   c_valve=f(plant._c_valve), D_m=f(p.D_m), B_t=f(p.B_t), G_t=f(p.G_t),
                   C_tm=f(p.C_tm), P_s=f(p.P_s), inv_j=f(plant._inv_j), k_p=f(plant._k_p),
                   inv_eps=f(plant._inv_eps), Delta_r=f(p.Delta_r), substeps=int(p.substeps),
-                  inv_tau=f(plant._inv_tau), delay_steps=int(plant._delay_steps),
+                  inv_tau=f(plant._inv_tau), omega_v=f(p.valve_natural_frequency),
+                  zeta_v=f(p.valve_damping), delay_steps=int(plant._delay_steps),
                   delay_rest=f(plant._delay_rest))
 
 

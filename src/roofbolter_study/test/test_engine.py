@@ -153,6 +153,18 @@ def test_the_plants_input_delay_and_valve_lag_equal_run_one(name, monkeypatch):
     assert not ref['diverged']
 
 
+@pytest.mark.parametrize('zeta', [0.4, 1.0, 2.5])
+def test_a_second_order_valve_with_an_input_delay_equals_run_one(zeta, tmp_path, monkeypatch):
+    # the valve of a plant file: 2 pi 60 Hz, under-, critically and over-damped
+    data = _yamlio.load_yaml(Scenario.load('step').source, ScenarioError)
+    data['hydraulics_overrides'] = {'valve_natural_frequency': 377.0, 'valve_damping': zeta}
+    path = tmp_path / 'valve2.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    ref = check(Run('smc_ineso', str(path), 0, 1, input_delay=0.0009), monkeypatch)
+    assert not ref['diverged']
+    assert ref['MEAE'] != run_one(Run('smc_ineso', 'step', 0, 1, input_delay=0.0009))['MEAE']
+
+
 @pytest.mark.parametrize('delay, tau', [(0.004, 0.0), (0.0007, 0.0), (0.0, 0.01)])
 def test_each_of_input_delay_and_valve_lag_alone_equals_run_one(delay, tau, monkeypatch):
     ref = check(Run('smc_ineso', 'step', 0, 3, input_delay=delay, valve_time_constant=tau),

@@ -55,10 +55,10 @@ def _control_step(k, o, dz, x_d, y, h, h3, x_d1, x_d2, z2, z3, z4, z5, e_int, u,
 
 
 @numba.njit
-def _plant_step(p, current, early, split, dt, th, w, pl, stroke, load0, load_rate, q, d_r0,
-                d_r_rate, k_p, c_valve, inv_j, inv_eps, inv_tau):
-    return plant_step(p, current, early, split, dt, th, w, pl, stroke, load0, load_rate, q,
-                      d_r0, d_r_rate, k_p, c_valve, inv_j, inv_eps, inv_tau)
+def _plant_step(p, current, early, split, dt, th, w, pl, stroke, stroke_rate, load0, load_rate,
+                q, d_r0, d_r_rate, k_p, c_valve, inv_j, inv_eps, lag):
+    return plant_step(p, current, early, split, dt, th, w, pl, stroke, stroke_rate, load0,
+                      load_rate, q, d_r0, d_r_rate, k_p, c_valve, inv_j, inv_eps, lag)
 
 
 @numba.njit
@@ -125,31 +125,37 @@ def test_the_compiled_control_step_is_the_python_control_step(name, params):
     assert len(set(statuses)) >= 2               # and some are not
 
 
-def _plant_step_args(rng, p, plant, split, inv_tau):
+def _plant_step_args(rng, p, plant, split):
     i_lo, i_hi = 1.5 * p.i_min, 1.5 * p.i_max
     return (float(rng.uniform(i_lo, i_hi)), float(rng.uniform(i_lo, i_hi)), split, 0.002,
             float(rng.normal() * 0.5), float(rng.normal() * 30.0),
             float(rng.uniform(-1.0, 1.0) * p.P_s), float(rng.uniform(p.i_min, p.i_max)),
-            float(rng.uniform(0.0, 400.0)), float(rng.normal() * 100.0),
-            float(rng.normal() * 1e-5), float(rng.normal() * 5.0 + p.Delta_r),
-            float(rng.normal() * 10.0), plant._k_p * float(rng.uniform(0.8, 1.2)),
-            plant._c_valve, plant._inv_j, plant._inv_eps, inv_tau)
+            float(rng.normal() * 200.0), float(rng.uniform(0.0, 400.0)),
+            float(rng.normal() * 100.0), float(rng.normal() * 1e-5),
+            float(rng.normal() * 5.0 + p.Delta_r), float(rng.normal() * 10.0),
+            plant._k_p * float(rng.uniform(0.8, 1.2)), plant._c_valve, plant._inv_j,
+            plant._inv_eps, plant._lag)
 
 
-@pytest.mark.parametrize('split, tau', [(0.0, 0.0), (0.0007, 0.0), (0.0, 0.004),
-                                        (0.0013, 0.004)],
-                         ids=['static', 'delay-rest', 'spool-lag', 'both'])
-def test_the_compiled_plant_step_is_the_python_plant_step(split, tau):
-    p = load_params().replace(valve_time_constant=tau)
+@pytest.mark.parametrize('split, valve', [
+    (0.0, {}), (0.0007, {}), (0.0, {'valve_time_constant': 0.004}),
+    (0.0013, {'valve_time_constant': 0.004}),
+    (0.0013, {'valve_natural_frequency': 377.0, 'valve_damping': 0.3}),
+    (0.0, {'valve_natural_frequency': 377.0, 'valve_damping': 1.0}),
+    (0.0009, {'valve_natural_frequency': 377.0, 'valve_damping': 3.0})],
+    ids=['static', 'delay-rest', 'spool-lag', 'both', 'second-order-under',
+         'second-order-critical', 'second-order-over'])
+def test_the_compiled_plant_step_is_the_python_plant_step(split, valve):
+    p = load_params().replace(**valve)
     plant = HydraulicPlant(p)
     pp = engine._plant(plant)
     rng = np.random.default_rng(7)
     for _ in range(300):
-        args = _plant_step_args(rng, p, plant, split, plant._inv_tau)
-        applied, x_v, constants, th, w, pl, stroke = plant_step(p, *args)
+        args = _plant_step_args(rng, p, plant, split)
+        applied, x_v, constants, th, w, pl, stroke, rate = plant_step(p, *args)
         got = _plant_step(pp, *args)
-        assert (got[0], got[1], got[3], got[4], got[5], got[6]) == (
-            applied, x_v, th, w, pl, stroke), args
+        assert (got[0], got[1], got[3], got[4], got[5], got[6], got[7]) == (
+            applied, x_v, th, w, pl, stroke, rate), args
         assert _same(tuple(got[2]), tuple(constants))
 
 

@@ -8,7 +8,9 @@
 # worn pump, a relief set low), dead zone +-25 % (spool wear).  Noise: 0 .. 0.1 rad/s (the
 # scenario's 0.05 in the middle).  No extra input delay: one 2 ms step moves most controllers
 # into a limit cycle (issue 9), which would dominate every distribution; `margins` measures
-# it per controller.  A study with delay: delay_steps: {dist: choice, values: [0, 1]}.
+# it per controller.  A study with delay: delay_steps: {dist: choice, values: [0, 1]}; or the
+# plant's own continuous delay and valve lag (s, issue 15): input_delay: {dist: uniform,
+# low: 0.0, high: 0.001}, valve_time_constant: {dist: choice, values: [0.0, 0.004]}.
 name: default
 description: Nine controllers, default scenario, 200 sampled plants each.
 seed: 9

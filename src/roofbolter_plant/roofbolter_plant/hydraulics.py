@@ -103,6 +103,9 @@ __all__ = ('HydraulicParams', 'HydraulicPlant', 'dead_zone', 'default_params_pat
 MAX_INPUT_DELAY = 10.0
 """Longest input delay of the valve (s)."""
 
+MAX_DELAY_PERIODS = 100000
+"""Most control periods an input delay may span (count): the command history it keeps."""
+
 
 class HydraulicPlant:
     """
@@ -145,8 +148,9 @@ class HydraulicPlant:
     TypeError
         ``params`` is not a HydraulicParams.
     ValueError
-        ``x0`` is not 3 finite numbers, ``input_delay`` is negative, not finite or beyond
-        :data:`MAX_INPUT_DELAY`, or given without a positive ``period``.
+        ``x0`` is not 3 finite numbers, ``input_delay`` is negative, not finite, beyond
+        :data:`MAX_INPUT_DELAY` or :data:`MAX_DELAY_PERIODS` periods, or given without a
+        positive ``period``.
     """
 
     def __init__(self, params: HydraulicParams,
@@ -184,6 +188,9 @@ class HydraulicPlant:
         if period is None:
             raise ValueError('input_delay = %r s needs the control period (period, s)'
                              % input_delay)
+        if input_delay > MAX_DELAY_PERIODS * period:
+            raise ValueError('input_delay = %r s spans more than %d periods of %r s'
+                             % (input_delay, MAX_DELAY_PERIODS, period))
         m, r = delay_split(input_delay, period)
         return input_delay, period, m, r
 

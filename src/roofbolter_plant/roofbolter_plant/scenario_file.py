@@ -29,6 +29,7 @@ from typing import Tuple
 from roofbolter_plant.errors import ParameterError
 from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.hydraulics import load_params
+from roofbolter_plant.hydraulics import MAX_DELAY_PERIODS
 from roofbolter_plant.hydraulics import MAX_INPUT_DELAY
 from roofbolter_plant.params import package_file
 from roofbolter_plant.reduced import Constant
@@ -124,6 +125,10 @@ class _Parser:
         out['model'] = model
         input_delay = self.number(data.get('input_delay', 0.0), 'input_delay', 's', low=0.0,
                                   high=MAX_INPUT_DELAY)
+        if input_delay > MAX_DELAY_PERIODS * period:
+            raise self.error('input_delay: at most %d periods (%g s), got %r s'
+                             % (MAX_DELAY_PERIODS, MAX_DELAY_PERIODS * period, input_delay),
+                             'input_delay')
         if model == 'reduced' and input_delay > 0.0:
             raise self.error("input_delay: only for the hydraulic plant (model 'reduced' has "
                              'no valve), got %r s' % input_delay, 'input_delay')

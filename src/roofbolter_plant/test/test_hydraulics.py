@@ -662,6 +662,8 @@ def test_lag_and_delay_together_are_repeatable_and_differ_from_the_static_plant(
     ({'input_delay': 0.003}, r'input_delay = 0.003 s needs the control period'),
     ({'input_delay': 0.003, 'period': 0.0}, 'period must be a number of seconds > 0'),
     ({'input_delay': 0.003, 'period': math.nan}, 'period must be'),
+    ({'input_delay': 0.2, 'period': 1e-6}, r'input_delay = 0.2 s spans more than 100000 '
+                                           r'periods of 1e-06 s'),
 ])
 def test_a_bad_input_delay_is_refused(simple, kwargs, text):
     with pytest.raises(ValueError, match=text):

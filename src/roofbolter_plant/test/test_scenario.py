@@ -695,3 +695,11 @@ def test_the_reduced_model_refuses_an_input_delay_and_a_valve_lag():
     with pytest.raises(ScenarioError, match=r'^valve_time_constant: only for the hydraulic'):
         Scenario.load('paper').replace(valve_time_constant=0.002)
     assert Scenario.from_dict(reduced(input_delay=0.0)).input_delay == 0.0
+
+
+def test_an_input_delay_of_more_than_100000_periods_is_refused():
+    data = good(period=1e-5, duration=0.01, input_delay=1.5, events=[])
+    with pytest.raises(ScenarioError, match=r'^input_delay: at most 100000 periods \(1 s\), '
+                                            r'got 1.5 s'):
+        Scenario.from_dict(data)
+    assert Scenario.from_dict(dict(data, input_delay=1.0)).input_delay == 1.0

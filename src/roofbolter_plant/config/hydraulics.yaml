@@ -75,6 +75,24 @@ i_min: -1.0
 # deliberately asymmetric (unknown to the controller, estimated by its dead-zone law).
 delta_l: -0.10
 delta_r: 0.12
+# Spool time constant (s), optional, in [0, 10]: 0 (default) is the static valve of Eq. 5-6,
+# the spool at the applied current's position at once (the paper's model).  tau > 0 puts a
+# first-order lag between the applied current and the spool: its stroke s (the current that
+# would hold it, A) follows ds/dt = (i - s) / tau, solved exactly within each step, and the
+# dead zone (the spool's overlap) and saturation act on the moving spool, x_v =
+# spool_position(s).  Proportional valves: ~3-20 ms.  Resolve it: tau far below the RK4
+# sub-step (0.2 ms here) acts as a lag of a fraction of a sub-step (an O(h / substeps)
+# error, measured in test_hydraulics.py).  The plant's input delay (s) is the scenario's
+# key input_delay (the rig's: driver, bus, network), not this file's.
+valve_time_constant: 0.0
+# Second-order valve instead (optional): natural frequency (rad/s, in [0, 1e5]; 0 = none, the
+# default) and damping ratio (dimensionless, in (0, 100], default 1) of
+# s'' + 2 zeta w s' + w^2 s = w^2 i, solved exactly within each step (the stroke and its
+# rate are plant states).  Proportional valves: 2 pi (20..100 Hz), zeta 0.5..1.  At most one
+# of valve_time_constant and valve_natural_frequency may be > 0.  Set it in a plant file or a
+# scenario's hydraulics_overrides (no command-line flag).
+valve_natural_frequency: 0.0
+valve_damping: 1.0
 
 # --- simulation ---------------------------------------------------------------------------
 # RK4 sub-steps per control period (count): at h = 2 ms the sub-step is 0.2 ms and

@@ -1,12 +1,12 @@
 # The verdict campaign: all nine controllers on the packaged scenarios where a Monte Carlo
 # campaign makes sense (default, step; paper with its preset; realistic is 484 s a run and is
 # left out), untuned, tuned with an equal budget, and with the paper's INESO normalisation;
-# 200 held-out runs a cell.
+# 200 held-out runs a cell; with real actuators (input delay up to 2 ms, spool time constant
+# 2-8 ms), untuned and tuned for them (robust-tuned; not on paper: the reduced model has no
+# valve).
 #   scripts/verdict.sh                     -> runs/verdict/ (runs.csv, verdict.json, verdict.md)
-# The conditions delay, valve-lag and robust-tuned need the plant's continuous input delay and
-# valve lag (issue #15 item 1) and are not in this spec yet.
 name: verdict
-description: Nine controllers, default/step/paper, untuned, tuned, paper-normalised.
+description: Nine controllers, default/step/paper, untuned, tuned, paper-normalised, real actuators.
 seed: 9
 runs: 200
 controllers: all
@@ -28,3 +28,6 @@ conditions:
   untuned: {}
   tuned: {evaluations: 60, train: 4}
   paper-normalisation: {}
+  delay: {delay_max: 0.002}                       # s: input delay uniform in [0, 2 ms]
+  valve-lag: {lag_low: 0.002, lag_high: 0.008}    # s: spool time constant uniform
+  robust-tuned: {evaluations: 60, train: 4, delay_max: 0.002, lag_low: 0.002, lag_high: 0.008}

@@ -30,11 +30,17 @@ Conditions: ``untuned`` (the preset's gains); ``tuned`` (``{evaluations, train, 
 controller tuned by ``tune.tune_controller`` with the same budget on training runs 0 ..
 train - 1 of the cell's scenario, scored on the held-out runs; SMC-INESO's error scale E is
 in its tuning space); ``paper-normalisation`` (E = 1: INESO's error normalised by the speed
-scale S as in the paper, for every controller with an INESO). ``robust-tuned``, ``delay`` and
-``valve-lag`` need the plant's continuous input delay and valve lag in the campaign: the plant
-has them (issue #15 item 1: ``Run.input_delay``, ``Run.valve_time_constant``, study spec keys
-``input_delay`` and ``valve_time_constant``), the campaign does not wire them yet, so a spec
-that names them is refused.
+scale S as in the paper, for every controller with an INESO). Real actuators (the plant's
+continuous input delay and first-order valve lag, issue #15 item 1): ``delay``
+(``{delay_max}``, s, default 0.002: every held-out run gets an input delay uniform in [0,
+delay_max]), ``valve-lag`` (``{lag_low, lag_high}``, s, default 0.002 and 0.008: a spool time
+constant uniform in that range, a proportional valve of about 20-80 Hz bandwidth) and
+``robust-tuned`` (the budget of ``tuned``, with the delay and the lag of both sampled on its
+training and held-out runs: tuned for, and scored on, real actuators). The actuator of run
+index k is drawn from a stream of (spec seed, k) alone, so every controller, and every
+actuator condition, gets the same delay and lag on the same run (paired). The reduced model
+(``paper``) has no valve: its actuator cells are not made, and ``verdict.json``'s
+``settings.skipped`` says so.
 
 For each (scenario, condition, rival, index): SMC-INESO's index minus the rival's on the same
 runs (a win = a lower index): ``n_pairs``, ``win_rate``, ``ties``, ``median_diff`` with a
@@ -75,12 +81,19 @@ from roofbolter_study.spec import SpecError
 CONDITIONS = ('untuned', 'tuned', 'robust-tuned', 'delay', 'valve-lag', 'paper-normalisation')
 """Every condition a campaign may name."""
 
-NOT_YET = {'robust-tuned': 'input delay and valve lag', 'delay': 'input delay',
-           'valve-lag': 'valve lag'}
-"""Conditions not wired yet (the plant's features exist, issue #15 item 1) -> what they need."""
-
-TUNING = {'tuned': {'evaluations', 'train', 'box'}}
+TUNING = {'tuned': {'evaluations', 'train', 'box'},
+          'robust-tuned': {'evaluations', 'train', 'box'}}
 """Conditions that tune -> their options."""
+
+ACTUATORS = {'delay': {'delay_max': 0.002},
+             'valve-lag': {'lag_low': 0.002, 'lag_high': 0.008},
+             'robust-tuned': {'delay_max': 0.002, 'lag_low': 0.002, 'lag_high': 0.008}}
+"""Conditions with real actuators -> their options and defaults (s)."""
+
+ACTUATOR_MAX = 0.1
+"""Largest input delay or valve time constant a condition may sample (s)."""
+
+_ACTUATOR_STREAM = 15          # the issue number: a stream of its own, apart from the spec's
 
 REFERENCE = 'smc_ineso'
 ALPHA = 0.05
@@ -132,13 +145,10 @@ def parse_campaign(data: Any, source: str = '') -> Tuple[List[Cell], dict]:
         if name not in CONDITIONS:
             raise VerdictError('conditions.%s: unknown condition; valid: %s'
                                % (name, ', '.join(CONDITIONS)))
-        if name in NOT_YET:
-            raise VerdictError("conditions.%s: needs the plant's %s in the campaign (issue "
-                               '#15), not wired yet' % (name, NOT_YET[name]))
         options = {} if options is None else options
         if not isinstance(options, dict):
             raise VerdictError('conditions.%s: must be a mapping of options' % name)
-        allowed = TUNING.get(name, set())
+        allowed = TUNING.get(name, set()) | set(ACTUATORS.get(name, {}))
         for key in options:
             if key not in allowed:
                 raise VerdictError('conditions.%s.%s: unknown option%s' % (
@@ -153,6 +163,16 @@ def parse_campaign(data: Any, source: str = '') -> Tuple[List[Cell], dict]:
             box = _number(options.get('box', 4.0), 'conditions.%s.box' % name, 1.0)
             if box <= 1.0:
                 raise VerdictError('conditions.%s.box: must be > 1, got %r' % (name, box))
+        if name in ACTUATORS:
+            options = dict(ACTUATORS[name], **options)
+            for key in ACTUATORS[name]:
+                value = _number(options[key], 'conditions.%s.%s' % (name, key), 0.0)
+                if value > ACTUATOR_MAX:
+                    raise VerdictError('conditions.%s.%s: at most %g s, got %r'
+                                       % (name, key, ACTUATOR_MAX, value))
+            if 'lag_low' in options and options['lag_high'] < options['lag_low']:
+                raise VerdictError('conditions.%s.lag_high: must be >= lag_low (%r s), got %r'
+                                   % (name, options['lag_low'], options['lag_high']))
         parsed[name] = tuple(sorted(options.items()))
     failure = _number(data.get('failure_meae', 5.0), 'failure_meae', 0.0)
     train = max([dict(o)['train'] for c, o in parsed.items() if c in TUNING] or [0])
@@ -162,6 +182,7 @@ def parse_campaign(data: Any, source: str = '') -> Tuple[List[Cell], dict]:
     base = {k: v for k, v in data.items() if k not in _VERDICT_KEYS}
     runs = base.get('runs')
     cells = []
+    skipped: List[str] = []
     for k, entry in enumerate(entries):
         if isinstance(entry, str):
             entry = {'name': entry}
@@ -182,9 +203,17 @@ def parse_campaign(data: Any, source: str = '') -> Tuple[List[Cell], dict]:
             raise VerdictError('scenarios[%d] (%s): %s' % (k, entry['name'], err)) from None
         if REFERENCE not in spec.controllers or len(spec.controllers) < 2:
             raise VerdictError('controllers: needs %s and at least one rival' % REFERENCE)
+        reduced = _reduced(spec.scenarios[0])
         for name, options in parsed.items():
+            if name in ACTUATORS and reduced:
+                skipped.append('%s/%s: the reduced model (Eq. 11) has no valve and no input '
+                               'delay' % (os.path.basename(entry['name']), name))
+                continue
             cells.append(Cell(spec.scenarios[0], name, options, spec))
-    settings = {'failure_meae': float(failure), 'train': train, 'runs': runs}
+    if not cells:
+        raise VerdictError('conditions: no cell to run (%s)' % '; '.join(skipped))
+    settings = {'failure_meae': float(failure), 'train': train, 'runs': runs,
+                'skipped': skipped}
     _check_memory(cells, settings)
     return cells, settings
 
@@ -215,6 +244,40 @@ def load_campaign(path: str) -> Tuple[List[Cell], dict]:
     return parse_campaign(data, source=path)
 
 
+def _reduced(scenario: str) -> bool:
+    """Tell whether ``scenario`` runs the reduced model (Eq. 11: no valve, no delay)."""
+    from roofbolter_study.run import nominal_scenario
+
+    return nominal_scenario(scenario).model == 'reduced'
+
+
+def actuated(run: Run, options: Sequence[Tuple[str, Any]], seed: int) -> Run:
+    """
+    Return ``run`` with the condition's input delay and valve lag (s) drawn for its index.
+
+    Parameters
+    ----------
+    run : Run
+        A run of the cell.
+    options : sequence of (str, value)
+        The condition's options (``delay_max``, ``lag_low``, ``lag_high``, in s).
+    seed : int
+        The spec's seed. The delay and then the lag come from one stream of (seed, run
+        index), whatever the controller or condition, so the runs stay paired.
+    """
+    opts = dict(options)
+    rng = np.random.default_rng([int(seed), int(run.index), _ACTUATOR_STREAM])
+    delay = float(rng.uniform(0.0, 1.0))
+    lag = float(rng.uniform(0.0, 1.0))
+    changes: Dict[str, float] = {}
+    if 'delay_max' in opts:
+        changes['input_delay'] = delay * float(opts['delay_max'])
+    if 'lag_low' in opts:
+        low, high = float(opts['lag_low']), float(opts['lag_high'])
+        changes['valve_time_constant'] = low + lag * (high - low)
+    return dataclasses.replace(run, **changes)
+
+
 def _paper_normalised(run: Run) -> Run:
     params = preset_params(run.controller, run.preset)
     if 'ineso_error_scale' not in params:
@@ -228,6 +291,8 @@ def cell_runs(cell: Cell, settings: dict, tuned: Optional[Dict[str, dict]] = Non
               ) -> List[Run]:
     """Return the held-out runs a cell scores, with the condition applied."""
     runs = [r for r in make_runs(cell.spec) if r.index >= settings['train']]
+    if cell.condition in ACTUATORS:
+        runs = [actuated(r, cell.options, cell.spec.seed) for r in runs]
     if cell.condition == 'paper-normalisation':
         return [_paper_normalised(r) for r in runs]
     if cell.condition in TUNING:
@@ -243,7 +308,10 @@ def cell_runs(cell: Cell, settings: dict, tuned: Optional[Dict[str, dict]] = Non
 def training_runs(cell: Cell, controller: str) -> List[Run]:
     """Return runs 0 .. train - 1 of ``controller`` in the cell's scenario."""
     train = dict(cell.options)['train']
-    return [r for r in make_runs(cell.spec) if r.controller == controller and r.index < train]
+    runs = [r for r in make_runs(cell.spec) if r.controller == controller and r.index < train]
+    if cell.condition in ACTUATORS:
+        runs = [actuated(r, cell.options, cell.spec.seed) for r in runs]
+    return runs
 
 
 def _rank_values(x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -352,6 +420,8 @@ def format_markdown(result: dict, settings: dict) -> str:
            'Cell entries: outcome (win rate). better/worse: the bootstrap CI of the median '
            'paired difference excludes 0 and Holm-corrected Wilcoxon p < %g; else tie. '
            'Failure: diverged or MEAE > %g rad/s.' % (ALPHA, settings['failure_meae']), '']
+    if settings.get('skipped'):
+        out += ['Not run: ' + '; '.join(settings['skipped']) + '.', '']
     cells: Dict[Tuple[str, str], list] = {}
     for e in result['matrix']:
         cells.setdefault((e['scenario'], e['condition']), []).append(e)

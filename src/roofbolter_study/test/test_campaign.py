@@ -17,6 +17,7 @@
 import csv
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -42,8 +43,19 @@ def _with(**changes):
      'conditions.tuned.box: must be > 1'),
     (_with(conditions={'tuned': {'evaluations': -4, 'train': 2}}),
      'conditions.tuned.evaluations: must be an integer >= 2'),
-    (_with(conditions={'delay': {}}), "conditions.delay: needs the plant's input delay"),
-    (_with(conditions={'valve-lag': {}}), "conditions.valve-lag: needs the plant's valve lag"),
+    (_with(conditions={'delay': {'delay_max': -0.001}}),
+     'conditions.delay.delay_max: must be a number >= 0'),
+    (_with(conditions={'delay': {'delay_max': 1.0}}), 'conditions.delay.delay_max: at most'),
+    (_with(conditions={'delay': {'lag_low': 0.001}}), 'conditions.delay.lag_low: unknown'),
+    (_with(conditions={'valve-lag': {'lag_low': 0.004, 'lag_high': 0.002}}),
+     'conditions.valve-lag.lag_high: must be >= lag_low'),
+    (_with(conditions={'valve-lag': {'lag_high': float('nan')}}),
+     'conditions.valve-lag.lag_high: must be a number >= 0'),
+    (_with(conditions={'robust-tuned': {'evaluations': 4}}),
+     'conditions.robust-tuned.train: a tuning condition needs its budget'),
+    (_with(conditions={'delay': {}}, scenarios=[{'name': 'paper', 'preset': 'paper',
+                                                 'plant': {}}]),
+     'conditions: no cell to run (paper/delay: the reduced model'),
     (_with(conditions={}), 'conditions: must be a non-empty mapping'),
     (_with(failure_meae=-1.0), 'failure_meae: must be a number >= 0'),
     (_with(controllers=['adrc', 'asmc']), 'controllers: needs smc_ineso'),
@@ -65,7 +77,8 @@ def test_the_command_says_one_line_and_exits_2(tmp_path, capsys):
     spec.write_text(yaml.safe_dump(_with(conditions={'robust-tuned': {}})))
     assert verdict.main([str(spec), '--out', str(tmp_path / 'out')]) == 2
     err = capsys.readouterr().err
-    assert err.startswith('verdict: error: conditions.robust-tuned') and err.count('\n') == 1
+    assert err.startswith('verdict: error: conditions.robust-tuned.evaluations: a tuning')
+    assert err.count('\n') == 1
     assert not (tmp_path / 'out' / 'runs.csv').exists()
 
 
@@ -153,3 +166,61 @@ def test_a_campaign_spec_samples_the_plants_input_delay_and_valve_lag_for_every_
     assert len(set(delays)) == len({r.index for r in runs}) > 1
     with pytest.raises(verdict.VerdictError, match=r'input_delay'):
         verdict.parse_campaign(_with(input_delay=-0.001))
+
+
+def test_actuator_conditions_give_every_controller_the_same_delay_and_lag_per_run():
+    data = _with(runs=4, conditions={
+        'delay': {'delay_max': 0.002}, 'valve-lag': {},
+        'robust-tuned': {'evaluations': 2, 'train': 2}, 'untuned': {}})
+    data['scenarios'] = ['step', {'name': 'paper', 'preset': 'paper', 'plant': {}}]
+    cells, settings = verdict.parse_campaign(data)
+    # the reduced model has no valve: only its untuned cell is made, and that is said
+    assert [(os.path.basename(c.scenario), c.condition) for c in cells] == [
+        ('step', 'delay'), ('step', 'valve-lag'), ('step', 'robust-tuned'),
+        ('step', 'untuned'), ('paper', 'untuned')]
+    assert [s.split(':')[0] for s in settings['skipped']] == [
+        'paper/delay', 'paper/valve-lag', 'paper/robust-tuned']
+    by = {c.condition: c for c in cells if c.scenario == 'step'}
+    delay = verdict.cell_runs(by['delay'], settings)
+    lag = verdict.cell_runs(by['valve-lag'], settings)
+    robust = verdict.cell_runs(by['robust-tuned'], settings, {'smc_ineso': {}, 'adrc': {}})
+    untuned = verdict.cell_runs(by['untuned'], settings)
+    assert {r.index for r in delay} == {2, 3, 4, 5}          # held out after 2 training runs
+    per_index = {}
+    for r in delay + lag + robust:
+        per_index.setdefault(r.index, set()).add((r.input_delay, r.valve_time_constant))
+    for r in delay:
+        assert 0.0 <= r.input_delay <= 0.002 and r.valve_time_constant is None
+    for r in lag:
+        assert 0.002 <= r.valve_time_constant <= 0.008 and r.input_delay is None
+    for r in robust:
+        # the delay of the delay cell and the lag of the valve-lag cell, on the same run
+        d = {x.input_delay for x in delay if x.index == r.index}
+        t = {x.valve_time_constant for x in lag if x.index == r.index}
+        assert d == {r.input_delay} and t == {r.valve_time_constant}
+    assert len({r.input_delay for r in delay}) == 4           # one draw per run index
+    assert all(r.input_delay is None and r.valve_time_constant is None for r in untuned)
+    train = verdict.training_runs(by['robust-tuned'], 'adrc')
+    assert [r.index for r in train] == [0, 1] and all(
+        r.input_delay is not None and r.valve_time_constant is not None for r in train)
+
+
+def test_a_delay_cell_runs_and_its_rows_carry_the_delayed_plants_indices(tmp_path):
+    data = _with(runs=2, conditions={'untuned': {}, 'delay': {'delay_max': 0.0015}})
+    cells, settings = verdict.parse_campaign(data)
+    seen = []
+
+    def evaluate(runs):
+        seen.extend(runs)
+        return [run_one(r) for r in runs]
+
+    verdict.run_campaign(cells, settings, str(tmp_path), evaluate)
+    with open(tmp_path / 'runs.csv', encoding='utf-8') as f:
+        rows = {(r['condition'], r['controller'], r['run']): float(r['MEAE'])
+                for r in csv.DictReader(f)}
+    delayed = [r for r in seen if r.input_delay]
+    assert len(delayed) == 4 and all(0.0 < r.input_delay <= 0.0015 for r in delayed)
+    # the same runs with a delay score differently from the undelayed ones (the plant used it)
+    for controller in ('smc_ineso', 'adrc'):
+        for run in ('0', '1'):
+            assert rows[('delay', controller, run)] != rows[('untuned', controller, run)]

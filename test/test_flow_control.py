@@ -11,8 +11,10 @@ from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
 from roofbolter_plant.scenario import Scenario
 from roofbolter_ros import flow
+from roofbolter_ros import names
 
 STEP_TOPICS = launcher.STEP_TOPICS
+MEASURED = names.qualify(names.MEASURED_SPEED)
 
 
 @contextlib.contextmanager
@@ -93,8 +95,19 @@ def test_default_scenario_under_two_busy_loops_loses_nothing_three_times(tmp_pat
                                   quiet=True, plots=False)
             assert result['completed'], (i, result['problems'])
             counts = _counts(result['bag'])
-            for topic in STEP_TOPICS:
-                assert counts[topic] == n + 1, (i, topic, counts)
+            # every step, each once, but for the measurements the plant re-sent after 1 s
+            # without an answer (the same step again, lockstep's repair; 2 of them in one
+            # run beside the busy loops and a CI run) and the controller's repeated answers
+            stepped = [t for t in STEP_TOPICS if t != names.CLOCK]     # /clock has no step
+            steps = {topic: [] for topic in stepped}
+            for topic, _, _, msg in bagmod.read_bag(result['bag'], stepped):
+                steps[topic].append(msg.step)
+            meas = steps[MEASURED]
+            resent = len(meas) - len(set(meas))
+            assert counts[names.CLOCK] == n + 1, (i, counts)
+            for topic in stepped:
+                assert sorted(set(steps[topic])) == list(range(n + 1)), (i, topic, counts)
+                assert n + 1 <= counts[topic] <= n + 1 + resent, (i, topic, counts, resent)
             assert result['loss']['total'] == 0 and result['loss']['final'] == n
 
 

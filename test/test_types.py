@@ -26,7 +26,8 @@ PACKAGES = ('roofbolter_ros', 'roofbolter_plant', 'roofbolter_control', 'roofbol
 
 #: Package -> the modules whose public API is typed and checked by mypy.
 TYPED_MODULES = {
-    'roofbolter_ros': ('names', 'yamlio', 'node', 'qos', 'diagnostics'),
+    'roofbolter_ros': ('names', 'yamlio', 'node', 'qos', 'diagnostics', 'flow', 'lifecycle',
+                       'realtime', 'verdict'),
     'roofbolter_control': ('factory', 'base', 'params', 'registry', 'nominal', 'errors',
                            'presets', 'stepper', 'sessions', 'sliding', 'observers', 'adaptation',
                            'transition', 'deadzone', 'si', 'paramdoc', 'bench', 'health'),

@@ -31,7 +31,7 @@ import hashlib
 import os
 import tempfile
 import time
-from typing import Any
+from typing import Any, Callable, Iterable, MutableMapping, Optional
 
 FLOW_EVERY = 250
 """Steps between two waits for the subscribers' acknowledgements (count); depth is 1000."""
@@ -88,8 +88,20 @@ step of the default scenario), NACKs answered and heartbeats responded to at onc
 benchmark (``roofbolter_analysis.bench_net``) points ``FASTRTPS_DEFAULT_PROFILES_FILE`` at it."""
 
 
-def profile_path(text=PROFILE):
-    """Write a Fast DDS profile (once, content-addressed, under the temp dir); return it."""
+def profile_path(text: str = PROFILE) -> str:
+    """
+    Write a Fast DDS profile (once, content-addressed, under the temp dir); return it.
+
+    Parameters
+    ----------
+    text : str, optional
+        The profile's XML (default :data:`PROFILE`).
+
+    Returns
+    -------
+    str
+        The path of the profile file.
+    """
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
     path = os.path.join(tempfile.gettempdir(), 'roofbolter-fastdds-%s.xml' % digest)
     if not os.path.isfile(path):
@@ -100,12 +112,22 @@ def profile_path(text=PROFILE):
     return path
 
 
-def use_profile(env=None):
+def use_profile(env: Optional[MutableMapping[str, str]] = None) -> MutableMapping[str, str]:
     """
     Set ``FASTRTPS_DEFAULT_PROFILES_FILE`` in ``env`` (default ``os.environ``) to our profile.
 
     Nothing changes when the user already set a profile file or another RMW is chosen.
-    Returns the environment. Call before ``rclpy.init`` in the process it is meant for.
+    Call before ``rclpy.init`` in the process it is meant for.
+
+    Parameters
+    ----------
+    env : mapping of str to str, optional
+        The environment to change (default ``os.environ``).
+
+    Returns
+    -------
+    mapping of str to str
+        ``env`` (``os.environ`` when None).
     """
     env = os.environ if env is None else env
     rmw = env.get('RMW_IMPLEMENTATION', '')
@@ -129,20 +151,21 @@ class AckGate:
     see the module docstring); ``skipped`` counts those skipped waits.
     """
 
-    def __init__(self, publishers, every=FLOW_EVERY, lame=None):
+    def __init__(self, publishers: Iterable[Any], every: int = FLOW_EVERY,
+                 lame: Optional[Callable[[], Iterable[Any]]] = None) -> None:
         self.publishers = list(publishers)
         self.every = int(every)
         self.lame = lame
         self.waits = 0
         self.waited = 0.0
         self.skipped = 0
-        self.pending = None
+        self.pending: Optional[str] = None
 
-    def due(self, step):
+    def due(self, step: int) -> bool:
         """Tell whether step ``step`` (> 0) waits for the acknowledgements."""
         return step > 0 and step % self.every == 0
 
-    def acked(self, timeout):
+    def acked(self, timeout: float) -> bool:
         """Wait up to ``timeout`` s for each publisher; True when all acknowledged."""
         from rclpy.duration import Duration
         start = time.monotonic()

@@ -50,6 +50,7 @@ estimates), not differences of the measured speed.
 
 import sys
 import time
+from typing import Any, cast, Optional, Sequence, Set, Tuple
 
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
@@ -99,7 +100,7 @@ _READ_ONLY = ('algorithm', 'preset', 'design_config', 'plant_config', 'plant_mod
 class ControllerNode(LifecycleNode):
     """The controller node; see the module docstring."""
 
-    def __init__(self, stop=None, **kwargs):
+    def __init__(self, stop: Optional[rosnode.StopFlag] = None, **kwargs: Any) -> None:
         kwargs.setdefault('namespace', names.NAMESPACE)
         super().__init__('controller', **kwargs)
         self._stop = stop if stop is not None else rosnode.StopFlag()
@@ -203,7 +204,7 @@ class ControllerNode(LifecycleNode):
                               q.qos_for(names.LATCHED, q.COMMAND_DEPTH))
         q.create_subscription(self, PlantStatus, names.PLANT_STATUS, self._on_status,
                               q.latched_qos())
-        self._last_cmd = None
+        self._last_cmd: Any = None
         self._state = ControllerState(algorithm=algorithm)
         # lockstep flow control of the controller's own per-step writers (see _hold)
         self._lockstep = False
@@ -212,8 +213,9 @@ class ControllerNode(LifecycleNode):
         self._stall_logged = False
         # a measurement held until the writers matched their subscribers (min_subscribers)
         self._matched = self.min_subscribers == 0
-        self._deferred = None
-        self._match_timer = None if self._matched else self.create_timer(0.01, self._on_match)
+        self._deferred: Any = None
+        self._match_timer: Any = (None if self._matched
+                                  else self.create_timer(0.01, self._on_match))
         self._diag_mark = (time.monotonic(), 0)     # (s, measurements) at the last report
         self.diagnostics = rosdiag.Diagnostics(self, rosdiag.hardware_id(self),
                                                self._diagnostic_report)
@@ -234,17 +236,19 @@ class ControllerNode(LifecycleNode):
         # an invalid change_state request: success false, the node goes on (rclcpp's way)
         roslifecycle.refuse_invalid_transitions(self)
         self.done = False
-        self.configure_error = None
+        self.configure_error: Optional[ControllerParameterError] = None
         self._active = False
         self._fresh = True          # the core has not run since it was built or reset
-        self._status = None         # (epoch, period s) of the last PlantStatus
-        self._last_seen = None      # the last measurement received
+        self._status: Optional[Tuple[int, float]] = None   # (epoch, period s), last PlantStatus
+        self._last_seen: Any = None  # the last measurement received
         # the plant session followed; the others' measurements dropped, inputs held
         self._sessions = SessionFollower()
-        self._foreign_epochs = set()
+        self._foreign_epochs: Set[int] = set()
         if autostart:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                raise self.configure_error
+                # None when on_configure raised something else (rclpy swallows it, ERROR)
+                raise self.configure_error or ControllerParameterError(
+                    'configure failed: unexpected error in on_configure')
             self.trigger_activate()
 
     def _new_stepper(self):
@@ -256,7 +260,7 @@ class ControllerNode(LifecycleNode):
             self.stepper.plant_status(*self._status)
         self.counters = self.stepper.counters
 
-    def on_configure(self, state):
+    def on_configure(self, state: Any) -> TransitionCallbackReturn:
         """Read and validate the parameters; build the core from them."""
         values = {name: _core_value(name, self.get_parameter(name).value)
                   for name in self.controller.params}
@@ -276,7 +280,7 @@ class ControllerNode(LifecycleNode):
         self._fresh = True
         return TransitionCallbackReturn.SUCCESS
 
-    def on_activate(self, state):
+    def on_activate(self, state: Any) -> TransitionCallbackReturn:
         """Reset the observers and integrators (unless fresh) and answer measurements."""
         if not self._fresh:
             self.controller.reset()
@@ -286,7 +290,7 @@ class ControllerNode(LifecycleNode):
         self.get_logger().info('active: answering measurements')
         return TransitionCallbackReturn.SUCCESS
 
-    def on_deactivate(self, state):
+    def on_deactivate(self, state: Any) -> TransitionCallbackReturn:
         """Stop answering; publish one safe command (0 A) for the last measurement."""
         self._active = False
         last = self._last_seen
@@ -300,12 +304,12 @@ class ControllerNode(LifecycleNode):
                                % (SAFE_CURRENT, cmd.step))
         return TransitionCallbackReturn.SUCCESS
 
-    def on_cleanup(self, state):
+    def on_cleanup(self, state: Any) -> TransitionCallbackReturn:
         """Flush the publishers (back to unconfigured; a configure rebuilds the core)."""
         rosnode.flush_publishers(self)
         return TransitionCallbackReturn.SUCCESS
 
-    def on_shutdown(self, state):
+    def on_shutdown(self, state: Any) -> TransitionCallbackReturn:
         """Flush the publishers; the process then exits."""
         self._active = False
         rosnode.flush_publishers(self)
@@ -407,7 +411,7 @@ class ControllerNode(LifecycleNode):
             logger.info(text)
 
     @property
-    def foreign(self):
+    def foreign(self) -> int:
         """Measurements of a second live plant session, dropped (count)."""
         return self._sessions.foreign
 
@@ -507,7 +511,8 @@ class ControllerNode(LifecycleNode):
                     'measurements of a second plant session (epoch %d) while plant epoch %d '
                     'is running: two plants in one namespace? following epoch %d, dropping '
                     'the measurements of the other (counted in foreign) and holding its '
-                    'setpoints and statuses; logged once per epoch' % (epoch, followed, followed))
+                    'setpoints and statuses; logged once per epoch'
+                    % (epoch, cast(int, followed), cast(int, followed)))  # foreign: one followed
             return True
         for item in released:
             if isinstance(item, PlantStatus):
@@ -569,7 +574,7 @@ def _report(node):
               % (node._flow.waits, node._flow.every, node._flow.waited), file=sys.stderr)
 
 
-def main(args=None):
+def main(args: Optional[Sequence[str]] = None) -> int:
     """
     Run the controller node (``controller_node [--ros-args ...]``); return the exit status.
 

@@ -15,6 +15,7 @@ needs only its class, a new family one more branch here and nowhere else.
 import collections
 import math
 from typing import Any
+from typing import Dict
 from typing import Tuple
 
 from roofbolter_control.adaptation import error_adaptation
@@ -76,7 +77,7 @@ def law_constants(**fields: Any) -> LawRecord:
     ``kind`` an int, the flags bools, every other field a float: one record type for every
     controller, so the compiled loop is compiled once.
     """
-    values = {}
+    values: Dict[str, Any] = {}
     for name in LawConstants._fields:
         value = fields.pop(name, 0)
         if name == 'kind':

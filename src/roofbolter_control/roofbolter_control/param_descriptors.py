@@ -25,7 +25,7 @@ every later change of the parameters it depends on.
 
 import math
 import sys
-from typing import Any, Mapping, Optional, Tuple
+from typing import Any, cast, Mapping, Optional, Tuple
 
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
@@ -49,10 +49,11 @@ _H_TEXT = ('Control period h (s) the controller is designed for: the dt of the f
            'another); the update itself uses the measurement stamps. Read-only.')
 
 
-def _design_limit(name, params):
+def _design_limit(name: str, params: Optional[Mapping[str, Any]]) -> float:
     """Return the design's upper limit of ``name`` at ``params`` (inf: none computed)."""
     if name == 'k1' and params is not None and 'w01' in params:
-        return ineso_k1_limit(params, param_rule('k1')[1])
+        rule = cast(Tuple[float, float, bool, bool, str], param_rule('k1'))   # k1 is numeric
+        return ineso_k1_limit(params, rule[1])
     return math.inf
 
 
@@ -121,7 +122,7 @@ def param_description(name: str, params: Optional[Mapping[str, Any]] = None) -> 
     if limit < math.inf:
         text += (' Design limit at the start parameters (h = %r s): <= %.6g (the INESO '
                  'bandwidth at its smallest gain >= sigma / 2, health.ineso_k1_limit).'
-                 % (params['h'], limit))
+                 % (cast(Mapping[str, Any], params)['h'], limit))   # a limit: params given
     return text
 
 

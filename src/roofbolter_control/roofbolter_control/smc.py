@@ -8,6 +8,7 @@ while u is clipped, and the bumpless transfer into the disturbance estimate.
 """
 
 import math
+from typing import cast
 from typing import Tuple
 
 from roofbolter_control import si
@@ -18,6 +19,7 @@ from roofbolter_control.base import NAN
 from roofbolter_control.laws import ASMC
 from roofbolter_control.laws import law_constants
 from roofbolter_control.laws import SMC
+from roofbolter_control.observers import ExtendedStateObserver
 
 
 class AdaptiveSlidingMode(Controller):
@@ -151,7 +153,8 @@ class SlidingModeINESO(AdaptiveSlidingMode):
         # acceleration rate obs_gain f_hat u + x4_hat, so the next step sees no jump
         old_gain = old_params['k4'] if old_params['k4_form'] == 'consistent' else 1.0
         if old_gain != self.obs_gain:
-            self.observer.x4_hat += (old_gain - self.obs_gain) * self._f * self.u
+            o = cast(ExtendedStateObserver, self.observer)     # every law has one
+            o.x4_hat += (old_gain - self.obs_gain) * self._f * self.u
 
     def _law_constants(self):
         c = self._adaptive_constants()

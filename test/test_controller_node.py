@@ -397,3 +397,33 @@ def test_an_incompatible_qos_warning_names_the_topic_and_the_policy(probe):
                   'requests an incompatible DURABILITY policy'), output(proc)
     finally:
         assert stop(proc, signal.SIGINT) == 0
+
+
+def test_an_unexpected_error_in_configure_at_start_ends_the_node_with_one_line(monkeypatch):
+    # rclpy swallows an exception of on_configure (ERROR); autostart used to raise None then
+    import rclpy
+    from rclpy.context import Context
+    from roofbolter_control import controller_node
+    from roofbolter_control.errors import ControllerParameterError
+    real = controller_node.make_controller
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(args)
+        if len(calls) > 2:                  # __init__ builds twice; on_configure's call fails
+            raise TypeError('unexpected')
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(controller_node, 'make_controller', failing)
+    ctx = Context()
+    rclpy.init(args=[], context=ctx)
+    try:
+        try:
+            controller_node.ControllerNode(context=ctx)
+        except ControllerParameterError as exc:
+            assert 'configure failed' in str(exc)
+        else:
+            raise AssertionError('the node started')
+    finally:
+        rclpy.shutdown(context=ctx)
+    assert len(calls) == 3

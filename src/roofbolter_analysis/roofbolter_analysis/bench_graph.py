@@ -33,6 +33,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+from typing import Any, Dict, Iterator, List, Optional, Sequence
 
 import numpy as np
 from roofbolter_analysis import bag as bagmod
@@ -70,8 +71,27 @@ def _stepping_wall_time(plant_log):
     return float(end[1]) - float(start[1])
 
 
-def bench_lockstep(scenario='default', controller='smc_ineso', count=5000):
-    """Return a dict of the lockstep figures (steps/s, real-time factor, ping-pong rate)."""
+def bench_lockstep(scenario: str = 'default', controller: str = 'smc_ineso',
+                   count: int = 5000) -> Dict[str, Any]:
+    """
+    Return a dict of the lockstep figures (steps/s, real-time factor, ping-pong rate).
+
+    Parameters
+    ----------
+    scenario : str, optional
+        The scenario's name or file.
+    controller : str, optional
+        The controller's name.
+    count : int, optional
+        Ping-pong round trips (count).
+
+    Returns
+    -------
+    dict
+        ``steps`` (count), ``wall`` (s), ``rate`` (steps/s), ``rtf`` (real-time factor),
+        ``pingpong`` (round trips/s), ``ratio``, ``total_elapsed`` (s), ``flow_waits``,
+        ``flow_every`` (counts), ``flow_waited`` (s).
+    """
     with tempfile.TemporaryDirectory(prefix='bench-lockstep-') as tmp:
         result = launcher.run(controller=controller, scenario=scenario, out=tmp, quiet=True,
                               plots=False)
@@ -95,9 +115,21 @@ def bench_lockstep(scenario='default', controller='smc_ineso', count=5000):
 
 
 @contextlib.contextmanager
-def busy_loops(count):
-    """Run ``count`` busy loops (processes) for the duration of the block; kill them after."""
-    procs = []
+def busy_loops(count: int) -> Iterator[List['subprocess.Popen[bytes]']]:
+    """
+    Run ``count`` busy loops (processes) for the duration of the block; kill them after.
+
+    Parameters
+    ----------
+    count : int
+        How many processes.
+
+    Yields
+    ------
+    list of subprocess.Popen
+        The busy processes.
+    """
+    procs: List['subprocess.Popen[bytes]'] = []
     try:
         for _ in range(count):
             procs.append(subprocess.Popen([sys.executable, '-c', 'while True: pass'],
@@ -111,8 +143,29 @@ def busy_loops(count):
             proc.wait()
 
 
-def bench_realtime(scenario='default', controller='smc_ineso', policy='on', duration=None):
-    """Return a dict of the real-time figures (missing, late, jitter) under ``policy``."""
+def bench_realtime(scenario: str = 'default', controller: str = 'smc_ineso', policy: str = 'on',
+                   duration: Optional[float] = None) -> Dict[str, Any]:
+    """
+    Return a dict of the real-time figures (missing, late, jitter) under ``policy``.
+
+    Parameters
+    ----------
+    scenario : str, optional
+        The scenario's name or file.
+    controller : str, optional
+        The controller's name.
+    policy : str, optional
+        A key of :data:`POLICIES`.
+    duration : float, optional
+        Run length (s; default the scenario's).
+
+    Returns
+    -------
+    dict
+        ``steps`` (count), ``period`` (s), ``missing`` and ``late`` (fractions of the steps),
+        ``timeouts`` (count), ``jitter_p50``, ``jitter_p99``, ``jitter_max`` and
+        ``longest_gap`` (s), ``policy``, ``completed``, ``problems``, ``verdict``.
+    """
     priority, scope = POLICIES[policy]
     old = os.environ.get(rtpolicy.SCOPE_ENV)
     os.environ[rtpolicy.SCOPE_ENV] = scope        # the nodes' environment (ros_env)
@@ -144,7 +197,20 @@ def bench_realtime(scenario='default', controller='smc_ineso', policy='on', dura
             'verdict': result['verdict'].word if result.get('verdict') else '?'}
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """
+    Run ``bench_graph lockstep|realtime|all [...]``: print the figures.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The command line after the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0.
+    """
     ap = argparse.ArgumentParser(prog='bench_graph', description=__doc__.splitlines()[0])
     ap.add_argument('which', choices=('lockstep', 'realtime', 'all'))
     ap.add_argument('--scenario', default='default')

@@ -21,6 +21,7 @@ recorder's loss account (``loss`` module) shows every per-step topic with every 
 """
 
 import os
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from roofbolter_ros import names
 
@@ -28,7 +29,7 @@ DRAIN_LIMIT = 30.0
 """After the monitor saw FINISHED, the recorder gets this long to stop by itself (s)."""
 
 
-def step_topics(namespace=names.NAMESPACE, clock=names.CLOCK):
+def step_topics(namespace: str = names.NAMESPACE, clock: str = names.CLOCK) -> Tuple[str, ...]:
     """
     Return the per-step topics of a rig, fully qualified.
 
@@ -59,9 +60,12 @@ class StatusMonitor:
     namespaces : sequence of str
         The rigs' namespaces; ``latest[i]`` holds what rig i last reported (``state``,
         ``step``, ``total``, ``finished``).
+    discovery : str, optional
+        ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (``'LOCALHOST'``; ``'SUBNET'``: two hosts).
     """
 
-    def __init__(self, domain, namespaces, discovery='LOCALHOST'):
+    def __init__(self, domain: int, namespaces: Sequence[str],
+                 discovery: str = 'LOCALHOST') -> None:
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery    # SUBNET: two hosts
         import rclpy
         from rclpy.context import Context
@@ -74,7 +78,7 @@ class StatusMonitor:
         rclpy.init(args=[], domain_id=domain, context=self.context,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node('run_scenario_monitor', context=self.context)
-        self.latest = [{} for _ in namespaces]
+        self.latest: List[Dict[str, Any]] = [{} for _ in namespaces]
         for latest, ns in zip(self.latest, namespaces):
             def on_status(msg, latest=latest):
                 if msg.state == PlantStatus.STATE_FINISHED:
@@ -89,25 +93,26 @@ class StatusMonitor:
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
 
-    def client(self, srv_type, name):
+    def client(self, srv_type: Any, name: str) -> Any:
         """Return a service client of this node for ``name`` (made once per name)."""
         clients = self.__dict__.setdefault('_clients', {})
         if name not in clients:
             clients[name] = self.node.create_client(srv_type, name)
         return clients[name]
 
-    def spin_once(self, timeout):
+    def spin_once(self, timeout: float) -> None:
         """Handle what arrived, waiting up to ``timeout`` s."""
         self._executor.spin_once(timeout_sec=timeout)
 
-    def close(self):
+    def close(self) -> None:
         """Destroy the node and shut its context down."""
         self._executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
 
 
-def unanswered_steps(mode, account, status, namespace=names.NAMESPACE):
+def unanswered_steps(mode: str, account: Mapping[str, Any], status: Any,
+                     namespace: str = names.NAMESPACE) -> Dict[str, int]:
     """
     Return {topic: steps} of the controller's topics whose gaps are steps it never answered.
 
@@ -137,7 +142,7 @@ def unanswered_steps(mode, account, status, namespace=names.NAMESPACE):
     if mode != 'realtime' or status is None:
         return {}
     allowed = int(status.missing_commands)
-    out = {}
+    out: Dict[str, int] = {}
     for name in (names.VALVE_COMMAND, names.CONTROLLER_STATE):
         topic = names.qualify(name, namespace)
         gap = int(account['missing'].get(topic, 0))
@@ -146,7 +151,7 @@ def unanswered_steps(mode, account, status, namespace=names.NAMESPACE):
     return out
 
 
-def judge(result, scen, codes):
+def judge(result: Dict[str, Any], scen: Any, codes: Mapping[str, Optional[int]]) -> None:
     """
     Decide ``result['completed']`` from the facts: exit codes, the bag's last status, counts.
 
@@ -182,7 +187,7 @@ def judge(result, scen, codes):
     result['loss'] = account
     namespace = result.get('namespace', names.NAMESPACE)
     status_topic = names.qualify(names.PLANT_STATUS, namespace)
-    status = None
+    status: Any = None
     if status_topic in info.topics:
         for _, _, _, msg in bagmod.read_bag(result['bag'], topics=[status_topic]):
             status = msg
@@ -203,12 +208,12 @@ def judge(result, scen, codes):
         problems.append('INCOMPLETE: ' + lossmod.describe(recorder_loss))
     # the controller's own account of its health: the last ControllerState's counts
     state_topic = names.qualify(names.CONTROLLER_STATE, namespace)
-    last_state = None
+    last_state: Any = None
     if state_topic in info.topics:
         for _, _, _, msg in bagmod.read_bag(result['bag'], topics=[state_topic]):
             last_state = msg
-    if last_state is not None and (getattr(last_state, 'diverged', 0)
-                                   or getattr(last_state, 'lost_control', 0)):
+    if last_state is not None and bool(getattr(last_state, 'diverged', 0)
+                                       or getattr(last_state, 'lost_control', 0)):
         problems.append('LOST CONTROL: the controller abandoned %d step(s), %d loss(es) of '
                         'control (last ControllerState, step %d)'
                         % (last_state.diverged, last_state.lost_control, last_state.step))
@@ -222,7 +227,7 @@ def judge(result, scen, codes):
     result['completed'] = not problems
 
 
-def score(result, plots, fmt, expected=None):
+def score(result: Dict[str, Any], plots: bool, fmt: str, expected: Optional[int] = None) -> None:
     """
     Score the bag of ``result`` into it (``scores``, ``table``, ``lost_steps``, ``plots``).
 

@@ -24,6 +24,7 @@ import contextlib
 import fcntl
 import os
 import tempfile
+from typing import Dict, Iterator, Mapping, Optional
 
 DOMAIN_RANGE = range(1, 102)
 """ROS domain ids the launcher picks from (the ids safe with default ports)."""
@@ -34,13 +35,28 @@ class LaunchError(RuntimeError):
 
 
 @contextlib.contextmanager
-def reserve_domain(domain=None):
+def reserve_domain(domain: Optional[int] = None) -> Iterator[int]:
     """
     Yield a ROS domain id reserved for this process (a held ``flock`` on a lock file).
 
     With ``domain`` given, that id is reserved (waiting if another run of ours holds it);
     otherwise the first free id of :data:`DOMAIN_RANGE`, starting at an offset from the pid
     so that concurrent runs rarely contend.
+
+    Parameters
+    ----------
+    domain : int, optional
+        The id to reserve (default: the first free one).
+
+    Yields
+    ------
+    int
+        The reserved ROS domain id, held until the context exits.
+
+    Raises
+    ------
+    LaunchError
+        When no id of :data:`DOMAIN_RANGE` is free.
     """
     folder = os.path.join(tempfile.gettempdir(), 'roofbolter-domains')
     os.makedirs(folder, exist_ok=True)
@@ -67,8 +83,22 @@ def reserve_domain(domain=None):
     raise LaunchError('no free ROS domain id in %d-%d' % (ids[0], ids[-1]))
 
 
-def ros_env(domain, base=None):
-    """Return the environment of a child: ``base`` (default os.environ) on ``domain``."""
+def ros_env(domain: int, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
+    """
+    Return the environment of a child: ``base`` (default os.environ) on ``domain``.
+
+    Parameters
+    ----------
+    domain : int
+        The ROS domain id.
+    base : mapping of str to str, optional
+        The environment to start from (default ``os.environ``; not changed).
+
+    Returns
+    -------
+    dict of str to str
+        A new environment: localhost discovery, unbuffered output, the Fast DDS profile.
+    """
     env = dict(os.environ if base is None else base)
     env['ROS_DOMAIN_ID'] = str(domain)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

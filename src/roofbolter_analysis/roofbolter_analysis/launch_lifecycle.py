@@ -22,6 +22,7 @@ and reads ``<node>/get_state`` (``lifecycle_msgs/srv/GetState``). A transition t
 """
 
 import time
+from typing import Any, Callable, Mapping, Optional
 
 from roofbolter_analysis.launch_domain import LaunchError
 from roofbolter_ros import names
@@ -80,7 +81,8 @@ def _state(monitor, node_name, stop, alive, deadline):
         return None if response is None else response.current_state.label
 
 
-def transition(monitor, node_name, label, stop, alive=lambda: True, timeout=SERVICE_WAIT):
+def transition(monitor: Any, node_name: str, label: str, stop: Any,
+               alive: Callable[[], bool] = lambda: True, timeout: float = SERVICE_WAIT) -> bool:
     """
     Trigger the transition ``label`` ('configure', 'activate', ...) of a managed node.
 
@@ -132,7 +134,8 @@ def transition(monitor, node_name, label, stop, alive=lambda: True, timeout=SERV
         return True
 
 
-def get_state(monitor, node_name, stop, alive=lambda: True, timeout=SERVICE_WAIT):
+def get_state(monitor: Any, node_name: str, stop: Any, alive: Callable[[], bool] = lambda: True,
+              timeout: float = SERVICE_WAIT) -> Optional[str]:
     """
     Return the lifecycle state label of a managed node ('unconfigured', 'active', ...).
 
@@ -141,7 +144,7 @@ def get_state(monitor, node_name, stop, alive=lambda: True, timeout=SERVICE_WAIT
     return _state(monitor, node_name, stop, alive, time.monotonic() + timeout)
 
 
-def bring_up(monitor, namespace, nodes, stop):
+def bring_up(monitor: Any, namespace: str, nodes: Mapping[str, Any], stop: Any) -> None:
     """
     Configure and activate a rig's controller, then its plant.
 

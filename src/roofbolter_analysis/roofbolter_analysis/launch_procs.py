@@ -26,13 +26,28 @@ import signal
 import subprocess
 import sys
 import threading
+from typing import cast, Deque, IO, Iterable, List, Mapping, Optional, Sequence
 
 GRACE = 5.0
 """Seconds a child gets after SIGINT before SIGKILL (s)."""
 
 
-def node_command(module, args=()):
-    """Command line of a node run with this interpreter: ``python -m module args``."""
+def node_command(module: str, args: Iterable[str] = ()) -> List[str]:
+    """
+    Return the command line of a node run with this interpreter: ``python -m module args``.
+
+    Parameters
+    ----------
+    module : str
+        The node's module, e.g. ``'roofbolter_plant.plant_node'``.
+    args : iterable of str, optional
+        Its arguments.
+
+    Returns
+    -------
+    list of str
+        The command line.
+    """
     return [sys.executable, '-m', module] + list(args)
 
 
@@ -56,11 +71,12 @@ class Child:
     full disk the log file cannot hold them, and the launcher still names the cause.
     """
 
-    def __init__(self, name, cmd, env, logdir):
+    def __init__(self, name: str, cmd: Sequence[str], env: Mapping[str, str],
+                 logdir: str) -> None:
         self.name = name
         self.log_path = os.path.join(logdir, name + '.log')
         self._log = open(self.log_path, 'wb')
-        self.errors = collections.deque(maxlen=40)
+        self.errors: Deque[str] = collections.deque(maxlen=40)
         self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.PIPE,
                                      stdin=subprocess.DEVNULL, start_new_session=True,
                                      preexec_fn=_stop_with_parent)
@@ -68,22 +84,23 @@ class Child:
         self._reader.start()
 
     def _read_errors(self):
-        for line in self.proc.stderr:
+        for line in cast(IO[bytes], self.proc.stderr):     # stderr=PIPE: a stream
             self.errors.append(line.decode(errors='replace').rstrip('\n'))
             with contextlib.suppress(OSError, ValueError):
                 self._log.write(line)
                 self._log.flush()
 
-    def poll(self):
+    def poll(self) -> Optional[int]:
+        """Return the child's exit code, or None while it runs."""
         return self.proc.poll()
 
-    def signal(self, signum):
+    def signal(self, signum: int) -> None:
         """Send ``signum`` to the child's process group (if it still runs)."""
         if self.proc.poll() is None:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.proc.pid, signum)
 
-    def stop(self, grace=GRACE):
+    def stop(self, grace: float = GRACE) -> int:
         """SIGINT, then SIGKILL after ``grace`` s; returns the exit code."""
         if self.proc.poll() is None:
             self.signal(signal.SIGINT)
@@ -97,14 +114,15 @@ class Child:
             self._log.close()
         return self.proc.returncode
 
-    def error_line(self, prefix):
+    def error_line(self, prefix: str) -> Optional[str]:
         """Return the last stderr line starting with ``prefix`` (without it), or None."""
         for line in reversed(self.errors):
             if line.startswith(prefix):
                 return line[len(prefix):].strip()
         return None
 
-    def tail(self, lines=15):
+    def tail(self, lines: int = 15) -> str:
+        """Return the last ``lines`` lines of the child's log (its stderr kept in memory)."""
         try:
             with open(self.log_path, 'rb') as f:
                 return b''.join(f.readlines()[-lines:]).decode(errors='replace')

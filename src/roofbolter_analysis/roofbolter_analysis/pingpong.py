@@ -14,6 +14,7 @@ import os
 import subprocess
 import sys
 import time
+from typing import Any, Dict, Mapping, Optional, Sequence
 
 
 def _qos():
@@ -35,8 +36,25 @@ def _echo():
     return run_node(_echo_node, 'pingpong')
 
 
-def measure(count=5000, env=None, timeout=120.0):
-    """Run ``count`` round trips against an echo process; return round trips per second."""
+def measure(count: int = 5000, env: Optional[Mapping[str, str]] = None,
+            timeout: float = 120.0) -> float:
+    """
+    Run ``count`` round trips against an echo process; return round trips per second.
+
+    Parameters
+    ----------
+    count : int, optional
+        Round trips (count).
+    env : mapping of str to str, optional
+        The echo process's environment (default ``os.environ``; ``ROS_DOMAIN_ID`` is used).
+    timeout : float, optional
+        Longest wait for the echo process and the round trips (s).
+
+    Returns
+    -------
+    float
+        Round trips per second (1/s).
+    """
     import rclpy
     from rclpy.node import Node
     from roofbolter_ros.node import make_executor
@@ -51,7 +69,7 @@ def measure(count=5000, env=None, timeout=120.0):
     executor = make_executor(context=ctx)
     executor.add_node(node)
     pub = node.create_publisher(UInt64, '/pingpong/ping', _qos())
-    state = {'n': 0, 't0': None, 't1': None}
+    state: Dict[str, Any] = {'n': 0, 't0': None, 't1': None}
 
     def on_pong(msg):
         state['n'] += 1
@@ -87,7 +105,20 @@ def measure(count=5000, env=None, timeout=120.0):
     return count / (state['t1'] - state['t0'])
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """
+    Run ``pingpong [--count N]``: print the bare rclpy round trips per second.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The command line after the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0.
+    """
     ap = argparse.ArgumentParser(prog='pingpong', description=__doc__.splitlines()[0])
     ap.add_argument('--count', type=int, default=5000, help='round trips (default 5000)')
     ap.add_argument('--echo', action='store_true', help=argparse.SUPPRESS)

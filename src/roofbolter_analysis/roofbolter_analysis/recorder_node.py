@@ -98,6 +98,7 @@ import contextlib
 import json
 import sys
 import time
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Set, Tuple
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -140,11 +141,22 @@ _TYPES = {name: typ for name, typ, _ in _KNOWN}
 _KINDS = {name: kind for name, _, kind in _KNOWN}
 
 
-def parse_topic_spec(spec):
-    """Split 'topic' or 'topic:pkg/msg/Type' into (topic, type or None).
+def parse_topic_spec(spec: str) -> Tuple[str, Optional[str]]:
+    """
+    Split 'topic' or 'topic:pkg/msg/Type' into (topic, type or None).
 
     The rig's topics are known by their relative names ('plant_truth') and by their full
     names under the default namespace ('/roofbolter/plant_truth').
+
+    Parameters
+    ----------
+    spec : str
+        A topic spec of ``--topics``.
+
+    Returns
+    -------
+    (str, str or None)
+        The topic as given and its type (None: unknown, found in the graph later).
     """
     topic, _, typ = spec.partition(':')
     return topic, typ or _TYPES.get(_relative(topic))
@@ -161,14 +173,14 @@ class _Recorded:
         self.msgtype = msgtype
         self.kind = kind
         self.cls = cls
-        self.handle = None
+        self.handle: Any = None
         self.stream = msgtype not in (names.PLANT_STATUS_TYPE,
                                       names.PARAMETER_EVENT_TYPE)
         self.status = msgtype == names.PLANT_STATUS_TYPE
-        self.subscription = None
+        self.subscription: Any = None
         self.per_step = msgtype in names.PER_STEP_TYPES
         self.clock = msgtype == names.CLOCK_TYPE
-        self.skip = 0
+        self.skip: Optional[int] = 0
 
 
 COMPRESSIONS = ('none', 'lz4', 'zstd')
@@ -191,16 +203,18 @@ def _say(text, error=False):
         print(text, file=sys.stderr if error else sys.stdout, flush=True)
 
 
-def default_bag_path():
+def default_bag_path() -> str:
+    """Return the default bag directory, ``bags/run_<YYYYmmdd_HHMMSS>`` (local time)."""
     return 'bags/run_' + time.strftime('%Y%m%d_%H%M%S')
 
 
 class RecorderNode(Node):
     """Record raw messages of the configured topics into a `bag.BagWriter`."""
 
-    def __init__(self, bag_path=None, topics=None, compression=DEFAULT_COMPRESSION,
-                 stop_on_finished=True,
-                 namespace=NAMESPACE, **kwargs):
+    def __init__(self, bag_path: Optional[str] = None, topics: Optional[Iterable[str]] = None,
+                 compression: Optional[str] = DEFAULT_COMPRESSION,
+                 stop_on_finished: bool = True,
+                 namespace: str = NAMESPACE, **kwargs: Any) -> None:
         super().__init__('recorder', namespace=namespace, **kwargs)
         specs = list(topics) if topics else [t[0] for t in RIG_TOPICS]
         self.declare_parameter('bag_path', bag_path or '')
@@ -241,20 +255,20 @@ class RecorderNode(Node):
         self.bag_path = self.writer.path
         self.first_bag = self.bag_path
         self.session = 1            # plant sessions recorded: bag N > 1 is <bag>-session<N>
-        self._epochs = set()        # the plant sessions (PlantStatus.epoch) seen
-        self.finished_at = None
+        self._epochs: Set[int] = set()   # the plant sessions (PlantStatus.epoch) seen
+        self.finished_at: Optional[float] = None
         self.last_stream_rx = time.monotonic()
         self.last_step_rx = self.last_stream_rx
         self._last_log = 0
         self._closed = False
-        self.lost = {}
+        self.lost: Dict[str, int] = {}
         self.tally = lossmod.Tally()
-        self.write_error = None
-        self._pending = []
-        self.foreign = {}              # topic -> {foreign type: messages}
-        self._foreign_subs = {}
+        self.write_error: Optional[str] = None
+        self._pending: List[str] = []
+        self.foreign: Dict[str, Dict[str, int]] = {}    # topic -> {foreign type: messages}
+        self._foreign_subs: Dict[Tuple[str, str], Any] = {}
         self._foreign_checked = 0.0
-        self.recorded = {}
+        self.recorded: Dict[str, _Recorded] = {}
         for spec in p('topics').value:
             name, msgtype = parse_topic_spec(spec)
             if msgtype is None:
@@ -285,11 +299,14 @@ class RecorderNode(Node):
         qos = rosqos.qos_for(kind, self.queue_depth)
         if self.keep_all:
             qos.history = HistoryPolicy.KEEP_ALL
+
+        def on_lost(total: int, name: str = full) -> None:
+            self.lost.__setitem__(name, total)
+
         entry.subscription = self.create_subscription(
             cls, full, self._callback(entry), qos, raw=True,
             event_callbacks=rosqos.subscription_events(
-                self, full, lambda total, name=full: self.lost.__setitem__(name, total),
-                consequence='its messages are not recorded'))
+                self, full, on_lost, consequence='its messages are not recorded'))
         self.tally.track(full, entry.msgtype)
         self.recorded[full] = entry
 
@@ -513,7 +530,7 @@ class RecorderNode(Node):
         self._closed = True
         self.writer.release_reserve()     # room for the summary of what is on disk
 
-    def housekeeping(self):
+    def housekeeping(self) -> None:
         """Write an idle chunk to disk and look for topics whose type was pending."""
         if not self._closed:
             try:
@@ -526,7 +543,7 @@ class RecorderNode(Node):
             self._watch_foreign()
             self._spin_foreign()
 
-    def finished(self):
+    def finished(self) -> bool:
         """Tell whether the recording should end (write error; FINISHED and drained)."""
         if self.write_error is not None:
             return True
@@ -538,7 +555,7 @@ class RecorderNode(Node):
         return (now - self.last_stream_rx >= self.drain_quiet
                 or now - max(self.finished_at, self.last_step_rx) >= self.drain_timeout)
 
-    def drain(self, executor, limit=100000):
+    def drain(self, executor: Any, limit: int = 100000) -> None:
         """Take what has already arrived (after a stop request), without waiting."""
         for _ in range(limit):
             before = sum(self.writer.message_counts.values())
@@ -546,7 +563,7 @@ class RecorderNode(Node):
             if sum(self.writer.message_counts.values()) == before:
                 break
 
-    def close(self):
+    def close(self) -> bool:
         """Close the bag (idempotent) and print the per-topic counts and the loss.
 
         After a write error the bag gets its summary when there is room for it; else it is
@@ -618,12 +635,28 @@ class RecorderNode(Node):
         account = lossmod.bag_loss(merged)
         return account['missing'], account['ranges']
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
+        """Close the bag (see :meth:`close`), then destroy the node."""
         self.close()
         return super().destroy_node()
 
 
-def parse_args(argv, epilog=True):
+def parse_args(argv: Sequence[str], epilog: bool = True) -> argparse.Namespace:
+    """
+    Parse the recorder command line (without the ROS arguments and the program name).
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The arguments.
+    epilog : bool, optional
+        Show the ``--ros-args`` help below the usage.
+
+    Returns
+    -------
+    argparse.Namespace
+        ``output``, ``topics``, ``compression``, ``no_stop_on_finished``.
+    """
     parser = argparse.ArgumentParser(
         prog='recorder', description='Record the roofbolter run topics into a rosbag2 bag.',
         epilog=rosnode.ROS_ARGS_HELP if epilog else None,
@@ -638,7 +671,21 @@ def parse_args(argv, epilog=True):
     return parser.parse_args(argv)
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> int:
+    """
+    Run the recorder node (``recorder [...] [--ros-args ...]``); return the exit status.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The full command line, program name first (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 with a complete bag, 1 after a write error (disk full), 2 for a refused command
+        line or parameter.
+    """
     full = list(sys.argv if args is None else args)
     if rosnode.wants_help(full[1:]):        # also after --ros-args: usage, exit 0
         parse_args(['--help'], epilog=True)

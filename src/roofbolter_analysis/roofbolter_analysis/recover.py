@@ -43,6 +43,7 @@ all (no .mcap, not MCAP).
 
 import argparse
 import sys
+from typing import Optional, Sequence
 
 from . import bag as bagmod
 
@@ -52,7 +53,20 @@ LOSSY = 3
 """Exit status of a recovery that lost something (a damaged or cut record, missing steps)."""
 
 
-def main(args=None):
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """
+    Run ``recover BAG [--no-backup]``; return the exit status (see the module docstring).
+
+    Parameters
+    ----------
+    args : sequence of str, optional
+        The command line after the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 nothing lost, 3 (:data:`LOSSY`) rebuilt with losses, 2 not a bag.
+    """
     parser = argparse.ArgumentParser(prog='recover',
                                      description='Rebuild a bag cut by a hard kill.')
     parser.add_argument('bag', metavar='BAG', help='bag directory')
@@ -71,8 +85,20 @@ def main(args=None):
     return LOSSY if report.lost else 0
 
 
-def info_main(args=None):
-    """`bag_info BAG`: print what `ros2 bag info` prints, after the same checks as `score`."""
+def info_main(args: Optional[Sequence[str]] = None) -> int:
+    """
+    Run ``bag_info BAG``: print what `ros2 bag info` prints, after the same checks as `score`.
+
+    Parameters
+    ----------
+    args : sequence of str, optional
+        The command line after the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0, or 2 with a one-line error when BAG is not a bag.
+    """
     parser = argparse.ArgumentParser(prog='bag_info', description='Describe a bag.')
     parser.add_argument('bag', metavar='BAG')
     options = parser.parse_args(args)

@@ -42,6 +42,7 @@
 import argparse
 import sys
 import time
+from typing import Any, Dict, Iterable, List, Optional, Sequence
 
 import rclpy
 from rclpy.duration import Duration
@@ -62,7 +63,8 @@ ACK_EVERY = 100
 class ReplayNode(Node):
     """Publishers for the topics of a bag; `play()` does the timing."""
 
-    def __init__(self, bag_path, topics=None, rate=1.0, clock=False, **kwargs):
+    def __init__(self, bag_path: str, topics: Optional[Iterable[str]] = None, rate: float = 1.0,
+                 clock: bool = False, **kwargs: Any) -> None:
         super().__init__('replay', **kwargs)
         self.bag_path = bag_path
         self.rate = float(rate)
@@ -72,15 +74,15 @@ class ReplayNode(Node):
         if missing:
             raise bagmod.BagError(f'{bag_path} has no topic {", ".join(missing)}')
         self.clock = clock
-        self.clock_pub = None
-        self.clock_msg = None
+        self.clock_pub: Any = None
+        self.clock_msg: Any = None
         if clock:
             wanted = [t for t in wanted if t != topics_mod.CLOCK]
             from rosgraph_msgs.msg import Clock
             self.clock_msg = Clock()
             self.clock_pub = self.create_publisher(
                 Clock, topics_mod.CLOCK, rosqos.qos_for(topics_mod.STREAM, 100))
-        self.publishers_by_topic = {}
+        self.publishers_by_topic: Dict[str, Any] = {}
         for name in wanted:
             t = self.info.topics[name]
             try:
@@ -93,7 +95,7 @@ class ReplayNode(Node):
             self.publishers_by_topic[name] = self.create_publisher(cls, name, qos)
         self.published = 0
 
-    def wait_for_subscribers(self, count, timeout, stop):
+    def wait_for_subscribers(self, count: int, timeout: float, stop: Any) -> bool:
         """Wait until each publisher has `count` subscriptions; False on timeout or stop."""
         deadline = time.monotonic() + timeout
         pubs = list(self.publishers_by_topic.values())
@@ -105,12 +107,12 @@ class ReplayNode(Node):
             time.sleep(0.02)
         return False
 
-    def subscriber_counts(self):
+    def subscriber_counts(self) -> Dict[str, int]:
         """Return topic -> the subscriptions matched to its publisher now (count)."""
         return {name: p.get_subscription_count()
                 for name, p in self.publishers_by_topic.items()}
 
-    def play(self, stop, loop=False):
+    def play(self, stop: Any, loop: bool = False) -> bool:
         """Publish the bag once (or until stopped with loop); return True if it ran through."""
         topics = set(self.publishers_by_topic)
         if not topics:
@@ -143,12 +145,27 @@ class ReplayNode(Node):
             if not loop:
                 return True
 
-    def wait_acked(self, timeout=5.0):
+    def wait_acked(self, timeout: float = 5.0) -> None:
+        """Wait up to ``timeout`` s per reliable publisher for its acknowledgements."""
         for p in self.publishers_by_topic.values():
             p.wait_for_all_acked(Duration(seconds=timeout))
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    """
+    Parse the replay command line (without the ROS arguments and the program name).
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The arguments.
+
+    Returns
+    -------
+    argparse.Namespace
+        ``bag``, ``rate``, ``loop``, ``topics``, ``clock``, ``wait_for_subscribers``,
+        ``wait_timeout`` (s).
+    """
     parser = argparse.ArgumentParser(prog='replay',
                                      description='Publish a recorded bag back onto its topics.',
                                      epilog=rosnode.ROS_ARGS_HELP,
@@ -168,7 +185,20 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> int:
+    """
+    Run the replay node (``replay BAG [...] [--ros-args ...]``); return the exit status.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The full command line, program name first (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 at the end or when stopped, 2 for a bag it cannot read or a refused command line.
+    """
     full = list(sys.argv if args is None else args)
     if rosnode.wants_help(full[1:]):        # also after --ros-args: usage, exit 0
         parse_args(['--help'])

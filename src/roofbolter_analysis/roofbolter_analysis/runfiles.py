@@ -21,6 +21,7 @@ reasons, the missing/late/stale shares, timeouts and the longest gap).
 """
 
 import json
+from typing import Any, Dict, Iterable, Optional
 
 
 def _yaml_value(v):
@@ -35,13 +36,29 @@ def _yaml_value(v):
     return json.dumps(str(v))
 
 
-def write_parameters(path, scenario, plant, controllers, preset, overrides=None, design=None):
+def write_parameters(path: str, scenario: Any, plant: Any, controllers: Iterable[str],
+                     preset: str, overrides: Optional[Dict[str, Any]] = None,
+                     design: Any = None) -> None:
     """
     Write the scenario, plant and controller parameters of a run or a report as YAML.
 
-    ``overrides`` (dict name -> value) are the gains set on the command line, applied to
-    every controller listed; ``design`` (HydraulicParams) the nominal plant the controllers
-    are designed from when it is not the simulated ``plant`` (then written as ``design:``).
+    Parameters
+    ----------
+    path : str
+        The file to write (``parameters.yaml``).
+    scenario : roofbolter_plant.scenario_types.Scenario
+        The scenario (period and duration in s).
+    plant : roofbolter_plant.hydraulics.HydraulicParams
+        The simulated plant's parameters (SI units).
+    controllers : iterable of str
+        The controllers' names.
+    preset : str
+        The gain preset, e.g. ``'hydraulic'``.
+    overrides : dict of str to value, optional
+        The gains set on the command line, applied to every controller listed.
+    design : roofbolter_plant.hydraulics.HydraulicParams, optional
+        The nominal plant the controllers are designed from when it is not the simulated
+        ``plant`` (then written as ``design:``).
     """
     from roofbolter_control.factory import make_controller
     lines = ["# Parameters of this comparison (SI units; gains in the paper's units, scaled "
@@ -70,7 +87,7 @@ def write_parameters(path, scenario, plant, controllers, preset, overrides=None,
         f.write('\n'.join(lines) + '\n')
 
 
-def write_verdict(path, verdict):
+def write_verdict(path: str, verdict: Any) -> None:
     """
     Write a run's verdict as YAML (``verdict.yaml`` in the run directory).
 

@@ -94,14 +94,35 @@ class StatusMonitor:
         self._executor.add_node(self.node)
 
     def client(self, srv_type: Any, name: str) -> Any:
-        """Return a service client of this node for ``name`` (made once per name)."""
+        """
+        Return a service client of this node for ``name`` (made once per name).
+
+        Parameters
+        ----------
+        srv_type : type
+            The service type, e.g. ``lifecycle_msgs.srv.GetState``.
+        name : str
+            The service's fully qualified name.
+
+        Returns
+        -------
+        rclpy.client.Client
+            The client.
+        """
         clients = self.__dict__.setdefault('_clients', {})
         if name not in clients:
             clients[name] = self.node.create_client(srv_type, name)
         return clients[name]
 
     def spin_once(self, timeout: float) -> None:
-        """Handle what arrived, waiting up to ``timeout`` s."""
+        """
+        Handle what arrived, waiting up to ``timeout`` s.
+
+        Parameters
+        ----------
+        timeout : float
+            The longest wait (s).
+        """
         self._executor.spin_once(timeout_sec=timeout)
 
     def close(self) -> None:

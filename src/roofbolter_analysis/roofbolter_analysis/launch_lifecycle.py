@@ -139,7 +139,23 @@ def get_state(monitor: Any, node_name: str, stop: Any, alive: Callable[[], bool]
     """
     Return the lifecycle state label of a managed node ('unconfigured', 'active', ...).
 
-    Parameters are those of :func:`transition`; returns None when stopped by a signal.
+    Parameters
+    ----------
+    monitor : roofbolter_analysis.launch_check.StatusMonitor
+        The launcher's node (its executor is spun while waiting).
+    node_name : str
+        The node's fully qualified name, e.g. ``/roofbolter/plant``.
+    stop : StopFlag
+        A signal ends the wait (returns None).
+    alive : callable
+        False once the node's process has exited (then LaunchError).
+    timeout : float
+        Longest wait for the service and its answer (s).
+
+    Returns
+    -------
+    str or None
+        The state's label; None when stopped by a signal.
     """
     return _state(monitor, node_name, stop, alive, time.monotonic() + timeout)
 

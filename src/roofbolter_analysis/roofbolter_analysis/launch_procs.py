@@ -65,10 +65,22 @@ def _stop_with_parent():
 
 
 class Child:
-    """A node process in its own process group, with its output in a log file.
+    """
+    A node process in its own process group, with its output in a log file.
 
     The last lines of its stderr are also kept in memory (``errors``), read by a thread: on a
     full disk the log file cannot hold them, and the launcher still names the cause.
+
+    Parameters
+    ----------
+    name : str
+        The node's name; its log is ``<logdir>/<name>.log``.
+    cmd : sequence of str
+        The command line (:func:`node_command`).
+    env : mapping of str to str
+        The child's environment.
+    logdir : str
+        The directory of the log file.
     """
 
     def __init__(self, name: str, cmd: Sequence[str], env: Mapping[str, str],
@@ -95,13 +107,32 @@ class Child:
         return self.proc.poll()
 
     def signal(self, signum: int) -> None:
-        """Send ``signum`` to the child's process group (if it still runs)."""
+        """
+        Send ``signum`` to the child's process group (if it still runs).
+
+        Parameters
+        ----------
+        signum : int
+            The signal, e.g. ``signal.SIGINT``.
+        """
         if self.proc.poll() is None:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.proc.pid, signum)
 
     def stop(self, grace: float = GRACE) -> int:
-        """SIGINT, then SIGKILL after ``grace`` s; returns the exit code."""
+        """
+        Stop the child: SIGINT, then SIGKILL after ``grace`` s.
+
+        Parameters
+        ----------
+        grace : float, optional
+            Seconds between SIGINT and SIGKILL (s).
+
+        Returns
+        -------
+        int
+            The child's exit code (negative: the signal that ended it).
+        """
         if self.proc.poll() is None:
             self.signal(signal.SIGINT)
             try:
@@ -115,14 +146,38 @@ class Child:
         return self.proc.returncode
 
     def error_line(self, prefix: str) -> Optional[str]:
-        """Return the last stderr line starting with ``prefix`` (without it), or None."""
+        """
+        Return the last stderr line starting with ``prefix`` (without it), or None.
+
+        Parameters
+        ----------
+        prefix : str
+            The line's start, e.g. ``'plant_node: error:'``.
+
+        Returns
+        -------
+        str or None
+            The rest of the line, stripped; None when no line starts so.
+        """
         for line in reversed(self.errors):
             if line.startswith(prefix):
                 return line[len(prefix):].strip()
         return None
 
     def tail(self, lines: int = 15) -> str:
-        """Return the last ``lines`` lines of the child's log (its stderr kept in memory)."""
+        """
+        Return the last ``lines`` lines of the child's log.
+
+        Parameters
+        ----------
+        lines : int, optional
+            How many lines (count).
+
+        Returns
+        -------
+        str
+            The lines; the stderr lines kept in memory when the log cannot be read.
+        """
         try:
             with open(self.log_path, 'rb') as f:
                 return b''.join(f.readlines()[-lines:]).decode(errors='replace')

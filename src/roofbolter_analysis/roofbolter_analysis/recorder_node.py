@@ -209,7 +209,27 @@ def default_bag_path() -> str:
 
 
 class RecorderNode(Node):
-    """Record raw messages of the configured topics into a `bag.BagWriter`."""
+    """
+    Record raw messages of the configured topics into a `bag.BagWriter`.
+
+    The arguments are the defaults of the parameters of the same names (see the module
+    docstring; ``--ros-args -p`` overrides them).
+
+    Parameters
+    ----------
+    bag_path : str, optional
+        The bag directory to create (default :func:`default_bag_path`).
+    topics : iterable of str, optional
+        Topic specs (:func:`parse_topic_spec`; default the run's topics).
+    compression : str, optional
+        One of :data:`COMPRESSIONS` (None: :data:`DEFAULT_COMPRESSION`).
+    stop_on_finished : bool, optional
+        Drain and stop once the plant reports FINISHED.
+    namespace : str, optional
+        The rig's namespace (default ``/roofbolter``).
+    **kwargs
+        Passed to ``rclpy.node.Node`` (e.g. ``context``).
+    """
 
     def __init__(self, bag_path: Optional[str] = None, topics: Optional[Iterable[str]] = None,
                  compression: Optional[str] = DEFAULT_COMPRESSION,
@@ -556,7 +576,16 @@ class RecorderNode(Node):
                 or now - max(self.finished_at, self.last_step_rx) >= self.drain_timeout)
 
     def drain(self, executor: Any, limit: int = 100000) -> None:
-        """Take what has already arrived (after a stop request), without waiting."""
+        """
+        Take what has already arrived (after a stop request), without waiting.
+
+        Parameters
+        ----------
+        executor : rclpy.executors.Executor
+            The executor the node is added to.
+        limit : int, optional
+            The most callbacks taken (count).
+        """
         for _ in range(limit):
             before = sum(self.writer.message_counts.values())
             executor.spin_once(timeout_sec=0.0)

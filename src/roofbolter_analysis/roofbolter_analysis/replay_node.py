@@ -61,7 +61,22 @@ ACK_EVERY = 100
 
 
 class ReplayNode(Node):
-    """Publishers for the topics of a bag; `play()` does the timing."""
+    """
+    Publishers for the topics of a bag; `play()` does the timing.
+
+    Parameters
+    ----------
+    bag_path : str
+        The bag directory.
+    topics : iterable of str, optional
+        Only these topics (default every topic of the bag).
+    rate : float, optional
+        Playback rate (1.0: the recorded timing; <= 0: as fast as possible).
+    clock : bool, optional
+        Publish /clock with each message's log time (the recorded /clock is not replayed).
+    **kwargs
+        Passed to ``rclpy.node.Node`` (e.g. ``context``).
+    """
 
     def __init__(self, bag_path: str, topics: Optional[Iterable[str]] = None, rate: float = 1.0,
                  clock: bool = False, **kwargs: Any) -> None:
@@ -96,7 +111,23 @@ class ReplayNode(Node):
         self.published = 0
 
     def wait_for_subscribers(self, count: int, timeout: float, stop: Any) -> bool:
-        """Wait until each publisher has `count` subscriptions; False on timeout or stop."""
+        """
+        Wait until each publisher has ``count`` subscriptions.
+
+        Parameters
+        ----------
+        count : int
+            Subscriptions each publisher needs (count).
+        timeout : float
+            The longest wait (s).
+        stop : roofbolter_ros.node.StopFlag
+            A signal ends the wait.
+
+        Returns
+        -------
+        bool
+            True when all have them; False on timeout or stop.
+        """
         deadline = time.monotonic() + timeout
         pubs = list(self.publishers_by_topic.values())
         while not stop:
@@ -113,7 +144,21 @@ class ReplayNode(Node):
                 for name, p in self.publishers_by_topic.items()}
 
     def play(self, stop: Any, loop: bool = False) -> bool:
-        """Publish the bag once (or until stopped with loop); return True if it ran through."""
+        """
+        Publish the bag once (or, with ``loop``, until stopped).
+
+        Parameters
+        ----------
+        stop : roofbolter_ros.node.StopFlag
+            A signal ends the replay.
+        loop : bool, optional
+            Start again at the end.
+
+        Returns
+        -------
+        bool
+            True if it ran through, False when stopped.
+        """
         topics = set(self.publishers_by_topic)
         if not topics:
             return True

@@ -98,7 +98,21 @@ _READ_ONLY = ('algorithm', 'preset', 'design_config', 'plant_config', 'plant_mod
 
 
 class ControllerNode(LifecycleNode):
-    """The controller node; see the module docstring."""
+    """
+    The controller node; see the module docstring.
+
+    Parameters
+    ----------
+    stop : roofbolter_ros.node.StopFlag, optional
+        Set by SIGINT/SIGTERM: ends a flow-control wait (default a flag of its own).
+    **kwargs
+        Passed to ``rclpy.lifecycle.LifecycleNode`` (e.g. ``context``, ``namespace``).
+
+    Notes
+    -----
+    The ``on_*`` lifecycle callbacks take the state the transition starts from
+    (``rclpy.lifecycle.LifecycleState``) and return ``TransitionCallbackReturn``.
+    """
 
     def __init__(self, stop: Optional[rosnode.StopFlag] = None, **kwargs: Any) -> None:
         kwargs.setdefault('namespace', names.NAMESPACE)

@@ -149,6 +149,15 @@ class AckGate:
     keeps spinning). ``waits`` and ``waited`` (s) count what the gate cost. ``lame``
     (optional): a function returning the publishers not to wait for now (a stale reader,
     see the module docstring); ``skipped`` counts those skipped waits.
+
+    Parameters
+    ----------
+    publishers : iterable of rclpy.publisher.Publisher
+        The reliable per-step writers to wait for.
+    every : int, optional
+        Steps between two waits (count, default :data:`FLOW_EVERY`).
+    lame : callable, optional
+        Returns the publishers not to wait for now (a stale reader in the graph).
     """
 
     def __init__(self, publishers: Iterable[Any], every: int = FLOW_EVERY,
@@ -162,11 +171,36 @@ class AckGate:
         self.pending: Optional[str] = None
 
     def due(self, step: int) -> bool:
-        """Tell whether step ``step`` (> 0) waits for the acknowledgements."""
+        """
+        Tell whether step ``step`` waits for the acknowledgements.
+
+        Parameters
+        ----------
+        step : int
+            The step (count); step 0 never waits.
+
+        Returns
+        -------
+        bool
+            True every ``every`` steps.
+        """
         return step > 0 and step % self.every == 0
 
     def acked(self, timeout: float) -> bool:
-        """Wait up to ``timeout`` s for each publisher; True when all acknowledged."""
+        """
+        Wait up to ``timeout`` s for each publisher's acknowledgements.
+
+        Parameters
+        ----------
+        timeout : float
+            The longest wait per publisher (s).
+
+        Returns
+        -------
+        bool
+            True when all acknowledged (a lame publisher's wait skipped); False: check again
+            later (``pending`` names the topic waited for).
+        """
         from rclpy.duration import Duration
         start = time.monotonic()
         wait = Duration(seconds=timeout)

@@ -22,6 +22,7 @@ and reads ``<node>/get_state`` (``lifecycle_msgs/srv/GetState``). A transition t
 """
 
 import time
+from typing import Any, Callable, Mapping, Optional
 
 from roofbolter_analysis.launch_domain import LaunchError
 from roofbolter_ros import names
@@ -80,7 +81,8 @@ def _state(monitor, node_name, stop, alive, deadline):
         return None if response is None else response.current_state.label
 
 
-def transition(monitor, node_name, label, stop, alive=lambda: True, timeout=SERVICE_WAIT):
+def transition(monitor: Any, node_name: str, label: str, stop: Any,
+               alive: Callable[[], bool] = lambda: True, timeout: float = SERVICE_WAIT) -> bool:
     """
     Trigger the transition ``label`` ('configure', 'activate', ...) of a managed node.
 
@@ -132,16 +134,33 @@ def transition(monitor, node_name, label, stop, alive=lambda: True, timeout=SERV
         return True
 
 
-def get_state(monitor, node_name, stop, alive=lambda: True, timeout=SERVICE_WAIT):
+def get_state(monitor: Any, node_name: str, stop: Any, alive: Callable[[], bool] = lambda: True,
+              timeout: float = SERVICE_WAIT) -> Optional[str]:
     """
     Return the lifecycle state label of a managed node ('unconfigured', 'active', ...).
 
-    Parameters are those of :func:`transition`; returns None when stopped by a signal.
+    Parameters
+    ----------
+    monitor : roofbolter_analysis.launch_check.StatusMonitor
+        The launcher's node (its executor is spun while waiting).
+    node_name : str
+        The node's fully qualified name, e.g. ``/roofbolter/plant``.
+    stop : StopFlag
+        A signal ends the wait (returns None).
+    alive : callable
+        False once the node's process has exited (then LaunchError).
+    timeout : float
+        Longest wait for the service and its answer (s).
+
+    Returns
+    -------
+    str or None
+        The state's label; None when stopped by a signal.
     """
     return _state(monitor, node_name, stop, alive, time.monotonic() + timeout)
 
 
-def bring_up(monitor, namespace, nodes, stop):
+def bring_up(monitor: Any, namespace: str, nodes: Mapping[str, Any], stop: Any) -> None:
     """
     Configure and activate a rig's controller, then its plant.
 

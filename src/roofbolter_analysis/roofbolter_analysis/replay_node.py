@@ -42,6 +42,7 @@
 import argparse
 import sys
 import time
+from typing import Any, Dict, Iterable, List, Optional, Sequence
 
 import rclpy
 from rclpy.duration import Duration
@@ -60,9 +61,25 @@ ACK_EVERY = 100
 
 
 class ReplayNode(Node):
-    """Publishers for the topics of a bag; `play()` does the timing."""
+    """
+    Publishers for the topics of a bag; `play()` does the timing.
 
-    def __init__(self, bag_path, topics=None, rate=1.0, clock=False, **kwargs):
+    Parameters
+    ----------
+    bag_path : str
+        The bag directory.
+    topics : iterable of str, optional
+        Only these topics (default every topic of the bag).
+    rate : float, optional
+        Playback rate (1.0: the recorded timing; <= 0: as fast as possible).
+    clock : bool, optional
+        Publish /clock with each message's log time (the recorded /clock is not replayed).
+    **kwargs
+        Passed to ``rclpy.node.Node`` (e.g. ``context``).
+    """
+
+    def __init__(self, bag_path: str, topics: Optional[Iterable[str]] = None, rate: float = 1.0,
+                 clock: bool = False, **kwargs: Any) -> None:
         super().__init__('replay', **kwargs)
         self.bag_path = bag_path
         self.rate = float(rate)
@@ -72,15 +89,15 @@ class ReplayNode(Node):
         if missing:
             raise bagmod.BagError(f'{bag_path} has no topic {", ".join(missing)}')
         self.clock = clock
-        self.clock_pub = None
-        self.clock_msg = None
+        self.clock_pub: Any = None
+        self.clock_msg: Any = None
         if clock:
             wanted = [t for t in wanted if t != topics_mod.CLOCK]
             from rosgraph_msgs.msg import Clock
             self.clock_msg = Clock()
             self.clock_pub = self.create_publisher(
                 Clock, topics_mod.CLOCK, rosqos.qos_for(topics_mod.STREAM, 100))
-        self.publishers_by_topic = {}
+        self.publishers_by_topic: Dict[str, Any] = {}
         for name in wanted:
             t = self.info.topics[name]
             try:
@@ -93,8 +110,24 @@ class ReplayNode(Node):
             self.publishers_by_topic[name] = self.create_publisher(cls, name, qos)
         self.published = 0
 
-    def wait_for_subscribers(self, count, timeout, stop):
-        """Wait until each publisher has `count` subscriptions; False on timeout or stop."""
+    def wait_for_subscribers(self, count: int, timeout: float, stop: Any) -> bool:
+        """
+        Wait until each publisher has ``count`` subscriptions.
+
+        Parameters
+        ----------
+        count : int
+            Subscriptions each publisher needs (count).
+        timeout : float
+            The longest wait (s).
+        stop : roofbolter_ros.node.StopFlag
+            A signal ends the wait.
+
+        Returns
+        -------
+        bool
+            True when all have them; False on timeout or stop.
+        """
         deadline = time.monotonic() + timeout
         pubs = list(self.publishers_by_topic.values())
         while not stop:
@@ -105,13 +138,27 @@ class ReplayNode(Node):
             time.sleep(0.02)
         return False
 
-    def subscriber_counts(self):
+    def subscriber_counts(self) -> Dict[str, int]:
         """Return topic -> the subscriptions matched to its publisher now (count)."""
         return {name: p.get_subscription_count()
                 for name, p in self.publishers_by_topic.items()}
 
-    def play(self, stop, loop=False):
-        """Publish the bag once (or until stopped with loop); return True if it ran through."""
+    def play(self, stop: Any, loop: bool = False) -> bool:
+        """
+        Publish the bag once (or, with ``loop``, until stopped).
+
+        Parameters
+        ----------
+        stop : roofbolter_ros.node.StopFlag
+            A signal ends the replay.
+        loop : bool, optional
+            Start again at the end.
+
+        Returns
+        -------
+        bool
+            True if it ran through, False when stopped.
+        """
         topics = set(self.publishers_by_topic)
         if not topics:
             return True
@@ -143,12 +190,27 @@ class ReplayNode(Node):
             if not loop:
                 return True
 
-    def wait_acked(self, timeout=5.0):
+    def wait_acked(self, timeout: float = 5.0) -> None:
+        """Wait up to ``timeout`` s per reliable publisher for its acknowledgements."""
         for p in self.publishers_by_topic.values():
             p.wait_for_all_acked(Duration(seconds=timeout))
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    """
+    Parse the replay command line (without the ROS arguments and the program name).
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The arguments.
+
+    Returns
+    -------
+    argparse.Namespace
+        ``bag``, ``rate``, ``loop``, ``topics``, ``clock``, ``wait_for_subscribers``,
+        ``wait_timeout`` (s).
+    """
     parser = argparse.ArgumentParser(prog='replay',
                                      description='Publish a recorded bag back onto its topics.',
                                      epilog=rosnode.ROS_ARGS_HELP,
@@ -168,7 +230,20 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> int:
+    """
+    Run the replay node (``replay BAG [...] [--ros-args ...]``); return the exit status.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        The full command line, program name first (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 at the end or when stopped, 2 for a bag it cannot read or a refused command line.
+    """
     full = list(sys.argv if args is None else args)
     if rosnode.wants_help(full[1:]):        # also after --ros-args: usage, exit 0
         parse_args(['--help'])

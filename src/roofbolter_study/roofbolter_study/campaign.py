@@ -269,13 +269,12 @@ def actuated(run: Run, options: Sequence[Tuple[str, Any]], seed: int) -> Run:
     rng = np.random.default_rng([int(seed), int(run.index), _ACTUATOR_STREAM])
     delay = float(rng.uniform(0.0, 1.0))
     lag = float(rng.uniform(0.0, 1.0))
-    changes: Dict[str, float] = {}
     if 'delay_max' in opts:
-        changes['input_delay'] = delay * float(opts['delay_max'])
+        run = dataclasses.replace(run, input_delay=delay * float(opts['delay_max']))
     if 'lag_low' in opts:
         low, high = float(opts['lag_low']), float(opts['lag_high'])
-        changes['valve_time_constant'] = low + lag * (high - low)
-    return dataclasses.replace(run, **changes)
+        run = dataclasses.replace(run, valve_time_constant=low + lag * (high - low))
+    return run
 
 
 def _paper_normalised(run: Run) -> Run:

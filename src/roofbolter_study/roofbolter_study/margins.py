@@ -44,6 +44,9 @@ Classical margins (:mod:`roofbolter_study.loopgain`, skipped with ``--no-loop``)
 gain identified at the plant input with a multisine of ``--amplitude`` A at every stratum's
 operating point; ``gain_margin_db``, ``phase_margin_deg``, ``crossover_hz`` and
 ``delay_margin_s`` (PM / w_c, continuous) by python-control, the smallest over the points.
+Each delay margin is then checked in closed loop with the plant's continuous input delay at
+0.7 x and 1.5 x it (``delay_check_meae``, ``delay_margin_confirmed``: on track, MEAE <=
+``--max-meae``, at the first and not at the second).
 
 Bisection: each search first runs its nominal end (must be acceptable, else the status is
 ``fails nominal``) and its far end (acceptable there: ``censored``, the margin is at least
@@ -59,6 +62,7 @@ when interrupted.
 """
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -334,8 +338,8 @@ def format_table(results: dict) -> str:
     """
     lines = ['| controller | nominal MEAE (rad/s) | delay margin (steps) | valve gain range | '
              'inertia range | noise at 2x MEAE (rad/s) | GM (dB) | PM (deg) | crossover (Hz) '
-             '| delay margin (ms) |',
-             '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
+             '| delay margin (ms) | MEAE at 0.7 / 1.5 x it (rad/s) |',
+             '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     for c, r in results.items():
         if c.startswith('_'):
             continue
@@ -359,8 +363,16 @@ def _fmt_loop(r: Dict[str, Any]) -> str:
             return '-' if key not in r else 'inf'
         return '%.3g' % (value * scale)
 
+    check = r.get('delay_check_meae')
+    if check:
+        checked = '%s / %s (%s)' % (
+            '%.3g' % check[0] if check[0] is not None else 'inf',
+            '%.3g' % check[1] if check[1] is not None else 'inf',
+            'holds' if r.get('delay_margin_confirmed') else 'does not hold')
+    else:
+        checked = '-'
     return ' | '.join((number('gain_margin_db'), number('phase_margin_deg'),
-                       number('crossover_hz'), number('delay_margin_s', 1e3)))
+                       number('crossover_hz'), number('delay_margin_s', 1e3), checked))
 
 
 def add_loop_margins(results: dict, bases: Sequence[Run], amplitude: float) -> None:
@@ -385,6 +397,44 @@ def add_loop_margins(results: dict, bases: Sequence[Run], amplitude: float) -> N
             entry[key] = loop.get(key)
         entry['loop_points'] = loop['points']
         entry['loop_amplitude_a'] = loop['amplitude_a']
+
+
+CHECK_FACTORS = (0.7, 1.5)
+"""The input delays (x the predicted delay margin) at which the prediction is checked."""
+
+
+def check_delay_margins(results: dict, bases: Sequence[Run],
+                        evaluate: Callable[[List[Run]], Sequence[dict]],
+                        max_meae: float = 1.0) -> None:
+    """
+    Check each predicted ``delay_margin_s`` in closed loop: is it real?
+
+    The nominal run is simulated with the plant's continuous input delay
+    (``Run.input_delay``) at 0.7 x and 1.5 x the margin. The prediction holds when the first
+    run stays on track (MEAE <= ``max_meae`` rad/s, not diverged) and the second does not.
+    Adds ``delay_check_meae`` (rad/s at each factor of :data:`CHECK_FACTORS`, inf when
+    diverged) and ``delay_margin_confirmed`` (bool) to each controller with a finite
+    positive margin; None for the others (no margin to check).
+    """
+    todo = []
+    for base in bases:
+        entry = results[base.controller]
+        dm = entry.get('delay_margin_s')
+        if dm is None or not (math.isfinite(dm) and dm > 0.0):
+            entry['delay_check_meae'] = None
+            entry['delay_margin_confirmed'] = None
+            continue
+        todo += [(base.controller, dataclasses.replace(base, input_delay=f * dm))
+                 for f in CHECK_FACTORS]
+    if not todo:
+        return
+    rows = evaluate([run for _, run in todo])
+    n = len(CHECK_FACTORS)
+    for k in range(0, len(todo), n):
+        meae = [math.inf if row['diverged'] else float(row['MEAE']) for row in rows[k:k + n]]
+        entry = results[todo[k][0]]
+        entry['delay_check_meae'] = meae
+        entry['delay_margin_confirmed'] = bool(meae[0] <= max_meae and not meae[1] <= max_meae)
 
 
 def _json_safe(value: Any) -> Any:
@@ -497,6 +547,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             tol=args.tol, noise_low=low, noise_high=high)
         if not args.no_loop:
             add_loop_margins(results, bases, args.amplitude)
+            check_delay_margins(results, bases, lambda runs: run_batch(runs, engine),
+                                args.max_meae)
     except (MarginError, RunError, StudyError) as err:
         print('margins: error: %s' % err, file=sys.stderr)
         return 2

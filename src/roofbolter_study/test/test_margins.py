@@ -145,3 +145,39 @@ def test_margins_command_writes_json_and_refuses_bad_options(tmp_path, capsys):
         assert margins.main(argv + ['--scenario', 'step']) == 2
         err = capsys.readouterr().err
         assert err.startswith('margins: error: ') and msg in err and err.count('\n') == 1, err
+
+
+def test_a_delay_margin_is_checked_at_0_7_and_1_5_times_it_in_closed_loop():
+    # a known answer: margins of 0.3 ms and 0.6 ms are checked with the continuous input
+    # delay at 0.21 / 0.45 ms and 0.42 / 0.9 ms; the rows are what evaluate returns
+    seen = []
+
+    def evaluate(runs):
+        seen.extend(runs)
+        return [{'MEAE': 0.5 if r.input_delay < 0.0005 else 3.0, 'diverged': False}
+                for r in runs]
+
+    results = {'adrc': {'delay_margin_s': 0.0003}, 'pd_ileso': {'delay_margin_s': 0.0006},
+               'asmc': {'delay_margin_s': None}}
+    bases = [Run(c, 'step', 0, 1) for c in ('adrc', 'pd_ileso', 'asmc')]
+    margins.check_delay_margins(results, bases, evaluate)
+    assert [(r.controller, r.input_delay) for r in seen] == [
+        ('adrc', 0.7 * 0.0003), ('adrc', 1.5 * 0.0003),
+        ('pd_ileso', 0.7 * 0.0006), ('pd_ileso', 1.5 * 0.0006)]
+    assert results['adrc']['delay_check_meae'] == [0.5, 0.5]
+    assert results['adrc']['delay_margin_confirmed'] is False      # still on track at 1.5 x
+    assert results['pd_ileso']['delay_check_meae'] == [0.5, 3.0]
+    assert results['pd_ileso']['delay_margin_confirmed'] is True
+    assert results['asmc']['delay_margin_confirmed'] is None
+    assert '0.5 / 3 (holds)' in margins.format_table(results)
+
+
+def test_the_real_loops_delay_margin_is_checked_with_the_plants_input_delay():
+    base = Run('adrc', 'step', 0, 1)
+    results = {'adrc': {'delay_margin_s': 0.0008}}
+    margins.check_delay_margins(results, [base], lambda runs: [run_one(r) for r in runs])
+    first, second = results['adrc']['delay_check_meae']
+    # the same runs by hand: the check used the plant's delay (not whole steps)
+    assert first == run_one(dataclasses.replace(base, input_delay=0.7 * 0.0008))['MEAE']
+    assert second == run_one(dataclasses.replace(base, input_delay=1.5 * 0.0008))['MEAE']
+    assert first != second

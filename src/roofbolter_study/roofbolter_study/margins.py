@@ -407,7 +407,7 @@ def check_delay_margins(results: dict, bases: Sequence[Run],
                         evaluate: Callable[[List[Run]], Sequence[dict]],
                         max_meae: float = 1.0) -> None:
     """
-    Check each predicted ``delay_margin_s`` in closed loop: is it real?
+    Check each predicted ``delay_margin_s`` in closed loop (is it real?).
 
     The nominal run is simulated with the plant's continuous input delay
     (``Run.input_delay``) at 0.7 x and 1.5 x the margin. The prediction holds when the first

@@ -52,7 +52,8 @@ finite magnitude + 1, as in ``report.py``. Per (scenario, condition, controller)
 ``failure_rate``, ``p95_meae`` and ``worst_meae`` (rad/s; inf when a run diverged).
 
 Output in DIR: ``runs.csv`` (scenario, condition, controller, run, seed, the eight indices,
-failed), ``verdict.json``, ``verdict.md``, ``cache.jsonl`` (every closed-loop run by key, so
+failed), ``verdict.json``, ``verdict.md``, ``headline.md`` (:func:`headline`: README's
+verdict section), ``cache.jsonl`` (every closed-loop run by key, so
 an interrupted campaign resumes). Exit status 0; 2 with one line ``verdict: error: ...`` for
 a bad spec or option, before any run; 1 when runs failed; 130 when interrupted.
 """
@@ -442,6 +443,61 @@ def format_markdown(result: dict, settings: dict) -> str:
     return '\n'.join(out) + '\n'
 
 
+ERROR_INDICES = ('MAAE', 'MEAE', 'SDAE', 'ITAE')
+"""The tracking-error indices (rad/s, rad s); the other four are of the input."""
+
+
+def headline(result: dict, settings: dict) -> str:
+    """
+    Return the headline of a verdict (Markdown): one sentence, then a table of the cells.
+
+    For each (scenario, condition): how many of the rival x error-index comparisons
+    SMC-INESO wins (``better``), ties and loses (``worse``), the same for the input indices,
+    its failure rate and the controller with the lowest one. The sentence names the cells
+    where SMC-INESO is better than worse on the error indices, the others, and the range of
+    its failure rate. README's verdict section is this text (``headline.md``).
+    """
+    cells: Dict[Tuple[str, str], Dict[str, List[int]]] = {}
+    for e in result['matrix']:
+        key = (os.path.basename(e['scenario']), e['condition'])
+        part = 'error' if e['index'] in ERROR_INDICES else 'input'
+        counts = cells.setdefault(key, {'error': [0, 0, 0], 'input': [0, 0, 0]})[part]
+        counts[('better', 'tie', 'worse').index(e['outcome'])] += 1
+    fails: Dict[Tuple[str, str], Dict[str, float]] = {}
+    for f in result['failures']:
+        key = (os.path.basename(f['scenario']), f['condition'])
+        fails.setdefault(key, {})[f['controller']] = f['failure_rate']
+    good = [k for k, c in cells.items() if c['error'][0] > c['error'][2]]
+    bad = [k for k in cells if k not in good]
+    mine = {k: v.get(REFERENCE, math.nan) for k, v in fails.items()}
+
+    def names(keys: Sequence[Tuple[str, str]]) -> str:
+        return ', '.join('%s/%s' % k for k in keys) or 'none'
+
+    worst = max(mine, key=lambda k: mine[k]) if mine else None
+    out = ['On the error indices SMC-INESO is better than worse against its eight rivals in %d '
+           'of %d cells (%s); not in %s. Its failure rate (diverged or MEAE > %g rad/s) is '
+           '%.1f-%.1f %% (highest: %s).'
+           % (len(good), len(cells), names(good), names(bad), settings['failure_meae'],
+              100 * min(mine.values(), default=math.nan),
+              100 * max(mine.values(), default=math.nan),
+              '%s/%s' % worst if worst else '-'), '',
+           '| scenario | condition | error indices: better / tie / worse | input indices: '
+           'better / tie / worse | SMC-INESO failure rate | lowest failure rate |',
+           '| --- | --- | ---: | ---: | ---: | --- |']
+    for key, c in cells.items():
+        rates = fails.get(key, {})
+        best = min(rates, key=lambda k: (rates[k], k)) if rates else None
+        err, inp = c['error'], c['input']
+        out.append('| %s | %s | %d / %d / %d | %d / %d / %d | %.1f %% | %s %s |' % (
+            key[0], key[1], err[0], err[1], err[2], inp[0], inp[1], inp[2],
+            100 * mine.get(key, math.nan), PAPER_LABELS[best] if best else '-',
+            '%.1f %%' % (100 * rates[best]) if best else ''))
+    if settings.get('skipped'):
+        out += ['', 'Not run: ' + '; '.join(settings['skipped']) + '.']
+    return '\n'.join(out) + '\n'
+
+
 def _csv_row(cell: Cell, row: dict, failure: float) -> dict:
     out = {'scenario': os.path.basename(cell.scenario), 'condition': cell.condition,
            'controller': row['controller'], 'run': row['index'], 'seed': row['seed']}
@@ -492,6 +548,8 @@ def run_campaign(cells: Sequence[Cell], settings: dict, out: str,
         f.write('\n')
     with open(os.path.join(out, 'verdict.md'), 'w', encoding='utf-8') as f:
         f.write(format_markdown(result, settings))
+    with open(os.path.join(out, 'headline.md'), 'w', encoding='utf-8') as f:
+        f.write(headline(result, settings))
     return result
 
 

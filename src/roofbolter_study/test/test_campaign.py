@@ -224,3 +224,27 @@ def test_a_delay_cell_runs_and_its_rows_carry_the_delayed_plants_indices(tmp_pat
     for controller in ('smc_ineso', 'adrc'):
         for run in ('0', '1'):
             assert rows[('delay', controller, run)] != rows[('untuned', controller, run)]
+
+
+def test_the_headline_counts_outcomes_per_cell_and_names_where_smc_ineso_wins():
+    def entry(scenario, condition, index, outcome):
+        return {'scenario': scenario, 'condition': condition, 'rival': 'adrc', 'index': index,
+                'outcome': outcome}
+    matrix = ([entry('step', 'untuned', i, 'better') for i in verdict.INDICES[:4]]
+              + [entry('step', 'untuned', i, 'worse') for i in verdict.INDICES[4:]]
+              + [entry('step', 'delay', i, 'worse') for i in verdict.INDICES[:3]]
+              + [entry('step', 'delay', 'ITAE', 'tie')]
+              + [entry('step', 'delay', i, 'tie') for i in verdict.INDICES[4:]])
+    failures = [{'scenario': 'step', 'condition': c, 'controller': k,
+                 'failure_rate': r}
+                for c, k, r in (('untuned', 'smc_ineso', 0.0), ('untuned', 'adrc', 0.05),
+                                ('delay', 'smc_ineso', 0.25), ('delay', 'adrc', 0.1))]
+    text = verdict.headline({'matrix': matrix, 'failures': failures},
+                            {'failure_meae': 5.0, 'skipped': ['paper/delay: no valve']})
+    assert text.startswith('On the error indices SMC-INESO is better than worse against its '
+                           'eight rivals in 1 of 2 cells (step/untuned); not in step/delay. '
+                           'Its failure rate (diverged or MEAE > 5 rad/s) is 0.0-25.0 % '
+                           '(highest: step/delay).')
+    assert '| step | untuned | 4 / 0 / 0 | 0 / 0 / 4 | 0.0 % | SMC-INESO 0.0 % |' in text
+    assert '| step | delay | 0 / 1 / 3 | 0 / 4 / 0 | 25.0 % | ADRC 10.0 % |' in text
+    assert text.endswith('Not run: paper/delay: no valve.\n')

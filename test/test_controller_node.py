@@ -399,31 +399,43 @@ def test_an_incompatible_qos_warning_names_the_topic_and_the_policy(probe):
         assert stop(proc, signal.SIGINT) == 0
 
 
-def test_an_unexpected_error_in_configure_at_start_ends_the_node_with_one_line(monkeypatch):
-    # rclpy swallows an exception of on_configure (ERROR); autostart used to raise None then
-    import rclpy
-    from rclpy.context import Context
-    from roofbolter_control import controller_node
-    from roofbolter_control.errors import ControllerParameterError
-    real = controller_node.make_controller
-    calls = []
+_FAILING_CONFIGURE = """
+import rclpy
+from rclpy.context import Context
+from roofbolter_control import controller_node
+from roofbolter_control.errors import ControllerParameterError
+real = controller_node.make_controller
+calls = []
 
-    def failing(*args, **kwargs):
-        calls.append(args)
-        if len(calls) > 2:                  # __init__ builds twice; on_configure's call fails
-            raise TypeError('unexpected')
-        return real(*args, **kwargs)
 
-    monkeypatch.setattr(controller_node, 'make_controller', failing)
-    ctx = Context()
-    rclpy.init(args=[], context=ctx)
-    try:
-        try:
-            controller_node.ControllerNode(context=ctx)
-        except ControllerParameterError as exc:
-            assert 'configure failed' in str(exc)
-        else:
-            raise AssertionError('the node started')
-    finally:
-        rclpy.shutdown(context=ctx)
-    assert len(calls) == 3
+def failing(*args, **kwargs):
+    calls.append(args)
+    if len(calls) > 2:                  # __init__ builds twice; on_configure's call fails
+        raise TypeError('unexpected')
+    return real(*args, **kwargs)
+
+
+controller_node.make_controller = failing
+ctx = Context()
+rclpy.init(args=[], context=ctx)
+try:
+    controller_node.ControllerNode(context=ctx)
+except ControllerParameterError as exc:
+    print('refused:', exc, len(calls))
+else:
+    print('started')
+"""
+
+
+def test_an_unexpected_error_in_configure_at_start_ends_the_node_with_one_line():
+    # rclpy swallows an exception of on_configure (ERROR); autostart used to raise None then.
+    # In a process of its own: the half-built node's services would otherwise stay in this
+    # test process's graph, and a later test's parameter request went to that ghost (CI).
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, '-c', _FAILING_CONFIGURE], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith(('refused:', 'started'))]
+    assert lines == ['refused: configure failed: unexpected error in on_configure 3'], (
+        proc.stdout, proc.stderr)

@@ -1,6 +1,6 @@
 """A fresh process that does what ``ros2 topic pub --once`` / ``ros2 topic echo`` do (Jazzy).
 
-    python ros2cli_like.py pub-once TOPIC SPEED SOURCE [--wait N]
+    python ros2cli_like.py pub-once TOPIC SPEED SOURCE [--wait N] [--keep-alive S]
     python ros2cli_like.py echo TOPIC COUNT [--timeout S]
 
 Modelled on ros2cli's jazzy branch, ``ros2topic/verb/pub.py`` and ``echo.py``: a new node
@@ -27,14 +27,14 @@ DEFAULT_WAIT_TIME = 0.1     # ros2cli pub.py: poll period of the wait for subscr
 KEEP_ALIVE = 0.1            # ros2cli pub.py --keep-alive default (s)
 
 
-def pub_once(node, topic, speed, source, wait):
+def pub_once(node, topic, speed, source, wait, keep_alive=KEEP_ALIVE):
     pub = node.create_publisher(SpeedSetpoint, topic,
                                 QoSPresetProfiles.get_from_short_key('default'))
     while pub.get_subscription_count() < wait:
         time.sleep(DEFAULT_WAIT_TIME)
     pub.publish(SpeedSetpoint(speed=speed, source=source))
     print('publisher: published %r' % speed, flush=True)
-    time.sleep(KEEP_ALIVE)
+    time.sleep(keep_alive)
     return 0
 
 
@@ -79,6 +79,7 @@ def main():
     p.add_argument('speed', type=float)
     p.add_argument('source')
     p.add_argument('--wait', type=int, default=1)
+    p.add_argument('--keep-alive', type=float, default=KEEP_ALIVE)
     e = sub.add_parser('echo')
     e.add_argument('topic')
     e.add_argument('count', type=int)
@@ -88,7 +89,8 @@ def main():
     node = rclpy.create_node('_ros2cli_%d' % __import__('os').getpid())
     try:
         if args.verb == 'pub-once':
-            return pub_once(node, args.topic, args.speed, args.source, args.wait)
+            return pub_once(node, args.topic, args.speed, args.source, args.wait,
+                            args.keep_alive)
         return echo(node, args.topic, args.count, args.timeout)
     finally:
         node.destroy_node()

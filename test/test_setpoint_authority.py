@@ -52,7 +52,9 @@ def test_ten_once_setpoints_from_fresh_processes_all_reach_the_controller(probe)
                                 60.0), (readers(SETPOINT), readers(ACTIVE_SETPOINT))
         wanted = [20.0 + 3.5 * i for i in range(10)]
         for i, speed in enumerate(wanted):
-            rc, text = _tool('pub-once', SETPOINT, speed, 'cli%d' % i)
+            # --keep-alive 1 (ros2cli's option): with its default 0.1 s the publisher once
+            # exited before the plant had the sample, on a busy CI machine (9 of 10 arrived)
+            rc, text = _tool('pub-once', SETPOINT, speed, 'cli%d' % i, '--keep-alive', 1.0)
             tools.append(text)
             assert rc == 0, text
             n = len(states)

@@ -227,10 +227,15 @@ def test_run_scenario_live_serves_the_run_from_step_0(tmp_path):
     # (not result['completed']: the launcher's status monitor is outside this test)
     log = open(os.path.join(result['run_dir'], 'live_view.log')).read()
     assert re.search(r'serving 6 topics on ws://127\.0\.0\.1:\d+', log), log
+    from roofbolter_analysis import bag as bagmod
     n = Scenario.load('step').total_steps
-    # the plant waited for the live view's subscription: every step reached it
+    # the plant and the controller waited for the live view's readers: every step reached
+    # it, as it reached the recorder (a measurement the plant re-sent after 1 s without an
+    # answer, and its repeated answer, too: 1002 measurements once in CI)
+    counts = {t: i.message_count for t, i in bagmod.bag_info(result['bag']).topics.items()}
     for topic in (MEASURED, COMMAND, '/roofbolter/plant_truth', '/roofbolter/controller_state'):
-        assert re.search(rf'^  {topic}: {n + 1}$', log, re.M), log
+        assert counts[topic] >= n + 1, counts
+        assert re.search(rf'^  {topic}: {counts[topic]}$', log, re.M), (log, counts)
 
 
 def test_type_names_and_loopback_hosts():

@@ -33,6 +33,27 @@ def _counts(path):
     return {name: t.message_count for name, t in bagmod.bag_info(path).topics.items()}
 
 
+def _every_step_once(bag, n):
+    """
+    Check that a bag holds steps 0..n once on every per-step topic.
+
+    Beyond them only the measurements the plant re-sent after 1 s without an answer (the same
+    step again, lockstep's repair: 10002 and 10003 of 10001 once in CI under load) and the
+    controller's repeated answers to them.
+    """
+    counts = _counts(bag)
+    stepped = [t for t in STEP_TOPICS if t != names.CLOCK]     # /clock has no step
+    steps = {topic: [] for topic in stepped}
+    for topic, _, _, msg in bagmod.read_bag(bag, stepped):
+        steps[topic].append(msg.step)
+    meas = steps[MEASURED]
+    resent = len(meas) - len(set(meas))
+    assert counts[names.CLOCK] == n + 1, counts
+    for topic in stepped:
+        assert sorted(set(steps[topic])) == list(range(n + 1)), (topic, counts)
+        assert n + 1 <= counts[topic] <= n + 1 + resent, (topic, counts, resent)
+
+
 def _recorder_pid(out):
     """Return the pid of the run's recorder (the one process given ``-o OUT/bag``)."""
     target = os.path.join(str(out), 'bag')
@@ -77,9 +98,7 @@ def test_the_plant_waits_for_a_stopped_recorder_and_nothing_is_lost(tmp_path):
             proc.send_signal(signal.SIGINT)  # its nodes (SIGKILL would orphan them)
             proc.wait(60)
     assert proc.returncode == 0, stderr
-    counts = _counts(str(out / 'bag'))
-    for topic in STEP_TOPICS:
-        assert counts[topic] == n + 1, (topic, counts)
+    _every_step_once(str(out / 'bag'), n)
     log = plant_log.read_text()
     assert 'flow control: %d waits' % (n // flow.FLOW_EVERY) in log
     # the controller gates its own writers (command, state) the same way
@@ -94,20 +113,7 @@ def test_default_scenario_under_two_busy_loops_loses_nothing_three_times(tmp_pat
             result = launcher.run(scenario='default', out=str(tmp_path / ('r%d' % i)),
                                   quiet=True, plots=False)
             assert result['completed'], (i, result['problems'])
-            counts = _counts(result['bag'])
-            # every step, each once, but for the measurements the plant re-sent after 1 s
-            # without an answer (the same step again, lockstep's repair; 2 of them in one
-            # run beside the busy loops and a CI run) and the controller's repeated answers
-            stepped = [t for t in STEP_TOPICS if t != names.CLOCK]     # /clock has no step
-            steps = {topic: [] for topic in stepped}
-            for topic, _, _, msg in bagmod.read_bag(result['bag'], stepped):
-                steps[topic].append(msg.step)
-            meas = steps[MEASURED]
-            resent = len(meas) - len(set(meas))
-            assert counts[names.CLOCK] == n + 1, (i, counts)
-            for topic in stepped:
-                assert sorted(set(steps[topic])) == list(range(n + 1)), (i, topic, counts)
-                assert n + 1 <= counts[topic] <= n + 1 + resent, (i, topic, counts, resent)
+            _every_step_once(result['bag'], n)
             assert result['loss']['total'] == 0 and result['loss']['final'] == n
 
 

@@ -48,8 +48,10 @@ def test_a_second_plant_in_the_namespace_is_reported_and_the_controller_does_not
         # the second plant's setpoints differ (55 rad/s from 0.1 s on), its length does not
         plants.append(start_node(PLANT, '-p', 'scenario:=step', '-p', 'duration:=6.0',
                                  '-p', 'min_subscribers:=2'))
-        assert wait_for_text(plants[1], DUPLICATE, 60.0), output(plants[1])
-        assert wait_for_text(plants[0], DUPLICATE, 60.0), output(plants[0])
+        # one of them has seen the other (each reports it once by the end, checked below;
+        # once in CI the second did not get the first's latched WAITING status in 60 s)
+        assert probe.spin_until(lambda: any(DUPLICATE in output(p) for p in plants), 120.0), (
+            output(plants[0]), output(plants[1]))
         # min_subscribers 1: its state writer waits for this probe's reader
         ctrl = start_node(CONTROLLER, '-p', 'algorithm:=smc_ineso', '-p', 'min_subscribers:=1')
         assert probe.spin_until(lambda: any(s.state == PlantStatus.STATE_FINISHED

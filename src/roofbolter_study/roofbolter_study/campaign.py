@@ -290,9 +290,7 @@ def _paper_normalised(run: Run) -> Run:
 def cell_runs(cell: Cell, settings: dict, tuned: Optional[Dict[str, dict]] = None
               ) -> List[Run]:
     """Return the held-out runs a cell scores, with the condition applied."""
-    runs = [r for r in make_runs(cell.spec) if r.index >= settings['train']]
-    if cell.condition in ACTUATORS:
-        runs = [actuated(r, cell.options, cell.spec.seed) for r in runs]
+    runs = _actuated_runs(cell, lambda r: r.index >= settings['train'])
     if cell.condition == 'paper-normalisation':
         return [_paper_normalised(r) for r in runs]
     if cell.condition in TUNING:
@@ -308,7 +306,12 @@ def cell_runs(cell: Cell, settings: dict, tuned: Optional[Dict[str, dict]] = Non
 def training_runs(cell: Cell, controller: str) -> List[Run]:
     """Return runs 0 .. train - 1 of ``controller`` in the cell's scenario."""
     train = dict(cell.options)['train']
-    runs = [r for r in make_runs(cell.spec) if r.controller == controller and r.index < train]
+    return _actuated_runs(cell, lambda r: r.controller == controller and r.index < train)
+
+
+def _actuated_runs(cell: Cell, keep: Callable[[Run], bool]) -> List[Run]:
+    """Return the cell's runs that ``keep`` selects, with its condition's actuators."""
+    runs = [r for r in make_runs(cell.spec) if keep(r)]
     if cell.condition in ACTUATORS:
         runs = [actuated(r, cell.options, cell.spec.seed) for r in runs]
     return runs

@@ -1,4 +1,5 @@
-"""The package dependency graph of README's ARCHITECTURE section, checked by parsing imports.
+"""The package dependency graph of docs/architecture.md's Architecture section, checked by parsing
+imports.
 
 Every ``import`` and ``from ... import`` in the packages' Python modules (function-level ones
 included: a lazy import is still a dependency), every ``importlib.import_module`` /
@@ -28,7 +29,7 @@ NODE_MODULES = {
     'roofbolter_control': {'controller_node', 'param_descriptors'},
 }
 
-#: package -> the roofbolter packages its modules may import (README, ARCHITECTURE).
+#: package -> the roofbolter packages its modules may import (docs/architecture.md, Architecture).
 ALLOWED = {
     'roofbolter_ros': {'roofbolter_msgs'},
     'roofbolter_plant': {'roofbolter_ros', 'roofbolter_msgs'},
@@ -77,7 +78,7 @@ ROS_MODULES = ('rclpy', 'rosidl_runtime_py', 'roofbolter_msgs', 'rosgraph_msgs',
 #: package.xml declares. Keys ending in ``-pip`` are not in rosdistro's python.yaml (checked
 #: against rosdistro as of 2026-08, which has python3-rosbags-pip only): rosdep cannot
 #: resolve them, so on a full ROS install they come from PyPI with ``requirements.txt``
-#: (README, On a full ROS 2 install).
+#: (docs/architecture.md, What is here: on a full ROS 2 install).
 THIRD_PARTY = {
     'numpy': 'python3-numpy',
     'yaml': 'python3-yaml',
@@ -263,7 +264,7 @@ def test_cores_are_ros_free(package):
     assert bad == []
 
 
-#: Modules of ROS packages that must import no ROS module (the README's Architecture table).
+#: Modules of ROS packages that must import no ROS module (docs/architecture.md's Architecture table).
 PURE = ('roofbolter_ros', 'roofbolter_ros.names', 'roofbolter_ros.yamlio',
         'roofbolter_analysis.bag', 'roofbolter_analysis.writer', 'roofbolter_analysis.recovery',
         'roofbolter_analysis.metadata', 'roofbolter_analysis.loss', 'roofbolter_analysis.scoring',
@@ -416,7 +417,8 @@ def test_a_cycle_through_a_package_init_is_a_cycle():
 
 
 def test_the_graph_the_test_checks_is_the_one_the_readme_shows():
-    text = (ROOT / 'README.md').read_text(encoding='utf-8')
+    # README's reference parts live in docs/; the Architecture table is in docs/architecture.md
+    text = (ROOT / 'docs' / 'architecture.md').read_text(encoding='utf-8')
     for package, allowed in ALLOWED.items():
         line = next((ln for ln in text.splitlines() if ln.startswith('| `%s`' % package)), None)
         assert line is not None, package

@@ -194,10 +194,10 @@ def test_real_time_over_a_lossy_link_loses_one_step_per_lost_sample_not_a_cascad
     # 3 s of the default scenario (1500 steps of 2 ms) with the controller on the other host,
     # run side by side (same moment, same machine load) with the readers before issue 19
     # (reliable keep_last 1000). A cascade (a lost or late sample holding back the later
-    # ones) shows as commands that arrive N = 5 steps too late: stale. Measured (README "Two
-    # hosts", 10000 steps at load 10-18): latest-value readers 0-17 stale, 11-44 % of the
-    # steps without a command; the old readers 683-6835 stale, 30-79 %. A 1500-step test
-    # at load 15 had 78 stale (5.2 %) with the latest-value readers.
+    # ones) shows as commands that arrive N = 5 steps too late: stale. Measured
+    # (docs/two-hosts.md, 10000 steps at load 10-18): latest-value readers 0-17 stale,
+    # 11-44 % of the steps without a command; the old readers 683-6835 stale, 30-79 %. A
+    # 1500-step test at load 15 had 78 stale (5.2 %) with the latest-value readers.
     runs = {}
 
     def run(option):

@@ -186,7 +186,7 @@ class _Recorded:
 COMPRESSIONS = ('none', 'lz4', 'zstd')
 """The recorder's chunk compressions (`--compression`, parameter `compression`)."""
 DEFAULT_COMPRESSION = 'zstd'
-"""Chunk compression of a bag unless told otherwise (zstd chunks, as the README states)."""
+"""Chunk compression of a bag unless told otherwise (zstd chunks, as docs/graph.md states)."""
 
 FOREIGN_PERIOD = 0.5
 """How often the recorder looks for publishers of a foreign type on its topics (s)."""

@@ -347,7 +347,7 @@ REALTIME_OPTIONS = ('best_effort', 'reliable_tuned', 'reliable')
 """The real-time reader profiles measured over the two-host bed (see :func:`stream_reader_qos`)."""
 
 REALTIME_CHOICE = 'best_effort'
-"""The profile chosen by measurement (``bench_net``, README "Two hosts"): best effort,
+"""The profile chosen by measurement (``bench_net``, docs/two-hosts.md): best effort,
 keep_last 1 on the control path; a lost sample costs one step, never a cascade."""
 
 MODES = ('lockstep', 'realtime')
@@ -397,7 +397,7 @@ def stream_reader_qos(mode: str, option: Optional[str] = None, depth: int = 1) -
       controller that fell behind answers the newest measurement, not a backlog); the plant
       keeps every command that arrived (depth 1000: each is admitted or counted, the
       latest admitted one is applied). Measured over the two-host bed
-      (README "Two hosts"), 20 s default scenario at 1 % / 5 % loss.
+      (docs/two-hosts.md), 20 s default scenario at 1 % / 5 % loss.
     * ``realtime`` with ``reliable_tuned``: reliable, keep_last ``depth``, volatile (with a
       Fast DDS profile of short heartbeat and NACK delays, ``flow.TUNED_PROFILE``): a lost
       sample is repaired, and the later ones wait for the repair.

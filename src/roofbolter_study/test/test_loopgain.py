@@ -122,7 +122,7 @@ def test_a_real_loop_is_identified_at_each_operating_point_and_is_repeatable():
 
 
 def test_a_loop_that_does_not_answer_linearly_is_refused_not_measured():
-    # PD-ILESO keeps oscillating on the step self-test (README, Known limits)
+    # PD-ILESO keeps oscillating on the step self-test (docs/development.md, Known limits)
     result = loopgain.loop_margins(Run('pd_ileso', 'step', 0, 1))
     assert 'outside the injected frequencies' in result['points'][0]['error']
     assert 'delay_margin_s' not in result

@@ -1,5 +1,4 @@
-"""The package dependency graph of docs/architecture.md's Architecture section, checked by parsing
-imports.
+"""The package dependency graph of docs/architecture.md (Architecture), checked by parsing imports.
 
 Every ``import`` and ``from ... import`` in the packages' Python modules (function-level ones
 included: a lazy import is still a dependency), every ``importlib.import_module`` /
@@ -264,7 +263,8 @@ def test_cores_are_ros_free(package):
     assert bad == []
 
 
-#: Modules of ROS packages that must import no ROS module (docs/architecture.md's Architecture table).
+#: Modules of ROS packages that must import no ROS module (docs/architecture.md, the
+#: Architecture table).
 PURE = ('roofbolter_ros', 'roofbolter_ros.names', 'roofbolter_ros.yamlio',
         'roofbolter_analysis.bag', 'roofbolter_analysis.writer', 'roofbolter_analysis.recovery',
         'roofbolter_analysis.metadata', 'roofbolter_analysis.loss', 'roofbolter_analysis.scoring',

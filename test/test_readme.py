@@ -27,7 +27,7 @@ def _read(path):
 
 
 def _commands(text):
-    """The indented command lines of README's first block, as (command, comment)."""
+    """Return the indented command lines of README's first block, as (command, comment)."""
     lines = text.splitlines()
     start = next(i for i, ln in enumerate(lines) if ln.startswith('    '))
     block = []
@@ -40,7 +40,7 @@ def _commands(text):
 
 
 def _ci_commands():
-    """The commands .ci/run runs (lines that are not comments, set or cd)."""
+    """Return the commands .ci/run runs (lines that are not comments, set or cd)."""
     out = []
     for ln in _read(os.path.join(ROOT, '.ci', 'run')).splitlines():
         ln = ln.strip()
@@ -79,7 +79,7 @@ def test_the_readme_is_one_screen_of_summary_with_a_mermaid_picture():
 
 
 def _slug(heading):
-    """GitHub's anchor of a Markdown heading."""
+    """Return GitHub's anchor of a Markdown heading."""
     text = heading.strip().lower()
     text = re.sub(r'[^\w\- ]', '', text)
     return text.replace(' ', '-')

@@ -26,9 +26,9 @@ Scope: the policy covers every thread of the process (each task of ``/proc/self/
 threads started later inherit it), not only the stepping thread. Fast DDS's receive
 threads deliver the commands and the measurements: with only the stepping thread under
 SCHED_FIFO they wait behind busy processes (measured with ``bench_graph realtime --load 2``,
-see docs/results.md, Benchmarks). ``ROOFBOLTER_REALTIME_SCOPE=thread`` restricts it to the calling thread
-(and the threads it starts afterwards, e.g. the executor's timer thread), for that
-measurement only.
+see docs/results.md, Benchmarks). ``ROOFBOLTER_REALTIME_SCOPE=thread`` restricts it to the
+calling thread (and the threads it starts afterwards, e.g. the executor's timer thread), for
+that measurement only.
 
 No ROS import here: the nodes declare the parameters (:func:`descriptor`), build a
 :class:`Request` and :func:`roofbolter_ros.node.run_node` (or the recorder's ``main``)

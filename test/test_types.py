@@ -27,23 +27,24 @@ PACKAGES = ('roofbolter_ros', 'roofbolter_plant', 'roofbolter_control', 'roofbol
 #: Package -> the modules whose public API is typed and checked by mypy.
 TYPED_MODULES = {
     'roofbolter_ros': ('names', 'yamlio', 'node', 'qos', 'diagnostics', 'flow', 'lifecycle',
-                       'realtime', 'verdict'),
+                       'realtime', 'verdict', '__init__'),
     'roofbolter_control': ('factory', 'base', 'params', 'registry', 'nominal', 'errors',
                            'presets', 'stepper', 'sessions', 'sliding', 'observers', 'adaptation',
                            'transition', 'deadzone', 'si', 'paramdoc', 'bench', 'health',
                            '_yaml', 'adrc', 'controller_node', 'laws', 'param_descriptors',
-                           'records', 'smc'),
+                           'records', 'smc', '__init__'),
     'roofbolter_plant': ('hydraulics', 'params', 'equations', 'reduced', 'scenario',
-                         'scenario_file', 'scenario_types', 'session', 'admission', 'errors'),
+                         'scenario_file', 'scenario_types', 'session', 'admission', 'errors',
+                         '__init__'),
     'roofbolter_analysis': ('bag', 'writer', 'recovery', 'metadata', 'loss', 'scoring',
                             'compare', 'paper_tables', 'plots', 'msgdefs', 'topics',
                             'live_view', 'bench_scoring', 'bench_graph', 'bench_net',
                             'launch_check', 'launch_domain', 'launch_lifecycle', 'launch_procs',
                             'launch_rigs', 'netlab', 'pingpong', 'recorder_node', 'recover',
-                            'replay_node', 'runfiles'),
+                            'replay_node', 'runfiles', '__init__'),
     'roofbolter_study': ('indices', 'spec', 'run', 'batch', 'simulate', 'study', 'report',
                          'tune', 'margins', 'noise', 'deviations', 'cache', 'loopgain',
-                         'campaign'),
+                         'campaign', '__init__', 'engine', 'compiled', 'bench_engine'),
 }
 
 #: Dunder methods that are public API (the constructor and calling an instance).

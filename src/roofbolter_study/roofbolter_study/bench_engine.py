@@ -32,6 +32,12 @@ import argparse
 import concurrent.futures
 import multiprocessing
 import time
+from typing import Any
+from typing import Callable
+from typing import List
+from typing import Optional
+from typing import Sequence
+from typing import Tuple
 
 import numpy as np
 from roofbolter_study.run import nominal_scenario
@@ -40,12 +46,28 @@ from roofbolter_study.run import Run
 from roofbolter_study.run import RunError
 
 
-def sample_runs(controller, scenario, count, seed=2026):
+def sample_runs(controller: str, scenario: str, count: int, seed: int = 2026) -> List[Run]:
     """
     ``count`` runs of ``controller``: plant factors uniform in [0.8, 1.25], spawned seeds.
 
     On a reduced-model scenario (``paper``: Eq. 11 has no hydraulic parameters) only the rock
     torque is sampled; every run uses the preset the scenario names.
+
+    Parameters
+    ----------
+    controller : str
+        The controller's registry name.
+    scenario : str
+        The scenario's name.
+    count : int
+        The number of runs (indices 0 .. count - 1).
+    seed : int, optional
+        The entropy of the ``numpy.random.SeedSequence`` the runs' seeds are spawned from.
+
+    Returns
+    -------
+    list of Run
+        The runs, in index order.
     """
     nominal = nominal_scenario(scenario)
     reduced = getattr(nominal, 'model', 'hydraulic') == 'reduced'
@@ -61,24 +83,37 @@ def sample_runs(controller, scenario, count, seed=2026):
     return runs
 
 
-def _same(a, b):
+def _same(a: dict, b: dict) -> bool:
     return all(a[k] == b[k] for k in a if k != 'wall_time')
 
 
-def _timed(fn, *args):
+def _timed(fn: Callable, *args: Any) -> Tuple[Any, float, float]:
     start = time.perf_counter()
     cpu = time.process_time()
     out = fn(*args)
     return out, time.perf_counter() - start, time.process_time() - cpu
 
 
-def _chunk(runs):
+def _chunk(runs: Sequence[Run]) -> Tuple[float, float]:
     from roofbolter_study import engine
     _, wall, cpu = _timed(engine.run_many, runs)
     return wall, cpu
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """
+    Run the benchmark and print its figures (the ``bench_engine`` command).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The command-line arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     from roofbolter_control.registry import CONTROLLERS
     from roofbolter_study import engine
     from roofbolter_study.run import run_one

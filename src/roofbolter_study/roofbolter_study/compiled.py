@@ -26,10 +26,18 @@ import collections
 import math
 import os
 import threading
+from typing import Any
+from typing import Callable
+from typing import Tuple
 
 import numba
 import numpy as np
+from roofbolter_plant.scenario import Scenario
+from roofbolter_plant.session import PlantSession
 from roofbolter_study.run import code_version
+
+#: numba's settings module (its attributes are set at import, unknown to a type checker).
+_NUMBA_CONFIG: Any = numba.config
 
 
 class Unsupported(Exception):
@@ -54,9 +62,21 @@ def cache_dir() -> str:
     return os.path.join(base, code_version())
 
 
-def jit(**options):
-    """numba.njit, cached in :func:`cache_dir` when it is writable (no fast-math: IEEE)."""
-    def wrap(fn):
+def jit(**options: Any) -> Callable[[Callable], Callable]:
+    """
+    numba.njit, cached in :func:`cache_dir` when it is writable (no fast-math: IEEE).
+
+    Parameters
+    ----------
+    **options
+        numba.njit's options (e.g. ``nogil=True``); ``cache`` is this function's.
+
+    Returns
+    -------
+    callable
+        The decorator: a function to its compiled dispatcher.
+    """
+    def wrap(fn: Callable) -> Callable:
         folder = cache_dir()
         try:
             os.makedirs(folder, exist_ok=True)
@@ -65,22 +85,36 @@ def jit(**options):
             writable = False
         if not writable:    # never numba's other cache places (beside this file, unversioned)
             return numba.njit(cache=False, **options)(fn)
-        saved = numba.config.CACHE_DIR
-        numba.config.CACHE_DIR = folder       # read once, when the cache locator is made
+        saved = _NUMBA_CONFIG.CACHE_DIR
+        _NUMBA_CONFIG.CACHE_DIR = folder      # read once, when the cache locator is made
         try:
             return numba.njit(cache=True, **options)(fn)
         finally:
-            numba.config.CACHE_DIR = saved
+            _NUMBA_CONFIG.CACHE_DIR = saved
     return wrap
 
 
 @jit(nogil=True)
-def load_torque_grid(n, h, points, values, targets, inv_tau):
+def load_torque_grid(n: int, h: float, points: np.ndarray, values: np.ndarray,
+                     targets: np.ndarray, inv_tau: float) -> np.ndarray:
     """
     ``Scenario.load_torque_at(k h)`` (N m) for k = 0 .. n, from the scenario's segments.
 
-    ``points`` (s), ``values`` and ``targets`` (N m) are the scenario's breakpoints, lagged
-    values and targets there, ``inv_tau`` (1/s) the inverse lag time constant.
+    Parameters
+    ----------
+    n : int
+        The last step (the grid has n + 1 values).
+    h : float
+        The step (s).
+    points, values, targets : numpy.ndarray
+        The scenario's breakpoints (s), the lagged values and the targets there (N m).
+    inv_tau : float
+        The inverse lag time constant (1/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        The load torque (N m) at ``k h``, shape (n + 1,).
     """
     out = np.empty(n + 1)
     m = points.shape[0]
@@ -97,15 +131,16 @@ def load_torque_grid(n, h, points, values, targets, inv_tau):
     return out
 
 
-_DISTURBANCES = collections.OrderedDict()
+_DISTURBANCES: 'collections.OrderedDict[tuple, Tuple[np.ndarray, np.ndarray, np.ndarray]]' = \
+    collections.OrderedDict()
 _DISTURBANCES_LOCK = threading.Lock()
 
 
-def disturbances(scenario):
+def disturbances(scenario: Scenario) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flow (m^3/s), torque disturbance (N m, k = 0..n) and beta multiplier per step, cached.
 
-    Evaluated by the scenario's own methods (as ``step_inputs``); they do not depend on the
-    plant factors, so runs of one scenario share them.
+    Evaluated by the ``scenario``'s own methods (as ``step_inputs``); they do not depend on
+    the plant factors, so runs of one scenario share them.  The arrays are read-only.
     """
     h = scenario.period
     n = scenario.total_steps
@@ -134,8 +169,22 @@ def disturbances(scenario):
     return flow, torque, beta
 
 
-def setpoints(session, n):
-    """Return the session's step-indexed setpoint schedule as n values (rad/s)."""
+def setpoints(session: PlantSession, n: int) -> np.ndarray:
+    """
+    Return the session's step-indexed setpoint schedule as n values (rad/s).
+
+    Parameters
+    ----------
+    session : roofbolter_plant.session.PlantSession
+        The run's session (its ``setpoint_changes``).
+    n : int
+        The number of steps (values) wanted.
+
+    Returns
+    -------
+    numpy.ndarray
+        The setpoint of steps 0 .. n - 1 (rad/s).
+    """
     out = np.empty(n)
     changes = session.setpoint_changes()
     for j, (k, value) in enumerate(changes):
@@ -144,16 +193,28 @@ def setpoints(session, n):
     return out
 
 
-_REDUCED = collections.OrderedDict()
+_REDUCED: 'collections.OrderedDict[tuple, Tuple[np.ndarray, np.ndarray]]' = \
+    collections.OrderedDict()
 
 
 @jit(nogil=True)
-def reduced_stage_times(n, period, m, hs):
+def reduced_stage_times(n: int, period: float, m: int, hs: float) -> np.ndarray:
     """
     Return the times (s) at which ``ReducedPlant.step`` evaluates f and gamma, (n, m, 3).
 
     Step k starts at ``t = k period``; sub-step j evaluates ``t``, ``t + hs/2``, ``t + hs``
     and then ``t += hs`` (the scalar's own expressions, in its order).
+
+    Parameters
+    ----------
+    n : int
+        The number of steps.
+    period : float
+        The control period (s).
+    m : int
+        The RK4 sub-steps per step.
+    hs : float
+        The sub-step (s), ``period / m``.
     """
     out = np.empty((n, m, 3))
     for k in range(n):
@@ -167,14 +228,30 @@ def reduced_stage_times(n, period, m, hs):
 
 
 @jit(nogil=True)
-def reduced_inputs(times, points, values, targets, inv_tau, torque, beta, gain, stall,
-                   per_torque, offset):
+def reduced_inputs(times: np.ndarray, points: np.ndarray, values: np.ndarray,
+                   targets: np.ndarray, inv_tau: float, torque: np.ndarray, beta: np.ndarray,
+                   gain: float, stall: float, per_torque: float,
+                   offset: float) -> Tuple[np.ndarray, np.ndarray]:
     """
     Return ``Scenario.reduced_gain_at`` and ``reduced_disturbance_at`` at ``times``.
 
     The smoothed load torque T_t is ``Scenario._load_segment`` (bisect per time);
     ``torque`` (N m, the torque disturbance) and ``beta`` (the drift multiplier) are given at
     the same times; ``stall`` <= 0 means no stall torque.  Returns (f, gamma) like times.
+
+    Parameters
+    ----------
+    times : numpy.ndarray
+        The evaluation times (s), any shape.
+    points, values, targets : numpy.ndarray
+        The load torque's breakpoints (s), lagged values and targets there (N m).
+    inv_tau : float
+        The inverse lag time constant of the load torque (1/s).
+    torque, beta : numpy.ndarray
+        The torque disturbance (N m) and the drift multiplier at ``times``.
+    gain, stall, per_torque, offset : float
+        The reduced model's ``gain``, ``stall_torque`` (N m, <= 0: none),
+        ``disturbance_per_torque`` and ``disturbance_offset``.
     """
     flat = times.reshape(-1)
     tq = torque.reshape(-1)
@@ -208,8 +285,23 @@ def reduced_inputs(times, points, values, targets, inv_tau, torque, beta, gain, 
     return f.reshape(times.shape), g.reshape(times.shape)
 
 
-def reduced_profiles(scenario, times):
-    """Torque disturbance (N m) and drift multiplier at ``times``, by the scenario (cached)."""
+def reduced_profiles(scenario: Scenario,
+                     times: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Torque disturbance (N m) and drift multiplier at ``times``, by the scenario (cached).
+
+    Parameters
+    ----------
+    scenario : roofbolter_plant.scenario.Scenario
+        The run's scenario (its ``torque_profile`` and ``beta_scale_at``).
+    times : numpy.ndarray
+        The stage times (s), shape (n, m, 3) (:func:`reduced_stage_times`).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The torque disturbance and the drift multiplier, shaped like ``times``, read-only.
+    """
     key = (times.shape, float(times[0, 0, 1]), float(times[-1, -1, -1]),
            repr(scenario.torque_profile),
            repr(scenario.beta_profile))
@@ -230,15 +322,28 @@ def reduced_profiles(scenario, times):
     return torque, beta
 
 
-def reduced_inputs_of(scenario, plant):
+def reduced_inputs_of(scenario: Scenario,
+                      plant: Any) -> Tuple[np.ndarray, np.ndarray, float]:
     """
     Return f ((rad/s^3)/A) and gamma (rad/s^3) of the reduced plant at its RK4 stage times.
+
+    Parameters
+    ----------
+    scenario : roofbolter_plant.scenario.Scenario
+        The run's (reduced-model) scenario.
+    plant : roofbolter_plant.reduced.ReducedPlant
+        The session's plant, built by ``make_plant`` from ``scenario``.
 
     The times ``ReducedPlant.step`` evaluates them at (:func:`reduced_stage_times`); the
     torque disturbance and the drift come from the scenario's own profiles (cached per
     scenario: they do not depend on the plant factors), T_t and the two formulas of
     ``reduced_gain_at`` / ``reduced_disturbance_at`` compiled (:func:`reduced_inputs`).
     Returns ``(f, gamma, hs)`` with f and gamma of shape (n, substeps, 3).
+
+    Raises
+    ------
+    Unsupported
+        The plant was not built by ``make_plant`` from the scenario's profiles.
     """
     if getattr(plant, '_constant', True) or plant._f != scenario.reduced_gain_at \
             or plant._gamma != scenario.reduced_disturbance_at:

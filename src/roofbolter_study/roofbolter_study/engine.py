@@ -37,7 +37,11 @@ the GIL (``nogil``), the parallelism is the study's.  Figures: ``bench_engine``.
 import collections
 import time
 import types
+from typing import Any
+from typing import Dict
+from typing import List
 from typing import Sequence
+from typing import Tuple
 
 from numba.extending import register_jitable
 import numpy as np
@@ -212,7 +216,7 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
 # preparation (Python): constants from the objects run.prepare built
 
 
-def _constants(c):
+def _constants(c: Controller) -> Tuple[tuple, tuple]:
     """Return the law's and the observer's constants of the fresh controller ``c`` (tuples)."""
     law = getattr(c, '_law', None)
     o = c.observer
@@ -226,7 +230,7 @@ def _constants(c):
     return law.as_tuple(), o.constants.as_tuple()
 
 
-def _plant(plant):
+def _plant(plant: Any) -> _Plant:
     p = plant.params
     f = float
     return _Plant(i_min=f(p.i_min), i_max=f(p.i_max), delta_l=f(p.delta_l),
@@ -243,7 +247,7 @@ _NO_REDUCED = np.zeros((1, 1, 3))
 _NO_REDUCED.flags.writeable = False
 
 
-def _reduced_plant(p):
+def _reduced_plant(p: Any) -> _Plant:
     # the reduced plant's input range (PlantSession.validate); the hydraulic fields unused
     v = dict.fromkeys(_Plant._fields, 0.0)
     v.update(i_min=float(p.i_min), i_max=float(p.i_max), substeps=int(p.substeps),
@@ -251,7 +255,7 @@ def _reduced_plant(p):
     return _Plant(**v)
 
 
-def _simulate(run):
+def _simulate(run: Run) -> Tuple[Any, Dict[str, np.ndarray], int, int, bool]:
     """Prepare ``run``, run the compiled loop; return (prep, arrays, steps, clipped, diverged)."""
     prep = prepare(run)
     scenario = prep.scenario
@@ -324,7 +328,7 @@ def trace(run: Run) -> dict:
     except (Unsupported, _Fallback, ArithmeticError) as err:
         raise ValueError('engine.trace: not compiled for this run (%s: %s)'
                          % (type(err).__name__, err)) from None
-    out = {key: value[:steps] for key, value in arrays.items()}
+    out: Dict[str, Any] = {key: value[:steps] for key, value in arrays.items()}
     out['current'] = arrays['current'][:min(steps, arrays['current'].shape[0] - 1)]
     out.update(steps=int(steps), clipped=int(clipped), diverged=bool(diverged))
     return out
@@ -348,12 +352,22 @@ def run_fast(run: Run) -> dict:
                     time.perf_counter() - start)
 
 
-def run_many(runs: Sequence[Run]) -> list:
+def run_many(runs: Sequence[Run]) -> List[dict]:
     """
     Rows of ``runs``, in order: exactly :func:`roofbolter_study.run.run_one`'s rows.
 
     Each run is compiled-looped (numba; the first call in a process compiles, a few
     seconds) or, where the scalar loop would raise or the controller is unknown here, run by
     ``run_one`` itself.  ``wall_time`` is this engine's time for the run (s).
+
+    Parameters
+    ----------
+    runs : sequence of Run
+        The runs.
+
+    Returns
+    -------
+    list of dict
+        One row per run, in order (:data:`roofbolter_study.run.ROW_KEYS`).
     """
     return [run_fast(run) for run in runs]

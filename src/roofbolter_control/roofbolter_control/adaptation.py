@@ -12,6 +12,19 @@ def error_adaptation(e4_hat: float, gain: float, s: float, h: float,
 
     ``e4_hat' = gain s`` (``gain`` in rad/s^3 per (rad/s) per second, ``s`` in rad/s, ``h``
     in s), frozen when ``saturation * rate > 0`` (the update would deepen the clipping).
+
+    Parameters
+    ----------
+    e4_hat : float
+        The estimate before the step (rad/s^3).
+    gain : float
+        The adaptation gain.
+    s : float
+        The sliding variable (rad/s).
+    h : float
+        The step (s).
+    saturation : int, optional
+        The side the control is clipped at (-1, 0, 1).
     """
     rate = gain * s
     if saturation * rate > 0.0:
@@ -25,6 +38,27 @@ def gain_adaptation(f_hat: float, gain: float, u: float, s: float, h: float, sat
 
     ``f_hat`` in (rad/s^3)/A, ``u`` (A), ``s`` (rad/s), ``h`` (s); the law, the projection
     onto ``[f_min, f_max]`` and the anti-windup of :class:`GainAdaptation`.
+
+    Parameters
+    ----------
+    f_hat : float
+        The estimate before the step ((rad/s^3)/A).
+    gain : float
+        The adaptation gain.
+    u : float
+        The control (A).
+    s : float
+        The sliding variable (rad/s).
+    h : float
+        The step (s).
+    saturation : int
+        The side the control is clipped at (-1, 0, 1).
+    literal : bool
+        The printed sign.
+    normalization : float
+        ``f_nom / (S sigma^2)`` (1/A), 0 for none.
+    f_min, f_max : float
+        The projection's bounds ((rad/s^3)/A).
     """
     rate = gain * u * s
     if not literal:
@@ -55,10 +89,22 @@ class ErrorAdaptation:
         self.e4_hat = 0.0
 
     def reset(self, e4_hat: float = 0.0) -> None:
+        """Restart the estimate at ``e4_hat`` (rad/s^3)."""
         self.e4_hat = float(e4_hat)
 
     def update(self, s: float, h: float, saturation: int = 0) -> float:
-        """Advance by ``h`` (s) with the sliding variable ``s`` (rad/s); return e4_hat."""
+        """
+        Advance by ``h`` (s) with the sliding variable ``s`` (rad/s); return e4_hat.
+
+        Parameters
+        ----------
+        s : float
+            The sliding variable (rad/s).
+        h : float
+            The step (s).
+        saturation : int, optional
+            The side the control is clipped at (-1, 0, 1).
+        """
         self.e4_hat = error_adaptation(self.e4_hat, self.gain, s, h, saturation)
         return self.e4_hat
 
@@ -88,6 +134,19 @@ class GainAdaptation:
     law is the paper's for |u_n| << 1. Its equivalent integral gain on s, relative to Eq. 43,
     is ``k4 (1 - k4) u_n^2 / (1 + u_n^2) <= k4 (1 - k4)`` instead of ``k4 (1 - k4) u_n^2``
     (about 170 on the hydraulic plant, where u_n ~ 30): see DEVIATIONS.md.
+
+    Parameters
+    ----------
+    gain : float
+        The adaptation gain.
+    f_min, f_max : float
+        The projection's bounds ((rad/s^3)/A).
+    f0 : float
+        The start value ((rad/s^3)/A).
+    literal : bool, optional
+        The printed sign.
+    normalization : float, optional
+        ``f_nom / (S sigma^2)`` (1/A), 0 for none.
     """
 
     def __init__(self, gain: float, f_min: float, f_max: float, f0: float,
@@ -103,11 +162,25 @@ class GainAdaptation:
         self.f_hat = self.f0
 
     def reset(self, f_hat: float | None = None) -> None:
+        """Restart the estimate at ``f_hat`` (projected; None: at f0)."""
         self.f_hat = self.f0 if f_hat is None else min(max(float(f_hat), self.f_min),
                                                        self.f_max)
 
     def update(self, u: float, s: float, h: float, saturation: int = 0) -> float:
-        """Advance by ``h`` (s) with ``u`` (A) and ``s`` (rad/s); return f_hat."""
+        """
+        Advance by ``h`` (s) with ``u`` (A) and ``s`` (rad/s); return f_hat.
+
+        Parameters
+        ----------
+        u : float
+            The control (A).
+        s : float
+            The sliding variable (rad/s).
+        h : float
+            The step (s).
+        saturation : int, optional
+            The side the control is clipped at (-1, 0, 1).
+        """
         self.f_hat = gain_adaptation(self.f_hat, self.gain, u, s, h, saturation, self.literal,
                                      self.normalization, self.f_min, self.f_max)
         return self.f_hat

@@ -13,6 +13,13 @@ def dead_zone_current(dz: Any, u: float) -> float:
 
     ``dz`` is a :class:`DeadZoneCompensator` (or any object with its fields ``delta_l``,
     ``delta_r``, ``i_max``, ``smoothing``: the compiled loop passes a named tuple).
+
+    Parameters
+    ----------
+    dz : DeadZoneCompensator
+        The compensator (or its fields).
+    u : float
+        The effective input (A).
     """
     sm = dz.smoothing
     if u > 0.0:
@@ -53,6 +60,15 @@ class DeadZoneCompensator:
     jump at u = 0 by a linear blend over ``|u| < smoothing`` (``i = u (1 + delta_hat /
     smoothing)``), continuous at 0 and at ``|u| = smoothing``; documented variant, off by
     default.
+
+    Parameters
+    ----------
+    delta_l, delta_r : float
+        The dead zone's estimated left and right edges (A).
+    i_max : float
+        The current limit (A).
+    smoothing : float, optional
+        The width (A) of the smoothed inverse; 0: discontinuous.
     """
 
     def __init__(self, delta_l: float, delta_r: float, i_max: float,

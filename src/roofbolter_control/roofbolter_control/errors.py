@@ -19,6 +19,13 @@ class ControllerParameterError(ControllerError, ValueError):
 class NominalPlantError(ControllerError, ValueError):
     """The nominal (design) plant description is missing a field or has a bad value.
 
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    field, source : str, optional
+        As the attributes below.
+
     Attributes
     ----------
     field : str

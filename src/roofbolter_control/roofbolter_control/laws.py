@@ -92,7 +92,18 @@ def law_constants(**fields: Any) -> LawRecord:
 
 
 def accepts(k: Any, x_d: float, y: float) -> bool:
-    """Return True when the setpoint ``x_d`` is finite and ``|y| <= measurement_max`` (rad/s)."""
+    """
+    Return True when the setpoint ``x_d`` is finite and ``|y| <= measurement_max`` (rad/s).
+
+    Parameters
+    ----------
+    k : LawRecord
+        The law's constants.
+    x_d : float
+        The setpoint (rad/s).
+    y : float
+        The measurement (rad/s).
+    """
     return x_d - x_d == 0.0 and -k.measurement_max <= y <= k.measurement_max
 
 
@@ -117,6 +128,13 @@ def law_output(k: Any, e: float, e_dot: float, e_int: float, x_d1_ddot: float, z
     observer's x4_hat (rad/s^3), ``d`` the disturbance estimate (e4_hat or gamma_hat,
     rad/s^3), ``f`` the gain estimate f_hat ((rad/s^3)/A), ``bias`` the bumpless-transfer term
     (rad/s^3).
+
+    Parameters
+    ----------
+    k : LawRecord
+        The law's constants.
+    e, e_dot, e_int, x_d1_ddot, z4, d, f, bias : float
+        As above.
 
     Returns
     -------
@@ -152,7 +170,16 @@ def law_output(k: Any, e: float, e_dot: float, e_int: float, x_d1_ddot: float, z
 def state_finite(k: Any, x_d1: float, x_d2: float, e_int: float, u_unclipped: float,
                  bias: float, d: float, f: float, z2: float, z3: float, z4: float,
                  z5: float) -> bool:
-    """Return True when the state carried to the next step is finite (one cheap sum)."""
+    """
+    Return True when the state carried to the next step is finite (one cheap sum).
+
+    Parameters
+    ----------
+    k : LawRecord
+        The law's constants.
+    x_d1, x_d2, e_int, u_unclipped, bias, d, f, z2, z3, z4, z5 : float
+        The state (as :func:`control_step`'s).
+    """
     t = x_d1 + x_d2 + e_int + u_unclipped + bias
     if k.kind != LINEAR:
         t += d + f
@@ -168,6 +195,15 @@ def observer_input(k: Any, f: float, u: float) -> float:
     previous step (held over this one). A linear observer (ADRC, PD-ILESO) is fed ``f0 u``,
     the SMC family ``obs_gain f u`` (obs_gain = k4 with ``k4_form`` consistent, else 1), so
     its x4_hat estimates ``jerk - observer_input``: Fig. 10 compares it with that.
+
+    Parameters
+    ----------
+    k : LawRecord
+        The law's constants.
+    f : float
+        The gain estimate ((rad/s^3)/A).
+    u : float
+        The previous step's clipped control (A).
     """
     if k.kind == LINEAR:
         return k.f0 * u

@@ -37,6 +37,15 @@ def fal(e: float, alpha: float, delta: float) -> float:
     """Han's fal function, Eq. 15: ``|e|^alpha sgn(e)`` outside ``|e| <= delta``.
 
     Inside the linear zone ``fal = e / delta^(1 - alpha)``; continuous at ``|e| = delta``.
+
+    Parameters
+    ----------
+    e : float
+        The error.
+    alpha : float
+        The power.
+    delta : float
+        The half-width of the linear zone, > 0.
     """
     if e > delta or e < -delta:
         return math.copysign(abs(e) ** alpha, e)
@@ -44,7 +53,16 @@ def fal(e: float, alpha: float, delta: float) -> float:
 
 
 def fal_gain(e: float, alpha: float, delta: float) -> float:
-    """Slope ``lambda_j(e) = fal(e) / e`` of Eq. 19 (dimensionless)."""
+    """
+    Slope ``lambda_j(e) = fal(e) / e`` of Eq. 19 (dimensionless).
+
+    Parameters
+    ----------
+    e : float
+        The error.
+    alpha, delta : float
+        As :func:`fal`.
+    """
     ae = abs(e)
     if ae > delta:
         return ae ** (alpha - 1.0)
@@ -55,6 +73,13 @@ def ineso_exponent(e2: float, alpha1: float, alpha2: float) -> float:
     """Exponent ``|e2|^alpha`` of Eq. 17: ``alpha1`` below ``|e2| = 1``, ``alpha2`` above.
 
     Returns ``inf`` for ``e2 == 0`` when ``alpha1 < 0``.
+
+    Parameters
+    ----------
+    e2 : float
+        The observer error (normalised).
+    alpha1, alpha2 : float
+        The powers below and above ``|e2| = 1``.
     """
     ae = abs(e2)
     if ae < 1.0:
@@ -71,6 +96,17 @@ def ineso_gain(e2: float, k: float, alpha1: float, alpha2: float,
     ``exponent_max`` bounds ``|e2|^alpha`` (sound default, see :class:`ImprovedNESO`); with
     ``None`` the printed unbounded form is used and :class:`ObserverDivergenceError` is raised
     when the gain is not finite (``e2 -> 0`` with ``alpha1 < 0``) instead of returning inf/NaN.
+
+    Parameters
+    ----------
+    e2 : float
+        The observer error (normalised).
+    k : float
+        The channel's k_j.
+    alpha1, alpha2 : float
+        The powers below and above ``|e2| = 1``.
+    exponent_max : float or None, optional
+        The bound of ``|e2|^alpha`` (None: unbounded, as printed).
     """
     g = ineso_exponent(e2, alpha1, alpha2)
     if exponent_max is not None and g > exponent_max:
@@ -92,6 +128,19 @@ def implicit_step3(z2: float, z3: float, z4: float, y: float, bu: float, h: floa
         d = z2+ - y
 
     Returns ``(z2+, z3+, z4+)``.
+
+    Parameters
+    ----------
+    z2, z3, z4 : float
+        The estimates before the step.
+    y : float
+        The measurement.
+    bu : float
+        The input term held over the step.
+    h : float
+        The step (s).
+    l1, l2, l3 : float
+        The frozen injection gains.
     """
     d0 = z2 - y + h * z3 + h * h * (bu + z4)
     d = d0 / (1.0 + h * (l1 + h * (l2 + h * l3)))
@@ -150,7 +199,16 @@ def observer_constants(o: Any) -> ObserverRecord:
 
 
 def neso_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
-    """NESO gains (Eq. 18-19): ``(l1, l2, l3, lambda_3, status)`` for the error ``e2`` (rad/s)."""
+    """
+    NESO gains (Eq. 18-19): ``(l1, l2, l3, lambda_3, status)`` for the error ``e2`` (rad/s).
+
+    Parameters
+    ----------
+    o : ObserverRecord
+        The observer's constants.
+    e2 : float
+        The observer error (rad/s).
+    """
     en = abs(e2) * o.inv_s
     a1, a2, a3 = o.alphas
     dl = o.delta
@@ -172,6 +230,13 @@ def ineso_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
     ``status`` is :data:`LITERAL_GAIN` when the literal form's ``exp(k3 |e2|^alpha)`` would
     overflow (so does a ``|e2|^alpha`` beyond e^709: the bounded form caps it at its
     ``exponent_max``), :data:`OVERFLOW` when ``exp`` overflowed.
+
+    Parameters
+    ----------
+    o : ObserverRecord
+        The observer's constants.
+    e2 : float
+        The observer error (rad/s).
     """
     en = abs(e2) * o.inv_s
     alpha = o.alpha1 if en < 1.0 else o.alpha2
@@ -207,6 +272,13 @@ def observer_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
 
     The gains of the observer of constants ``o`` (:class:`ObserverRecord`) for the error
     ``e2`` (rad/s): 1/s, 1/s^2, 1/s^3, dimensionless; status as :func:`ineso_gains`.
+
+    Parameters
+    ----------
+    o : ObserverRecord
+        The observer's constants.
+    e2 : float
+        The observer error (rad/s).
     """
     if o.kind == NESO:
         return neso_gains(o, e2)
@@ -224,6 +296,21 @@ def observer_step(o: Any, z2: float, z3: float, z4: float, z5: float, y: float, 
     ILESO's x5_hat (rad/s^4); ``y`` the measured speed (rad/s), ``bu = f_hat u`` (rad/s^3)
     the input held over the step, ``h3 = h ** 3`` (s^3, computed by the caller: used by the
     ILESO only).  The scalar observers and the study engine's compiled loop both call it.
+
+    Parameters
+    ----------
+    o : ObserverRecord
+        The observer's constants.
+    z2, z3, z4, z5 : float
+        The estimates before the step.
+    y : float
+        The measured speed (rad/s).
+    bu : float
+        The input term (rad/s^3).
+    h : float
+        The step (s).
+    h3 : float
+        ``h ** 3`` (s^3).
 
     Returns
     -------
@@ -297,6 +384,13 @@ class ExtendedStateObserver:
     A subclass sets its :attr:`kind` and the gains its kind reads; the step is
     :func:`observer_step` on :attr:`constants` (what the study engine compiles too), the
     gains :func:`observer_gains`.  A new observer kind is a branch there.
+
+    Parameters
+    ----------
+    method : str, optional
+        The discretisation: ``'implicit'`` (semi-implicit) or ``'euler'``.
+    substeps : int, optional
+        The observer's sub-steps per control step.
     """
 
     order = 3
@@ -353,6 +447,15 @@ class ExtendedStateObserver:
         ``y`` is the measured speed (rad/s), ``bu = f_hat * u`` (rad/s^3) the input held over
         the step.
 
+        Parameters
+        ----------
+        y : float
+            The measured speed (rad/s).
+        bu : float
+            ``f_hat * u`` (rad/s^3).
+        h : float
+            The step (s).
+
         Raises
         ------
         ObserverDivergenceError
@@ -379,6 +482,15 @@ class LinearESO(ExtendedStateObserver):
     Paper (SMC-INESO-LESO, ADRC): beta = [100, 600, 1000]. SI gains are
     ``[beta1 sigma, beta2 sigma^2, beta3 sigma^3]``. The paper's gamma_1 term of Eq. 14 is
     unknown and omitted (standard ESO). Reported gain factor: 1.
+
+    Parameters
+    ----------
+    beta1, beta2, beta3 : float
+        The injection gains (paper units).
+    sigma : float, optional
+        The time scale: SI gains ``beta_j sigma^j``.
+    method, substeps : optional
+        As :class:`ExtendedStateObserver`.
     """
 
     kind = LESO
@@ -399,6 +511,21 @@ class NonlinearESO(ExtendedStateObserver):
     ``delta`` is not given in the paper (only 0 < delta < 1): default 0.1 (normalised speed).
     In SI: ``phi_j = S fal(e2 / S, alpha_j, delta)`` and gains ``beta_j sigma^j``. Reported gain
     factor: the slope ``lambda_3`` of the disturbance channel (Eq. 19).
+
+    Parameters
+    ----------
+    beta1, beta2, beta3 : float
+        The injection gains (paper units).
+    alpha1, alpha2, alpha3 : float, optional
+        The powers of the fal functions.
+    delta : float, optional
+        The linear zone of fal (normalised speed).
+    sigma : float, optional
+        The time scale: SI gains ``beta_j sigma^j``.
+    speed_scale : float, optional
+        The speed scale S (rad/s) of the normalised error.
+    method, substeps : optional
+        As :class:`ExtendedStateObserver`.
     """
 
     kind = NESO
@@ -452,6 +579,25 @@ def ineso_bounds(w01: float, k1: float, k2: float, k3: float, sigma: float, h: f
       DEVIATIONS.md item 2-4).
 
     ``method`` is accepted for the callers' convenience (both schemes use the same bound).
+
+    Parameters
+    ----------
+    w01 : float
+        The paper's observer bandwidth.
+    k1, k2, k3 : float
+        The gain exponents k_j.
+    sigma : float
+        The time scale.
+    h : float
+        The control period (s).
+    substeps : int, optional
+        The observer's sub-steps per period.
+    method : str, optional
+        The discretisation (unused).
+    lambda_max, bandwidth_max : float or None, optional
+        The bounds (None: automatic, above).
+    margin : float, optional
+        The fraction of the Hurwitz limit ``lambda_max`` may reach.
     """
     w = w01 * sigma
     hs = h / substeps
@@ -472,7 +618,14 @@ def ineso_bounds(w01: float, k1: float, k2: float, k3: float, sigma: float, h: f
 def ineso_lambda_limit(w01: float, k1: float, k2: float, k3: float, sigma: float, h: float,
                        substeps: int = 1, method: str = 'implicit',
                        margin: float = 0.8) -> float:
-    """Return the automatic bound ``lambda_max`` of lambda_01 (see :func:`ineso_bounds`)."""
+    """
+    Return the automatic bound ``lambda_max`` of lambda_01 (see :func:`ineso_bounds`).
+
+    Parameters
+    ----------
+    w01, k1, k2, k3, sigma, h, substeps, method, margin
+        As :func:`ineso_bounds`.
+    """
     return ineso_bounds(w01, k1, k2, k3, sigma, h, substeps, method, margin=margin)[1]
 
 
@@ -515,6 +668,27 @@ class ImprovedNESO(ExtendedStateObserver):
     ``literal=True`` keeps the unbounded form with base ``w01 sigma``; it raises
     :class:`ObserverDivergenceError` instead of producing NaN.
     Reported gain: lambda01.
+
+    Parameters
+    ----------
+    w01 : float
+        The observer bandwidth (paper units).
+    k1, k2, k3 : float, optional
+        The gain exponents k_j.
+    alpha1, alpha2 : float, optional
+        The powers below and above ``|e2| = 1``.
+    lambda_max, bandwidth_max : float or None, optional
+        The gain and bandwidth bounds (:func:`ineso_bounds`; None: automatic).
+    literal : bool, optional
+        The printed form (unbounded gain, the paper's base).
+    sigma : float, optional
+        The time scale.
+    speed_scale, error_scale : float, optional
+        The error normalisation ``e2 / (speed_scale error_scale)``.
+    h : float, optional
+        The control period (s).
+    method, substeps : optional
+        As :class:`ExtendedStateObserver`.
     """
 
     kind = INESO
@@ -576,6 +750,15 @@ class ImprovedLinearESO(ExtendedStateObserver):
     preset ``w0 = 6`` = the paper's observer bandwidth w01 (measured: w0 = 25, i.e.
     ``l1 = 100`` = the LESO's beta01, puts 25 sigma = 3400 rad/s far past the sampling limit
     and PD-ILESO saturates 36 % of the time on the hydraulic plant; see DEVIATIONS.md).
+
+    Parameters
+    ----------
+    w0 : float, optional
+        The bandwidth (paper units).
+    sigma : float, optional
+        The time scale: SI bandwidth ``w0 sigma``.
+    method, substeps : optional
+        As :class:`ExtendedStateObserver`.
     """
 
     order = 4

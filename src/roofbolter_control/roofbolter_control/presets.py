@@ -52,7 +52,18 @@ _cache: Dict[str, Dict[str, Any]] = {}
 
 
 class PresetError(ValueError):
-    """The preset name is unknown, the presets file is bad, or the plant lacks a scale."""
+    """
+    The preset name is unknown, the presets file is bad, or the plant lacks a scale.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    field : str, optional
+        The field at fault ('' if the preset as a whole is).
+    source : str, optional
+        The file the preset came from ('' if none).
+    """
 
     def __init__(self, message: str, field: str = '', source: str = '') -> None:
         super().__init__(message if not source else '%s [%s]' % (message, source))

@@ -75,6 +75,13 @@ class SessionFollower:
         """
         Take a measurement of ``epoch`` at ``now`` (s).
 
+        Parameters
+        ----------
+        epoch : int
+            The measurement's plant session.
+        now : float
+            The time it was received (s, monotonic).
+
         Returns
         -------
         (foreign, released) : (bool, list)
@@ -106,6 +113,13 @@ class SessionFollower:
         Returns True if it applies now (epoch 0, the followed session, or none followed yet);
         False if it is held for ``epoch`` (released by :meth:`measurement` when that epoch is
         followed: a restarted plant's first measurement after ``quiet`` s of silence).
+
+        Parameters
+        ----------
+        epoch : int
+            The plant session that published it.
+        item : object
+            The setpoint or status, held as given.
         """
         if self.epoch is None:
             self._applied_last = epoch

@@ -18,12 +18,38 @@ REACH_EXPONENT_MAX = 20.0
 
 
 def integral_surface(e: float, e_int: float, e_dot: float, sigma: float = 1.0) -> float:
-    """Integral PID sliding surface, Eq. 29: ``s = e + sigma int(e) + e' / sigma`` (rad/s)."""
+    """
+    Integral PID sliding surface, Eq. 29: ``s = e + sigma int(e) + e' / sigma`` (rad/s).
+
+    Parameters
+    ----------
+    e : float
+        The tracking error (rad/s).
+    e_int : float
+        Its integral (rad).
+    e_dot : float
+        Its derivative (rad/s^2).
+    sigma : float, optional
+        The time scale (1 in paper units).
+    """
     return e + sigma * e_int + e_dot / sigma
 
 
 def linear_surface(e: float, e_dot: float, k5: float = 1.0, sigma: float = 1.0) -> float:
-    """Linear sliding surface, Eq. 49: ``s = k5 e + e' / sigma`` (rad/s)."""
+    """
+    Linear sliding surface, Eq. 49: ``s = k5 e + e' / sigma`` (rad/s).
+
+    Parameters
+    ----------
+    e : float
+        The tracking error (rad/s).
+    e_dot : float
+        Its derivative (rad/s^2).
+    k5 : float, optional
+        The weight of the error.
+    sigma : float, optional
+        The time scale (1 in paper units).
+    """
     return k5 * e + e_dot / sigma
 
 
@@ -37,7 +63,16 @@ def sgn(x: float) -> float:
 
 
 def sat(s: float, phi: float) -> float:
-    """Boundary-layer saturation, Eq. 33: ``sgn(s)`` outside ``|s| <= phi``, else ``s/phi``."""
+    """
+    Boundary-layer saturation, Eq. 33: ``sgn(s)`` outside ``|s| <= phi``, else ``s/phi``.
+
+    Parameters
+    ----------
+    s : float
+        The sliding variable.
+    phi : float
+        The boundary-layer width, > 0.
+    """
     if s > phi:
         return 1.0
     if s < -phi:
@@ -46,12 +81,32 @@ def sat(s: float, phi: float) -> float:
 
 
 def isokinetic_reaching(s: float, tau1: float) -> float:
-    """Isokinetic (constant rate) reaching law, Eq. 30: ``R(s) = tau1 sgn(s)``."""
+    """
+    Isokinetic (constant rate) reaching law, Eq. 30: ``R(s) = tau1 sgn(s)``.
+
+    Parameters
+    ----------
+    s : float
+        The sliding variable.
+    tau1 : float
+        The reaching rate.
+    """
     return tau1 * sgn(s)
 
 
 def power_reaching(s: float, tau1: float, a: float) -> float:
-    """Power reaching law, Eq. 31 and 51: ``R(s) = tau1 |s|^a sgn(s)``, 0 < a < 1."""
+    """
+    Power reaching law, Eq. 31 and 51: ``R(s) = tau1 |s|^a sgn(s)``, 0 < a < 1.
+
+    Parameters
+    ----------
+    s : float
+        The sliding variable.
+    tau1 : float
+        The reaching rate.
+    a : float
+        The power, 0 < a < 1.
+    """
     if s == 0.0:
         return 0.0
     return math.copysign(tau1 * abs(s) ** a, s)
@@ -65,6 +120,19 @@ def exponential_power_reaching(s: float, tau1: float, tau2: float, a: float, b: 
     ``R(s) = tau1 exp(|s|^a) sat(s) + tau2 |s|^b sgn(s)`` (``s^b`` is the odd power).
     ``exponent_max`` bounds ``|s|^a`` (``None`` keeps the printed unbounded form, which
     overflows to inf for ``|s|^a > 709``).
+
+    Parameters
+    ----------
+    s : float
+        The sliding variable.
+    tau1, tau2 : float
+        The rates of the exponential and the power term.
+    a, b : float
+        The powers of the exponential and the power term.
+    phi : float
+        The boundary-layer width of ``sat``.
+    exponent_max : float or None, optional
+        The bound of ``|s|^a`` (None: unbounded, as printed).
     """
     if s == 0.0:
         return 0.0
@@ -81,6 +149,17 @@ def asmc_reaching(s: float, tau21: float, tau22: float, a21: float, b21: float,
 
     ``tau21 |s|^(a21 sgn(|s|-1)) sat(s) + tau22 |s|^(b21 sgn(|s|-1)) s``; 0 at s = 0 (the
     limit, since ``|s|^-a21 sat(s) ~ |s|^(1-a21)/phi`` and ``|s|^-b21 s ~ |s|^(1-b21)``).
+
+    Parameters
+    ----------
+    s : float
+        The sliding variable.
+    tau21, tau22 : float
+        The rates of the two terms.
+    a21, b21 : float
+        Their powers.
+    phi : float
+        The boundary-layer width of ``sat``.
     """
     if s == 0.0:
         return 0.0
@@ -101,6 +180,15 @@ def reaching_time_bound(tau1: float, tau2: float, a: float, b: float, phi: float
     """Theorem 2 bound on the reaching time, Eq. 36 as printed (time units of the law).
 
     ``t <= 2 phi / (tau1 2^((1 + a/2) a)) + 2 / (tau2 2^((1 + b)/2) (1 - b))``.
+
+    Parameters
+    ----------
+    tau1, tau2 : float
+        The rates of the exponential-power law (Eq. 32).
+    a, b : float
+        Its powers.
+    phi : float
+        Its boundary-layer width.
     """
     return (2.0 * phi / (tau1 * 2.0 ** ((1.0 + 0.5 * a) * a))
             + 2.0 / (tau2 * 2.0 ** (0.5 * (1.0 + b)) * (1.0 - b)))

@@ -183,7 +183,16 @@ class Stepper:
     # -- plant status ------------------------------------------------------------------------
 
     def plant_status(self, epoch: int, period: float) -> None:
-        """Take a plant status: its session ``epoch`` and control ``period`` (s)."""
+        """
+        Take a plant status: its session ``epoch`` and control ``period`` (s).
+
+        Parameters
+        ----------
+        epoch : int
+            The plant's session epoch.
+        period : float
+            The plant's control period (s).
+        """
         self._status_epoch = epoch
         period = _as_float(period)
         ok = abs(period - self.h) <= PERIOD_RTOL * self.h
@@ -206,7 +215,18 @@ class Stepper:
     # -- setpoints ---------------------------------------------------------------------------
 
     def setpoint(self, step: int, speed: float, source: str = '') -> None:
-        """Take a speed set point ``speed`` (rad/s) that applies from ``step`` on (0 = at once)."""
+        """
+        Take a speed set point ``speed`` (rad/s) that applies from ``step`` on (0 = at once).
+
+        Parameters
+        ----------
+        step : int
+            The first step the set point applies at (0: at once).
+        speed : float
+            The set point (rad/s).
+        source : str, optional
+            Who sent it (for the log).
+        """
         c = self.counters
         c['setpoints'] += 1
         speed = _as_float(speed)
@@ -251,6 +271,15 @@ class Stepper:
 
         ``epoch`` and ``step`` are the message's integers, ``stamp`` its header stamp in ns,
         ``speed`` the measured speed (rad/s).
+
+        Parameters
+        ----------
+        epoch, step : int
+            The message's session epoch and step.
+        stamp : int
+            The message's header stamp (ns).
+        speed : float
+            The measured speed (rad/s).
         """
         c = self.counters
         c['measurements'] += 1

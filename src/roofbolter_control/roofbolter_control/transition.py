@@ -13,6 +13,19 @@ def fhan(y_prime: float, x_d2: float, r: float, h0: float, literal: bool = False
     Han's form uses ``a1 = x_d2 + sgn(y') (a0 - d) / 2`` in the ``|y'| > d0`` branch; the
     paper prints ``a1 = x_d2 + (a0 - d) / 2`` (no sgn). ``literal=True`` keeps the printed
     form, which drives the state away from the target whenever ``y' < 0`` (a step up).
+
+    Parameters
+    ----------
+    y_prime : float
+        The shifted error (rad/s).
+    x_d2 : float
+        The transition process's rate (rad/s^2).
+    r : float
+        The acceleration bound (rad/s^3).
+    h0 : float
+        The filter factor (s).
+    literal : bool, optional
+        The printed ``a1`` (no sgn).
     """
     d = r * h0
     d0 = h0 * d
@@ -39,6 +52,17 @@ def td_step(x_d1: float, x_d2: float, x_d: float, h: float, r: float, h0: float,
     ``r`` (rad/s^3) and ``h0`` (s) as :func:`fhan`; returns ``(x_d1, x_d2, u1)`` after the
     step (u1 in rad/s^3).  :class:`TrackingDifferentiator` and the study engine's compiled
     loop both call it.
+
+    Parameters
+    ----------
+    x_d1, x_d2 : float
+        The state (rad/s, rad/s^2).
+    x_d : float
+        The setpoint (rad/s).
+    h : float
+        The step (s).
+    r, h0, literal
+        As :func:`fhan`.
     """
     u1 = fhan(x_d1 - x_d + h0 * x_d2, x_d2, r, h0, literal)
     return x_d1 + h * x_d2, x_d2 + h * u1, u1
@@ -68,6 +92,11 @@ class TrackingDifferentiator:
 
     Outputs: ``x_d1`` (rad/s, tracked reference), ``x_d2`` (rad/s^2) and ``u1`` (rad/s^3),
     the acceleration applied over the step, used as the feed-forward ``x''_d1``.
+
+    Parameters
+    ----------
+    r, h0, literal
+        As :func:`fhan`.
     """
 
     def __init__(self, r: float, h0: float, literal: bool = False) -> None:
@@ -83,7 +112,16 @@ class TrackingDifferentiator:
         self.u1 = 0.0
 
     def reset(self, x_d1: float = 0.0, x_d2: float = 0.0) -> None:
-        """Put the transition process at rest at ``x_d1`` (rad/s)."""
+        """
+        Put the transition process at rest at ``x_d1`` (rad/s).
+
+        Parameters
+        ----------
+        x_d1 : float, optional
+            The speed (rad/s).
+        x_d2 : float, optional
+            The rate (rad/s^2).
+        """
         self.x_d1 = float(x_d1)
         self.x_d2 = float(x_d2)
         self.u1 = 0.0
@@ -92,6 +130,13 @@ class TrackingDifferentiator:
         """Advance one step of ``h`` seconds toward the setpoint ``x_d`` (rad/s).
 
         Returns ``(x_d1, x_d2, u1)`` after the step.
+
+        Parameters
+        ----------
+        x_d : float
+            The setpoint (rad/s).
+        h : float
+            The step (s).
         """
         x_d1, x_d2, u1 = td_step(self.x_d1, self.x_d2, x_d, h, self.r, self.h0, self.literal)
         self.x_d1 = x_d1

@@ -163,6 +163,13 @@ class CommandGate:
 
         Lockstep: an admitted command is to be applied to step k now (the caller steps the
         session).  Real time: it is held for the next :meth:`tick`.
+
+        Parameters
+        ----------
+        epoch, step : int
+            The command's session epoch and the step it answers.
+        current : float
+            The command (A).
         """
         k = self.session.k
         if self.lockstep:

@@ -37,12 +37,30 @@ from roofbolter_plant.params import HydraulicParams
 
 
 def saturate_current(i: float, p: HydraulicParams) -> float:
-    """Return the current clipped to ``[i_min, i_max]`` (A): what the valve driver applies."""
+    """
+    Return the current clipped to ``[i_min, i_max]`` (A): what the valve driver applies.
+
+    Parameters
+    ----------
+    i : float
+        The commanded current (A).
+    p : HydraulicParams
+        The plant's parameters.
+    """
     return min(max(i, p.i_min), p.i_max)
 
 
 def dead_zone(i: float, p: HydraulicParams) -> float:
-    """Dead-zone function ``d(i)`` of Eq. 6 (A)."""
+    """
+    Dead-zone function ``d(i)`` of Eq. 6 (A).
+
+    Parameters
+    ----------
+    i : float
+        The current (A).
+    p : HydraulicParams
+        The plant's parameters (``delta_l``, ``delta_r``).
+    """
     if i <= p.delta_l:
         return p.delta_l
     if i >= p.delta_r:
@@ -56,6 +74,13 @@ def spool_position(i: float, p: HydraulicParams) -> float:
 
     ``x_v = k_v (i - d(i))`` for ``i_min <= i <= i_max``, ``-+x_vmax`` beyond, and never more
     than ``x_vmax`` in magnitude.  Exactly 0 for ``delta_l <= i <= delta_r``.
+
+    Parameters
+    ----------
+    i : float
+        The current (A).
+    p : HydraulicParams
+        The plant's parameters.
     """
     return spool_of(i, p.i_min, p.i_max, p.delta_l, p.delta_r, p.k_v, p.x_vmax)
 
@@ -68,6 +93,13 @@ def spool_of(i: float, i_min: float, i_max: float, delta_l: float, delta_r: floa
     ``i_min``, ``i_max``, ``delta_l``, ``delta_r`` in A, ``k_v`` in m/A, ``x_vmax`` in m (the
     fields of :class:`HydraulicParams`); the lagged valve's right-hand side calls it with the
     numbers it carries (:func:`step_constants`).
+
+    Parameters
+    ----------
+    i : float
+        The current (A).
+    i_min, i_max, delta_l, delta_r, k_v, x_vmax : float
+        The valve's numbers (above).
     """
     i = min(max(i, i_min), i_max)
     if i > delta_r:
@@ -87,6 +119,17 @@ def spool_lag(target: float, start: float, t: float, inv_tau: float) -> float:
     ``target + (start - target) exp(-t / tau)``, ``inv_tau = 1 / tau`` (1/s).  The stroke
     is the spool's travel expressed as the steady current that holds it, so the dead zone
     of Eq. 6 (the spool's overlap) acts on the moving spool: ``x_v = spool_position(stroke)``.
+
+    Parameters
+    ----------
+    target : float
+        The stroke held as the target (A).
+    start : float
+        The stroke at t = 0 (A).
+    t : float
+        The time since (s).
+    inv_tau : float
+        The inverse time constant (1/s).
     """
     return target + (start - target) * math.exp(-t * inv_tau)
 
@@ -101,6 +144,17 @@ def spool_motion(target: float, start: float, rate: float, t: float,
     dimensionless, > 0), solved exactly (under-, critically or over-damped); otherwise the
     first-order lag of :func:`spool_lag` with ``inv_tau`` (1/s), its rate
     ``(target - stroke) inv_tau``.
+
+    Parameters
+    ----------
+    target : float
+        The stroke held as the target (A).
+    start, rate : float
+        The stroke (A) and its rate (A/s) at t = 0.
+    t : float
+        The time since (s).
+    lag : tuple of float
+        ``(inv_tau, omega, zeta)`` (above).
     """
     inv_tau, omega, zeta = lag
     if omega > 0.0:
@@ -173,6 +227,19 @@ def delayed_commands(history: Any, k: int, current: float, m: int,
     loop), owned by the caller; ``current`` is command k (A).  Calling it again for the same
     k (a ``dt = 0`` step) replaces command k.
 
+    Parameters
+    ----------
+    history : mutable sequence of float
+        The ring of the last ``m + 2`` commands (A).
+    k : int
+        The step.
+    current : float
+        Command k (A).
+    m : int
+        The whole steps of the delay.
+    initial : float
+        The current before step 0 (A).
+
     Returns
     -------
     tuple
@@ -191,6 +258,15 @@ def load_flow(x_v: float, p_L: float, p: HydraulicParams) -> float:
 
     ``Q_L = C_d W x_v sqrt(max(0, P_s - sgn(x_v) p_L) / rho)``: positive ``x_v`` feeds the
     motor from supply (flow falls to 0 as ``p_L`` reaches ``P_s``), negative reverses it.
+
+    Parameters
+    ----------
+    x_v : float
+        The spool position (m).
+    p_L : float
+        The load pressure (Pa).
+    p : HydraulicParams
+        The plant's parameters.
     """
     if x_v == 0.0:
         return 0.0
@@ -201,7 +277,16 @@ def load_flow(x_v: float, p_L: float, p: HydraulicParams) -> float:
 
 
 def gain_factor(p: HydraulicParams, beta_scale: float = 1.0) -> float:
-    """Return f / sqrt(dP) = 4 beta C_d W k_v D_m / (V_r J_t sqrt(rho)), (rad/s^3)/(A sqrt(Pa))."""
+    """
+    Return f / sqrt(dP) = 4 beta C_d W k_v D_m / (V_r J_t sqrt(rho)), (rad/s^3)/(A sqrt(Pa)).
+
+    Parameters
+    ----------
+    p : HydraulicParams
+        The plant's parameters.
+    beta_scale : float, optional
+        The multiplier of the bulk modulus beta.
+    """
     return (4.0 * p.beta * beta_scale * p.C_d * p.W * p.k_v * p.D_m
             / (p.V_r * p.J_t * math.sqrt(p.rho)))
 
@@ -212,6 +297,17 @@ def gain_f(x_v: float, p_L: float, p: HydraulicParams, beta_scale: float = 1.0) 
 
     ``f = 4 beta C_d W k_v D_m / (V_r J_t sqrt(rho)) * sqrt(max(0, P_s - sgn(x_v) p_L))``;
     ``sgn(0) = 0`` (Eq. 4), so at a closed spool the argument is ``P_s``.
+
+    Parameters
+    ----------
+    x_v : float
+        The spool position (m).
+    p_L : float
+        The load pressure (Pa).
+    p : HydraulicParams
+        The plant's parameters.
+    beta_scale : float, optional
+        The multiplier of the bulk modulus beta.
     """
     if x_v > 0.0:
         arg = p.P_s - p_L
@@ -228,6 +324,15 @@ def gain_bounds(p: HydraulicParams, p_low: float, p_high: float,
     Range ``(f_min, f_max)`` of f ((rad/s^3)/A) for forward flow over ``p_L`` in [p_low, p_high].
 
     ``uncertainty`` is the relative uncertainty of beta and of k_v each (0.2 = +-20 %).
+
+    Parameters
+    ----------
+    p : HydraulicParams
+        The plant's parameters.
+    p_low, p_high : float
+        The load pressure range (Pa).
+    uncertainty : float, optional
+        The relative uncertainty of beta and of k_v.
     """
     low = (1.0 - uncertainty) ** 2 * gain_factor(p) * math.sqrt(max(0.0, p.P_s - p_high))
     high = (1.0 + uncertainty) ** 2 * gain_factor(p) * math.sqrt(max(0.0, p.P_s - p_low))
@@ -241,7 +346,22 @@ def stall_torque(p: HydraulicParams) -> float:
 
 def load_pressure_for(speed: float, load_torque: float, p: HydraulicParams,
                       torque_disturbance: float = 0.0, angle: float = 0.0) -> float:
-    """Load pressure (Pa) that balances Eq. 2 at constant ``speed`` (rad/s), i.e. domega/dt = 0."""
+    """
+    Load pressure (Pa) that balances Eq. 2 at constant ``speed`` (rad/s), i.e. domega/dt = 0.
+
+    Parameters
+    ----------
+    speed : float
+        The speed (rad/s).
+    load_torque : float
+        The load torque (N m).
+    p : HydraulicParams
+        The plant's parameters.
+    torque_disturbance : float, optional
+        The torque disturbance (N m).
+    angle : float, optional
+        The angle (rad), for the spring term ``G_t``.
+    """
     torque = load_torque
     if p.load_speed_epsilon > 0.0:
         torque = load_torque * math.tanh(speed / p.load_speed_epsilon)
@@ -259,6 +379,19 @@ def steady_state(current: float, p: HydraulicParams, load_torque: float = 0.0,
     with a spring there is no steady rotation).  ``T(omega)`` is the (resistive) load of
     Eq. 2.  If the valve cannot overcome the load the drill stalls and ``omega`` is 0 (or the
     speed at which the load is balanced if the load is active, ``load_speed_epsilon = 0``).
+
+    Parameters
+    ----------
+    current : float
+        The constant current (A).
+    p : HydraulicParams
+        The plant's parameters.
+    load_torque : float, optional
+        The load torque (N m).
+    torque_disturbance : float, optional
+        The torque disturbance (N m).
+    flow_disturbance : float, optional
+        The flow disturbance q (m^3/s).
     """
     if p.G_t != 0.0:
         raise ValueError('steady_state: needs G_t = 0 (no steady rotation with a spring)')
@@ -383,6 +516,13 @@ def lagged_spool(s: float, c: Tuple[Any, ...]) -> float:
 
     ``spool_position`` of :func:`spool_motion`'s stroke at ``s - s0`` with the segment's
     constants (:func:`step_constants`).
+
+    Parameters
+    ----------
+    s : float
+        The time into the step (s).
+    c : tuple
+        The segment's constants (:func:`step_constants`).
     """
     target, stroke0, s0, lag, valve, rate0 = c[18], c[19], c[20], c[21], c[23], c[24]
     stroke, _ = spool_motion(target, stroke0, rate0, s - s0, lag)
@@ -406,6 +546,15 @@ def rates(th: float, w: float, pl: float, s: float,
     ``x_v`` is held over the segment (the static valve), or with a valve time constant
     :func:`lagged_spool` at ``s``.
     Plain floats and ``math`` only: the study engine compiles this same function (numba).
+
+    Parameters
+    ----------
+    th, w, pl : float
+        The state: angle (rad), speed (rad/s), load pressure (Pa).
+    s : float
+        The time into the step (s).
+    c : tuple
+        The segment's constants (:func:`step_constants`).
     """
     (load0, load_rate, resist, inv_eps, d_m, b_t, g_t, d_r0, d_r_rate, inv_j, sg, k_q, k_c,
      k_d, p_s, a_v, k_p, lag, _, _, _, _, c_valve, _, _) = c
@@ -439,6 +588,21 @@ def rk4(th: float, w: float, pl: float, s0: float, dt: float, n: int, p_s: float
     ``th`` (rad), ``w`` (rad/s), ``pl`` (Pa) is the state at ``s0``, ``c`` the segment's
     constants (:func:`step_constants`); ``p_L`` is kept in ``+-p_s`` (Pa); returns the state
     at the end.
+
+    Parameters
+    ----------
+    th, w, pl : float
+        The state at ``s0``: angle (rad), speed (rad/s), load pressure (Pa).
+    s0 : float
+        The start (s into the step).
+    dt : float
+        The length (s).
+    n : int
+        The sub-steps.
+    p_s : float
+        The bound of the load pressure (Pa).
+    c : tuple
+        The segment's constants (:func:`step_constants`).
     """
     h = dt / n
     half = 0.5 * h
@@ -469,6 +633,15 @@ def segment_substeps(n: int, split: float, dt: float) -> Tuple[int, int]:
 
     ``n`` (count) split in proportion to the lengths, rounded, at least one each (so a
     plant of one sub-step takes two when the delay switches inside the step).
+
+    Parameters
+    ----------
+    n : int
+        The sub-steps of the step.
+    split : float
+        The end of the first segment (s).
+    dt : float
+        The step (s).
     """
     n1 = int(n * split / dt + 0.5)
     if n1 < 1:
@@ -503,6 +676,27 @@ def plant_step(p: Any, current: float, early: float, split: float, dt: float, th
     current (:func:`spool_motion`) from ``stroke`` (A) and ``stroke_rate`` (A/s), the
     spool's state at the start of the step; both 0 is the static valve of Eq. 5-6 (the
     spool at ``spool_position(current)`` at once, ``stroke`` and ``stroke_rate`` unused).
+
+    Parameters
+    ----------
+    p : HydraulicParams or named tuple
+        The plant (above).
+    current : float
+        The command applied over ``[split, dt)`` (A).
+    early : float
+        The command applied over ``[0, split)`` (A).
+    split : float
+        The delay's rest (s).
+    dt : float
+        The step (s).
+    th, w, pl : float
+        The state: angle (rad), speed (rad/s), load pressure (Pa).
+    stroke, stroke_rate : float
+        The spool's state (A, A/s) at the start of the step.
+    load0, load_rate, q, d_r0, d_r_rate, k_p, c_valve, inv_j, inv_eps : float
+        As :func:`step_constants`.
+    lag : tuple of float
+        The valve lag (above).
 
     Returns
     -------
@@ -559,6 +753,15 @@ def right_hand_side(p: HydraulicParams, x_v: float, load0: float, load_rate: flo
     :func:`rates` with the constants :func:`step_constants` makes of these arguments (see
     there for their units); ``rates(th, w, pl, s)`` returns ``(domega/dt, dp_L/dt)``
     (rad/s^2, Pa/s).
+
+    Parameters
+    ----------
+    p : HydraulicParams
+        The plant's parameters.
+    x_v : float
+        The spool position (m), held.
+    load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j, inv_eps : float
+        As :func:`step_constants`.
     """
     c = step_constants(p, x_v, load0, load_rate, d_r0, d_r_rate, q, k_p, c_valve, inv_j,
                        inv_eps, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0))

@@ -238,6 +238,13 @@ def load_params(source: Union[None, str, 'os.PathLike[str]', Dict[str, Any],
 
     Unknown keys, missing required keys, wrong types and out-of-range values raise
     :class:`ParameterError` naming the field (and the file).
+
+    Parameters
+    ----------
+    source : str, path-like, dict, HydraulicParams or None, optional
+        The parameters (above).
+    overrides : dict, optional
+        Fields replacing the source's values.
     """
     origin = ''
     if source is None:

@@ -56,6 +56,15 @@ def chain_rk4(x1: float, x2: float, x3: float, c1: float, c2: float, c4: float,
     start, the middle and the end of the sub-step (the stage values of c do not depend on the
     state).  :class:`ReducedPlant` and the study engine's compiled loop both call it.
     Returns ``(x1 rad, x2 rad/s, x3 rad/s^2)``.
+
+    Parameters
+    ----------
+    x1, x2, x3 : float
+        The state at the start (rad, rad/s, rad/s^2).
+    c1, c2, c4 : float
+        ``f u + gamma`` at the start, the middle and the end (rad/s^3).
+    h : float
+        The sub-step (s).
     """
     k10, k11, k12 = x2, x3, c1
     k20, k21, k22 = x2 + 0.5 * h * k11, x3 + 0.5 * h * k12, c2
@@ -83,6 +92,19 @@ class ReducedPlant:
     ``load_torque`` (optional callable of t, N m) is only reported (:attr:`load_torque`,
     the rock load a scenario derived ``gamma`` from); Eq. 11 has no load pressure and no
     spool, so :attr:`load_pressure` and :attr:`spool_position` are NaN (not modelled).
+
+    Parameters
+    ----------
+    f : float or callable, optional
+        The gain ((rad/s^3)/A), a constant or a profile of t (s).
+    gamma : float or callable, optional
+        The disturbance (rad/s^3), likewise.
+    x0 : sequence of float, optional
+        The initial state (rad, rad/s, rad/s^2).
+    substeps : int, optional
+        The RK4 sub-steps per step.
+    load_torque : callable, optional
+        The load torque profile (N m), reported only.
     """
 
     def __init__(self, f: Union[float, Profile] = 1.0, gamma: Union[float, Profile] = 0.0,
@@ -108,6 +130,15 @@ class ReducedPlant:
 
         ``start`` (s): the time the step starts at (a scenario passes ``k h``, so the profiles
         are evaluated at exact step times, not at a sum of periods); default the plant's clock.
+
+        Parameters
+        ----------
+        u : float
+            The input (A), held.
+        dt : float
+            The step (s, >= 0).
+        start : float, optional
+            The time the step starts at (s).
         """
         if not (math.isfinite(u) and math.isfinite(dt)):
             raise ValueError('ReducedPlant.step: u and dt must be finite, got %r, %r' % (u, dt))
@@ -240,7 +271,20 @@ class ReducedParams:
     def from_dict(cls, data: Dict[str, Any], field: str = 'reduced',
                   error_class: ErrorClass = ParameterError,
                   source: str = '') -> 'ReducedParams':
-        """Validate a YAML mapping; errors raise ``error_class`` naming ``field.key``."""
+        """
+        Validate a YAML mapping; errors raise ``error_class`` naming ``field.key``.
+
+        Parameters
+        ----------
+        data : dict
+            The mapping.
+        field : str, optional
+            Its name in the messages.
+        error_class : type, optional
+            The exception raised.
+        source : str, optional
+            The file it came from (in the messages).
+        """
         _yamlio.check_mapping(data, field, error_class, source, required=cls._REQUIRED,
                               optional=cls._OPTIONAL)
 
@@ -295,6 +339,7 @@ class Constant:
         self.value = value
 
     def __call__(self, t: float) -> float:
+        """The value at ``t`` (s)."""
         return self.value
 
     def __repr__(self) -> str:
@@ -302,12 +347,22 @@ class Constant:
 
 
 class Step:
-    """``before`` for t < ``time``, ``after`` from ``time`` (s) on."""
+    """
+    ``before`` for t < ``time``, ``after`` from ``time`` (s) on.
+
+    Parameters
+    ----------
+    time : float
+        The switch time (s).
+    before, after : float
+        The values before and from it.
+    """
 
     def __init__(self, time: float, before: float, after: float) -> None:
         self.time, self.before, self.after = time, before, after
 
     def __call__(self, t: float) -> float:
+        """The value at ``t`` (s)."""
         return self.after if t >= self.time else self.before
 
     def __repr__(self) -> str:
@@ -315,7 +370,14 @@ class Step:
 
 
 class Sine:
-    """``offset + amplitude sin(2 pi frequency t + phase)``; frequency in Hz, phase in rad."""
+    """
+    ``offset + amplitude sin(2 pi frequency t + phase)``; frequency in Hz, phase in rad.
+
+    Parameters
+    ----------
+    amplitude, frequency, phase, offset : float
+        As above (phase and offset optional, 0).
+    """
 
     def __init__(self, amplitude: float, frequency: float, phase: float = 0.0,
                  offset: float = 0.0) -> None:
@@ -324,6 +386,7 @@ class Sine:
         self._omega = 2.0 * math.pi * frequency
 
     def __call__(self, t: float) -> float:
+        """The value at ``t`` (s)."""
         return self.offset + self.amplitude * math.sin(self._omega * t + self.phase)
 
     def __repr__(self) -> str:
@@ -332,13 +395,21 @@ class Sine:
 
 
 class Ramp:
-    """``initial`` until ``start`` (s), then rising at ``slope`` (unit/s) until ``end`` (s)."""
+    """
+    ``initial`` until ``start`` (s), then rising at ``slope`` (unit/s) until ``end`` (s).
+
+    Parameters
+    ----------
+    start, slope, initial, end : float
+        As above (initial optional, 0; end optional, never).
+    """
 
     def __init__(self, start: float, slope: float, initial: float = 0.0,
                  end: float = math.inf) -> None:
         self.start, self.slope, self.initial, self.end = start, slope, initial, end
 
     def __call__(self, t: float) -> float:
+        """The value at ``t`` (s)."""
         return self.initial + self.slope * (min(max(t, self.start), self.end) - self.start)
 
     def __repr__(self) -> str:
@@ -347,7 +418,14 @@ class Ramp:
 
 
 class Pulse:
-    """``base + value`` for ``start <= t < start + duration`` (s), ``base`` otherwise."""
+    """
+    ``base + value`` for ``start <= t < start + duration`` (s), ``base`` otherwise.
+
+    Parameters
+    ----------
+    start, duration, value, base : float
+        As above (base optional, 0).
+    """
 
     def __init__(self, start: float, duration: float, value: float,
                  base: float = 0.0) -> None:
@@ -355,6 +433,7 @@ class Pulse:
         self._end = start + duration
 
     def __call__(self, t: float) -> float:
+        """The value at ``t`` (s)."""
         return self.base + self.value if self.start <= t < self._end else self.base
 
     def __repr__(self) -> str:
@@ -369,6 +448,7 @@ class Sum:
         self.terms = tuple(terms)
 
     def __call__(self, t: float) -> float:
+        """The value at ``t`` (s)."""
         return sum(term(t) for term in self.terms)
 
     def __repr__(self) -> str:
@@ -401,6 +481,17 @@ def make_profile(spec: Union[float, Dict[str, Any]], name: str = 'profile',
 
     The unit of the values is the unit of whatever the profile describes.  Errors raise
     ``error_class`` naming the field, e.g. ``profile.terms[1].frequency: must be >= 0 Hz``.
+
+    Parameters
+    ----------
+    spec : float or dict
+        The spec (above).
+    name : str, optional
+        Its field name in the messages.
+    error_class : type, optional
+        The exception raised.
+    source : str, optional
+        The file it came from (in the messages).
     """
     if _yamlio.is_number(spec):
         return Constant(_yamlio.check_number(spec, name, error_class, source=source))

@@ -499,7 +499,16 @@ class Scenario:
         return np.random.default_rng(self.seed)
 
     def measure(self, speed: float, rng: np.random.Generator) -> float:
-        """Measured speed (rad/s): ``speed + N(0, noise_std)``; draws exactly one normal."""
+        """
+        Measured speed (rad/s): ``speed + N(0, noise_std)``; draws exactly one normal.
+
+        Parameters
+        ----------
+        speed : float
+            The true speed (rad/s).
+        rng : numpy.random.Generator
+            The session's generator.
+        """
         return speed + self.noise_std * rng.standard_normal()
 
     def describe(self) -> str:
@@ -564,7 +573,16 @@ def make_plant(scenario: Scenario) -> Union[HydraulicPlant, ReducedPlant]:
 
 
 def step_inputs(scenario: Scenario, k: int) -> StepInputs:
-    """Return the :class:`StepInputs` of control step ``k`` (interval ``[k h, (k + 1) h]``)."""
+    """
+    Return the :class:`StepInputs` of control step ``k`` (interval ``[k h, (k + 1) h]``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    k : int
+        The control step.
+    """
     h = scenario.period
     t0 = k * h
     t1 = (k + 1) * h
@@ -583,6 +601,17 @@ def simulate_step(plant: Union[HydraulicPlant, ReducedPlant], scenario: Scenario
 
     Returns the :class:`StepInputs` used.  Validation of ``current`` is the plant's (NaN/inf
     raise ValueError; out-of-range values saturate).
+
+    Parameters
+    ----------
+    plant : HydraulicPlant or ReducedPlant
+        The plant, advanced in place.
+    scenario : Scenario
+        The scenario.
+    k : int
+        The control step.
+    current : float
+        The command (A).
     """
     inputs = step_inputs(scenario, k)
     if scenario.model == 'reduced':

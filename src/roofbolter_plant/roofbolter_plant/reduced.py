@@ -339,7 +339,7 @@ class Constant:
         self.value = value
 
     def __call__(self, t: float) -> float:
-        """The value at ``t`` (s)."""
+        """Return the value at ``t`` (s)."""
         return self.value
 
     def __repr__(self) -> str:
@@ -362,7 +362,7 @@ class Step:
         self.time, self.before, self.after = time, before, after
 
     def __call__(self, t: float) -> float:
-        """The value at ``t`` (s)."""
+        """Return the value at ``t`` (s)."""
         return self.after if t >= self.time else self.before
 
     def __repr__(self) -> str:
@@ -386,7 +386,7 @@ class Sine:
         self._omega = 2.0 * math.pi * frequency
 
     def __call__(self, t: float) -> float:
-        """The value at ``t`` (s)."""
+        """Return the value at ``t`` (s)."""
         return self.offset + self.amplitude * math.sin(self._omega * t + self.phase)
 
     def __repr__(self) -> str:
@@ -409,7 +409,7 @@ class Ramp:
         self.start, self.slope, self.initial, self.end = start, slope, initial, end
 
     def __call__(self, t: float) -> float:
-        """The value at ``t`` (s)."""
+        """Return the value at ``t`` (s)."""
         return self.initial + self.slope * (min(max(t, self.start), self.end) - self.start)
 
     def __repr__(self) -> str:
@@ -433,7 +433,7 @@ class Pulse:
         self._end = start + duration
 
     def __call__(self, t: float) -> float:
-        """The value at ``t`` (s)."""
+        """Return the value at ``t`` (s)."""
         return self.base + self.value if self.start <= t < self._end else self.base
 
     def __repr__(self) -> str:
@@ -448,7 +448,7 @@ class Sum:
         self.terms = tuple(terms)
 
     def __call__(self, t: float) -> float:
-        """The value at ``t`` (s)."""
+        """Return the value at ``t`` (s)."""
         return sum(term(t) for term in self.terms)
 
     def __repr__(self) -> str:

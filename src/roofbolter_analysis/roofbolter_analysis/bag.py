@@ -93,6 +93,7 @@ class BagInfo:
 
     @property
     def duration_ns(self) -> int:
+        """The span from the first to the last message (ns)."""
         return self.end_ns - self.start_ns
 
     def topics_of_type(self, msgtype: str) -> List[str]:
@@ -211,6 +212,13 @@ def _channel_topics(file: _File) -> dict:
 
 def open_files(paths: list, bagdir: Path) -> list:
     """Open and check .mcap files; return their `_File` objects (close with `close_files`).
+
+    Parameters
+    ----------
+    paths : list
+        The .mcap files, in order.
+    bagdir : pathlib.Path
+        The bag directory (in the messages).
 
     Raises
     ------
@@ -443,7 +451,18 @@ class Decoder:
         self.ready: Set[str] = set()
 
     def add(self, msgtype: str, encoding: str, definition: str) -> None:
-        """Register the type ``msgtype`` from its stored ``definition`` (``encoding``)."""
+        """
+        Register the type ``msgtype`` from its stored ``definition`` (``encoding``).
+
+        Parameters
+        ----------
+        msgtype : str
+            The type name, e.g. ``roofbolter_msgs/msg/SpeedMeasurement``.
+        encoding : str
+            The definition's encoding (``ros2msg``).
+        definition : str
+            The stored message definition.
+        """
         if msgtype in self.ready:
             return
         from rosbags.typesys import get_types_from_idl
@@ -462,7 +481,16 @@ class Decoder:
         self.ready.add(msgtype)
 
     def decode(self, data: bytes, msgtype: str) -> Any:
-        """Return the message ``msgtype`` deserialised from the CDR bytes ``data``."""
+        """
+        Return the message ``msgtype`` deserialised from the CDR bytes ``data``.
+
+        Parameters
+        ----------
+        data : bytes
+            The CDR-serialised message.
+        msgtype : str
+            Its type name (registered by :meth:`add`).
+        """
         return self._store.deserialize_cdr(data, msgtype)
 
 

@@ -43,7 +43,16 @@ from roofbolter_ros import qos
 
 
 def option_env(option: str, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
-    """Return the environment that selects real-time reader profile ``option``."""
+    """
+    Return the environment that selects real-time reader profile ``option``.
+
+    Parameters
+    ----------
+    option : str
+        The reader profile.
+    base : mapping, optional
+        The environment to start from (default os.environ).
+    """
     env = dict(os.environ if base is None else base)
     env[qos.REALTIME_QOS_ENV] = option
     if option == 'reliable_tuned':
@@ -67,6 +76,25 @@ def run_cli(out: str, realtime: bool = False, loss: float = 0.0, two_hosts: bool
     Run ``run_scenario`` in a fresh process (as a user does); return what its bag says.
 
     A two-host run needs a process of its own (:func:`roofbolter_analysis.netlab.placement`).
+
+    Parameters
+    ----------
+    out : str
+        The output directory.
+    realtime : bool, optional
+        Run in real time (else lockstep).
+    loss : float, optional
+        The datagram loss (%) of the bed.
+    two_hosts : bool, optional
+        Run over a two-host bed (:mod:`roofbolter_analysis.netlab`).
+    scenario : str, optional
+        The scenario.
+    duration : float, optional
+        The run's duration (s; default the scenario's).
+    env : mapping, optional
+        The process's environment.
+    timeout : float, optional
+        The time allowed (s).
 
     Returns
     -------
@@ -112,7 +140,22 @@ def run_cli(out: str, realtime: bool = False, loss: float = 0.0, two_hosts: bool
 
 def realtime_row(option: str, loss: float, out: str, scenario: str = 'default',
                  duration: Optional[float] = None) -> str:
-    """Run real time over the bed with ``option`` at ``loss`` %; return the table row."""
+    """
+    Run real time over the bed with ``option`` at ``loss`` %; return the table row.
+
+    Parameters
+    ----------
+    option : str
+        The reader profile.
+    loss : float
+        The datagram loss (%).
+    out : str
+        The output directory.
+    scenario : str, optional
+        The scenario.
+    duration : float, optional
+        The run's duration (s).
+    """
     res = run_cli(out, True, loss, True, scenario, duration, env=option_env(option))
     st = res['status']
     total = res['total_steps']

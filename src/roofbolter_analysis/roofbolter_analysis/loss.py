@@ -126,6 +126,13 @@ class StepLedger:
 
         At most `limit` ranges: the last one then spans everything from its first step to
         `final` (its steps are not all missing; the count of `missing` is exact).
+
+        Parameters
+        ----------
+        final : int or None
+            The last step expected (None: none).
+        limit : int, optional
+            The most ranges returned.
         """
         if final is None or final < 0:
             return []
@@ -178,7 +185,14 @@ class Tally:
         self._clock_pending: Dict[str, 'array[int]'] = {}
 
     def track(self, topic: str, msgtype: str) -> bool:
-        """Start accounting ``topic`` if ``msgtype`` is a per-step type; return whether."""
+        """
+        Start accounting ``topic`` if ``msgtype`` is a per-step type; return whether.
+
+        Parameters
+        ----------
+        topic, msgtype : str
+            The topic and its type.
+        """
         kind = STEP_KINDS.get(msgtype)
         if kind is None:
             return False
@@ -190,11 +204,29 @@ class Tally:
         return True
 
     def add_step(self, topic: str, step: Optional[int]) -> None:
-        """One message of a per-step topic with its `step` field."""
+        """
+        One message of a per-step topic with its `step` field.
+
+        Parameters
+        ----------
+        topic : str
+            The topic.
+        step : int or None
+            The message's step.
+        """
         self.ledgers[topic].add(step)
 
     def add_clock(self, topic: str, stamp_ns: int) -> None:
-        """One /clock message (its stamp, ns): step = stamp / period once the period is known."""
+        """
+        One /clock message (its stamp, ns): step = stamp / period once the period is known.
+
+        Parameters
+        ----------
+        topic : str
+            The topic (/clock).
+        stamp_ns : int
+            The clock's stamp (ns).
+        """
         if topic not in self.ledgers:
             return
         if self.period is None:
@@ -207,7 +239,18 @@ class Tally:
         return int(round(stamp_ns / (period * 1e9)))
 
     def add_status(self, state: int, step: int, period: float, mode: str = '') -> None:
-        """One PlantStatus: its state, step, period (s) and mode ('realtime': no /clock)."""
+        """
+        One PlantStatus: its state, step, period (s) and mode ('realtime': no /clock).
+
+        Parameters
+        ----------
+        state, step : int
+            The status's state and step.
+        period : float
+            The control period (s).
+        mode : str, optional
+            The plant's mode.
+        """
         if mode == 'realtime':
             for topic in self._clock_pending:
                 self.ledgers.pop(topic, None)
@@ -228,6 +271,13 @@ class Tally:
         What a recount from a bag's messages uses (`recover`, the recorder after a write
         error): the run reached `final` (the plant's step; FINISHED at it when `finished`)
         even when the messages of its last steps are not in the bag.
+
+        Parameters
+        ----------
+        final : int or None
+            The earlier account's final step.
+        finished : bool
+            Whether the run was FINISHED at it.
         """
         if final is None or final < 0:
             return
@@ -288,7 +338,16 @@ class Tally:
 
     def custom_data(self, lost: Optional[Mapping[str, int]] = None,
                     write_error: Optional[str] = None) -> Dict[str, str]:
-        """Return the metadata.yaml custom_data entries (str -> str) of this account."""
+        """
+        Return the metadata.yaml custom_data entries (str -> str) of this account.
+
+        Parameters
+        ----------
+        lost : mapping of str to int, optional
+            Messages lost on their way to the bag, by topic.
+        write_error : str, optional
+            The write error, if any.
+        """
         finals = self.finals()
         top = max((f for f in finals.values() if f is not None), default=None)
         data = {
@@ -337,7 +396,16 @@ def _json_ranges(text):
 
 
 def format_ranges(ranges: List[List[int]], limit: int = 5) -> str:
-    """Return '10-20, 30, 40-50' for ``[[10, 20], [30, 30], [40, 50]]`` (at most `limit`)."""
+    """
+    Return '10-20, 30, 40-50' for ``[[10, 20], [30, 30], [40, 50]]`` (at most `limit`).
+
+    Parameters
+    ----------
+    ranges : list of [int, int]
+        The ``[first, last]`` ranges.
+    limit : int, optional
+        The most ranges shown.
+    """
     parts = [f'{a}' if a == b else f'{a}-{b}' for a, b in ranges[:limit]]
     if len(ranges) > limit:
         parts.append(f'... ({len(ranges) - limit} more ranges)')

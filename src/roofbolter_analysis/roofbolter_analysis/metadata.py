@@ -187,7 +187,16 @@ def dump_yaml(data: Any) -> str:
 
 
 def write_metadata_file(bagdir: Path, inner: dict) -> Path:
-    """Write metadata.yaml atomically (a .tmp file renamed) and return its path."""
+    """
+    Write metadata.yaml atomically (a .tmp file renamed) and return its path.
+
+    Parameters
+    ----------
+    bagdir : pathlib.Path
+        The bag directory.
+    inner : dict
+        The ``rosbag2_bagfile_information`` mapping.
+    """
     path = Path(bagdir, METADATA_FILE)
     tmp = path.with_name(METADATA_FILE + '.tmp')
     tmp.write_text(dump_yaml({TOP: inner}), encoding='utf-8')

@@ -423,7 +423,16 @@ class Bed:
     # -- using ---------------------------------------------------------------------------------
 
     def command(self, role: str, cmd: Sequence[str]) -> List[str]:
-        """Return ``cmd`` run on the host ``role`` ('plant' or 'controller')."""
+        """
+        Return ``cmd`` run on the host ``role`` ('plant' or 'controller').
+
+        Parameters
+        ----------
+        role : str
+            ``'plant'`` or ``'controller'``.
+        cmd : sequence of str
+            The command.
+        """
         return self._ns(role, *cmd)
 
     discovery = 'SUBNET'
@@ -442,7 +451,16 @@ class Bed:
                 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 
     def env(self, role: str, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
-        """Return the environment of a ROS process on host ``role``: base + :meth:`ros_vars`."""
+        """
+        Return the environment of a ROS process on host ``role``: base + :meth:`ros_vars`.
+
+        Parameters
+        ----------
+        role : str
+            ``'plant'`` or ``'controller'``.
+        base : mapping, optional
+            The environment to start from (default os.environ).
+        """
         env = dict(os.environ if base is None else base)
         env.update(self.ros_vars(role))
         env.pop('ROS_LOCALHOST_ONLY', None)
@@ -532,11 +550,29 @@ class OneHost:
         return None
 
     def command(self, role: str, cmd: Sequence[str]) -> List[str]:
-        """Return ``cmd`` unchanged."""
+        """
+        Return ``cmd`` unchanged.
+
+        Parameters
+        ----------
+        role : str
+            ``'plant'`` or ``'controller'`` (unused).
+        cmd : sequence of str
+            The command.
+        """
         return list(cmd)
 
     def env(self, role: str, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
-        """Return ``base`` (default os.environ) unchanged."""
+        """
+        Return ``base`` (default os.environ) unchanged.
+
+        Parameters
+        ----------
+        role : str
+            ``'plant'`` or ``'controller'`` (unused).
+        base : mapping, optional
+            The environment.
+        """
         return dict(os.environ if base is None else base)
 
     def inside(self, role: str) -> 'contextlib.AbstractContextManager[None]':
@@ -570,6 +606,17 @@ def placement(two_hosts: bool = False, loss: float = 0.0, rate: Optional[float] 
 
     With a bed, the calling thread runs on the plant's host for the block (the launcher's
     monitor and lifecycle client live there) and the bed is removed afterwards.
+
+    Parameters
+    ----------
+    two_hosts : bool, optional
+        Build a two-host bed.
+    loss : float, optional
+        The bed's datagram loss (%).
+    rate : float, optional
+        The bed's rate limit (bit/s).
+    delay : float, optional
+        The bed's delay (s).
 
     Raises
     ------

@@ -355,6 +355,13 @@ def compact(path: Union[str, Path], found: Scan) -> None:
     it (a damaged file needs room for a second copy, a cut one does not: no holes, nothing
     is done).
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The .mcap file.
+    found : Scan
+        Its scan, updated in place.
+
     Raises
     ------
     OSError
@@ -711,6 +718,13 @@ def recount_written(bagdir: Union[str, Path], custom: dict) -> dict:
     `custom` (final step, lost counts, write error) is recounted over the bag's messages
     (`_recount_loss`, without the 'recovered' mark) and stored in metadata.yaml and in the
     .mcap's 'rosbag2' metadata record (`seal`, in place).
+
+    Parameters
+    ----------
+    bagdir : str or pathlib.Path
+        The sealed bag.
+    custom : dict
+        Its custom_data as the recorder wrote it.
 
     Raises
     ------

@@ -283,6 +283,15 @@ def format_table(runs: Iterable['Run'], fmt: str = 'markdown', current: bool = F
     With several runs the lowest (best) value of each index is marked: bold in markdown, a
     `best` column (';'-separated index names) in CSV, `best` lists and a `best` mapping in
     JSON.  `current=True` adds the valve-current indices (MAACI_i .. ITACI_i, A / A*s^2).
+
+    Parameters
+    ----------
+    runs : iterable of Run
+        The scored runs.
+    fmt : str, optional
+        ``'markdown'``, ``'csv'`` or ``'json'``.
+    current : bool, optional
+        Add the valve-current indices.
     """
     runs = list(runs)
     cols = _columns(current)

@@ -108,7 +108,24 @@ class _Sink:
 
 
 class TopicHandle:
-    """What `BagWriter.add_topic` returns; pass it to `BagWriter.write`."""
+    """
+    What `BagWriter.add_topic` returns; pass it to `BagWriter.write`.
+
+    Parameters
+    ----------
+    name, msgtype : str
+        The topic and its type.
+    channel_id : int
+        The MCAP channel.
+    type_hash : str
+        The type's RIHS01 hash.
+    qos_profiles : list
+        The offered QoS profiles (metadata.yaml form).
+    serialization_format : str
+        ``cdr``.
+    definition : str
+        The message definition.
+    """
 
     __slots__ = ('name', 'msgtype', 'channel_id', 'count', 'type_hash', 'qos_profiles',
                  'serialization_format', 'definition')
@@ -375,6 +392,11 @@ class BagWriter:
 
     def set_custom_data(self, key: str, value: str) -> None:
         """Store a string key/value in metadata.yaml's custom_data.
+
+        Parameters
+        ----------
+        key, value : str
+            The entry.
 
         Raises
         ------

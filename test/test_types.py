@@ -1,17 +1,27 @@
-"""The typed public API (issue #11 item 5): mypy, complete annotations, ``py.typed``.
+"""The typed public API (issues #11 item 5, #18 item 3): mypy, annotations, docs, ``py.typed``.
 
-Three checks, so the rule cannot rot if one of them changes:
+The checks, so the rule cannot rot if one of them changes:
 
+* :data:`TYPED_MODULES` is every module of the packages of ``src/`` (their ``__init__``
+  included, the tests and ``setup.py`` aside), but for the :data:`PENDING` ones;
 * mypy (``mypy.ini`` at the repository root) is clean on :data:`TYPED_MODULES`;
 * every public function and method of those modules annotates every parameter (``self``
   and ``cls`` aside) and its return (an AST scan, independent of mypy's settings);
+* every public function and method of those modules is documented, numpydoc style (the
+  rule is :func:`missing_docs`'s);
 * every Python package in ``src/`` ships a ``py.typed`` marker that its ``setup.py``
   installs (PEP 561), so other packages' type checkers read the annotations.
+
+Public: a module-level function or class whose name does not start with ``_``; of a public
+class, a method whose name does not start with ``_`` (ROS callbacks included), its
+``__init__`` and ``__call__``.
 """
 
 import ast
 import configparser
+import glob
 import os
+import re
 import subprocess
 import sys
 
@@ -47,6 +57,14 @@ TYPED_MODULES = {
                          'campaign', '__init__', 'engine', 'compiled', 'bench_engine'),
 }
 
+#: Modules of ``src/`` not yet in :data:`TYPED_MODULES` (typed on a branch of their own):
+#: (package, module).  Whoever types one moves it from here into TYPED_MODULES and mypy.ini;
+#: empty, every module of ``src/`` is typed and documented.
+PENDING = {
+    ('roofbolter_plant', 'plant_node'),       # the plant node, typed on its own branch
+    ('roofbolter_analysis', 'launcher'),      # the run_scenario launcher, likewise
+}
+
 #: Dunder methods that are public API (the constructor and calling an instance).
 PUBLIC_DUNDERS = ('__init__', '__call__')
 
@@ -62,6 +80,116 @@ def _is_public(name):
 
 def _is_static(fn):
     return any(isinstance(d, ast.Name) and d.id == 'staticmethod' for d in fn.decorator_list)
+
+
+def _decorators(fn):
+    names = []
+    for d in fn.decorator_list:
+        d = d.func if isinstance(d, ast.Call) else d
+        if isinstance(d, ast.Name):
+            names.append(d.id)
+        elif isinstance(d, ast.Attribute):
+            names.append(d.attr)
+    return names
+
+
+#: A numpydoc section header: its title, then a line of dashes at the same indentation.
+_PARAMETERS = re.compile(r'^([ \t]*)Parameters[ \t]*\n\1-{3,}[ \t]*\n', re.M)
+
+
+def documented_parameters(doc):
+    """
+    Return the names the numpydoc ``Parameters`` section of ``doc`` documents, or None.
+
+    Each entry of the section starts at the header's indentation: ``name : type``, or
+    ``a, b : type`` for several, or the bare name; ``*args`` and ``**kwargs`` count without
+    their stars.  The section ends at a line less indented than its header or at the next
+    section's dashes.
+    """
+    match = _PARAMETERS.search(doc)
+    if match is None:
+        return None
+    indent = len(match.group(1))
+    lines = doc[match.end():].split('\n')
+    names = set()
+    for line, below in zip(lines, lines[1:] + ['']):
+        if not line.strip():
+            continue
+        depth = len(line) - len(line.lstrip())
+        if depth < indent or re.match(r'^\s*-{3,}\s*$', below):
+            break                                # dedent, or the next section's title
+        if depth == indent:
+            head = line.strip().split(' : ')[0]
+            names.update(n.strip().lstrip('*') for n in head.split(','))
+    return names
+
+
+def missing_docs(source, where='<source>'):
+    """
+    Return ``'where:line name: what'`` for each public def of ``source`` not documented.
+
+    The rule (numpydoc):
+
+    * every public function and method has a docstring; a constructor's may be its class's
+      (``@overload`` stubs and property setters and deleters aside: the implementation's
+      and the property's docstring are theirs);
+    * one with two or more parameters (a method's ``self``/``cls`` aside; ``*args`` and
+      ``**kwargs`` count) has a ``Parameters`` section (the title over a line of dashes)
+      naming every parameter (:func:`documented_parameters`); a constructor's section may be
+      in its class's docstring.  One parameter may be described in the summary's prose.
+
+    Parameters
+    ----------
+    source : str
+        Python source text.
+    where : str, optional
+        Names the file in the messages.
+
+    Returns
+    -------
+    list of str
+        One entry per function or method without a docstring, without a Parameters section
+        or with parameters the section does not name; empty when all are documented.
+    """
+    out = []
+
+    def check(fn, owner, cls=None):
+        decorators = _decorators(fn)
+        if {'overload', 'setter', 'deleter'} & set(decorators):
+            return
+        name = owner + '.' + fn.name if owner else fn.name
+        docs = [ast.get_docstring(fn)]
+        if fn.name == '__init__' and cls is not None:
+            docs.append(ast.get_docstring(cls))
+        docs = [d for d in docs if d]
+        if not docs:
+            out.append('%s:%d %s: no docstring' % (where, fn.lineno, name))
+            return
+        args = fn.args
+        params = args.posonlyargs + args.args + args.kwonlyargs
+        if owner and params and 'staticmethod' not in decorators:
+            params = params[1:]                  # self or cls
+        params = [a.arg for a in params + [args.vararg, args.kwarg] if a is not None]
+        if len(params) < 2:
+            return
+        sections = [s for s in map(documented_parameters, docs) if s is not None]
+        if not sections:
+            out.append('%s:%d %s: no Parameters section' % (where, fn.lineno, name))
+            return
+        lacking = [p for p in params if not any(p in s for s in sections)]
+        if lacking:
+            out.append('%s:%d %s: Parameters lacks %s' % (where, fn.lineno, name,
+                                                          ', '.join(lacking)))
+
+    defs = (ast.FunctionDef, ast.AsyncFunctionDef)
+    for node in ast.parse(source).body:
+        if isinstance(node, defs) and not node.name.startswith('_'):
+            check(node, '')
+        elif isinstance(node, ast.ClassDef) and not node.name.startswith('_'):
+            for item in node.body:
+                if isinstance(item, defs) and _is_public(item.name):
+                    check(item, node.name, node)
+    return out
 
 
 def missing_annotations(source, where='<source>'):
@@ -107,6 +235,18 @@ def missing_annotations(source, where='<source>'):
                 if isinstance(item, defs) and _is_public(item.name):
                     check(item, node.name)
     return out
+
+
+def test_every_module_of_src_is_typed():
+    found = set()
+    for path in glob.glob(os.path.join(ROOT, 'src', '*', '*', '*.py')):
+        pkg, folder, name = path.split(os.sep)[-3:]
+        if pkg == folder:                        # src/<pkg>/<pkg>/: not test/, not setup.py
+            found.add((pkg, name[:-3]))
+    typed = {(pkg, mod) for pkg, mods in TYPED_MODULES.items() for mod in mods}
+    assert not typed & PENDING, 'typed now: remove from PENDING %s' % sorted(typed & PENDING)
+    assert sorted(found - PENDING - typed) == [], 'add to TYPED_MODULES and mypy.ini'
+    assert sorted((typed | PENDING) - found) == [], 'no such module'
 
 
 def test_mypy_config_lists_the_typed_modules():
@@ -164,6 +304,71 @@ def test_annotation_scan_finds_what_is_missing():
         'm.py:10 Public.static: w',
         'm.py:12 Public.make: *args, **kw',
     ]
+
+
+def test_public_functions_are_documented():
+    problems = []
+    for path in _module_paths():
+        with open(os.path.join(ROOT, path), encoding='utf-8') as f:
+            problems += missing_docs(f.read(), path)
+    assert not problems, 'public functions not documented (numpydoc):\n' + '\n'.join(
+        problems)
+
+
+def test_docs_scan_finds_what_is_missing():
+    source = '\n'.join([
+        'def one(a: int) -> int:',
+        '    """Return a."""',
+        'def two(a: int, *rest: int) -> int:',
+        '    """Sum."""',
+        'def listed(a: int, b: int, c: int, **kw: int) -> int:',
+        '    """',
+        '    Sum.',
+        '',
+        '    Parameters',
+        '    ----------',
+        '    a, b : int',
+        '        Two of them,',
+        '        described.',
+        '    **kw',
+        '        More.',
+        '',
+        '    Returns',
+        '    -------',
+        '    c : int',
+        '    """',
+        'def bare(a: int) -> int: ...',
+        'def _private(a, b): ...',
+        'class Public:',
+        '    """',
+        '    A class.',
+        '',
+        '    Parameters',
+        '    ----------',
+        '    x, y : int',
+        '    """',
+        '    def __init__(self, x: int, y: int) -> None: ...',
+        '    @property',
+        '    def value(self) -> int:',
+        '        """The value."""',
+        '    @value.setter',
+        '    def value(self, v: int) -> None: ...',
+        '    def method(self, y: int) -> None: ...',
+        '    @staticmethod',
+        '    def static(a: int, b: int) -> None:',
+        '        """Parameters\n        ----------\n        a : int\n        """',
+        '    def _helper(self, z): ...',
+        'class _Hidden:',
+        '    def method(self, v): ...',
+    ])
+    assert missing_docs(source, 'm.py') == [
+        'm.py:3 two: no Parameters section',
+        'm.py:5 listed: Parameters lacks c',
+        'm.py:21 bare: no docstring',
+        'm.py:37 Public.method: no docstring',
+        'm.py:39 Public.static: Parameters lacks b',
+    ]
+    assert documented_parameters('Sum.') is None
 
 
 def test_every_package_in_src_is_listed():

@@ -230,6 +230,13 @@ def format_rows(rows: Mapping[str, Mapping[str, float]], fmt: str = 'markdown') 
     Markdown and CSV: one row per controller, the eight indices (4 decimals in Markdown,
     full precision in CSV) and ``clipped`` (percent in Markdown, fraction in CSV); JSON: an
     object keyed by controller name, then index name (``clipped`` a fraction); NaN -> null.
+
+    Parameters
+    ----------
+    rows : mapping
+        ``{controller: {index: value}}``.
+    fmt : str, optional
+        ``'markdown'``, ``'csv'`` or ``'json'``.
     """
     keys = INDEX_KEYS + ('clipped',)
     if fmt == 'json':

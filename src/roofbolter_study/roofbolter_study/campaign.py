@@ -130,6 +130,13 @@ def parse_campaign(data: Any, source: str = '') -> Tuple[List[Cell], dict]:
     """
     Validate a campaign spec (a mapping as read from YAML) and return its cells and settings.
 
+    Parameters
+    ----------
+    data : object
+        The campaign spec (a mapping as read from YAML).
+    source : str, optional
+        The file it came from (in the messages).
+
     Raises
     ------
     VerdictError
@@ -289,7 +296,18 @@ def _paper_normalised(run: Run) -> Run:
 
 def cell_runs(cell: Cell, settings: dict, tuned: Optional[Dict[str, dict]] = None
               ) -> List[Run]:
-    """Return the held-out runs a cell scores, with the condition applied."""
+    """
+    Return the held-out runs a cell scores, with the condition applied.
+
+    Parameters
+    ----------
+    cell : Cell
+        The cell.
+    settings : dict
+        The campaign's settings (``train``: the training runs).
+    tuned : dict, optional
+        The tuned gains by controller (for a tuning condition).
+    """
     runs = _actuated_runs(cell, lambda r: r.index >= settings['train'])
     if cell.condition == 'paper-normalisation':
         return [_paper_normalised(r) for r in runs]
@@ -304,7 +322,16 @@ def cell_runs(cell: Cell, settings: dict, tuned: Optional[Dict[str, dict]] = Non
 
 
 def training_runs(cell: Cell, controller: str) -> List[Run]:
-    """Return runs 0 .. train - 1 of ``controller`` in the cell's scenario."""
+    """
+    Return runs 0 .. train - 1 of ``controller`` in the cell's scenario.
+
+    Parameters
+    ----------
+    cell : Cell
+        The cell.
+    controller : str
+        The controller.
+    """
     train = dict(cell.options)['train']
     return _actuated_runs(cell, lambda r: r.controller == controller and r.index < train)
 
@@ -325,7 +352,20 @@ def _rank_values(x: np.ndarray, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
 
 def median_ci(d: np.ndarray, seed: int, resamples: int = RESAMPLES,
               level: float = 0.95) -> Tuple[float, float, float]:
-    """Return the median of ``d`` and its percentile bootstrap CI (seeded)."""
+    """
+    Return the median of ``d`` and its percentile bootstrap CI (seeded).
+
+    Parameters
+    ----------
+    d : numpy.ndarray
+        The samples (the paired differences).
+    seed : int
+        The bootstrap's seed.
+    resamples : int, optional
+        The bootstrap resamples.
+    level : float, optional
+        The confidence level.
+    """
     if d.size == 0:
         return math.nan, math.nan, math.nan
     med = float(np.median(d))
@@ -345,6 +385,13 @@ def compare(x: Sequence[float], y: Sequence[float], seed: int) -> dict:
     Returns ``n_pairs``, ``win_rate`` (wins / n_pairs, ties not counted as wins), ``ties``,
     ``median_diff`` (of x - y), ``ci_low``, ``ci_high``, ``p_raw`` (Wilcoxon signed-rank,
     two-sided; 1.0 when every difference is 0).
+
+    Parameters
+    ----------
+    x, y : sequence of float
+        The paired samples.
+    seed : int
+        The bootstrap's seed.
     """
     from roofbolter_study.report import wilcoxon_p
 
@@ -358,7 +405,16 @@ def compare(x: Sequence[float], y: Sequence[float], seed: int) -> dict:
 
 
 def outcome(entry: dict, alpha: float = ALPHA) -> str:
-    """Return 'better', 'worse' or 'tie' from the CI of the median difference and p_holm."""
+    """
+    Return 'better', 'worse' or 'tie' from the CI of the median difference and p_holm.
+
+    Parameters
+    ----------
+    entry : dict
+        A comparison (:func:`compare`) with its ``p_holm``.
+    alpha : float, optional
+        The significance level.
+    """
     if not entry['p_holm'] < alpha:
         return 'tie'
     if entry['ci_high'] < 0.0:
@@ -373,6 +429,15 @@ def judge(rows: Sequence[dict], failure_meae: float, seed: int = 0) -> dict:
     Compute the verdict matrix and the failure table from campaign rows (``runs.csv`` rows).
 
     Returns ``{'matrix': [...], 'failures': [...]}`` (see the module doc).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The campaign's rows.
+    failure_meae : float
+        The MEAE (rad/s) above which a run failed.
+    seed : int, optional
+        The bootstrap's seed (comparison k uses ``seed + k``).
     """
     from roofbolter_study.report import holm
 
@@ -418,7 +483,16 @@ def _json_safe(value: Any) -> Any:
 
 
 def format_markdown(result: dict, settings: dict) -> str:
-    """Return ``verdict.md``: per cell a rival x index table of outcomes, then the failures."""
+    """
+    Return ``verdict.md``: per cell a rival x index table of outcomes, then the failures.
+
+    Parameters
+    ----------
+    result : dict
+        The verdict (:func:`judge`).
+    settings : dict
+        The campaign's settings.
+    """
     out = ['# Verdict: %s against each rival' % PAPER_LABELS[REFERENCE], '',
            'Cell entries: outcome (win rate). better/worse: the bootstrap CI of the median '
            'paired difference excludes 0 and Holm-corrected Wilcoxon p < %g; else tie. '
@@ -459,6 +533,13 @@ def headline(result: dict, settings: dict) -> str:
     its failure rate and the controller with the lowest one. The sentence names the cells
     where SMC-INESO is better than worse on the error indices, the others, and the range of
     its failure rate. README's verdict section is this text (``headline.md``).
+
+    Parameters
+    ----------
+    result : dict
+        The verdict (:func:`judge`).
+    settings : dict
+        The campaign's settings.
     """
     cells: Dict[Tuple[str, str], Dict[str, List[int]]] = {}
     for e in result['matrix']:
@@ -517,6 +598,19 @@ def run_campaign(cells: Sequence[Cell], settings: dict, out: str,
 
     ``evaluate(runs) -> rows`` runs closed loops (cached by the caller). Returns the verdict
     (:func:`judge`).
+
+    Parameters
+    ----------
+    cells : sequence of Cell
+        The cells.
+    settings : dict
+        The campaign's settings.
+    out : str
+        The output directory DIR.
+    evaluate : callable
+        Runs -> rows.
+    seed : int, optional
+        The bootstrap's seed (:func:`judge`).
     """
     from roofbolter_study.tune import tune_controller
 
@@ -564,6 +658,17 @@ class CachedEvaluator:
     scheduler at ``scheduler``) lives as long as the campaign, so the optimizer's many small
     batches do not each start one. Every finished run is cached at once (a campaign that is
     interrupted resumes).
+
+    Parameters
+    ----------
+    out : str
+        The campaign's directory (its ``cache.jsonl``).
+    engine : str
+        The engine the runs go through.
+    workers : int, optional
+        Local worker processes (default: as the study's).
+    scheduler : str, optional
+        The address of a Dask scheduler (instead of local workers).
     """
 
     def __init__(self, out: str, engine: str, workers: Optional[int] = None,

@@ -116,7 +116,18 @@ class Excitation:
 
 
 def fourier(x: np.ndarray, ks: np.ndarray, n: int) -> np.ndarray:
-    """Return the DFT coefficients of ``x`` (whole periods of ``n`` samples) at bins ``ks``."""
+    """
+    Return the DFT coefficients of ``x`` (whole periods of ``n`` samples) at bins ``ks``.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The samples.
+    ks : numpy.ndarray
+        The bins.
+    n : int
+        The samples of one period.
+    """
     periods = x.size // n
     x = x[:periods * n]
     t = np.arange(x.size)
@@ -178,6 +189,15 @@ def distortion(x: np.ndarray, ks: np.ndarray, n: int) -> float:
 
     The mean is removed first; the power is counted at the multiples of the signal's
     fundamental below Nyquist (the response of a linear loop lies at ``ks`` alone).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The samples.
+    ks : numpy.ndarray
+        The bins of the response.
+    n : int
+        The samples of one period.
     """
     periods = x.size // n
     spectrum = np.abs(np.fft.rfft(x[:periods * n] - np.mean(x[:periods * n]))) ** 2

@@ -382,6 +382,15 @@ def add_loop_margins(results: dict, bases: Sequence[Run], amplitude: float) -> N
     Fields ``gain_margin_db`` (dB), ``phase_margin_deg`` (deg), ``crossover_hz`` (Hz) and
     ``delay_margin_s`` (s) are the smallest over the scenario's operating points (the gain
     margin nearest 0 dB), ``loop_points`` lists every point; None where infinite or absent.
+
+    Parameters
+    ----------
+    results : dict
+        The results by controller, updated in place.
+    bases : sequence of Run
+        The nominal run of each controller.
+    amplitude : float
+        The multisine's amplitude (A, at the plant input).
     """
     from roofbolter_study.loopgain import Excitation
     from roofbolter_study.loopgain import LoopGainError
@@ -415,6 +424,17 @@ def check_delay_margins(results: dict, bases: Sequence[Run],
     Adds ``delay_check_meae`` (rad/s at each factor of :data:`CHECK_FACTORS`, inf when
     diverged) and ``delay_margin_confirmed`` (bool) to each controller with a finite
     positive margin; None for the others (no margin to check).
+
+    Parameters
+    ----------
+    results : dict
+        The results by controller (with ``delay_margin_s``), updated in place.
+    bases : sequence of Run
+        The nominal run of each controller.
+    evaluate : callable
+        Runs -> rows (:func:`roofbolter_study.engine.run_many` or a cluster's).
+    max_meae : float, optional
+        The MEAE (rad/s) of a run on track.
     """
     todo = []
     for base in bases:

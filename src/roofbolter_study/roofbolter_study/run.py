@@ -463,6 +463,21 @@ def make_row(run: Run, scenario: Scenario, indices: Optional[dict], clipped: flo
     ``noise_std`` is the std the run used (rad/s), ``input_delay`` and
     ``valve_time_constant`` the plant's (s); ``clipped`` the fraction of steps with u
     clipped (dimensionless); ``diverged`` makes every index ``inf``; ``wall_time`` in s.
+
+    Parameters
+    ----------
+    run : Run
+        The run.
+    scenario : Scenario
+        Its true scenario.
+    indices : dict or None
+        The eight indices (None when diverged).
+    clipped : float
+        The fraction of steps with u clipped.
+    diverged : bool
+        The run diverged.
+    wall_time : float
+        The run's time (s).
     """
     row = {'controller': run.controller, 'scenario': run.scenario, 'index': run.index,
            'seed': run.seed}

@@ -31,7 +31,16 @@ class SteppedPlant(Protocol):
         """Return the true rotation speed at the end of the last step, in rad/s."""
 
     def step(self, current: float, dt: float, /) -> Any:
-        """Advance the plant by ``dt`` (s) with ``current`` (A) held."""
+        """
+        Advance the plant by ``dt`` (s) with ``current`` (A) held.
+
+        Parameters
+        ----------
+        current : float
+            The current (A), held.
+        dt : float
+            The step (s).
+        """
 
 
 def run_closed_loop(controller: Controller, plant: SteppedPlant,

@@ -88,7 +88,18 @@ _TRIES = 1000
 
 
 class SpecError(ValueError):
-    """A study spec is invalid; the message starts with the field."""
+    """
+    A study spec is invalid; the message starts with the field.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong, the field first.
+    field : str, optional
+        The field at fault ('' if the spec as a whole is).
+    source : str, optional
+        The file the spec came from ('' if none).
+    """
 
     def __init__(self, message: str, field: str = '', source: str = '') -> None:
         super().__init__(message)
@@ -111,7 +122,16 @@ class Distribution:
     integer: bool = False
 
     def get(self, name: str, default: Any = None) -> Any:
-        """Parameter ``name`` of the distribution."""
+        """
+        Parameter ``name`` of the distribution.
+
+        Parameters
+        ----------
+        name : str
+            The parameter, e.g. ``'low'``.
+        default : object, optional
+            What a distribution without it returns.
+        """
         return dict(self.params).get(name, default)
 
     def sample(self, rng: np.random.Generator) -> Union[float, int]:
@@ -217,7 +237,18 @@ def load_spec(path: Union[str, 'os.PathLike[str]']) -> Spec:
 
 
 def parse_spec(data: Any, source: str = '', base_dir: Optional[str] = None) -> Spec:
-    """Validate spec ``data`` (a dict as read from YAML); ``base_dir`` resolves scenario paths."""
+    """
+    Validate spec ``data`` (a dict as read from YAML); ``base_dir`` resolves scenario paths.
+
+    Parameters
+    ----------
+    data : object
+        The spec as read from YAML (a mapping).
+    source : str, optional
+        The file it came from (in the messages).
+    base_dir : str, optional
+        The directory relative scenario paths are resolved in.
+    """
     if base_dir is None:
         base_dir = os.path.dirname(os.path.abspath(source)) if source else os.getcwd()
     if not isinstance(data, dict):
@@ -283,6 +314,19 @@ def parse_distribution(value: Any, field: str, low: Optional[float] = None,
 
     ``low`` is the smallest admissible value (exclusive with ``low_open``); every value the
     distribution can produce must respect it.  ``integer`` for integer quantities.
+
+    Parameters
+    ----------
+    value : object
+        A number or a mapping with ``dist``.
+    field : str
+        Its field (in the messages).
+    low : float, optional
+        The smallest admissible value.
+    low_open : bool, optional
+        ``low`` itself is not admissible.
+    integer : bool, optional
+        An integer quantity.
     """
     if not isinstance(value, dict):
         number = _bound_check(_value(value, field, integer), field, low, low_open)
@@ -477,7 +521,16 @@ def _gains(value, controllers):
 # sampling
 
 def noise_seed(study_seed: int, index: int) -> int:
-    """Noise seed (int in [0, 2^63)) of run ``index``: SeedSequence(seed, (index, 0))."""
+    """
+    Noise seed (int in [0, 2^63)) of run ``index``: SeedSequence(seed, (index, 0)).
+
+    Parameters
+    ----------
+    study_seed : int
+        The study's seed.
+    index : int
+        The run's index.
+    """
     state = np.random.SeedSequence(study_seed, spawn_key=(index, 0)).generate_state(
         1, np.uint64)
     return int(state[0] >> np.uint64(1))
@@ -488,6 +541,13 @@ def sample(spec: Spec, index: int) -> dict:
     Return the sampled quantities of run ``index`` as {quantity: value}.
 
     Each quantity ``j`` draws from ``default_rng(SeedSequence(seed, (index, 1, j)))``.
+
+    Parameters
+    ----------
+    spec : Spec
+        The study spec (its seed and quantities).
+    index : int
+        The run's index.
     """
     out = {}
     for j, quantity in enumerate(QUANTITIES):

@@ -134,9 +134,12 @@ def missing_docs(source, where='<source>'):
       (``@overload`` stubs and property setters and deleters aside: the implementation's
       and the property's docstring are theirs);
     * one with two or more parameters (a method's ``self``/``cls`` aside; ``*args`` and
-      ``**kwargs`` count) has a ``Parameters`` section (the title over a line of dashes)
-      naming every parameter (:func:`documented_parameters`); a constructor's section may be
-      in its class's docstring.  One parameter may be described in the summary's prose.
+      ``**kwargs`` count) documents every one of them: in a ``Parameters`` section (the
+      title over a line of dashes, :func:`documented_parameters`), or, where there is no such
+      section, in its prose as a literal (the name inside a double-backquoted span, e.g.
+      ````y```` or ````bu = f_hat u````: the compact form of the scalar kernels, whose modules
+      keep under their line limit); a constructor's may be in its class's docstring.  One
+      parameter may be described in the summary's prose.
 
     Parameters
     ----------
@@ -173,13 +176,20 @@ def missing_docs(source, where='<source>'):
         if len(params) < 2:
             return
         sections = [s for s in map(documented_parameters, docs) if s is not None]
-        if not sections:
-            out.append('%s:%d %s: no Parameters section' % (where, fn.lineno, name))
+        if sections:
+            lacking = [p for p in params if not any(p in s for s in sections)]
+            if lacking:
+                out.append('%s:%d %s: Parameters lacks %s' % (where, fn.lineno, name,
+                                                              ', '.join(lacking)))
             return
-        lacking = [p for p in params if not any(p in s for s in sections)]
-        if lacking:
-            out.append('%s:%d %s: Parameters lacks %s' % (where, fn.lineno, name,
-                                                          ', '.join(lacking)))
+        literals = {word for d in docs for span in re.findall(r'``(.+?)``', d, re.S)
+                    for word in re.findall(r'[A-Za-z_]\w*', span)}
+        lacking = [p for p in params if p not in literals]
+        if len(lacking) == len(params):
+            out.append('%s:%d %s: no Parameters section' % (where, fn.lineno, name))
+        elif lacking:
+            out.append('%s:%d %s: neither a Parameters section nor the prose names %s'
+                       % (where, fn.lineno, name, ', '.join(lacking)))
 
     defs = (ast.FunctionDef, ast.AsyncFunctionDef)
     for node in ast.parse(source).body:
@@ -321,6 +331,10 @@ def test_docs_scan_finds_what_is_missing():
         '    """Return a."""',
         'def two(a: int, *rest: int) -> int:',
         '    """Sum."""',
+        'def prose(a: int, b: int) -> int:',
+        '    """Return ``a + b``."""',
+        'def half(a: int, b: int) -> int:',
+        '    """Return ``a`` plus b."""',
         'def listed(a: int, b: int, c: int, **kw: int) -> int:',
         '    """',
         '    Sum.',
@@ -363,10 +377,11 @@ def test_docs_scan_finds_what_is_missing():
     ])
     assert missing_docs(source, 'm.py') == [
         'm.py:3 two: no Parameters section',
-        'm.py:5 listed: Parameters lacks c',
-        'm.py:21 bare: no docstring',
-        'm.py:37 Public.method: no docstring',
-        'm.py:39 Public.static: Parameters lacks b',
+        'm.py:7 half: neither a Parameters section nor the prose names b',
+        'm.py:9 listed: Parameters lacks c',
+        'm.py:25 bare: no docstring',
+        'm.py:41 Public.method: no docstring',
+        'm.py:43 Public.static: Parameters lacks b',
     ]
     assert documented_parameters('Sum.') is None
 

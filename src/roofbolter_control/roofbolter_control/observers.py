@@ -37,15 +37,6 @@ def fal(e: float, alpha: float, delta: float) -> float:
     """Han's fal function, Eq. 15: ``|e|^alpha sgn(e)`` outside ``|e| <= delta``.
 
     Inside the linear zone ``fal = e / delta^(1 - alpha)``; continuous at ``|e| = delta``.
-
-    Parameters
-    ----------
-    e : float
-        The error.
-    alpha : float
-        The power.
-    delta : float
-        The half-width of the linear zone, > 0.
     """
     if e > delta or e < -delta:
         return math.copysign(abs(e) ** alpha, e)
@@ -53,16 +44,7 @@ def fal(e: float, alpha: float, delta: float) -> float:
 
 
 def fal_gain(e: float, alpha: float, delta: float) -> float:
-    """
-    Slope ``lambda_j(e) = fal(e) / e`` of Eq. 19 (dimensionless).
-
-    Parameters
-    ----------
-    e : float
-        The error.
-    alpha, delta : float
-        As :func:`fal`.
-    """
+    """Slope ``lambda_j(e) = fal(e, alpha, delta) / e`` of Eq. 19 (dimensionless)."""
     ae = abs(e)
     if ae > delta:
         return ae ** (alpha - 1.0)
@@ -73,13 +55,6 @@ def ineso_exponent(e2: float, alpha1: float, alpha2: float) -> float:
     """Exponent ``|e2|^alpha`` of Eq. 17: ``alpha1`` below ``|e2| = 1``, ``alpha2`` above.
 
     Returns ``inf`` for ``e2 == 0`` when ``alpha1 < 0``.
-
-    Parameters
-    ----------
-    e2 : float
-        The observer error (normalised).
-    alpha1, alpha2 : float
-        The powers below and above ``|e2| = 1``.
     """
     ae = abs(e2)
     if ae < 1.0:
@@ -91,22 +66,11 @@ def ineso_exponent(e2: float, alpha1: float, alpha2: float) -> float:
 
 def ineso_gain(e2: float, k: float, alpha1: float, alpha2: float,
                exponent_max: float | None = None) -> float:
-    """Adaptive gain ``lambda_0j(e2) = exp(k_j |e2|^alpha)`` of Eq. 17 (dimensionless).
+    """Adaptive gain ``exp(k ineso_exponent(e2, alpha1, alpha2))`` of Eq. 17 (dimensionless).
 
     ``exponent_max`` bounds ``|e2|^alpha`` (sound default, see :class:`ImprovedNESO`); with
     ``None`` the printed unbounded form is used and :class:`ObserverDivergenceError` is raised
     when the gain is not finite (``e2 -> 0`` with ``alpha1 < 0``) instead of returning inf/NaN.
-
-    Parameters
-    ----------
-    e2 : float
-        The observer error (normalised).
-    k : float
-        The channel's k_j.
-    alpha1, alpha2 : float
-        The powers below and above ``|e2| = 1``.
-    exponent_max : float or None, optional
-        The bound of ``|e2|^alpha`` (None: unbounded, as printed).
     """
     g = ineso_exponent(e2, alpha1, alpha2)
     if exponent_max is not None and g > exponent_max:
@@ -120,27 +84,14 @@ def ineso_gain(e2: float, k: float, alpha1: float, alpha2: float,
 
 def implicit_step3(z2: float, z3: float, z4: float, y: float, bu: float, h: float,
                    l1: float, l2: float, l3: float) -> tuple[float, float, float]:
-    """One semi-implicit step of a third-order ESO with frozen gains ``l1..l3``.
+    """One semi-implicit step of a third-order ESO with frozen gains ``l1, l2, l3``.
 
     Solves the backward-Euler error injection exactly::
 
         z2+ = z2 + h (z3+ - l1 d),  z3+ = z3 + h (bu + z4+ - l2 d),  z4+ = z4 - h l3 d,
         d = z2+ - y
 
-    Returns ``(z2+, z3+, z4+)``.
-
-    Parameters
-    ----------
-    z2, z3, z4 : float
-        The estimates before the step.
-    y : float
-        The measurement.
-    bu : float
-        The input term held over the step.
-    h : float
-        The step (s).
-    l1, l2, l3 : float
-        The frozen injection gains.
+    Returns ``(z2+, z3+, z4+)``; ``y`` the measurement, ``bu`` the input, ``h`` the step (s).
     """
     d0 = z2 - y + h * z3 + h * h * (bu + z4)
     d = d0 / (1.0 + h * (l1 + h * (l2 + h * l3)))
@@ -199,16 +150,7 @@ def observer_constants(o: Any) -> ObserverRecord:
 
 
 def neso_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
-    """
-    NESO gains (Eq. 18-19): ``(l1, l2, l3, lambda_3, status)`` for the error ``e2`` (rad/s).
-
-    Parameters
-    ----------
-    o : ObserverRecord
-        The observer's constants.
-    e2 : float
-        The observer error (rad/s).
-    """
+    """NESO gains (Eq. 18-19) of ``o``: ``(l1, l2, l3, lambda_3, status)`` at ``e2`` (rad/s)."""
     en = abs(e2) * o.inv_s
     a1, a2, a3 = o.alphas
     dl = o.delta
@@ -225,18 +167,11 @@ def neso_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
 
 def ineso_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
     """
-    INESO gains (Eq. 17): ``(l1, l2, l3, lambda_01, status)`` for the error ``e2`` (rad/s).
+    INESO gains (Eq. 17) of ``o``: ``(l1, l2, l3, lambda_01, status)`` at ``e2`` (rad/s).
 
     ``status`` is :data:`LITERAL_GAIN` when the literal form's ``exp(k3 |e2|^alpha)`` would
     overflow (so does a ``|e2|^alpha`` beyond e^709: the bounded form caps it at its
     ``exponent_max``), :data:`OVERFLOW` when ``exp`` overflowed.
-
-    Parameters
-    ----------
-    o : ObserverRecord
-        The observer's constants.
-    e2 : float
-        The observer error (rad/s).
     """
     en = abs(e2) * o.inv_s
     alpha = o.alpha1 if en < 1.0 else o.alpha2
@@ -272,13 +207,6 @@ def observer_gains(o: Any, e2: float) -> Tuple[float, float, float, float, int]:
 
     The gains of the observer of constants ``o`` (:class:`ObserverRecord`) for the error
     ``e2`` (rad/s): 1/s, 1/s^2, 1/s^3, dimensionless; status as :func:`ineso_gains`.
-
-    Parameters
-    ----------
-    o : ObserverRecord
-        The observer's constants.
-    e2 : float
-        The observer error (rad/s).
     """
     if o.kind == NESO:
         return neso_gains(o, e2)
@@ -296,21 +224,6 @@ def observer_step(o: Any, z2: float, z3: float, z4: float, z5: float, y: float, 
     ILESO's x5_hat (rad/s^4); ``y`` the measured speed (rad/s), ``bu = f_hat u`` (rad/s^3)
     the input held over the step, ``h3 = h ** 3`` (s^3, computed by the caller: used by the
     ILESO only).  The scalar observers and the study engine's compiled loop both call it.
-
-    Parameters
-    ----------
-    o : ObserverRecord
-        The observer's constants.
-    z2, z3, z4, z5 : float
-        The estimates before the step.
-    y : float
-        The measured speed (rad/s).
-    bu : float
-        The input term (rad/s^3).
-    h : float
-        The step (s).
-    h3 : float
-        ``h ** 3`` (s^3).
 
     Returns
     -------
@@ -383,14 +296,8 @@ class ExtendedStateObserver:
 
     A subclass sets its :attr:`kind` and the gains its kind reads; the step is
     :func:`observer_step` on :attr:`constants` (what the study engine compiles too), the
-    gains :func:`observer_gains`.  A new observer kind is a branch there.
-
-    Parameters
-    ----------
-    method : str, optional
-        The discretisation: ``'implicit'`` (semi-implicit) or ``'euler'``.
-    substeps : int, optional
-        The observer's sub-steps per control step.
+    gains :func:`observer_gains`.  A new observer kind is a branch there.  ``method``
+    ('implicit' or 'euler') and ``substeps`` (per control step) are the step's.
     """
 
     order = 3
@@ -447,15 +354,6 @@ class ExtendedStateObserver:
         ``y`` is the measured speed (rad/s), ``bu = f_hat * u`` (rad/s^3) the input held over
         the step.
 
-        Parameters
-        ----------
-        y : float
-            The measured speed (rad/s).
-        bu : float
-            ``f_hat * u`` (rad/s^3).
-        h : float
-            The step (s).
-
         Raises
         ------
         ObserverDivergenceError
@@ -481,16 +379,8 @@ class LinearESO(ExtendedStateObserver):
     ``x2' = x3 - beta1 e2, x3' = b u + x4 - beta2 e2, x4' = -beta3 e2``, ``e2 = x2_hat - y``.
     Paper (SMC-INESO-LESO, ADRC): beta = [100, 600, 1000]. SI gains are
     ``[beta1 sigma, beta2 sigma^2, beta3 sigma^3]``. The paper's gamma_1 term of Eq. 14 is
-    unknown and omitted (standard ESO). Reported gain factor: 1.
-
-    Parameters
-    ----------
-    beta1, beta2, beta3 : float
-        The injection gains (paper units).
-    sigma : float, optional
-        The time scale: SI gains ``beta_j sigma^j``.
-    method, substeps : optional
-        As :class:`ExtendedStateObserver`.
+    unknown and omitted (standard ESO). Reported gain factor: 1.  ``method``, ``substeps``:
+    as :class:`ExtendedStateObserver`.
     """
 
     kind = LESO
@@ -507,25 +397,12 @@ class NonlinearESO(ExtendedStateObserver):
     """Nonlinear ESO with Han's fal, Eq. 14-15 (SMC-INESO-NESO).
 
     ``phi_j(e2) = fal(e2, alpha_j, delta)``; written as ``lambda_j(e2) e2`` (Eq. 18-19) so the
-    semi-implicit step applies. Paper: beta = [100, 600, 1000], alpha = [1, 0.75, 0.5];
-    ``delta`` is not given in the paper (only 0 < delta < 1): default 0.1 (normalised speed).
-    In SI: ``phi_j = S fal(e2 / S, alpha_j, delta)`` and gains ``beta_j sigma^j``. Reported gain
-    factor: the slope ``lambda_3`` of the disturbance channel (Eq. 19).
-
-    Parameters
-    ----------
-    beta1, beta2, beta3 : float
-        The injection gains (paper units).
-    alpha1, alpha2, alpha3 : float, optional
-        The powers of the fal functions.
-    delta : float, optional
-        The linear zone of fal (normalised speed).
-    sigma : float, optional
-        The time scale: SI gains ``beta_j sigma^j``.
-    speed_scale : float, optional
-        The speed scale S (rad/s) of the normalised error.
-    method, substeps : optional
-        As :class:`ExtendedStateObserver`.
+    semi-implicit step applies. Paper: ``beta1, beta2, beta3`` = [100, 600, 1000],
+    ``alpha1, alpha2, alpha3`` = [1, 0.75, 0.5]; ``delta`` is not given in the paper (only
+    0 < delta < 1): default 0.1 (normalised speed). In SI: ``phi_j = S fal(e2 / S, alpha_j,
+    delta)``, ``S = speed_scale``, and gains ``beta_j sigma^j``. Reported gain factor: the
+    slope ``lambda_3`` of the disturbance channel (Eq. 19).  ``method``, ``substeps``: as
+    :class:`ExtendedStateObserver`.
     """
 
     kind = NESO
@@ -579,25 +456,6 @@ def ineso_bounds(w01: float, k1: float, k2: float, k3: float, sigma: float, h: f
       DEVIATIONS.md item 2-4).
 
     ``method`` is accepted for the callers' convenience (both schemes use the same bound).
-
-    Parameters
-    ----------
-    w01 : float
-        The paper's observer bandwidth.
-    k1, k2, k3 : float
-        The gain exponents k_j.
-    sigma : float
-        The time scale.
-    h : float
-        The control period (s).
-    substeps : int, optional
-        The observer's sub-steps per period.
-    method : str, optional
-        The discretisation (unused).
-    lambda_max, bandwidth_max : float or None, optional
-        The bounds (None: automatic, above).
-    margin : float, optional
-        The fraction of the Hurwitz limit ``lambda_max`` may reach.
     """
     w = w01 * sigma
     hs = h / substeps
@@ -618,14 +476,7 @@ def ineso_bounds(w01: float, k1: float, k2: float, k3: float, sigma: float, h: f
 def ineso_lambda_limit(w01: float, k1: float, k2: float, k3: float, sigma: float, h: float,
                        substeps: int = 1, method: str = 'implicit',
                        margin: float = 0.8) -> float:
-    """
-    Return the automatic bound ``lambda_max`` of lambda_01 (see :func:`ineso_bounds`).
-
-    Parameters
-    ----------
-    w01, k1, k2, k3, sigma, h, substeps, method, margin
-        As :func:`ineso_bounds`.
-    """
+    """Return ``ineso_bounds(w01, k1, k2, k3, sigma, h, substeps, method, margin=margin)[1]``."""
     return ineso_bounds(w01, k1, k2, k3, sigma, h, substeps, method, margin=margin)[1]
 
 
@@ -642,13 +493,13 @@ class ImprovedNESO(ExtendedStateObserver):
                        exp(k_j |e2|^alpha2)  if |e2| >= 1                  (17)
         [beta01, beta02, beta03] = [3 w01, 3 w01^2, w01^3],  w01 > 1
 
-    Paper: w01 = 6, alpha1 = -0.75, alpha2 = 0.5, k = [1, 2, 4] in Section 4; Remark 1 and
+    Paper: w01 = 6, ``alpha1`` = -0.75, ``alpha2`` = 0.5, k = [1, 2, 4] in Section 4; Remark 1 and
     the proof of Theorem 1 (which needs ``beta0j lambda0j = [3 w0, 3 w0^2, w0^3]`` with
     ``w0 = w01 lambda01``, i.e. lambda02 = lambda01^2, lambda03 = lambda01^3) require
     ``k2 = 2 k1, k3 = 3 k1``. Preset: k3 = 3 (deviation, measured: with k3 = 4 the frozen
     observer ``s^3 + 3 w0 s^2 + 3 w0^2 s + w0^3 lambda01`` has damping <= 0.36 at its minimum
     gain lambda01 = e and loses stability at lambda01 = 9). SI: ``w01 -> w01 sigma``, the
-    error normalised by S. The gamma_1 term is unknown and omitted.
+    error normalised by ``S = speed_scale``. The gamma_1 term is unknown and omitted.
 
     Deviation (sound default): with alpha1 = -0.75, ``lambda0j = exp(k_j |e2|^-0.75)`` grows
     without bound as e2 -> 0 (|e2| = 0.1: lambda01 = 276, lambda03 = 2e7 for k3 = 3; at 0:
@@ -667,28 +518,8 @@ class ImprovedNESO(ExtendedStateObserver):
     hydraulic rule sets 0.1 rad/s (DEVIATIONS.md).
     ``literal=True`` keeps the unbounded form with base ``w01 sigma``; it raises
     :class:`ObserverDivergenceError` instead of producing NaN.
-    Reported gain: lambda01.
-
-    Parameters
-    ----------
-    w01 : float
-        The observer bandwidth (paper units).
-    k1, k2, k3 : float, optional
-        The gain exponents k_j.
-    alpha1, alpha2 : float, optional
-        The powers below and above ``|e2| = 1``.
-    lambda_max, bandwidth_max : float or None, optional
-        The gain and bandwidth bounds (:func:`ineso_bounds`; None: automatic).
-    literal : bool, optional
-        The printed form (unbounded gain, the paper's base).
-    sigma : float, optional
-        The time scale.
-    speed_scale, error_scale : float, optional
-        The error normalisation ``e2 / (speed_scale error_scale)``.
-    h : float, optional
-        The control period (s).
-    method, substeps : optional
-        As :class:`ExtendedStateObserver`.
+    Reported gain: lambda01.  ``h`` (s) is the control period, ``method`` and ``substeps``
+    as :class:`ExtendedStateObserver`.
     """
 
     kind = INESO
@@ -750,15 +581,7 @@ class ImprovedLinearESO(ExtendedStateObserver):
     preset ``w0 = 6`` = the paper's observer bandwidth w01 (measured: w0 = 25, i.e.
     ``l1 = 100`` = the LESO's beta01, puts 25 sigma = 3400 rad/s far past the sampling limit
     and PD-ILESO saturates 36 % of the time on the hydraulic plant; see DEVIATIONS.md).
-
-    Parameters
-    ----------
-    w0 : float, optional
-        The bandwidth (paper units).
-    sigma : float, optional
-        The time scale: SI bandwidth ``w0 sigma``.
-    method, substeps : optional
-        As :class:`ExtendedStateObserver`.
+    ``method``, ``substeps``: as :class:`ExtendedStateObserver`.
     """
 
     order = 4

@@ -12,4 +12,4 @@ cd "$root"
 python -m roofbolter_control.bench
 python -m roofbolter_analysis.bench_scoring
 python -m roofbolter_analysis.bench_graph all
-python -m roofbolter_study.bench_engine
+python -m roofbolter_study.bench_compiled_loop

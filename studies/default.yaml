@@ -1,6 +1,6 @@
 # Default study (scripts/study.sh): the nine controllers, the 20 s default scenario, 200 runs
 # each on sampled plants; every controller designed on the nominal plant (hydraulic preset).
-#   study studies/default.yaml --out study-default && study-report study-default
+#   study studies/default.yaml --out study-default && study_report study-default
 # Keys: see src/roofbolter_study/roofbolter_study/spec.py.  Plant values are multipliers on
 # the nominal plant (1.0 = nominal).  Ranges: the +-20 % on beta and k_v that f_min/f_max of
 # config/hydraulics.yaml are sized for, inertia from half to double (drill steel length,

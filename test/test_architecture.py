@@ -25,7 +25,7 @@ OURS = PACKAGES + ('roofbolter_msgs',)
 #: The ROS-glue modules: the only ones of a package that may import rclpy.
 NODE_MODULES = {
     'roofbolter_plant': {'plant_node'},
-    'roofbolter_control': {'controller_node', 'param_descriptors'},
+    'roofbolter_control': {'controller_node', 'params_ros'},
 }
 
 #: package -> the roofbolter packages its modules may import (README, ARCHITECTURE).
@@ -60,7 +60,7 @@ DATA_DEPENDENCIES = {
     # the nodes it starts (python -m roofbolter_plant.plant_node, ...)
     'roofbolter_analysis.launcher': {'roofbolter_plant', 'roofbolter_control'},
     # the labels of the files hashed into the study cache's code version
-    'roofbolter_study.run': {'roofbolter_control'},
+    'roofbolter_study.scalar_loop': {'roofbolter_control'},
 }
 
 #: module -> why it imports modules whose names are computed at run time (the only ones).
@@ -265,7 +265,7 @@ def test_cores_are_ros_free(package):
 
 #: Modules of ROS packages that must import no ROS module (the README's Architecture table).
 PURE = ('roofbolter_ros', 'roofbolter_ros.names', 'roofbolter_ros.yamlio',
-        'roofbolter_analysis.bag', 'roofbolter_analysis.writer', 'roofbolter_analysis.recovery',
+        'roofbolter_analysis.bag', 'roofbolter_analysis.writer', 'roofbolter_analysis.bag_repair',
         'roofbolter_analysis.metadata', 'roofbolter_analysis.loss', 'roofbolter_analysis.scoring',
         'roofbolter_analysis.plots')
 

@@ -46,12 +46,12 @@ def test_a_report_has_tables_figures_parameters_and_ranking(tmp_path):
     assert 'sec42_fig08_errors.png' in figures
     assert os.path.isdir(os.path.join(out, 'runs', 'adrc', 'bag'))
     # the noise sweep of the same controllers on the same scenario, equal to the command's
-    from roofbolter_study import noise
+    from roofbolter_study import noise_sweep
     from roofbolter_plant.scenario import Scenario
     text = open(os.path.join(out, 'noise.md')).read()
-    expected = noise.format_noise_rows(noise.noise_rows(Scenario.load('step'),
-                                                        controllers=['smc_ineso', 'adrc'],
-                                                        preset='hydraulic'))
+    rows = noise_sweep.noise_rows(Scenario.load('step'), controllers=['smc_ineso', 'adrc'],
+                                  preset='hydraulic')
+    expected = noise_sweep.format_noise_rows(rows)
     assert text.endswith(expected)
     assert '| smc_ineso | 0.0841 / 0 % |' in text and '| adrc |' in text
 

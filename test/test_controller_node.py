@@ -16,9 +16,9 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from roofbolter_control import sessions
 from roofbolter_control.factory import make_controller
-from roofbolter_control.param_descriptors import param_descriptor
-from roofbolter_control.param_descriptors import ros_range
 from roofbolter_control.params import param_rule
+from roofbolter_control.params_ros import param_descriptor
+from roofbolter_control.params_ros import ros_range
 from roofbolter_msgs.msg import ControllerState
 from roofbolter_msgs.msg import PlantStatus
 from roofbolter_msgs.msg import PlantTruth

@@ -28,12 +28,12 @@ setup(
     entry_points={
         'console_scripts': [
             'batch = roofbolter_study.batch:main',
-            'noise_sweep = roofbolter_study.noise:main',
+            'noise_sweep = roofbolter_study.noise_sweep:main',
             'study = roofbolter_study.study:main',
             'tune = roofbolter_study.tune:main',
             'margins = roofbolter_study.margins:main',
             'verdict = roofbolter_study.campaign:main',
-            'study-report = roofbolter_study.report:main',
+            'study_report = roofbolter_study.report:main',
         ],
     },
 )

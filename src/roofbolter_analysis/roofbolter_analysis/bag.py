@@ -16,7 +16,7 @@
 
 A bag is a directory holding `metadata.yaml` and one `<dir name>_0.mcap`, laid out as rosbag2
 on ROS 2 Jazzy writes it, so `ros2 bag info/play`, Foxglove, `mcap` and `rosbags` open it
-(`writer.BagWriter` writes it, `recovery.recover_bag` rebuilds a cut one; both are
+(`writer.BagWriter` writes it, `bag_repair.recover_bag` rebuilds a cut one; both are
 re-exported here).  The conventions are rosbag2's (`ros2 bag record [--use-sim-time]`):
 
 * log time: the receive time on the recorder's clock (ns): simulated time when the recorder

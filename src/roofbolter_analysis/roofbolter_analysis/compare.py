@@ -24,7 +24,7 @@ directory holds
   tau-b, same best method, SMC-INESO's rank) and the paper's own inconsistencies.  On the
   ``paper`` scenario (Eq. 11 in the paper's units) the magnitudes are comparable; on the
   hydraulic scenarios only the ranks are;
-* ``noise.md``: the noise sweep (:mod:`roofbolter_study.noise`: measurement noise 0, 0.1,
+* ``noise.md``: the noise sweep (:mod:`roofbolter_study.noise_sweep`: measurement noise 0, 0.1,
   1 and 3 % of the mean setpoint, in process) of the same controllers on the same scenario.
 
 No gain is tuned here: every controller gets its preset (``--preset``, default the
@@ -412,11 +412,11 @@ def _write_outputs(out: str, scen: Any, preset: str, controllers: Sequence[str],
     with open(os.path.join(out, 'paper_tables.md'), 'w') as f:
         f.write(paper_tables.report_markdown({n: r.indices for n, r in runs.items()},
                                              scen.name))
-    from roofbolter_study import noise
+    from roofbolter_study import noise_sweep
     with open(os.path.join(out, 'noise.md'), 'w') as f:     # in process, the same loop
         f.write('# Noise sweep (scenario %r, preset %r)\n\n' % (scen.name, preset))
-        f.write(noise.format_noise_rows(noise.noise_rows(scen, controllers=list(runs),
-                                                         preset=preset)))
+        rows = noise_sweep.noise_rows(scen, controllers=list(runs), preset=preset)
+        f.write(noise_sweep.format_noise_rows(rows))
 
 
 def main(argv: Optional[List[str]] = None) -> int:

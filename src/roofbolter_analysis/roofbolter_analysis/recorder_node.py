@@ -652,11 +652,11 @@ class RecorderNode(Node):
 
         The messages of the chunk that failed never reached the disk; the bag's account is
         recounted from its messages, the run's final step still expected
-        (`recovery.recount_written`).  Returns the missing steps per topic and their ranges.
+        (`bag_repair.recount_written`).  Returns the missing steps per topic and their ranges.
         """
-        from . import recovery
+        from . import bag_repair
         try:
-            merged = recovery.recount_written(self.bag_path, custom)
+            merged = bag_repair.recount_written(self.bag_path, custom)
         except (bagmod.BagError, OSError) as exc:
             _say(f'recorder: error: cannot recount the loss of {self.bag_path}: {exc}; run '
                  f'`recover {self.bag_path}`', error=True)

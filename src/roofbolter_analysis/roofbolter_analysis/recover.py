@@ -47,7 +47,7 @@ from typing import Optional, Sequence
 
 from . import bag as bagmod
 
-from . import recovery as recoverymod
+from . import bag_repair
 
 LOSSY = 3
 """Exit status of a recovery that lost something (a damaged or cut record, missing steps)."""
@@ -74,7 +74,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
                         help='delete the damaged .mcap instead of keeping it as .damaged')
     options = parser.parse_args(args)
     try:
-        report = recoverymod.recover_bag(options.bag, keep_damaged=not options.no_backup)
+        report = bag_repair.recover_bag(options.bag, keep_damaged=not options.no_backup)
     except bagmod.BagError as exc:
         print(f'recover: error: {exc}', file=sys.stderr)
         return 2

@@ -46,7 +46,7 @@ def write_parameters(path: str, scenario: Any, plant: Any, controllers: Iterable
     ----------
     path : str
         The file to write (``parameters.yaml``).
-    scenario : roofbolter_plant.scenario_types.Scenario
+    scenario : roofbolter_plant.scenario_parts.Scenario
         The scenario (period and duration in s).
     plant : roofbolter_plant.hydraulics.HydraulicParams
         The simulated plant's parameters (SI units).

@@ -24,10 +24,10 @@ Durability (hard kill): `mcap.writer.Writer` writes a chunk only when it is full
 calls its public `flush()` once the open chunk is older than `flush_interval` (0.5 s), from
 `write` and from an idle timer (`flush_if_due`), so a SIGKILL loses at most the last 0.5 s.
 The Writer writes into an unbuffered file (each write goes to the OS at once), so after a
-kill the file holds every chunk that was closed, which `recovery.recover_bag` finds again.
+kill the file holds every chunk that was closed, which `bag_repair.recover_bag` finds again.
 
 Disk full (an OSError while writing): the file is cut back to the end of the last complete
-chunk; `close` then writes the summary of what is on disk in place (`recovery.seal`, which
+chunk; `close` then writes the summary of what is on disk in place (`bag_repair.seal`, which
 needs no second copy of the file) when there is room.
 """
 
@@ -466,17 +466,17 @@ class BagWriter:
         self._unwritten = []
 
     def _close_failed(self) -> Path:
-        from . import recovery
+        from . import bag_repair
         self._sink.close()
         self._closed = True
         path = self.path / self.file_name
-        scan = recovery.scan(path)
+        scan = bag_repair.scan(path)
         counts = scan.counts
         for t in self._topics.values():
             t.count = counts.get(t.channel_id, 0)
         inner = meta.metadata_dict([(self.file_name, scan.start, scan.end, scan.total)],
                                    self._topic_dicts(counts), self._custom_data)
-        recovery.seal(path, scan, {'serialized_metadata': meta.dump_yaml(inner)})
+        bag_repair.seal(path, scan, {'serialized_metadata': meta.dump_yaml(inner)})
         return meta.write_metadata_file(self.path, inner)
 
     def release_reserve(self) -> None:

@@ -20,8 +20,8 @@ import zlib
 
 import pytest
 from roofbolter_analysis import bag as bagmod
+from roofbolter_analysis import bag_repair
 from roofbolter_analysis import msgdefs
-from roofbolter_analysis import recovery as recoverymod
 from roofbolter_analysis import topics as tp
 from roofbolter_analysis import writer as writermod
 import synth
@@ -406,9 +406,9 @@ def test_recover_truncated_files(tmp_path):
         (bagdir / 'cut_0.mcap').write_bytes(full[:cut])
         if cut < header_end:
             with pytest.raises(bagmod.BagError, match='MCAP|empty|Header'):
-                recoverymod.recover_bag(bagdir)
+                bag_repair.recover_bag(bagdir)
             continue
-        report = recoverymod.recover_bag(bagdir)
+        report = bag_repair.recover_bag(bagdir)
         expected = _expected_prefix(src / 'full_0.mcap', cut)
         assert report.recovered_messages == expected, cut
         assert 'cut_0.mcap.damaged' in report.backups
@@ -419,23 +419,23 @@ def test_recover_truncated_files(tmp_path):
             info.topics['/a'].offered_qos_profiles[0]['depth'] == 1000
         with open(bagdir / 'cut_0.mcap', 'rb') as f:
             assert sum(1 for _ in make_reader(f).iter_messages()) == expected
-        assert recoverymod.recover_bag(bagdir).was_complete
+        assert bag_repair.recover_bag(bagdir).was_complete
 
 
 def test_recover_complete_bag_and_metadata_only(tmp_path):
     path = tmp_path / 'run'
     small_bag(path)
     before = (path / 'run_0.mcap').read_bytes()
-    report = recoverymod.recover_bag(path)
+    report = bag_repair.recover_bag(path)
     assert report.was_complete and report.recovered_messages == 100
     assert 'nothing to rebuild' in report.to_text()
     (path / 'metadata.yaml').unlink()
-    report = recoverymod.recover_bag(path)
+    report = bag_repair.recover_bag(path)
     assert report.metadata_rebuilt and not report.repaired_files
     assert (path / 'run_0.mcap').read_bytes() == before
     assert bagmod.bag_info(path).message_count == 100
     _rewrite_metadata(path, _count_lie)
-    assert recoverymod.recover_bag(path).metadata_rebuilt
+    assert bag_repair.recover_bag(path).metadata_rebuilt
     assert bagmod.bag_info(path).topics[tp.CONTROLLER_STATE].message_count == 50
 
 
@@ -445,7 +445,7 @@ def test_recover_without_backup(tmp_path):
     f = path / 'run_0.mcap'
     f.write_bytes(f.read_bytes()[:-300])
     (path / 'metadata.yaml').unlink()
-    report = recoverymod.recover_bag(path, keep_damaged=False)
+    report = bag_repair.recover_bag(path, keep_damaged=False)
     assert report.repaired_files == ['run_0.mcap'] and not report.backups
     assert sorted(p.name for p in path.iterdir()) == ['metadata.yaml', 'run_0.mcap']
     assert report.recovered_messages == 600  # the cut hit the summary only

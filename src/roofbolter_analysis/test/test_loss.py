@@ -17,8 +17,8 @@
 import json
 
 from roofbolter_analysis import bag as bagmod
+from roofbolter_analysis import bag_repair
 from roofbolter_analysis import loss
-from roofbolter_analysis import recovery as recoverymod
 from roofbolter_analysis import topics as tp
 from roofbolter_analysis import writer as writermod
 import synth
@@ -121,7 +121,7 @@ def _gapped_bag(path, steps, custom=None):
 def test_recover_recounts_the_loss_of_a_bag_without_metadata(tmp_path):
     bag = _gapped_bag(tmp_path / 'b', [0, 1, 2, 5, 6])
     (bag / 'metadata.yaml').unlink()       # what a hard kill leaves
-    report = recoverymod.recover_bag(bag)
+    report = bag_repair.recover_bag(bag)
     assert report.metadata_rebuilt
     custom = bagmod.bag_info(bag).custom_data
     # no FINISHED: truth (the plant's) should hold 0..6, the state 0..5; 3, 4 are missing
@@ -138,7 +138,7 @@ def test_recover_keeps_the_recorders_counters(tmp_path):
     bag = _gapped_bag(tmp_path / 'b', range(10), custom)
     meta = bag / 'metadata.yaml'
     meta.write_text(meta.read_text().replace('message_count: 20', 'message_count: 21', 1))
-    recoverymod.recover_bag(bag)               # metadata.yaml lied: rebuilt, counters kept
+    bag_repair.recover_bag(bag)               # metadata.yaml lied: rebuilt, counters kept
     account = loss.bag_loss(bagmod.bag_info(bag).custom_data)
     assert account['missing'][tp.PLANT_TRUTH] == 7 and account['lost'] == {tp.PLANT_TRUTH: 4}
 

@@ -25,9 +25,8 @@ from conftest import requires_ros
 from conftest import wait_for
 import pytest
 from roofbolter_analysis import bag as bagmod
+from roofbolter_analysis import bag_repair
 from roofbolter_analysis import msgdefs
-from roofbolter_analysis import recovery as recoverymod
-from roofbolter_analysis import recovery
 from roofbolter_analysis import topics as tp
 from roofbolter_analysis import writer as writermod
 
@@ -79,7 +78,7 @@ def scanned_counts(mcap_file):
     if not mcap_file.exists() or mcap_file.stat().st_size < 64:
         return {}
     try:
-        found = recovery.scan(mcap_file)
+        found = bag_repair.scan(mcap_file)
     except bagmod.BagError:        # not even the Header on disk yet
         return {}
     return {found.channels[cid].topic: n for cid, n in found.counts.items()}
@@ -219,7 +218,7 @@ def test_sigkill_mid_run_keeps_a_clean_prefix(tmp_path, env):
     finally:
         stop(rec, signal.SIGKILL)
         stop(pub, signal.SIGKILL)
-    report = recoverymod.recover_bag(bag)
+    report = bag_repair.recover_bag(bag)
     assert report.repaired_files == ['run_0.mcap']
     for name in STREAMS:
         msgs = list(bagmod.read_raw(bag, [name]))

@@ -41,7 +41,7 @@ paper are logged at start. Every gain of the algorithm is a parameter of its own
 value given at start (``-p``, ``--params-file``) is validated by the core's rules and built
 into the core before the first update: an invalid one ends the node with exit status 2 and one
 line naming it. Descriptions (meaning, unit, paper equation, rule) and declared ranges come
-from the core's table (:mod:`roofbolter_control.param_descriptors`, PARAMETERS.md): an open
+from the core's table (:mod:`roofbolter_control.params_ros`, PARAMETERS.md): an open
 end, e.g. ``k4`` in (0, 1), is declared as the nearest double inside it. A
 value set at run time is validated and applied atomically and bumplessly, or rejected with the
 reason. The controller's e and e_dot are x_d1 - x2_hat and x_d2 - x3_hat (observer
@@ -64,9 +64,9 @@ from roofbolter_control import registry
 from roofbolter_control.errors import ControllerError
 from roofbolter_control.errors import ControllerParameterError
 from roofbolter_control.factory import make_controller
-from roofbolter_control.param_descriptors import core_value as _core_value
-from roofbolter_control.param_descriptors import param_descriptor as _param_descriptor
-from roofbolter_control.param_descriptors import ros_value as _ros_value
+from roofbolter_control.params_ros import core_value as _core_value
+from roofbolter_control.params_ros import param_descriptor as _param_descriptor
+from roofbolter_control.params_ros import ros_value as _ros_value
 from roofbolter_control.presets import check_preset_for_model
 from roofbolter_control.presets import preset_banner
 from roofbolter_control.presets import PresetError

@@ -1,7 +1,7 @@
 """One step of every controller as plain functions: the one definition of each control law.
 
-The scalar controllers (:meth:`roofbolter_control.base.Controller.update`) and the study
-engine's compiled loop (``roofbolter_study.engine``, which compiles these same functions with
+The scalar controllers (:meth:`roofbolter_control.base.Controller.update`) and the study's
+compiled loop (``roofbolter_study.compiled_loop``, which compiles these same functions with
 numba) both call :func:`control_step`.  So they take floats, flags and named tuples of
 constants only, use ``math`` only, and report a failure as a status code where Python would
 raise (numba cannot raise formatted exceptions).  No numba import here: the control core does

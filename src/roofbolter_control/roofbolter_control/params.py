@@ -2,8 +2,8 @@
 
 Every parameter any controller takes has one :class:`Param` entry in :data:`PARAMETERS`. The
 validation (:func:`check_value`, :func:`check_relations`), the ROS node's parameter
-descriptions and ranges (:mod:`roofbolter_control.param_descriptors`) and the reference
-``PARAMETERS.md`` (:mod:`roofbolter_control.paramdoc`) are all read from it.
+descriptions and ranges (:mod:`roofbolter_control.params_ros`) and the reference
+``PARAMETERS.md`` (:mod:`roofbolter_control.params_doc`) are all read from it.
 
 Gains are given in the paper's units: with the scales ``sigma`` (1/s), ``speed_scale`` S
 (rad/s) and ``f_nominal`` ((rad/s^3)/A) of the scaling rule (:mod:`roofbolter_control.presets`)

@@ -16,7 +16,7 @@ def plant_params():
 
 @pytest.fixture(scope='session')
 def default_scenario():
-    # only the runners' tests (test_noise, test_adaptation, test_closed_loop) use it; it moves
-    # with them to roofbolter_study
+    # only the runners' tests (test_noise_sweep, test_adaptation, test_closed_loop) use it; it
+    # moves with them to roofbolter_study
     scenario = pytest.importorskip('roofbolter_plant.scenario')
     return scenario.Scenario.load('default')

@@ -14,7 +14,7 @@ from roofbolter_control.health import LossOfControlMonitor
 from roofbolter_control.health import MIN_BANDWIDTH_RATIO
 from roofbolter_control.health import OK
 from roofbolter_control.health import WARN
-from roofbolter_control.param_descriptors import ros_range
+from roofbolter_control.params_ros import ros_range
 from roofbolter_control.stepper import Stepper
 
 H = 0.002

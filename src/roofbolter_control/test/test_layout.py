@@ -8,7 +8,7 @@ import pytest
 PKG = os.path.join(os.path.dirname(__file__), '..', 'roofbolter_control')
 #: Modules of the package that are not the pure core: the node and its ROS descriptors, and the
 #: in-process runners that move to roofbolter_study (issue 11).
-NOT_CORE = ('controller_node', 'param_descriptors', 'batch', 'noise', 'deviations', 'simulate',
+NOT_CORE = ('controller_node', 'params_ros', 'batch', 'noise_sweep', 'deviations', 'reduced_loop',
             'bench')
 #: The one module that reads YAML through the project's loader (-> roofbolter_ros.yamlio).
 YAML = '_yaml'

@@ -5,18 +5,18 @@ import os
 
 import pytest
 
-from roofbolter_control import paramdoc
+from roofbolter_control import params_doc
 from roofbolter_control.errors import ControllerParameterError
-from roofbolter_control.param_descriptors import AUTO
-from roofbolter_control.param_descriptors import core_value
-from roofbolter_control.param_descriptors import DBL_MAX
-from roofbolter_control.param_descriptors import param_descriptor
-from roofbolter_control.param_descriptors import ros_range
-from roofbolter_control.param_descriptors import ros_value
 from roofbolter_control.params import check_value
 from roofbolter_control.params import describe
 from roofbolter_control.params import param_rule
 from roofbolter_control.params import PARAMETERS
+from roofbolter_control.params_ros import AUTO
+from roofbolter_control.params_ros import core_value
+from roofbolter_control.params_ros import DBL_MAX
+from roofbolter_control.params_ros import param_descriptor
+from roofbolter_control.params_ros import ros_range
+from roofbolter_control.params_ros import ros_value
 from roofbolter_control.presets import paper_params
 from roofbolter_control.registry import CONTROLLERS
 
@@ -108,13 +108,13 @@ def test_check_value_states_the_rule():
 
 def test_parameters_md_is_the_text_generated_from_the_table():
     with open(PARAMETERS_MD, encoding='utf-8') as f:
-        assert f.read() == paramdoc.markdown()
-    assert paramdoc.main(['--check', PARAMETERS_MD]) == 0
+        assert f.read() == params_doc.markdown()
+    assert params_doc.main(['--check', PARAMETERS_MD]) == 0
 
 
 def test_paramdoc_check_fails_on_a_stale_file(tmp_path, capsys):
     stale = tmp_path / 'PARAMETERS.md'
-    stale.write_text(paramdoc.markdown().replace('| `k4` |', '| `k4x` |'))
-    assert paramdoc.main(['--check', str(stale)]) == 1
+    stale.write_text(params_doc.markdown().replace('| `k4` |', '| `k4x` |'))
+    assert params_doc.main(['--check', str(stale)]) == 1
     assert 'differs' in capsys.readouterr().err
-    assert paramdoc.main(['--check', str(tmp_path / 'missing.md')]) == 2
+    assert params_doc.main(['--check', str(tmp_path / 'missing.md')]) == 2

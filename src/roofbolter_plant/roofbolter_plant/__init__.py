@@ -19,8 +19,8 @@ Pure modules (no ROS): :mod:`roofbolter_plant.params` (the parameters and their 
 :mod:`roofbolter_plant.equations` (Eq. 1-6 as functions, the one right-hand side),
 :mod:`roofbolter_plant.hydraulics` (the plant, RK4), :mod:`roofbolter_plant.reduced`
 (Eq. 11), :mod:`roofbolter_plant.scenario` (the scenario model: strata, loads, events,
-setpoints in time), :mod:`roofbolter_plant.scenario_file` (its YAML parser),
-:mod:`roofbolter_plant.scenario_types` (its parts), :mod:`roofbolter_plant.session` (one
+setpoints in time), :mod:`roofbolter_plant.scenario_parser` (its YAML parser),
+:mod:`roofbolter_plant.scenario_parts` (its parts), :mod:`roofbolter_plant.session` (one
 run, step by step, and ``PlantSession.run``: the project's one in-process loop),
 :mod:`roofbolter_plant.admission` (which valve commands are applied, watchdog, counters),
 :mod:`roofbolter_ros.yamlio` (the one YAML 1.2 loader) and :mod:`roofbolter_plant.errors`.

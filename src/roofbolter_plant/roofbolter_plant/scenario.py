@@ -65,8 +65,8 @@ It returns the :class:`StepInputs` it used.  :func:`make_plant` builds the plant
 scenario's initial state; :meth:`roofbolter_plant.session.PlantSession.run` runs a whole
 scenario in a plain loop (lockstep: measurement k, command k, integrate step k).
 
-The YAML parser is :mod:`roofbolter_plant.scenario_file`, the parts (strata, events, load
-model, initial state) :mod:`roofbolter_plant.scenario_types`; their names are importable
+The YAML parser is :mod:`roofbolter_plant.scenario_parser`, the parts (strata, events, load
+model, initial state) :mod:`roofbolter_plant.scenario_parts`; their names are importable
 from here too.
 """
 
@@ -88,19 +88,19 @@ from roofbolter_plant.hydraulics import HydraulicPlant
 from roofbolter_plant.hydraulics import load_pressure_for
 from roofbolter_plant.params import MAX_VALVE_TIME_CONSTANT
 from roofbolter_plant.reduced import ReducedPlant
-from roofbolter_plant.scenario_file import parse
-from roofbolter_plant.scenario_types import Event
-from roofbolter_plant.scenario_types import InitialState
-from roofbolter_plant.scenario_types import LoadModel
-from roofbolter_plant.scenario_types import MAX_PERIOD
-from roofbolter_plant.scenario_types import MAX_STEPS
-from roofbolter_plant.scenario_types import MIN_PERIOD
-from roofbolter_plant.scenario_types import MODELS
-from roofbolter_plant.scenario_types import PRESETS
-from roofbolter_plant.scenario_types import REPLACEABLE
-from roofbolter_plant.scenario_types import scenarios_dir
-from roofbolter_plant.scenario_types import StepInputs
-from roofbolter_plant.scenario_types import Stratum
+from roofbolter_plant.scenario_parser import parse
+from roofbolter_plant.scenario_parts import Event
+from roofbolter_plant.scenario_parts import InitialState
+from roofbolter_plant.scenario_parts import LoadModel
+from roofbolter_plant.scenario_parts import MAX_PERIOD
+from roofbolter_plant.scenario_parts import MAX_STEPS
+from roofbolter_plant.scenario_parts import MIN_PERIOD
+from roofbolter_plant.scenario_parts import MODELS
+from roofbolter_plant.scenario_parts import PRESETS
+from roofbolter_plant.scenario_parts import REPLACEABLE
+from roofbolter_plant.scenario_parts import scenarios_dir
+from roofbolter_plant.scenario_parts import StepInputs
+from roofbolter_plant.scenario_parts import Stratum
 from roofbolter_ros import yamlio as _yamlio
 
 __all__ = ('Event', 'InitialState', 'LoadModel', 'MAX_PERIOD', 'MAX_STEPS', 'MIN_PERIOD',
@@ -128,7 +128,7 @@ class Scenario:
     Parameters
     ----------
     parsed : dict
-        The validated fields (:func:`roofbolter_plant.scenario_file.parse`); use the
+        The validated fields (:func:`roofbolter_plant.scenario_parser.parse`); use the
         class methods rather than the constructor.
     """
 

@@ -203,7 +203,7 @@ def indices(result: dict) -> dict:
     Parameters
     ----------
     result : dict
-        A :func:`run_in_process` result (or a :func:`roofbolter_study.simulate.
+        A :func:`run_in_process` result (or a :func:`roofbolter_study.reduced_loop.
         run_closed_loop` one: arrays ``t``, ``e``, ``u``, ``saturated``).
 
     Returns

@@ -73,8 +73,8 @@ from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.registry import PAPER_LABELS
 from roofbolter_ros import yamlio
 from roofbolter_study.indices import INDICES
-from roofbolter_study.run import Run
-from roofbolter_study.run import RunError
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import RunError
 from roofbolter_study.spec import make_runs
 from roofbolter_study.spec import parse_spec
 from roofbolter_study.spec import SpecError
@@ -221,7 +221,7 @@ def parse_campaign(data: Any, source: str = '') -> Tuple[List[Cell], dict]:
 
 def _check_memory(cells: Sequence[Cell], settings: dict) -> None:
     """Refuse a campaign whose rows or per-run arrays would not fit in memory."""
-    from roofbolter_study.run import nominal_scenario
+    from roofbolter_study.scalar_loop import nominal_scenario
 
     rows = 0
     for cell in cells:
@@ -247,7 +247,7 @@ def load_campaign(path: str) -> Tuple[List[Cell], dict]:
 
 def _reduced(scenario: str) -> bool:
     """Tell whether ``scenario`` runs the reduced model (Eq. 11: no valve, no delay)."""
-    from roofbolter_study.run import nominal_scenario
+    from roofbolter_study.scalar_loop import nominal_scenario
 
     return nominal_scenario(scenario).model == 'reduced'
 

@@ -8,7 +8,7 @@ Set-ups:
 
 * ``reduced`` (paper units): preset ``paper`` on the reduced model Eq. 11 with f = 1.2,
   gamma = -2 (t < 5) then -4, setpoint 0 -> 5 at 0.5 s -> 3 at 8 s, h = 2 ms, 12 s, by
-  :func:`roofbolter_study.simulate.run_closed_loop` (no scenario: f and gamma are given).
+  :func:`roofbolter_study.reduced_loop.run_closed_loop` (no scenario: f and gamma are given).
 * ``hydraulic``: preset ``hydraulic`` on the hydraulic plant with scenarios/default.yaml
   (20 s, noise 0.05 rad/s, seed 42), error e = x_d1 - x2 (true speed), through
   :func:`roofbolter_study.batch.run_in_process` (the PlantSession loop of the node graph).
@@ -32,7 +32,7 @@ from roofbolter_control.observers import ObserverDivergenceError
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.transition import TrackingDifferentiator
 from roofbolter_study import batch
-from roofbolter_study.simulate import run_closed_loop
+from roofbolter_study.reduced_loop import run_closed_loop
 
 if TYPE_CHECKING:
     from roofbolter_plant.scenario import Scenario
@@ -98,7 +98,7 @@ def run_reduced(name: str, params: Optional[Dict[str, Any]] = None, t_end: float
     Returns
     -------
     tuple
-        (result of :func:`~roofbolter_study.simulate.run_closed_loop`, indices of
+        (result of :func:`~roofbolter_study.reduced_loop.run_closed_loop`, indices of
         :func:`~roofbolter_study.batch.indices`), or (None, error text) when it failed.
     """
     from roofbolter_plant.reduced import ReducedPlant
@@ -475,7 +475,7 @@ def study_k4_form() -> Table:
 
 def study_paper_lambda() -> Table:
     """Scenario paper: the INESO bound lambda_max (base w01 = 6) against speed noise."""
-    from roofbolter_study.noise import mean_setpoint
+    from roofbolter_study.noise_sweep import mean_setpoint
 
     mean = mean_setpoint(default_scenario('paper'))
     rows: List[Tuple[Any, ...]] = []

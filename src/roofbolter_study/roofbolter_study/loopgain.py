@@ -41,8 +41,8 @@ import numpy as np
 from roofbolter_plant.scenario import make_plant
 from roofbolter_plant.scenario import simulate_step
 from roofbolter_plant.scenario import step_inputs
-from roofbolter_study.run import prepare
-from roofbolter_study.run import Run
+from roofbolter_study.scalar_loop import prepare
+from roofbolter_study.scalar_loop import Run
 
 
 class LoopGainError(ValueError):

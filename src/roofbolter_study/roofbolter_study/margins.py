@@ -56,7 +56,7 @@ bracket.  This assumes acceptability changes once inside the range; where it doe
 bisection finds one boundary.  All searches of all controllers advance together, one batch of
 runs per round (identical runs are run once).
 
-Output: a Markdown table on stdout and ``--out`` (JSON, for ``study-report --margins``).
+Output: a Markdown table on stdout and ``--out`` (JSON, for ``study_report --margins``).
 Exit status 0; 2 with one line ``margins: error: ...`` for a bad option or gains file; 130
 when interrupted.
 """
@@ -70,8 +70,8 @@ import sys
 from typing import Any, Callable, Dict, Generator, List, Optional, Sequence, Tuple
 
 from roofbolter_control.registry import CONTROLLERS
-from roofbolter_study.run import Run
-from roofbolter_study.run import RunError
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import RunError
 
 MARGINS = ('delay_steps', 'valve_gain_low', 'valve_gain_high', 'inertia_low', 'inertia_high',
            'noise_doubling')

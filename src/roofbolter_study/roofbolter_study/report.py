@@ -15,7 +15,7 @@
 """
 The study report: statistics, figures and a verdict on the paper's claim, from runs.csv.
 
-    study-report DIR [--tuned DIR2] [--margins margins.json] [--out OUT] [--seed 0]
+    study_report DIR [--tuned DIR2] [--margins margins.json] [--out OUT] [--seed 0]
                      [--resamples 2000] [--alpha 0.05]
 
 Reads ``DIR/runs.csv`` (or ``DIR/runs.json``) of a study; ``--tuned`` another study of the same
@@ -52,7 +52,7 @@ Statistics (per scenario)
   ``--alpha``, Hodges-Lehmann estimate < 0) than every other controller of the study; the
   sentences are built from those numbers.
 
-Exit status 0; 2 with one line ``study-report: error: ...`` when the input is missing or
+Exit status 0; 2 with one line ``study_report: error: ...`` when the input is missing or
 malformed.
 """
 
@@ -69,7 +69,7 @@ import numpy.typing as npt
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.indices import ERROR_INDICES
 from roofbolter_study.indices import INDICES
-from roofbolter_study.run import ROW_KEYS
+from roofbolter_study.scalar_loop import ROW_KEYS
 
 REFERENCE = 'smc_ineso'
 """The controller the paper proposes; the paired tests compare it with every other."""
@@ -104,7 +104,7 @@ def load_rows(folder: str) -> list:
     Returns
     -------
     list of dict
-        The rows (keys :data:`roofbolter_study.run.ROW_KEYS`; a diverged run's missing
+        The rows (keys :data:`roofbolter_study.scalar_loop.ROW_KEYS`; a diverged run's missing
         indices as inf).
 
     Raises
@@ -881,7 +881,7 @@ def _load_margins(path: str) -> dict:
 
 def main(argv: Optional[List[str]] = None) -> int:
     """
-    Entry point of ``study-report``; returns the exit status.
+    Entry point of ``study_report``; returns the exit status.
 
     Parameters
     ----------
@@ -891,10 +891,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     Returns
     -------
     int
-        0, or 2 with one line ``study-report: error: ...`` when the input is missing or
+        0, or 2 with one line ``study_report: error: ...`` when the input is missing or
         malformed.
     """
-    ap = argparse.ArgumentParser(prog='study-report',
+    ap = argparse.ArgumentParser(prog='study_report',
                                  description=__doc__.strip().splitlines()[0])
     ap.add_argument('dir', help='study output folder (runs.csv or runs.json)')
     ap.add_argument('--tuned', default=None, help='study folder of the tuned gains')
@@ -922,15 +922,15 @@ def main(argv: Optional[List[str]] = None) -> int:
                               margins, args.seed, args.resamples, args.alpha,
                               source=args.dir)
     except ReportError as err:
-        print('study-report: error: %s' % err, file=sys.stderr)
+        print('study_report: error: %s' % err, file=sys.stderr)
         return 2
     except OSError as err:
-        print('study-report: error: %s' % err, file=sys.stderr)
+        print('study_report: error: %s' % err, file=sys.stderr)
         return 2
     for scenario, st in result['stats'].items():
         for line in verdict(st, args.alpha)[:1]:
             print('%s: %s' % (scenario, line))
-    print('study-report: wrote %s and %d figures in %.1f s'
+    print('study_report: wrote %s and %d figures in %.1f s'
           % (result['report'], len(result['figures']), time.perf_counter() - start))
     return 0
 

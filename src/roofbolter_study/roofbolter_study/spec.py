@@ -71,9 +71,9 @@ from typing import Union
 import numpy as np
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_ros import yamlio as _yamlio
-from roofbolter_study.run import PLANT_FACTORS
-from roofbolter_study.run import Run
-from roofbolter_study.run import RunError
+from roofbolter_study.scalar_loop import PLANT_FACTORS
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import RunError
 
 QUANTITIES = PLANT_FACTORS + ('delay_steps', 'noise_std', 'input_delay', 'valve_time_constant')
 """Sampled quantities, in the order that numbers their random streams."""
@@ -416,7 +416,7 @@ def _controllers(value):
 
 
 def _scenarios(value, base_dir):
-    from roofbolter_study.run import nominal_scenario
+    from roofbolter_study.scalar_loop import nominal_scenario
 
     if isinstance(value, str):
         value = [value]
@@ -510,7 +510,7 @@ def make_runs(spec: Spec) -> list:
     Raises :class:`SpecError` when a sampled plant is invalid (e.g. supply pressure scaled
     below the nominal load pressure), naming the quantity and the run.
     """
-    from roofbolter_study.run import true_scenario
+    from roofbolter_study.scalar_loop import true_scenario
 
     samples = [sample(spec, i) for i in range(spec.runs)]
     seeds = [noise_seed(spec.seed, i) for i in range(spec.runs)]

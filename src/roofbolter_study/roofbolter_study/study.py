@@ -22,9 +22,9 @@ The spec (``spec.py``; examples in ``studies/``) names controllers, scenarios, t
 of runs and the distributions of the plant factors, input delay and noise.  Runs go to a Dask
 ``LocalCluster`` on this machine's cores (worker processes, one thread each) or, with
 ``--scheduler``, to an existing Dask cluster; each task runs a batch of runs with the fast
-engine (``engine.run_many``) or the scalar reference loop (``run.run_one``).  ``--runs N``
-replaces the spec's number of runs: since run i does not depend on the number of runs, a
-``--runs 20`` sample is exactly the first 20 runs of the full study (and is reused by it).
+engine (``compiled_loop.run_many``) or the scalar reference loop (``scalar_loop.run_one``).
+``--runs N`` replaces the spec's number of runs: since run i does not depend on the number of
+runs, a ``--runs 20`` sample is exactly the first 20 runs of the full study (and is reused by it).
 
 Output in DIR:
 
@@ -59,16 +59,16 @@ from types import FrameType
 from typing import Any, Callable, cast, Dict, List, Optional, Sequence, Tuple, Union
 
 from roofbolter_study.cache import RunCache
-from roofbolter_study.run import code_version
-from roofbolter_study.run import ROW_KEYS
-from roofbolter_study.run import Run
-from roofbolter_study.run import run_one
+from roofbolter_study.scalar_loop import code_version
+from roofbolter_study.scalar_loop import ROW_KEYS
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import run_one
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
 from roofbolter_study.spec import Spec
 from roofbolter_study.spec import SpecError
 
-#: One result row: :data:`roofbolter_study.run.ROW_KEYS` -> value.
+#: One result row: :data:`roofbolter_study.scalar_loop.ROW_KEYS` -> value.
 Row = Dict[str, Any]
 
 ENGINES = ('auto', 'scalar', 'fast')
@@ -100,7 +100,7 @@ class StudyFailed(Exception):
 
 def fast_engine_available() -> bool:
     """
-    Return True when ``roofbolter_study.engine.run_many`` can be imported.
+    Return True when ``roofbolter_study.compiled_loop.run_many`` can be imported.
 
     Returns
     -------
@@ -108,7 +108,7 @@ def fast_engine_available() -> bool:
         Whether the fast (numba) engine is there.
     """
     try:
-        from roofbolter_study.engine import run_many  # noqa: F401
+        from roofbolter_study.compiled_loop import run_many  # noqa: F401
     except ImportError:
         return False
     return True
@@ -138,13 +138,13 @@ def resolve_engine(engine: str) -> str:
     if engine == 'auto':
         return 'fast' if fast_engine_available() else 'scalar'
     if engine == 'fast' and not fast_engine_available():
-        raise StudyError('--engine fast: roofbolter_study.engine.run_many is not available')
+        raise StudyError('--engine fast: roofbolter_study.compiled_loop.run_many is not available')
     return engine
 
 
 def run_batch(runs: Sequence[Run], engine: str) -> List[Row]:
     """
-    Run a batch on a worker: ``engine.run_many(runs)`` or ``[run_one(r) for r in runs]``.
+    Run a batch on a worker: ``compiled_loop.run_many(runs)`` or ``[run_one(r) for r in runs]``.
 
     Parameters
     ----------
@@ -164,7 +164,7 @@ def run_batch(runs: Sequence[Run], engine: str) -> List[Row]:
         The engine returned another number of rows.
     """
     if engine == 'fast':
-        from roofbolter_study.engine import run_many
+        from roofbolter_study.compiled_loop import run_many
         rows = list(run_many(runs))
     else:
         rows = [run_one(run) for run in runs]
@@ -467,7 +467,7 @@ def write_rows(rows: Sequence[Row], out: str) -> None:
     Parameters
     ----------
     rows : sequence of dict
-        The rows (keys :data:`roofbolter_study.run.ROW_KEYS`).
+        The rows (keys :data:`roofbolter_study.scalar_loop.ROW_KEYS`).
     out : str
         The existing output directory.
 
@@ -584,8 +584,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--runs', type=int, default=None,
                         help="runs per controller and scenario instead of the spec's")
     parser.add_argument('--engine', default='auto', choices=ENGINES,
-                        help='fast (engine.run_many), scalar (run.run_one) or auto (fast '
-                        'when available)')
+                        help='fast (compiled_loop.run_many), scalar (scalar_loop.run_one) or '
+                        'auto (fast when available)')
     parser.add_argument('--batch', type=int, default=None,
                         help='runs per Dask task (default: %s)'
                         % ', '.join('%s %d' % kv for kv in DEFAULT_BATCH.items()))

@@ -76,7 +76,7 @@ Output in DIR
 * ``tune.json``: per controller the space, budget, the best cost after each evaluation, the
   training and held-out costs of the start and the tuned gains;
 * ``heldout/start/runs.csv`` and ``heldout/tuned/runs.csv`` (+ ``.json``): the held-out rows,
-  for ``study-report DIR/heldout/start --tuned DIR/heldout/tuned``.
+  for ``study_report DIR/heldout/start --tuned DIR/heldout/tuned``.
 
 Exit status 0; 2 with one line ``tune: error: ...`` for a bad spec, option or start file;
 130 when interrupted (nothing written: the files are written when every controller is done).
@@ -96,10 +96,10 @@ from roofbolter_control.errors import ControllerError
 from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import preset_params
 from roofbolter_control.registry import CONTROLLERS
-from roofbolter_study.run import DIVERGENCE_FACTOR
-from roofbolter_study.run import nominal_scenario
-from roofbolter_study.run import Run
-from roofbolter_study.run import RunError
+from roofbolter_study.scalar_loop import DIVERGENCE_FACTOR
+from roofbolter_study.scalar_loop import nominal_scenario
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import RunError
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
 from roofbolter_study.spec import Spec
@@ -371,7 +371,7 @@ def tune_controller(controller: str, train: Sequence[Run],
     train : sequence of Run
         Training runs (of this controller; their gains are the base the candidates override).
     evaluate : callable
-        ``evaluate(runs) -> rows`` (rows as ``run.run_one`` returns, in the order of runs).
+        ``evaluate(runs) -> rows`` (rows as ``scalar_loop.run_one`` returns, in the order of runs).
     evaluations : int
         Candidate evaluations (>= 2); each costs ``len(train)`` closed-loop runs.
     seed : int

@@ -210,7 +210,7 @@ def test_a_controller_designed_for_another_period_is_refused(one_ms_step):
 
 def test_the_closed_loop_runner_refuses_a_dt_the_controller_is_not_designed_for():
     from roofbolter_control.factory import make_controller
-    from roofbolter_study.simulate import run_closed_loop
+    from roofbolter_study.reduced_loop import run_closed_loop
     from roofbolter_plant.reduced import ReducedPlant
 
     c = make_controller('adrc', preset='paper')

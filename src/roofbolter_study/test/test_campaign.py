@@ -22,7 +22,7 @@ import os
 import numpy as np
 import pytest
 from roofbolter_study import campaign as verdict
-from roofbolter_study.run import run_one
+from roofbolter_study.scalar_loop import run_one
 import yaml
 
 BASE = {'seed': 3, 'runs': 3, 'controllers': ['smc_ineso', 'adrc'], 'scenarios': ['step'],

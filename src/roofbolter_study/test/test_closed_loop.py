@@ -12,7 +12,7 @@ from rbc_closed_loop import run_hydraulic
 from roofbolter_control.factory import make_controller
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.batch import indices
-from roofbolter_study.simulate import run_closed_loop
+from roofbolter_study.reduced_loop import run_closed_loop
 
 
 @pytest.fixture(scope='module')

@@ -34,7 +34,7 @@ from roofbolter_plant.equations import delayed_commands
 from roofbolter_plant.equations import plant_step
 from roofbolter_plant.hydraulics import HydraulicPlant
 from roofbolter_plant.hydraulics import load_params
-from roofbolter_study import engine
+from roofbolter_study import compiled_loop
 
 VARIANTS = [(name, {}) for name in CONTROLLERS] + [
     ('smc_ineso', {'literal_ineso': True}),          # the unbounded gain: LITERAL_GAIN
@@ -104,7 +104,7 @@ def test_the_compiled_control_step_is_the_python_control_step(name, params):
     law = c._law.as_tuple()
     o = c.observer.constants.as_tuple()
     d = c.dz
-    dz = engine._DeadZone(d.delta_l, d.delta_r, d.i_max, d.smoothing)
+    dz = compiled_loop._DeadZone(d.delta_l, d.delta_r, d.i_max, d.smoothing)
     rng = np.random.default_rng(2026)
     statuses = []
     for state in _states(c, rng, 400):
@@ -148,7 +148,7 @@ def _plant_step_args(rng, p, plant, split):
 def test_the_compiled_plant_step_is_the_python_plant_step(split, valve):
     p = load_params().replace(**valve)
     plant = HydraulicPlant(p)
-    pp = engine._plant(plant)
+    pp = compiled_loop._plant(plant)
     rng = np.random.default_rng(7)
     for _ in range(300):
         args = _plant_step_args(rng, p, plant, split)

@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 from roofbolter_study import loopgain
-from roofbolter_study.run import Run
+from roofbolter_study.scalar_loop import Run
 
 H = 0.002          # s
 K = 1000.0         # rad/s per A: the integrator plant x' = K v

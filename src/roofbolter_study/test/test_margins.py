@@ -19,8 +19,8 @@ import json
 import math
 
 from roofbolter_study import margins
-from roofbolter_study.run import Run
-from roofbolter_study.run import run_one
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import run_one
 
 DELAY = 7              # steps: acceptable up to here
 GAIN = (0.37, 2.9)     # valve-gain multipliers: acceptable inside

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""study-report on synthetic runs.csv data with known answers."""
+"""study_report on synthetic runs.csv data with known answers."""
 
 import json
 import math
@@ -20,8 +20,8 @@ import math
 import numpy as np
 from roofbolter_study import report
 from roofbolter_study.indices import INDICES
-from roofbolter_study.run import PLANT_FACTORS
-from roofbolter_study.run import ROW_KEYS
+from roofbolter_study.scalar_loop import PLANT_FACTORS
+from roofbolter_study.scalar_loop import ROW_KEYS
 from roofbolter_study.study import write_rows
 
 N = 20
@@ -197,7 +197,7 @@ def test_study_report_reads_runs_json_when_there_is_no_csv(tmp_path):
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert report.main([str(tmp_path / 'nothing')]) == 2
     err = capsys.readouterr().err
-    assert err.startswith('study-report: error: ') and 'no runs.csv or runs.json' in err
+    assert err.startswith('study_report: error: ') and 'no runs.csv or runs.json' in err
     assert err.count('\n') == 1
     (tmp_path / 'runs.csv').write_text('a,b\n1,2\n')
     assert report.main([str(tmp_path)]) == 2
@@ -222,7 +222,7 @@ def test_an_integer_beyond_the_float_range_in_runs_json_is_one_line_and_exit_2(t
     (tmp_path / 'runs.json').write_text(json.dumps(rows))
     assert report.main([str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith('study-report: error: ') and err.count('\n') == 1
+    assert err.startswith('study_report: error: ') and err.count('\n') == 1
     assert 'run 3: wall_time: bad value' in err
 
 

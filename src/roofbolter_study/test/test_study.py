@@ -19,8 +19,8 @@ import math
 from pathlib import Path
 
 import pytest
-from roofbolter_study.run import ROW_KEYS
-from roofbolter_study.run import run_one
+from roofbolter_study.scalar_loop import ROW_KEYS
+from roofbolter_study.scalar_loop import run_one
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
 from roofbolter_study.study import fast_engine_available
@@ -175,7 +175,7 @@ def test_the_local_cluster_listens_on_loopback_only():
     assert listening and all(addr.ip == '127.0.0.1' for addr in listening), listening
 
 
-@pytest.mark.skipif(not fast_engine_available(), reason='roofbolter_study.engine not built')
+@pytest.mark.skipif(not fast_engine_available(), reason='roofbolter_study.compiled_loop not built')
 def test_the_fast_engine_is_bit_identical_with_one_and_two_workers(tmp_path):
     one = run_study(SMOKE, tmp_path / 'one', workers=1, engine='fast')
     two = run_study(SMOKE, tmp_path / 'two', workers=2, engine='fast', batch=3)
@@ -186,7 +186,7 @@ def test_the_fast_engine_is_bit_identical_with_one_and_two_workers(tmp_path):
 
 
 def test_a_run_that_raises_on_a_worker_is_reported_and_the_others_are_kept(tmp_path):
-    from roofbolter_study.run import Run
+    from roofbolter_study.scalar_loop import Run
     from roofbolter_study.study import execute
     from roofbolter_study.study import StudyFailed
 

@@ -20,9 +20,9 @@ import json
 from roofbolter_control.factory import make_controller
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study import tune
-from roofbolter_study.run import nominal_scenario
-from roofbolter_study.run import Run
-from roofbolter_study.run import run_one
+from roofbolter_study.scalar_loop import nominal_scenario
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import run_one
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
 from roofbolter_study.study import read_rows

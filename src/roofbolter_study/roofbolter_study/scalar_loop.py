@@ -74,7 +74,7 @@ them fires in a lockstep in-process loop; what remains is dt from integer-ns sta
 equals h at every step of every packaged scenario, and its setpoint clamp to
 ``[0, speed_max]``, which every packaged schedule satisfies.  The fast engine mirrors this
 loop, so routing through the Stepper would add a second copy of its stamp arithmetic
-without changing a number; ``test/test_run.py`` pins ``run_one`` to ``run_in_process``
+without changing a number; ``test/test_scalar_loop.py`` pins ``run_one`` to ``run_in_process``
 (Stepper and all) on every controller.
 """
 
@@ -248,7 +248,7 @@ class Run:
         Cache key: sha256 (hex) of the full description and of what decides its result.
 
         That is the run's fields, the scenario and hydraulics files' contents and
-        :func:`code_version` (the plant, controller, scoring and run/engine sources).
+        :func:`code_version` (the plant, controller, scoring and scalar and compiled loop sources).
         """
         nominal = _nominal(self.scenario)
         text = json.dumps({'run': self.describe(), 'code': code_version(),
@@ -290,8 +290,9 @@ def code_version() -> str:
     Hash (hex, 16 digits) of the sources a run's result depends on.
 
     Every ``.py`` file of roofbolter_plant and roofbolter_control, the presets file,
-    roofbolter_study/indices.py (the indices) and this package's ``run.py`` and
-    ``engine.py`` and ``compiled.py``: a change to any of them invalidates cached runs.
+    roofbolter_study/indices.py (the indices) and this package's ``scalar_loop.py``,
+    ``compiled_loop.py`` and ``compiled_inputs.py``: a change to any of them invalidates
+    cached runs.
     """
     import roofbolter_study.indices
     import roofbolter_control
@@ -308,7 +309,7 @@ def code_version() -> str:
     files.append(('roofbolter_study/indices.py',
                   os.path.abspath(roofbolter_study.indices.__file__)))
     here = os.path.dirname(os.path.abspath(__file__))
-    for name in ('run.py', 'engine.py', 'compiled.py'):
+    for name in ('scalar_loop.py', 'compiled_loop.py', 'compiled_inputs.py'):
         path = os.path.join(here, name)
         if os.path.exists(path):
             files.append(('roofbolter_study/' + name, path))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from roofbolter_study import batch
-from roofbolter_study import noise
+from roofbolter_study import noise_sweep
 
 scenario_mod = pytest.importorskip('roofbolter_plant.scenario')
 
@@ -37,12 +37,12 @@ def test_mean_setpoint_is_the_time_average(default_scenario):
     h = short.period
     expected = sum(short.setpoint_at(k * h) for k in range(short.total_steps)) / \
         short.total_steps
-    assert noise.mean_setpoint(short) == pytest.approx(expected)
+    assert noise_sweep.mean_setpoint(short) == pytest.approx(expected)
 
 
 def test_paper_preset_does_not_collapse_at_a_tenth_of_a_percent_noise():
     scn = scenario_mod.Scenario.load('paper')
-    level = 0.001 * noise.mean_setpoint(scn)
+    level = 0.001 * noise_sweep.mean_setpoint(scn)
     noisy = scn.replace(noise_std=level)
     m = batch.indices(batch.run_in_process('smc_ineso', noisy, 'paper'))
     assert m['clipped'] <= 0.001 and m['MEAE'] < 0.1   # measured: 1 step of 10000, 0.0757
@@ -56,22 +56,22 @@ def test_paper_preset_does_not_collapse_at_a_tenth_of_a_percent_noise():
 
 def test_rows_scale_the_noise_by_the_mean_setpoint_and_table_lists_every_cell():
     scn = scenario_mod.Scenario.load('step').replace(duration=0.4)
-    rows = noise.noise_rows(scn, levels=(0.0, 0.01), controllers=['adrc', 'pd_ileso'])
+    rows = noise_sweep.noise_rows(scn, levels=(0.0, 0.01), controllers=['adrc', 'pd_ileso'])
     assert [(r['level'], r['controller']) for r in rows] == [
         (0.0, 'adrc'), (0.0, 'pd_ileso'), (0.01, 'adrc'), (0.01, 'pd_ileso')]
-    mean = noise.mean_setpoint(scn)
+    mean = noise_sweep.mean_setpoint(scn)
     assert rows[2]['noise_std'] == pytest.approx(0.01 * mean)
     assert rows[0]['noise_std'] == 0.0
     # the zero-noise row is the batch run of the noiseless scenario, exactly
     ref = batch.indices(batch.run_in_process('adrc', scn.replace(noise_std=0.0)))
     assert rows[0]['MEAE'] == ref['MEAE'] and rows[0]['error'] == ''
     assert rows[2]['MEAE'] != rows[0]['MEAE']
-    text = noise.format_noise_rows(rows)
+    text = noise_sweep.format_noise_rows(rows)
     assert '| adrc | %.4f / 0 %% |' % rows[0]['MEAE'] in text
     assert text.count('\n| pd_ileso |') == 1
-    data = json.loads(noise.format_noise_rows(rows, 'json'))
+    data = json.loads(noise_sweep.format_noise_rows(rows, 'json'))
     assert data[3]['controller'] == 'pd_ileso' and data[3]['level'] == 0.01
-    csv = noise.format_noise_rows(rows, 'csv').splitlines()
+    csv = noise_sweep.format_noise_rows(rows, 'csv').splitlines()
     assert len(csv) == 5 and csv[0].startswith('scenario,preset,level,noise_std,controller')
 
 
@@ -82,6 +82,6 @@ def test_rows_scale_the_noise_by_the_mean_setpoint_and_table_lists_every_cell():
     (['--scenario', 'nowhere'], 'no such file or packaged scenario'),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, text):
-    assert noise.main(argv) == 2
+    assert noise_sweep.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith('noise_sweep: error: ') and text in err[0], err

@@ -30,14 +30,14 @@ from roofbolter_plant.scenario import available_scenarios
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
 from roofbolter_ros import yamlio as _yamlio
-from roofbolter_study import compiled
-from roofbolter_study import engine
-from roofbolter_study import run as runmod
-from roofbolter_study.run import PLANT_FACTORS
-from roofbolter_study.run import ROW_KEYS
-from roofbolter_study.run import Run
-from roofbolter_study.run import run_one
-from roofbolter_study.run import true_scenario
+from roofbolter_study import compiled_inputs
+from roofbolter_study import compiled_loop
+from roofbolter_study import scalar_loop
+from roofbolter_study.scalar_loop import PLANT_FACTORS
+from roofbolter_study.scalar_loop import ROW_KEYS
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import run_one
+from roofbolter_study.scalar_loop import true_scenario
 import yaml
 
 MAX_SECONDS = 20.0
@@ -90,9 +90,9 @@ class _Recorder(PlantSession):
 def reference(run, monkeypatch):
     """Return run_one's row and its per-step (speed, current) arrays."""
     _Recorder.made = []
-    monkeypatch.setattr(runmod, 'PlantSession', _Recorder)
+    monkeypatch.setattr(scalar_loop, 'PlantSession', _Recorder)
     row = run_one(run)
-    monkeypatch.setattr(runmod, 'PlantSession', PlantSession)
+    monkeypatch.setattr(scalar_loop, 'PlantSession', PlantSession)
     (session,) = _Recorder.made
     log = np.array(session.log, dtype=float).reshape(-1, 2)
     return row, log[:, 0], log[:, 1]
@@ -109,11 +109,11 @@ def same_row(fast, ref):
 def check(run, monkeypatch):
     """Assert the engine reproduces run_one on ``run``; return the reference row."""
     ref, speed, current = reference(run, monkeypatch)
-    before = sum(engine.FALLBACKS.values())
-    (fast,) = engine.run_many([run])
-    assert sum(engine.FALLBACKS.values()) == before, 'the compiled loop was not used'
+    before = sum(compiled_loop.FALLBACKS.values())
+    (fast,) = compiled_loop.run_many([run])
+    assert sum(compiled_loop.FALLBACKS.values()) == before, 'the compiled loop was not used'
     same_row(fast, ref)
-    tr = engine.trace(run)
+    tr = compiled_loop.trace(run)
     # a whole run scores steps 0..N and integrates 0..N-1 (PlantSession.run); a diverged one
     # stops at the step it diverged in
     assert tr['steps'] == len(current) + (0 if ref['diverged'] else 1)
@@ -192,8 +192,8 @@ def test_the_reduced_model_with_rk4_substeps_equals_run_one(tmp_path, monkeypatc
 
 
 def test_the_hydraulic_preset_on_the_reduced_model_is_a_run_error():
-    with pytest.raises(runmod.RunError, match="^preset: .*'paper'"):
-        engine.run_many([Run('smc_ineso', 'paper', 0, 1)])
+    with pytest.raises(scalar_loop.RunError, match="^preset: .*'paper'"):
+        compiled_loop.run_many([Run('smc_ineso', 'paper', 0, 1)])
 
 
 # Gains and presets that take the other branches: explicit-Euler observers with sub-steps,
@@ -283,7 +283,7 @@ def test_where_the_core_cannot_complete_a_step_run_one_is_the_engine(name, gains
     # itself and counts it in ``divergences``; run_one stops there with a diverged row, and the
     # engine hands such a run to run_one itself.
     run = Run(name, 'step', 0, 1, gains=gains)
-    prepared = runmod.prepare(run)
+    prepared = scalar_loop.prepare(run)
     ctrl = prepared.controller
     session = PlantSession(prepared.scenario, seed=run.seed)
     for _ in range(prepared.scenario.total_steps):
@@ -292,14 +292,14 @@ def test_where_the_core_cannot_complete_a_step_run_one_is_the_engine(name, gains
             break
     assert ctrl.divergences == 1
     assert ctrl.divergence.startswith(('ObserverDivergenceError', 'OverflowError'))
-    before = engine.FALLBACKS['_Fallback']
-    fast = outcome(lambda r: engine.run_many([r])[0], run)
-    assert engine.FALLBACKS['_Fallback'] == before + 1
+    before = compiled_loop.FALLBACKS['_Fallback']
+    fast = outcome(lambda r: compiled_loop.run_many([r])[0], run)
+    assert compiled_loop.FALLBACKS['_Fallback'] == before + 1
     ref = outcome(run_one, run)
     assert fast == ref
     assert ref[0] == 'row' and ref[1]['diverged'] is True and ref[1]['MEAE'] == float('inf')
     with pytest.raises(ValueError, match='not compiled for this run'):
-        engine.trace(run)
+        compiled_loop.trace(run)
 
 
 def test_an_implausible_measurement_is_held_as_run_one_holds_it(monkeypatch):
@@ -311,9 +311,9 @@ def test_an_implausible_measurement_is_held_as_run_one_holds_it(monkeypatch):
 
     monkeypatch.setattr(base, 'MEASUREMENT_BOUND', 0.35)
     run = Run('pd_ileso', 'step', 0, 1)
-    assert runmod.prepare(run).controller.measurement_max < 0.5 * 73.3
+    assert scalar_loop.prepare(run).controller.measurement_max < 0.5 * 73.3
     ref, _, _ = reference(run, monkeypatch)
-    prepared = runmod.prepare(run)
+    prepared = scalar_loop.prepare(run)
     ctrl = prepared.controller
     session = PlantSession(prepared.scenario, seed=run.seed)
     for _ in range(prepared.scenario.total_steps):
@@ -325,21 +325,21 @@ def test_an_implausible_measurement_is_held_as_run_one_holds_it(monkeypatch):
 
 def test_a_batch_keeps_its_order():
     runs = [Run(name, 'step', i, 100 + i) for i, name in enumerate(NAMES)]
-    rows = engine.run_many(runs)
+    rows = compiled_loop.run_many(runs)
     assert [r['controller'] for r in rows] == NAMES
     assert [r['index'] for r in rows] == list(range(len(NAMES)))
     for run, row in zip(runs, rows):
-        same_row(row, engine.run_many([run])[0])
+        same_row(row, compiled_loop.run_many([run])[0])
 
 
 @pytest.mark.parametrize('scenario', SCENARIOS)
 def test_load_torque_grid_is_the_scenarios_load_torque(scenario):
     sc = true_scenario(scenario, (('rock_torque', 1.37),))
     h, n = sc.period, sc.total_steps
-    grid = compiled.load_torque_grid(n, h, np.asarray(sc._load_points, dtype=float),
-                                     np.asarray(sc._load_values, dtype=float),
-                                     np.asarray(sc._load_targets, dtype=float),
-                                     float(sc._inv_tau))
+    grid = compiled_inputs.load_torque_grid(n, h, np.asarray(sc._load_points, dtype=float),
+                                            np.asarray(sc._load_values, dtype=float),
+                                            np.asarray(sc._load_targets, dtype=float),
+                                            float(sc._inv_tau))
     expected = np.array([sc.load_torque_at(k * h) for k in range(n + 1)])
     np.testing.assert_array_equal(grid, expected)
 
@@ -354,9 +354,9 @@ def test_reduced_inputs_are_the_scenarios_f_and_gamma_at_the_plants_stage_times(
     plant._f = lambda t: times.append(t) or real_f(t)       # record what the plant asks for
     plant.step(0.0, sc.period, start=5 * sc.period)
     plant._f = real_f
-    f, g, hs = compiled.reduced_inputs_of(sc, plant)
+    f, g, hs = compiled_inputs.reduced_inputs_of(sc, plant)
     assert f.shape == (sc.total_steps, substeps, 3)
-    stages = compiled.reduced_stage_times(sc.total_steps, float(sc.period), substeps, hs)
+    stages = compiled_inputs.reduced_stage_times(sc.total_steps, float(sc.period), substeps, hs)
     assert len(times) == 3 * substeps and stages[5].reshape(-1).tolist() == times
     flat = stages.reshape(-1)
     np.testing.assert_array_equal(f.reshape(-1), [sc.reduced_gain_at(t) for t in flat])
@@ -365,11 +365,11 @@ def test_reduced_inputs_are_the_scenarios_f_and_gamma_at_the_plants_stage_times(
 
 def test_the_compiled_cache_lives_in_a_directory_of_this_code_version(tmp_path, monkeypatch):
     monkeypatch.setenv('ROOFBOLTER_NUMBA_CACHE', str(tmp_path))
-    assert engine.cache_dir() == os.path.join(str(tmp_path), runmod.code_version())
+    assert compiled_loop.cache_dir() == os.path.join(str(tmp_path), scalar_loop.code_version())
     monkeypatch.delenv('ROOFBOLTER_NUMBA_CACHE')
     monkeypatch.setenv('XDG_CACHE_HOME', str(tmp_path / 'xdg'))
-    assert engine.cache_dir() == os.path.join(str(tmp_path), 'xdg', 'roofbolter_study',
-                                              'numba', runmod.code_version())
+    assert compiled_loop.cache_dir() == os.path.join(str(tmp_path), 'xdg', 'roofbolter_study',
+                                                     'numba', scalar_loop.code_version())
 
 
 def test_a_controller_with_a_step_of_its_own_is_handed_to_run_one():
@@ -390,11 +390,11 @@ def test_a_controller_with_a_step_of_its_own_is_handed_to_run_one():
             LinearESO.update(self, y, bu, h)
 
     plain = make_controller('adrc')
-    law, o = engine._constants(plain)
+    law, o = compiled_loop._constants(plain)
     assert law.kind == plain._law.kind and o.kind == plain.observer.kind
-    with pytest.raises(compiled.Unsupported):
-        engine._constants(OwnStep(plain.params))
+    with pytest.raises(compiled_inputs.Unsupported):
+        compiled_loop._constants(OwnStep(plain.params))
     other = make_controller('adrc')
     other.observer.__class__ = OwnObserver
-    with pytest.raises(compiled.Unsupported):
-        engine._constants(other)
+    with pytest.raises(compiled_inputs.Unsupported):
+        compiled_loop._constants(other)

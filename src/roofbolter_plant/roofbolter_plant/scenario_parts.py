@@ -16,7 +16,7 @@
 The parts of a drilling scenario (no ROS): strata, events, load model, initial state.
 
 Frozen dataclasses (SI units, see each class), the per-step inputs :data:`StepInputs` and
-the scenario file's limits and key lists.  :mod:`roofbolter_plant.scenario_file` builds them
+the scenario file's limits and key lists.  :mod:`roofbolter_plant.scenario_parser` builds them
 from YAML; :class:`roofbolter_plant.scenario.Scenario` evaluates them in time.
 """
 

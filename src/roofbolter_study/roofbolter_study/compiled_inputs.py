@@ -13,12 +13,12 @@
 # limitations under the License.
 
 """
-The compiled per-step inputs of a run and the numba plumbing of :mod:`roofbolter_study.engine`.
+The compiled per-step inputs of a run and the numba plumbing of :mod:`.compiled_loop`.
 
 The scenario's flow and torque disturbances, drift and setpoints are evaluated by the
 scenario's and the session's own code (cached per scenario: they do not depend on the plant
 factors); the load torque and the reduced model's stage inputs by compiled copies of the
-scenario's closed forms (pinned by ``test/test_engine.py``).  :func:`jit` is numba's njit,
+scenario's closed forms (pinned by ``test/test_compiled_loop.py``).  :func:`jit` is numba's njit,
 cached in :func:`cache_dir` (one directory per code version), IEEE (no fast-math).
 """
 
@@ -29,7 +29,7 @@ import threading
 
 import numba
 import numpy as np
-from roofbolter_study.run import code_version
+from roofbolter_study.scalar_loop import code_version
 
 
 class Unsupported(Exception):
@@ -38,7 +38,7 @@ class Unsupported(Exception):
 
 def cache_dir() -> str:
     """
-    Directory of the compiled loop's on-disk cache, one per :func:`run.code_version`.
+    Directory of the compiled loop's on-disk cache, one per :func:`scalar_loop.code_version`.
 
     numba checks a cached function against its own source file only, not against the
     functions it calls in other files (fhan, the reaching laws, ...); keying the directory by

@@ -12,14 +12,15 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""`bench_engine`: runs/s of the fast engine and of the scalar loop, measured in one run.
+"""`bench_compiled_loop`: runs/s of the fast engine and of the scalar loop, measured in one run.
 
-    python -m roofbolter_study.bench_engine [--scenario default] [--runs N] [--scalar-runs M]
-                                            [--workers W] [--controllers a,b]
+    python -m roofbolter_study.bench_compiled_loop [--scenario default] [--runs N]
+        [--scalar-runs M] [--workers W] [--controllers a,b]
 
 Prints figures and asserts nothing.  Per controller, the same sampled runs (every plant
 factor uniform in [0.8, 1.25], seeds from ``numpy.random.SeedSequence(2026)``) go through
-``run.run_one`` (the first M) and ``engine.run_many`` (all N), in this process, one core;
+``scalar_loop.run_one`` (the first M) and ``compiled_loop.run_many`` (all N), in this process,
+one core;
 the table gives s/run, runs/s, the speed-up and whether the M common rows are equal
 (wall_time aside).  The compile time of the first engine call is reported apart.  With
 ``--workers W`` (default 2) the engine's N x controllers runs are then split over W
@@ -34,10 +35,10 @@ import multiprocessing
 import time
 
 import numpy as np
-from roofbolter_study.run import nominal_scenario
-from roofbolter_study.run import PLANT_FACTORS
-from roofbolter_study.run import Run
-from roofbolter_study.run import RunError
+from roofbolter_study.scalar_loop import nominal_scenario
+from roofbolter_study.scalar_loop import PLANT_FACTORS
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import RunError
 
 
 def sample_runs(controller, scenario, count, seed=2026):
@@ -73,17 +74,18 @@ def _timed(fn, *args):
 
 
 def _chunk(runs):
-    from roofbolter_study import engine
-    _, wall, cpu = _timed(engine.run_many, runs)
+    from roofbolter_study import compiled_loop
+    _, wall, cpu = _timed(compiled_loop.run_many, runs)
     return wall, cpu
 
 
 def main(argv=None):
     from roofbolter_control.registry import CONTROLLERS
-    from roofbolter_study import engine
-    from roofbolter_study.run import run_one
+    from roofbolter_study import compiled_loop
+    from roofbolter_study.scalar_loop import run_one
 
-    parser = argparse.ArgumentParser(prog='bench_engine', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='bench_compiled_loop',
+                                     description=__doc__.splitlines()[0])
     parser.add_argument('--scenario', default='default')
     parser.add_argument('--runs', type=int, default=10, help='engine runs per controller')
     parser.add_argument('--scalar-runs', type=int, default=1,
@@ -105,7 +107,7 @@ def main(argv=None):
         parser.error(str(err))
     batches = {name: sample_runs(name, args.scenario, args.runs) for name in names}
 
-    _, compile_s, _ = _timed(engine.run_many, [Run(names[0], 'step', 0, 0)])
+    _, compile_s, _ = _timed(compiled_loop.run_many, [Run(names[0], 'step', 0, 0)])
     print('engine: numba compile + first step-scenario run: %.1f s (once per process)'
           % compile_s)
     print('scenario %r, one core, %d engine and %d scalar runs per controller '
@@ -116,10 +118,10 @@ def main(argv=None):
     print('| --- | ---: | ---: | ---: | ---: | --- |')
     total_scalar = total_engine = cpu_scalar = cpu_engine = 0.0
     count_scalar = count_engine = 0
-    fallbacks = sum(engine.FALLBACKS.values())
+    fallbacks = sum(compiled_loop.FALLBACKS.values())
     for name in names:
         runs = batches[name]
-        fast, t_fast, c_fast = _timed(engine.run_many, runs)
+        fast, t_fast, c_fast = _timed(compiled_loop.run_many, runs)
         slow, t_slow, c_slow = _timed(lambda rs: [run_one(r) for r in rs],
                                       runs[:args.scalar_runs])
         total_engine += t_fast
@@ -154,7 +156,7 @@ def main(argv=None):
     else:
         print()
     print('9 x 1000 runs on 2 idle cores at that CPU cost: %.0f s' % (9000 * cpu_fast / 2))
-    print('runs handed back to run_one: %d' % (sum(engine.FALLBACKS.values()) - fallbacks))
+    print('runs handed back to run_one: %d' % (sum(compiled_loop.FALLBACKS.values()) - fallbacks))
 
     if args.workers:
         every = [run for name in names for run in batches[name]]

@@ -22,19 +22,19 @@ from roofbolter_control.factory import make_controller
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_plant.scenario import Scenario
 from roofbolter_plant.session import PlantSession
-from roofbolter_study import run as runmod
+from roofbolter_study import scalar_loop
 from roofbolter_study.batch import indices as batch_indices
 from roofbolter_study.batch import run_in_process
 from roofbolter_study.indices import compute_indices
 from roofbolter_study.indices import INDICES
-from roofbolter_study.run import nominal_scenario
-from roofbolter_study.run import PLANT_FACTORS
-from roofbolter_study.run import prepare
-from roofbolter_study.run import ROW_KEYS
-from roofbolter_study.run import Run
-from roofbolter_study.run import run_one
-from roofbolter_study.run import RunError
-from roofbolter_study.run import true_scenario
+from roofbolter_study.scalar_loop import nominal_scenario
+from roofbolter_study.scalar_loop import PLANT_FACTORS
+from roofbolter_study.scalar_loop import prepare
+from roofbolter_study.scalar_loop import ROW_KEYS
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import run_one
+from roofbolter_study.scalar_loop import RunError
+from roofbolter_study.scalar_loop import true_scenario
 
 
 @pytest.mark.parametrize('name', list(CONTROLLERS))
@@ -124,7 +124,7 @@ def test_delay_line_hands_the_plant_the_command_of_k_minus_d(monkeypatch):
             applied.append(current)
             return super().apply(current)
 
-    real = runmod.make_controller
+    real = scalar_loop.make_controller
 
     def recording(*args, **kw):
         ctrl = real(*args, **kw)
@@ -137,8 +137,8 @@ def test_delay_line_hands_the_plant_the_command_of_k_minus_d(monkeypatch):
         ctrl.update = wrapped
         return ctrl
 
-    monkeypatch.setattr(runmod, 'PlantSession', Session)
-    monkeypatch.setattr(runmod, 'make_controller', recording)
+    monkeypatch.setattr(scalar_loop, 'PlantSession', Session)
+    monkeypatch.setattr(scalar_loop, 'make_controller', recording)
     run_one(Run('adrc', 'step', 0, 1, delay_steps=3))
     # steps 0..N answered, 0..N-1 applied (step N is not integrated)
     n = nominal_scenario('step').total_steps
@@ -157,7 +157,7 @@ def test_an_extra_delay_changes_the_result():
 def test_divergence_stops_the_run_with_infinite_indices(monkeypatch):
     # step scenario: |e| reaches ~55 rad/s after the setpoint step; a bound of 0.733 rad/s
     # (0.01 speed_max) declares it diverged right there
-    monkeypatch.setattr(runmod, 'DIVERGENCE_FACTOR', 0.01)
+    monkeypatch.setattr(scalar_loop, 'DIVERGENCE_FACTOR', 0.01)
     row = run_one(Run('smc_ineso', 'step', 0, 1))
     assert row['diverged'] is True
     assert all(row[k] == math.inf for k in INDICES)
@@ -184,7 +184,7 @@ def test_key_covers_every_field_and_the_code_version(monkeypatch):
     keys = {base.key()} | {v.key() for v in variants}
     assert len(keys) == 1 + len(variants)
     assert Run('smc_ineso', 'step', 0, 1).key() == base.key()
-    monkeypatch.setattr(runmod, 'code_version', lambda: 'other')
+    monkeypatch.setattr(scalar_loop, 'code_version', lambda: 'other')
     assert Run('smc_ineso', 'step', 0, 1).key() not in keys
 
 
@@ -233,7 +233,7 @@ def test_unknown_gain_is_a_run_error():
 def test_an_observer_that_blows_up_is_a_diverged_run_not_a_crash(monkeypatch):
     from roofbolter_control.observers import ObserverDivergenceError
 
-    real = runmod.make_controller
+    real = scalar_loop.make_controller
 
     def failing(*args, **kw):
         ctrl = real(*args, **kw)
@@ -248,7 +248,7 @@ def test_an_observer_that_blows_up_is_a_diverged_run_not_a_crash(monkeypatch):
         ctrl.update = wrapped
         return ctrl
 
-    monkeypatch.setattr(runmod, 'make_controller', failing)
+    monkeypatch.setattr(scalar_loop, 'make_controller', failing)
     row = run_one(Run('smc_ineso', 'step', 0, 1))
     assert row['diverged'] is True
     assert all(row[k] == math.inf for k in INDICES)

@@ -35,17 +35,17 @@ from roofbolter_plant.params import package_file
 from roofbolter_plant.reduced import Constant
 from roofbolter_plant.reduced import make_profile
 from roofbolter_plant.reduced import ReducedParams
-from roofbolter_plant.scenario_types import _TOP_OPTIONAL
-from roofbolter_plant.scenario_types import _TOP_REQUIRED
-from roofbolter_plant.scenario_types import Event
-from roofbolter_plant.scenario_types import InitialState
-from roofbolter_plant.scenario_types import LoadModel
-from roofbolter_plant.scenario_types import MAX_PERIOD
-from roofbolter_plant.scenario_types import MAX_STEPS
-from roofbolter_plant.scenario_types import MIN_PERIOD
-from roofbolter_plant.scenario_types import MODELS
-from roofbolter_plant.scenario_types import PRESETS
-from roofbolter_plant.scenario_types import Stratum
+from roofbolter_plant.scenario_parts import _TOP_OPTIONAL
+from roofbolter_plant.scenario_parts import _TOP_REQUIRED
+from roofbolter_plant.scenario_parts import Event
+from roofbolter_plant.scenario_parts import InitialState
+from roofbolter_plant.scenario_parts import LoadModel
+from roofbolter_plant.scenario_parts import MAX_PERIOD
+from roofbolter_plant.scenario_parts import MAX_STEPS
+from roofbolter_plant.scenario_parts import MIN_PERIOD
+from roofbolter_plant.scenario_parts import MODELS
+from roofbolter_plant.scenario_parts import PRESETS
+from roofbolter_plant.scenario_parts import Stratum
 from roofbolter_ros import yamlio as _yamlio
 
 

@@ -1,6 +1,6 @@
 """Write ``PARAMETERS.md``, the reference of every controller parameter, from the core's table.
 
-``python -m roofbolter_control.paramdoc`` prints it; ``--output PATH`` writes it; ``--check
+``python -m roofbolter_control.params_doc`` prints it; ``--output PATH`` writes it; ``--check
 PATH`` exits 1 when the file differs from the table (a test runs the same comparison). The
 table is :data:`roofbolter_control.params.PARAMETERS`; the controllers taking each parameter
 come from :mod:`roofbolter_control.registry`.
@@ -60,7 +60,7 @@ def markdown() -> str:
         '# Controller parameters',
         '',
         'Generated from the table `roofbolter_control.params.PARAMETERS` by '
-        '`python -m roofbolter_control.paramdoc --output PARAMETERS.md`; do not edit by hand '
+        '`python -m roofbolter_control.params_doc --output PARAMETERS.md`; do not edit by hand '
         '(a test compares this file with the table). The controller node declares each '
         'parameter with the same description and range (`ros2 param describe /controller '
         '<name>`).',
@@ -102,7 +102,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     int
         0, or 1 when ``--check`` finds a difference, 2 when the file cannot be read or written.
     """
-    ap = argparse.ArgumentParser(prog='paramdoc', description=__doc__.split('\n')[0])
+    ap = argparse.ArgumentParser(prog='params_doc', description=__doc__.split('\n')[0])
     group = ap.add_mutually_exclusive_group()
     group.add_argument('--output', metavar='PATH', help='write the document to PATH')
     group.add_argument('--check', metavar='PATH', help='exit 1 if PATH differs from the table')
@@ -115,13 +115,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         elif args.check:
             with open(args.check, encoding='utf-8') as f:
                 if f.read() != text:
-                    print('paramdoc: %s differs from the parameter table: regenerate it with '
+                    print('params_doc: %s differs from the parameter table: regenerate it with '
                           '--output' % args.check, file=sys.stderr)
                     return 1
         else:
             sys.stdout.write(text)
     except OSError as err:
-        print('paramdoc: error: %s' % err, file=sys.stderr)
+        print('params_doc: error: %s' % err, file=sys.stderr)
         return 2
     return 0
 

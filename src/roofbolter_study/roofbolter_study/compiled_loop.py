@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The fast engine: the closed loop of :func:`roofbolter_study.run.run_one`, compiled with numba.
+The fast engine: the closed loop of :func:`.scalar_loop.run_one`, compiled with numba.
 
 :func:`run_many` returns exactly the rows ``run_one`` returns (same keys and values; only
 ``wall_time`` differs), :func:`trace` the per-step signals of one run.  This module is only
@@ -23,7 +23,7 @@ law modules): the plant step (``roofbolter_plant.equations.plant_step``, the red
 ``reduced.chain_rk4``), the controller step (``roofbolter_control.laws.control_step``: the
 transition process, observers, gains, laws, adaptation, dead zone) on the constants the
 scalar objects built (their records' named tuples).  Same operations in the same order,
-the same libm, no fast-math: ``test/test_engine.py`` pins rows and per-step signals to
+the same libm, no fast-math: ``test/test_compiled_loop.py`` pins rows and per-step signals to
 ``run_one`` with exact equality.  The scenario's inputs are evaluated by the scenario's own
 code (cached per scenario) or, for the load torque, compiled here.
 
@@ -31,7 +31,7 @@ Where the scalar core would raise (a status other than OK from the step), where 
 the scenario would raise, or for a controller without the law records, the run is handed to
 ``run_one`` (:data:`FALLBACKS` counts them).  The first call in a process compiles the loop or
 loads it from the on-disk cache of this code version (:func:`cache_dir`); the loop releases
-the GIL (``nogil``), the parallelism is the study's.  Figures: ``bench_engine``.
+the GIL (``nogil``), the parallelism is the study's.  Figures: ``bench_compiled_loop``.
 """
 
 import collections
@@ -61,18 +61,18 @@ from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.reduced import chain_rk4
 from roofbolter_plant.session import PlantSession
 from roofbolter_plant.session import SAFE_CURRENT
-from roofbolter_study.compiled import cache_dir  # noqa: F401 (engine.cache_dir: the API)
-from roofbolter_study.compiled import disturbances
-from roofbolter_study.compiled import jit
-from roofbolter_study.compiled import load_torque_grid
-from roofbolter_study.compiled import reduced_inputs_of
-from roofbolter_study.compiled import setpoints
-from roofbolter_study.compiled import Unsupported
+from roofbolter_study.compiled_inputs import cache_dir  # noqa: F401 (the API: .cache_dir)
+from roofbolter_study.compiled_inputs import disturbances
+from roofbolter_study.compiled_inputs import jit
+from roofbolter_study.compiled_inputs import load_torque_grid
+from roofbolter_study.compiled_inputs import reduced_inputs_of
+from roofbolter_study.compiled_inputs import setpoints
+from roofbolter_study.compiled_inputs import Unsupported
 from roofbolter_study.indices import compute_indices
-from roofbolter_study.run import make_row
-from roofbolter_study.run import prepare
-from roofbolter_study.run import Run
-from roofbolter_study.run import run_one
+from roofbolter_study.scalar_loop import make_row
+from roofbolter_study.scalar_loop import prepare
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import run_one
 
 #: The modules whose functions the compiled loop calls (registered below, compiled on use).
 LAW_MODULES = (transition, observers, adaptation, sliding, deadzone, laws, equations,
@@ -132,7 +132,7 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
     f = f_init
     bias = bias0
     delay_steps = delay0.shape[0]
-    buf = delay0.copy()                       # the FIFO run.prepare filled, as a ring
+    buf = delay0.copy()                       # the FIFO scalar_loop.prepare filled, as a ring
     steps = 0
     clipped = 0
     diverged = False
@@ -209,7 +209,7 @@ def _loop(law, o, dz, pp, h, h3, setpoint, load, flow, torque, beta, noise_std, 
 
 
 # ---------------------------------------------------------------------------------------------
-# preparation (Python): constants from the objects run.prepare built
+# preparation (Python): constants from the objects scalar_loop.prepare built
 
 
 def _constants(c):
@@ -322,7 +322,7 @@ def trace(run: Run) -> dict:
     try:
         _, arrays, steps, clipped, diverged = _simulate(run)
     except (Unsupported, _Fallback, ArithmeticError) as err:
-        raise ValueError('engine.trace: not compiled for this run (%s: %s)'
+        raise ValueError('compiled_loop.trace: not compiled for this run (%s: %s)'
                          % (type(err).__name__, err)) from None
     out = {key: value[:steps] for key, value in arrays.items()}
     out['current'] = arrays['current'][:min(steps, arrays['current'].shape[0] - 1)]
@@ -331,7 +331,7 @@ def trace(run: Run) -> dict:
 
 
 def run_fast(run: Run) -> dict:
-    """Row of ``run`` (:func:`roofbolter_study.run.make_row`), compiled, or run_one's."""
+    """Row of ``run`` (:func:`roofbolter_study.scalar_loop.make_row`), compiled, or run_one's."""
     start = time.perf_counter()
     try:
         prep, arrays, steps, clipped, diverged = _simulate(run)
@@ -350,7 +350,7 @@ def run_fast(run: Run) -> dict:
 
 def run_many(runs: Sequence[Run]) -> list:
     """
-    Rows of ``runs``, in order: exactly :func:`roofbolter_study.run.run_one`'s rows.
+    Rows of ``runs``, in order: exactly :func:`roofbolter_study.scalar_loop.run_one`'s rows.
 
     Each run is compiled-looped (numba; the first call in a process compiles, a few
     seconds) or, where the scalar loop would raise or the controller is unknown here, run by

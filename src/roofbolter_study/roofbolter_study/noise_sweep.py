@@ -1,6 +1,6 @@
 """Noise robustness: every controller at several measurement-noise levels, in process.
 
-    python -m roofbolter_study.noise [--scenario default] [--scenario paper]
+    python -m roofbolter_study.noise_sweep [--scenario default] [--scenario paper]
         [--levels 0,0.001,0.01,0.03] [--controllers a,b] [--seed N]
         [--format markdown|csv|json]
     noise_sweep ...   (the same, as a console script)

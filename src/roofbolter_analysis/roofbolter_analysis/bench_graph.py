@@ -40,13 +40,14 @@ from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
 from roofbolter_analysis import pingpong
 from roofbolter_analysis.launch_procs import _stop_with_parent
+from roofbolter_ros import names
 from roofbolter_ros import realtime as rtpolicy
 
 POLICIES = {'off': (0, 'process'), 'on': (rtpolicy.DEFAULT_PRIORITY, 'process'),
             'thread': (rtpolicy.DEFAULT_PRIORITY, 'thread')}
 """Real-time policy name -> (SCHED_FIFO priority, scope) of ``bench_graph realtime``."""
 
-MEAS = '/roofbolter/measured_speed'
+MEAS = names.qualify(names.MEASURED_SPEED)
 
 
 def _measurement_stamps(path):

@@ -44,9 +44,11 @@ from roofbolter_control.registry import CONTROLLER_NAMES
 if TYPE_CHECKING:    # the scoring stack is imported where it is used (a fast --help)
     from roofbolter_analysis.scoring import Run
 
-SECTION_41 = ('smc_ineso_lss', 'smc_ineso_prl', 'smc_ineso_leso', 'smc_ineso_neso',
-              'smc_ineso_no_al', 'smc_ineso')
-SECTION_42 = ('asmc', 'adrc', 'pd_ileso', 'smc_ineso')
+# Section 4.1 compares the variants of SMC-INESO with it (Tables 2-3), Section 4.2 the other
+# methods (Tables 4-5); SMC-INESO last, in the registry's order, as the paper's tables print them.
+_OURS = CONTROLLER_NAMES[0]
+SECTION_41 = tuple(n for n in CONTROLLER_NAMES if n.startswith(_OURS + '_')) + (_OURS,)
+SECTION_42 = tuple(n for n in CONTROLLER_NAMES if not n.startswith(_OURS)) + (_OURS,)
 OBSERVERS = ('smc_ineso', 'smc_ineso_leso', 'smc_ineso_neso')
 ALL = CONTROLLER_NAMES     # the control registry's one list of the nine
 

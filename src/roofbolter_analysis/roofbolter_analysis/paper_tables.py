@@ -32,8 +32,8 @@ printed one, with the rank agreement per index:
 import math
 from typing import Any, Dict, List, Mapping, Sequence, Tuple, TypedDict
 
-ERROR_INDICES = ('MAAE', 'MEAE', 'SDAE', 'ITAE')
-INPUT_INDICES = ('MAACI', 'MEACI', 'SDACI', 'ITACI')
+from roofbolter_study.indices import ERROR_INDICES
+from roofbolter_study.indices import INPUT_INDICES
 
 
 class TableSpec(TypedDict):

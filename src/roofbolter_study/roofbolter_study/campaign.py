@@ -72,6 +72,7 @@ from roofbolter_control.presets import preset_params
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_control.registry import PAPER_LABELS
 from roofbolter_ros import yamlio
+from roofbolter_study.indices import ERROR_INDICES
 from roofbolter_study.indices import INDICES
 from roofbolter_study.scalar_loop import Run
 from roofbolter_study.scalar_loop import RunError
@@ -444,10 +445,6 @@ def format_markdown(result: dict, settings: dict) -> str:
             os.path.basename(f['scenario']), f['condition'], PAPER_LABELS[f['controller']],
             f['failure_rate'], f['p95_meae'], f['worst_meae']))
     return '\n'.join(out) + '\n'
-
-
-ERROR_INDICES = ('MAAE', 'MEAE', 'SDAE', 'ITAE')
-"""The tracking-error indices (rad/s, rad s); the other four are of the input."""
 
 
 def headline(result: dict, settings: dict) -> str:

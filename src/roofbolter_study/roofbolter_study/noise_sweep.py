@@ -26,6 +26,7 @@ import sys
 from typing import Any, Dict, List, Optional, Sequence, TYPE_CHECKING, Union
 
 import numpy as np
+from roofbolter_study.indices import INDICES
 
 if TYPE_CHECKING:
     from roofbolter_plant.scenario import Scenario
@@ -124,7 +125,7 @@ def noise_rows(scenario: Union['Scenario', str], levels: Sequence[float] = LEVEL
     return rows
 
 
-_KEYS = ('MAAE', 'MEAE', 'SDAE', 'ITAE', 'MAACI', 'MEACI', 'SDACI', 'ITACI', 'clipped')
+_KEYS = INDICES + ('clipped',)
 
 
 def format_noise_rows(rows: Sequence[Dict[str, Any]], fmt: str = 'markdown') -> str:

@@ -81,8 +81,7 @@ PAIR_KEYS = tuple(k for k in ROW_KEYS if k not in RESULT_KEYS and k != 'controll
 WIN_INDICES = ('MEAE', 'MAAE')
 """Indices whose win-rate matrices the report shows."""
 
-UNITS = {'MAAE': 'rad/s', 'MEAE': 'rad/s', 'SDAE': 'rad/s', 'ITAE': 'rad s',
-         'MAACI': 'A', 'MEACI': 'A', 'SDACI': 'A', 'ITACI': 'A s^2'}
+UNITS = dict(zip(INDICES, ('rad/s', 'rad/s', 'rad/s', 'rad s', 'A', 'A', 'A', 'A s^2')))
 
 
 class ReportError(ValueError):

@@ -95,6 +95,7 @@ import numpy as np
 from roofbolter_control.errors import ControllerError
 from roofbolter_control.factory import make_controller
 from roofbolter_control.presets import preset_params
+from roofbolter_control.registry import CONTROLLER_NAMES
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.scalar_loop import DIVERGENCE_FACTOR
 from roofbolter_study.scalar_loop import nominal_scenario
@@ -111,17 +112,19 @@ _LESO = ('beta01', 'beta02', 'beta03')
 
 _INESO = ('w01', 'ineso_error_scale')   # the error scale E was picked by hand: searched too
 
-TUNED_GAINS = {
-    'smc_ineso': _SMC + _INESO,
-    'smc_ineso_lss': _SMC + ('k5',) + _INESO,
-    'smc_ineso_prl': ('sigma', 'tau1', 'k', 'k4') + _INESO,     # power law: no tau2
-    'smc_ineso_leso': _SMC + _LESO,
-    'smc_ineso_neso': _SMC + _LESO,
-    'smc_ineso_no_al': ('sigma', 'tau1', 'tau2', 'k4') + _INESO,  # no adaptation: no k
-    'asmc': ('sigma', 'tau21', 'tau22', 'k21') + _LESO,
-    'adrc': ('sigma', 'k31', 'k32') + _LESO,
-    'pd_ileso': ('sigma', 'kp', 'kd', 'w0_ileso'),
-}
+_GAINS = (                                          # in the registry's order:
+    _SMC + _INESO,                                  # SMC-INESO
+    _SMC + ('k5',) + _INESO,                        # -LSS
+    ('sigma', 'tau1', 'k', 'k4') + _INESO,          # -PRL: power law, no tau2
+    _SMC + _LESO,                                   # -LESO
+    _SMC + _LESO,                                   # -NESO
+    ('sigma', 'tau1', 'tau2', 'k4') + _INESO,       # /AL: no adaptation, no k
+    ('sigma', 'tau21', 'tau22', 'k21') + _LESO,     # ASMC
+    ('sigma', 'k31', 'k32') + _LESO,                # ADRC
+    ('sigma', 'kp', 'kd', 'w0_ileso'),              # PD-ILESO
+)
+assert len(_GAINS) == len(CONTROLLER_NAMES)
+TUNED_GAINS = dict(zip(CONTROLLER_NAMES, _GAINS))
 """Gains each controller is tuned over (names of its parameters; see the module doc)."""
 
 

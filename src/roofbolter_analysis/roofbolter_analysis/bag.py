@@ -14,25 +14,7 @@
 
 """rosbag2 bags (MCAP storage, metadata version 9): open, describe and read them.
 
-A bag is a directory holding `metadata.yaml` and one `<dir name>_0.mcap`, laid out as rosbag2
-on ROS 2 Jazzy writes it, so `ros2 bag info/play`, Foxglove, `mcap` and `rosbags` open it
-(`writer.BagWriter` writes it, `bag_repair.recover_bag` rebuilds a cut one; both are
-re-exported here).  The conventions are rosbag2's (`ros2 bag record [--use-sim-time]`):
-
-* log time: the receive time on the recorder's clock (ns): simulated time when the recorder
-  runs with use_sim_time (lockstep), wall time otherwise; non-decreasing over the file, so
-  the messages of a chunk are in log-time order and chunks do not overlap in time.
-* publish time: the publisher's source timestamp (wall clock, ns).
-* sequence: 0, as rosbag2 Jazzy writes it.
-* every recorded topic has a channel and a metadata.yaml entry, also with 0 messages.
-
-Reading (`bag_info`, `read_raw`, `read_bag`) uses `mcap`'s SeekingReader (chunk CRCs
-checked) and raises `BagError` naming what is missing or inconsistent: no metadata.yaml, a
-file it lists is missing, a .mcap without its summary (cut by a hard kill: `recover_bag` /
-the `recover` command rebuild it), counts, topics or types in metadata.yaml that disagree
-with the .mcap, a foreign file (not MCAP, not profile 'ros2', not CDR).  Messages are decoded
-with rosbags from the definitions stored in the bag itself, so reading needs no sourced ROS
-workspace.  Speed: `bench_bag` compares this reader with rosbags'.
+Details: docs/modules.md, ``roofbolter_analysis.bag``.
 """
 
 from dataclasses import dataclass

@@ -20,15 +20,7 @@ record; `seal` cuts the file there and appends DataEnd, the summary (schemas, ch
 statistics, chunk and metadata indexes, summary offsets) and the footer, all serialized by
 `mcap.records`, in place.
 
-Why in place and not `pymcap-cli recover` (which recovers the same messages): that command
-writes a second, complete copy of the file, and the recorder seals its own bag when the disk
-is full, with only its 256 KiB reserve free.  Measured: on a 2 MiB tmpfs holding a cut
-2.09 MB .mcap (`bench_scoring.write_synthetic_bag`, 3000 steps),
-`pymcap-cli recover b_0.mcap -o out.mcap --compression none` fails with "OSError: [Errno 28]
-No space left on device" after 8 kB of the copy; `seal` appends only the tail (13.2 kB for
-that bag of 15000 messages: rosbag2 record, repeated schemas, indexes).
-`pymcap-cli recover-inplace` works in place but through private `small_mcap.writer` helpers,
-and `mcap.writer.Writer` cannot append to an existing file.
+Details: docs/modules.md, ``roofbolter_analysis.bag_repair``.
 """
 
 from dataclasses import dataclass

@@ -4,25 +4,10 @@
     python -m roofbolter_analysis.bench_graph realtime [--scenario default] [--load N]
                                                [--policies off,on] [--duration T]
 
-``lockstep``: runs the scenario through plant, controller and recorder in lockstep mode (with
-the plant's flow control: it waits for its subscribers' acknowledgements every
-``roofbolter_ros.flow.FLOW_EVERY`` steps; the waits and their total time are printed) and
-reports the stepping rate (steps/s while RUNNING, from the wall-clock receive times the
-recorder stores as MCAP publish times of the measurements), the real-time factor (simulated
-seconds per wall second), and, in the same ROS domain right after, the round-trip rate of a
-bare rclpy ping-pong between two processes; their ratio is our overhead over the transport
-floor.
+``lockstep`` reports the stepping rate against a bare rclpy ping-pong; ``realtime`` the
+missing and late commands and the period jitter, per real-time policy.
 
-``realtime``: runs the scenario on the wall clock at its period h and reports the share of
-steps integrated without a fresh command (missing), of commands that came after their step
-(late), and the period jitter: the differences of consecutive measurement stamps (wall time
-of each tick) minus h, as median and 99th percentile of the absolute value (s); once per
-real-time policy of ``--policies`` (in one run, one after the other): ``off``
-(``--realtime-priority 0``), ``on`` (SCHED_FIFO 50 on every thread of each node process,
-the default of ``run_scenario --realtime``), ``thread`` (SCHED_FIFO 50 on the stepping
-thread only, ``ROOFBOLTER_REALTIME_SCOPE=thread``: DDS's receive threads stay at the
-default policy). ``--load N`` runs N busy loops (``python -c 'while True: pass'``) beside
-every run, started before the first and killed after the last (also on an error or Ctrl-C).
+Details: docs/modules.md, ``roofbolter_analysis.bench_graph``.
 """
 
 import argparse

@@ -6,29 +6,7 @@ Each controller runs as its own full scenario (plant, controller and recorder pr
 lockstep, see :mod:`roofbolter_analysis.launcher`); the bags are scored offline. The report
 directory holds
 
-* ``runs/<controller>/``: each run's bag and node logs;
-* ``tables.md`` (and ``tables.csv``, ``tables.json``): Tables 2-3 (Section 4.1: SMC-INESO
-  against its five ablations) and Tables 4-5 (Section 4.2: against ASMC, ADRC, PD-ILESO),
-  the best value of every column in bold;
-* ``figures/``: Figs. 5-10 for Section 4.1 (``sec41_*``), Figs. 11-13 for Section 4.2
-  (``sec42_*``) and the observers' disturbance estimates of INESO, LESO and NESO
-  (``observers_*``);
-* ``parameters.yaml``: the scenario, the plant parameters and every controller's gains as the
-  nodes used them (the same function builds them);
-* ``summary.md``: the ranking as measured: for every index which method is best, where
-  SMC-INESO ranks, and whether the paper's ranking (SMC-INESO best everywhere) holds here;
-  what the indices are made of; the observers' estimates against the plant's truth (Fig. 10:
-  RMS error of x2_hat, x3_hat, x4_hat per controller);
-* ``paper_tables.md``: Tables 2-5 measured beside the paper's printed numbers
-  (:mod:`roofbolter_analysis.paper_tables`), with the rank agreement per index (Kendall
-  tau-b, same best method, SMC-INESO's rank) and the paper's own inconsistencies.  On the
-  ``paper`` scenario (Eq. 11 in the paper's units) the magnitudes are comparable; on the
-  hydraulic scenarios only the ranks are;
-* ``noise.md``: the noise sweep (:mod:`roofbolter_study.noise_sweep`: measurement noise 0, 0.1,
-  1 and 3 % of the mean setpoint, in process) of the same controllers on the same scenario.
-
-No gain is tuned here: every controller gets its preset (``--preset``, default the
-scenario's: ``paper`` for ``--scenario paper``, the ``hydraulic`` rule for the others).
+Details: docs/modules.md, ``roofbolter_analysis.compare``.
 """
 
 import argparse

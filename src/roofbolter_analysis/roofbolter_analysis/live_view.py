@@ -22,36 +22,7 @@ Plot panel then plots e.g. ``/roofbolter/measured_speed.speed`` (rad/s),
 while a run goes (``/rig2/...`` for a rig in the namespace ``/rig2``: start the view with
 ``--ros-args -r __ns:=/rig2``).
 
-Served topics: measured speed, the setpoint in force (``active_setpoint``), valve command,
-plant truth, controller state and plant status (the relative names of
-:mod:`roofbolter_ros.names`, resolved in this node's namespace, default ``/roofbolter``,
-so a remap or namespace moves them). Each is one Foxglove channel with message encoding ``cdr``
-and a schema of encoding ``ros2msg`` named ``pkg/msg/Type`` whose text is what rosbag2 writes
-(:func:`roofbolter_analysis.msgdefs.message_definition`); the payload is the CDR bytes as
-received (raw subscription, no deserialisation), the message time the receive time on this
-node's clock (wall time, or simulated time with ``use_sim_time``), as foxglove_bridge does.
-
-Subscriptions use the rig's QoS (reliable; the setpoint in force and plant status
-transient_local; the setpoint requests are not subscribed: the plant is their one reader), are
-made at start, not on a Foxglove client's demand (foxglove_bridge's way), so a node waiting
-for its subscribers counts the live view from the start (``run_scenario --live`` makes the
-plant wait for it on the measurement and the controller on its command and state: each
-writer's match is its own discovery, so one cannot stand for the other under load). The last
-setpoint and plant status are sent again when a client subscribes to them later (they are
-published only on change; the bridge does the same for transient_local topics); the SDK
-cannot address one client, so clients subscribed already get that copy too. A client that
-reads too slowly loses its oldest queued messages (foxglove-sdk's backlog of 1024 per
-client), never the rig.
-
-Parameters (read-only):
-
-* ``port`` (int, 8765): TCP port of the WebSocket server; 0 picks a free port (printed).
-* ``host`` (str, '127.0.0.1'): address to listen on. The server has no authentication:
-  keep the default loopback address unless the network is trusted (other addresses are
-  served with a warning).
-
-At exit the number of messages forwarded per topic is printed. Exit status 0, or 2 with a
-one-line error when a parameter is invalid or the port cannot be bound.
+Details: docs/modules.md, ``roofbolter_analysis.live_view``.
 """
 
 import ipaddress

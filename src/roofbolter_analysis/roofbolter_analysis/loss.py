@@ -14,22 +14,7 @@
 
 """Which steps of a run a recording holds and how many it misses (pure Python, no rclpy).
 
-One definition of "loss", used by the recorder while it records, by `recover` when it
-rebuilds a cut bag, and by `score` and `run_scenario` when they read a bag:
-
-* every per-step topic (measurement, truth, /clock from the plant; command and controller
-  state from the controller) should hold each step 0..final exactly once;
-* final is the step of the plant's FINISHED status when one was recorded; otherwise (an
-  interrupted run) the highest step seen on the plant's topics, and one less on the
-  controller's (the plant publishes step k + 1 only after command k, so command k exists
-  whenever measurement k + 1 does; the last measurement may be unanswered);
-* missing = steps in 0..final never received: gaps and the tail after the last received
-  step alike, bounded by final + 1 whatever step numbers arrive;
-* a step above final, or one that cannot be a step (>= `STEP_LIMIT`, e.g. 2^64 - 1), is
-  counted as unexpected, a repeated step as repeated; neither is loss.
-
-The counts go into the bag's metadata.yaml ``custom_data`` (`Tally.custom_data`); `bag_loss`
-reads them back.
+Details: docs/modules.md, ``roofbolter_analysis.loss``.
 """
 
 from array import array

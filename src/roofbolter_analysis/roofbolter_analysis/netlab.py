@@ -18,35 +18,7 @@
     netlab check                                  # which capabilities the kernel has
     netlab clean                                  # remove beds whose owner process died
 
-:class:`Bed` creates, with a unique per-run prefix ``rbn<pid hex>x<3 random hex>`` (link
-names stay within Linux's 15 characters):
-
-* the namespaces ``<prefix>p`` (the plant's "host": plant, recorder, the launcher's monitor)
-  and ``<prefix>c`` (the controller's), each with its loopback up;
-* a veth pair ``<prefix>p0`` / ``<prefix>c0`` with the private addresses
-  :data:`PLANT_ADDRESS` and :data:`CONTROLLER_ADDRESS` (a /30 that exists only inside these
-  two namespaces: nothing leaves the machine) and a multicast route on it, so DDS discovery
-  works as on a real LAN;
-* with ``loss`` P (%): an nftables table ``roofbolter_netlab`` in the controller's namespace
-  whose rule ``meta l4proto udp numgen random mod 1000000 < P*10000 counter drop`` drops P %
-  of the UDP datagrams that arrive at the controller over the veth (``direction`` 'in', the
-  default), that it sends (``'out'``) or both;
-* with ``rate`` R (bit/s): ``tc qdisc ... tbf`` on both ends of the veth;
-* with ``delay`` D (s): ``tc qdisc ... netem`` on both ends -- where the kernel has netem
-  (the machine these figures come from has not: :class:`NetlabError` says so).
-
-Clean-up: :meth:`Bed.close` deletes both namespaces (which takes the veth, the routes, the
-nftables table and the qdiscs with them) on every exit path of the ``with`` block, Ctrl-C
-included; a guardian process (``sh``, its own session, SIGINT/SIGTERM ignored) holds a pipe
-from the owner and deletes them too when the owner dies by SIGKILL; :func:`clean_stale`
-removes the beds of owners that are gone (run by every new bed).
-
-DDS across the veth (measured here with Fast DDS, rmw_fastrtps_cpp of Jazzy): every node gets
-:meth:`Bed.env`: ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (LOCALHOST limits the participants
-to the loopback), ``ROS_STATIC_PEERS`` the other host's address (unicast discovery, so a lost
-multicast announcement is not the only way in) and ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``: the
-two namespaces share /dev/shm, and Fast DDS would otherwise carry the data between them over
-shared memory, past the veth and its loss.
+Details: docs/modules.md, ``roofbolter_analysis.netlab``.
 """
 
 import argparse

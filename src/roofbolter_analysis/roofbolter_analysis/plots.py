@@ -14,28 +14,10 @@
 
 """Figures like the paper's Figs. 5-13, drawn from scored runs with matplotlib (Agg).
 
-| file                              | paper      | content                                      |
-| --------------------------------- | ---------- | -------------------------------------------- |
-| fig05_reference.png               | Fig. 5     | x_d and x_d1 (rad/s) of the first run        |
-| fig06_disturbance.png             | Fig. 6     | the plant's true total disturbance (rad/s^3) |
-| fig07_outputs.png                 | Figs. 7/11 | true speed x2 of every run, x_d1 dashed      |
-| fig08_errors.png                  | Figs. 8/12 | tracking error e = x_d1 - x2 (rad/s)         |
-| fig09_inputs.png                  | Figs. 9/13 | control input u (A) of every run             |
-| fig10_disturbance_estimates.png   | Fig. 10    | each x4_hat vs its own x4 (dashed), and γ    |
-| fig10_speed_estimates.png         | Fig. 10    | each x2_hat vs its run's true speed (dashed) |
-| fig10_acceleration_estimates.png  | Fig. 10    | each x3_hat vs its run's true x3 (dashed)    |
+One function per figure, all called by :func:`write_figures`; each is written as PNG and
+SVG, so the comparison report (``compare``) has the paper's figures beside its tables.
 
-Each figure is written twice, ``<name>.png`` (1000 x 560 px, 100 dpi) and ``<name>.svg``
-beside it (text kept as text, so it is searchable and scales). Fig. 10's three figures are
-written only for runs whose estimate has a finite sample (an observer); the last two need
-the series ``x2_hat``, ``x3_hat`` and ``acceleration`` (every scored bag has them); the RMS
-errors of the three estimates are :func:`roofbolter_analysis.compare.estimation_errors`.
-
-The legend sits outside the axes, to their right, so it never hides a curve. A NaN or inf
-sample breaks the line there (nothing is drawn across it).
-
-Figs. 11-13 are Figs. 7-9 for the second group of controllers: call `write_figures` with
-that group and another `prefix` (or directory).
+Details: docs/modules.md, ``roofbolter_analysis.plots``.
 """
 
 from pathlib import Path

@@ -22,75 +22,7 @@ The rig's topics are subscribed by their names relative to the recorder's namesp
 absolute.  `--ros-args -r __ns:=/rig2` records rig 2 only, and the bag stores the resolved
 names (/rig2/measured_speed ...).
 
-Parameters (the CLI options set their defaults; `--ros-args -p` overrides them):
-
-* `bag_path` (str): bag directory to create; default `bags/run_<YYYYmmdd_HHMMSS>`.
-* `topics` (str[]): topics to record, `name` for the run's topics (relative, e.g.
-  'plant_truth', or full) or `name:pkg/msg/Type` for others; default all eight run topics
-  (`active_setpoint`, what the plant accepted, not the requests on `setpoint`: a second
-  subscriber there could be the one `ros2 topic pub --once` waits for; `--topics setpoint`
-  records them, reliable volatile).
-* `stop_on_finished` (bool, true): when PlantStatus.state is FINISHED, drain and exit: at
-  once when every per-step topic holds every step up to FINISHED's, else once no stream
-  message came for `drain_quiet`, or no per-step message for `drain_timeout`.
-* `drain_quiet` (s, 2.0): after FINISHED with steps still missing, stop once no stream
-  message came for this long.
-* `drain_timeout` (s, 10.0): after FINISHED, stop once no per-step message came for this long
-  (counted from FINISHED or the last per-step message, whichever is later: a backlog that is
-  still arriving is drained, a foreign stream such as another /clock does not hold it).
-* `use_sim_time` (bool, false; rclpy's own parameter): the recorder's clock.  Log time is
-  the receive time on that clock, as `ros2 bag record [--use-sim-time]` writes it
-  (rosbag2_transport recorder.cpp, Jazzy): with use_sim_time (lockstep runs) the simulated
-  time of the latest /clock the recorder heard (node.now()), else the wall-clock receive
-  time.  Log times never decrease (a receive time before the previous one is logged at the
-  previous one), so chunks are in log-time order and do not overlap in time.  Sequence 0
-  (rosbag2_storage_mcap writes 0).  The scores do not use the log time: they read the
-  header stamps and steps.
-* `executor` ('events' or 'single'): the publish time.  'single': the publisher's source
-  timestamp and, in real time, the middleware's receive timestamp (rclpy's MessageInfo, which
-  rclpy hands only to a two-argument callback).  'events' (default): rclpy's EventsExecutor
-  of Jazzy cannot call a two-argument callback (measured with rclpy in this venv: the first
-  message fails with "SystemError: null argument to internal routine"), so the log time is
-  taken at the start of the callback and the publish time equals it.  'single' is too slow
-  for a fast run: in test_records_everything_of_a_fast_run (5 topics at 2000 steps/s) it
-  had taken 6483 of 10000 steps per topic when the drain timeout ended it; 'events' takes
-  all 10000.
-* `compression` ('zstd'; 'none', 'lz4'): the MCAP chunk compression; `flush_period`
-  (s, 0.5: a chunk older than this is written, which
-  bounds what a hard kill loses), `queue_depth` (1000,
-  the subscriptions' keep_last depth when `keep_all` is false), `keep_all` (true: keep_all
-  subscriptions: a sample the recorder has not taken yet is never evicted on its side; when
-  its reader cache is full it does not acknowledge, so a publisher that waits for
-  acknowledgements, as the lockstep plant does, waits for the recorder).
-
-Subscriptions are raw (serialized CDR bytes, no deserialisation), reliable, keep_all;
-the setpoint in force and plant status are transient_local.  A topic's channel is added to the bag
-when its first message arrives, with the publishers' offered QoS and type hash from the graph;
-a recorded topic that got no message is added at the end (0 messages, still listed).
-SIGINT and SIGTERM close the bag completely (summary and metadata.yaml); the per-topic counts
-are printed at exit.
-
-Loss check (`loss` module): on the per-step topics (measurement, command, truth, controller
-state: `step` read from the CDR bytes; /clock: its stamp over the plant's period) the
-recorder counts every step of 0..final it did not receive, the tail after the last received
-step included (final: the step of FINISHED, else the highest step of the plant's topics);
-the counts are printed as warnings and stored in metadata.yaml custom_data
-`recorder_missing_steps` (JSON, topic -> steps missing), next to `recorder_lost_messages`
-(the middleware's message_lost counts), `recorder_final_step`, `recorder_finished`,
-`recorder_unexpected_steps` and `recorder_repeated_steps`.  After SIGKILL, `recover BAG`
-rebuilds the bag and recounts them from what it holds.
-
-Disk full (any OS error writing the bag): the recorder stops recording, cuts the file back
-to its last complete chunk, writes the summary and metadata.yaml if there is room (else the
-bag is left for `recover`), recounts the loss account from what the bag holds (the messages
-of the chunk that failed are missing, the run's final step is still expected: the missing
-steps per topic and their ranges, `recorder_missing_ranges`; `recorder_incomplete` true),
-prints one line naming the file and the error and exits 1.
-
-Foreign types: a publisher of another type on a recorded topic (its messages never reach
-the recorder's subscription) is warned about once per type and its messages counted by a
-reliable subscription of a participant of its own (custom_data
-`recorder_foreign_messages`, printed at exit); they are not recorded.
+Details: docs/modules.md, ``roofbolter_analysis.recorder_node``.
 """
 
 import argparse

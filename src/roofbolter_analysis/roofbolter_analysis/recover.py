@@ -21,24 +21,7 @@ lacks its summary and footer and metadata.yaml is missing, so `ros2 bag info`, `
 `replay` refuse it.  The recorder writes every chunk to disk once it is full or 0.5 s old
 (parameter flush_period), so the file holds everything up to the last closed chunk.
 
-`recover BAG` scans the .mcap from the start, keeps the schemas, channels and the messages of
-every intact chunk (CRC checked), rewrites the file
-with a complete summary and writes a new metadata.yaml (per-topic counts, QoS, type hashes
-from the channels).  The damaged original is kept next to it as `<file>.mcap.damaged`
-(`--no-backup` deletes it).  A complete bag is left unchanged; a complete .mcap whose
-metadata.yaml is missing or wrong only gets a new metadata.yaml.
-
-A rebuilt metadata.yaml keeps the recorder's loss account and recounts it from the
-messages the bag holds (`loss` module): a recording cut by a hard kill never wrote one.
-
-A damaged chunk (CRC mismatch, broken framing) is skipped: the scan resynchronises on the
-next intact chunk, so every intact chunk is kept; the report names the skipped byte ranges
-and the loss account gives the missing steps of each per-step topic as ranges.
-
-Exit status: 0 when nothing was lost (the report lists the per-topic counts); 3 when the
-bag was rebuilt but something is missing (a skipped or cut record, missing steps: the
-report says what, with an INCOMPLETE line); 2 with a one-line error when BAG is not a bag at
-all (no .mcap, not MCAP).
+Details: docs/modules.md, ``roofbolter_analysis.recover``.
 """
 
 import argparse

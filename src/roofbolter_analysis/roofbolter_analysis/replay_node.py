@@ -17,26 +17,10 @@
     replay BAG [--rate R] [--loop] [--topics T ...] [--clock] [--wait-for-subscribers N]
                [--wait-timeout S] [--ros-args ...]
 
-* Messages are published raw (the recorded CDR bytes, no deserialisation) in recording order,
-  which is log-time order (rosbag2's convention, see `bag`), spaced by their log-time
-  differences divided by R (default 1.0; R <= 0: as fast as possible).  The log time is the
-  recorder's receive time: wall time, or simulated time for a recorder with use_sim_time
-  (lockstep), so R = 1 replays a lockstep bag at one simulated second per second.
-* `--clock`: publish rosgraph_msgs/Clock on /clock with each message's log time before the
-  message (simulated time for nodes with use_sim_time); the recorded /clock is then not
-  replayed.
-* QoS: reliability and durability of the recorded publishers (metadata offered_qos_profiles),
-  keep_last with the recorded depth or the topic class default (see topics.py).
-* `--wait-for-subscribers N` (default 1; 0: do not wait): before the first message, wait
-  until every publisher has N subscriptions (at most --wait-timeout seconds, default 10,
-  then one warning naming the topics short of them), and print how many each had.
-* Flow control: every `ACK_EVERY` messages the reliable publishers wait (up to 5 s) until
-  their subscribers acknowledged what was sent, so a subscriber slower than the rate is not
-  overrun by the publisher's history (the Fast DDS profile of `roofbolter_ros.flow`:
-  acknowledgements within about 10 ms).
-* Exits 0 at the end (after waiting up to 5 s for reliable subscribers to acknowledge), or
-  when stopped by SIGINT/SIGTERM; 2 with a one-line error for a bag it cannot read.
-  `--loop` replays until stopped.
+Messages go out raw (the recorded CDR bytes) in log-time order, spaced by their log times
+/ R, with the recorded QoS; ``--clock`` republishes the log times on /clock.
+
+Details: docs/modules.md, ``roofbolter_analysis.replay_node``.
 """
 
 import argparse

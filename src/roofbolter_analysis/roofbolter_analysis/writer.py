@@ -20,15 +20,7 @@ per type (encoding 'ros2msg', the full concatenated definition), one Channel per
 (default 768 KiB, none/lz4/zstd), message indexes, a Metadata record 'rosbag2' with the
 serialized metadata, and a summary with statistics, chunk and metadata indexes.
 
-Durability (hard kill): `mcap.writer.Writer` writes a chunk only when it is full; this class
-calls its public `flush()` once the open chunk is older than `flush_interval` (0.5 s), from
-`write` and from an idle timer (`flush_if_due`), so a SIGKILL loses at most the last 0.5 s.
-The Writer writes into an unbuffered file (each write goes to the OS at once), so after a
-kill the file holds every chunk that was closed, which `bag_repair.recover_bag` finds again.
-
-Disk full (an OSError while writing): the file is cut back to the end of the last complete
-chunk; `close` then writes the summary of what is on disk in place (`bag_repair.seal`, which
-needs no second copy of the file) when there is room.
+Details: docs/modules.md, ``roofbolter_analysis.writer``.
 """
 
 import contextlib

@@ -3,49 +3,7 @@
 Topics are relative names (:mod:`roofbolter_ros.names`) in the node's namespace, default
 ``/roofbolter`` (``--ros-args -r __ns:=/rig2`` moves them all).
 
-Event driven: every ``measured_speed`` message (step k) goes through the step
-logic of :class:`roofbolter_control.stepper.Stepper` (setpoint schedule, restart, stale and
-plausibility rules, dt from the integer stamps) around the core of
-:mod:`roofbolter_control.factory`, and the node publishes ``/roofbolter/valve_command``
-answering step k (with the measurement's stamp and plant session ``epoch``) and
-``controller_state``. ``dt`` (s) is the difference of the measurements' header
-stamps, so the node works unchanged with the plant's lockstep (simulated stamps) and
-real-time (wall stamps) modes. ``plant_status`` tells the plant's period: if it
-differs from ``h`` the node refuses to answer (see the Stepper).
-
-Setpoints: the controller follows ``active_setpoint`` (rad/s, reliable transient_local), the
-setpoint in force as the plant publishes it: its scenario schedule, or what it accepted from a
-request on ``setpoint`` (``ros2 topic pub``; only the plant subscribes to requests, so it is
-the one authority, see :mod:`roofbolter_ros.names`). Each applies from its ``step`` on
-(0 = at once); a value outside ``[0, speed_max]`` of the plant configuration is clamped and
-warned. Before any setpoint x_d = 0 rad/s. A controller that joins late gets the setpoint in
-force from the latched publisher. Bad input
-never poisons the state nor stops the loop: the rules and
-counters are the Stepper's; the counters are printed when the node stops.
-
-Managed (lifecycle) node, ``rclpy.lifecycle``, driven through ``<node>/change_state`` and
-``<node>/get_state``: *configure* reads the current parameter values, validates them by the
-core's rules and builds the core (a failure is logged, the node stays unconfigured);
-*activate* resets the observers and integrators (a fresh core after configure, ``reset()``
-after a deactivation) and answers measurements from then on; *deactivate* stops answering and
-publishes one command with the safe current (0 A) for the last measurement; *cleanup* and
-*shutdown* flush the publishers (shutdown then ends the process). ``autostart`` (read-only,
-default true) configures and activates at start (``ros2 run`` is one command). Run-time
-``ros2 param set`` validation works in every state.
-
-Parameters: ``algorithm``, ``preset``, ``design_config`` (the nominal plant file the gains are
-designed from; ``plant_config`` is its deprecated alias), ``plant_model``, ``force_preset`` and
-``h`` are read-only (set them at start); preset 'paper' with ``plant_model`` 'hydraulic' is
-refused at start (exit 2, one line) unless ``force_preset``; the preset's departures from the
-paper are logged at start. Every gain of the algorithm is a parameter of its own name. Every
-value given at start (``-p``, ``--params-file``) is validated by the core's rules and built
-into the core before the first update: an invalid one ends the node with exit status 2 and one
-line naming it. Descriptions (meaning, unit, paper equation, rule) and declared ranges come
-from the core's table (:mod:`roofbolter_control.params_ros`, PARAMETERS.md): an open
-end, e.g. ``k4`` in (0, 1), is declared as the nearest double inside it. A
-value set at run time is validated and applied atomically and bumplessly, or rejected with the
-reason. The controller's e and e_dot are x_d1 - x2_hat and x_d2 - x3_hat (observer
-estimates), not differences of the measured speed.
+Details: docs/modules.md, ``roofbolter_control.controller_node``.
 """
 
 import sys

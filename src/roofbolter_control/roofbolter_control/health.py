@@ -5,33 +5,7 @@ No ROS: the node publishes what :class:`LossOfControlMonitor` decides on ``/diag
 (:class:`~roofbolter_control.stepper.Stepper`) feeds it after every update and resets the core
 when it reports a loss of control.
 
-Loss of control, each a reason to abandon the step (the core is reset):
-
-* an observer state or gain that is not finite, or beyond its bound (:class:`HealthBounds`,
-  derived from the design, i.e. the nominal plant the parameters were made from):
-  ``|x2_hat| <= 10 setpoint_max`` (rad/s, the measurement plausibility bound),
-  ``|x3_hat| <= 10 setpoint_max sigma`` (rad/s^2: ten times the whole speed range in the
-  design's time scale 1/sigma), ``|x4_hat| <= 10 f_max max(u_max, -u_min)`` (rad/s^3: ten
-  times what the valve can oppose at the largest input gain), the INESO gain factor
-  ``<= lambda_max``;
-* sustained saturation with a growing error: u clipped for ``saturation_time`` (s) without a
-  break while ``|e|`` (rad/s, x_d1 - y) grew beyond ``error_band`` (rad/s);
-* a tracking error that stays large: the averaged ``|e|`` (over ``window`` s) beyond
-  ``error_band`` for ``error_time`` (s) without a break, saturated or not.
-
-Levels are those of diagnostic_msgs/DiagnosticStatus (:data:`OK`, :data:`WARN`,
-:data:`ERROR`): ERROR for ``hold`` (s) after a loss of control, WARN while the saturation share
-(exponential average over ``window`` s) exceeds one half or the averaged ``|e|`` exceeds
-``error_band``, else OK.
-
-The design limit (:func:`ineso_k1_limit`, checked by :func:`check_design`): the INESO's
-bandwidth at its smallest gain, ``w_base exp(k1)`` (rad/s, :func:`ineso_min_bandwidth`, from
-:func:`roofbolter_control.observers.ineso_bounds` at the configured h), must be at least
-``sigma / 2`` (1/s, :data:`MIN_BANDWIDTH_RATIO`): a larger k1 raises the automatic bound
-``lambda_max = exp(3 k1)`` faster than the bandwidth cap, so the base bandwidth collapses
-(k1 = 5 on the hydraulic preset: 5.4 rad/s against sigma = 135 1/s) and the observer no
-longer follows the plant (measured on the default scenario, smc_ineso: MEAE 0.07 rad/s at
-k1 = 1, 1.1 at k1 = 2.5, 7.5 at 3, 37 at 5).
+Details: docs/modules.md, ``roofbolter_control.health``.
 """
 
 import dataclasses

@@ -1,24 +1,10 @@
 """Extended state observers: LESO, NESO (fal, Eq. 14-15), INESO (Eq. 16-17), ILESO.
 
-Every observer estimates the speed ``x2`` (rad/s), the acceleration ``x3`` (rad/s^2) and the
-extended state ``x4`` (rad/s^3, the total disturbance) of the reduced model Eq. 11::
+Every observer estimates the speed x2, the acceleration x3 and the total disturbance x4 of
+the reduced model Eq. 11 from the measured speed and the applied input; gains are in the
+paper's units, mapped to SI by the scales of :mod:`roofbolter_control.presets`.
 
-    x2' = x3,  x3' = b u + x4,   y = x2
-
-from the measured speed ``y`` and the applied input ``b u = f_hat * u`` (rad/s^3, Eq. 16: the
-control ``u`` before dead-zone compensation times the gain estimate).
-
-Time and speed scaling (see :mod:`roofbolter_control.presets`): gains are given in the
-paper's units and mapped to SI by the time scale ``sigma`` (1/s) and the speed scale
-``speed_scale`` S (rad/s): channel j gain ``beta_j -> beta_j sigma^j`` and every nonlinearity
-is evaluated on the normalised error ``e2 / S``. With ``sigma = S = 1`` the formulas are the
-paper's.
-
-Integration (deviation, measured in DEVIATIONS.md): the paper integrates with explicit Euler
-at ``h``. The default here is a semi-implicit step: the gains are frozen at the a-priori
-error ``e2 = x2_hat(k|k-1) - y(k)`` and the error injection is solved implicitly (backward
-Euler), which is unconditionally stable for any frozen Hurwitz gain and costs one division.
-``method='euler'`` keeps the paper's explicit scheme (optionally with ``substeps``).
+Details: docs/modules.md, ``roofbolter_control.observers``.
 """
 
 import collections

@@ -5,16 +5,7 @@ validation (:func:`check_value`, :func:`check_relations`), the ROS node's parame
 descriptions and ranges (:mod:`roofbolter_control.params_ros`) and the reference
 ``PARAMETERS.md`` (:mod:`roofbolter_control.params_doc`) are all read from it.
 
-Gains are given in the paper's units: with the scales ``sigma`` (1/s), ``speed_scale`` S
-(rad/s) and ``f_nominal`` ((rad/s^3)/A) of the scaling rule (:mod:`roofbolter_control.presets`)
-each has an SI form, stated in its entry; with sigma = S = f_nominal = 1 every formula is the
-paper's. Options (``kind`` 'bool' or 'choice': ``anti_windup``, ``literal_td``,
-``observer_method``, ``adaptation_form``, ``k4_form``, ...) select a variant of an equation;
-they are not gains.
-
-A numeric rule is an interval ``(low, high, low_open, high_open)``: the value must be finite
-and inside it (an infinite end is unbounded, an open end excludes the end value).
-Cross-parameter rules are :func:`check_relations`.
+Details: docs/modules.md, ``roofbolter_control.params``.
 """
 
 import dataclasses

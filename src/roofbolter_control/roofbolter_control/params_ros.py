@@ -4,23 +4,7 @@ Used by the controller node to declare every parameter of its algorithm; importa
 node (it needs only the ``rcl_interfaces`` message classes), so a test can check that each
 declared range is the core's rule (:data:`roofbolter_control.params.PARAMETERS`).
 
-Ranges. A ROS ``FloatingPointRange`` is closed (step 0: any value in between). An unbounded
-end is declared as the largest double (+-1.797e308: inf and NaN stay outside, as the core
-requires finite values). An open end (e.g. ``k4`` in (0, 1)) is declared as the nearest double
-inside it (``math.nextafter``: ``(0, 1)`` is declared ``[5e-324, 0.9999999999999999]``), so
-``ros2 param describe`` shows the true interval. rclpy accepts a value within a relative
-1e-6 of either end (``Node._apply_floating_point_range``, ``PARAM_REL_TOL``), so e.g. ``k4 =
-1.0`` passes the ROS check; the core then rejects it with its rule (the node's
-set-parameters callback), so the core stays the final check. ``lambda_max`` and
-``ineso_bandwidth_max`` also take 0, the core's None (the automatic bound): their declared
-range starts at 0 and the core rejects values between 0 and the rule's lower end.
-
-Design limits. Given the controller's start parameters, a range also reflects what the
-discrete-time design tolerates at the configured h where that is computed
-(:mod:`roofbolter_control.health`): ``k1`` of an INESO controller ends at
-:func:`~roofbolter_control.health.ineso_k1_limit` (2.485 on the hydraulic preset at h = 2 ms),
-so ``ros2 param set`` refuses a larger k1 with the range; the core checks the same limit for
-every later change of the parameters it depends on.
+Details: docs/modules.md, ``roofbolter_control.params_ros``.
 """
 
 import math

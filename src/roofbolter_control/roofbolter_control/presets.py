@@ -7,31 +7,7 @@ The paper designs in unit time, unit speed and unit input gain; the hydraulic ro
 has f ~ 1e6 (rad/s^3)/A, speeds ~ 60 rad/s and a hydraulic natural frequency
 ``w_h = sqrt(4 beta D_m^2 / (V_r J_t))`` of a few hundred rad/s. Nondimensionalise
 
-* time by ``sigma = sigma_fraction * w_h`` (1/s): the loop is sigma times faster than the
-  paper's unit-time design (``hydraulic_rule.sigma_fraction`` of presets.yaml, 0.5: the LESO's
-  slow poles (3.1 sigma) sit above w_h and ADRC's fast pole (7.1 sigma) inside the discrete
-  limit 2/h; the measured sweep 0.1-1.0 is in DEVIATIONS.md);
-* speed by ``S`` (rad/s): the paper's speed unit read as 1 rad/s;
-* the input by the nominal gain ``f_nominal`` ((rad/s^3)/A) of the plant.
-
-Then, with ``e = x_d1 - x2_hat`` and every paper gain unchanged::
-
-    s      = e + sigma int(e) + e'/sigma                    (Eq. 29)
-    u0     = x''_d1 + sigma e' + sigma^2 e + S sigma^2 R(s/S) + e4_hat      (Eq. 42)
-    e4_hat' = k sigma^3 s                                   (Eq. 43)
-    f_hat' = -k (1 - k4) f_nom^2 / (S^2 sigma) u s          (Eq. 44, sound sign)
-    observer gains beta_j sigma^j, bandwidths w sigma, errors normalised by S
-    TD acceleration bound r S sigma^2, ADRC/PD gains k_p sigma^2, k_d sigma
-    f_hat in [f_min, f_max] of the plant, f0 = f_nominal
-
-With sigma = S = f_nominal = 1 these are the paper's formulas (tested). The discrete-time
-quantities ``h`` (the controller period, 2 ms in both) and ``h0`` keep their values: they
-belong to the sampling, not to the design time scale (h0 / h = 5 as in the paper). The nominal
-plant (:class:`~roofbolter_control.nominal.NominalPlant`) supplies w_h, f_nominal, f_min,
-f_max, the dead-zone estimates (exact: delta_hat = delta), i_max, speed_max (the setpoint
-clamp) and the output limits ``u_max = min(i_max - delta_r, x_vmax / k_v)``, ``u_min =
-max(i_min - delta_l, -x_vmax / k_v)`` so the compensated current and the spool stay inside
-their ranges. The SI gain formulas are :mod:`roofbolter_control.si`.
+Details: docs/modules.md, ``roofbolter_control.presets``.
 """
 
 import os

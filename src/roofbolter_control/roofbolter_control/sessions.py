@@ -1,21 +1,11 @@
 """
 Which plant session a controller follows, when two plants speak in one namespace.
 
-A plant session is an ``epoch`` (RotationMeasurement.epoch, new each time a plant starts).
-The controller follows one: the first it hears, then, after ``quiet`` s without a measurement
-of it, another (a restarted plant). A measurement of another epoch while the followed one was
-heard less than ``quiet`` s ago comes from a second plant: :meth:`SessionFollower.measurement`
-says drop it. The second plant's setpoints and statuses (``active_setpoint`` and
-``plant_status`` carry the epoch too) are held, not applied: before, the second plant's
-latched setpoint of step 0 (67 rad/s) replaced the followed plant's 63.4 rad/s and the
-controller drove the followed plant to the other plant's setpoint (seen in CI). Inputs of an
-epoch not followed are held until it is; then they are released, in arrival order, to be
-applied before its first measurement. Before the first measurement every input applies at
-once (a period that does not match h is reported before the plant starts) and is kept too:
-if the last one applied came from another plant, the followed plant's are released again.
+A plant session is an ``epoch`` (new each time a plant starts). The controller follows one
+and holds the measurements and setpoints of a second plant in the same namespace, so it
+never drives one plant to the other's setpoint.
 
-Epoch 0 means "no session" (a setpoint from ``ros2 topic pub`` or an older plant): it is
-always applied. Times are the caller's (monotonic s): no hidden clock.
+Details: docs/modules.md, ``roofbolter_control.sessions``.
 """
 
 from typing import Any

@@ -6,45 +6,7 @@ Controller` core. The node (``controller_node``) only converts messages and call
 in-process loop (``batch``) calls it with the stamps a lockstep plant would send, so both run
 this code. Times are integer nanoseconds (the header stamps), dt = stamp difference x 1e-9 s.
 
-Rules, in the order they are applied to a measurement ``(epoch, step, stamp, speed)``:
-
-1. **Period.** Once a plant status announced a period that differs from the controller's
-   ``h`` (relative 1e-9), no measurement is answered (``refused``) until a status with the
-   right period arrives: a design for 2 ms never runs silently on 1 ms.
-2. **Restart.** A new ``epoch`` (plant session id), or step 0 after a later step of the same
-   epoch (a plant starts at 0), resets the core, the stamps and the setpoint schedule of the
-   old session; the measurement is the first of the new session (dt = h).
-3. **Repeat.** The step just answered is answered again with the same current (lockstep
-   resends an unanswered step), without updating twice (``repeats``).
-4. **Sequence.** A later step must follow plausibly: its stamp advances (else ``stale``), the
-   step does not run ahead of the stamp (``step_gap * h <= 2 dt + 10 h``) and the stamp not
-   ahead of the step (``dt <= step_gap * h + MAX_GAP``), else ``jumps``. An earlier step is
-   ``stale``. Neither is answered nor touches the state, so one corrupted measurement (step
-   2^64-1, stamp sec 2^31-1) is dropped and the correct ones that follow are answered.
-   **Resync:** ``RESYNC`` consecutive dropped measurements that follow each other plausibly
-   (a plant restarted without a new epoch, or a jump in its clock) restart the controller at
-   the last of them, so nothing locks the loop out for good.
-5. **Value.** A NaN/inf speed or one beyond the core's plausibility bound
-   (``Controller.measurement_max``, 10 x the design's speed range) is ``rejected``: answered
-   with the last current (held), state untouched. A step the core could not complete
-   (``diverged``: it reset itself) is answered with the last current too.
-6. **Update.** Pending setpoints whose step has come apply, the core runs with dt since its
-   last update (``updates``).
-7. **Health.** After the update the :class:`~roofbolter_control.health.LossOfControlMonitor`
-   (:attr:`Stepper.monitor`) checks the observer states and gain against their bounds and
-   the saturation episode; a loss of control abandons the step: the core is reset, the last
-   current held, and the measurement counts as ``diverged`` (and ``lost_control``), logged
-   as an error once per episode.
-
-Setpoints: ``step`` 0 applies at once; a later one applies from the measurement of that step
-(a setpoint for a step already answered is ``late_setpoints`` and applies at the next one).
-A NaN/inf setpoint is ignored (``rejected_setpoints``), one outside ``[0, speed_max]`` is
-clamped (``clamped_setpoints``). Before any setpoint x_d = 0 rad/s.
-
-Counters count messages: every measurement adds one to exactly one of ``updates``,
-``rejected``, ``diverged``, ``repeats``, ``stale``, ``jumps``, ``refused`` (their sum is
-``measurements``); ``restarts`` counts resets. Each kind of warning is logged once per episode;
-an episode ends when normal input resumes (the next update, or an in-range setpoint).
+Details: docs/modules.md, ``roofbolter_control.stepper``.
 """
 
 import math

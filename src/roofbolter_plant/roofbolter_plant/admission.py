@@ -1,28 +1,7 @@
 """
 What the plant does with each valve command and each step: admission, watchdog, counters (no ROS).
 
-:class:`CommandGate` decides, for one plant session (an ``epoch``, see RotationMeasurement),
-which commands are applied.  Times are control steps, never wall time, so every rule is
-exact and tested without ROS:
-
-* **lockstep**: a command is applied only if it answers the current step k of the current
-  epoch; any other is *stale* (counted, ignored).
-* **real time**: the plant integrates step k at each timer tick with the latest admitted
-  command (zero-order hold).  A command is admitted only if it is of the current epoch and
-  answers one of the last ``timeout_periods`` steps (``k - N < step <= k``) and is not older
-  than the command held; any other is *stale* (counted, not applied, does not feed the
-  watchdog).  An admitted command for a step before k is also counted *late*.
-* **watchdog** (real time): when the command held answers a step ``N`` or more steps back
-  (or no command came in the first ``N`` steps), the valve goes to its safe position
-  ``SAFE_CURRENT`` and a *timeout* is counted; the next admitted finite command re-opens it.
-* a NaN/inf current is *rejected* (counted; the valve is safe while it is held; it does not
-  feed the watchdog); a current outside ``[i_min, i_max]`` is *saturated* (counted).
-
-Counters count messages (``stale``, ``late``, ``rejected``, ``saturated``), steps
-(``missing``: steps integrated without a command answering them) or closures
-(``timeouts``).  Log-worthy events come back as :class:`Notice` objects, one per *episode*:
-an episode of a kind starts with its first occurrence and ends after ``quiet_steps``
-consecutive steps without one; occurrences inside an episode are counted, not repeated.
+Details: docs/modules.md, ``roofbolter_plant.admission``.
 """
 
 import dataclasses

@@ -14,54 +14,10 @@
 """
 Valve-controlled hydraulic rotation drive of a roofbolter: Eq. 1-6 of the paper (no ROS).
 
-State ``x = [theta, omega, p_L]`` (rad, rad/s, Pa), input the valve current ``i`` (A)::
+State ``x = [theta, omega, p_L]`` (rad, rad/s, Pa), input the valve current ``i`` (A); the
+plant node, the plant session and the study loops all integrate it through this module.
 
-    Eq. 1   D_m omega = Q_L - C_tm p_L - V_r/(4 beta) dp_L/dt + q
-    Eq. 2   D_m p_L   = J_t domega/dt + B_t omega + G_t theta + T_t + Delta_r
-    Eq. 3   Q_L       = C_d W x_v sqrt((P_s - sgn(x_v) p_L) / rho)
-    Eq. 5-6 x_v       = k_v (i - d(i)),  d(i) the dead zone [delta_l, delta_r], saturated
-
-Deviations from the paper, all documented in ``config/hydraulics.yaml`` too:
-
-* Relief valves: ``p_L`` stays in ``[-P_s, P_s]``; at a bound its rate is projected to zero
-  and after every sub-step the state is clipped.  ``sqrt`` never sees a negative argument.
-* Saturation: the current is first clipped to ``[i_min, i_max]`` (that is the applied
-  current) and ``x_v`` to ``[-x_vmax, x_vmax]``.  Where Eq. 5 is continuous
-  (``k_v (i_max - delta_r) = x_vmax``) this is Eq. 5 exactly; otherwise it is its continuous
-  version.
-* Resistive load: with ``load_speed_epsilon = eps > 0`` the load torque ``T_t`` is the
-  magnitude of a torque that opposes rotation, ``T_t tanh(omega / eps)`` (rock cutting does
-  not drive the bit backwards at standstill).  ``eps = 0`` is Eq. 2 literally.
-* ``G_t`` (shaft stiffness) defaults to 0 for a continuously rotating drill.
-
-Actuator and delay (both off by default, so Eq. 5-6 hold as printed):
-``params.valve_time_constant`` tau (s) > 0 puts a first-order lag between the applied
-current and the spool (its stroke, the current that would hold it, A, is a state carried
-from step to step; the dead zone and saturation act on it), solved exactly within a step;
-``params.valve_natural_frequency`` (rad/s) > 0 a second-order one instead (damping
-``params.valve_damping``; the stroke and its rate are the states);
-``input_delay`` D (s) >= 0 makes the valve apply at time t the command given at t - D
-(``D = m h + r``: over step k the command of step k - m - 1 on ``[0, r)`` and that of step
-k - m on ``[r, h)``, 0 A before the first command; the step is then integrated as two
-segments, the RK4 sub-steps split in proportion).
-
-Within one control period the current is held (zero-order hold).  The load torque and the
-torque disturbance may ramp linearly over the period (``load_torque_rate`` and
-``torque_disturbance_rate``), so a smooth load (see ``scenario.py``) has a defined derivative
-and the reported jerk and total disturbance are consistent with the integration.  The flow
-disturbance ``q`` and the bulk-modulus multiplier ``beta_scale`` are held.
-
-Integration: the one plant step :func:`roofbolter_plant.equations.plant_step` (the study
-engine compiles the same function): classic RK4 with ``params.substeps`` sub-steps per call,
-plain floats, of the one right-hand side :func:`roofbolter_plant.equations.rates` (which
-:func:`rotation_dynamics` evaluates too).  The hydraulic natural frequency
-``w_h = sqrt(4 beta D_m^2 / (V_r J_t))`` must be resolved: keep ``w_h * dt / substeps`` well
-below 1 (0.054 for the defaults at ``dt = 2 ms`` and 10 sub-steps; ``test_hydraulics.py``
-measures the plant's oscillation at w_h).
-
-Files: :mod:`roofbolter_plant.params` (parameters and their YAML file),
-:mod:`roofbolter_plant.equations` (Eq. 1-6 as functions) and this module (the plant); the
-names of the first two are importable from here.
+Details: docs/modules.md, ``roofbolter_plant.hydraulics``.
 """
 
 import math

@@ -1,58 +1,10 @@
 """ROS 2 node ``plant``: the simulated rotation system of a hydraulic roofbolter (glue only).
 
-Topics are relative names (:mod:`roofbolter_ros.names`, QoS :mod:`roofbolter_ros.qos`) in
-the node's namespace, default ``/roofbolter``; ``--ros-args -r __ns:=/rig2`` moves them all.
-Publishes
-  ``measured_speed``  RotationMeasurement, one per control step k
-  ``plant_truth``     PlantTruth, the ground truth at the same step
-  ``active_setpoint`` SpeedSetpoint, the setpoint in force (transient_local): the scenario's
-                      schedule (changes only, in lockstep each 25 steps ahead of its step)
-                      or the last accepted override, each with the step it applies from
-  ``plant_status``    PlantStatus, on every state change and every 500 steps (transient_local)
-  ``/clock``          rosgraph_msgs/Clock = k h (lockstep mode only; global, remappable)
-Subscribes
-  ``valve_command``   ValveCommand (A), answering step k
-  ``setpoint``        a SpeedSetpoint request (rad/s) overrides the schedule from the next
-                      step on: clamped to [0, speed_max], re-published on
-                      ``active_setpoint``; reliable volatile, so any reliable publisher
-                      matches (a default ``ros2 topic pub --once`` too:
-                      :func:`roofbolter_ros.qos.create_request_subscription`). The plant is
-                      the only subscriber of ``setpoint`` in a rig (the one authority).
+Glue around :class:`roofbolter_plant.session.PlantSession` and
+:class:`roofbolter_plant.admission.CommandGate`: it publishes the measurement of each step
+and integrates the valve command that answers it (lockstep or real time).
 
-Modes (read-only parameter ``mode``)
-  ``lockstep``: step k + 1 is integrated only when the command answering step k arrives; time
-  is simulated (stamps and /clock = k h). Runs are deterministic and as fast as the transport.
-  ``realtime``: a wall timer steps every h with the last admitted command (zero-order hold).
-  Only a command answering one of the last N = ``command_timeout_periods`` steps is admitted
-  (one for an earlier step than k is counted late); when the last finite one answers a step N
-  or more steps back, the valve goes to its safe position (0 A, no flow).
-
-Which commands are applied, the watchdog and the counters are the pure
-:class:`roofbolter_plant.admission.CommandGate`: a command of another plant session (``epoch``:
-this node's start time in ns, in every measurement and status) or for a step that is not
-current is stale (counted, not applied, does not feed the watchdog); counters count messages;
-each warning is logged once per episode (until 1 s of steps without that trouble).
-
-Start parameters outside their declared range or of the wrong type, an unreadable parameter
-file, and a bad scenario or hydraulics file exit 2 with one line ``plant_node: error: ...``.
-
-Managed (lifecycle) node, ``rclpy.lifecycle``, driven through the standard services
-``<node>/change_state`` and ``<node>/get_state`` (``ros2 lifecycle set /roofbolter/plant
-configure``): *configure* reads and validates the parameters and builds the session, the
-command gate and the endpoints (invalid: the transition fails with the reason logged and the
-node stays unconfigured); *activate* starts (WAITING, then RUNNING once matched; a new
-activation voids the command the valve held: safe until a fresh command); *deactivate* stops
-stepping (the valve safe, status WAITING); *cleanup* flushes and removes the endpoints;
-*shutdown* flushes and the process exits. ``autostart`` (read-only, default true) configures
-and activates at start, so ``ros2 run`` stays one command; a configuration error then ends the
-node with exit 2 and one line, as before.
-
-Start and end: the plant waits in WAITING until ``min_subscribers`` subscribe to the
-measurement and (with ``min_subscribers`` >= 1) a publisher of commands matched its own
-command subscription, then ``start_delay`` s more, then RUNNING; ``min_subscribers:=0``
-starts at once. After
-the last step it publishes FINISHED and idles until stopped (SIGINT/SIGTERM), or exits by
-itself after ``exit_delay`` s when that is >= 0.
+Details: docs/modules.md, ``roofbolter_plant.plant_node``.
 """
 
 import sys

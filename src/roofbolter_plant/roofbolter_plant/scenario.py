@@ -15,59 +15,11 @@
 """
 Drilling scenario: rock strata (Table 1 of the paper), load torque, events, setpoints (no ROS).
 
-A scenario is a YAML file (``scenarios/*.yaml``; the keys are described in
-``scenarios/default.yaml``) loaded with :meth:`Scenario.from_yaml` or :meth:`Scenario.load`.
-Every validation error is a :class:`ScenarioError` whose message starts with the field,
-e.g. ``strata[2].thickness: must be > 0 m, got -1.0``.  Beyond each field's own range:
-``period`` in [``MIN_PERIOD``, ``MAX_PERIOD``] = [1e-6, 1] s, at most ``MAX_STEPS`` = 1e9
-steps, every number finite and within +-1e12 of its SI unit
-(``roofbolter_ros.yamlio.MAX_MAGNITUDE``, so no sum or product of them overflows), and the
-file limits of :func:`roofbolter_ros.yamlio.load_yaml` (1 MiB, UTF-8, nesting, node count).
+A scenario is a YAML file (``scenarios/*.yaml``, keys described in
+``scenarios/default.yaml``) loaded with :meth:`Scenario.load`; its parts are
+:mod:`roofbolter_plant.scenario_parts`, its parser :mod:`roofbolter_plant.scenario_parser`.
 
-Model
------
-* The bit feeds upward at ``feed_rate`` (m/s; a stratum may override it) through the strata in
-  the listed order, from the roadway roof upward (coal first).  Stratum ``j`` is drilled from
-  ``t_j`` to ``t_j + thickness_j / feed_j``; at a boundary time the new stratum applies.
-  After the last stratum the depth stays at the total thickness and the last stratum's
-  load goes on.
-* Load torque of a stratum (N m): ``T = T_0 + c_f * strength + c_p * pressure`` (strength:
-  Protodyakonov f; pressure: Pa).  Events add ``torque`` while active (a jam adds, a void
-  subtracts); the sum is floored at 0.  The resulting piecewise-constant target is smoothed
-  by a first-order lag with ``load_model.time_constant`` tau (s), evaluated in closed form::
-
-      T(t) = T*_j + (T(b_j) - T*_j) exp(-(t - b_j) / tau),   dT/dt = (T*_j - T(t)) / tau
-
-  on the segment ``[b_j, b_(j+1))`` with target ``T*_j``; so ``T`` is continuous with a
-  derivative everywhere except a jump of the derivative at the breakpoints.  The plant
-  applies it as a resistive torque (see ``hydraulics.py``).
-* Setpoint: the stratum's ``setpoint`` (rad/s), or an explicit ``setpoint_schedule``.
-* Disturbances: ``disturbances.flow`` q(t) (m^3/s) and ``disturbances.torque`` Delta_r(t)
-  (N m) are profiles (``reduced.make_profile``); events may add ``flow``.  ``drift.beta`` is
-  a profile of the bulk-modulus multiplier (dimensionless, default 1).
-* Noise: Gaussian on the measured speed, ``noise_std`` (rad/s), from
-  ``numpy.random.default_rng(seed)`` (:meth:`Scenario.noise_rng`, :meth:`Scenario.measure`).
-* Plant model (``model``): ``hydraulic`` (default, Eq. 1-6) or ``reduced`` (Eq. 11 in the
-  paper's units, ``scenarios/paper.yaml``): the same strata, load model, events and setpoints,
-  the load setting f(t) and gamma(t) through the ``reduced:`` mapping
-  (:class:`~roofbolter_plant.reduced.ReducedParams`, :meth:`Scenario.reduced_gain_at`,
-  :meth:`Scenario.reduced_disturbance_at`); no hydraulics file, no flow disturbance.
-  ``preset`` names the controller preset the scenario is meant for (``hydraulic`` by default,
-  ``paper`` for a reduced scenario).
-
-Stepping helper
----------------
-:func:`simulate_step` advances a :class:`~roofbolter_plant.hydraulics.HydraulicPlant` over
-control step ``k`` (``[k h, (k + 1) h]``) with the scenario's inputs: the load torque and the
-torque disturbance are evaluated at both ends of the step and applied as a linear ramp (so
-they are continuous in time), the flow disturbance and beta multiplier at ``k h`` (held).
-It returns the :class:`StepInputs` it used.  :func:`make_plant` builds the plant at the
-scenario's initial state; :meth:`roofbolter_plant.session.PlantSession.run` runs a whole
-scenario in a plain loop (lockstep: measurement k, command k, integrate step k).
-
-The YAML parser is :mod:`roofbolter_plant.scenario_parser`, the parts (strata, events, load
-model, initial state) :mod:`roofbolter_plant.scenario_parts`; their names are importable
-from here too.
+Details: docs/modules.md, ``roofbolter_plant.scenario``.
 """
 
 import bisect

@@ -1,21 +1,6 @@
 """One run of a drilling scenario on the hydraulic plant, one control step at a time (no ROS).
 
-The plant node is glue around :class:`PlantSession` and
-:class:`roofbolter_plant.admission.CommandGate` (which commands are applied, watchdog, counters);
-the session is what decides what an applied valve current does, so its rules are tested
-without ROS:
-
-* a NaN or inf current is rejected, and the valve goes to its safe position for that step:
-  ``SAFE_CURRENT`` = 0 A, inside the dead zone, so the spool is centred and no oil flows
-  (Eq. 5-6);
-* a current outside ``[i_min, i_max]`` is saturated to the range;
-* the measurement of step k is drawn once (seeded Gaussian noise, ``scenario.noise_std``
-  rad/s), so re-publishing it gives the same number;
-* the setpoint in force is the scenario's schedule unless a user override has been set.
-
-:meth:`PlantSession.run` is the project's one in-process closed loop (no ROS): the batch
-runner, the noise sweep, the measurements behind DEVIATIONS.md and the study's reference run
-(``roofbolter_study``) all step a session through it, as the lockstep node graph does.
+Details: docs/modules.md, ``roofbolter_plant.session``.
 """
 
 import bisect

@@ -1,21 +1,6 @@
 """``/diagnostics`` of a rig's nodes, as diagnostic_updater publishes it (one shared helper).
 
-:class:`Diagnostics` publishes one diagnostic_msgs/DiagnosticStatus in a DiagnosticArray on
-the absolute topic ``/diagnostics`` (:data:`roofbolter_ros.names.DIAGNOSTICS`), with the QoS
-diagnostic_updater's Python ``Updater`` uses (``create_publisher(DiagnosticArray,
-'/diagnostics', 1)``: reliable, volatile, keep_last 1), stamped with the system clock like it:
-
-* every ``period`` s of wall time (steady clock, default 1 s: the updater's default
-  ``diagnostic_period``), so the rate does not follow a simulated /clock, and
-* at once when the level changes (:meth:`Diagnostics.level_is`, cheap enough to call every
-  step).
-
-Status name: the node's fully qualified name (``/roofbolter/plant``, ``/rig2/controller``);
-``hardware_id`` as given; ``level`` a byte, OK=0, WARN=1, ERROR=2, STALE=3 (:data:`OK` ...);
-``values`` KeyValue pairs whose key names the unit, e.g. ``rate (Hz)``. What to report comes
-from the node's ``collect()`` callback: ``(level, message, [(key, value), ...])``; a value is
-formatted with :func:`format_value` (a non-finite float is written 'nan'/'inf' as text, never
-sent as a number).
+Details: docs/modules.md, ``roofbolter_ros.diagnostics``.
 """
 
 import math

@@ -1,30 +1,9 @@
 """Lockstep flow control: the plant never runs ahead of a reliable subscriber (ROS glue).
 
-A lockstep plant publishes as fast as the controller answers. Its per-step writers are
-reliable keep_last(1000): a subscriber that falls 1000 samples behind (the recorder on a
-loaded machine) would have unacknowledged samples overwritten, lost. So every `FLOW_EVERY`
-steps, before it publishes the next step, the plant waits until every matched reliable
-reader acknowledged everything it published (:class:`AckGate`, ``wait_for_all_acked``):
-no reader can be more than `FLOW_EVERY` steps behind, well inside the depth. A reader that
-keeps all samples (the recorder) and is full does not acknowledge, so the plant waits for
-it to take them.
+Every ``FLOW_EVERY`` steps the plant waits until its reliable subscribers acknowledged
+what it sent, so a slow recorder never has samples overwritten in the writer's history.
 
-Fast DDS acknowledges on the writer's heartbeats, every 3 s by default: a wait would take up
-to 3 s. :func:`use_profile` points ``FASTRTPS_DEFAULT_PROFILES_FILE`` at a profile with
-a 10 ms heartbeat period for writers and a 1 ms heartbeat response delay for readers (call
-it before ``rclpy.init``; the launcher sets it for every node it starts; a profile the user
-set is kept). Measured here: a wait for 100 samples took up to 3.0 s without it; with it a
-default run (10000 steps) waited 100 times (every 100 steps) 0.70 s in total, 7 ms a wait.
-
-A dead reader never acknowledges: a plant killed with SIGKILL stays matched (its
-participant's lease, 20 s in Fast DDS) to the controller's command writer (a new plant's
-participant never learns of the dead one); the wait held a restarted lockstep rig for
-~16 s at step 250. So a gate may be given ``lame``: a function returning
-the publishers whose readers include a stale peer right now (:func:`peer_readers` counts
-the graph's readers of a topic by node name: two readers named ``plant`` of the command
-while the controller follows one plant session); a publisher that did not acknowledge and
-is lame is not waited for (counted in ``skipped``); once the stale reader has left the graph
-the publisher is waited for again.
+Details: docs/modules.md, ``roofbolter_ros.flow``.
 """
 
 import hashlib

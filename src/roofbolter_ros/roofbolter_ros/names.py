@@ -14,33 +14,10 @@
 
 """The topics of a roofbolter rig: names, types, QoS classes, plant states (no ROS import).
 
-Names. A rig's own topics are RELATIVE names (``measured_speed``, ...): a node created in
-the namespace ``/roofbolter`` (:data:`NAMESPACE`, the default of every node) resolves them to
-``/roofbolter/measured_speed``; ``--ros-args -r __ns:=/rig2`` moves the whole rig to
-``/rig2/...``. ``/clock`` and ``/parameter_events`` are absolute: ``/clock`` is what rclpy's
-TimeSource subscribes to (``use_sim_time``); a launcher running several lockstep rigs in one
-domain remaps it per rig (``-r /clock:=/rig2/clock``). :func:`qualify` gives the name a
-relative topic has in a namespace (what a tool outside the rig, e.g. a bag reader, sees).
+The one place a topic name, message type or QoS class is written: every node, the recorder
+and the analysis read them from here (relative names, resolved in the node's namespace).
 
-QoS classes (what the recorder asks for and what replay offers when the bag has no profile;
-the profiles themselves are :mod:`roofbolter_ros.qos`):
-
-* STREAM: reliable, keep_last, depth 1000 (:data:`STREAM_DEPTH`), volatile: measurement,
-  command, truth, controller state, /clock, /parameter_events. A lockstep run publishes
-  these as fast as the round trip allows; reliable delivery with a deep queue loses nothing
-  as long as the subscriber keeps up.
-* LATCHED: reliable, transient_local: the setpoint in force (``active_setpoint``) and plant
-  status (published on change, depth 1 at the publisher), so a node that starts late still
-  gets the sample in force.
-* REQUEST: reliable, volatile, keep_last 10 (what ``ros2 topic pub`` offers by default): the
-  user's setpoint requests (``setpoint``). Only the plant subscribes to it, so a
-  ``ros2 topic pub --once`` (which waits for ONE matching subscription) always reaches it.
-
-Setpoint authority. ``setpoint`` is the input: anyone (``ros2 topic pub``) requests a speed
-there; the plant alone subscribes, clamps it to [0, speed_max] and publishes what it accepted,
-with the step it applies from, on ``active_setpoint`` (latched), where it also publishes its
-scenario's schedule (each change 25 steps ahead in lockstep). The controller, the recorder and
-the live view follow ``active_setpoint`` only, so the setpoint in force has one source.
+Details: docs/modules.md, ``roofbolter_ros.names``.
 """
 
 from typing import Optional, Tuple

@@ -14,22 +14,10 @@
 
 """The QoS profiles of the roofbolter topics and endpoints with lean event handlers (rclpy).
 
-One definition of each profile (the classes of :mod:`roofbolter_ros.names`):
+Each topic class of :mod:`roofbolter_ros.names` has one profile here, so publishers,
+subscribers, the recorder and the replay agree on QoS.
 
-* :func:`qos_for` (``STREAM``): reliable, keep_last 1000, volatile, the per-step data topics;
-  (``LATCHED``): reliable, keep_last 1, transient_local, the setpoint in force and plant
-  status; (``REQUEST``): reliable, keep_last 10, volatile, the setpoint requests.
-* :func:`request_qos` (``REQUEST``, alias :func:`command_qos`): what ``ros2 topic pub`` and
-  every rclpy/rclcpp default publisher offer. A subscription with it matches any reliable
-  publisher, volatile or transient_local (the plant's setpoint input,
-  :func:`create_request_subscription`).
-* :func:`qos_from_recorded`: what replay offers for a topic recorded with given profiles.
-* :func:`stream_reader_qos`: the readers of the control path (the controller's measurement,
-  the plant's valve command) by mode: lockstep reliable as the writers; real time best
-  effort latest-value (:data:`REALTIME_CHOICE`, chosen by measurement over a lossy link).
-
-:func:`create_publisher` / :func:`create_subscription` replace rclpy's two default event
-handlers by one that logs an incompatible QoS naming the topic and the policy.
+Details: docs/modules.md, ``roofbolter_ros.qos``.
 """
 
 from typing import Any, Callable, Mapping, Optional, Sequence

@@ -14,25 +14,11 @@
 
 """The real-time policy of a node process: SCHED_FIFO at a priority, and mlockall.
 
-As ros2_control's controller_manager does (``thread_priority`` 50, ``lock_memory``), a node
-that steps on the wall clock asks the OS for ``SCHED_FIFO`` at ``realtime_priority``
-(parameter, default :data:`DEFAULT_PRIORITY`, 0 = off) and, with ``lock_memory``, for
-``mlockall(MCL_CURRENT | MCL_FUTURE)``. Where the OS refuses (EPERM: RLIMIT_RTPRIO below
-the priority and no CAP_SYS_NICE, or a cgroup without real-time runtime; memlock limits),
-the node logs ONE warning that says why and how to allow it, and runs on with the default
-policy.
+A node that steps on the wall clock asks for SCHED_FIFO on every thread of its process
+(and mlockall with ``lock_memory``), as ros2_control's controller_manager does; a refusal
+is one warning, never a failure.
 
-Scope: the policy covers every thread of the process (each task of ``/proc/self/task``; the
-threads started later inherit it), not only the stepping thread. Fast DDS's receive
-threads deliver the commands and the measurements: with only the stepping thread under
-SCHED_FIFO they wait behind busy processes (measured with ``bench_graph realtime --load 2``,
-see the README). ``ROOFBOLTER_REALTIME_SCOPE=thread`` restricts it to the calling thread
-(and the threads it starts afterwards, e.g. the executor's timer thread), for that
-measurement only.
-
-No ROS import here: the nodes declare the parameters (:func:`descriptor`), build a
-:class:`Request` and :func:`roofbolter_ros.node.run_node` (or the recorder's ``main``)
-calls :func:`apply_to_node` once the node is built, before it spins.
+Details: docs/modules.md, ``roofbolter_ros.realtime``.
 """
 
 import ctypes

@@ -15,10 +15,12 @@
 """roofbolter_study: in-process runs and Monte Carlo studies of the nine controllers (no ROS).
 
 In-process runs: `batch` (the `batch` command and `run_in_process`, through
-`PlantSession.run`), `noise` (the `noise_sweep` command), `deviations` (the measurements
-behind roofbolter_control's DEVIATIONS.md), `simulate` (the reduced-model loop without a
-scenario). Studies: `run` (one run: the sampled plant, the controller designed on the
-nominal plant, the scalar reference loop), `spec` (study specs and sampling), `study` (the
-`study` command, the Dask runner, CSV/JSON output), `cache` (finished runs by key), `engine`
-(the fast engine), `tune`, `margins` and `report`.
+`PlantSession.run`), `noise_sweep` (the `noise_sweep` command), `deviations` (the
+measurements behind roofbolter_control's DEVIATIONS.md), `reduced_loop` (the reduced-model
+loop without a scenario). Studies: `scalar_loop` (one run: the sampled plant, the controller
+designed on the nominal plant, the scalar reference loop), `compiled_loop` (the same loop
+compiled with numba, the fast engine; its inputs `compiled_inputs`), `spec` (study specs and
+sampling), `study` (the `study` command, the Dask runner), `cache` (finished runs by key),
+`tune`, `margins`, `campaign` (the `verdict` command) and `report` (`study_report`).
+Which loop is which: docs/modules.md.
 """

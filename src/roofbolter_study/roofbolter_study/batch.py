@@ -11,24 +11,7 @@ validation), the same step logic (:class:`roofbolter_control.stepper.Stepper`, d
 stamps k h) and the same controller core designed for the scenario's period, so its currents
 equal the ones a lockstep run records, bit for bit (``test/test_launcher.py`` checks it).
 
-The command prints, per controller, the paper's eight indices as the bag scorer computes
-them (:func:`roofbolter_study.indices.compute_indices`, the project's one definition) of
-e = x_d1 - x2 (x2 the true speed, rad/s) and u (A, before dead-zone compensation), and the
-share of steps with u clipped. The controller's e and e_dot are x_d1 - x2_hat and x_d2 -
-x3_hat (observer estimates), not differences of the measured y; the scored e uses the true
-speed.
-
-Design plant and true plant: the controller is designed (hydraulic preset: sigma, S, f_nominal,
-f_min, f_max, dead zone, limits) from ``--design-config`` and the plant simulates
-``--plant-config``; both default to the scenario's hydraulic file. The preset in force and
-every departure of it from the paper's printed values is printed to stderr at start.
-``--input-delay S`` (s, >= 0: the valve applies at t the command given at t - S, any value)
-and ``--valve-time-constant S`` (s, >= 0: the spool's first-order lag) change the true plant
-only (after ``--plant-config``); both default to the scenario's (0: off).
-``--preset paper`` on a hydraulic-model scenario is refused (exit 2) unless ``--force``.
-Exit status 0; 1 when a run diverged (the core reset itself after a failed step, or a
-measurement was not answered by an update: one line on stderr naming the counts, its row NaN
-/ null); 2 with one line ``batch: error: ...`` for bad input.
+Details: docs/modules.md, ``roofbolter_study.batch``.
 """
 
 import argparse

@@ -18,44 +18,11 @@ A verdict campaign: SMC-INESO against each rival, in every scenario x condition 
     verdict SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT]
                       [--engine auto|scalar|fast]
 
-The spec is a study spec (``spec.py``: seed, runs, controllers, plant, delay_steps,
-noise_std) whose ``scenarios`` entries may name a preset and their own plant distributions
-(``{name: paper, preset: paper, plant: {}}``: the reduced model has no hydraulic parameters),
-plus ``conditions`` (a mapping, below) and ``failure_meae`` (rad/s, default 5.0: a run with a
-larger MEAE, or one that diverged, is a failure). Every cell scores the same held-out runs
-(indices ``train .. train + runs - 1``, ``train`` the largest training set of the tuning
-conditions), so cells are paired across conditions too.
+Every cell scores the same held-out runs for every controller under one condition (preset
+gains, tuned, real actuators), so cells are paired; a diverged run or one above
+``failure_meae`` is a failure.
 
-Conditions: ``untuned`` (the preset's gains); ``tuned`` (``{evaluations, train, box}``: every
-controller tuned by ``tune.tune_controller`` with the same budget on training runs 0 ..
-train - 1 of the cell's scenario, scored on the held-out runs; SMC-INESO's error scale E is
-in its tuning space); ``paper-normalisation`` (E = 1: INESO's error normalised by the speed
-scale S as in the paper, for every controller with an INESO). Real actuators (the plant's
-continuous input delay and first-order valve lag, issue #15 item 1): ``delay``
-(``{delay_max}``, s, default 0.002: every held-out run gets an input delay uniform in [0,
-delay_max]), ``valve-lag`` (``{lag_low, lag_high}``, s, default 0.002 and 0.008: a spool time
-constant uniform in that range, a proportional valve of about 20-80 Hz bandwidth) and
-``robust-tuned`` (the budget of ``tuned``, with the delay and the lag of both sampled on its
-training and held-out runs: tuned for, and scored on, real actuators). The actuator of run
-index k is drawn from a stream of (spec seed, k) alone, so every controller, and every
-actuator condition, gets the same delay and lag on the same run (paired). The reduced model
-(``paper``) has no valve: its actuator cells are not made, and ``verdict.json``'s
-``settings.skipped`` says so.
-
-For each (scenario, condition, rival, index): SMC-INESO's index minus the rival's on the same
-runs (a win = a lower index): ``n_pairs``, ``win_rate``, ``ties``, ``median_diff`` with a
-percentile bootstrap CI (``ci_low``, ``ci_high``), ``p_raw`` (paired Wilcoxon),
-``p_holm`` (Holm over the whole matrix) and ``outcome``: ``better`` when the CI of the median
-difference lies below 0 and p_holm < 0.05, ``worse`` when above 0 and p_holm < 0.05, else
-``tie``. A diverged run's indices are inf; in the differences they become twice the largest
-finite magnitude + 1, as in ``report.py``. Per (scenario, condition, controller):
-``failure_rate``, ``p95_meae`` and ``worst_meae`` (rad/s; inf when a run diverged).
-
-Output in DIR: ``runs.csv`` (scenario, condition, controller, run, seed, the eight indices,
-failed), ``verdict.json``, ``verdict.md``, ``headline.md`` (:func:`headline`: README's
-verdict section), ``cache.jsonl`` (every closed-loop run by key, so
-an interrupted campaign resumes). Exit status 0; 2 with one line ``verdict: error: ...`` for
-a bad spec or option, before any run; 1 when runs failed; 130 when interrupted.
+Details: docs/modules.md, ``roofbolter_study.campaign``.
 """
 
 import argparse

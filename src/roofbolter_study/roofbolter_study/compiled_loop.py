@@ -15,23 +15,11 @@
 """
 The fast engine: the closed loop of :func:`.scalar_loop.run_one`, compiled with numba.
 
-:func:`run_many` returns exactly the rows ``run_one`` returns (same keys and values; only
-``wall_time`` differs), :func:`trace` the per-step signals of one run.  This module is only
-the orchestration of a compiled run: every law it runs is the scalar code's own function,
-compiled from the same source (``numba.extending.register_jitable`` on every function of the
-law modules): the plant step (``roofbolter_plant.equations.plant_step``, the reduced model's
-``reduced.chain_rk4``), the controller step (``roofbolter_control.laws.control_step``: the
-transition process, observers, gains, laws, adaptation, dead zone) on the constants the
-scalar objects built (their records' named tuples).  Same operations in the same order,
-the same libm, no fast-math: ``test/test_compiled_loop.py`` pins rows and per-step signals to
-``run_one`` with exact equality.  The scenario's inputs are evaluated by the scenario's own
-code (cached per scenario) or, for the load torque, compiled here.
+:func:`run_many` returns exactly the rows ``run_one`` returns (only ``wall_time``
+differs): every law it runs is the scalar code's own function, compiled from the same
+source, so the fast engine cannot drift from the scalar reference loop.
 
-Where the scalar core would raise (a status other than OK from the step), where the plant or
-the scenario would raise, or for a controller without the law records, the run is handed to
-``run_one`` (:data:`FALLBACKS` counts them).  The first call in a process compiles the loop or
-loads it from the on-disk cache of this code version (:func:`cache_dir`); the loop releases
-the GIL (``nogil``), the parallelism is the study's.  Figures: ``bench_compiled_loop``.
+Details: docs/modules.md, ``roofbolter_study.compiled_loop``.
 """
 
 import collections

@@ -4,21 +4,7 @@
 and prints each as a Markdown table. Every study is a plain function returning rows
 (``head, rows``); ``test/test_deviations.py`` runs the small ones.
 
-Set-ups:
-
-* ``reduced`` (paper units): preset ``paper`` on the reduced model Eq. 11 with f = 1.2,
-  gamma = -2 (t < 5) then -4, setpoint 0 -> 5 at 0.5 s -> 3 at 8 s, h = 2 ms, 12 s, by
-  :func:`roofbolter_study.reduced_loop.run_closed_loop` (no scenario: f and gamma are given).
-* ``hydraulic``: preset ``hydraulic`` on the hydraulic plant with scenarios/default.yaml
-  (20 s, noise 0.05 rad/s, seed 42), error e = x_d1 - x2 (true speed), through
-  :func:`roofbolter_study.batch.run_in_process` (the PlantSession loop of the node graph).
-* ``paper``: scenarios/paper.yaml (the reduced model Eq. 11 with f(t), gamma(t) from the rock
-  load, Table 1 setpoints, 20 s, no noise) through :func:`roofbolter_study.batch.
-  run_in_process`, preset ``paper``.
-
-Indices: :func:`roofbolter_study.batch.indices`, i.e.
-:func:`roofbolter_study.indices.compute_indices` over steps 0..N for the scenario runs,
-the one definition that scores bags.
+Details: docs/modules.md, ``roofbolter_study.deviations``.
 """
 
 import math

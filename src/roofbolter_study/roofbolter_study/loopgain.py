@@ -15,20 +15,10 @@
 """
 Classical loop margins: the loop gain identified at the plant input, margins by python-control.
 
-The loop is broken at the plant input: the valve receives ``v_k = i_k + d_k`` where ``i_k`` is
-the controller's current as it reaches the valve (after the run's input delay, which is part of
-the loop) and ``d_k`` a small multisine (Schroeder phases, one period of
-``1 / resolution_hz`` s, bins from ``f_low`` to ``f_high``). Around an operating point the
-controller answers ``delta_i = -L delta_v``, so the loop gain at each injected frequency is
-``L(j w) = -I(j w) / V(j w)`` (discrete Fourier coefficients over whole periods, after the
-response has settled). :func:`margins_of` hands the frequency response to
-``control.frd`` and ``control.stability_margins``: gain margin (dB), phase margin (deg), the
-gain crossover (Hz) and the delay margin ``PM / w_c`` (s, continuous).
+The loop is broken at the plant input and excited there; the identified loop gain gives
+the classical gain, phase and delay margins of a controller at an operating point.
 
-Operating points: a scenario's strata, each at its steady state: the closed loop runs the
-scenario up to shortly before the stratum ends, then the exogenous inputs (load torque,
-disturbances, bulk-modulus drift, setpoint) are held at their values there while the
-multisine is injected (measurement noise off, so the response is the loop's alone).
+Details: docs/modules.md, ``roofbolter_study.loopgain``.
 """
 
 import copy

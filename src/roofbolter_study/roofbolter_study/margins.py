@@ -19,46 +19,11 @@ Robustness margins per controller, by bisection over closed-loop runs.
             [--out margins.json] [--max-meae 1.0] [--max-clipped 0.2] [--max-delay 50]
             [--range 10] [--tol 0.02] [--noise-range 0.001,10] [--engine auto|scalar|fast]
 
-Criteria
---------
-A run is *acceptable* when it did not diverge, its MEAE (mean |e| over the whole run, rad/s)
-is at most ``--max-meae`` (default 1.0 rad/s: 1.6 % of the default scenario's mean setpoint
-of 62.8 rad/s, seven times SMC-INESO's nominal 0.146) and u was clipped in at most
-``--max-clipped`` of the steps (default 0.2; the limit cycle the issue reports after one
-extra step of delay clips 57 %).  Bounded error and no sustained clipping: a limit cycle
-fails one or both.
+Each controller is designed on the nominal plant; the largest extra input delay, the valve
+gain and inertia ranges and the noise it tolerates are found by bisection on closed-loop
+runs judged by MEAE and the clipped share.
 
-Margins (each on the controller designed on the nominal plant; the plant is changed alone)
-------------------------------------------------------------------------------------------
-* ``delay_steps``: the largest extra input delay (integer steps of h) with an acceptable
-  run, searched in [0, --max-delay];
-* ``valve_gain_low`` / ``valve_gain_high``: the smallest / largest multiplier of the valve
-  gain k_v with an acceptable run, searched in [1 / --range, 1] and [1, --range] on a log
-  scale to the relative tolerance ``--tol``;
-* ``inertia_low`` / ``inertia_high``: the same for the inertia J_t;
-* ``noise_doubling``: the largest measurement noise std (rad/s) at which MEAE stays below
-  twice the noise-free MEAE (same noise seed: the noise is std times one fixed sequence),
-  searched in ``--noise-range`` on a log scale to ``--tol``.
-
-Classical margins (:mod:`roofbolter_study.loopgain`, skipped with ``--no-loop``): the loop
-gain identified at the plant input with a multisine of ``--amplitude`` A at every stratum's
-operating point; ``gain_margin_db``, ``phase_margin_deg``, ``crossover_hz`` and
-``delay_margin_s`` (PM / w_c, continuous) by python-control, the smallest over the points.
-Each delay margin is then checked in closed loop with the plant's continuous input delay at
-0.7 x and 1.5 x it (``delay_check_meae``, ``delay_margin_confirmed``: on track, MEAE <=
-``--max-meae``, at the first and not at the second).
-
-Bisection: each search first runs its nominal end (must be acceptable, else the status is
-``fails nominal``) and its far end (acceptable there: ``censored``, the margin is at least
-the range); then it halves the bracket [last acceptable, first unacceptable] until it is
-below the tolerance (one step for the delay) and reports the last acceptable value and the
-bracket.  This assumes acceptability changes once inside the range; where it does not, the
-bisection finds one boundary.  All searches of all controllers advance together, one batch of
-runs per round (identical runs are run once).
-
-Output: a Markdown table on stdout and ``--out`` (JSON, for ``study_report --margins``).
-Exit status 0; 2 with one line ``margins: error: ...`` for a bad option or gains file; 130
-when interrupted.
+Details: docs/modules.md, ``roofbolter_study.margins``.
 """
 
 import argparse

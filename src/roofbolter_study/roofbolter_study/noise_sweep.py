@@ -5,18 +5,7 @@
         [--format markdown|csv|json]
     noise_sweep ...   (the same, as a console script)
 
-A level is a fraction of the scenario's mean setpoint (time average over the run, rad/s;
-62.8 rad/s for ``default``, 4.69 for ``paper``): the speed noise std is ``level x mean
-setpoint``, Gaussian, seeded (``--seed``, default the scenario's). Each run is
-:func:`roofbolter_study.batch.run_in_process` with the scenario's preset (``hydraulic`` for
-the drilling scenarios, ``paper`` for ``paper``) and the indices of
-:func:`roofbolter_study.indices.compute_indices`. The Markdown table has one row per
-controller and, per level, MEAE (rad/s, of e = x_d1 - true speed) and the share of steps with
-u clipped; CSV and JSON carry all eight indices.
-
-In-process API for reports: :func:`noise_rows` (the numbers) and :func:`noise_table` (the
-formatted text). Exit status 0, 1 when a run diverged (its cells say so), 2 with one line
-``noise_sweep: error: ...`` for bad input.
+Details: docs/modules.md, ``roofbolter_study.noise_sweep``.
 """
 
 import argparse

@@ -18,42 +18,10 @@ The study report: statistics, figures and a verdict on the paper's claim, from r
     study_report DIR [--tuned DIR2] [--margins margins.json] [--out OUT] [--seed 0]
                      [--resamples 2000] [--alpha 0.05]
 
-Reads ``DIR/runs.csv`` (or ``DIR/runs.json``) of a study; ``--tuned`` another study of the same
-spec with tuned gains (e.g. ``tune``'s ``heldout/tuned`` or a study of its
-``tuned-spec.yaml``); ``--margins`` the JSON of ``margins`` (default: ``DIR/margins.json`` when
-it exists).  Writes ``OUT/report.md`` (default OUT = ``DIR/report``) and PNG figures beside
-it (matplotlib, Agg): box plots of the eight indices per controller, the win-rate matrices,
-the margins chart.
+Paired statistics per index with bootstrap confidence intervals, win rates, figures and
+the verdict, from a study's runs.csv (and optionally a tuned study and margins).
 
-Statistics (per scenario)
--------------------------
-* Runs are *paired* by their sample: scenario, run index, noise seed, plant factors, delay and
-  noise (every row key but the controller and the results).  A study gives every controller
-  the same samples; samples not run by every controller are left out (and counted).
-* Mean and 95 % bootstrap confidence interval of each index per controller over the runs that
-  did not diverge (scipy.stats.bootstrap, BCa, ``--resamples`` resamples, seeded from
-  ``--seed``, the controller and the index); diverged runs are counted beside, and the mean
-  share of steps with u clipped over all runs is shown.
-* Win rate ``W[a, b]``: the fraction of paired samples where a's index is lower than b's
-  (ties count one half; a diverged run loses to any finished one, two diverged runs tie).
-* SMC-INESO against each other controller, per index: Wilcoxon signed-rank test (two-sided,
-  scipy.stats.wilcoxon, zero differences dropped) of the paired differences; a diverged run is
-  worse than any finished one by more than any finite difference (its value is replaced by
-  ``2 max|x| + 1`` over the finished runs of the pair of controllers).  The p-values of all
-  tests of a scenario are adjusted together by Holm's step-down method (:func:`holm`).
-* Direction of a significant difference: the sign of the Hodges-Lehmann estimate (the median
-  of the Walsh averages of the differences, the effect the signed-rank test measures; with
-  the same substitution for diverged runs): negative, SMC-INESO is *better* (lower). Where
-  most differences are zero (e.g. MAACI at the valve limit in most runs) that estimate is 0
-  although the test, which drops zero differences, is significant: the direction is then the
-  sign of the Hodges-Lehmann estimate of the nonzero differences (``hl_nonzero``).
-* Verdict: the paper claims SMC-INESO obtains the best value of every index (Tables 2-5).
-  On an index the claim holds when SMC-INESO is significantly better (Holm-adjusted p <
-  ``--alpha``, Hodges-Lehmann estimate < 0) than every other controller of the study; the
-  sentences are built from those numbers.
-
-Exit status 0; 2 with one line ``study_report: error: ...`` when the input is missing or
-malformed.
+Details: docs/modules.md, ``roofbolter_study.report``.
 """
 
 import argparse

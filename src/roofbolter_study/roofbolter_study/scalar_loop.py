@@ -20,62 +20,7 @@ delay in steps, the plant's own input delay and valve time constant in seconds, 
 gains); :func:`prepare` builds what it needs and :func:`run_one` is the
 scalar reference loop (the code every faster engine is pinned to).
 
-The true/design split
----------------------
-The controller is built by ``make_controller(name, gains, preset, plant=<nominal params>)``:
-its scales, gain bounds and dead-zone estimates come from the scenario's *nominal* hydraulic
-parameters.  The plant simulates the *sampled* one: the scenario rebuilt with the plant
-factors applied (:func:`true_scenario`).  Factor -> what it multiplies (1.0 = nominal):
-
-* ``inertia``          ``J_t`` (kg m^2)
-* ``bulk_modulus``     ``beta`` (Pa)
-* ``rock_torque``      the rock load torque T_t (N m): ``load_model`` T_0, c_f and c_p, every
-  event's torque and a given ``initial.load_torque``, so T_t(t) scales exactly
-* ``supply_pressure``  ``P_s`` (Pa), the relief setting
-* ``pump_flow``        ``x_vmax`` (m), the full-open spool displacement, which is sized to the
-  pump flow (115 L/min at 8 MPa, ``config/hydraulics.yaml``); the plant has no separate pump
-  model, so this is the largest flow the circuit delivers.  Above 1 the current limit i_max
-  binds first on the positive side (k_v (i_max - delta_r) = x_vmax nominally).
-* ``dead_zone``        both boundaries ``delta_l`` and ``delta_r`` (A)
-* ``valve_gain``       ``k_v`` (m/A)
-
-Two more plant quantities are values, not multipliers (their nominal is 0, off):
-``input_delay`` (s, the scenario key: the valve applies at t the command given at
-t - input_delay, a continuous delay inside the plant) and ``valve_time_constant`` (s, the
-plant's spool lag, ``HydraulicParams.valve_time_constant``); None keeps the scenario's.
-``delay_steps`` is the study's own whole-step delay line in front of the plant (below);
-both delays add up.
-
-Loop (lockstep: ``PlantSession.run``, as ``batch.run_in_process``)
-------------------------------------------------------------------
-At step k (t_k = k h, k = 0..N): ``i_k = controller.update(setpoint_k, y_k, h)``; the valve
-receives the command of step ``k - delay_steps`` (a FIFO; the first ``delay_steps`` steps get
-``SAFE_CURRENT`` = 0 A, spool centred: no command has arrived yet); the session validates it
-and integrates ``[t_k, t_(k+1)]``; step N is answered and scored, not integrated, as the
-lockstep graph runs it.  ``e_k = x_d1,k - x2(t_k)`` (true speed) and ``u_k`` (A, before
-dead-zone compensation) of steps 0..N are scored by
-:func:`roofbolter_study.indices.compute_indices`, exactly as a recorded bag is.  (Before
-issue 11 the study scored steps 0..N-1; its figures moved by a few 1e-4 relative.)
-
-A run *diverges* when ``e_k`` is not finite or ``|e_k| > 10 speed_max`` at some step, or the
-controller could not complete a step (its ``divergences`` counter moves: observer divergence,
-an overflow, a non-finite state; the core then resets itself and holds the last current, as
-the node does, but a study scores the controller it designed, not its restart), or the
-plant's arithmetic fails (an ArithmeticError, or a ValueError from a non-finite plant state):
-the loop stops there, the eight indices are ``inf`` and ``clipped`` is the fraction of the
-steps run.  A measurement the core rejects (beyond its plausibility bound
-``measurement_max``) is not a divergence by itself: the core holds its last current and the
-step is scored with the unchanged ``x_d1`` and ``u``.
-
-Why the core's public ``update`` and not ``roofbolter_control.stepper.Stepper`` (which
-``batch.run_in_process`` and the node use): the Stepper's rules are about messages (epochs,
-stamps, repeats, stale or jumping steps, a plant period that differs from h) and none of
-them fires in a lockstep in-process loop; what remains is dt from integer-ns stamps, which
-equals h at every step of every packaged scenario, and its setpoint clamp to
-``[0, speed_max]``, which every packaged schedule satisfies.  The fast engine mirrors this
-loop, so routing through the Stepper would add a second copy of its stamp arithmetic
-without changing a number; ``test/test_scalar_loop.py`` pins ``run_one`` to ``run_in_process``
-(Stepper and all) on every controller.
+Details: docs/modules.md, ``roofbolter_study.scalar_loop``.
 """
 
 import collections

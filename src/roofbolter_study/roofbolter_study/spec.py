@@ -15,49 +15,11 @@
 """
 Study specs (YAML) and the sampling of runs from them.
 
-A spec (see ``studies/smoke.yaml`` and ``studies/default.yaml``)::
+A spec names the controllers, scenarios, number of runs and the distributions of the
+plant factors, input delay and noise; :func:`make_runs` draws run i from its own seeded
+stream, so a sample of the first N runs is the start of the full study.
 
-    name: smoke                  # optional, default: the file name
-    description: ...             # optional
-    seed: 9                      # study seed (int >= 0)
-    runs: 4                      # runs per controller and scenario (int >= 1)
-    controllers: [smc_ineso, pd_ileso]     # or 'all' (the nine)
-    scenarios: [step]            # packaged names or YAML paths (relative: to the spec's folder)
-    preset: hydraulic            # optional: 'hydraulic' (default) or 'paper'
-    plant:                       # optional: multipliers of PLANT_FACTORS (1.0 = nominal)
-      inertia: {dist: log-uniform, low: 0.5, high: 2.0}
-      bulk_modulus: {dist: uniform, low: 0.7, high: 1.3}
-      rock_torque: {dist: normal, mean: 1.0, std: 0.15}
-      dead_zone: {dist: choice, values: [1.0, 1.25]}
-      valve_gain: 1.0            # a number: fixed
-    delay_steps: {dist: choice, values: [0, 0, 1]}   # int, choice of ints, or uniform ints
-    noise_std: {dist: uniform, low: 0.0, high: 0.1}  # rad/s; omitted: the scenario's
-    input_delay: {dist: uniform, low: 0.0, high: 0.005}  # s, the plant's own continuous
-                                 # input delay (any value >= 0); omitted: the scenario's
-    valve_time_constant: {dist: choice, values: [0.0, 0.005]}  # s, the spool lag; omitted:
-                                 # the scenario's plant file's (0: the static valve)
-    gains:                       # optional: controller parameter overrides (a tuned preset)
-      smc_ineso: {k1: 2.0}
-
-Distributions: ``uniform`` (low, high), ``log-uniform`` (low, high > 0; uniform in log),
-``normal`` (mean, std > 0; optional low/high bounds, drawn again until inside, 1000 tries at
-most; plant multipliers are bounded to > 0 and noise_std, input_delay and valve_time_constant
-to >= 0 by default; a negative bound or value is refused), ``choice``
-(values, optional weights summing to 1).  ``uniform`` for delay_steps draws integers in
-[low, high] inclusive.
-
-Sampling and seeds
-------------------
-Run ``index`` (0 .. runs - 1) has the same sampled plant, delay, noise level and noise seed
-for every controller and scenario (paired comparison).  Its numbers come from
-``numpy.random.SeedSequence(seed, spawn_key=(index, ...))``: the noise seed from
-``spawn_key=(index, 0)`` and each sampled quantity ``j`` (its position in
-:data:`QUANTITIES`) from its own stream ``spawn_key=(index, 1, j)``.  So a run does not
-depend on the number of runs, on the workers, or on the distributions of the other
-quantities: changing one distribution changes only that quantity.
-
-Every error is a :class:`SpecError` whose message starts with the field, e.g.
-``plant.inertia.low: must be > 0, got -1``.
+Details: docs/modules.md, ``roofbolter_study.spec``.
 """
 
 import dataclasses

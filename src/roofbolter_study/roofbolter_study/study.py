@@ -18,31 +18,10 @@ Run a Monte Carlo study of the controllers through Dask and write one row per ru
     study SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT] [--runs N]
                     [--engine auto|scalar|fast] [--batch N] [--progress | --no-progress]
 
-The spec (``spec.py``; examples in ``studies/``) names controllers, scenarios, the number
-of runs and the distributions of the plant factors, input delay and noise.  Runs go to a Dask
-``LocalCluster`` on this machine's cores (worker processes, one thread each) or, with
-``--scheduler``, to an existing Dask cluster; each task runs a batch of runs with the fast
-engine (``compiled_loop.run_many``) or the scalar reference loop (``scalar_loop.run_one``).
-``--runs N`` replaces the spec's number of runs: since run i does not depend on the number of
-runs, a ``--runs 20`` sample is exactly the first 20 runs of the full study (and is reused by it).
+Runs go to a Dask cluster in batches, with the compiled loop or the scalar one; finished
+runs are cached by key, so a rerun only runs what is missing.
 
-Output in DIR:
-
-* ``runs.csv``   header row, then one row a run (columns :data:`run.ROW_KEYS`), in the order
-  controller, scenario, run index; floats written with 17 significant digits (``repr``), a
-  diverged run's indices as ``inf``;
-* ``runs.json``  the same rows as a JSON array of objects (strict JSON: the non-finite
-  indices of a diverged run are ``null``; ``diverged`` says why);
-* ``study.json`` what was run: the spec as understood, code version, engine, counts, time;
-* ``cache.jsonl`` finished runs by key (``cache.py``): running the spec again reuses them,
-  and a changed spec runs only the runs whose description changed.
-
-Every run's result depends only on its description (``Run``; seeds from the study seed and
-the run index), so the rows are bit-identical whatever the number of workers (the batches
-are cut from the list of runs to execute, never from the worker count).
-
-Exit status: 0; 1 when some run failed (the others are cached, the outputs are not written);
-2 with one line ``study: error: ...`` for a bad spec or option; 130 when interrupted.
+Details: docs/modules.md, ``roofbolter_study.study``.
 """
 
 import argparse

@@ -19,67 +19,10 @@ Equal-budget tuning: every controller tuned by the same optimizer, budget and ob
                    [--seed N] [--box 4] [--engine auto|scalar|fast] [--start TUNED.yaml]
                    [--workers N | --scheduler tcp://HOST:PORT]
 
-Training and held-out runs
---------------------------
-The study spec (``spec.py``) gives the scenarios and the distributions of the plant factors,
-input delay and noise.  Runs ``0 .. train - 1`` of the spec (their plants and noise seeds from
-the spec seed and the run index, as in a study) are the training set; runs ``train .. train
-+ test - 1`` are the held-out set: other plants, other noise seeds, never seen by the
-optimizer.  The controllers are designed on the nominal plant, as in every study run.
+Every controller gets the same optimizer, number of evaluations and objective on the same
+training runs, and is scored on held-out runs, so a comparison of tuned gains is fair.
 
-Search space
-------------
-:data:`TUNED_GAINS` lists, per controller, the gains of its own law and observer plus the time
-scale ``sigma`` (1/s) of the scaling rule (the one rule nobody was tuned for).  Each gain
-``g`` moves in a box around its start value ``g0`` (the preset, with the spec's and
-``--start`` overrides): ``g = g0 F^z`` for gains > 0, and ``logit(g) = logit(g0) + z ln F``
-for gains in (0, 1), with ``z`` in [-1, 1] and ``F = --box`` (default 4).  Every candidate is
-checked by the controller core's own rules before it runs; one it refuses costs
-:func:`cost_bound` (counted as ``rejected``).
-
-Objective (the same for every controller)
------------------------------------------
-``J = mean over the runs of c``, with, for one run,
-
-* ``c = ITAE (1 + W_CLIP clipped)``: ITAE (rad s) of e = x_d1 - x2, times a penalty on the
-  fraction of steps with u clipped (``W_CLIP`` = 10: 10 % clipped steps double the cost);
-* ``c = cost_bound`` for a diverged run: twice the largest cost a finished run can have
-  (``|e| <= 10 speed_max`` until the end, so ITAE <= 10 speed_max T^2 / 2).
-
-A limit cycle is an error that does not decay: ITAE weighs it with t (late error costs most),
-and a limit cycle at the valve limits (the issue's 57 % clipped) also pays the clipping
-penalty.
-
-Optimizer and budget
---------------------
-scipy's differential evolution (``best1bin``, mutation 0.5-1, recombination 0.7, deferred
-updating, no polishing), the start point as the first member of a Latin-hypercube initial
-population of ``max(5, min(3 d, evaluations // 4))`` members, seeded from
-``SeedSequence(seed, (controller's position in CONTROLLERS,))``.  Chosen because it is a
-well-kept library optimizer that needs no gradients (the cost jumps when a run diverges or
-starts to clip), searches the whole box instead of one basin, handles the box bounds itself,
-is reproducible with a seed, and evaluates a whole generation at once (one batch for the fast
-engine).  The budget is exact: every controller gets ``--evaluations`` candidate evaluations,
-each one closed-loop run per training run; the optimizer is stopped at the budget and the best
-candidate seen is kept; a round whose population converged early (every cost equal, e.g.
-every candidate diverged) is restarted from the best point and a new Latin hypercube until the
-budget is spent.  The start point is the first evaluation, so the tuned training cost is never
-above the start's.
-
-Output in DIR
--------------
-* ``tuned.yaml``: ``{controller: {gain: value}}``, the ``gains:`` of a study spec;
-* ``tuned-spec.yaml``: the spec with those gains (``study DIR/tuned-spec.yaml --out ...``);
-* ``params/<controller>.yaml``: a ROS 2 parameters file for the controller node
-  (``controller_node --ros-args --params-file DIR/params/adrc.yaml``; algorithm, preset and
-  the tuned gains);
-* ``tune.json``: per controller the space, budget, the best cost after each evaluation, the
-  training and held-out costs of the start and the tuned gains;
-* ``heldout/start/runs.csv`` and ``heldout/tuned/runs.csv`` (+ ``.json``): the held-out rows,
-  for ``study_report DIR/heldout/start --tuned DIR/heldout/tuned``.
-
-Exit status 0; 2 with one line ``tune: error: ...`` for a bad spec, option or start file;
-130 when interrupted (nothing written: the files are written when every controller is done).
+Details: docs/modules.md, ``roofbolter_study.tune``.
 """
 
 import argparse

@@ -52,5 +52,6 @@ def test_docs_modules_md_names_every_module():
 def test_docs_modules_md_names_no_module_that_is_gone():
     text = MODULES_MD.read_text(encoding='utf-8')
     names = {name for name, _ in _modules()}
-    listed = {line.split('`')[1] for line in text.splitlines() if line.startswith('* `roofbolter_')}
+    listed = {line.split('`')[1] for line in text.splitlines()
+              if line.startswith('* `roofbolter_')}
     assert listed <= names, sorted(listed - names)

@@ -112,7 +112,7 @@ def test_parameters_md_is_the_text_generated_from_the_table():
     assert params_doc.main(['--check', PARAMETERS_MD]) == 0
 
 
-def test_paramdoc_check_fails_on_a_stale_file(tmp_path, capsys):
+def test_params_doc_check_fails_on_a_stale_file(tmp_path, capsys):
     stale = tmp_path / 'PARAMETERS.md'
     stale.write_text(params_doc.markdown().replace('| `k4` |', '| `k4x` |'))
     assert params_doc.main(['--check', str(stale)]) == 1

@@ -17,7 +17,7 @@ The paper's eight performance indices (Section 4, Tables 2-5): the project's one
 
 Pure (numpy only, no rclpy): the bag scorer (:mod:`roofbolter_analysis.scoring`), the reports
 (:mod:`roofbolter_analysis.compare`), the in-process runs and the measurements behind
-DEVIATIONS.md (``roofbolter_study.batch``, ``noise``, ``deviations``) and the Monte Carlo
+DEVIATIONS.md (``roofbolter_study.batch``, ``noise_sweep``, ``deviations``) and the Monte Carlo
 study (``roofbolter_study.scalar_loop`` and its compiled engine) all score with
 :func:`compute_indices`, over the samples of steps 0..N a lockstep bag holds.
 """

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""run.py: the sampled plant, the nominal design, the delay line, the row."""
+"""scalar_loop.py: the sampled plant, the nominal design, the delay line, the row."""
 
 import math
 

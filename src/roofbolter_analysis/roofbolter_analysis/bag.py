@@ -14,6 +14,10 @@
 
 """rosbag2 bags (MCAP storage, metadata version 9): open, describe and read them.
 
+A bag is a directory holding `metadata.yaml` and one .mcap, laid out as rosbag2 on Jazzy
+writes it, so `ros2 bag`, Foxglove, `mcap` and `rosbags` open it; reading checks the bag,
+names what is missing, and decodes with the definitions stored in it (no ROS workspace).
+
 Details: docs/modules.md, ``roofbolter_analysis.bag``.
 """
 

@@ -14,6 +14,9 @@
 
 """Which steps of a run a recording holds and how many it misses (pure Python, no rclpy).
 
+One definition of "loss" (the steps 0..final of each per-step topic a recording lacks),
+used alike by the recorder while it records, by `recover`, `score` and `run_scenario`.
+
 Details: docs/modules.md, ``roofbolter_analysis.loss``.
 """
 

@@ -1,6 +1,10 @@
 """
 What the plant does with each valve command and each step: admission, watchdog, counters (no ROS).
 
+:class:`CommandGate` decides, for one plant session, which valve commands are applied
+(lockstep: the one answering the current step; real time: recent ones, with a watchdog).
+Times are control steps, never wall time, so every rule is exact and tested without ROS.
+
 Details: docs/modules.md, ``roofbolter_plant.admission``.
 """
 

@@ -1,5 +1,9 @@
 """One run of a drilling scenario on the hydraulic plant, one control step at a time (no ROS).
 
+The plant node is glue around :class:`PlantSession` and the command gate; the session
+decides what an applied valve current does, so its rules are tested without ROS and the
+in-process loops (``batch``, the study) run the same code as the node.
+
 Details: docs/modules.md, ``roofbolter_plant.session``.
 """
 

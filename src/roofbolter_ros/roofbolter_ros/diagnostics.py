@@ -1,5 +1,9 @@
 """``/diagnostics`` of a rig's nodes, as diagnostic_updater publishes it (one shared helper).
 
+:class:`Diagnostics` publishes one DiagnosticStatus per node on ``/diagnostics`` with the
+QoS and stamping of diagnostic_updater's Python ``Updater``, so the tools that read a ROS
+node's diagnostics read ours.
+
 Details: docs/modules.md, ``roofbolter_ros.diagnostics``.
 """
 

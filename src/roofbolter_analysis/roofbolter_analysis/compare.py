@@ -3,8 +3,9 @@
     compare [--scenario default] [--out reports/<time>] [--controllers a,b,...] [--seed N]
 
 Each controller runs as its own full scenario (plant, controller and recorder processes,
-lockstep, see :mod:`roofbolter_analysis.launcher`); the bags are scored offline. The report
-directory holds
+lockstep, see :mod:`roofbolter_analysis.launcher`); the bags are scored offline into one
+report directory: the paper's Tables 2-5 and Figs. 5-13 as measured, beside the printed ones,
+the ranking, the parameters used and the noise sweep, so the paper's claim can be checked.
 
 Details: docs/modules.md, ``roofbolter_analysis.compare``.
 """

@@ -5,7 +5,8 @@ Preset ``paper``: the paper's numbers (Section 4) in its units, ``config/presets
 Preset ``hydraulic``: derived from ``paper`` by one rule, for all nine controllers alike.
 The paper designs in unit time, unit speed and unit input gain; the hydraulic rotation system
 has f ~ 1e6 (rad/s^3)/A, speeds ~ 60 rad/s and a hydraulic natural frequency
-``w_h = sqrt(4 beta D_m^2 / (V_r J_t))`` of a few hundred rad/s. Nondimensionalise
+``w_h = sqrt(4 beta D_m^2 / (V_r J_t))`` of a few hundred rad/s; the rule nondimensionalises
+time, speed and input by the plant's own scales and keeps every paper gain.
 
 Details: docs/modules.md, ``roofbolter_control.presets``.
 """

@@ -3,32 +3,11 @@
     compare [--scenario default] [--out reports/<time>] [--controllers a,b,...] [--seed N]
 
 Each controller runs as its own full scenario (plant, controller and recorder processes,
-lockstep, see :mod:`roofbolter_analysis.launcher`); the bags are scored offline. The report
-directory holds
+lockstep, see :mod:`roofbolter_analysis.launcher`); the bags are scored offline into one
+report directory: the paper's Tables 2-5 and Figs. 5-13 as measured, beside the printed ones,
+the ranking, the parameters used and the noise sweep, so the paper's claim can be checked.
 
-* ``runs/<controller>/``: each run's bag and node logs;
-* ``tables.md`` (and ``tables.csv``, ``tables.json``): Tables 2-3 (Section 4.1: SMC-INESO
-  against its five ablations) and Tables 4-5 (Section 4.2: against ASMC, ADRC, PD-ILESO),
-  the best value of every column in bold;
-* ``figures/``: Figs. 5-10 for Section 4.1 (``sec41_*``), Figs. 11-13 for Section 4.2
-  (``sec42_*``) and the observers' disturbance estimates of INESO, LESO and NESO
-  (``observers_*``);
-* ``parameters.yaml``: the scenario, the plant parameters and every controller's gains as the
-  nodes used them (the same function builds them);
-* ``summary.md``: the ranking as measured: for every index which method is best, where
-  SMC-INESO ranks, and whether the paper's ranking (SMC-INESO best everywhere) holds here;
-  what the indices are made of; the observers' estimates against the plant's truth (Fig. 10:
-  RMS error of x2_hat, x3_hat, x4_hat per controller);
-* ``paper_tables.md``: Tables 2-5 measured beside the paper's printed numbers
-  (:mod:`roofbolter_analysis.paper_tables`), with the rank agreement per index (Kendall
-  tau-b, same best method, SMC-INESO's rank) and the paper's own inconsistencies.  On the
-  ``paper`` scenario (Eq. 11 in the paper's units) the magnitudes are comparable; on the
-  hydraulic scenarios only the ranks are;
-* ``noise.md``: the noise sweep (:mod:`roofbolter_study.noise`: measurement noise 0, 0.1,
-  1 and 3 % of the mean setpoint, in process) of the same controllers on the same scenario.
-
-No gain is tuned here: every controller gets its preset (``--preset``, default the
-scenario's: ``paper`` for ``--scenario paper``, the ``hydraulic`` rule for the others).
+Details: docs/modules.md, ``roofbolter_analysis.compare``.
 """
 
 import argparse
@@ -44,9 +23,11 @@ from roofbolter_control.registry import CONTROLLER_NAMES
 if TYPE_CHECKING:    # the scoring stack is imported where it is used (a fast --help)
     from roofbolter_analysis.scoring import Run
 
-SECTION_41 = ('smc_ineso_lss', 'smc_ineso_prl', 'smc_ineso_leso', 'smc_ineso_neso',
-              'smc_ineso_no_al', 'smc_ineso')
-SECTION_42 = ('asmc', 'adrc', 'pd_ileso', 'smc_ineso')
+# Section 4.1 compares the variants of SMC-INESO with it (Tables 2-3), Section 4.2 the other
+# methods (Tables 4-5); SMC-INESO last, in the registry's order, as the paper's tables print them.
+_OURS = CONTROLLER_NAMES[0]
+SECTION_41 = tuple(n for n in CONTROLLER_NAMES if n.startswith(_OURS + '_')) + (_OURS,)
+SECTION_42 = tuple(n for n in CONTROLLER_NAMES if not n.startswith(_OURS)) + (_OURS,)
 OBSERVERS = ('smc_ineso', 'smc_ineso_leso', 'smc_ineso_neso')
 ALL = CONTROLLER_NAMES     # the control registry's one list of the nine
 
@@ -412,11 +393,11 @@ def _write_outputs(out: str, scen: Any, preset: str, controllers: Sequence[str],
     with open(os.path.join(out, 'paper_tables.md'), 'w') as f:
         f.write(paper_tables.report_markdown({n: r.indices for n, r in runs.items()},
                                              scen.name))
-    from roofbolter_study import noise
+    from roofbolter_study import noise_sweep
     with open(os.path.join(out, 'noise.md'), 'w') as f:     # in process, the same loop
         f.write('# Noise sweep (scenario %r, preset %r)\n\n' % (scen.name, preset))
-        f.write(noise.format_noise_rows(noise.noise_rows(scen, controllers=list(runs),
-                                                         preset=preset)))
+        rows = noise_sweep.noise_rows(scen, controllers=list(runs), preset=preset)
+        f.write(noise_sweep.format_noise_rows(rows))
 
 
 def main(argv: Optional[List[str]] = None) -> int:

@@ -20,15 +20,7 @@ per type (encoding 'ros2msg', the full concatenated definition), one Channel per
 (default 768 KiB, none/lz4/zstd), message indexes, a Metadata record 'rosbag2' with the
 serialized metadata, and a summary with statistics, chunk and metadata indexes.
 
-Durability (hard kill): `mcap.writer.Writer` writes a chunk only when it is full; this class
-calls its public `flush()` once the open chunk is older than `flush_interval` (0.5 s), from
-`write` and from an idle timer (`flush_if_due`), so a SIGKILL loses at most the last 0.5 s.
-The Writer writes into an unbuffered file (each write goes to the OS at once), so after a
-kill the file holds every chunk that was closed, which `recovery.recover_bag` finds again.
-
-Disk full (an OSError while writing): the file is cut back to the end of the last complete
-chunk; `close` then writes the summary of what is on disk in place (`recovery.seal`, which
-needs no second copy of the file) when there is room.
+Details: docs/modules.md, ``roofbolter_analysis.writer``.
 """
 
 import contextlib
@@ -488,17 +480,17 @@ class BagWriter:
         self._unwritten = []
 
     def _close_failed(self) -> Path:
-        from . import recovery
+        from . import bag_repair
         self._sink.close()
         self._closed = True
         path = self.path / self.file_name
-        scan = recovery.scan(path)
+        scan = bag_repair.scan(path)
         counts = scan.counts
         for t in self._topics.values():
             t.count = counts.get(t.channel_id, 0)
         inner = meta.metadata_dict([(self.file_name, scan.start, scan.end, scan.total)],
                                    self._topic_dicts(counts), self._custom_data)
-        recovery.seal(path, scan, {'serialized_metadata': meta.dump_yaml(inner)})
+        bag_repair.seal(path, scan, {'serialized_metadata': meta.dump_yaml(inner)})
         return meta.write_metadata_file(self.path, inner)
 
     def release_reserve(self) -> None:

@@ -15,45 +15,13 @@
 """
 The study report: statistics, figures and a verdict on the paper's claim, from runs.csv.
 
-    study-report DIR [--tuned DIR2] [--margins margins.json] [--out OUT] [--seed 0]
+    study_report DIR [--tuned DIR2] [--margins margins.json] [--out OUT] [--seed 0]
                      [--resamples 2000] [--alpha 0.05]
 
-Reads ``DIR/runs.csv`` (or ``DIR/runs.json``) of a study; ``--tuned`` another study of the same
-spec with tuned gains (e.g. ``tune``'s ``heldout/tuned`` or a study of its
-``tuned-spec.yaml``); ``--margins`` the JSON of ``margins`` (default: ``DIR/margins.json`` when
-it exists).  Writes ``OUT/report.md`` (default OUT = ``DIR/report``) and PNG figures beside
-it (matplotlib, Agg): box plots of the eight indices per controller, the win-rate matrices,
-the margins chart.
+Paired statistics per index with bootstrap confidence intervals, win rates, figures and
+the verdict, from a study's runs.csv (and optionally a tuned study and margins).
 
-Statistics (per scenario)
--------------------------
-* Runs are *paired* by their sample: scenario, run index, noise seed, plant factors, delay and
-  noise (every row key but the controller and the results).  A study gives every controller
-  the same samples; samples not run by every controller are left out (and counted).
-* Mean and 95 % bootstrap confidence interval of each index per controller over the runs that
-  did not diverge (scipy.stats.bootstrap, BCa, ``--resamples`` resamples, seeded from
-  ``--seed``, the controller and the index); diverged runs are counted beside, and the mean
-  share of steps with u clipped over all runs is shown.
-* Win rate ``W[a, b]``: the fraction of paired samples where a's index is lower than b's
-  (ties count one half; a diverged run loses to any finished one, two diverged runs tie).
-* SMC-INESO against each other controller, per index: Wilcoxon signed-rank test (two-sided,
-  scipy.stats.wilcoxon, zero differences dropped) of the paired differences; a diverged run is
-  worse than any finished one by more than any finite difference (its value is replaced by
-  ``2 max|x| + 1`` over the finished runs of the pair of controllers).  The p-values of all
-  tests of a scenario are adjusted together by Holm's step-down method (:func:`holm`).
-* Direction of a significant difference: the sign of the Hodges-Lehmann estimate (the median
-  of the Walsh averages of the differences, the effect the signed-rank test measures; with
-  the same substitution for diverged runs): negative, SMC-INESO is *better* (lower). Where
-  most differences are zero (e.g. MAACI at the valve limit in most runs) that estimate is 0
-  although the test, which drops zero differences, is significant: the direction is then the
-  sign of the Hodges-Lehmann estimate of the nonzero differences (``hl_nonzero``).
-* Verdict: the paper claims SMC-INESO obtains the best value of every index (Tables 2-5).
-  On an index the claim holds when SMC-INESO is significantly better (Holm-adjusted p <
-  ``--alpha``, Hodges-Lehmann estimate < 0) than every other controller of the study; the
-  sentences are built from those numbers.
-
-Exit status 0; 2 with one line ``study-report: error: ...`` when the input is missing or
-malformed.
+Details: docs/modules.md, ``roofbolter_study.report``.
 """
 
 import argparse
@@ -69,7 +37,7 @@ import numpy.typing as npt
 from roofbolter_control.registry import CONTROLLERS
 from roofbolter_study.indices import ERROR_INDICES
 from roofbolter_study.indices import INDICES
-from roofbolter_study.run import ROW_KEYS
+from roofbolter_study.scalar_loop import ROW_KEYS
 
 REFERENCE = 'smc_ineso'
 """The controller the paper proposes; the paired tests compare it with every other."""
@@ -81,8 +49,7 @@ PAIR_KEYS = tuple(k for k in ROW_KEYS if k not in RESULT_KEYS and k != 'controll
 WIN_INDICES = ('MEAE', 'MAAE')
 """Indices whose win-rate matrices the report shows."""
 
-UNITS = {'MAAE': 'rad/s', 'MEAE': 'rad/s', 'SDAE': 'rad/s', 'ITAE': 'rad s',
-         'MAACI': 'A', 'MEACI': 'A', 'SDACI': 'A', 'ITACI': 'A s^2'}
+UNITS = dict(zip(INDICES, ('rad/s', 'rad/s', 'rad/s', 'rad s', 'A', 'A', 'A', 'A s^2')))
 
 
 class ReportError(ValueError):
@@ -104,7 +71,7 @@ def load_rows(folder: str) -> list:
     Returns
     -------
     list of dict
-        The rows (keys :data:`roofbolter_study.run.ROW_KEYS`; a diverged run's missing
+        The rows (keys :data:`roofbolter_study.scalar_loop.ROW_KEYS`; a diverged run's missing
         indices as inf).
 
     Raises
@@ -881,7 +848,7 @@ def _load_margins(path: str) -> dict:
 
 def main(argv: Optional[List[str]] = None) -> int:
     """
-    Entry point of ``study-report``; returns the exit status.
+    Entry point of ``study_report``; returns the exit status.
 
     Parameters
     ----------
@@ -891,10 +858,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     Returns
     -------
     int
-        0, or 2 with one line ``study-report: error: ...`` when the input is missing or
+        0, or 2 with one line ``study_report: error: ...`` when the input is missing or
         malformed.
     """
-    ap = argparse.ArgumentParser(prog='study-report',
+    ap = argparse.ArgumentParser(prog='study_report',
                                  description=__doc__.strip().splitlines()[0])
     ap.add_argument('dir', help='study output folder (runs.csv or runs.json)')
     ap.add_argument('--tuned', default=None, help='study folder of the tuned gains')
@@ -922,15 +889,15 @@ def main(argv: Optional[List[str]] = None) -> int:
                               margins, args.seed, args.resamples, args.alpha,
                               source=args.dir)
     except ReportError as err:
-        print('study-report: error: %s' % err, file=sys.stderr)
+        print('study_report: error: %s' % err, file=sys.stderr)
         return 2
     except OSError as err:
-        print('study-report: error: %s' % err, file=sys.stderr)
+        print('study_report: error: %s' % err, file=sys.stderr)
         return 2
     for scenario, st in result['stats'].items():
         for line in verdict(st, args.alpha)[:1]:
             print('%s: %s' % (scenario, line))
-    print('study-report: wrote %s and %d figures in %.1f s'
+    print('study_report: wrote %s and %d figures in %.1f s'
           % (result['report'], len(result['figures']), time.perf_counter() - start))
     return 0
 

@@ -18,31 +18,10 @@ Run a Monte Carlo study of the controllers through Dask and write one row per ru
     study SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT] [--runs N]
                     [--engine auto|scalar|fast] [--batch N] [--progress | --no-progress]
 
-The spec (``spec.py``; examples in ``studies/``) names controllers, scenarios, the number
-of runs and the distributions of the plant factors, input delay and noise.  Runs go to a Dask
-``LocalCluster`` on this machine's cores (worker processes, one thread each) or, with
-``--scheduler``, to an existing Dask cluster; each task runs a batch of runs with the fast
-engine (``engine.run_many``) or the scalar reference loop (``run.run_one``).  ``--runs N``
-replaces the spec's number of runs: since run i does not depend on the number of runs, a
-``--runs 20`` sample is exactly the first 20 runs of the full study (and is reused by it).
+Runs go to a Dask cluster in batches, with the compiled loop or the scalar one; finished
+runs are cached by key, so a rerun only runs what is missing.
 
-Output in DIR:
-
-* ``runs.csv``   header row, then one row a run (columns :data:`run.ROW_KEYS`), in the order
-  controller, scenario, run index; floats written with 17 significant digits (``repr``), a
-  diverged run's indices as ``inf``;
-* ``runs.json``  the same rows as a JSON array of objects (strict JSON: the non-finite
-  indices of a diverged run are ``null``; ``diverged`` says why);
-* ``study.json`` what was run: the spec as understood, code version, engine, counts, time;
-* ``cache.jsonl`` finished runs by key (``cache.py``): running the spec again reuses them,
-  and a changed spec runs only the runs whose description changed.
-
-Every run's result depends only on its description (``Run``; seeds from the study seed and
-the run index), so the rows are bit-identical whatever the number of workers (the batches
-are cut from the list of runs to execute, never from the worker count).
-
-Exit status: 0; 1 when some run failed (the others are cached, the outputs are not written);
-2 with one line ``study: error: ...`` for a bad spec or option; 130 when interrupted.
+Details: docs/modules.md, ``roofbolter_study.study``.
 """
 
 import argparse
@@ -59,16 +38,16 @@ from types import FrameType
 from typing import Any, Callable, cast, Dict, List, Optional, Sequence, Tuple, Union
 
 from roofbolter_study.cache import RunCache
-from roofbolter_study.run import code_version
-from roofbolter_study.run import ROW_KEYS
-from roofbolter_study.run import Run
-from roofbolter_study.run import run_one
+from roofbolter_study.scalar_loop import code_version
+from roofbolter_study.scalar_loop import ROW_KEYS
+from roofbolter_study.scalar_loop import Run
+from roofbolter_study.scalar_loop import run_one
 from roofbolter_study.spec import load_spec
 from roofbolter_study.spec import make_runs
 from roofbolter_study.spec import Spec
 from roofbolter_study.spec import SpecError
 
-#: One result row: :data:`roofbolter_study.run.ROW_KEYS` -> value.
+#: One result row: :data:`roofbolter_study.scalar_loop.ROW_KEYS` -> value.
 Row = Dict[str, Any]
 
 ENGINES = ('auto', 'scalar', 'fast')
@@ -100,7 +79,7 @@ class StudyFailed(Exception):
 
 def fast_engine_available() -> bool:
     """
-    Return True when ``roofbolter_study.engine.run_many`` can be imported.
+    Return True when ``roofbolter_study.compiled_loop.run_many`` can be imported.
 
     Returns
     -------
@@ -108,7 +87,7 @@ def fast_engine_available() -> bool:
         Whether the fast (numba) engine is there.
     """
     try:
-        from roofbolter_study.engine import run_many  # noqa: F401
+        from roofbolter_study.compiled_loop import run_many  # noqa: F401
     except ImportError:
         return False
     return True
@@ -138,13 +117,13 @@ def resolve_engine(engine: str) -> str:
     if engine == 'auto':
         return 'fast' if fast_engine_available() else 'scalar'
     if engine == 'fast' and not fast_engine_available():
-        raise StudyError('--engine fast: roofbolter_study.engine.run_many is not available')
+        raise StudyError('--engine fast: roofbolter_study.compiled_loop.run_many is not available')
     return engine
 
 
 def run_batch(runs: Sequence[Run], engine: str) -> List[Row]:
     """
-    Run a batch on a worker: ``engine.run_many(runs)`` or ``[run_one(r) for r in runs]``.
+    Run a batch on a worker: ``compiled_loop.run_many(runs)`` or ``[run_one(r) for r in runs]``.
 
     Parameters
     ----------
@@ -164,7 +143,7 @@ def run_batch(runs: Sequence[Run], engine: str) -> List[Row]:
         The engine returned another number of rows.
     """
     if engine == 'fast':
-        from roofbolter_study.engine import run_many
+        from roofbolter_study.compiled_loop import run_many
         rows = list(run_many(runs))
     else:
         rows = [run_one(run) for run in runs]
@@ -467,7 +446,7 @@ def write_rows(rows: Sequence[Row], out: str) -> None:
     Parameters
     ----------
     rows : sequence of dict
-        The rows (keys :data:`roofbolter_study.run.ROW_KEYS`).
+        The rows (keys :data:`roofbolter_study.scalar_loop.ROW_KEYS`).
     out : str
         The existing output directory.
 
@@ -584,8 +563,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--runs', type=int, default=None,
                         help="runs per controller and scenario instead of the spec's")
     parser.add_argument('--engine', default='auto', choices=ENGINES,
-                        help='fast (engine.run_many), scalar (run.run_one) or auto (fast '
-                        'when available)')
+                        help='fast (compiled_loop.run_many), scalar (scalar_loop.run_one) or '
+                        'auto (fast when available)')
     parser.add_argument('--batch', type=int, default=None,
                         help='runs per Dask task (default: %s)'
                         % ', '.join('%s %d' % kv for kv in DEFAULT_BATCH.items()))

@@ -6,12 +6,13 @@ from roofbolter_plant.errors import ScenarioError
 from roofbolter_plant.scenario import Scenario
 from roofbolter_ros import yamlio as _yamlio
 from roofbolter_study import batch
+from roofbolter_study.runconfig import RunConfig
 import yaml
 
 
 def test_batch_indices_equal_the_scores_of_the_graph_run(tmp_path):
-    graph = launcher.run(scenario='step', controller='pd_ileso', out=str(tmp_path / 'run'),
-                         quiet=True, plots=False)
+    graph = launcher.run(RunConfig(scenario='step', controller='pd_ileso'),
+                         out=str(tmp_path / 'run'), quiet=True, plots=False)
     assert graph['completed']
     ref = batch.indices(batch.run_in_process('pd_ileso', Scenario.load('step')))
     scored = graph['scores'].indices
@@ -43,8 +44,8 @@ def test_the_graph_with_input_delay_and_valve_lag_equals_the_in_process_loop(tmp
         name, kwargs = str(path), {}
         scenario = Scenario.load(name)
         assert scenario.params.valve_natural_frequency == 377.0
-    graph = launcher.run(scenario=name, controller='smc_ineso', out=str(tmp_path / 'run'),
-                         quiet=True, plots=False, **kwargs)
+    graph = launcher.run(RunConfig(scenario=name, controller='smc_ineso', **kwargs),
+                         out=str(tmp_path / 'run'), quiet=True, plots=False)
     assert graph['completed'], graph['problems']
     ref = batch.run_in_process('smc_ineso', scenario)
     msgs = {}

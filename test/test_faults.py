@@ -23,6 +23,7 @@ import pytest
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
 from roofbolter_analysis import loss as lossmod
+from roofbolter_study.runconfig import RunConfig
 
 STEP_TOPICS = ('/roofbolter/measured_speed', '/roofbolter/valve_command',
                '/roofbolter/plant_truth', '/roofbolter/controller_state', '/clock')
@@ -37,7 +38,7 @@ def _command(module, *args, timeout=300):
 @pytest.fixture(scope='module')
 def real_bag(tmp_path_factory):
     out = tmp_path_factory.mktemp('real') / 'run'
-    result = launcher.run(scenario='default', out=str(out), quiet=True, plots=False)
+    result = launcher.run(RunConfig(scenario='default'), out=str(out), quiet=True, plots=False)
     assert result['completed'], result['problems']
     return Path(result['bag'])
 

@@ -12,6 +12,7 @@ from roofbolter_analysis import launcher
 from roofbolter_plant.scenario import Scenario
 from roofbolter_ros import flow
 from roofbolter_ros import names
+from roofbolter_study.runconfig import RunConfig
 
 STEP_TOPICS = launcher.STEP_TOPICS
 MEASURED = names.qualify(names.MEASURED_SPEED)
@@ -110,7 +111,7 @@ def test_default_scenario_under_two_busy_loops_loses_nothing_three_times(tmp_pat
     n = Scenario.load('default').total_steps
     with busy_loops():
         for i in range(3):
-            result = launcher.run(scenario='default', out=str(tmp_path / ('r%d' % i)),
+            result = launcher.run(RunConfig(scenario='default'), out=str(tmp_path / ('r%d' % i)),
                                   quiet=True, plots=False)
             assert result['completed'], (i, result['problems'])
             _every_step_once(result['bag'], n)

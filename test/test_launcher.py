@@ -12,6 +12,7 @@ from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
 from roofbolter_plant.scenario import Scenario
 from roofbolter_study.batch import run_in_process
+from roofbolter_study.runconfig import RunConfig
 import yaml
 
 STEP_TOPICS = ('/roofbolter/measured_speed', '/roofbolter/valve_command',
@@ -23,7 +24,8 @@ def two_runs(tmp_path_factory):
     out = []
     for i in range(2):
         d = tmp_path_factory.mktemp('run%d' % i)
-        out.append(launcher.run(scenario='step', out=str(d), quiet=True, plots=(i == 0)))
+        out.append(launcher.run(RunConfig(scenario='step'), out=str(d), quiet=True,
+                                plots=(i == 0)))
     return out
 
 
@@ -207,8 +209,8 @@ def test_set_values_are_typed_like_yaml_files_and_h_is_the_scenarios(tmp_path):
     scen.write_text(text.replace('period: 0.002', 'period: 0.001')
                     .replace('duration: 2.0', 'duration: 0.5'))
     assert Scenario.load(str(scen)).total_steps == 500
-    result = launcher.run(scenario=str(scen), out=str(tmp_path / 'r'), quiet=True,
-                          plots=False, params={'k': '1e-3'})
+    result = launcher.run(RunConfig(scenario=str(scen), gains={'k': '1e-3'}),
+                          out=str(tmp_path / 'r'), quiet=True, plots=False)
     assert result['completed'], result['problems']
     params = yaml.safe_load(open(os.path.join(result['run_dir'], 'parameters.yaml')))
     gains = params['controllers']['smc_ineso']

@@ -11,6 +11,7 @@ from roofbolter_analysis import compare
 from roofbolter_analysis import launcher
 from roofbolter_plant.scenario import Scenario
 from roofbolter_study.batch import run_in_process
+from roofbolter_study.runconfig import RunConfig
 import yaml
 
 DURATION = 1.0
@@ -20,7 +21,7 @@ DURATION = 1.0
 @pytest.fixture(scope='module')
 def paper_run(tmp_path_factory):
     out = tmp_path_factory.mktemp('paper')
-    return launcher.run(scenario='paper', out=str(out), quiet=True, duration=DURATION)
+    return launcher.run(RunConfig(scenario='paper', duration=DURATION), out=str(out), quiet=True)
 
 
 def test_run_scenario_paper_takes_the_paper_preset_and_completes(paper_run):

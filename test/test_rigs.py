@@ -4,6 +4,7 @@ import pytest
 from roofbolter_analysis import bag as bagmod
 from roofbolter_analysis import launcher
 from roofbolter_plant.scenario import Scenario
+from roofbolter_study.runconfig import RunConfig
 
 PER_STEP = ('measured_speed', 'valve_command', 'plant_truth', 'controller_state', 'clock')
 
@@ -20,9 +21,9 @@ def _steps(path, topic):
 
 @pytest.fixture(scope='module')
 def runs(tmp_path_factory):
-    single = launcher.run(scenario='step', out=str(tmp_path_factory.mktemp('one')),
+    single = launcher.run(RunConfig(scenario='step'), out=str(tmp_path_factory.mktemp('one')),
                           quiet=True, plots=False)
-    both = launcher.run(scenario='step', out=str(tmp_path_factory.mktemp('two')),
+    both = launcher.run(RunConfig(scenario='step'), out=str(tmp_path_factory.mktemp('two')),
                         quiet=True, plots=False, rigs=2)
     return single, both
 

@@ -43,7 +43,7 @@ TYPED_MODULES = {
                             'replay_node', 'runfiles'),
     'roofbolter_study': ('indices', 'spec', 'run', 'batch', 'simulate', 'study', 'report',
                          'tune', 'margins', 'noise', 'deviations', 'cache', 'loopgain',
-                         'campaign'),
+                         'campaign', 'runconfig'),
 }
 
 #: Dunder methods that are public API (the constructor and calling an instance).

@@ -41,6 +41,7 @@ from roofbolter_analysis import launcher
 from roofbolter_analysis import pingpong
 from roofbolter_analysis.launch_procs import _stop_with_parent
 from roofbolter_ros import realtime as rtpolicy
+from roofbolter_study.runconfig import RunConfig
 
 POLICIES = {'off': (0, 'process'), 'on': (rtpolicy.DEFAULT_PRIORITY, 'process'),
             'thread': (rtpolicy.DEFAULT_PRIORITY, 'thread')}
@@ -93,8 +94,8 @@ def bench_lockstep(scenario: str = 'default', controller: str = 'smc_ineso',
         ``flow_every`` (counts), ``flow_waited`` (s).
     """
     with tempfile.TemporaryDirectory(prefix='bench-lockstep-') as tmp:
-        result = launcher.run(controller=controller, scenario=scenario, out=tmp, quiet=True,
-                              plots=False)
+        result = launcher.run(RunConfig(controller=controller, scenario=scenario), out=tmp,
+                              quiet=True, plots=False)
         if not result['completed']:
             raise RuntimeError('the lockstep run did not complete')
         stamps = _measurement_stamps(result['bag'])
@@ -171,8 +172,9 @@ def bench_realtime(scenario: str = 'default', controller: str = 'smc_ineso', pol
     os.environ[rtpolicy.SCOPE_ENV] = scope        # the nodes' environment (ros_env)
     try:
         with tempfile.TemporaryDirectory(prefix='bench-realtime-') as tmp:
-            result = launcher.run(controller=controller, scenario=scenario, out=tmp,
-                                  quiet=True, plots=False, realtime=True, duration=duration,
+            result = launcher.run(RunConfig(controller=controller, scenario=scenario,
+                                            mode='realtime', duration=duration),
+                                  out=tmp, quiet=True, plots=False,
                                   realtime_priority=priority)
             status = result['status']
             if status is None:

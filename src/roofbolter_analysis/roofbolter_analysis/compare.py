@@ -333,6 +333,7 @@ def build_report(out: str, scenario: str = 'default', controllers: Sequence[str]
     """
     from roofbolter_analysis import launcher
     from roofbolter_plant.scenario import Scenario
+    from roofbolter_study.runconfig import RunConfig
 
     scen = Scenario.load(scenario)
     if duration is not None or noise_std is not None:
@@ -346,9 +347,10 @@ def build_report(out: str, scenario: str = 'default', controllers: Sequence[str]
         for attempt in range(1 + RETRIES):
             run_dir = os.path.join(out, 'runs', name if attempt == 0
                                    else '%s-retry%d' % (name, attempt))
-            result = launcher.run(controller=name, scenario=scenario, preset=preset,
-                                  seed=seed, out=run_dir, quiet=True, plots=False,
-                                  duration=duration, noise_std=noise_std, force=force)
+            result = launcher.run(RunConfig(controller=name, scenario=scenario, preset=preset,
+                                            seed=seed, duration=duration,
+                                            noise_std=noise_std, force=force),
+                                  out=run_dir, quiet=True, plots=False)
             lost = result.get('lost_steps') or 0
             if not result['completed'] and not lost:
                 raise launcher.LaunchError('%s did not complete: see %s'

@@ -106,10 +106,11 @@ if __name__ == '__main__':
 
 import argparse  # noqa: E402, I100 (the early handlers come first)
 import contextlib  # noqa: E402
+import dataclasses  # noqa: E402
 import os  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from typing import List  # noqa: E402
+from typing import Any, Dict, List, Optional, Tuple  # noqa: E402
 
 from roofbolter_analysis import launch_lifecycle  # noqa: E402
 from roofbolter_analysis import netlab  # noqa: E402
@@ -129,32 +130,15 @@ from roofbolter_analysis.launch_rigs import plan_rigs  # noqa: E402
 from roofbolter_ros import realtime as rtpolicy  # noqa: E402
 from roofbolter_ros import verdict  # noqa: E402
 from roofbolter_ros.node import StopFlag  # noqa: E402
+from roofbolter_study.runconfig import PresetMismatchError  # noqa: E402, F401
+from roofbolter_study.runconfig import resolve_preset  # noqa: E402, F401
+from roofbolter_study.runconfig import ResolvedRun  # noqa: E402
+from roofbolter_study.runconfig import ros_args  # noqa: E402
+from roofbolter_study.runconfig import RunConfig  # noqa: E402
+from roofbolter_study.runconfig import typed_params  # noqa: E402, F401
 
 STEP_TOPICS = step_topics()
 """The per-step topics a complete bag of a rig in ``/roofbolter`` holds total_steps + 1 of."""
-
-
-class PresetMismatchError(ValueError):
-    """The controller preset cannot drive the scenario's plant model."""
-
-
-def resolve_preset(scenario, preset=None, force=False):
-    """
-    Return the controller preset for ``scenario``: ``preset``, or the scenario's when None.
-
-    :raises PresetMismatchError: the preset cannot drive the scenario's plant model, with the
-        one-line reason of ``roofbolter_control.presets.check_preset_for_model`` (preset
-        'hydraulic' on a reduced scenario always; 'paper' on a hydraulic one unless
-        ``force``).
-    """
-    from roofbolter_control.presets import check_preset_for_model
-    from roofbolter_control.presets import PresetError
-    chosen = scenario.preset if preset is None else preset
-    try:
-        check_preset_for_model(chosen, scenario.model, force=force)
-    except PresetError as err:
-        raise PresetMismatchError('scenario %r: %s' % (scenario.name, err)) from err
-    return chosen
 
 
 INTERRUPTED_BASE = 128
@@ -188,33 +172,6 @@ class Progress:
     def close(self):
         if self.enabled and self._last:
             sys.stderr.write('\n')
-
-
-def _ros_arg(name, value):
-    """Format a typed ``--set`` value for ``-p name:=value`` (a float stays a float)."""
-    from roofbolter_control.params import INTEGER_PARAMS
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if name in INTEGER_PARAMS and isinstance(value, int):
-        return str(value)
-    if isinstance(value, (int, float)):
-        return repr(float(value))
-    return str(value)
-
-
-def typed_params(params):
-    """Type ``--set`` values (str) by the YAML 1.2 rules of the scenario files."""
-    from roofbolter_ros.yamlio import parse_value
-    from roofbolter_plant.errors import ParameterError
-    out = {}
-    for name, value in (params or {}).items():
-        if isinstance(value, str):
-            try:
-                value = parse_value(value)
-            except ValueError as exc:
-                raise ParameterError('--set %s: %s' % (name, exc), field=name) from None
-        out[name] = value
-    return out
 
 
 def _check(stop):
@@ -270,63 +227,137 @@ def refuse_taken_namespaces(monitor: StatusMonitor, namespaces: List[str], domai
                                 domain, ', '.join(taken)))
 
 
-def run(controller='smc_ineso', scenario='default', realtime=False, domain=None, out=None,
-        params=None, preset=None, seed=None, timeout=None, quiet=False, plots=True,
-        fmt='markdown', stop=None, noise_std=None, duration=None, design_config=None,
-        force=False, live=None, rigs=1, namespace=None, realtime_priority=None,
-        lock_memory=False, max_missing=verdict.DEFAULT_MAX_MISSING, two_hosts=False, loss=0.0,
-        rate=None, input_delay=None, valve_time_constant=None):
+@dataclasses.dataclass(frozen=True)
+class LaunchOptions:
+    """
+    How a run is launched (not what runs: that is the :class:`RunConfig`).
+
+    Attributes
+    ----------
+    domain : int, optional
+        ROS domain id; None: a free one (:func:`reserve_domain`).
+    out : str, optional
+        Run directory; None: ``runs/<time>-<controller>-<pid>``.
+    timeout : float, optional
+        Give up after this long (s); None: 60 s plus a budget per step.
+    quiet : bool
+        No progress bar.
+    plots : bool
+        Write the figures.
+    fmt : str
+        The index table's format: 'markdown', 'csv' or 'json'.
+    live : int, optional
+        A TCP port: serve the run on a Foxglove WebSocket there (rig K on ``live + K - 1``).
+    rigs : int
+        How many rigs at once in one domain (>= 1).
+    namespace : str, optional
+        The one rig's namespace (default ``/roofbolter``).
+    two_hosts : bool
+        The controller on a host of its own (:mod:`roofbolter_analysis.netlab`).
+    loss : float
+        With ``two_hosts``: UDP datagrams dropped at the controller's host (%).
+    rate : float, optional
+        With ``two_hosts``: rate limit of the link (bit/s).
+    """
+
+    domain: Optional[int] = None
+    out: Optional[str] = None
+    timeout: Optional[float] = None
+    quiet: bool = False
+    plots: bool = True
+    fmt: str = 'markdown'
+    live: Optional[int] = None
+    rigs: int = 1
+    namespace: Optional[str] = None
+    two_hosts: bool = False
+    loss: float = 0.0
+    rate: Optional[float] = None
+
+
+def run(config: Optional[RunConfig] = None, *, domain: Optional[int] = None,
+        out: Optional[str] = None, timeout: Optional[float] = None, quiet: bool = False,
+        plots: bool = True, fmt: str = 'markdown', stop: Optional[StopFlag] = None,
+        live: Optional[int] = None, rigs: int = 1, namespace: Optional[str] = None,
+        realtime_priority: Optional[int] = None, lock_memory: bool = False,
+        max_missing: float = verdict.DEFAULT_MAX_MISSING, two_hosts: bool = False,
+        loss: float = 0.0, rate: Optional[float] = None) -> Dict[str, Any]:
     """
     Run a scenario through the node graph and score its bag (each rig's bag).
 
-    ``two_hosts``: the controller on a host of its own over a veth with ``loss`` % UDP loss
-    and ``rate`` bit/s (:func:`roofbolter_analysis.netlab.placement`; ``dropped`` in the
-    result counts the datagrams the loss rule dropped).
+    Parameters
+    ----------
+    config : RunConfig, optional
+        What runs: controller, scenario, preset, gains, plant overrides, mode, seed
+        (:class:`roofbolter_study.runconfig.RunConfig`); None: ``RunConfig()``, smc_ineso on
+        the default scenario in lockstep.
+    domain, out, timeout, quiet, plots, fmt, live, rigs, namespace, two_hosts, loss, rate
+        How it is launched (:class:`LaunchOptions`). ``two_hosts``: the controller on a
+        host of its own over a veth with ``loss`` % UDP loss and ``rate`` bit/s
+        (:func:`roofbolter_analysis.netlab.placement`; ``dropped`` in the result counts the
+        datagrams the loss rule dropped). ``live``: a TCP port: serve the run on a Foxglove
+        WebSocket there (the ``live_view`` node; rig K of several on port
+        ``live + K - 1``). ``namespace``: the one rig's namespace (default
+        ``/roofbolter``); ``rigs`` > 1: that many rigs at once in one domain
+        (:func:`roofbolter_analysis.launch_rigs.plan_rigs`).
+    stop : StopFlag, optional
+        The flag the caller's signal handlers set (default: handlers are installed for the
+        call).
+    realtime_priority : int, optional
+        The SCHED_FIFO priority of plant, controller and recorder in a real-time run
+        (default :data:`roofbolter_ros.realtime.DEFAULT_PRIORITY`, 0 = off; a lockstep run
+        asks for none).
+    lock_memory : bool
+        The nodes' ``lock_memory``.
+    max_missing : float
+        The share of steps without a fresh command above which the run is DEGRADED
+        (fraction).
 
-    ``preset`` None takes the scenario's (:func:`resolve_preset`, ``force`` as there);
-    ``noise_std`` (rad/s), ``duration`` (s), ``input_delay`` (s) and
-    ``valve_time_constant`` (s) replace the scenario's when given;
-    ``design_config`` is the hydraulic parameter file the controller is designed from
-    (default the scenario's). ``live``: a TCP port: serve the run on a Foxglove WebSocket
-    there (the ``live_view`` node; rig K of several on port ``live + K - 1``).
-    ``namespace``: the one rig's namespace (default ``/roofbolter``); ``rigs`` > 1: that many
-    rigs at once in one domain (:func:`roofbolter_analysis.launch_rigs.plan_rigs`).
-    ``realtime_priority``: the SCHED_FIFO priority of plant, controller and recorder in a
-    real-time run (default :data:`roofbolter_ros.realtime.DEFAULT_PRIORITY`, 0 = off; a
-    lockstep run asks for none); ``lock_memory``: their ``lock_memory``; ``max_missing``:
-    the share of steps without a fresh command above which the run is DEGRADED.
+    Returns
+    -------
+    dict
+        ``completed`` (bool, see the module docstring), ``bag``, ``run_dir``, ``scores``
+        (the scoring Run or None), ``table`` (str), ``elapsed`` (s), ``steps``, ``domain``,
+        ``namespace``, ``status`` (the bag's last PlantStatus), ``loss`` (the bag's loss
+        account, ``loss.bag_loss``), ``lost_steps`` (steps 0..total_steps the scored bag
+        lacks), ``problems`` (why it is not complete; empty when it is) and ``interrupted``
+        (the signal's name) when stopped, ``verdict``
+        (:class:`roofbolter_ros.verdict.Verdict`, or None without a status; also written to
+        ``<run dir>/verdict.yaml``). With ``rigs`` > 1 the dict of the run has ``completed``
+        (every rig's), ``rigs`` (one such dict per rig), ``run_dir``, ``domain``,
+        ``elapsed``, ``problems`` (each prefixed by the rig's namespace), ``table`` (the
+        rigs' tables) and ``degraded`` (any rig's verdict DEGRADED).
 
-    Return a dict with ``completed`` (bool, see the module docstring), ``bag``, ``run_dir``,
-    ``scores`` (the scoring Run or None), ``table`` (str), ``elapsed`` (s), ``steps``,
-    ``domain``, ``namespace``, ``status`` (the bag's last PlantStatus), ``loss`` (the bag's
-    loss account, ``loss.bag_loss``), ``lost_steps`` (steps 0..total_steps the scored bag
-    lacks), ``problems`` (why it is not complete; empty when it is) and ``interrupted`` (the
-    signal's name) when stopped, ``verdict`` (:class:`roofbolter_ros.verdict.Verdict`, or
-    None without a status; also written to ``<run dir>/verdict.yaml``). With ``rigs`` > 1
-    the dict of the run has ``completed`` (every rig's), ``rigs`` (one such dict per rig),
-    ``run_dir``, ``domain``, ``elapsed``, ``problems`` (each prefixed by the rig's
-    namespace), ``table`` (the rigs' tables) and ``degraded`` (any rig's verdict DEGRADED).
-    ``stop`` is the flag the caller's signal handlers set (default: handlers are installed
-    for the call). Raises :class:`LaunchError` when a node fails or the run times out,
-    :class:`Interrupted` when stopped before any node started, ValueError for a bad
-    ``rigs``/``namespace``, OSError when the run directory cannot be written.
+    Raises
+    ------
+    LaunchError
+        A node fails or the run times out; :class:`Interrupted` when stopped before any
+        node started.
+    roofbolter_plant.errors.ScenarioError, roofbolter_plant.errors.ParameterError
+        The run does not fit its scenario (:meth:`RunConfig.resolve`).
+    PresetMismatchError
+        The preset cannot drive the scenario's plant.
+    ValueError
+        A bad ``rigs``/``namespace`` or real-time policy.
+    OSError
+        The run directory cannot be written.
     """
+    config = RunConfig() if config is None else config
+    options = LaunchOptions(domain=domain, out=out, timeout=timeout, quiet=quiet, plots=plots,
+                            fmt=fmt, live=live, rigs=rigs, namespace=namespace,
+                            two_hosts=two_hosts, loss=loss, rate=rate)
     own = stop is None
-    if own:
-        stop = StopFlag()
-    old = stop.install() if own else {}
+    flag = StopFlag() if stop is None else stop
+    old = flag.install() if own else {}
     try:
-        policy = _policy(realtime, realtime_priority, lock_memory, max_missing)
-        return _run(controller, scenario, realtime, domain, out, params, preset, seed,
-                    timeout, quiet, plots, fmt, stop, noise_std, duration, design_config,
-                    force, live, rigs, namespace, policy, two_hosts, loss, rate,
-                    input_delay=input_delay, valve_time_constant=valve_time_constant)
+        policy = _policy(config.realtime, realtime_priority, lock_memory, max_missing)
+        return _run(config, options, stop=flag, policy=policy)
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
 
 
-def _policy(realtime, priority, lock_memory, max_missing):
+def _policy(realtime: bool, priority: Optional[int], lock_memory: bool,
+            max_missing: float) -> Dict[str, Any]:
     """Return the nodes' ``-p`` arguments of the real-time policy and the verdict."""
     if priority is None:
         priority = rtpolicy.DEFAULT_PRIORITY if realtime else 0
@@ -338,85 +369,65 @@ def _policy(realtime, priority, lock_memory, max_missing):
     return {'args': policy, 'max_missing': float(max_missing)}
 
 
-def _node_args(scen, scenario, mode, controller, preset, typed, seed, noise_std, duration,
-               design, force, live, policy, input_delay=None, valve_time_constant=None):
-    """Return (plant args, controller args, gains) of every rig's nodes."""
-    # managed nodes: configured and activated by the launcher (launch_lifecycle)
-    plant_args = ['--ros-args', '-p', 'autostart:=false',
-                  '-p', 'scenario:=%s' % (scen.source or scenario),
-                  '-p', 'mode:=%s' % mode,
-                  '-p', 'min_subscribers:=%d' % (2 if live is None else 3),
-                  '-p', 'min_recorders:=1',
-                  '-p', 'max_missing:=%r' % policy['max_missing']] + policy['args']
-    if seed is not None:
-        plant_args += ['-p', 'seed:=%d' % seed]
-    if noise_std is not None:
-        plant_args += ['-p', 'noise_std:=%r' % float(noise_std)]
-    if duration is not None:
-        plant_args += ['-p', 'duration:=%r' % float(duration)]
-    if input_delay is not None:
-        plant_args += ['-p', 'input_delay:=%r' % float(input_delay)]
-    if valve_time_constant is not None:
-        plant_args += ['-p', 'valve_time_constant:=%r' % float(valve_time_constant)]
-    # the controller's step size is the scenario's: one source for h
-    gains = dict(typed, h=float(scen.period))
+def node_args(resolved: ResolvedRun, *, live: Optional[int] = None,
+              policy: Optional[Dict[str, Any]] = None) -> Tuple[List[str], List[str]]:
+    """
+    Return the plant's and the controller's command-line arguments of every rig's nodes.
+
+    Parameters
+    ----------
+    resolved : roofbolter_study.runconfig.ResolvedRun
+        The run (its :meth:`~roofbolter_study.runconfig.ResolvedRun.plant_parameters` and
+        :meth:`~roofbolter_study.runconfig.ResolvedRun.controller_parameters`).
+    live : int, optional
+        The live view's port: the nodes' writers wait for one more subscriber.
+    policy : dict, optional
+        The real-time policy (:func:`_policy`; default that of the run's mode).
+
+    Returns
+    -------
+    tuple of (list of str, list of str)
+        ``--ros-args`` and the ``-p`` parameters of the plant and of the controller
+        (namespace remaps aside: ``Rig.ros_args``).
+    """
+    if policy is None:
+        policy = _policy(resolved.config.realtime, None, False, verdict.DEFAULT_MAX_MISSING)
+    # managed nodes: configured and activated by the launcher (launch_lifecycle);
     # min_subscribers: the plant and controller writers wait until the recorder (and the
     # live view, with --live) matched them, so both see every step from step 0
-    ctrl_args = ['--ros-args', '-p', 'autostart:=false',
-                 '-p', 'algorithm:=%s' % controller, '-p', 'preset:=%s' % preset,
-                 '-p', 'plant_model:=%s' % scen.model,
-                 '-p', 'min_subscribers:=%d' % (1 if live is None else 2),
-                 '-p', 'mode:=%s' % mode] + policy['args']
-    if force:
-        ctrl_args += ['-p', 'force_preset:=true']
-    if design:
-        ctrl_args += ['-p', 'design_config:=%s' % os.path.abspath(design)]
-    for name, value in gains.items():
-        ctrl_args += ['-p', '%s:=%s' % (name, _ros_arg(name, value))]
-    return plant_args, ctrl_args, gains
+    plant: Dict[str, Any] = {'autostart': False}
+    plant.update(resolved.plant_parameters())
+    plant.update(min_subscribers=2 if live is None else 3, min_recorders=1,
+                 max_missing=policy['max_missing'])
+    ctrl: Dict[str, Any] = {'autostart': False,
+                            'min_subscribers': 1 if live is None else 2}
+    ctrl.update(resolved.controller_parameters())
+    return (['--ros-args'] + ros_args(plant) + policy['args'],
+            ['--ros-args'] + ros_args(ctrl) + policy['args'])
 
 
-def _run(controller, scenario, realtime, domain, out, params, preset, seed, timeout, quiet,
-         plots, fmt, stop, noise_std=None, duration=None, design_config=None, force=False,
-         live=None, rigs=1, namespace=None, policy=None, two_hosts=False, loss=0.0,
-         rate=None, input_delay=None, valve_time_constant=None):
+def _run(config: RunConfig, options: LaunchOptions, *, stop: StopFlag,
+         policy: Dict[str, Any]) -> Dict[str, Any]:
     from roofbolter_analysis.runfiles import write_parameters
     from roofbolter_analysis.runfiles import write_verdict
-    policy = policy or _policy(realtime, None, False, verdict.DEFAULT_MAX_MISSING)
-    from roofbolter_plant.scenario import Scenario
 
-    scen = Scenario.load(scenario)          # validate before starting anything
-    if noise_std is not None or duration is not None or input_delay is not None \
-            or valve_time_constant is not None:
-        scen = scen.replace(noise_std=noise_std, duration=duration, input_delay=input_delay,
-                            valve_time_constant=valve_time_constant)
-    preset = resolve_preset(scen, preset, force)
-    typed = typed_params(params)
-    if 'h' in typed and typed['h'] != scen.period:
-        from roofbolter_plant.errors import ParameterError
-        raise ParameterError('--set h=%r: the controller runs at the period of the scenario '
-                             '(%g s); change the period of the scenario instead'
-                             % (typed['h'], scen.period), field='h')
-    design_params = None
-    if design_config:
-        from roofbolter_plant.hydraulics import load_params
-        design_params = load_params(design_config)
+    resolved = config.resolve()             # validate before starting anything
+    scen, preset, gains = resolved.scenario, resolved.preset, resolved.gains
+    controller, realtime, mode = config.controller, config.realtime, config.mode
+    live, quiet, two_hosts = options.live, options.quiet, options.two_hosts
     _check(stop)
     stamp = time.strftime('%Y%m%d-%H%M%S')
-    run_dir = os.path.abspath(out or os.path.join('runs', '%s-%s-%d' % (stamp, controller,
-                                                                        os.getpid())))
-    plan = plan_rigs(run_dir, rigs, namespace)
-    mode = 'realtime' if realtime else 'lockstep'
-    design = design_config or scen.hydraulics
-    plant_args, ctrl_args, gains = _node_args(scen, scenario, mode, controller, preset, typed,
-                                              seed, noise_std, duration, design, force, live,
-                                              policy, input_delay, valve_time_constant)
+    run_dir = os.path.abspath(options.out or os.path.join(
+        'runs', '%s-%s-%d' % (stamp, controller, os.getpid())))
+    plan = plan_rigs(run_dir, options.rigs, options.namespace)
+    plant_args, ctrl_args = node_args(resolved, live=live, policy=policy)
     os.makedirs(run_dir, exist_ok=True)
     write_parameters(os.path.join(run_dir, 'parameters.yaml'), scen, scen.params,
-                     [controller], preset, overrides=gains, design=design_params)
+                     [controller], preset, overrides=gains, design=resolved.design)
     for rig in plan:
         os.makedirs(rig.run_dir, exist_ok=True)
     _check(stop)
+    timeout = options.timeout
     if timeout is None:
         per_step = scen.period if realtime else 0.02 * len(plan)
         timeout = 60.0 + scen.total_steps * per_step
@@ -432,7 +443,7 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
     monitor = None
     progress = Progress(not quiet)
     placed = contextlib.ExitStack()         # the hosts (netlab), removed after the nodes
-    hosts = placed.enter_context(netlab.placement(two_hosts, loss, rate))
+    hosts = placed.enter_context(netlab.placement(two_hosts, options.loss, options.rate))
     if two_hosts and not quiet:
         print(hosts.describe(), file=sys.stderr)
 
@@ -440,7 +451,7 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
         role = netlab.HOST_OF[name]
         return _Child(name, hosts.command(role, cmd), hosts.env(role, env), logdir)
     try:
-        with reserve_domain(domain) as dom:
+        with reserve_domain(options.domain) as dom:
             env = ros_env(dom)
             for res in results:
                 res['domain'] = dom
@@ -503,7 +514,8 @@ def _run(controller, scenario, realtime, domain, out, params, preset, seed, time
         if res['verdict'] is not None:
             write_verdict(os.path.join(res['run_dir'], 'verdict.yaml'), res['verdict'])
         if os.path.isdir(res['bag']) and res['status'] is not None and stop.name is None:
-            _score(res, plots and stop.name is None, fmt, scen.total_steps + 1)
+            _score(res, options.plots and stop.name is None, options.fmt,
+                   scen.total_steps + 1)
         if stop.name is not None:
             res['completed'] = False
     if len(results) == 1:
@@ -756,27 +768,33 @@ def _main(argv, stop):
         plan_rigs('.', args.rigs, args.namespace)
     except ValueError as exc:
         ap.error(str(exc))
-    from roofbolter_control.registry import CONTROLLERS
-    if args.controller not in CONTROLLERS:
-        ap.error('unknown controller %r; valid: %s' % (args.controller, ', '.join(CONTROLLERS)))
     from roofbolter_control.errors import ControllerError
+    from roofbolter_control.errors import UnknownControllerError
     from roofbolter_plant.errors import ParameterError
     from roofbolter_plant.errors import ScenarioError
+    try:
+        config = RunConfig(
+            controller=args.controller, scenario=args.scenario, preset=args.preset,
+            gains=tuple(params.items()), seed=args.seed,
+            mode='realtime' if args.realtime else 'lockstep', noise_std=args.noise_std,
+            duration=args.duration, input_delay=args.input_delay,
+            valve_time_constant=args.valve_time_constant, design_config=args.design_config,
+            force=args.force)
+    except UnknownControllerError as exc:
+        ap.error(exc.args[0])
+    except ParameterError as exc:
+        print('run_scenario: error: %s' % exc, file=sys.stderr)
+        return 2
     if args.live is not None:
         print('run_scenario: live view on ws://localhost:%d (Foxglove WebSocket)' % args.live,
               file=sys.stderr)
     try:
-        result = run(controller=args.controller, scenario=args.scenario,
-                     realtime=args.realtime, domain=args.domain, out=args.out, params=params,
-                     preset=args.preset, seed=args.seed, timeout=args.timeout,
+        result = run(config, domain=args.domain, out=args.out, timeout=args.timeout,
                      quiet=args.quiet, plots=not args.no_plots, fmt=args.format, stop=stop,
-                     noise_std=args.noise_std, duration=args.duration,
-                     design_config=args.design_config, force=args.force,
                      live=args.live, rigs=args.rigs, namespace=args.namespace,
                      realtime_priority=args.realtime_priority, lock_memory=args.lock_memory,
                      max_missing=args.max_missing, two_hosts=args.two_hosts, loss=args.loss,
-                     rate=rate, input_delay=args.input_delay,
-                     valve_time_constant=args.valve_time_constant)
+                     rate=rate)
     except (ScenarioError, ParameterError, ControllerError, PresetMismatchError,
             netlab.NetlabError) as exc:
         if stop.name is not None:

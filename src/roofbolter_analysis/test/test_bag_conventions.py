@@ -54,8 +54,8 @@ def test_doctor_finds_nothing_in_a_real_time_run(tmp_path):
     """Recorder + plant + controller (real time, wall clock): no error, no warning."""
     from roofbolter_analysis import launcher
     started = time.time_ns()
-    result = launcher.run(controller='smc_ineso', scenario='step', realtime=True,
-                          out=str(tmp_path / 'run'), quiet=True, plots=False)
+    config = launcher.RunConfig(controller='smc_ineso', scenario='step', mode='realtime')
+    result = launcher.run(config, out=str(tmp_path / 'run'), quiet=True, plots=False)
     # (a starved controller may miss steps in real time: the bag's form is checked here)
     info = bagmod.bag_info(result['bag'])
     assert info.topics[tp.PLANT_TRUTH].message_count > 100
@@ -76,8 +76,8 @@ def test_doctor_finds_nothing_in_a_real_time_run(tmp_path):
 def test_doctor_finds_nothing_in_a_lockstep_run_logged_on_sim_time(tmp_path):
     """The launcher's lockstep run: the recorder on /clock, log times simulated, doctor clean."""
     from roofbolter_analysis import launcher
-    result = launcher.run(controller='smc_ineso', scenario='step', out=str(tmp_path / 'run'),
-                          quiet=True, plots=False)
+    result = launcher.run(launcher.RunConfig(controller='smc_ineso', scenario='step'),
+                          out=str(tmp_path / 'run'), quiet=True, plots=False)
     assert result['completed']
     info = bagmod.bag_info(result['bag'])
     code, findings, text = doctor(info.files[0])

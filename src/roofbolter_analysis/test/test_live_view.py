@@ -222,8 +222,8 @@ def test_the_port_parameter_is_checked_and_a_busy_port_is_a_one_line_error(tmp_p
 def test_run_scenario_live_serves_the_run_from_step_0(tmp_path):
     from roofbolter_analysis import launcher
     from roofbolter_plant.scenario import Scenario
-    result = launcher.run(scenario='step', out=str(tmp_path / 'run'), quiet=True, plots=False,
-                          live=0)
+    result = launcher.run(launcher.RunConfig(scenario='step'), out=str(tmp_path / 'run'),
+                          quiet=True, plots=False, live=0)
     # (not result['completed']: the launcher's status monitor is outside this test)
     log = open(os.path.join(result['run_dir'], 'live_view.log')).read()
     assert re.search(r'serving 6 topics on ws://127\.0\.0\.1:\d+', log), log

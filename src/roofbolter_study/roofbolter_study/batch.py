@@ -49,12 +49,15 @@ import numpy as np
 from roofbolter_plant.scenario import Scenario
 from roofbolter_study.indices import compute_indices
 from roofbolter_study.indices import INDICES
+from roofbolter_study.runconfig import PresetMismatchError
+from roofbolter_study.runconfig import ResolvedRun
+from roofbolter_study.runconfig import RunConfig
 
 #: Keys of the index table, in order: the paper's eight (the clipped share follows them).
 INDEX_KEYS = INDICES
 
 
-def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
+def run_in_process(name: str, scenario: 'Scenario', *, preset: str = 'hydraulic',
                    params: Optional[dict] = None, design: Any = None,
                    seed: Optional[int] = None,
                    signals: Sequence[str] = ()) -> dict:
@@ -164,6 +167,39 @@ def run_in_process(name: str, scenario: 'Scenario', preset: str = 'hydraulic',
     out['divergences'] = ctrl.divergences
     out['divergence'] = ctrl.divergence
     return out
+
+
+def run_config(config: RunConfig, *, resolved: Optional[ResolvedRun] = None,
+               signals: Sequence[str] = ()) -> dict:
+    """
+    Run ``config`` as the lockstep node graph does (:func:`run_in_process`); return arrays.
+
+    Parameters
+    ----------
+    config : RunConfig
+        The run (controller, scenario, preset, gains, plant overrides, seed; the mode is
+        lockstep whatever ``config.mode``).
+    resolved : ResolvedRun, optional
+        ``config.resolve()`` when the caller has it (its controller is not used: a batch
+        of controllers on one scenario resolves once).
+    signals : sequence of str, optional
+        Further controller components to record (as in :func:`run_in_process`).
+
+    Returns
+    -------
+    dict
+        What :func:`run_in_process` returns.
+
+    Raises
+    ------
+    roofbolter_plant.errors.ScenarioError, roofbolter_plant.errors.ParameterError
+        The run does not fit its scenario (:meth:`RunConfig.resolve`).
+    roofbolter_study.runconfig.PresetMismatchError
+        The preset cannot drive the scenario's plant model.
+    """
+    r = config.resolve() if resolved is None else resolved
+    return run_in_process(config.controller, r.scenario, preset=r.preset, params=r.gains,
+                          design=r.design, seed=config.seed, signals=signals)
 
 
 def not_answered(result: Dict[str, Any]) -> str:
@@ -310,9 +346,9 @@ def _parser():
     return ap
 
 
-def prepare(args: argparse.Namespace) -> Tuple[Scenario, str, Any, List[str]]:
+def prepare(args: argparse.Namespace) -> Tuple[ResolvedRun, List[RunConfig]]:
     """
-    Resolve the command's arguments.
+    Resolve the command's arguments: one :class:`RunConfig` per controller.
 
     Parameters
     ----------
@@ -321,21 +357,18 @@ def prepare(args: argparse.Namespace) -> Tuple[Scenario, str, Any, List[str]]:
 
     Returns
     -------
-    tuple of (Scenario, str, HydraulicParams or None, list of str)
-        The scenario, the preset, the design plant's parameters (None: the scenario's own)
-        and the controller names.
+    tuple of (ResolvedRun, list of RunConfig)
+        The run resolved once (scenario with the overrides, preset, gains, design plant;
+        the same for every controller) and the controllers' runs, in order.
 
     Raises
     ------
     BatchError
         With a one-line reason.
     """
+    from roofbolter_control.errors import UnknownControllerError
     from roofbolter_control.registry import CONTROLLERS
-    from roofbolter_control.presets import check_preset_for_model
-    from roofbolter_control.presets import PresetError
     from roofbolter_plant.errors import ParameterError
-    from roofbolter_plant.hydraulics import load_params
-    from roofbolter_plant.scenario import Scenario
     from roofbolter_plant.scenario import ScenarioError
 
     names = [n.strip() for n in args.controllers.split(',') if n.strip()]
@@ -346,25 +379,22 @@ def prepare(args: argparse.Namespace) -> Tuple[Scenario, str, Any, List[str]]:
     if args.seed is not None and args.seed < 0:
         raise BatchError('--seed must be >= 0, got %d' % args.seed)
     try:
-        scenario = Scenario.load(args.scenario)
-        model = getattr(scenario, 'model', 'hydraulic')
-        if (args.plant_config or args.design_config) and model != 'hydraulic':
-            raise BatchError('--plant-config/--design-config need a hydraulic-model scenario; '
-                             '%r is the %s model' % (args.scenario, model))
-        if args.plant_config:
-            scenario = with_plant_config(scenario, args.plant_config)
-        if args.input_delay is not None or args.valve_time_constant is not None:
-            scenario = scenario.replace(input_delay=args.input_delay,
-                                        valve_time_constant=args.valve_time_constant)
-        design = load_params(args.design_config) if args.design_config else None
-    except (ScenarioError, ParameterError, OSError) as err:
+        base = RunConfig(controller=names[0], scenario=args.scenario, preset=args.preset,
+                         seed=args.seed, input_delay=args.input_delay,
+                         valve_time_constant=args.valve_time_constant,
+                         design_config=args.design_config, plant_config=args.plant_config,
+                         force=args.force)
+        if args.plant_config or args.design_config:
+            model = getattr(Scenario.load(args.scenario), 'model', 'hydraulic')
+            if model != 'hydraulic':
+                raise BatchError('--plant-config/--design-config need a hydraulic-model '
+                                 'scenario; %r is the %s model' % (args.scenario, model))
+        resolved = base.resolve()
+    except PresetMismatchError as err:
+        raise BatchError('%s (--force runs it anyway)' % (err.__cause__ or err))
+    except (UnknownControllerError, ScenarioError, ParameterError, OSError) as err:
         raise BatchError(str(err).splitlines()[0] if str(err) else type(err).__name__)
-    preset = args.preset or getattr(scenario, 'preset', 'hydraulic')
-    try:
-        check_preset_for_model(preset, model, force=args.force)
-    except PresetError as err:
-        raise BatchError('%s (--force runs it anyway)' % err)
-    return scenario, preset, design, names
+    return resolved, [base.replace(controller=name) for name in names]
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -388,14 +418,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     args = _parser().parse_args(argv)
     try:
-        scenario, preset, design, names = prepare(args)
-        for line in preset_banner(preset, force=args.force):
+        resolved, configs = prepare(args)
+        for line in preset_banner(resolved.preset, force=args.force):
             print('batch: ' + line, file=sys.stderr)
         rows = {}
         failed = 0
-        for name in names:
+        for config in configs:
+            name = config.controller
             try:
-                result = run_in_process(name, scenario, preset, design=design, seed=args.seed)
+                result = run_config(config, resolved=resolved)
                 why = not_answered(result)
             except (ObserverDivergenceError, OverflowError) as err:
                 why = '%s: %s' % (type(err).__name__, err)

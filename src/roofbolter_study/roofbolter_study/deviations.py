@@ -166,7 +166,7 @@ def run_scenario(name: str, scn: 'Scenario', preset: str = 'hydraulic',
         error text) when the run diverged.
     """
     try:
-        r = batch.run_in_process(name, scn, preset, params=params, signals=SIGNALS)
+        r = batch.run_in_process(name, scn, preset=preset, params=params, signals=SIGNALS)
     except (ObserverDivergenceError, OverflowError) as err:
         return None, '%s: %s' % (type(err).__name__, err)
     why = batch.not_answered(r)
@@ -449,7 +449,7 @@ def run_paper(name: str, params: Optional[Dict[str, Any]] = None,
     if noise is not None:
         scn = scn.replace(noise_std=noise)
     try:
-        r = batch.run_in_process(name, scn, 'paper', params=params, signals=SIGNALS)
+        r = batch.run_in_process(name, scn, preset='paper', params=params, signals=SIGNALS)
     except (ObserverDivergenceError, OverflowError) as err:
         return None, '%s: %s' % (type(err).__name__, err)
     return r, batch.indices(r)

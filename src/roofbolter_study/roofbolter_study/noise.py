@@ -116,7 +116,7 @@ def noise_rows(scenario: Union['Scenario', str], levels: Sequence[float] = LEVEL
                 'scenario': scenario.name, 'preset': chosen, 'level': float(level),
                 'noise_std': noisy.noise_std, 'controller': name, 'error': ''}
             try:
-                row.update(indices(run_in_process(name, noisy, chosen, seed=seed)))
+                row.update(indices(run_in_process(name, noisy, preset=chosen, seed=seed)))
             except (ObserverDivergenceError, OverflowError) as err:
                 row['error'] = '%s: %s' % (type(err).__name__, err)
                 row.update({k: math.nan for k in _KEYS})

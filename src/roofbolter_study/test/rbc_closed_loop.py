@@ -12,5 +12,5 @@ def run_hydraulic(name, scenario, params=None, steps=None):
 
     if steps is not None:
         scenario = scenario.replace(duration=steps * scenario.period)
-    return batch.run_in_process(name, scenario, 'hydraulic', params=params,
+    return batch.run_in_process(name, scenario, preset='hydraulic', params=params,
                                 signals=('f_hat', 'x4_hat'))

@@ -44,12 +44,12 @@ def test_paper_preset_does_not_collapse_at_a_tenth_of_a_percent_noise():
     scn = scenario_mod.Scenario.load('paper')
     level = 0.001 * noise.mean_setpoint(scn)
     noisy = scn.replace(noise_std=level)
-    m = batch.indices(batch.run_in_process('smc_ineso', noisy, 'paper'))
+    m = batch.indices(batch.run_in_process('smc_ineso', noisy, preset='paper'))
     assert m['clipped'] <= 0.001 and m['MEAE'] < 0.1   # measured: 1 step of 10000, 0.0757
     # the automatic bound 500 / w01 = 83: the collapse the departure lambda_max = 10 avoids
     # (measured: clipped 0.935, MEAE 5.60 = 74 x; 12.8 before the loss-of-control monitor,
     # which now resets the collapsed core and so shortens each episode)
-    bad = batch.indices(batch.run_in_process('smc_ineso', noisy, 'paper',
+    bad = batch.indices(batch.run_in_process('smc_ineso', noisy, preset='paper',
                                              params={'lambda_max': None}))
     assert bad['clipped'] > 0.5 and bad['MEAE'] > 50 * m['MEAE']
 

@@ -102,7 +102,8 @@ def test_a_run_that_lost_steps_is_run_again_and_a_second_loss_fails(tmp_path, mo
     from roofbolter_analysis import launcher
     calls = []
 
-    def fake_run(controller, out, **kw):
+    def fake_run(config, *, out, **kw):
+        controller = config.controller
         calls.append(out)
         lost = 3 if len(calls) == 1 or controller == 'adrc' else 0
         return {'completed': True, 'lost_steps': lost, 'run_dir': out, 'elapsed': 0.0,

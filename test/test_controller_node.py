@@ -410,7 +410,7 @@ calls = []
 
 def failing(*args, **kwargs):
     calls.append(args)
-    if len(calls) > 2:                  # __init__ builds twice; on_configure's call fails
+    if len(calls) > 0:                  # the core is built once, in on_configure: it fails
         raise TypeError('unexpected')
     return real(*args, **kwargs)
 
@@ -437,5 +437,5 @@ def test_an_unexpected_error_in_configure_at_start_ends_the_node_with_one_line()
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith(('refused:', 'started'))]
-    assert lines == ['refused: configure failed: unexpected error in on_configure 3'], (
+    assert lines == ['refused: configure failed: unexpected error in on_configure 1'], (
         proc.stdout, proc.stderr)

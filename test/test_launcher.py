@@ -369,7 +369,7 @@ def test_a_run_with_loss_prints_an_incomplete_table_and_exits_1(
     assert not result['completed']
     assert result['problems'][0].startswith('INCOMPLETE: 48 steps missing')
     assert '| SMC-INESO (INCOMPLETE: 48 steps missing) |' in result['table']
-    monkeypatch.setattr(launcher, 'run', lambda **kw: result)
+    monkeypatch.setattr(launcher, 'run', lambda config, **kw: result)
     assert launcher.main(['--quiet']) == 1
     out, err = capsys.readouterr()
     assert 'SMC-INESO (INCOMPLETE: 48 steps missing)' in out and 'bag: ' not in out

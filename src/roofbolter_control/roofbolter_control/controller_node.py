@@ -50,7 +50,7 @@ estimates), not differences of the measured speed.
 
 import sys
 import time
-from typing import Any, cast, Optional, Sequence, Set, Tuple
+from typing import Any, cast, Dict, List, Optional, Sequence, Set, Tuple
 
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
@@ -63,7 +63,9 @@ from rclpy.lifecycle import TransitionCallbackReturn
 from roofbolter_control import registry
 from roofbolter_control.errors import ControllerError
 from roofbolter_control.errors import ControllerParameterError
+from roofbolter_control.factory import controller_params
 from roofbolter_control.factory import make_controller
+from roofbolter_control.factory import validate_params
 from roofbolter_control.param_descriptors import core_value as _core_value
 from roofbolter_control.param_descriptors import param_descriptor as _param_descriptor
 from roofbolter_control.param_descriptors import ros_value as _ros_value
@@ -180,9 +182,11 @@ class ControllerNode(LifecycleNode):
         except PresetError as err:
             raise PresetError('%s (force_preset:=true runs it anyway)' % err) from None
         self.plant = load_params(design_config or plant_config or None)
-        defaults = make_controller(algorithm, preset=preset, plant=self.plant).params
-        # every value given at start, validated together by the core and built into it; k1
-        # last: its declared range ends at the design limit of the other start values
+        # the start values' names, defaults and declared ranges come from the preset; the
+        # core is built from them once, in on_configure (the plant node's way)
+        defaults = controller_params(algorithm, preset=preset, plant=self.plant)
+        # every value given at start is declared here; k1 last: its declared range ends at
+        # the design limit of the other start values
         given = {name: _core_value(name, self._declare(name, _ros_value(name, value),
                                                        _param_descriptor(name, value)))
                  for name, value in defaults.items() if name != 'k1'}
@@ -190,22 +194,21 @@ class ControllerNode(LifecycleNode):
             k1 = defaults['k1']
             given['k1'] = _core_value('k1', self._declare(
                 'k1', _ros_value('k1', k1), _param_descriptor('k1', k1, dict(defaults, **given))))
-        values = {name: given[name] for name in defaults}
         errors, warnings = rosnode.unknown_parameters(self, allowed=('autostart',))
         if errors:
             raise ControllerParameterError('; '.join(errors))
         for text in warnings:
             self.get_logger().warn(text)
-        self.controller = make_controller(algorithm, params=values, preset=preset,
-                                          plant=self.plant)
-        for line in preset_banner(preset, force=force_preset):     # once the start is valid
-            self.get_logger().info(line)
+        self._defaults = defaults
+        self._force_preset = force_preset
+        self.controller: Any = None        # the core: built in on_configure
+        self.stepper: Any = None           # its step logic: made with the core
+        self.counters: Dict[str, int] = {}
+        self._early_setpoints: List[Tuple[int, float, str]] = []   # before the first core
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.algorithm = algorithm
         self._preset = preset
-        self.stepper = Stepper(self.controller, self.plant.speed_max, log=self._log)
-        self.h = self.stepper.h
-        self.counters = self.stepper.counters
+        self.h = float(given['h'])
 
         q = rosqos
         data = q.data_qos()
@@ -233,10 +236,6 @@ class ControllerNode(LifecycleNode):
         self._diag_mark = (time.monotonic(), 0)     # (s, measurements) at the last report
         self.diagnostics = rosdiag.Diagnostics(self, rosdiag.hardware_id(self),
                                                self._diagnostic_report)
-        changed = sorted(k for k in defaults if values[k] != defaults[k])
-        self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
-            algorithm, preset, self.h, '; set at start: ' + ', '.join(
-                '%s = %r' % (k, values[k]) for k in changed) if changed else ''))
         self._init_lifecycle()
 
     # -- life cycle (managed node) -------------------------------------------------------------
@@ -267,17 +266,25 @@ class ControllerNode(LifecycleNode):
 
     def _new_stepper(self):
         """Make a fresh Stepper around the core, keeping the setpoint and the plant's period."""
-        x_d = self.stepper.x_d
+        x_d = None if self.stepper is None else self.stepper.x_d
         self.stepper = Stepper(self.controller, self.plant.speed_max, log=self._log)
-        self.stepper.x_d = x_d
+        if x_d is not None:
+            self.stepper.x_d = x_d
         if self._status is not None:
             self.stepper.plant_status(*self._status)
+        for item in self._early_setpoints:     # received before the first core
+            self.stepper.setpoint(*item)
+        self._early_setpoints = []
         self.counters = self.stepper.counters
 
+    def _start_values(self):
+        """Return the controller's parameters as declared now (core units)."""
+        return {name: _core_value(name, self.get_parameter(name).value)
+                for name in self._defaults}
+
     def on_configure(self, state: Any) -> TransitionCallbackReturn:
-        """Read and validate the parameters; build the core from them."""
-        values = {name: _core_value(name, self.get_parameter(name).value)
-                  for name in self.controller.params}
+        """Read and validate the parameters; build the core from them (the one build)."""
+        values = self._start_values()
         try:
             core = make_controller(self.algorithm, params=values, preset=self._preset,
                                    plant=self.plant)
@@ -286,12 +293,21 @@ class ControllerNode(LifecycleNode):
             self.get_logger().error('configure failed: %s' % exc)
             return TransitionCallbackReturn.FAILURE
         self.configure_error = None
+        first = self.controller is None
         self.controller = core
-        if self.counters['measurements'] == 0:
+        if self.stepper is not None and self.counters['measurements'] == 0:
             self.stepper.controller = core     # nothing ran yet: keep what it received
         else:
             self._new_stepper()
         self._fresh = True
+        if first:
+            for line in preset_banner(self._preset, force=self._force_preset):
+                self.get_logger().info(line)       # once the start is valid
+            defaults = self._defaults
+            changed = sorted(k for k in defaults if values[k] != defaults[k])
+            self.get_logger().info('controller %r (preset %r) ready, h = %g s%s' % (
+                self.algorithm, self._preset, self.h, '; set at start: ' + ', '.join(
+                    '%s = %r' % (k, values[k]) for k in changed) if changed else ''))
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: Any) -> TransitionCallbackReturn:
@@ -352,12 +368,15 @@ class ControllerNode(LifecycleNode):
     def _on_set_parameters(self, params):
         changes = {}
         for param in params:
-            if param.name in self.controller.params and param.name not in _READ_ONLY:
+            if param.name in self._defaults and param.name not in _READ_ONLY:
                 changes[param.name] = _core_value(param.name, param.value)
         if not changes:
             return SetParametersResult(successful=True)
         try:
-            self.controller.set_params(**changes)
+            if self.controller is None:     # not configured yet: the core's validation only
+                validate_params(self.algorithm, self._start_values(), changes)
+            else:
+                self.controller.set_params(**changes)
         except ControllerParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.get_logger().info('gains changed: %s' % ', '.join(
@@ -367,12 +386,16 @@ class ControllerNode(LifecycleNode):
     # -- health (/diagnostics) -----------------------------------------------------------------
 
     def _health_level(self):
+        if self.stepper is None:
+            return rosdiag.OK
         if self.stepper.refusing:
             return rosdiag.ERROR
         return self.stepper.monitor.last.level
 
     def _diagnostic_report(self):
         """Return the controller's /diagnostics report: level, message, key-values (units)."""
+        if self.stepper is None:
+            return rosdiag.OK, 'unconfigured: no controller core yet', []
         st = self.stepper
         c = self.counters
         mon = st.monitor
@@ -435,7 +458,8 @@ class ControllerNode(LifecycleNode):
 
     def _apply_status(self, msg):
         self._status = (msg.epoch, msg.period)
-        self.stepper.plant_status(msg.epoch, msg.period)
+        if self.stepper is not None:        # else the core's stepper takes it when made
+            self.stepper.plant_status(msg.epoch, msg.period)
         self._lockstep = msg.mode == 'lockstep'
         if msg.mode != self.mode and msg.mode in rosqos.MODES and not self._mode_warned:
             self._mode_warned = True
@@ -489,7 +513,13 @@ class ControllerNode(LifecycleNode):
 
     def _on_setpoint(self, msg):
         if self._sessions.other_input(msg.epoch, msg):
-            self.stepper.setpoint(msg.step, msg.speed, msg.source)
+            self._take_setpoint(msg.step, msg.speed, msg.source)
+
+    def _take_setpoint(self, step, speed, source):
+        if self.stepper is None:            # before the first core: kept for its stepper
+            self._early_setpoints.append((step, speed, source))
+        else:
+            self.stepper.setpoint(step, speed, source)
 
     def _writers_matched(self):
         n = self.min_subscribers
@@ -532,7 +562,7 @@ class ControllerNode(LifecycleNode):
             if isinstance(item, PlantStatus):
                 self._apply_status(item)
             else:
-                self.stepper.setpoint(item.step, item.speed, item.source)
+                self._take_setpoint(item.step, item.speed, item.source)
         return False
 
     def _on_measurement(self, msg):

@@ -150,13 +150,32 @@ class Interrupted(LaunchError):
 
 
 class Progress:
-    """A one-line progress bar on a terminal (nothing when not a tty or quiet)."""
+    """
+    A one-line progress bar on a terminal (nothing when not a tty or quiet).
 
-    def __init__(self, enabled):
+    Parameters
+    ----------
+    enabled : bool
+        Show it (on a terminal only).
+    """
+
+    def __init__(self, enabled: bool) -> None:
         self.enabled = enabled and sys.stderr.isatty()
         self._last = ''
 
-    def show(self, step, total, t0):
+    def show(self, step: int, total: int, t0: float) -> None:
+        """
+        Draw the bar at ``step`` of ``total`` (a new line only when the text changed).
+
+        Parameters
+        ----------
+        step : int
+            Steps done (count).
+        total : int
+            Steps of the run (count); 0: nothing is drawn.
+        t0 : float
+            ``time.monotonic()`` at the start (s), for the rate.
+        """
         if not self.enabled or not total:
             return
         frac = min(1.0, step / total)
@@ -169,7 +188,8 @@ class Progress:
             sys.stderr.flush()
             self._last = text
 
-    def close(self):
+    def close(self) -> None:
+        """End the bar's line."""
         if self.enabled and self._last:
             sys.stderr.write('\n')
 
@@ -431,7 +451,7 @@ def _run(config: RunConfig, options: LaunchOptions, *, stop: StopFlag,
     if timeout is None:
         per_step = scen.period if realtime else 0.02 * len(plan)
         timeout = 60.0 + scen.total_steps * per_step
-    results = []
+    results: List[Dict[str, Any]] = []
     for rig in plan:
         results.append({
             'completed': False, 'bag': rig.bag, 'run_dir': rig.run_dir, 'scores': None,
@@ -439,11 +459,12 @@ def _run(config: RunConfig, options: LaunchOptions, *, stop: StopFlag,
             'controller': controller, 'scenario': scen.name, 'status': None, 'loss': None,
             'problems': [], 'total_steps': scen.total_steps, 'lost_steps': 0,
             'namespace': rig.namespace, 'clock_topic': rig.clock_topic})
-    procs = [{} for _ in plan]          # per rig: node name -> Child
+    procs: List[Dict[str, Any]] = [{} for _ in plan]    # per rig: node name -> Child
     monitor = None
     progress = Progress(not quiet)
     placed = contextlib.ExitStack()         # the hosts (netlab), removed after the nodes
-    hosts = placed.enter_context(netlab.placement(two_hosts, options.loss, options.rate))
+    hosts: Any = placed.enter_context(netlab.placement(two_hosts, options.loss,
+                                                       options.rate))
     if two_hosts and not quiet:
         print(hosts.describe(), file=sys.stderr)
 
@@ -543,7 +564,7 @@ def _verdict(result, max_missing, checks=None):
 
 def _supervise(monitor, procs, results, progress, stop, t0, timeout):
     """Follow the rigs until every recorder closed its bag (or stop, failure, time out)."""
-    finished_seen = [None] * len(procs)
+    finished_seen: List[Optional[float]] = [None] * len(procs)
     while stop.name is None and monitor is not None:
         monitor.spin_once(0.1)
         latest = monitor.latest
@@ -561,7 +582,8 @@ def _supervise(monitor, procs, results, progress, stop, t0, timeout):
         for i, rig in enumerate(procs):
             if latest[i].get('finished') and finished_seen[i] is None:
                 finished_seen[i] = now
-            if finished_seen[i] is not None and now - finished_seen[i] > DRAIN_LIMIT:
+            seen = finished_seen[i]
+            if seen is not None and now - seen > DRAIN_LIMIT:
                 rig['recorder'].signal(signal.SIGINT)   # it closes the bag with what it has
         if now - t0 > timeout:
             where = ', '.join('step %s of %s' % (d.get('step'), d.get('total'))
@@ -578,7 +600,7 @@ def _stop_all(procs):
     exits; the monitor lives until then (a reader that vanishes first would make a plant
     wait for its acknowledgements).
     """
-    codes = [{} for _ in procs]
+    codes: List[Dict[str, int]] = [{} for _ in procs]
     for name in ('plant', 'controller', 'recorder', 'live_view'):
         for i, rig in enumerate(procs):
             if name in rig:
@@ -632,7 +654,15 @@ def _fraction(text):
     return value
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
+    """
+    Return the parser of ``run_scenario``'s command line.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Its options (module docstring) and :data:`EXIT_STATUS` as the epilog.
+    """
     ap = argparse.ArgumentParser(
         prog='run_scenario',
         description='Run a drilling scenario through plant, controller and recorder nodes, '
@@ -707,7 +737,7 @@ def _os_error(exc):
     return '%s: %s' % (where, text) if where else text
 
 
-def main(argv=None):
+def main(argv: Optional[List[str]] = None) -> int:
     """
     Run ``run_scenario`` with the command line ``argv``; return the exit status.
 

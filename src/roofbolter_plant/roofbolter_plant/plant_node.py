@@ -57,6 +57,7 @@ itself after ``exit_delay`` s when that is >= 0.
 
 import sys
 import time
+from typing import Any, List, Optional, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange
@@ -134,9 +135,24 @@ def _refusal(name, default, descriptor, exc, given=None):
 
 
 class PlantNode(LifecycleNode):
-    """The plant node; see the module docstring for topics, modes and parameters."""
+    """
+    The plant node; see the module docstring for topics, modes and parameters.
 
-    def __init__(self, **kwargs):
+    Parameters
+    ----------
+    **kwargs
+        Passed to ``rclpy.lifecycle.LifecycleNode`` (e.g. ``context``, ``namespace``).
+
+    Notes
+    -----
+    ``__init__`` declares and checks the parameters (a start value rclpy refuses raises
+    ParameterError naming it); the session (the plant core) is built once, in
+    :meth:`on_configure`, from them. The ``on_*`` lifecycle callbacks take the state the
+    transition starts from (``rclpy.lifecycle.LifecycleState``) and return
+    ``TransitionCallbackReturn``.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault('namespace', names.NAMESPACE)
         super().__init__(names.PLANT_NODE, **kwargs)
         self._scenario_name = self._declare(
@@ -226,13 +242,14 @@ class PlantNode(LifecycleNode):
         # an invalid change_state request: success false, the node goes on (rclcpp's way)
         roslifecycle.refuse_invalid_transitions(self)
         self.done = False
-        self.configure_error = None
+        self.configure_error: Optional[Exception] = None
+        self.gate: Any = None           # the command gate: made with the session
         self.state = PlantStatus.STATE_WAITING
         self._active = False
         self._activations = 0
-        self._endpoints = []
-        self._step_timer = None
-        self._supervisor = None
+        self._endpoints: List[Tuple[str, Any]] = []
+        self._step_timer: Any = None
+        self._supervisor: Any = None
         self._diag_mark = (time.monotonic(), 0, (0,) * 6)   # (s, step, counts) at the report
         self._diag_seen = (0,) * 6                          # counts at the last level check
         self._diag_trouble = [-1e9, -1e9]   # monotonic s of the last lost command, trip
@@ -240,12 +257,14 @@ class PlantNode(LifecycleNode):
                                                self._diagnostic_report)
         if autostart:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                raise self.configure_error
+                # None when on_configure raised something else (rclpy swallows it, ERROR)
+                raise self.configure_error or ParameterError(
+                    'configure failed: unexpected error in on_configure')
             self.trigger_activate()
 
     # -- life cycle (managed node) -------------------------------------------------------------
 
-    def on_configure(self, state):
+    def on_configure(self, state: Any) -> TransitionCallbackReturn:
         """Read and validate the parameters, build the session and the endpoints."""
         try:
             self._configure()
@@ -257,7 +276,7 @@ class PlantNode(LifecycleNode):
         self.configure_error = None
         return TransitionCallbackReturn.SUCCESS
 
-    def on_activate(self, state):
+    def on_activate(self, state: Any) -> TransitionCallbackReturn:
         """Start: wait for the subscribers, then step (a re-activation: valve from safe)."""
         if self._activations:
             # what the valve held before the deactivation is void: safe until a fresh command
@@ -266,17 +285,17 @@ class PlantNode(LifecycleNode):
             self.gate.counters = counters
         self._activations += 1
         self._active = True
-        self._matched_at = None
+        self._matched_at: Optional[float] = None
         self.get_logger().info('active: waiting for %d subscriber(s)' % self.min_subscribers)
         return TransitionCallbackReturn.SUCCESS
 
-    def on_deactivate(self, state):
+    def on_deactivate(self, state: Any) -> TransitionCallbackReturn:
         """Stop stepping; the valve is safe (0 A) until a fresh command after activation."""
         self._active = False
         if self._step_timer is not None:
             self._step_timer.cancel()
             self._step_timer = None
-        self._held_since = None
+        self._held_since: Optional[float] = None
         if self.state == PlantStatus.STATE_RUNNING:
             self.state = PlantStatus.STATE_WAITING
         self._publish_status()
@@ -284,7 +303,7 @@ class PlantNode(LifecycleNode):
                                % (self.session.k, SAFE_CURRENT))
         return TransitionCallbackReturn.SUCCESS
 
-    def on_cleanup(self, state):
+    def on_cleanup(self, state: Any) -> TransitionCallbackReturn:
         """Flush and destroy the endpoints and the session (back to unconfigured)."""
         rosnode.flush_publishers(self)
         self._destroy_endpoints()
@@ -292,7 +311,7 @@ class PlantNode(LifecycleNode):
         self._activations = 0
         return TransitionCallbackReturn.SUCCESS
 
-    def on_shutdown(self, state):
+    def on_shutdown(self, state: Any) -> TransitionCallbackReturn:
         """Flush the publishers; the process then exits."""
         self._active = False
         rosnode.flush_publishers(self)
@@ -340,13 +359,13 @@ class PlantNode(LifecycleNode):
         self.pub_setpoint = q.create_publisher(self, SpeedSetpoint, names.ACTIVE_SETPOINT,
                                                latched)
         self.pub_status = q.create_publisher(self, PlantStatus, names.PLANT_STATUS, latched)
-        self.pub_clock = (q.create_publisher(self, Clock, names.CLOCK, data) if self.lockstep
-                          else None)
+        self.pub_clock: Any = (q.create_publisher(self, Clock, names.CLOCK, data)
+                               if self.lockstep else None)
         # lockstep flow control (flow.AckGate): never more than FLOW_EVERY steps ahead of a
         # reliable subscriber of what the plant publishes
-        self._flow = (flow.AckGate([self.pub_meas, self.pub_clock, self.pub_truth,
-                                    self.pub_setpoint, self.pub_status])
-                      if self.lockstep else None)
+        self._flow: Any = (flow.AckGate([self.pub_meas, self.pub_clock, self.pub_truth,
+                                         self.pub_setpoint, self.pub_status])
+                           if self.lockstep else None)
         self._held_since = None
         self._stall_logged = False
         self._gap = self._longest_gap = 0       # steps without a fresh command (count)
@@ -745,7 +764,7 @@ class PlantNode(LifecycleNode):
         self.pub_status.publish(msg)
 
 
-def main(args=None):
+def main(args: Optional[Sequence[str]] = None) -> int:
     """
     Run the plant node (``plant_node [--ros-args ...]``); return the exit status.
 

@@ -257,12 +257,14 @@ class ControllerNode(LifecycleNode):
         # the plant session followed; the others' measurements dropped, inputs held
         self._sessions = SessionFollower()
         self._foreign_epochs: Set[int] = set()
+        self._autostarting = bool(autostart)   # a failed configure is then the exit's line
         if autostart:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 # None when on_configure raised something else (rclpy swallows it, ERROR)
                 raise self.configure_error or ControllerParameterError(
                     'configure failed: unexpected error in on_configure')
             self.trigger_activate()
+        self._autostarting = False
 
     def _new_stepper(self):
         """Make a fresh Stepper around the core, keeping the setpoint and the plant's period."""
@@ -290,7 +292,8 @@ class ControllerNode(LifecycleNode):
                                    plant=self.plant)
         except (ControllerError, ValueError) as exc:
             self.configure_error = ControllerParameterError(str(exc))
-            self.get_logger().error('configure failed: %s' % exc)
+            if not self._autostarting:      # else the node ends with this one line
+                self.get_logger().error('configure failed: %s' % exc)
             return TransitionCallbackReturn.FAILURE
         self.configure_error = None
         first = self.controller is None

@@ -17,8 +17,10 @@ from typing import List
 from typing import Mapping
 from typing import Optional
 from typing import Tuple
+from typing import TYPE_CHECKING
 
-from roofbolter_plant.scenario import Scenario
+if TYPE_CHECKING:       # imported when used: the launcher's start-up stays short
+    from roofbolter_plant.scenario import Scenario
 
 MODES = ('lockstep', 'realtime')
 """The plant's modes: simulated time stepped by the plant, or the wall clock at h."""
@@ -31,7 +33,7 @@ class PresetMismatchError(ValueError):
     """The controller preset cannot drive the scenario's plant model."""
 
 
-def resolve_preset(scenario: Scenario, preset: Optional[str] = None,
+def resolve_preset(scenario: 'Scenario', preset: Optional[str] = None,
                    force: bool = False) -> str:
     """
     Return the controller preset for ``scenario``: ``preset``, or the scenario's when None.
@@ -299,6 +301,7 @@ class RunConfig:
             A file cannot be read.
         """
         from roofbolter_plant.errors import ParameterError
+        from roofbolter_plant.scenario import Scenario
         scen = Scenario.load(self.scenario)          # validate before starting anything
         if self.plant_config:
             scen = scen.replace(hydraulics=os.path.abspath(self.plant_config))
@@ -343,7 +346,7 @@ class ResolvedRun:
     """
 
     config: RunConfig
-    scenario: Scenario
+    scenario: 'Scenario'
     preset: str
     gains: Dict[str, Any]
     design: Any = None

@@ -14,10 +14,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 README = os.path.join(ROOT, 'README.md')
 DOCS = os.path.join(ROOT, 'docs')
 
-#: Files another branch of the same issue adds (issue 18 item 5); a link to one of them is
-#: accepted while it is absent, and checked like any other once it exists.
-PENDING = {os.path.join('docs', 'modules.md')}
-
 LINK = re.compile(r'\[[^\]]*\]\(([^)\s]+)\)')
 
 
@@ -122,11 +118,9 @@ def test_every_relative_link_points_at_a_file_that_exists():
             file_part, _, anchor = target.partition('#')
             resolved = os.path.normpath(os.path.join(os.path.dirname(path), file_part)) \
                 if file_part else path
-            rel = os.path.relpath(resolved, ROOT)
             checked += 1
             if not os.path.exists(resolved):
-                if rel not in PENDING:
-                    broken.append('%s: %s' % (os.path.relpath(path, ROOT), target))
+                broken.append('%s: %s' % (os.path.relpath(path, ROOT), target))
                 continue
             if anchor and resolved.endswith('.md') and anchor not in _anchors(resolved):
                 broken.append('%s: %s (no such heading)' % (os.path.relpath(path, ROOT), target))

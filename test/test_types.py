@@ -3,7 +3,7 @@
 The checks, so the rule cannot rot if one of them changes:
 
 * :data:`TYPED_MODULES` is every module of the packages of ``src/`` (their ``__init__``
-  included, the tests and ``setup.py`` aside), but for the :data:`PENDING` ones;
+  included, the tests and ``setup.py`` aside);
 * mypy (``mypy.ini`` at the repository root) is clean on :data:`TYPED_MODULES`;
 * every public function and method of those modules annotates every parameter (``self``
   and ``cls`` aside) and its return (an AST scan, independent of mypy's settings);
@@ -45,25 +45,17 @@ TYPED_MODULES = {
                            'records', 'smc', '__init__'),
     'roofbolter_plant': ('hydraulics', 'params', 'equations', 'reduced', 'scenario',
                          'scenario_parser', 'scenario_parts', 'session', 'admission', 'errors',
-                         '__init__'),
+                         '__init__', 'plant_node'),
     'roofbolter_analysis': ('bag', 'writer', 'bag_repair', 'metadata', 'loss', 'scoring',
                             'compare', 'paper_tables', 'plots', 'msgdefs', 'topics',
                             'live_view', 'bench_scoring', 'bench_graph', 'bench_net',
                             'launch_check', 'launch_domain', 'launch_lifecycle', 'launch_procs',
                             'launch_rigs', 'netlab', 'pingpong', 'recorder_node', 'recover',
-                            'replay_node', 'runfiles', '__init__'),
+                            'replay_node', 'runfiles', '__init__', 'launcher'),
     'roofbolter_study': ('indices', 'spec', 'scalar_loop', 'batch', 'reduced_loop', 'study',
                          'report', 'tune', 'margins', 'noise_sweep', 'deviations', 'cache',
                          'loopgain', 'campaign', '__init__', 'compiled_loop', 'compiled_inputs',
-                         'bench_compiled_loop'),
-}
-
-#: Modules of ``src/`` not yet in :data:`TYPED_MODULES` (typed on a branch of their own):
-#: (package, module).  Whoever types one moves it from here into TYPED_MODULES and mypy.ini;
-#: empty, every module of ``src/`` is typed and documented.
-PENDING = {
-    ('roofbolter_plant', 'plant_node'),       # the plant node, typed on its own branch
-    ('roofbolter_analysis', 'launcher'),      # the run_scenario launcher, likewise
+                         'bench_compiled_loop', 'runconfig'),
 }
 
 #: Dunder methods that are public API (the constructor and calling an instance).
@@ -255,9 +247,8 @@ def test_every_module_of_src_is_typed():
         if pkg == folder:                        # src/<pkg>/<pkg>/: not test/, not setup.py
             found.add((pkg, name[:-3]))
     typed = {(pkg, mod) for pkg, mods in TYPED_MODULES.items() for mod in mods}
-    assert not typed & PENDING, 'typed now: remove from PENDING %s' % sorted(typed & PENDING)
-    assert sorted(found - PENDING - typed) == [], 'add to TYPED_MODULES and mypy.ini'
-    assert sorted((typed | PENDING) - found) == [], 'no such module'
+    assert sorted(found - typed) == [], 'add to TYPED_MODULES and mypy.ini'
+    assert sorted(typed - found) == [], 'no such module'
 
 
 def test_mypy_config_lists_the_typed_modules():

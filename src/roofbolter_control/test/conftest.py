@@ -1,7 +1,7 @@
 """Shared fixtures: the nominal plant of the design, and the plant's default scenario.
 
 The nominal plant needs no plant package. The scenario is for the tests of the in-process
-runners (batch, noise, simulate), which move to roofbolter_study.
+runners (batch, noise_sweep, reduced_loop), which move to roofbolter_study.
 """
 
 import pytest

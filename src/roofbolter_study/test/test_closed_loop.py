@@ -1,6 +1,6 @@
 """Closed loops in process (no ROS).
 
-The nine controllers on the reduced model (``simulate.run_closed_loop``) and on the hydraulic
+The nine controllers on the reduced model (``reduced_loop.run_closed_loop``) and on the hydraulic
 model with the default scenario (``batch.run_in_process``, the PlantSession loop), and the
 tracking of SMC-INESO on the default scenario.
 """

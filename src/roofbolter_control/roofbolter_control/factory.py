@@ -1,6 +1,6 @@
 """Build a controller by name: :func:`make_controller`."""
 
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Tuple, Type
 
 from roofbolter_control.base import Controller
 from roofbolter_control.errors import ControllerParameterError
@@ -44,6 +44,14 @@ def make_controller(name: str, params: Optional[Dict[str, Any]] = None,
     NominalPlantError
         The nominal plant lacks a field or has a bad one.
     """
+    cls, base = _start_values(name, params, preset, plant)
+    return cls(base)
+
+
+
+def _start_values(name: str, params: Optional[Dict[str, Any]], preset: str,
+                  plant: Any) -> Tuple[Type[Controller], Dict[str, Any]]:
+    """Return the class of ``name`` and its preset's parameters updated by ``params``."""
     cls = controller_class(name)
     base = preset_params(name, preset, plant)
     if params:
@@ -53,8 +61,7 @@ def make_controller(name: str, params: Optional[Dict[str, Any]] = None,
                 'unknown parameter %s for %s; valid: %s'
                 % (', '.join(repr(u) for u in unknown), name, ', '.join(cls.param_names())))
         base.update(params)
-    return cls(base)
-
+    return cls, base
 
 def controller_params(name: str, params: Optional[Dict[str, Any]] = None,
                       preset: str = 'hydraulic', plant: Any = None) -> Dict[str, Any]:
@@ -79,15 +86,7 @@ def controller_params(name: str, params: Optional[Dict[str, Any]] = None,
     UnknownControllerError, ControllerParameterError, PresetError, NominalPlantError
         As :func:`make_controller`.
     """
-    cls = controller_class(name)
-    base = preset_params(name, preset, plant)
-    if params:
-        unknown = sorted(set(params) - set(cls.param_names()))
-        if unknown:
-            raise ControllerParameterError(
-                'unknown parameter %s for %s; valid: %s'
-                % (', '.join(repr(u) for u in unknown), name, ', '.join(cls.param_names())))
-        base.update(params)
+    _, base = _start_values(name, params, preset, plant)
     return validate_params(name, base)
 
 

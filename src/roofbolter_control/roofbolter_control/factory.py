@@ -48,7 +48,6 @@ def make_controller(name: str, params: Optional[Dict[str, Any]] = None,
     return cls(base)
 
 
-
 def _start_values(name: str, params: Optional[Dict[str, Any]], preset: str,
                   plant: Any) -> Tuple[Type[Controller], Dict[str, Any]]:
     """Return the class of ``name`` and its preset's parameters updated by ``params``."""
@@ -62,6 +61,7 @@ def _start_values(name: str, params: Optional[Dict[str, Any]], preset: str,
                 % (', '.join(repr(u) for u in unknown), name, ', '.join(cls.param_names())))
         base.update(params)
     return cls, base
+
 
 def controller_params(name: str, params: Optional[Dict[str, Any]] = None,
                       preset: str = 'hydraulic', plant: Any = None) -> Dict[str, Any]:

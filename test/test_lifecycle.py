@@ -46,12 +46,16 @@ def _state(probe, node):
     return _call(probe, GetState, node + '/get_state', GetState.Request()).current_state.label
 
 
-def _change(probe, node, label):
+def _change(probe, node, label, proc=None):
     request = ChangeState.Request(transition=Transition(label=label))
     for _ in range(6):
         response = _call(probe, ChangeState, node + '/change_state', request)
         if response is not None:
             return response.success
+        if label == 'shutdown' and proc is not None:
+            # finalized, the process ends and its services with it: an answer still on its
+            # way is lost (beside two busy loops), so the exit is the answer
+            return proc.wait(30) == 0
         before = _state(probe, node)
         if before == GOALS[label]:
             return True                 # served; only the answer was lost
@@ -70,7 +74,7 @@ def test_the_plant_goes_through_the_standard_states_on_request(probe):
         assert _change(probe, node, 'activate') and _state(probe, node) == 'active'
         assert _change(probe, node, 'deactivate') and _state(probe, node) == 'inactive'
         assert _change(probe, node, 'cleanup') and _state(probe, node) == 'unconfigured'
-        assert _change(probe, node, 'shutdown')
+        assert _change(probe, node, 'shutdown', proc)
         assert proc.wait(30) == 0             # finalized: the process ends by itself
     finally:
         stop(proc)
@@ -245,7 +249,7 @@ def test_invalid_transitions_are_refused_and_the_node_keeps_its_state(probe):
         assert _state(probe, node) == 'active' and proc.poll() is None
         # the node still works: valid transitions go on
         assert _change(probe, node, 'deactivate') and _state(probe, node) == 'inactive'
-        assert _change(probe, node, 'shutdown')
+        assert _change(probe, node, 'shutdown', proc)
         assert proc.wait(30) == 0
     finally:
         stop(proc)

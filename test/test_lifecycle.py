@@ -101,6 +101,35 @@ def test_configure_with_a_bad_parameter_fails_and_the_node_stays_unconfigured(pr
                      "got 'sideways'"], output(proc)
 
 
+def test_a_controller_start_value_against_a_rule_of_the_core_fails_configure_until_mended(
+        probe):
+    # the core is built once, in on_configure: h0 <= h passes both declared ranges, breaks
+    # Eq. 13's rule, so configure fails and the node stays unconfigured, to be mended
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    start = ('-p', 'algorithm:=smc_ineso', '-p', 'h0:=0.0005', '-p', 'h:=0.001')
+    proc = start_node(CONTROLLER, *start, '-p', 'autostart:=false')
+    node = '/roofbolter/controller'
+    try:
+        assert _state(probe, node) == 'unconfigured'
+        assert not _change(probe, node, 'configure')
+        assert _state(probe, node) == 'unconfigured'
+        assert wait_for_text(proc, 'configure failed: h0 must be > h (Eq. 13), got h0 = '
+                                   '0.0005, h = 0.001'), output(proc)
+        req = SetParameters.Request(parameters=[Parameter('h0', value=0.002)
+                                                .to_parameter_msg()])
+        assert _call(probe, SetParameters, node + '/set_parameters', req).results[0].successful
+        assert _change(probe, node, 'configure') and _state(probe, node) == 'inactive'
+    finally:
+        assert stop(proc, signal.SIGINT) == 0
+    # with autostart (the default) the same start is one line and exit 2
+    proc = start_node(CONTROLLER, *start)
+    assert proc.wait(30) == 2
+    lines = [ln for ln in output(proc).splitlines() if 'error' in ln.lower()]
+    assert lines == ['controller_node: error: h0 must be > h (Eq. 13), got h0 = 0.0005, '
+                     'h = 0.001'], output(proc)
+
+
 class _Fake:
     """The plant's side of the controller: measurements, a latched setpoint, the answers."""
 

@@ -13,6 +13,7 @@ from roofbolter_analysis import launcher
 from roofbolter_plant.scenario import Scenario
 from roofbolter_study.batch import run_in_process
 from roofbolter_study.runconfig import RunConfig
+from roofbolter_study.runconfig import typed_params
 import yaml
 
 STEP_TOPICS = ('/roofbolter/measured_speed', '/roofbolter/valve_command',
@@ -218,7 +219,7 @@ def test_set_values_are_typed_like_yaml_files_and_h_is_the_scenarios(tmp_path):
     assert gains['h'] == 0.001
     log = open(os.path.join(result['run_dir'], 'controller.log')).read()
     assert 'h = 0.001 s' in log and 'k = 0.001' in log
-    assert launcher.typed_params({'k': '1e-3', 'n': '3', 'f': 'true'}) == {
+    assert typed_params({'k': '1e-3', 'n': '3', 'f': 'true'}) == {
         'k': 0.001, 'n': 3, 'f': True}
 
 

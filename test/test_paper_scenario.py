@@ -11,6 +11,7 @@ from roofbolter_analysis import compare
 from roofbolter_analysis import launcher
 from roofbolter_plant.scenario import Scenario
 from roofbolter_study.batch import run_in_process
+from roofbolter_study.runconfig import resolve_preset
 from roofbolter_study.runconfig import RunConfig
 import yaml
 
@@ -76,8 +77,8 @@ def test_the_paper_preset_on_the_hydraulic_plant_needs_force(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.startswith("run_scenario: error: scenario 'step': preset 'paper' is ")
     assert len(proc.stderr.splitlines()) == 1
-    assert launcher.resolve_preset(Scenario.load('step'), 'paper', force=True) == 'paper'
-    assert launcher.resolve_preset(Scenario.load('step')) == 'hydraulic'
+    assert resolve_preset(Scenario.load('step'), 'paper', force=True) == 'paper'
+    assert resolve_preset(Scenario.load('step')) == 'hydraulic'
 
 
 def test_compare_on_the_paper_scenario_writes_the_tables_beside_the_paper(tmp_path):

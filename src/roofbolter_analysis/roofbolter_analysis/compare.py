@@ -314,12 +314,13 @@ def build_report(out: str, scenario: str = 'default', controllers: Sequence[str]
     """
     from roofbolter_analysis import launcher
     from roofbolter_plant.scenario import Scenario
+    from roofbolter_study.runconfig import resolve_preset
     from roofbolter_study.runconfig import RunConfig
 
     scen = Scenario.load(scenario)
     if duration is not None or noise_std is not None:
         scen = scen.replace(duration=duration, noise_std=noise_std)
-    preset = launcher.resolve_preset(scen, preset, force)
+    preset = resolve_preset(scen, preset, force)
     os.makedirs(out, exist_ok=True)
     runs: Dict[str, 'Run'] = {}
     for i, name in enumerate(controllers):
@@ -433,7 +434,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                     help='run preset paper on the hydraulic plant anyway')
     args = ap.parse_args(argv)
     from roofbolter_analysis.launcher import LaunchError
-    from roofbolter_analysis.launcher import PresetMismatchError
+    from roofbolter_study.runconfig import PresetMismatchError
     from roofbolter_control.registry import CONTROLLERS
     from roofbolter_plant.errors import ScenarioError
     names = [n.strip() for n in args.controllers.split(',') if n.strip()]

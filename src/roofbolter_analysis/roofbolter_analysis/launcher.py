@@ -48,12 +48,10 @@ from roofbolter_analysis.launch_rigs import plan_rigs  # noqa: E402
 from roofbolter_ros import realtime as rtpolicy  # noqa: E402
 from roofbolter_ros import verdict  # noqa: E402
 from roofbolter_ros.node import StopFlag  # noqa: E402
-from roofbolter_study.runconfig import PresetMismatchError  # noqa: E402, F401
-from roofbolter_study.runconfig import resolve_preset  # noqa: E402, F401
+from roofbolter_study.runconfig import PresetMismatchError  # noqa: E402
 from roofbolter_study.runconfig import ResolvedRun  # noqa: E402
 from roofbolter_study.runconfig import ros_args  # noqa: E402
 from roofbolter_study.runconfig import RunConfig  # noqa: E402
-from roofbolter_study.runconfig import typed_params  # noqa: E402, F401
 
 STEP_TOPICS = step_topics()
 """The per-step topics a complete bag of a rig in ``/roofbolter`` holds total_steps + 1 of."""
